@@ -1,0 +1,59 @@
+# motus: `make demo` and `make test` are the two commands a newcomer needs (see README.md).
+# Both install what is missing first (scripts/setup), so they work on a fresh machine.
+SHELL := /bin/bash
+JOBS  ?= $(shell nproc)
+PY    := $(CURDIR)/.venv/bin/python
+CMAKE_PY := $(if $(wildcard $(PY)),-DPython_EXECUTABLE=$(PY) -DPYTHON_EXECUTABLE=$(PY),-DMOTUS_PYTHON=OFF)
+FUZZ_SECONDS ?= 20
+DEMO_AUDIO ?= assets/samples/beat2_scott_excerpt.wav
+
+.PHONY: all build demo test bench setup setup-runtime build-asan build-fuzz test-cpp test-asan test-python test-fuzz clean
+
+all: build
+
+setup-runtime:
+	@scripts/setup runtime
+setup:
+	@scripts/setup all
+
+build: setup-runtime
+	@cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_PY) >/dev/null
+	@cmake --build build -j $(JOBS)
+
+demo: build
+	@scripts/demo $(DEMO_AUDIO)
+
+build-asan: setup
+	@cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+	  -DMOTUS_SANITIZE=ON -DMOTUS_PYTHON=OFF -DMOTUS_BENCH=OFF >/dev/null
+	@cmake --build build-asan -j $(JOBS)
+
+build-fuzz: setup
+	@if command -v clang++ >/dev/null; then \
+	  cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
+	    -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DMOTUS_SANITIZE=ON -DMOTUS_FUZZ=ON \
+	    -DMOTUS_TESTS=ON -DMOTUS_PYTHON=OFF -DMOTUS_BENCH=OFF >/dev/null && \
+	  cmake --build build-fuzz -j $(JOBS) --target fuzzers; \
+	else echo "build-fuzz: clang not found, fuzzers skipped"; fi
+
+test: setup
+	@$(MAKE) --no-print-directory build
+	@$(MAKE) --no-print-directory test-cpp test-python build-asan test-asan build-fuzz test-fuzz
+
+test-cpp:
+	@cd build && ctest --output-on-failure -j $(JOBS)
+test-asan:
+	@cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+	  ctest --output-on-failure -j $(JOBS) -LE slow
+test-python:
+	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q tests/python training/tests
+test-fuzz:
+	@scripts/run-fuzzers build-fuzz $(FUZZ_SECONDS)
+
+bench: build
+	@build/bin/motus bench features
+	@if build/bin/motus bench --help 2>/dev/null | grep -q model; then build/bin/motus bench model; fi
+	@if build/bin/motus bench --help 2>/dev/null | grep -q render; then build/bin/motus bench render; fi
+
+clean:
+	rm -rf build build-asan build-fuzz

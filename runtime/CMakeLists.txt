@@ -1,0 +1,37 @@
+# One static library per module; each globs its own folder so modules can grow without
+# editing this file. Dependencies follow the pipeline: core <- motion, model <- stream <- vtuber.
+
+function(motus_module name dir)
+  file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp ${dir}/*.c)
+  if(NOT srcs)
+    set(srcs ${CMAKE_CURRENT_SOURCE_DIR}/empty.cpp)
+  endif()
+  add_library(${name} STATIC ${srcs})
+  target_include_directories(${name} PUBLIC ${CMAKE_SOURCE_DIR})
+endfunction()
+
+motus_module(motus_core ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(motus_core PUBLIC spdlog::spdlog nlohmann_json::nlohmann_json glm::glm Threads::Threads)
+
+motus_module(motus_motion ${CMAKE_CURRENT_SOURCE_DIR}/motion)
+target_link_libraries(motus_motion PUBLIC motus_core Ceres::ceres Eigen3::Eigen)
+
+motus_module(motus_model ${CMAKE_CURRENT_SOURCE_DIR}/model)
+target_include_directories(motus_model PUBLIC ${OPENBLAS_INCLUDE})
+target_link_libraries(motus_model PUBLIC motus_core motus_motion ${OPENBLAS_SERIAL})
+
+motus_module(motus_stream ${CMAKE_CURRENT_SOURCE_DIR}/stream)
+target_link_libraries(motus_stream PUBLIC motus_core motus_motion motus_model
+  PkgConfig::SNDFILE PkgConfig::SAMPLERATE PkgConfig::FFTW PkgConfig::PORTAUDIO)
+
+motus_module(motus_render ${CMAKE_CURRENT_SOURCE_DIR}/render)
+target_link_libraries(motus_render PUBLIC motus_core motus_motion
+  PkgConfig::OSMESA PkgConfig::GLFW OpenGL::GL ${OpenCV_LIBS})
+target_include_directories(motus_render PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)
+target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream PkgConfig::HIDAPI)
+
+# Everything, for the CLI, the plugin and end-to-end tests.
+add_library(motus_all INTERFACE)
+target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_stream motus_render motus_vtuber)

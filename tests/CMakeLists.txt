@@ -1,0 +1,32 @@
+# One GoogleTest executable per runtime module, built from tests/<module>/*.cpp.
+# A module folder with its own CMakeLists.txt (extra programs, fixtures) is added instead.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(motus_test_module mod)
+  set(dir ${CMAKE_CURRENT_SOURCE_DIR}/${mod})
+  if(EXISTS ${dir}/CMakeLists.txt)
+    add_subdirectory(${mod})
+    return()
+  endif()
+  file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp)
+  if(NOT srcs)
+    return()
+  endif()
+  add_executable(test_${mod} ${srcs})
+  target_link_libraries(test_${mod} PRIVATE motus_all GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_${mod} PRIVATE MOTUS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  gtest_discover_tests(test_${mod} DISCOVERY_MODE PRE_TEST
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} PROPERTIES LABELS ${mod} TIMEOUT 600)
+endfunction()
+
+foreach(mod core stream motion model render vtuber)
+  motus_test_module(${mod})
+endforeach()
+
+if(MOTUS_FUZZ AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
+  add_subdirectory(fuzz)
+endif()
+if(MOTUS_BENCH AND EXISTS ${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(${CMAKE_SOURCE_DIR}/bench ${CMAKE_BINARY_DIR}/bench)
+endif()

@@ -1,0 +1,12 @@
+# libFuzzer targets (clang only): tests/fuzz/fuzz_<module>_<what>.cpp links motus_<module>.
+file(GLOB fuzzers CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_*.cpp)
+add_custom_target(fuzzers)
+foreach(src ${fuzzers})
+  get_filename_component(name ${src} NAME_WE)
+  string(REGEX REPLACE "^fuzz_([a-z]+)_.*$" "\\1" mod ${name})
+  add_executable(${name} ${src})
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(${name} PRIVATE motus_${mod})
+  add_dependencies(fuzzers ${name})
+endforeach()
