@@ -23,4 +23,11 @@ struct Registered {
 };
 std::vector<Registered>& registry();
 
+// `motus bench <subject>`: each benchmark subject registers here the same way (cmd_bench.cpp
+// owns the `bench` command itself).
+struct BenchSubject {
+  BenchSubject(std::string name, Command::Setup setup);
+};
+std::vector<Registered>& bench_registry();
+
 }  // namespace motus::cli

@@ -16,6 +16,13 @@ std::vector<Registered>& registry() {
   return r;
 }
 Command::Command(std::string name, Setup setup) { registry().push_back({std::move(name), std::move(setup)}); }
+std::vector<Registered>& bench_registry() {
+  static std::vector<Registered> r;
+  return r;
+}
+BenchSubject::BenchSubject(std::string name, Command::Setup setup) {
+  bench_registry().push_back({std::move(name), std::move(setup)});
+}
 }  // namespace motus::cli
 
 int main(int argc, char** argv) {

@@ -1,0 +1,15 @@
+# pybind11 modules: every apps/python/py_<name>.cpp becomes the Python module motus_<name>,
+# written to <build>/python/. training/motus_train/native.py finds them.
+find_package(pybind11 CONFIG QUIET)
+if(NOT pybind11_FOUND)
+  message(STATUS "pybind11 not found: Python bindings skipped")
+  return()
+endif()
+file(GLOB py_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/py_*.cpp)
+foreach(src ${py_srcs})
+  get_filename_component(stem ${src} NAME_WE)
+  string(REGEX REPLACE "^py_" "motus_" mod ${stem})
+  pybind11_add_module(${mod} ${src})
+  target_link_libraries(${mod} PRIVATE motus_all)
+  set_target_properties(${mod} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+endforeach()
