@@ -44,7 +44,7 @@ test-cpp:
 	@cd build && ctest --output-on-failure -j $(JOBS)
 test-asan:
 	@cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-	  ctest --output-on-failure -j $(JOBS) -LE slow
+	  ctest --output-on-failure -j $(JOBS) -E Slow
 test-python:
 	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q tests/python training/tests
 test-fuzz:
