@@ -3,7 +3,7 @@
 SHELL := /bin/bash
 JOBS  ?= $(shell nproc)
 PY    := $(CURDIR)/.venv/bin/python
-CMAKE_PY := $(if $(wildcard $(PY)),-DPython_EXECUTABLE=$(PY) -DPYTHON_EXECUTABLE=$(PY),-DMOTUS_PYTHON=OFF)
+CMAKE_PY := $(if $(wildcard $(PY)),-DMOTUS_PYTHON=ON -DPython_EXECUTABLE=$(PY) -DPYTHON_EXECUTABLE=$(PY),-DMOTUS_PYTHON=OFF)
 FUZZ_SECONDS ?= 20
 DEMO_AUDIO ?= assets/samples/beat2_scott_excerpt.wav
 
@@ -46,7 +46,7 @@ test-asan:
 	@cd build-asan && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --output-on-failure -j $(JOBS) -E Slow
 test-python:
-	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q tests/python training/tests
+	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q $(wildcard tests/python training/tests)
 test-fuzz:
 	@scripts/run-fuzzers build-fuzz $(FUZZ_SECONDS)
 
