@@ -1,0 +1,52 @@
+// A fixed set of worker threads that the model kernels split their work over. The caller's
+// thread takes part as worker 0, so ThreadPool(1) runs everything inline and ThreadPool(n)
+// starts n-1 threads once, at construction; nothing is spawned per call.
+//
+// parallel_for(n, fn) cuts [0, n) into size() contiguous ranges, one per worker, and calls
+// fn(begin, end, worker) for each non-empty range. Kernels that want results that do not depend
+// on the thread count make `n` a count of fixed-size tiles (never a function of size()).
+#pragma once
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace motus {
+
+class ThreadPool {
+ public:
+  using RangeFn = std::function<void(int begin, int end, int worker)>;
+
+  explicit ThreadPool(int threads);
+  ~ThreadPool();
+  ThreadPool(const ThreadPool&) = delete;
+  ThreadPool& operator=(const ThreadPool&) = delete;
+
+  int size() const { return threads_; }
+
+  // Blocks until every range is done. Not re-entrant: fn must not call parallel_for on the
+  // same pool. An exception thrown by fn is rethrown here (the first one, after all finish).
+  void parallel_for(int n, const RangeFn& fn);
+
+  // Number of threads the machine offers (at least 1), for defaults chosen by the caller.
+  static int hardware_threads();
+
+ private:
+  void worker_main(int worker);
+  void run_range(int worker);
+
+  int threads_;
+  std::vector<std::thread> workers_;
+  std::mutex mu_;
+  std::condition_variable start_cv_, done_cv_;
+  uint64_t generation_ = 0;  // bumped once per parallel_for; workers wait for a new value
+  int pending_ = 0;          // workers that have not yet finished the current generation
+  bool stop_ = false;
+  const RangeFn* fn_ = nullptr;
+  int n_ = 0;
+  std::exception_ptr error_;
+};
+
+}  // namespace motus
