@@ -1,0 +1,73 @@
+// The batch API the streaming scheduler drives: a set of windows (speech features, style,
+// optional known frames) in, de-normalised motion representation out. One Generator owns the
+// per-model scratch (arenas sized at construction) and borrows the immutable Model and the
+// caller's ThreadPool; it is not thread-safe (one per stream).
+#pragma once
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace motus {
+
+class Model;
+class ThreadPool;
+
+struct WindowRequest {
+  const float* features = nullptr;  // frames x 109 speech features (runtime/stream/features.h)
+  int frames = 0;
+  int emotion = 0, identity = 0;  // indices into ModelConfig::emotions / identities
+  uint64_t seed = 0;              // all noise of this window comes from this seed (see noise.h)
+  // Masked completion: frames whose mask byte is 1 are clamped to `known` (frames x rep_dim,
+  // de-normalised, as motion `encode` gives it) at every step. Both null = free generation.
+  const float* known = nullptr;
+  const uint8_t* known_mask = nullptr;
+  // Optional: the initial x_T (frames x rep_dim, normalised space) instead of seeded noise, so
+  // tests can start C++ and Python from the same sample.
+  const float* initial_noise = nullptr;
+};
+
+struct SamplerSettings {
+  std::string kind = "ddim";  // "ddim" (respaced, deterministic, eta = 0) or "ddpm" (full chain)
+  int steps = 50;             // ddim: respaced step count (1..T); ddpm: ignored (always T)
+  float guidance = 3.0f;      // omega: out = uncond + omega * (cond - uncond); 1 = no uncond pass
+};
+
+struct GeneratorOptions {
+  int max_batch = 8;     // windows per generate() call the scratch is planned for
+  int max_frames = 300;  // frames per window the scratch is planned for
+};
+
+struct GeneratorStats {
+  int64_t forwards = 0;       // denoiser evaluations (a guided step of B windows counts 2B)
+  double forward_seconds = 0;  // wall time spent inside the denoiser
+  double gflop = 0;            // floating-point work done by the denoiser, in 1e9 operations
+};
+
+class Generator {
+ public:
+  Generator(const Model& model, ThreadPool& pool, GeneratorOptions options = {});
+  ~Generator();
+  Generator(const Generator&) = delete;
+  Generator& operator=(const Generator&) = delete;
+
+  // Returns one frames x rep_dim row-major vector per request, de-normalised. Throws
+  // InputError for bad requests (frames out of range, unknown style index). Requests larger
+  // than the planned options re-plan the scratch (an allocation outside the steady state).
+  std::vector<std::vector<float>> generate(std::span<const WindowRequest> requests, const SamplerSettings& settings);
+
+  // Same, writing into caller-provided outputs (each frames x rep_dim): no allocation once
+  // warmed up; this is what the steady state and the allocation test use.
+  void generate_into(std::span<const WindowRequest> requests, const SamplerSettings& settings,
+                     std::span<float* const> outputs);
+
+  const GeneratorStats& stats() const;
+  int rep_dim() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace motus
