@@ -1,0 +1,16 @@
+// Scene settings shared by the offscreen renderer, video output and the live window.
+#pragma once
+#include <glm/vec4.hpp>
+
+namespace motus::render {
+
+struct SceneOptions {
+  glm::vec4 background{0.86f, 0.88f, 0.91f, 1.0f};  // linear-ish sRGB; alpha 0 = transparent PNGs
+  bool transparent = false;  // clear alpha to 0 and hide the ground plane (contact shadow stays)
+  bool ground = true;        // ground plane with a soft contact shadow
+  bool follow = true;        // camera follows the upper body (smoothed); false = fixed framing
+  float framing = 1.0f;      // >1 shows more around the upper body, <1 closer
+  int msaa = 4;              // multisample count for the offscreen target (0/1 = none)
+};
+
+}  // namespace motus::render
