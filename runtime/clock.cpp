@@ -1,0 +1,24 @@
+#include "runtime/clock.h"
+
+#include <thread>
+
+namespace motus {
+namespace {
+Clock::time_point epoch() {
+  // A function-local static: initialised once, thread-safe, the same for every caller.
+  static const Clock::time_point e = Clock::now();
+  return e;
+}
+}  // namespace
+
+double to_seconds(Clock::time_point tp) { return std::chrono::duration<double>(tp - epoch()).count(); }
+
+Clock::time_point to_time_point(double seconds) {
+  return epoch() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+}
+
+double now_seconds() { return to_seconds(Clock::now()); }
+
+void sleep_until_seconds(double t) { std::this_thread::sleep_until(to_time_point(t)); }
+
+}  // namespace motus
