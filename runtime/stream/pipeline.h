@@ -1,0 +1,139 @@
+// The streaming runtime as one object: speech in, timestamped poses out. The CLI (`motus
+// render`, `motus live`) and the C plugin drive it the same way:
+//
+//   Pipeline p(options);                 // loads the model, plans buffers
+//   p.add_sink(&bvh_writer);             // optional callbacks, called on the scheduler thread
+//   p.start();                           // live: starts the 30 Hz motion tick thread
+//   p.feed_audio(samples, n, 16000, t);  // any thread, any chunk size; never waits on the model
+//   p.poll_pose(pose);                   // any thread; non-blocking
+//   p.set_style(emotion, identity);      // takes effect at the next window, cross-faded
+//   p.finish();                          // end of speech: offline flushes, live drains and stops
+//
+// Offline (PipelineMode::kOffline): 300-frame windows, stride 270, 30-frame linear cross-fade,
+// windows generated in batches; the poses depend only on the audio samples, the style and the
+// seed, never on how the audio was chunked or on timing. feed_audio() does the work on the
+// caller's thread. Memory is bounded (one batch of windows) for any length.
+//
+// Live (PipelineMode::kLive): short windows, each continuing the previous output through the
+// model's inpainting mask, generated on a model thread; a motion tick publishes one pose every
+// 1/30 s at a fixed playout delay behind capture. A window that misses its deadline does not
+// stop the motion: the pose eases toward an idle pose and blends back when the window arrives.
+#pragma once
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/model/generator.h"
+#include "runtime/stream/pose_stream.h"
+
+namespace motus {
+
+class Model;
+
+enum class PipelineMode { kOffline, kLive };
+
+struct LiveWindowing {
+  // Frames per window (the model sees this many frames at once).
+  int window = 48;
+  // Frames at the window's start clamped to the previous output (inpainting context).
+  int context = 16;
+  // Frames at the window's end generated with the speech but not published: they let the
+  // model hear a little ahead and are the source of the cross-fade into the next window.
+  int lookahead = 8;
+  // Cross-fade length into each new window's frames (<= lookahead).
+  int blend = 8;
+  // Playout delay: how far the published motion trails capture, seconds. <= 0 = derived from
+  // the window plan and the measured model time at start-up.
+  double playout_delay = 0.0;
+};
+
+struct PipelineOptions {
+  PipelineMode mode = PipelineMode::kOffline;
+  std::string model_path = "assets/models/default.safetensors";
+  int threads = 0;  // model thread pool size; 0 = every hardware thread
+  SamplerSettings sampler;
+  int emotion = 0, identity = 0;  // indices into the model's tables
+  uint64_t seed = 0;
+
+  // Offline windowing (MMoFusion's long-sequence sampling).
+  int offline_window = 300;
+  int offline_stride = 270;
+  int offline_blend = 30;
+  int offline_batch = 4;  // windows denoised together per generate() call
+
+  LiveWindowing live;
+  // Poses held for poll_pose(); the oldest is dropped when nobody polls.
+  size_t pose_queue = 256;
+};
+
+struct LatencySummary {
+  double p50_ms = 0, p95_ms = 0, max_ms = 0;
+  int64_t samples = 0;
+};
+
+struct PipelineStats {
+  LatencySummary latency;      // capture of a moment's speech -> publication of its pose
+  int64_t deadline_misses = 0; // live: windows that were not ready when their first frame was due
+  int64_t windows = 0;         // windows generated
+  int64_t frames = 0;          // poses published
+  int64_t hold_frames = 0;     // poses published from the miss path (hold / blend-in)
+  int64_t audio_dropped = 0;   // samples lost because the input ring was full
+  int64_t poses_dropped = 0;   // poses dropped from the poll queue (nobody polled)
+  double model_seconds = 0;    // wall time inside the generator
+  double playout_delay = 0;    // live: the delay in use, seconds
+};
+
+class Pipeline {
+ public:
+  explicit Pipeline(const PipelineOptions& options);
+  // Shares an already loaded model (several streams, tests).
+  Pipeline(std::shared_ptr<const Model> model, const PipelineOptions& options);
+  ~Pipeline();  // stops the threads
+  Pipeline(const Pipeline&) = delete;
+  Pipeline& operator=(const Pipeline&) = delete;
+
+  // Live: starts the motion tick and model threads. Offline: no-op. Called by the first
+  // feed_audio() when not called before.
+  void start();
+
+  // Mono samples at `sample_rate` (resampled to 16 kHz when different). `capture_time` is the
+  // motus-clock time of samples[0]; < 0 = "now minus the chunk's duration" (a host that just
+  // received the chunk). Live: copies into a lock-free ring and returns (drops and counts
+  // when full); safe to call from a real-time thread at 16 kHz. Offline: generates every
+  // window the new audio completes, on the caller's thread.
+  void feed_audio(const float* samples, size_t n, int sample_rate = 16000, double capture_time = -1.0);
+
+  // End of speech. Offline: generates the remaining windows and publishes every pose. Live:
+  // publishes the motion up to the end of the speech, then stops the threads.
+  void finish();
+
+  // Non-blocking: the next published pose, false when none is waiting.
+  bool poll_pose(TimedPose& out);
+  // Waits up to timeout_s for a pose; false on timeout or after the end of the stream.
+  bool wait_pose(TimedPose& out, double timeout_s);
+
+  // Consumers called on the scheduler thread, in frame order (add before start/feed).
+  void add_sink(PoseSink* sink);
+
+  // Emotion / identity for the next window (indices into the model's tables; throws
+  // InputError when out of range). The change is cross-faded like any window seam.
+  void set_style(int emotion, int identity);
+  // Names -> indices through the model's tables ("neutral", "2_scott", or a number).
+  int emotion_index(const std::string& name_or_index) const;
+  int identity_index(const std::string& name_or_index) const;
+
+  PipelineStats stats() const;
+  const Model& model() const;
+  const PipelineOptions& options() const;
+  // The pose the motion rests in when there is no speech (arms down, from the model's stats).
+  const Pose& idle_pose() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace motus
