@@ -30,7 +30,7 @@ target_link_libraries(motus_render PUBLIC motus_core motus_motion
 target_include_directories(motus_render PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)
-target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream PkgConfig::HIDAPI)
+target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream PkgConfig::HIDAPI lo)
 
 # Everything, for the CLI, the plugin and end-to-end tests.
 add_library(motus_all INTERFACE)

@@ -1,0 +1,39 @@
+#include "runtime/vtuber/udp_socket.h"
+
+#include <fcntl.h>
+#include <netdb.h>
+#include <unistd.h>
+
+#include <cstring>
+
+#include "runtime/error.h"
+
+namespace motus::vtuber {
+
+UdpSocket::UdpSocket(const std::string& host, int port) {
+  const std::string where = host + ":" + std::to_string(port);
+  if (port <= 0 || port > 65535) throw InputError(where, "UDP port must be 1..65535");
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* res = nullptr;
+  const int rc = getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &res);
+  if (rc != 0 || !res) throw InputError(where, std::string("cannot resolve host: ") + gai_strerror(rc));
+  std::memcpy(&addr_, res->ai_addr, res->ai_addrlen);
+  addr_len_ = static_cast<socklen_t>(res->ai_addrlen);
+  fd_ = ::socket(res->ai_family, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+  freeaddrinfo(res);
+  if (fd_ < 0) throw RuntimeError(where + ": cannot open UDP socket: " + std::strerror(errno));
+}
+
+UdpSocket::~UdpSocket() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+bool UdpSocket::send(const uint8_t* data, size_t size) {
+  const ssize_t n = ::sendto(fd_, data, size, MSG_DONTWAIT | MSG_NOSIGNAL,
+                             reinterpret_cast<const sockaddr*>(&addr_), addr_len_);
+  return n == static_cast<ssize_t>(size);
+}
+
+}  // namespace motus::vtuber

@@ -1,0 +1,59 @@
+// The VMC sender thread: the runtime hands it frames through a small bounded queue and never
+// waits on the network. Frames arriving faster than the send rate are merged (the newest
+// wins, counted as `skipped`); a full queue drops the oldest frame (counted as `dropped`).
+#pragma once
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "runtime/vtuber/udp_socket.h"
+#include "runtime/vtuber/vmc_packet.h"
+
+namespace motus::vtuber {
+
+struct VmcOptions {
+  std::string host = "127.0.0.1";
+  int port = 39539;      // the VMC receiver ("Marionette") default port
+  double rate_hz = 60.0; // upper bound on frames per second, 30..60 per the protocol's practice
+  size_t queue = 8;      // frames held between the runtime and the sender thread
+};
+
+struct VmcStats {
+  uint64_t frames_sent = 0;
+  uint64_t datagrams_sent = 0;
+  uint64_t send_errors = 0;  // datagrams the kernel refused (receiver gone, buffer full)
+  uint64_t dropped = 0;      // frames lost because the queue was full
+  uint64_t skipped = 0;      // frames superseded by a newer one within one send period
+};
+
+class VmcSender {
+ public:
+  // Throws InputError for a bad host/port or a rate outside 1..240 Hz.
+  explicit VmcSender(const VmcOptions& options);
+  ~VmcSender();  // sends what is queued, then joins the thread
+  VmcSender(const VmcSender&) = delete;
+  VmcSender& operator=(const VmcSender&) = delete;
+
+  // Never blocks on I/O: copies the frame into the queue and returns.
+  void push(VmcFrame frame);
+  VmcStats stats() const;
+  const VmcOptions& options() const { return options_; }
+
+ private:
+  void run();
+
+  VmcOptions options_;
+  UdpSocket socket_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<VmcFrame> queue_;
+  bool stop_ = false;
+  std::atomic<uint64_t> frames_sent_{0}, datagrams_sent_{0}, send_errors_{0}, dropped_{0}, skipped_{0};
+  std::thread thread_;
+};
+
+}  // namespace motus::vtuber

@@ -1,0 +1,18 @@
+# VTuber tests: the GoogleTest binary (VMC on loopback, HID report parsing, retargeting) and
+# the C program that drives libmotus through include/motus.h only.
+file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(test_vtuber ${srcs})
+target_link_libraries(test_vtuber PRIVATE motus_all GTest::gtest GTest::gtest_main)
+target_compile_definitions(test_vtuber PRIVATE MOTUS_TEST_DATA="${CMAKE_SOURCE_DIR}/tests/data"
+  MOTUS_VTUBER_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+gtest_discover_tests(test_vtuber DISCOVERY_MODE PRE_TEST
+  WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} PROPERTIES LABELS vtuber TIMEOUT 600)
+
+if(TARGET motus_shared)
+  add_executable(test_plugin_c ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
+  set_target_properties(test_plugin_c PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
+  target_link_libraries(test_plugin_c PRIVATE motus_shared Threads::Threads)
+  add_test(NAME plugin.c_api COMMAND test_plugin_c ${CMAKE_SOURCE_DIR}
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(plugin.c_api PROPERTIES LABELS vtuber TIMEOUT 600)
+endif()
