@@ -1,0 +1,149 @@
+"""Model + diffusion hyperparameters: one dataclass, written whole into the exported weights.
+
+The C++ runtime reads this object back from the safetensors metadata (`motus.config`), so every
+field that changes the forward pass or the sampler lives here and nowhere else.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+
+# Bumped whenever the tensor layout or forward semantics documented in training/EXPORT.md change.
+EXPORT_FORMAT_VERSION = 1
+
+PART_NAMES = ["root", "face", "head", "spine", "left_arm", "right_arm",
+              "left_leg", "right_leg", "left_hand", "right_hand"]
+
+# Emotion ids. BEAT's eight emotions have no data here; the Bandai styles that are emotions do
+# (angry/happy/sad/tired/proud/not-confident/active), and everything else is "neutral".
+DEFAULT_EMOTIONS = ["neutral", "happy", "angry", "sad", "tired", "proud", "not_confident", "active"]
+DEFAULT_IDENTITIES = ["beat2_scott", "zeggs_actress", "bandai", "cmu_131"]
+
+
+def _rep_defaults() -> tuple[int, list[int], str]:
+    """Rep dim and per-column part ids from MOTION's representation when it is importable."""
+    try:
+        from . import representation as rep  # owned by MOTION
+        dim = int(getattr(rep, "kRepDim", getattr(rep, "REP_DIM")))
+        cols = getattr(rep, "column_parts", None)
+        cols = list(map(int, cols() if callable(cols) else cols)) if cols is not None else None
+        version = str(getattr(rep, "kRepVersion", getattr(rep, "VERSION", "unknown")))
+        if cols is None or len(cols) != dim:
+            cols = [min(i * len(PART_NAMES) // dim, len(PART_NAMES) - 1) for i in range(dim)]
+        return dim, cols, version
+    except Exception:  # representation not there yet: placeholder width, even split into parts
+        dim = 300
+        return dim, [i * len(PART_NAMES) // dim for i in range(dim)], "placeholder"
+
+
+@dataclass
+class MotusConfig:
+    # --- data interfaces -------------------------------------------------------------------
+    rep_dim: int = 0                     # motion representation width D (MOTION's kRepDim)
+    column_part: list[int] = field(default_factory=list)  # part id of each rep column (len D)
+    part_names: list[str] = field(default_factory=lambda: list(PART_NAMES))
+    audio_dim: int = 109                 # runtime speech features per frame (features.h kFeatureDim)
+    fps: int = 30
+    features_version: str = "unknown"
+    skeleton_version: str = "unknown"
+    representation_version: str = "unknown"
+    max_frames: int = 300                # longest window seen in training
+
+    # --- motion branch / shared stage width ------------------------------------------------
+    d_model: int = 256
+    ffn: int = 768
+    heads: int = 8
+    motion_layers: int = 4
+    # --- audio branch ----------------------------------------------------------------------
+    audio_width: int = 96
+    audio_ffn: int = 384
+    audio_heads: int = 8
+    audio_layers: int = 4
+    # --- output stage: layers applied in sequence. The public MMoFusion code builds 2 output
+    # layers but feeds both the same input and keeps only the last result (the first is dead
+    # compute); here layer i+1 consumes layer i's output, as the paper's Eq. 8 describes.
+    out_layers: int = 2
+
+    # --- style matrix (identity ⊗ emotion) --------------------------------------------------
+    emotions: list[str] = field(default_factory=lambda: list(DEFAULT_EMOTIONS))
+    identities: list[str] = field(default_factory=lambda: list(DEFAULT_IDENTITIES))
+    emotion_dim: int = 12
+    identity_dim: int = 32
+    style_dropout: float = 0.1           # p of zeroing the style matrix in training (CFG)
+
+    # --- numerics ---------------------------------------------------------------------------
+    dropout: float = 0.1
+    ln_eps: float = 1e-5
+    rope_base: float = 10000.0
+
+    # --- diffusion --------------------------------------------------------------------------
+    diffusion_steps: int = 1000
+    schedule: str = "cosine"
+    cosine_s: float = 0.008
+    prediction: str = "x0"
+    guidance: float = 3.0                # default ω (MMoFusion evaluates with 3)
+
+    @property
+    def n_parts(self) -> int:
+        return len(self.part_names)
+
+    @property
+    def style_dim(self) -> int:
+        return self.emotion_dim * self.identity_dim
+
+    def validate(self) -> "MotusConfig":
+        if self.rep_dim <= 0 or len(self.column_part) != self.rep_dim:
+            raise ValueError(f"rep_dim {self.rep_dim} needs column_part of that length, got {len(self.column_part)}")
+        if any(not 0 <= p < self.n_parts for p in self.column_part):
+            raise ValueError("column_part holds a part id outside part_names")
+        if self.d_model % self.heads or self.audio_width % self.audio_heads:
+            raise ValueError("widths must divide by head counts")
+        if self.d_model % 2 or self.audio_width % 2:
+            raise ValueError("rotary positions need even widths")
+        if self.schedule != "cosine" or self.prediction != "x0":
+            raise ValueError("only the cosine schedule with x0 prediction is implemented")
+        return self
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "MotusConfig":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown config keys {sorted(unknown)}")
+        return cls(**d).validate()
+
+
+def with_rep_defaults(cfg: MotusConfig) -> MotusConfig:
+    if cfg.rep_dim == 0:
+        cfg.rep_dim, cfg.column_part, cfg.representation_version = _rep_defaults()
+    return cfg
+
+
+def default_config(**overrides) -> MotusConfig:
+    """The shipped size: chosen for live windows on 2 CPU cores (see assets/models/MODEL_CARD.md)."""
+    return with_rep_defaults(MotusConfig(**overrides)).validate()
+
+
+def paper_config(**overrides) -> MotusConfig:
+    """MMoFusion as its paper/public code configure it (REFERENCE.md): 384/1024/8, audio 96, 4/4/2."""
+    base = dict(d_model=384, ffn=1024, heads=8, motion_layers=4, audio_width=96, audio_ffn=1024,
+                audio_heads=8, audio_layers=4, out_layers=2, emotion_dim=12, identity_dim=32,
+                emotions=["neutral", "happiness", "anger", "sadness", "contempt", "surprise", "fear", "disgust"],
+                identities=[f"beat_{i}" for i in range(1, 31)])
+    base.update(overrides)
+    return with_rep_defaults(MotusConfig(**base)).validate()
+
+
+def tiny_config(**overrides) -> MotusConfig:
+    """For tests: a few thousand parameters, seconds to train."""
+    base = dict(d_model=32, ffn=64, heads=4, motion_layers=1, audio_width=16, audio_ffn=32,
+                audio_heads=2, audio_layers=1, out_layers=2, emotion_dim=4, identity_dim=4, dropout=0.0)
+    base.update(overrides)
+    return with_rep_defaults(MotusConfig(**base)).validate()

@@ -1,0 +1,112 @@
+"""Write / read the safetensors weights file the C++ runtime loads (layout: training/EXPORT.md).
+
+python -m motus_train.export --random --out X.safetensors        random weights, default size
+python -m motus_train.export --checkpoint ckpt.pt --out X.safetensors
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors import safe_open
+from safetensors.torch import save_file
+
+from .config import EXPORT_FORMAT_VERSION, MotusConfig, default_config, paper_config, tiny_config
+from .diffusion import Schedule
+from .model import MMoFusion, count_params
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def skeleton_version() -> str:
+    path = REPO / "assets" / "skeleton" / "canonical.json"
+    try:
+        return str(json.loads(path.read_text()).get("version", "unknown"))
+    except (OSError, ValueError):
+        return "unknown"
+
+
+def features_version() -> str:
+    try:
+        from .native import load_native  # owned by AUDIO
+        return str(load_native("features").VERSION)
+    except Exception:
+        return "unknown"
+
+
+def identity_stats(cfg: MotusConfig) -> dict[str, np.ndarray]:
+    return {"motion_mean": np.zeros(cfg.rep_dim, np.float32), "motion_std": np.ones(cfg.rep_dim, np.float32),
+            "audio_mean": np.zeros(cfg.audio_dim, np.float32), "audio_std": np.ones(cfg.audio_dim, np.float32)}
+
+
+def save(path: str | os.PathLike, model: MMoFusion, stats: dict[str, np.ndarray], info: dict | None = None) -> None:
+    cfg = model.cfg
+    tensors = {k: v.detach().to(torch.float32).contiguous().clone() for k, v in model.state_dict().items()}
+    for k in ("motion_mean", "motion_std", "audio_mean", "audio_std"):
+        arr = np.asarray(stats[k], np.float32)
+        want = cfg.rep_dim if k.startswith("motion") else cfg.audio_dim
+        if arr.shape != (want,):
+            raise ValueError(f"{k} has shape {arr.shape}, expected ({want},)")
+        if k.endswith("std") and not (arr > 0).all():
+            raise ValueError(f"{k} must be positive")
+        tensors[f"norm.{k}"] = torch.from_numpy(arr.copy())
+    ac = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s).alphas_cumprod
+    tensors["schedule.alphas_cumprod"] = torch.from_numpy(ac.astype(np.float32))
+    meta = {"motus.format_version": str(EXPORT_FORMAT_VERSION), "motus.config": cfg.to_json(),
+            "motus.info": json.dumps(info or {}, sort_keys=True)}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    save_file(tensors, str(path), metadata=meta)
+
+
+def load(path: str | os.PathLike) -> tuple[MMoFusion, dict[str, np.ndarray], dict]:
+    """Returns (model in eval mode, normalisation stats, info). Refuses unknown format versions."""
+    with safe_open(str(path), framework="pt") as f:
+        meta = f.metadata() or {}
+        version = meta.get("motus.format_version")
+        if version != str(EXPORT_FORMAT_VERSION):
+            raise ValueError(f"{path}: export format version {version!r}, this code reads {EXPORT_FORMAT_VERSION}")
+        cfg = MotusConfig.from_dict(json.loads(meta["motus.config"]))
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    stats = {k[5:]: tensors.pop(k).numpy() for k in list(tensors) if k.startswith("norm.")}
+    tensors.pop("schedule.alphas_cumprod")
+    model = MMoFusion(cfg)
+    model.load_state_dict(tensors, strict=True)
+    model.eval()
+    return model, stats, json.loads(meta.get("motus.info", "{}"))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--random", action="store_true", help="random weights, identity normalisation")
+    src.add_argument("--checkpoint", help="a training checkpoint (training/motus_train/train.py)")
+    ap.add_argument("--size", choices=["default", "paper", "tiny"], default="default", help="with --random")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    if args.random:
+        torch.manual_seed(args.seed)
+        cfg = {"default": default_config, "paper": paper_config, "tiny": tiny_config}[args.size]()
+        cfg.features_version, cfg.skeleton_version = features_version(), skeleton_version()
+        model = MMoFusion(cfg)
+        save(args.out, model, identity_stats(cfg), {"kind": "random", "seed": args.seed})
+    else:
+        try:
+            ckpt = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
+        except (OSError, RuntimeError) as e:
+            print(f"error: {args.checkpoint}: cannot read checkpoint ({e})", file=sys.stderr)
+            return 1
+        model = MMoFusion(MotusConfig.from_dict(ckpt["config"]))
+        model.load_state_dict(ckpt.get("ema", ckpt["model"]))
+        save(args.out, model, ckpt["stats"], ckpt.get("info", {}))
+    print(f"wrote {args.out}: {count_params(model)} parameters")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
