@@ -14,6 +14,7 @@
 #include "runtime/vtuber/vmc_packet.h"
 #include "runtime/vtuber/vmc_pose.h"
 #include "runtime/vtuber/vmc_sender.h"
+#include "runtime/error.h"
 
 namespace motus::vtuber {
 namespace {
@@ -212,6 +213,46 @@ TEST(VmcSender, BadOptionsAreInputErrors) {
   EXPECT_ANY_THROW(VmcSender({"127.0.0.1", 0, 60.0, 8}));
   EXPECT_ANY_THROW(VmcSender({"127.0.0.1", 39539, 0.0, 8}));
   EXPECT_ANY_THROW(VmcSender({"no.such.host.invalid", 39539, 60.0, 8}));
+}
+
+}  // namespace
+}  // namespace motus::vtuber
+
+#include "runtime/vtuber/vmc_sink.h"
+
+namespace motus::vtuber {
+namespace {
+
+TEST(VmcSink, ParsesTargets) {
+  EXPECT_EQ(parse_vmc_target("127.0.0.1:40000").port, 40000);
+  EXPECT_EQ(parse_vmc_target("example.org").host, "example.org");
+  EXPECT_EQ(parse_vmc_target("example.org").port, 39539);
+  EXPECT_EQ(parse_vmc_target(":39540").host, "127.0.0.1");
+  EXPECT_EQ(parse_vmc_target("[::1]:39541").host, "::1");
+  EXPECT_EQ(parse_vmc_target("[::1]:39541").port, 39541);
+  EXPECT_THROW(parse_vmc_target("host:port"), InputError);
+  EXPECT_THROW(parse_vmc_target("host:70000"), InputError);
+}
+
+TEST(VmcSink, PoseSinkSendsEveryPoseAsOneFrame) {
+  Receiver rx;
+  auto sink = make_vmc_sink("127.0.0.1", rx.port(), 60.0);
+  PoseSink& as_sink = *sink;
+  for (int i = 0; i < 3; ++i) {
+    TimedPose tp;
+    tp.frame = i;
+    tp.time = i / 30.0;
+    tp.pose = known_pose();
+    as_sink.on_pose(tp);
+    int ts = 0;
+    rx.pump([&] {
+      ts = 0;
+      for (const auto& m : rx.messages) ts += m.path == "/VMC/Ext/T";
+      return ts == i + 1;
+    });
+    EXPECT_EQ(ts, i + 1);
+  }
+  EXPECT_FLOAT_EQ(rx.messages.back().args[0].f, 2 / 30.0f);
 }
 
 }  // namespace

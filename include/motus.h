@@ -1,0 +1,130 @@
+/* motus: speech in, body gestures out. The one public C header of libmotus.
+ *
+ * A context owns one speech stream: the host feeds audio (any sample rate, mono float) from one
+ * thread and polls timestamped poses from another; both are safe to call concurrently. Every
+ * function returns a motus_status (MOTUS_OK = 0, negative = error); no exception or signal ever
+ * crosses this boundary. After an error, motus_last_error(ctx) says what went wrong in one line.
+ *
+ * Poses are on motus's canonical skeleton: MOTUS_BONE_COUNT bones named as Unity HumanBodyBones
+ * (motus_bone_name), local rotations relative to a T-pose with identity rest rotations. Choose
+ * the space with motus_params.space: MOTUS_SPACE_UNITY gives Unity's left-handed coordinates
+ * ready to assign to a humanoid's normalised bones, MOTUS_SPACE_CANONICAL the right-handed ones
+ * (Y up, facing +Z, metres).
+ */
+#ifndef MOTUS_H
+#define MOTUS_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#if defined(_WIN32)
+#  if defined(MOTUS_BUILD_SHARED)
+#    define MOTUS_API __declspec(dllexport)
+#  else
+#    define MOTUS_API __declspec(dllimport)
+#  endif
+#else
+#  define MOTUS_API __attribute__((visibility("default")))
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MOTUS_VERSION_MAJOR 0
+#define MOTUS_VERSION_MINOR 1
+#define MOTUS_BONE_COUNT 52
+
+typedef enum motus_status {
+  MOTUS_OK = 0,
+  MOTUS_NOT_READY = 1,              /* not an error: no pose is due yet, poll again later */
+  MOTUS_ERR_INVALID_ARGUMENT = -1,  /* a null pointer, a count or rate out of range */
+  MOTUS_ERR_BAD_INPUT = -2,         /* the model file (or other input) is missing or malformed */
+  MOTUS_ERR_RUNTIME = -3,           /* the machine failed: threads, memory maps, devices */
+  MOTUS_ERR_OUT_OF_MEMORY = -4,
+  MOTUS_ERR_UNAVAILABLE = -5,       /* this build lacks the feature */
+  MOTUS_ERR_INTERNAL = -6           /* a bug in motus: please report the message */
+} motus_status;
+
+typedef enum motus_space {
+  MOTUS_SPACE_UNITY = 0,      /* left-handed, Y up, facing +Z, metres */
+  MOTUS_SPACE_CANONICAL = 1   /* right-handed, Y up, facing +Z, metres */
+} motus_space;
+
+typedef struct motus_context motus_context; /* opaque */
+
+typedef struct motus_params {
+  int threads;          /* CPU worker threads for the model; 0 = all cores */
+  int sampler_steps;    /* diffusion steps per window; 0 = the model's default */
+  float guidance;       /* classifier-free guidance weight; < 0 = the model's default */
+  int emotion;          /* initial emotion id (see motus_emotion_name) */
+  int identity;         /* initial speaker identity id (see motus_identity_name) */
+  uint64_t seed;        /* sampler seed; the same audio and seed give the same motion */
+  motus_space space;    /* coordinate space of polled poses */
+} motus_params;
+
+typedef struct motus_pose {
+  double time;                              /* seconds of stream time (audio fed so far) */
+  float root_position[3];                   /* Hips position, metres */
+  float rotations[MOTUS_BONE_COUNT][4];     /* local rotations, quaternion x, y, z, w */
+} motus_pose;
+
+typedef struct motus_stats {
+  double latency_ms;        /* audio fed -> its pose available, latest window */
+  double mean_latency_ms;   /* the same, averaged over the stream */
+  uint64_t deadline_misses; /* windows finished after their poses were due */
+  uint64_t poses_out;       /* poses handed out by motus_poll_pose */
+  uint64_t audio_dropped;   /* samples dropped because the input queue was full */
+} motus_stats;
+
+/* Defaults: threads 0, sampler_steps 0, guidance -1, emotion 0, identity 0, seed 0, Unity space. */
+MOTUS_API motus_params motus_default_params(void);
+
+/* A static, never-null description of a status ("invalid argument", ...). */
+MOTUS_API const char* motus_status_str(int status);
+
+/* Loads the model (a .safetensors file exported by motus_train) and starts the stream's
+ * threads. On failure *out is NULL and motus_last_error(NULL) holds the reason. */
+MOTUS_API int motus_create(const char* model_path, const motus_params* params, motus_context** out);
+
+/* Stops the threads and frees everything; NULL is a no-op. No other call may be in flight. */
+MOTUS_API void motus_destroy(motus_context* ctx);
+
+/* Queues `count` mono samples at `sample_rate` Hz (8000..192000; the rate must stay the same
+ * for the whole stream). Never waits for the model. */
+MOTUS_API int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate);
+
+/* Declares the end of the speech: the remaining audio is turned into poses. */
+MOTUS_API int motus_finish(motus_context* ctx);
+
+/* Writes the next pose due at or before `now` seconds of stream time into *out and returns
+ * MOTUS_OK; returns MOTUS_NOT_READY when none is. Pass now < 0 to take the next pose as soon as
+ * it exists, whatever its time. */
+MOTUS_API int motus_poll_pose(motus_context* ctx, double now, motus_pose* out);
+
+/* Changes the style from the next window on. Ids out of range are MOTUS_ERR_INVALID_ARGUMENT. */
+MOTUS_API int motus_set_style(motus_context* ctx, int emotion, int identity);
+MOTUS_API int motus_set_guidance(motus_context* ctx, float guidance);
+
+MOTUS_API int motus_get_stats(motus_context* ctx, motus_stats* out);
+
+/* The model's style tables: counts, and names (NULL when out of range; valid while ctx lives). */
+MOTUS_API int motus_emotion_count(motus_context* ctx);
+MOTUS_API const char* motus_emotion_name(motus_context* ctx, int emotion);
+MOTUS_API int motus_identity_count(motus_context* ctx);
+MOTUS_API const char* motus_identity_name(motus_context* ctx, int identity);
+
+/* Unity HumanBodyBones name of pose bone `bone` (0..MOTUS_BONE_COUNT-1), NULL out of range. */
+MOTUS_API const char* motus_bone_name(int bone);
+/* Parent index of `bone`, -1 for the root (Hips) or out of range. */
+MOTUS_API int motus_bone_parent(int bone);
+
+/* The last error message on this context (or, for ctx NULL, of the last failed motus_create on
+ * this thread); "" when there was none. Valid until the next call on the same context/thread. */
+MOTUS_API const char* motus_last_error(const motus_context* ctx);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MOTUS_H */
