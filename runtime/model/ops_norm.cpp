@@ -1,0 +1,39 @@
+#include <cmath>
+
+#include "runtime/model/ops.h"
+
+namespace motus::ops {
+
+namespace {
+constexpr int kRowTile = 16;
+
+__attribute__((target_clones("avx512f", "avx2", "default"))) void ln_rows(const float* x, int r0, int r1, int C,
+                                                                          const float* g, const float* b, float eps,
+                                                                          float* y) {
+  for (int r = r0; r < r1; ++r) {
+    const float* xr = x + static_cast<long>(r) * C;
+    float* yr = y + static_cast<long>(r) * C;
+    // Two passes (mean, then centred variance) in float, as PyTorch's CPU kernel is accurate
+    // to about the same degree; double accumulation would only add cost.
+    float s = 0;
+    for (int c = 0; c < C; ++c) s += xr[c];
+    const float mean = s / C;
+    float v = 0;
+    for (int c = 0; c < C; ++c) {
+      const float d = xr[c] - mean;
+      v += d * d;
+    }
+    const float rstd = 1.0f / std::sqrt(v / C + eps);
+    for (int c = 0; c < C; ++c) yr[c] = (xr[c] - mean) * rstd * g[c] + b[c];
+  }
+}
+}  // namespace
+
+void layer_norm(OpContext& ctx, const float* x, int rows, int C, const float* g, const float* b, float eps, float* y) {
+  const int tiles = (rows + kRowTile - 1) / kRowTile;
+  ctx.pool.parallel_for(tiles, [&](int t0, int t1, int) {
+    ln_rows(x, t0 * kRowTile, std::min(rows, t1 * kRowTile), C, g, b, eps, y);
+  });
+}
+
+}  // namespace motus::ops
