@@ -1,0 +1,34 @@
+// Latency percentiles over a stream of any length in constant memory: a histogram of 0.25 ms
+// bins up to 30 s (larger values land in the last bin; the max is kept exactly).
+#pragma once
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace motus {
+
+class LatencyStats {
+ public:
+  LatencyStats();
+  void add(double seconds);
+  int64_t count() const { return count_; }
+  // q in [0, 1]; milliseconds; 0 when empty.
+  double percentile_ms(double q) const;
+  double max_ms() const { return max_ms_; }
+  void reset();
+
+ private:
+  static constexpr double kBinMs = 0.25;
+  std::vector<uint32_t> bins_;
+  int64_t count_ = 0;
+  double max_ms_ = 0;
+};
+
+struct PipelineStats;
+// The `--stats-json` document: {"latency_ms": {"p50", "p95", "max"}, "deadline_misses",
+// "windows", "frames"} (exactly these keys).
+std::string stats_json(const PipelineStats& stats);
+// Writes stats_json() to `path`; throws InputError when the file cannot be written.
+void write_stats_json(const PipelineStats& stats, const std::string& path);
+
+}  // namespace motus
