@@ -70,8 +70,8 @@ typedef struct motus_pose {
 } motus_pose;
 
 typedef struct motus_stats {
-  double latency_ms;        /* audio fed -> its pose available, latest window */
-  double mean_latency_ms;   /* the same, averaged over the stream */
+  double latency_ms;        /* speech captured -> its pose published, 95th percentile */
+  double median_latency_ms; /* the same, median */
   uint64_t deadline_misses; /* windows finished after their poses were due */
   uint64_t poses_out;       /* poses handed out by motus_poll_pose */
   uint64_t audio_dropped;   /* samples dropped because the input queue was full */
@@ -102,17 +102,16 @@ MOTUS_API int motus_finish(motus_context* ctx);
  * it exists, whatever its time. */
 MOTUS_API int motus_poll_pose(motus_context* ctx, double now, motus_pose* out);
 
-/* Changes the style from the next window on. Ids out of range are MOTUS_ERR_INVALID_ARGUMENT. */
+/* Changes the style from the next window on (cross-faded like any window seam). Ids out of
+ * range are MOTUS_ERR_INVALID_ARGUMENT. */
 MOTUS_API int motus_set_style(motus_context* ctx, int emotion, int identity);
-MOTUS_API int motus_set_guidance(motus_context* ctx, float guidance);
+
+/* Looks up an emotion or identity by name in the model's tables ("neutral", "2_scott", or a
+ * number as text); returns the id (>= 0) or a negative motus_status. */
+MOTUS_API int motus_emotion_index(motus_context* ctx, const char* name);
+MOTUS_API int motus_identity_index(motus_context* ctx, const char* name);
 
 MOTUS_API int motus_get_stats(motus_context* ctx, motus_stats* out);
-
-/* The model's style tables: counts, and names (NULL when out of range; valid while ctx lives). */
-MOTUS_API int motus_emotion_count(motus_context* ctx);
-MOTUS_API const char* motus_emotion_name(motus_context* ctx, int emotion);
-MOTUS_API int motus_identity_count(motus_context* ctx);
-MOTUS_API const char* motus_identity_name(motus_context* ctx, int identity);
 
 /* Unity HumanBodyBones name of pose bone `bone` (0..MOTUS_BONE_COUNT-1), NULL out of range. */
 MOTUS_API const char* motus_bone_name(int bone);

@@ -1,0 +1,22 @@
+# libmotus: the C ABI over the streaming Pipeline (include/motus.h). Only motus_* symbols are
+# exported; the static runtime libraries are linked in, so a host needs this one .so and the
+# system libraries it depends on.
+# Built once STREAM's Pipeline implementation is in the tree (the header alone cannot link).
+file(GLOB motus_pipeline_srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/stream/pipeline*.cpp)
+if(NOT motus_pipeline_srcs)
+  message(STATUS "libmotus: runtime/stream/pipeline*.cpp missing, plugin not built")
+  return()
+endif()
+
+add_library(motus_shared SHARED motus_c.cpp motus_c_errors.cpp)
+set_target_properties(motus_shared PROPERTIES
+  OUTPUT_NAME motus
+  C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+target_compile_definitions(motus_shared PRIVATE MOTUS_BUILD_SHARED)
+target_include_directories(motus_shared PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_link_libraries(motus_shared PRIVATE motus_core motus_motion motus_model motus_stream)
+# Every symbol must resolve inside the library: a missing one is a build error, not a crash in
+# the host at load time.
+target_link_options(motus_shared PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)

@@ -1,0 +1,231 @@
+// extern "C" edge of libmotus: argument checks, exception capture, and the translation between
+// the Pipeline's C++ types and include/motus.h's plain structs. No logic of its own.
+#include <atomic>
+#include <cmath>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "apps/plugin/motus_c_errors.h"
+#include "include/motus.h"
+#include "runtime/error.h"
+#include "runtime/motion/skeleton.h"
+#include "runtime/stream/pipeline.h"
+
+static_assert(MOTUS_BONE_COUNT == motus::kCanonicalBones, "motus.h bone count out of date");
+
+using motus::capi::ErrorSlot;
+using motus::capi::guarded;
+
+struct motus_context {
+  std::unique_ptr<motus::Pipeline> pipeline;
+  motus_space space = MOTUS_SPACE_UNITY;
+  ErrorSlot error;
+  std::atomic<int> sample_rate{0};
+  std::atomic<uint64_t> poses_out{0};
+  // poll_pose(now) may look at a pose that is not due yet: it waits here for the next poll.
+  std::mutex poll_mu;
+  motus::TimedPose held;
+  bool has_held = false;
+};
+
+namespace {
+
+int fail(ErrorSlot& slot, int status, const std::string& message) {
+  slot.set(message);
+  return status;
+}
+
+void write_pose(const motus::TimedPose& tp, motus_space space, motus_pose* out) {
+  out->time = tp.time;
+  // Unity space mirrors X: positions negate x, quaternions negate y and z (docs/plugin.md).
+  const float sx = space == MOTUS_SPACE_UNITY ? -1.0f : 1.0f;
+  out->root_position[0] = sx * tp.pose.root_position.x;
+  out->root_position[1] = tp.pose.root_position.y;
+  out->root_position[2] = tp.pose.root_position.z;
+  for (int b = 0; b < MOTUS_BONE_COUNT; ++b) {
+    const glm::quat q = glm::normalize(tp.pose.rotations[b]);
+    out->rotations[b][0] = q.x;
+    out->rotations[b][1] = sx * q.y;
+    out->rotations[b][2] = sx * q.z;
+    out->rotations[b][3] = q.w;
+  }
+}
+
+}  // namespace
+
+extern "C" {
+
+motus_params motus_default_params(void) {
+  motus_params p{};
+  p.threads = 0;
+  p.sampler_steps = 0;
+  p.guidance = -1.0f;
+  p.emotion = 0;
+  p.identity = 0;
+  p.seed = 0;
+  p.space = MOTUS_SPACE_UNITY;
+  return p;
+}
+
+const char* motus_status_str(int status) {
+  switch (status) {
+    case MOTUS_OK: return "ok";
+    case MOTUS_NOT_READY: return "not ready";
+    case MOTUS_ERR_INVALID_ARGUMENT: return "invalid argument";
+    case MOTUS_ERR_BAD_INPUT: return "bad input";
+    case MOTUS_ERR_RUNTIME: return "runtime failure";
+    case MOTUS_ERR_OUT_OF_MEMORY: return "out of memory";
+    case MOTUS_ERR_UNAVAILABLE: return "unavailable in this build";
+    case MOTUS_ERR_INTERNAL: return "internal error";
+    default: return "unknown status";
+  }
+}
+
+int motus_create(const char* model_path, const motus_params* params, motus_context** out) {
+  ErrorSlot& err = motus::capi::thread_create_error();
+  err.clear();
+  if (!out) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: out is NULL");
+  *out = nullptr;
+  if (!model_path) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: model_path is NULL");
+  const motus_params p = params ? *params : motus_default_params();
+  if (p.threads < 0) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: threads must be >= 0");
+  if (p.sampler_steps < 0) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: sampler_steps must be >= 0");
+  if (p.space != MOTUS_SPACE_UNITY && p.space != MOTUS_SPACE_CANONICAL)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown space");
+  return guarded(err, [&] {
+    auto ctx = std::make_unique<motus_context>();
+    ctx->space = p.space;
+    motus::PipelineOptions o;
+    o.mode = motus::PipelineMode::kLive;
+    o.model_path = model_path;
+    o.threads = p.threads;
+    if (p.sampler_steps > 0) o.sampler.steps = p.sampler_steps;
+    if (p.guidance >= 0) o.sampler.guidance = p.guidance;
+    o.emotion = p.emotion;
+    o.identity = p.identity;
+    o.seed = p.seed;
+    ctx->pipeline = std::make_unique<motus::Pipeline>(o);
+    *out = ctx.release();
+    return MOTUS_OK;
+  });
+}
+
+void motus_destroy(motus_context* ctx) {
+  // A destructor that throws has nowhere to report: swallow, the memory is released anyway.
+  try {
+    delete ctx;
+  } catch (...) {
+  }
+}
+
+int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  if (!samples && count > 0) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_feed_audio: samples is NULL");
+  if (sample_rate < 8000 || sample_rate > 192000)
+    return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
+                "motus_feed_audio: sample rate " + std::to_string(sample_rate) + " outside 8000..192000");
+  int expected = 0;
+  if (!ctx->sample_rate.compare_exchange_strong(expected, sample_rate) && expected != sample_rate)
+    return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
+                "motus_feed_audio: sample rate changed from " + std::to_string(expected) + " to " +
+                    std::to_string(sample_rate));
+  if (count == 0) return MOTUS_OK;
+  return guarded(ctx->error, [&] {
+    ctx->pipeline->feed_audio(samples, count, sample_rate);
+    return MOTUS_OK;
+  });
+}
+
+int motus_finish(motus_context* ctx) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  return guarded(ctx->error, [&] {
+    ctx->pipeline->finish();
+    return MOTUS_OK;
+  });
+}
+
+int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_poll_pose: out is NULL");
+  if (std::isnan(now)) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_poll_pose: now is NaN");
+  return guarded(ctx->error, [&] {
+    std::lock_guard<std::mutex> lock(ctx->poll_mu);
+    if (!ctx->has_held) ctx->has_held = ctx->pipeline->poll_pose(ctx->held);
+    if (!ctx->has_held || (now >= 0 && ctx->held.time > now)) return static_cast<int>(MOTUS_NOT_READY);
+    write_pose(ctx->held, ctx->space, out);
+    ctx->has_held = false;
+    ctx->poses_out.fetch_add(1, std::memory_order_relaxed);
+    return static_cast<int>(MOTUS_OK);
+  });
+}
+
+int motus_set_style(motus_context* ctx, int emotion, int identity) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  return guarded(ctx->error, [&] {
+    try {
+      ctx->pipeline->set_style(emotion, identity);
+    } catch (const motus::InputError& e) {
+      // Out-of-range ids are the caller's argument, not a bad file.
+      throw std::invalid_argument(e.what());
+    }
+    return MOTUS_OK;
+  });
+}
+
+static int style_index(motus_context* ctx, const char* name, bool emotion) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  if (!name) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "style name is NULL");
+  return guarded(ctx->error, [&] {
+    try {
+      return emotion ? ctx->pipeline->emotion_index(name) : ctx->pipeline->identity_index(name);
+    } catch (const motus::InputError& e) {
+      throw std::invalid_argument(e.what());
+    }
+  });
+}
+
+int motus_emotion_index(motus_context* ctx, const char* name) { return style_index(ctx, name, true); }
+int motus_identity_index(motus_context* ctx, const char* name) { return style_index(ctx, name, false); }
+
+int motus_get_stats(motus_context* ctx, motus_stats* out) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_get_stats: out is NULL");
+  return guarded(ctx->error, [&] {
+    const motus::PipelineStats s = ctx->pipeline->stats();
+    out->latency_ms = s.latency.p95_ms;
+    out->median_latency_ms = s.latency.p50_ms;
+    out->deadline_misses = static_cast<uint64_t>(s.deadline_misses);
+    out->poses_out = ctx->poses_out.load();
+    out->audio_dropped = static_cast<uint64_t>(s.audio_dropped);
+    return MOTUS_OK;
+  });
+}
+
+const char* motus_bone_name(int bone) {
+  try {
+    const auto& s = motus::canonical_skeleton();
+    return bone >= 0 && bone < s.size() ? s.bones[bone].name.c_str() : nullptr;
+  } catch (...) {
+    return nullptr;
+  }
+}
+
+int motus_bone_parent(int bone) {
+  try {
+    const auto& s = motus::canonical_skeleton();
+    return bone >= 0 && bone < s.size() ? s.bones[bone].parent : -1;
+  } catch (...) {
+    return -1;
+  }
+}
+
+const char* motus_last_error(const motus_context* ctx) {
+  try {
+    return ctx ? ctx->error.get() : motus::capi::thread_create_error().get();
+  } catch (...) {
+    return "";
+  }
+}
+
+}  // extern "C"
