@@ -1,0 +1,105 @@
+// motus_motion_native (not motus_motion: that is the C++ library target): the runtime's motion code for Python (training data import, and the tests that
+// check the C++ and Python representations agree). Quaternions cross this boundary scalar-last
+// (x, y, z, w), as scipy and the Python side use; arrays are float64 in, float32/64 out.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include "runtime/error.h"
+#include "runtime/motion/representation.h"
+
+namespace py = pybind11;
+using namespace motus;
+
+namespace {
+
+using F64 = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
+
+MotionClip clip_from_arrays(F64 root, F64 quats, double fps) {
+  if (root.ndim() != 2 || root.shape(1) != 3) throw InputError("root", "must be (T,3)");
+  const int T = static_cast<int>(root.shape(0));
+  if (quats.ndim() != 3 || quats.shape(0) != T || quats.shape(1) != kCanonicalBones || quats.shape(2) != 4)
+    throw InputError("quats", "must be (T," + std::to_string(kCanonicalBones) + ",4)");
+  MotionClip c;
+  c.fps = fps;
+  c.resize(T);
+  auto r = root.unchecked<2>();
+  auto q = quats.unchecked<3>();
+  for (int t = 0; t < T; ++t) {
+    c.root_positions[t] = glm::vec3(r(t, 0), r(t, 1), r(t, 2));
+    for (int j = 0; j < kCanonicalBones; ++j) c.rot(t, j) = glm::quat(q(t, j, 3), q(t, j, 0), q(t, j, 1), q(t, j, 2));
+  }
+  return c;
+}
+
+py::dict clip_to_dict(const MotionClip& c) {
+  const int T = c.frames();
+  py::array_t<double> root({T, 3});
+  py::array_t<double> quats({T, kCanonicalBones, 4});
+  auto r = root.mutable_unchecked<2>();
+  auto q = quats.mutable_unchecked<3>();
+  for (int t = 0; t < T; ++t) {
+    for (int k = 0; k < 3; ++k) r(t, k) = c.root_positions[t][k];
+    for (int j = 0; j < kCanonicalBones; ++j) {
+      const glm::quat& g = c.rot(t, j);
+      q(t, j, 0) = g.x, q(t, j, 1) = g.y, q(t, j, 2) = g.z, q(t, j, 3) = g.w;
+    }
+  }
+  py::list parts;
+  for (bool p : c.parts) parts.append(p);
+  py::dict meta;
+  meta["source"] = c.meta.source;
+  meta["file"] = c.meta.file;
+  meta["licence"] = c.meta.licence;
+  meta["speaker"] = c.meta.speaker;
+  meta["emotion"] = c.meta.emotion;
+  py::dict d;
+  d["fps"] = c.fps;
+  d["root"] = root;
+  d["quats"] = quats;
+  d["parts"] = parts;
+  d["meta"] = meta;
+  return d;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(motus_motion_native, m) {
+  m.doc() = "motus motion: canonical skeleton, representation, BVH import/export (C++ runtime)";
+  py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  m.attr("REP_DIM") = kRepDim;
+  m.attr("N_BONES") = kCanonicalBones;
+  m.attr("REP_VERSION") = kRepVersion;
+  m.def("part_columns", [] {
+    py::dict d;
+    for (int p = 0; p < kPartCount; ++p)
+      d[py::str(std::string(part_name(static_cast<Part>(p))))] =
+          py::make_tuple(rep_layout().parts[p].begin, rep_layout().parts[p].end);
+    return d;
+  });
+  m.def("bone_names", [] {
+    std::vector<std::string> n;
+    for (const auto& b : canonical_skeleton().bones) n.push_back(b.name);
+    return n;
+  });
+  m.def(
+      "encode",
+      [](F64 root, F64 quats, double fps) {
+        MotionClip c = clip_from_arrays(root, quats, fps);
+        std::vector<float> rep = encode(c);
+        py::array_t<float> out({c.frames(), kRepDim});
+        std::copy(rep.begin(), rep.end(), out.mutable_data());
+        return out;
+      },
+      py::arg("root"), py::arg("quats"), py::arg("fps"));
+  m.def(
+      "decode",
+      [](F32 rep, double fps, std::tuple<float, float, float> start) {
+        if (rep.ndim() != 2 || rep.shape(1) != kRepDim) throw InputError("rep", "must be (T," + std::to_string(kRepDim) + ")");
+        RootStart s{std::get<0>(start), std::get<1>(start), std::get<2>(start)};
+        MotionClip c = decode(std::span<const float>(rep.data(), rep.size()), static_cast<int>(rep.shape(0)), fps, s);
+        return clip_to_dict(c);
+      },
+      py::arg("rep"), py::arg("fps"), py::arg("start") = std::make_tuple(0.f, 0.f, 0.f));
+}
