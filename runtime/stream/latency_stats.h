@@ -7,6 +7,11 @@
 
 namespace motus {
 
+struct LatencySummary {
+  double p50_ms = 0, p95_ms = 0, max_ms = 0;
+  int64_t samples = 0;
+};
+
 class LatencyStats {
  public:
   LatencyStats();
@@ -16,6 +21,7 @@ class LatencyStats {
   double percentile_ms(double q) const;
   double max_ms() const { return max_ms_; }
   void reset();
+  LatencySummary summary() const { return {percentile_ms(0.5), percentile_ms(0.95), max_ms_, count_}; }
 
  private:
   static constexpr double kBinMs = 0.25;

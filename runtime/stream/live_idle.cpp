@@ -65,3 +65,15 @@ Pose hold_toward_idle(const Pose& from, const IdleMotion& idle, int64_t frame, i
 }
 
 }  // namespace motus
+
+namespace motus {
+
+Pose apply_idle(const Pose& pose, const IdleMotion& idle, int64_t frame, double w) {
+  if (w <= 0.0) return pose;
+  Pose target = idle.at(frame);
+  target.root_position.x = pose.root_position.x;
+  target.root_position.z = pose.root_position.z;
+  return blend_poses(pose, target, smoothstep01(w));
+}
+
+}  // namespace motus

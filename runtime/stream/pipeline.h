@@ -27,11 +27,13 @@
 #include <vector>
 
 #include "runtime/model/generator.h"
+#include "runtime/stream/latency_stats.h"
 #include "runtime/stream/pose_stream.h"
 
 namespace motus {
 
 class Model;
+class WindowModel;
 
 enum class PipelineMode { kOffline, kLive };
 
@@ -69,11 +71,6 @@ struct PipelineOptions {
   size_t pose_queue = 256;
 };
 
-struct LatencySummary {
-  double p50_ms = 0, p95_ms = 0, max_ms = 0;
-  int64_t samples = 0;
-};
-
 struct PipelineStats {
   LatencySummary latency;      // capture of a moment's speech -> publication of its pose
   int64_t deadline_misses = 0; // live: windows that were not ready when their first frame was due
@@ -91,6 +88,8 @@ class Pipeline {
   explicit Pipeline(const PipelineOptions& options);
   // Shares an already loaded model (several streams, tests).
   Pipeline(std::shared_ptr<const Model> model, const PipelineOptions& options);
+  // Any WindowModel (runtime/stream/scheduler_model.h), e.g. the real engine wrapped by a test.
+  Pipeline(std::unique_ptr<WindowModel> model, const PipelineOptions& options);
   ~Pipeline();  // stops the threads
   Pipeline(const Pipeline&) = delete;
   Pipeline& operator=(const Pipeline&) = delete;
@@ -126,7 +125,8 @@ class Pipeline {
   int identity_index(const std::string& name_or_index) const;
 
   PipelineStats stats() const;
-  const Model& model() const;
+  // The loaded model (nullptr when built on a caller's WindowModel).
+  const Model* model() const;
   const PipelineOptions& options() const;
   // The pose the motion rests in when there is no speech (arms down, from the model's stats).
   const Pose& idle_pose() const;

@@ -1,0 +1,203 @@
+#include "runtime/stream/pipeline.h"
+
+#include <algorithm>
+#include <mutex>
+
+#include "runtime/clock.h"
+#include "runtime/error.h"
+#include "runtime/model/model.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/live_idle.h"
+#include "runtime/stream/resample.h"
+#include "runtime/stream/scheduler_live.h"
+#include "runtime/stream/scheduler_model.h"
+#include "runtime/stream/scheduler_offline.h"
+
+namespace motus {
+
+struct Pipeline::Impl {
+  PipelineOptions opt;
+  std::shared_ptr<const Model> model;
+  std::unique_ptr<WindowModel> wm;
+  std::vector<PoseSink*> sinks;
+  PoseQueue queue;
+  IdleMotion idle;
+  std::unique_ptr<OfflineScheduler> offline;
+  std::unique_ptr<LiveScheduler> live;
+  // Offline feature extraction happens on the feeding thread.
+  FeatureExtractor extractor;
+  std::vector<float> frames_tmp;
+  std::unique_ptr<Resampler> resampler;
+  int resampler_rate = 0;
+  std::vector<float> resampled;
+  int64_t samples = 0;
+  int64_t frames_published = 0;
+  bool started = false, finished = false;
+  int emotion = 0, identity = 0;
+
+  explicit Impl(const PipelineOptions& o) : opt(o), queue(o.pose_queue) {}
+
+  void publish(TimedPose&& tp) {
+    for (PoseSink* s : sinks) s->on_pose(tp);
+    ++frames_published;
+    queue.push(std::move(tp));
+  }
+  void end() {
+    for (PoseSink* s : sinks) s->on_end();
+    queue.close();
+  }
+
+  void setup() {
+    const int max_frames = opt.mode == PipelineMode::kOffline ? opt.offline_window : opt.live.window;
+    const int max_batch = opt.mode == PipelineMode::kOffline ? opt.offline_batch : 1;
+    if (!wm) wm = make_generator_model(model, opt.threads, max_batch, max_frames);
+    emotion = opt.emotion;
+    identity = opt.identity;
+    check_style(emotion, identity);
+    if (opt.mode == PipelineMode::kOffline) {
+      OfflineSettings s;
+      s.plan = {opt.offline_window, opt.offline_stride, opt.offline_blend};
+      s.batch = opt.offline_batch;
+      s.sampler = opt.sampler;
+      s.seed = opt.seed;
+      offline = std::make_unique<OfflineScheduler>(*wm, s, [this](TimedPose&& tp) { publish(std::move(tp)); });
+      offline->set_style(emotion, identity);
+    } else {
+      LiveSettings s;
+      s.plan = {opt.live.window, opt.live.context, opt.live.lookahead, opt.live.blend};
+      s.sampler = opt.sampler;
+      s.seed = opt.seed;
+      s.playout_delay = opt.live.playout_delay;
+      live = std::make_unique<LiveScheduler>(
+          *wm, s, [this](TimedPose&& tp) { publish(std::move(tp)); }, [this] { end(); });
+      live->set_style(emotion, identity);
+    }
+  }
+
+  void check_style(int e, int i) const {
+    if (e < 0 || e >= static_cast<int>(wm->emotions().size()))
+      throw InputError("emotion", "index " + std::to_string(e) + " out of range (the model has " +
+                                      std::to_string(wm->emotions().size()) + ")");
+    if (i < 0 || i >= static_cast<int>(wm->identities().size()))
+      throw InputError("identity", "index " + std::to_string(i) + " out of range (the model has " +
+                                       std::to_string(wm->identities().size()) + ")");
+  }
+};
+
+Pipeline::Pipeline(const PipelineOptions& options) : impl_(std::make_unique<Impl>(options)) {
+  impl_->model = load_model_shared(options.model_path);
+  impl_->setup();
+}
+
+Pipeline::Pipeline(std::shared_ptr<const Model> model, const PipelineOptions& options)
+    : impl_(std::make_unique<Impl>(options)) {
+  impl_->model = std::move(model);
+  impl_->setup();
+}
+
+Pipeline::Pipeline(std::unique_ptr<WindowModel> model, const PipelineOptions& options)
+    : impl_(std::make_unique<Impl>(options)) {
+  impl_->wm = std::move(model);
+  impl_->setup();
+}
+
+Pipeline::~Pipeline() = default;
+
+void Pipeline::start() {
+  Impl& m = *impl_;
+  if (m.started) return;
+  m.started = true;
+  if (m.live) m.live->start();
+}
+
+void Pipeline::feed_audio(const float* samples, size_t n, int sample_rate, double capture_time) {
+  Impl& m = *impl_;
+  if (m.finished) throw InputError("audio", "fed after finish()");
+  if (!m.started) start();
+  if (sample_rate <= 0) throw InputError("audio", "sample rate must be positive");
+  const float* data = samples;
+  size_t count = n;
+  if (sample_rate != kAudioRate) {
+    if (!m.resampler || m.resampler_rate != sample_rate) {
+      m.resampler = std::make_unique<Resampler>(sample_rate, kAudioRate);
+      m.resampler_rate = sample_rate;
+    }
+    m.resampled.clear();
+    m.resampler->process(samples, n, m.resampled, false);
+    data = m.resampled.data();
+    count = m.resampled.size();
+  }
+  if (capture_time < 0) capture_time = now_seconds() - static_cast<double>(n) / sample_rate;
+  if (m.live) {
+    m.live->push_audio(data, count, capture_time);
+    return;
+  }
+  m.extractor.push(data, count);
+  m.samples += static_cast<int64_t>(count);
+  m.frames_tmp.clear();
+  if (m.extractor.pop(m.frames_tmp) > 0) m.offline->add_features(m.frames_tmp);
+}
+
+void Pipeline::finish() {
+  Impl& m = *impl_;
+  if (m.finished) return;
+  if (!m.started) start();
+  m.finished = true;
+  if (m.live) {
+    m.live->finish();
+    return;
+  }
+  m.extractor.finish();
+  m.frames_tmp.clear();
+  if (m.extractor.pop(m.frames_tmp) > 0) m.offline->add_features(m.frames_tmp);
+  m.offline->finish(frame_count(m.samples));
+  m.end();
+}
+
+bool Pipeline::poll_pose(TimedPose& out) { return impl_->queue.try_pop(out); }
+bool Pipeline::wait_pose(TimedPose& out, double timeout_s) { return impl_->queue.pop_wait(out, timeout_s); }
+void Pipeline::add_sink(PoseSink* sink) { impl_->sinks.push_back(sink); }
+
+void Pipeline::set_style(int emotion, int identity) {
+  Impl& m = *impl_;
+  m.check_style(emotion, identity);
+  m.emotion = emotion;
+  m.identity = identity;
+  if (m.live) m.live->set_style(emotion, identity);
+  if (m.offline) m.offline->set_style(emotion, identity);
+}
+
+int Pipeline::emotion_index(const std::string& s) const {
+  return resolve_style_name(impl_->wm->emotions(), s, "--emotion");
+}
+int Pipeline::identity_index(const std::string& s) const {
+  return resolve_style_name(impl_->wm->identities(), s, "--identity");
+}
+
+PipelineStats Pipeline::stats() const {
+  const Impl& m = *impl_;
+  PipelineStats s;
+  s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
+  if (m.live) {
+    const LiveCounters c = m.live->counters();
+    s.latency = m.live->latency();
+    s.deadline_misses = c.misses;
+    s.windows = c.windows;
+    s.frames = c.frames;
+    s.hold_frames = c.hold_frames;
+    s.audio_dropped = static_cast<int64_t>(c.audio_dropped);
+    s.model_seconds = c.model_seconds;
+    s.playout_delay = c.playout_delay;
+  } else if (m.offline) {
+    s.windows = m.offline->windows();
+    s.frames = m.offline->frames_published();
+    s.model_seconds = m.offline->model_seconds();
+  }
+  return s;
+}
+
+const Model* Pipeline::model() const { return impl_->model.get(); }
+const PipelineOptions& Pipeline::options() const { return impl_->opt; }
+const Pose& Pipeline::idle_pose() const { return impl_->idle.base(); }
+
+}  // namespace motus

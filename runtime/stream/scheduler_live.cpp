@@ -1,0 +1,390 @@
+#include "runtime/stream/scheduler_live.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <spdlog/spdlog.h>
+
+#include "runtime/clock.h"
+#include "runtime/error.h"
+#include "runtime/motion/representation.h"
+#include "runtime/stream/blend.h"
+
+namespace motus {
+
+namespace {
+constexpr double kTick = 1.0 / kFeatureFps;
+constexpr int kMaxCatchUpTicks = 5;  // a tick thread that slept too long resynchronises
+}  // namespace
+
+LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, Publish publish, End on_end)
+    : model_(model),
+      s_(settings),
+      publish_(std::move(publish)),
+      on_end_(std::move(on_end)),
+      ring_(settings.ring_seconds * kAudioRate),
+      anchors_ring_(4096) {
+  s_.plan.validate();
+  if (model_.rep_dim() != kRepDim)
+    throw InputError("model", "motion representation has " + std::to_string(model_.rep_dim()) +
+                                  " columns, this runtime expects " + std::to_string(kRepDim));
+  scratch_.resize(4096);
+}
+
+LiveScheduler::~LiveScheduler() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = true;
+  }
+  job_cv_.notify_all();
+  done_cv_.notify_all();
+  if (tick_thread_.joinable()) tick_thread_.join();
+  if (model_thread_.joinable()) model_thread_.join();
+}
+
+double LiveScheduler::warm_up() {
+  // One window of silence: measures the model's time per window on this machine (and warms
+  // the engine's scratch) before any speech is waiting on it.
+  const int W = s_.plan.window;
+  std::vector<float> f(static_cast<size_t>(W) * kFeatureDim);
+  feats_.copy(-W - 1, W, f.data());
+  WindowRequest r;
+  r.features = f.data();
+  r.frames = W;
+  r.seed = s_.seed;
+  const auto t0 = std::chrono::steady_clock::now();
+  model_.generate(std::span<const WindowRequest>(&r, 1), s_.sampler);
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void LiveScheduler::start() {
+  if (started_) return;
+  started_ = true;
+  delay_ = s_.playout_delay;
+  if (delay_ <= 0) {
+    const double t_model = warm_up();
+    // The first committed frame of a window waits for hop + lookahead frames of speech, the
+    // extractor's lookahead, the model, and up to one tick; 1.5x the model time and one more
+    // tick absorb jitter from other work on the same cores (rendering, capture).
+    delay_ = (s_.plan.hop() + s_.plan.lookahead) * kTick + static_cast<double>(FeatureExtractor::lookahead_samples()) / kAudioRate +
+             1.5 * t_model + 2 * kTick;
+    spdlog::debug("live: model {:.0f} ms per {}-frame window, playout delay {:.0f} ms", t_model * 1e3, s_.plan.window,
+                  delay_ * 1e3);
+  }
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    counters_.playout_delay = delay_;
+  }
+  model_thread_ = std::thread([this] { model_main(); });
+  tick_thread_ = std::thread([this] { tick_main(); });
+}
+
+void LiveScheduler::push_audio(const float* samples, size_t n, double capture_time) {
+  if (input_done_.load(std::memory_order_relaxed) || n == 0) return;
+  const size_t k = ring_.try_push(samples, n);
+  if (k > 0) {
+    const Anchor a{produced_, capture_time};
+    anchors_ring_.try_push(&a, 1);
+  }
+  produced_ += static_cast<int64_t>(k);
+}
+
+void LiveScheduler::finish() {
+  input_done_.store(true, std::memory_order_release);
+  if (!started_) return;
+  std::unique_lock<std::mutex> lock(mu_);
+  done_cv_.wait(lock, [&] { return ended_ || stop_; });
+}
+
+LiveCounters LiveScheduler::counters() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  LiveCounters c = counters_;
+  c.audio_dropped = const_cast<SpscRing<float>&>(ring_).dropped();
+  return c;
+}
+
+LatencySummary LiveScheduler::latency() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  return latency_.summary();
+}
+
+void LiveScheduler::model_main() {
+  for (;;) {
+    Job job;
+    {
+      std::unique_lock<std::mutex> lock(mu_);
+      job_cv_.wait(lock, [&] { return stop_ || job_.has_value(); });
+      if (stop_) return;
+      job = std::move(*job_);
+      job_.reset();
+    }
+    job.req.features = job.features.data();
+    job.req.known = job.known.data();
+    job.req.known_mask = job.mask.data();
+    Result r;
+    r.k = job.k;
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      auto out = model_.generate(std::span<const WindowRequest>(&job.req, 1), s_.sampler);
+      r.rep = std::move(out[0]);
+    } catch (const std::exception& e) {
+      spdlog::error("live: window {} failed: {}", job.k, e.what());
+    }
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::lock_guard<std::mutex> lock(mu_);
+    result_ = std::move(r);
+  }
+}
+
+void LiveScheduler::tick_main() {
+  double next = now_seconds();
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (stop_ || ended_) break;
+    }
+    const double now = now_seconds();
+    step(now);
+    next += kTick;
+    if (now - next > kMaxCatchUpTicks * kTick) next = now;
+    sleep_until_seconds(next);
+  }
+}
+
+void LiveScheduler::drain_audio() {
+  Anchor a;
+  while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
+  for (;;) {
+    const size_t k = ring_.try_pop(scratch_.data(), scratch_.size());
+    if (k == 0) break;
+    extractor_.push(scratch_.data(), k);
+    consumed_ += static_cast<int64_t>(k);
+  }
+  if (input_done_.load(std::memory_order_acquire) && total_ < 0 && ring_.size() == 0) {
+    // The producer stopped before input_done_ was set, so everything it pushed is drained.
+    while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
+    for (;;) {
+      const size_t k = ring_.try_pop(scratch_.data(), scratch_.size());
+      if (k == 0) break;
+      extractor_.push(scratch_.data(), k);
+      consumed_ += static_cast<int64_t>(k);
+    }
+    extractor_.finish();
+    total_ = frame_count(consumed_);
+  }
+  frames_tmp_.clear();
+  if (extractor_.pop(frames_tmp_) > 0) {
+    feats_.append(frames_tmp_);
+    energy_.append(frames_tmp_);
+  }
+  if (total_ >= 0 && !feats_.finished()) feats_.finish();
+}
+
+double LiveScheduler::capture_time(int64_t frame) const {
+  const int64_t s = frame_center(std::max<int64_t>(frame, 0));
+  // Latest anchor at or before s (anchors are in sample order).
+  const Anchor* best = &anchors_.front();
+  for (auto it = anchors_.rbegin(); it != anchors_.rend(); ++it)
+    if (it->sample <= s) {
+      best = &*it;
+      break;
+    }
+  return best->time + static_cast<double>(s - best->sample) / kAudioRate + (frame < 0 ? frame * kTick : 0.0);
+}
+
+const Pose& LiveScheduler::reference(int64_t f) const {
+  if (f >= ideal_first_ && f < ideal_first_ + static_cast<int64_t>(ideal_.size()))
+    return ideal_[static_cast<size_t>(f - ideal_first_)];
+  if (f >= history_first_ && f < history_first_ + static_cast<int64_t>(history_.size()))
+    return history_[static_cast<size_t>(f - history_first_)];
+  if (!history_.empty() && f >= history_first_) return history_.back();
+  return idle_.base();
+}
+
+void LiveScheduler::integrate(Result&& r) {
+  const LivePlan& p = s_.plan;
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    counters_.model_seconds += r.seconds;
+    if (!r.rep.empty()) ++counters_.windows;
+  }
+  if (r.rep.empty()) return;  // a failed window is handled like a late one that never came
+  const int64_t first = p.first(r.k);
+  Pose start = reference(first);
+  if (first < 0) start = idle_.at(first);
+  std::vector<Pose> win = decode_window(r.rep, p.window, &start);
+  const int64_t cb = p.commit_begin(r.k), ce = p.commit_end(r.k);
+  // The ideal track must be contiguous: a skipped window leaves a gap filled by what was published.
+  const int64_t ideal_end = ideal_first_ + static_cast<int64_t>(ideal_.size());
+  if (ideal_.empty() || ideal_end < cb) {
+    ideal_.clear();
+    ideal_first_ = cb;
+  } else if (ideal_end > cb) {
+    ideal_.resize(static_cast<size_t>(cb - ideal_first_));
+  }
+  for (int64_t f = cb; f < ce; ++f) {
+    Pose pose = win[static_cast<size_t>(f - first)];
+    const int64_t j = f - lookahead_first_;
+    if (j >= 0 && j < static_cast<int64_t>(lookahead_.size()))
+      pose = blend_poses(lookahead_[static_cast<size_t>(j)], pose, p.weight(r.k, f));
+    ideal_.push_back(std::move(pose));
+  }
+  lookahead_.assign(win.begin() + (ce - first), win.end());
+  lookahead_first_ = ce;
+}
+
+void LiveScheduler::maybe_launch(double now) {
+  (void)now;
+  if (model_busy_) return;
+  const LivePlan& p = s_.plan;
+  // Windows whose every frame has already gone out (on the miss path) are not worth running.
+  while (p.commit_end(next_k_) <= f_pub_) {
+    if (last_missed_k_ < next_k_) {
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      ++counters_.misses;
+      last_missed_k_ = next_k_;
+    }
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    ++counters_.skipped_windows;
+    ++next_k_;
+  }
+  const int64_t k = next_k_;
+  if (total_ >= 0 && p.commit_begin(k) >= total_) return;
+  if (!feats_.finished() && feats_.available() < p.needed_end(k)) return;
+
+  Job job;
+  job.k = k;
+  const int W = p.window, C = p.context;
+  const int64_t first = p.first(k);
+  job.features.resize(static_cast<size_t>(W) * kFeatureDim);
+  feats_.copy(first, W, job.features.data());
+  std::vector<Pose> ctx(static_cast<size_t>(C));
+  for (int i = 0; i < C; ++i) ctx[i] = first + i < 0 ? idle_.at(first + i) : reference(first + i);
+  std::vector<float> known = encode_poses(ctx);
+  job.known.assign(static_cast<size_t>(W) * kRepDim, 0.0f);
+  std::copy(known.begin(), known.end(), job.known.begin());
+  job.mask.assign(W, 0);
+  std::fill(job.mask.begin(), job.mask.begin() + C, 1);
+  job.req.frames = W;
+  job.req.emotion = emotion_.load();
+  job.req.identity = identity_.load();
+  job.req.seed = window_seed(s_.seed, k);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    job_ = std::move(job);
+  }
+  job_cv_.notify_one();
+  model_busy_ = true;
+  ++next_k_;
+  feats_.drop_before(p.first(next_k_));
+}
+
+void LiveScheduler::publish_due(double now) {
+  const LivePlan& p = s_.plan;
+  while ((total_ < 0 || f_pub_ < total_) && now >= capture_time(f_pub_) + delay_) {
+    const int64_t f = f_pub_;
+    TimedPose tp;
+    tp.frame = f;
+    tp.time = static_cast<double>(f) * kTick;
+    tp.capture_time = capture_time(f);
+    const bool have = f >= ideal_first_ && f < ideal_first_ + static_cast<int64_t>(ideal_.size());
+    if (have) {
+      const Pose& ideal = ideal_[static_cast<size_t>(f - ideal_first_)];
+      if (holding_) {
+        holding_ = false;
+        blend_left_ = s_.blend_back;
+      }
+      if (blend_left_ > 0) {
+        const Pose held = hold_toward_idle(hold_from_, idle_, f, f - hold_start_);
+        const double w = smoothstep01(static_cast<double>(s_.blend_back - blend_left_ + 1) / s_.blend_back);
+        tp.pose = blend_poses(held, ideal, w);
+        tp.source = PoseSource::kBlendIn;
+        --blend_left_;
+      } else {
+        tp.pose = ideal;
+        tp.source = PoseSource::kModel;
+      }
+    } else {
+      if (!holding_) {
+        holding_ = true;
+        hold_start_ = f;
+        hold_from_ = have_published_ ? last_published_ : idle_.at(f);
+        if (blend_left_ > 0) blend_left_ = 0;
+      }
+      const int64_t k = f / p.hop();
+      if (k != last_missed_k_) {
+        last_missed_k_ = k;
+        std::lock_guard<std::mutex> lock(stats_mu_);
+        ++counters_.misses;
+      }
+      tp.pose = hold_toward_idle(hold_from_, idle_, f, f - hold_start_);
+      tp.source = PoseSource::kHold;
+    }
+    history_.push_back(tp.pose);  // context and holds continue the motion before the gate
+    const double idle_w = gate_.next(energy_.take(f));
+    if (idle_w > 0) {
+      tp.pose = apply_idle(tp.pose, idle_, f, idle_w);
+      if (idle_w >= 1.0 && tp.source == PoseSource::kModel) tp.source = PoseSource::kIdle;
+    }
+    last_published_ = tp.pose;
+    have_published_ = true;
+    tp.publish_time = now_seconds();
+    {
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      latency_.add(tp.publish_time - tp.capture_time);
+      ++counters_.frames;
+      if (tp.source == PoseSource::kHold || tp.source == PoseSource::kBlendIn) ++counters_.hold_frames;
+    }
+    if (history_.size() > static_cast<size_t>(p.window)) {
+      history_.pop_front();
+      ++history_first_;
+    }
+    publish_(std::move(tp));
+    ++f_pub_;
+  }
+  // The ideal track is needed from the next window's context on, and for what is unpublished.
+  const int64_t keep = std::min(f_pub_, p.first(next_k_));
+  while (!ideal_.empty() && ideal_first_ < keep) {
+    ideal_.pop_front();
+    ++ideal_first_;
+  }
+}
+
+void LiveScheduler::step(double now) {
+  drain_audio();
+  if (anchors_.empty()) {
+    if (total_ >= 0) {  // the input ended before any speech arrived
+      std::lock_guard<std::mutex> lock(mu_);
+      ended_ = true;
+      done_cv_.notify_all();
+      if (on_end_) on_end_();
+    }
+    return;
+  }
+  std::optional<Result> r;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (result_) {
+      r = std::move(result_);
+      result_.reset();
+    }
+  }
+  if (r) {
+    model_busy_ = false;
+    integrate(std::move(*r));
+  }
+  maybe_launch(now);
+  publish_due(now);
+  // Anchors older than the next frame to publish are no longer needed.
+  const int64_t s = frame_center(f_pub_);
+  while (anchors_.size() > 1 && anchors_[1].sample <= s) anchors_.pop_front();
+  if (total_ >= 0 && f_pub_ >= total_) {
+    if (on_end_) on_end_();
+    std::lock_guard<std::mutex> lock(mu_);
+    ended_ = true;
+    done_cv_.notify_all();
+  }
+}
+
+}  // namespace motus

@@ -1,0 +1,147 @@
+// Live scheduling: a 30 Hz motion tick on the motus clock publishes the pose of frame f at
+// capture(f) + playout delay. Windows (LivePlan) run on a model thread as soon as their speech
+// has arrived, each clamped at its start to the motion already committed (inpainting) and
+// cross-faded out of the previous window's lookahead. A window that is not back by the time
+// its first frame is due is a deadline miss: the tick keeps publishing, easing from the last
+// pose toward the idle motion, and blends back into the model's motion when the window lands.
+// Audio comes in through a lock-free ring, so capture never waits on the tick or the model.
+#pragma once
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "runtime/ring_buffer.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/latency_stats.h"
+#include "runtime/stream/live_idle.h"
+#include "runtime/stream/pose_stream.h"
+#include "runtime/stream/scheduler_common.h"
+#include "runtime/stream/scheduler_model.h"
+#include "runtime/stream/window_plan.h"
+
+namespace motus {
+
+struct LiveSettings {
+  LivePlan plan;
+  SamplerSettings sampler;
+  uint64_t seed = 0;
+  double playout_delay = 0;  // <= 0: derived from the plan and a warm-up window at start()
+  int blend_back = 8;        // frames to blend from the held pose back into the model's motion
+  size_t ring_seconds = 8;   // audio the input ring holds
+};
+
+struct LiveCounters {
+  int64_t windows = 0, misses = 0, frames = 0, hold_frames = 0, skipped_windows = 0;
+  double model_seconds = 0, playout_delay = 0;
+  uint64_t audio_dropped = 0;
+};
+
+class LiveScheduler {
+ public:
+  using Publish = std::function<void(TimedPose&&)>;
+  using End = std::function<void()>;
+  LiveScheduler(WindowModel& model, const LiveSettings& settings, Publish publish, End on_end);
+  ~LiveScheduler();
+
+  void start();
+  // One producer thread. Never blocks, never waits on the model.
+  void push_audio(const float* samples, size_t n, double capture_time);
+  // End of speech: blocks until every frame up to the end has been published, then stops.
+  void finish();
+  void set_style(int emotion, int identity) {
+    emotion_.store(emotion);
+    identity_.store(identity);
+  }
+  LiveCounters counters() const;
+  LatencySummary latency() const;
+
+ private:
+  struct Anchor {
+    int64_t sample;
+    double time;
+  };
+  struct Job {
+    int64_t k = 0;
+    std::vector<float> features, known;
+    std::vector<uint8_t> mask;
+    WindowRequest req;
+  };
+  struct Result {
+    int64_t k = 0;
+    std::vector<float> rep;
+    double seconds = 0;
+  };
+
+  void tick_main();
+  void model_main();
+  void step(double now);
+  void drain_audio();
+  double capture_time(int64_t frame) const;
+  void integrate(Result&& r);
+  void maybe_launch(double now);
+  void publish_due(double now);
+  const Pose& reference(int64_t f) const;
+  double warm_up();
+
+  WindowModel& model_;
+  LiveSettings s_;
+  Publish publish_;
+  End on_end_;
+  IdleMotion idle_;
+  double delay_ = 0;
+
+  // Capture side.
+  SpscRing<float> ring_;
+  SpscRing<Anchor> anchors_ring_;
+  int64_t produced_ = 0;  // samples accepted into the ring (producer only)
+  std::atomic<bool> input_done_{false};
+
+  // Tick-thread state.
+  FeatureExtractor extractor_;
+  FeatureTrack feats_;
+  EnergyTrack energy_;
+  SilenceGate gate_;
+  std::vector<float> scratch_, frames_tmp_;
+  std::deque<Anchor> anchors_;
+  int64_t consumed_ = 0;   // samples taken from the ring
+  int64_t total_ = -1;     // frames in the stream once the input is done
+  int64_t next_k_ = 0;     // next window to launch
+  int64_t f_pub_ = 0;      // next frame to publish
+  std::deque<Pose> ideal_;  // committed model motion, frames [ideal_first_, ...)
+  int64_t ideal_first_ = 0;
+  std::vector<Pose> lookahead_;  // the last window's frames past its commit range
+  int64_t lookahead_first_ = 0;
+  std::deque<Pose> history_;  // recently published poses, frames [history_first_, f_pub_)
+  int64_t history_first_ = 0;
+  bool holding_ = false;
+  int64_t hold_start_ = 0;
+  Pose hold_from_;
+  Pose last_published_;
+  bool have_published_ = false;
+  int blend_left_ = 0;
+  int64_t last_missed_k_ = -1;
+  bool model_busy_ = false;
+  LatencyStats latency_;
+
+  // Model thread hand-off.
+  std::mutex mu_;
+  std::condition_variable job_cv_, done_cv_;
+  std::optional<Job> job_;
+  std::optional<Result> result_;
+  bool stop_ = false, ended_ = false;
+
+  std::atomic<int> emotion_{0}, identity_{0};
+  mutable std::mutex stats_mu_;
+  LiveCounters counters_;
+  std::thread tick_thread_, model_thread_;
+  bool started_ = false;
+};
+
+}  // namespace motus
