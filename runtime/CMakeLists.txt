@@ -22,7 +22,7 @@ target_link_libraries(motus_model PUBLIC motus_core motus_motion ${OPENBLAS_SERI
 
 motus_module(motus_stream ${CMAKE_CURRENT_SOURCE_DIR}/stream)
 target_link_libraries(motus_stream PUBLIC motus_core motus_motion motus_model
-  PkgConfig::SNDFILE PkgConfig::SAMPLERATE PkgConfig::FFTW PkgConfig::PORTAUDIO)
+  PkgConfig::SNDFILE PkgConfig::SAMPLERATE PkgConfig::FFTW PkgConfig::PORTAUDIO fftw3)
 
 motus_module(motus_render ${CMAKE_CURRENT_SOURCE_DIR}/render)
 target_link_libraries(motus_render PUBLIC motus_core motus_motion
