@@ -8,7 +8,7 @@ target_compile_definitions(test_vtuber PRIVATE MOTUS_TEST_DATA="${CMAKE_SOURCE_D
 gtest_discover_tests(test_vtuber DISCOVERY_MODE PRE_TEST
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} PROPERTIES LABELS vtuber TIMEOUT 600)
 
-if(TARGET motus_shared)
+if(TARGET motus_shared AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   add_executable(test_plugin_c ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   set_target_properties(test_plugin_c PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
   target_link_libraries(test_plugin_c PRIVATE motus_shared Threads::Threads)
