@@ -22,19 +22,17 @@ DEFAULT_IDENTITIES = ["beat2_scott", "zeggs_actress", "bandai", "cmu_131"]
 
 
 def _rep_defaults() -> tuple[int, list[int], str]:
-    """Rep dim and per-column part ids from MOTION's representation when it is importable."""
+    """Rep dim and per-column part ids from MOTION's representation (motus_train.representation)."""
     try:
         from . import representation as rep  # owned by MOTION
-        dim = int(getattr(rep, "kRepDim", getattr(rep, "REP_DIM")))
-        cols = getattr(rep, "column_parts", None)
-        cols = list(map(int, cols() if callable(cols) else cols)) if cols is not None else None
-        version = str(getattr(rep, "kRepVersion", getattr(rep, "VERSION", "unknown")))
-        if cols is None or len(cols) != dim:
-            cols = [min(i * len(PART_NAMES) // dim, len(PART_NAMES) - 1) for i in range(dim)]
-        return dim, cols, version
-    except Exception:  # representation not there yet: placeholder width, even split into parts
+    except ImportError:  # not importable: placeholder width, even split into parts
         dim = 300
         return dim, [i * len(PART_NAMES) // dim for i in range(dim)], "placeholder"
+    cols = [0] * rep.REP_DIM
+    for p, name in enumerate(PART_NAMES):
+        b, e = rep.PART_COLUMNS[name]
+        cols[b:e] = [p] * (e - b)
+    return int(rep.REP_DIM), cols, str(rep.REP_VERSION)
 
 
 @dataclass
@@ -51,13 +49,13 @@ class MotusConfig:
     max_frames: int = 300                # longest window seen in training
 
     # --- motion branch / shared stage width ------------------------------------------------
-    d_model: int = 256
-    ffn: int = 768
+    d_model: int = 192
+    ffn: int = 512
     heads: int = 8
     motion_layers: int = 4
     # --- audio branch ----------------------------------------------------------------------
     audio_width: int = 96
-    audio_ffn: int = 384
+    audio_ffn: int = 256
     audio_heads: int = 8
     audio_layers: int = 4
     # --- output stage: layers applied in sequence. The public MMoFusion code builds 2 output

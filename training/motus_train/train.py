@@ -1,0 +1,227 @@
+"""Train MMoFusion: LMM masked pretraining on motion-only capture, then fine-tuning on paired speech.
+
+  python -m motus_train.train --phase pretrain --data data --out training/checkpoints/pre.pt --minutes 20
+  python -m motus_train.train --phase finetune --data data --init training/checkpoints/pre.pt \\
+      --out training/checkpoints/ft.pt --minutes 20
+  python -m motus_train.train --resume training/checkpoints/ft.pt --minutes 10   # continue a run
+
+Checkpoints hold model, EMA, optimiser, config, step, phase and normalisation statistics; --resume
+takes the architecture and phase from the checkpoint. Only rank 0 logs and saves (torchrun DDP).
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from . import corpus
+from .config import MotusConfig, default_config, paper_config, tiny_config
+from .diffusion import Schedule
+from .losses import diffusion_loss
+from .model import MMoFusion, count_params
+from .windows import MaskSettings, WindowSampler, compute_stats
+
+
+def lr_at(step: int, base: float, warmup: int, total: int, floor: float = 0.1) -> float:
+    if step < warmup:
+        return base * (step + 1) / warmup
+    p = min(1.0, (step - warmup) / max(1, total - warmup))
+    return base * (floor + (1 - floor) * 0.5 * (1 + math.cos(math.pi * p)))
+
+
+def to_torch(batch: dict) -> dict:
+    return {k: torch.from_numpy(v) for k, v in batch.items()}
+
+
+def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None):
+    x0 = b["x0"]
+    n = x0.shape[0]
+    t = torch.randint(0, schedule.steps, (n,), generator=gen)
+    noise = torch.randn(x0.shape, generator=gen)
+    x_t = schedule.q_sample(x0, t, noise)
+    pred = model(x_t, t, b["audio"], b["emotion"], b["identity"], b["keep"], known=x0,
+                 known_mask=b["known_mask"], visible=b["visible"], audio_present=b["audio_present"])
+    return diffusion_loss(pred, x0, b["weight"])
+
+
+@torch.no_grad()
+def validate(model, schedule, batches) -> dict:
+    model.eval()
+    gen = torch.Generator().manual_seed(1234)
+    tot = {"loss": 0.0, "huber": 0.0}
+    for b in batches:
+        loss, parts = step_loss(model, schedule, b, gen)
+        tot["loss"] += float(loss) / len(batches)
+        tot["huber"] += parts["huber"] / len(batches)
+    model.train()
+    return tot
+
+
+def ddp_setup():
+    if "RANK" not in os.environ:
+        return 0, 1
+    torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return torch.distributed.get_rank(), torch.distributed.get_world_size()
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--phase", choices=["pretrain", "finetune"])
+    ap.add_argument("--data", default="data", help="output folder of `python -m motus_train.data build`")
+    ap.add_argument("--out", help="checkpoint to write (default: the --resume path)")
+    ap.add_argument("--init", help="start from this checkpoint's weights (new optimiser, new phase)")
+    ap.add_argument("--resume", help="continue this checkpoint (architecture, optimiser, step, phase)")
+    ap.add_argument("--size", choices=["default", "paper", "tiny"], default="default")
+    ap.add_argument("--steps", type=int, default=100000, help="stop after this many steps")
+    ap.add_argument("--minutes", type=float, default=0, help="stop after this wall time (0 = no limit)")
+    ap.add_argument("--total-steps", type=int, default=3000, help="length of the LR schedule")
+    ap.add_argument("--lr", type=float, default=4e-4)
+    ap.add_argument("--warmup", type=int, default=100)
+    ap.add_argument("--tokens", type=int, default=2400, help="frames per batch (batch = tokens / window)")
+    ap.add_argument("--min-frames", type=int, default=30)
+    ap.add_argument("--max-frames", type=int, default=300)
+    ap.add_argument("--prior-mix", type=float, default=0.25, help="finetune: share of motion-only batches")
+    ap.add_argument("--ema", type=float, default=0.995)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--save-every", type=int, default=100)
+    ap.add_argument("--eval-every", type=int, default=100)
+    ap.add_argument("--log", help="JSON-lines log (default: training/runs/<out stem>.jsonl)")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    rank, world = ddp_setup()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed + rank)
+
+    ckpt = None
+    if args.resume:
+        ckpt = torch.load(args.resume, map_location="cpu", weights_only=False)
+        phase, out = ckpt["phase"], args.out or args.resume
+    else:
+        if not args.phase or not args.out:
+            ap.error("--phase and --out are needed unless --resume is given")
+        phase, out = args.phase, args.out
+        if args.init:
+            ckpt = torch.load(args.init, map_location="cpu", weights_only=False)
+
+    data = corpus.load(args.data)
+    if ckpt is not None:
+        cfg = MotusConfig.from_dict(ckpt["config"])
+        stats = ckpt["stats"]
+    else:
+        size = {"default": default_config, "paper": paper_config, "tiny": tiny_config}[args.size]
+        cfg = size(emotions=data.emotions, identities=data.identities, max_frames=args.max_frames,
+                   features_version=data.features_version, skeleton_version=data.skeleton_version)
+        stats = compute_stats(data.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
+    if phase == "finetune" and not any(c.audio is not None for c in data.train):
+        print("error: fine-tuning needs paired clips with speech features; the data has none", file=sys.stderr)
+        return 1
+    # Normalisation stats come from all motion; audio stats only exist once paired data is seen.
+    if phase == "finetune" and not np.any(np.asarray(stats["audio_std"]) != 1.0):
+        stats = dict(stats)
+        fresh = compute_stats([c for c in data.train if c.audio is not None], cfg.rep_dim,
+                              np.asarray(cfg.column_part), cfg.audio_dim)
+        stats["audio_mean"], stats["audio_std"] = fresh["audio_mean"], fresh["audio_std"]
+
+    model = MMoFusion(cfg)
+    ema = copy.deepcopy(model)
+    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
+    step, elapsed0 = 0, 0.0
+    if ckpt is not None:
+        model.load_state_dict(ckpt["model"])
+        ema.load_state_dict(ckpt.get("ema", ckpt["model"]))
+        if args.resume:
+            opt.load_state_dict(ckpt["opt"])
+            step, elapsed0 = ckpt["step"], ckpt.get("info", {}).get("train_seconds", 0.0)
+    for p in ema.parameters():
+        p.requires_grad_(False)
+    ddp_model = model
+    if world > 1:
+        ddp_model = torch.nn.parallel.DistributedDataParallel(model)
+
+    motion_only = [c for c in data.train]  # every capture is motion for the prior (speech dropped)
+    paired = [c for c in data.train if c.audio is not None]
+    col_part = np.asarray(cfg.column_part)
+    prior = WindowSampler(motion_only, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
+                          tokens_per_batch=args.tokens, speech=False, style_dropout=cfg.style_dropout,
+                          seed=args.seed * 1000 + rank + step)
+    speech = None
+    if phase == "finetune":
+        speech = WindowSampler(paired, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
+                               tokens_per_batch=args.tokens, speech=True, style_dropout=cfg.style_dropout,
+                               masks=MaskSettings(known_p=0.4), seed=args.seed * 1000 + 7 + rank + step)
+    val = [c for c in data.val if (c.audio is not None) == (phase == "finetune")] or data.val
+    vs = WindowSampler(val, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
+                       tokens_per_batch=args.tokens, speech=phase == "finetune", style_dropout=0.0,
+                       masks=MaskSettings(part_mask_p=0, time_mask_p=0, known_p=0, downsample_p=0), seed=99)
+    val_batches = [to_torch(vs.batch(frames=f)) for f in (45, 120, 300) if f <= max(c.frames for c in val)]
+
+    schedule = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
+    log_path = Path(args.log or Path(__file__).resolve().parents[1] / "runs" / (Path(out).stem + ".jsonl"))
+    if rank == 0:
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        print(f"{phase}: {count_params(model)} params, {len(data.train)} train clips "
+              f"({sum(c.frames for c in data.train) / 1800:.1f} min), {len(paired)} paired, "
+              f"{len(data.val)} val clips; log {log_path}", flush=True)
+    logf = open(log_path, "a") if rank == 0 else None
+
+    def save(tag=""):
+        if rank != 0:
+            return
+        info = {"phase": phase, "step": step, "train_seconds": elapsed0 + time.time() - t0,
+                "threads": args.threads, "data": data.summary(), "device": "cpu"}
+        tmp = Path(out).with_suffix(".tmp")
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        torch.save({"model": model.state_dict(), "ema": ema.state_dict(), "opt": opt.state_dict(),
+                    "config": cfg.to_dict(), "step": step, "phase": phase, "stats": stats, "info": info}, tmp)
+        os.replace(tmp, out)
+
+    t0 = time.time()
+    model.train()
+    run_steps = 0
+    while run_steps < args.steps:
+        if args.minutes and time.time() - t0 > args.minutes * 60:
+            break
+        for g in opt.param_groups:
+            g["lr"] = lr_at(step, args.lr, args.warmup, args.total_steps)
+        use_speech = speech is not None and np.random.random() >= args.prior_mix
+        b = to_torch((speech if use_speech else prior).batch())
+        loss, parts = step_loss(ddp_model, schedule, b)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0))
+        opt.step()
+        step += 1
+        run_steps += 1
+        decay = min(args.ema, (1 + step) / (10 + step))
+        with torch.no_grad():
+            for pe, pm in zip(ema.parameters(), model.parameters()):
+                pe.mul_(decay).add_(pm, alpha=1 - decay)
+        if rank == 0:
+            rec = {"step": step, "phase": phase, "loss": float(loss), **parts, "gnorm": gnorm,
+                   "frames": int(b["x0"].shape[1]), "batch": int(b["x0"].shape[0]), "speech": bool(use_speech),
+                   "sec": round(time.time() - t0, 1)}
+            if step % args.eval_every == 0:
+                rec["val"] = validate(ema, schedule, val_batches)
+                print(json.dumps(rec), flush=True)
+            logf.write(json.dumps(rec) + "\n")
+            logf.flush()
+            if step % args.save_every == 0:
+                save()
+    if rank == 0:
+        final = validate(ema, schedule, val_batches)
+        print(json.dumps({"step": step, "final_val": final, "sec": round(time.time() - t0, 1)}), flush=True)
+        logf.write(json.dumps({"step": step, "final_val": final}) + "\n")
+        save()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from motus_train.config import MotusConfig, paper_config, tiny_config
+from motus_train.export import identity_stats, load, save
+from motus_train.model import MMoFusion, count_params, flops_per_forward
+
+TRAINING = Path(__file__).resolve().parents[1]
+
+
+def inputs(cfg, b=2, t=17, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    return dict(x_t=torch.randn(b, t, cfg.rep_dim, generator=g), t=torch.tensor([5, 700])[:b],
+                audio=torch.randn(b, t, cfg.audio_dim, generator=g), emotion=torch.tensor([0, 1])[:b],
+                identity=torch.tensor([1, 0])[:b])
+
+
+def test_paper_size_matches_reference():
+    cfg = paper_config()
+    # REFERENCE.md: about 12 M parameters, 8.05 GFLOP per forward at T = 300
+    assert 11e6 < count_params(MMoFusion(cfg)) < 13e6
+    assert 7.0e9 < flops_per_forward(cfg, 300) < 9.0e9
+
+
+def test_forward_shape_and_window_lengths():
+    cfg = tiny_config()
+    m = MMoFusion(cfg).eval()
+    for t in (1, 30, 64):
+        x = inputs(cfg, t=t)
+        assert m(**x).shape == (2, t, cfg.rep_dim)
+
+
+def test_export_load_round_trip(tmp_path):
+    torch.manual_seed(3)
+    cfg = tiny_config()
+    m = MMoFusion(cfg).eval()
+    stats = identity_stats(cfg)
+    stats["motion_std"] = np.full(cfg.rep_dim, 2.0, np.float32)
+    save(tmp_path / "m.safetensors", m, stats, {"note": "test"})
+    m2, stats2, info = load(tmp_path / "m.safetensors")
+    assert info == {"note": "test"}
+    assert m2.cfg == cfg
+    np.testing.assert_array_equal(stats2["motion_std"], stats["motion_std"])
+    x = inputs(cfg)
+    with torch.no_grad():
+        assert torch.equal(m(**x), m2(**x))
+
+
+def test_load_refuses_other_format_version(tmp_path):
+    from safetensors.torch import save_file
+    save_file({"a": torch.zeros(1)}, str(tmp_path / "bad.safetensors"), metadata={"motus.format_version": "99"})
+    with pytest.raises(ValueError, match="format version"):
+        load(tmp_path / "bad.safetensors")
+
+
+def test_config_rejects_unknown_keys():
+    d = tiny_config().to_dict()
+    d["mystery"] = 1
+    with pytest.raises(ValueError, match="unknown config keys"):
+        MotusConfig.from_dict(d)
+
+
+def test_random_export_cli(tmp_path):
+    out = tmp_path / "r.safetensors"
+    subprocess.run([sys.executable, "-m", "motus_train.export", "--random", "--size", "tiny", "--out", str(out)],
+                   cwd=TRAINING, check=True, capture_output=True)
+    m, _, info = load(out)
+    assert info["kind"] == "random" and m.cfg.rep_dim > 0
+
+
+def test_style_dropout_removes_style_only():
+    cfg = tiny_config()
+    m = MMoFusion(cfg).eval()
+    x = inputs(cfg)
+    keep0 = torch.zeros(2)
+    with torch.no_grad():
+        a = m(**x, style_keep=keep0)
+        b = m(**{**x, "emotion": torch.tensor([2, 3]), "identity": torch.tensor([0, 1])}, style_keep=keep0)
+        c = m(**x)
+        d = m(**{**x, "emotion": torch.tensor([2, 3])})
+        e = m(**{**x, "audio": x["audio"] + 1.0}, style_keep=keep0)
+    assert torch.allclose(a, b, atol=1e-6)          # ∅ style: labels do not matter
+    assert not torch.allclose(c, d, atol=1e-4)      # conditional: the emotion matters
+    assert not torch.allclose(a, e, atol=1e-4)      # speech is never dropped by the style mask
+
+
+def test_known_context_and_empty_tokens_change_output():
+    cfg = tiny_config()
+    m = MMoFusion(cfg).eval()
+    x = inputs(cfg)
+    b, t = 2, x["x_t"].shape[1]
+    known = torch.randn(b, t, cfg.rep_dim)
+    km = torch.zeros(b, t)
+    km[:, :5] = 1
+    vis = torch.ones(b, t, cfg.n_parts)
+    with torch.no_grad():
+        base = m(**x)
+        assert torch.equal(base, m(**x, known=known, known_mask=torch.zeros(b, t), visible=vis))
+        assert not torch.allclose(base, m(**x, known=known, known_mask=km))
+        vis[:, :, 4] = 0
+        assert not torch.allclose(base, m(**x, visible=vis))

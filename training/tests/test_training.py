@@ -1,0 +1,89 @@
+import numpy as np
+import torch
+
+from motus_train import corpus
+from motus_train.config import tiny_config
+from motus_train.diffusion import Schedule
+from motus_train.losses import diffusion_loss
+from motus_train.model import MMoFusion
+from motus_train.train import step_loss, to_torch
+from motus_train.windows import MaskSettings, WindowSampler, compute_stats, downsample
+
+
+def test_masked_parts_excluded_from_loss():
+    g = torch.Generator().manual_seed(0)
+    pred = torch.randn(2, 20, 6, generator=g, requires_grad=True)
+    target = torch.randn(2, 20, 6, generator=g)
+    w = torch.ones(2, 20, 6)
+    w[:, :, 3:] = 0
+    l1, _ = diffusion_loss(pred, target, w)
+    t2 = target.clone()
+    t2[:, :, 3:] += 100.0
+    l2, _ = diffusion_loss(pred, t2, w)
+    assert torch.allclose(l1, l2)
+    l1.backward()
+    assert torch.all(pred.grad[:, :, 3:] == 0) and torch.any(pred.grad[:, :, :3] != 0)
+    l3, _ = diffusion_loss(pred, t2, torch.ones_like(w))
+    assert l3 > l1 * 10
+
+
+def test_loss_terms_weights():
+    pred = torch.zeros(1, 5, 1)
+    target = torch.arange(5.0).view(1, 5, 1) ** 2   # accelerating
+    total, parts = diffusion_loss(pred, target, torch.ones_like(pred))
+    assert parts["acc"] > 0 and parts["vel"] > 0
+    assert abs(float(total) - (parts["huber"] + 0.1 * parts["vel"] + 0.01 * parts["acc"])) < 1e-5
+
+
+def test_downsampling_recomputes_rates():
+    rep = np.zeros((40, 12), np.float32)
+    rep[:, 1] = 3.0          # constant XZ velocity column
+    rep[:, 5] = np.arange(40)  # a state column
+    out = downsample(rep, 4, 10, 2)
+    assert np.allclose(out[:, 1], 6.0)       # twice the displacement per (nominal 30 fps) frame
+    assert np.allclose(out[:, 5], 4 + 2 * np.arange(10))
+
+
+def test_sampler_style_dropout_and_masks():
+    cfg = tiny_config()
+    c = corpus.synthetic(frames=120)
+    stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
+    ws = WindowSampler(c.train, stats, cfg.column_part, speech=True, style_dropout=0.1, seed=0)
+    keeps = np.concatenate([ws.batch(frames=40, batch_size=50)["keep"] for _ in range(20)])
+    assert 0.05 < 1 - keeps.mean() < 0.16
+    b = ws.batch(frames=40, batch_size=30)
+    assert b["x0"].shape == (30, 40, cfg.rep_dim) and b["audio_present"].all()
+    pre = WindowSampler(c.train, stats, cfg.column_part, speech=False, seed=1,
+                        masks=MaskSettings(part_mask_p=1.0, time_mask_p=1.0))
+    b = pre.batch(frames=40, batch_size=30)
+    assert not b["audio_present"].any()
+    assert b["visible"].mean() < b["weight"].mean()   # some available parts hidden from x_t
+    # captures without legs (synthetic clip 2) never put loss on leg columns
+    legs = np.isin(np.asarray(cfg.column_part), [6, 7])
+    ws_legless = WindowSampler([c.train[2]], stats, cfg.column_part, speech=True, seed=2)
+    assert not c.train[2].parts[6]
+    assert ws_legless.batch(frames=40, batch_size=4)["weight"][:, :, legs].sum() == 0
+
+
+def test_tiny_overfit_loss_falls():
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    c = corpus.synthetic(n_clips=2, frames=60)
+    stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
+    ws = WindowSampler(c.train, stats, cfg.column_part, speech=True, style_dropout=0.0, seed=0,
+                       masks=MaskSettings(known_p=0.0, part_mask_p=0, time_mask_p=0))
+    batch = to_torch(ws.batch(frames=48, batch_size=8))
+    m = MMoFusion(cfg)
+    opt = torch.optim.Adam(m.parameters(), lr=3e-3)
+    s = Schedule.cosine(cfg.diffusion_steps)
+    gen = lambda: torch.Generator().manual_seed(5)
+    with torch.no_grad():
+        first = float(step_loss(m, s, batch, gen())[0])
+    for _ in range(60):
+        loss, _ = step_loss(m, s, batch, gen())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        last = float(step_loss(m, s, batch, gen())[0])
+    assert last < 0.5 * first, (first, last)
