@@ -1,0 +1,43 @@
+// The avatar side of retargeting, as plain data so any loader (RENDER's VRM loader, a test, a
+// host app) can fill it without GL: bone names (Unity HumanBodyBones, as VRM humanoid bones map
+// to), parents, and the rest pose as local transforms. The rest may be any pose (T or A);
+// local rotations need not be identity.
+#pragma once
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+
+namespace motus {
+
+struct RetargetBone {
+  std::string name;
+  int parent = -1;  // index, parents before children
+  glm::vec3 rest_translation{0.0f};  // relative to the parent, in the parent's frame; root: world
+  glm::quat rest_rotation{1, 0, 0, 0};  // local rest rotation
+};
+
+struct RetargetSkeleton {
+  std::vector<RetargetBone> bones;
+  int find(std::string_view name) const;  // -1 when absent
+  int size() const { return static_cast<int>(bones.size()); }
+};
+
+// A frame on the avatar: local rotations that replace each bone's rest_rotation, and the root's
+// world position.
+struct RetargetPose {
+  glm::vec3 root_position{0.0f};
+  std::vector<glm::quat> local_rotations;
+};
+
+struct AvatarGlobal {
+  glm::quat rotation{1, 0, 0, 0};
+  glm::vec3 position{0.0f};
+};
+// Forward kinematics on the avatar (rest pose when `local` is null).
+std::vector<AvatarGlobal> avatar_fk(const RetargetSkeleton& skel, const glm::vec3& root_position,
+                                    const glm::quat* local);
+
+}  // namespace motus
