@@ -1,0 +1,166 @@
+// motus_engine: the C++ inference engine from Python, for parity tests against the PyTorch
+// twin and for benchmarking. Arrays are float32, C-contiguous; shapes are checked here.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+
+#include "runtime/error.h"
+#include "runtime/model/generator.h"
+#include "runtime/model/graph.h"
+#include "runtime/model/model.h"
+#include "runtime/model/noise.h"
+#include "runtime/model/sampler.h"
+#include "runtime/thread_pool.h"
+
+namespace py = pybind11;
+using namespace motus;
+
+namespace {
+
+using F32 = py::array_t<float, py::array::c_style | py::array::forcecast>;
+using I32 = py::array_t<int, py::array::c_style | py::array::forcecast>;
+
+void expect_shape(const py::array& a, std::vector<py::ssize_t> shape, const char* name) {
+  std::vector<py::ssize_t> got(a.shape(), a.shape() + a.ndim());
+  if (got != shape) throw py::value_error(std::string(name) + " has the wrong shape");
+}
+
+struct Engine {
+  std::shared_ptr<Model> model;
+  std::unique_ptr<ThreadPool> pool;
+  std::unique_ptr<Graph> graph;
+  std::unique_ptr<Generator> gen;
+  Engine(const std::string& path, int threads)
+      : model(Model::load(path)), pool(std::make_unique<ThreadPool>(threads)), graph(std::make_unique<Graph>(*model)) {}
+
+  // One denoiser forward, the PyTorch model's signature (normalised inputs, x0 normalised out).
+  F32 forward(F32 x_t, F32 t, F32 audio, I32 emotion, I32 identity, F32 keep, std::optional<F32> known,
+              std::optional<F32> known_frame) {
+    const ModelConfig& c = model->config();
+    if (x_t.ndim() != 3) throw py::value_error("x_t must be (B, T, D)");
+    const int B = x_t.shape(0), T = x_t.shape(1);
+    expect_shape(x_t, {B, T, c.rep_dim}, "x_t");
+    expect_shape(t, {B}, "t");
+    expect_shape(audio, {B, T, c.audio_dim}, "audio");
+    expect_shape(emotion, {B}, "emotion");
+    expect_shape(identity, {B}, "identity");
+    expect_shape(keep, {B}, "keep");
+    ForwardInputs in;
+    in.batch = B;
+    in.frames = T;
+    in.x_t = x_t.data();
+    in.t = t.data();
+    in.audio = audio.data();
+    in.emotion = emotion.data();
+    in.identity = identity.data();
+    in.keep = keep.data();
+    if (known.has_value() != known_frame.has_value()) throw py::value_error("known and known_frame go together");
+    if (known) {
+      expect_shape(*known, {B, T, c.rep_dim}, "known");
+      expect_shape(*known_frame, {B, T}, "known_frame");
+      in.known = known->data();
+      in.known_frame = known_frame->data();
+    }
+    for (int b = 0; b < B; ++b)
+      if (in.emotion[b] < 0 || in.emotion[b] >= (int)c.emotions.size() || in.identity[b] < 0 ||
+          in.identity[b] >= (int)c.identities.size())
+        throw py::value_error("style index out of range");
+    Arena arena(graph->scratch_bytes(B, T));
+    std::vector<Arena> scratch(pool->size());
+    for (auto& a : scratch) a.reserve(sizeof(float) * graph->worker_scratch_floats(T));
+    ops::OpContext ctx{*pool, scratch};
+    F32 out({B, T, c.rep_dim});
+    {
+      py::gil_scoped_release nogil;
+      graph->forward(in, out.mutable_data(), arena, ctx);
+    }
+    return out;
+  }
+
+  // Generator::generate over B windows of features (B, T, A) raw; returns (B, T, D) de-normalised.
+  F32 generate(F32 features, I32 emotion, I32 identity, py::array_t<uint64_t> seeds, const std::string& kind,
+               int steps, float guidance, std::optional<F32> initial_noise, std::optional<F32> known,
+               std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_mask) {
+    const ModelConfig& c = model->config();
+    if (features.ndim() != 3) throw py::value_error("features must be (B, T, A)");
+    const int B = features.shape(0), T = features.shape(1);
+    expect_shape(features, {B, T, c.audio_dim}, "features");
+    expect_shape(emotion, {B}, "emotion");
+    expect_shape(identity, {B}, "identity");
+    expect_shape(seeds, {B}, "seeds");
+    if (initial_noise) expect_shape(*initial_noise, {B, T, c.rep_dim}, "initial_noise");
+    if (known.has_value() != known_mask.has_value()) throw py::value_error("known and known_mask go together");
+    if (known) {
+      expect_shape(*known, {B, T, c.rep_dim}, "known");
+      expect_shape(*known_mask, {B, T}, "known_mask");
+    }
+    if (!gen) gen = std::make_unique<Generator>(*model, *pool, GeneratorOptions{std::max(B, 1), T});
+    std::vector<WindowRequest> reqs(B);
+    for (int b = 0; b < B; ++b) {
+      WindowRequest& r = reqs[b];
+      r.features = features.data() + static_cast<long>(b) * T * c.audio_dim;
+      r.frames = T;
+      r.emotion = emotion.data()[b];
+      r.identity = identity.data()[b];
+      r.seed = seeds.data()[b];
+      if (initial_noise) r.initial_noise = initial_noise->data() + static_cast<long>(b) * T * c.rep_dim;
+      if (known) {
+        r.known = known->data() + static_cast<long>(b) * T * c.rep_dim;
+        r.known_mask = known_mask->data() + static_cast<long>(b) * T;
+      }
+    }
+    SamplerSettings s{kind, steps, guidance};
+    F32 out({B, T, c.rep_dim});
+    std::vector<float*> outs(B);
+    for (int b = 0; b < B; ++b) outs[b] = out.mutable_data() + static_cast<long>(b) * T * c.rep_dim;
+    {
+      py::gil_scoped_release nogil;
+      gen->generate_into(reqs, s, outs);
+    }
+    return out;
+  }
+};
+
+}  // namespace
+
+PYBIND11_MODULE(motus_engine, m) {
+  m.doc() = "motus C++ inference engine (runtime/model/)";
+  py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  py::class_<Engine>(m, "Engine")
+      .def(py::init<const std::string&, int>(), py::arg("path"), py::arg("threads") = 1)
+      .def("forward", &Engine::forward, py::arg("x_t"), py::arg("t"), py::arg("audio"), py::arg("emotion"),
+           py::arg("identity"), py::arg("keep"), py::arg("known") = py::none(), py::arg("known_frame") = py::none())
+      .def("generate", &Engine::generate, py::arg("features"), py::arg("emotion"), py::arg("identity"),
+           py::arg("seeds"), py::arg("kind") = "ddim", py::arg("steps") = 50, py::arg("guidance") = 3.0f,
+           py::arg("initial_noise") = py::none(), py::arg("known") = py::none(), py::arg("known_mask") = py::none())
+      .def_property_readonly("threads", [](const Engine& e) { return e.pool->size(); })
+      .def_property_readonly("rep_dim", [](const Engine& e) { return e.model->config().rep_dim; })
+      .def_property_readonly("audio_dim", [](const Engine& e) { return e.model->config().audio_dim; })
+      .def_property_readonly("parameters", [](const Engine& e) { return e.model->parameter_count(); })
+      .def("flops_per_forward", [](const Engine& e, int frames) { return e.model->flops_per_forward(frames); })
+      .def("alphas_cumprod", [](const Engine& e) {
+        auto s = Schedule::cosine(e.model->config().diffusion_steps, e.model->config().cosine_s);
+        return s.alphas_cumprod;
+      });
+  m.def("respaced_timesteps", &respaced_timesteps, py::arg("N"), py::arg("n"));
+  m.def("cosine_alphas_cumprod", [](int N, double s) { return Schedule::cosine(N, s).alphas_cumprod; });
+  m.def("ddim_step", [](F32 x_t, F32 x0, double ab, double abp) {
+    F32 out(std::vector<py::ssize_t>(x_t.shape(), x_t.shape() + x_t.ndim()));
+    if (x0.size() != x_t.size()) throw py::value_error("x0 and x_t differ in size");
+    ddim_step(x_t.data(), x0.data(), x_t.size(), ab, abp, out.mutable_data());
+    return out;
+  });
+  m.def("ddpm_step", [](F32 x_t, F32 x0, F32 z, double ab, double abp) {
+    F32 out(std::vector<py::ssize_t>(x_t.shape(), x_t.shape() + x_t.ndim()));
+    if (x0.size() != x_t.size() || z.size() != x_t.size()) throw py::value_error("sizes differ");
+    ddpm_step(x_t.data(), x0.data(), z.data(), x_t.size(), ab, abp, out.mutable_data());
+    return out;
+  });
+  m.def("gaussian_noise", [](uint64_t seed, uint64_t stream, long n) {
+    F32 out(n);
+    gaussian_noise(seed, stream, out.mutable_data(), n);
+    return out;
+  });
+}

@@ -1,0 +1,212 @@
+#include "runtime/model/graph.h"
+
+#include <cmath>
+#include <cstring>
+
+#include "runtime/error.h"
+
+namespace motus {
+
+using namespace ops;
+
+namespace {
+
+void lin(OpContext& ctx, const LinearW& l, const float* x, int M, float* y, bool accumulate = false) {
+  linear(ctx, x, M, l.in, l.in, l.w, l.b, l.out, y, l.out, accumulate);
+}
+
+// Multi-head attention with separate q / kv inputs (self-attention passes the same buffer).
+void mha(OpContext& ctx, Arena& arena, const AttentionW& w, const float* xq, int Lq, const float* xkv, int Lk, int B,
+         int width, int heads, float* out) {
+  const size_t mark = arena.mark();
+  float* q = arena.alloc<float>(static_cast<size_t>(B) * Lq * width);
+  float* k = arena.alloc<float>(static_cast<size_t>(B) * Lk * width);
+  float* v = arena.alloc<float>(static_cast<size_t>(B) * Lk * width);
+  float* a = arena.alloc<float>(static_cast<size_t>(B) * Lq * width);
+  lin(ctx, w.q, xq, B * Lq, q);
+  lin(ctx, w.k, xkv, B * Lk, k);
+  lin(ctx, w.v, xkv, B * Lk, v);
+  attention(ctx, B, heads, width / heads, q, Lq, width, k, v, Lk, width, width, a, width);
+  lin(ctx, w.o, a, B * Lq, out, true);  // out already holds the residual (or zeros)
+  arena.rewind(mark);
+}
+
+size_t mha_floats(int B, int Lq, int Lk, int width) {
+  return Arena::round_up(sizeof(float) * B * Lq * width) * 2 + Arena::round_up(sizeof(float) * B * Lk * width) * 2;
+}
+
+}  // namespace
+
+Graph::Graph(const Model& model)
+    : model_(model),
+      rot_motion_(model.config().max_frames * 2 + 2, model.config().d_model, model.config().rope_base),
+      rot_audio_(model.config().max_frames * 2 + 2, model.config().audio_width, model.config().rope_base) {}
+
+long Graph::worker_scratch_floats(int frames) const { return attention_scratch_floats(frames + 3, frames + 3) + 16; }
+
+void Graph::encoder(const std::vector<EncoderLayerW>& layers, float* x, int B, int L, int w, int heads, int ffn,
+                    Arena& arena, OpContext& ctx) const {
+  const float eps = model_.config().ln_eps;
+  const long n = static_cast<long>(B) * L;
+  const size_t mark = arena.mark();
+  float* tmp = arena.alloc<float>(n * w);
+  float* hid = arena.alloc<float>(n * ffn);
+  for (const EncoderLayerW& l : layers) {
+    // Post-norm: x = LN1(x + MHA(x, x)); x = LN2(x + ff2(gelu(ff1(x)))).
+    std::memcpy(tmp, x, sizeof(float) * n * w);
+    mha(ctx, arena, l.attn, x, L, x, L, B, w, heads, tmp);
+    layer_norm(ctx, tmp, n, w, l.ln1.g, l.ln1.b, eps, x);
+    lin(ctx, l.ff1, x, n, hid);
+    gelu(ctx, hid, n * ffn);
+    std::memcpy(tmp, x, sizeof(float) * n * w);
+    lin(ctx, l.ff2, hid, n, tmp, true);
+    layer_norm(ctx, tmp, n, w, l.ln2.g, l.ln2.b, eps, x);
+  }
+  arena.rewind(mark);
+}
+
+size_t Graph::scratch_bytes(int B, int T) const {
+  const ModelConfig& c = model_.config();
+  const size_t d = c.d_model, a = c.audio_width, D = c.rep_dim, L = T + 2, L3 = T + 3;
+  auto f = [](size_t n) { return Arena::round_up(n * sizeof(float)); };
+  size_t s = 0;
+  s += f(B * c.style_dim()) + f(B * d) * 3 + f(B * a) * 2;  // style matrix, tokens, time
+  s += f(B * L * d) * 2 + f(B * L * a);                     // xm, xa (width d), audio branch
+  s += f(B * L * d) * 2;                                    // ln_q, ln_kv
+  s += f(B * L * d) + f(B * L * c.ffn);                     // fused, fuse FFN
+  s += f(B * T * 3 * d) + f(B * L3 * d);                    // concat input, output tokens
+  s += f(B * T * D) + f(B * T * c.n_parts());               // known read-in
+  // The deepest nested scope: an encoder (tmp + hidden) plus its attention.
+  const size_t enc_d = f(B * L3 * d) + f(B * L3 * std::max(c.ffn, 1)) + mha_floats(B, L3, L3, d);
+  const size_t enc_a = f(B * L * a) + f(B * L * c.audio_ffn) + mha_floats(B, L, L, a);
+  s += std::max({enc_d, enc_a, mha_floats(B, L, L, d)});
+  return s + 1024;
+}
+
+void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext& ctx) const {
+  const ModelConfig& c = model_.config();
+  const ModelWeights& W = model_.weights();
+  const int B = in.batch, T = in.frames, L = T + 2, d = c.d_model, a = c.audio_width, D = c.rep_dim;
+  const int S = c.style_dim(), Ee = c.emotion_dim, Ei = c.identity_dim, P = c.n_parts();
+  if (T < 1 || 2 * L > rot_motion_.max_len) throw InputError("", "window of " + std::to_string(T) + " frames is too long");
+  const size_t mark = arena.mark();
+
+  // Style matrix m[i*Ee + j] = id[i] * emo[j] * keep, and its two tokens.
+  float* m = arena.alloc<float>(static_cast<size_t>(B) * S);
+  for (int b = 0; b < B; ++b) {
+    const float* id = W.identity_emb + static_cast<long>(in.identity[b]) * Ei;
+    const float* em = W.emotion_emb + static_cast<long>(in.emotion[b]) * Ee;
+    for (int i = 0; i < Ei; ++i)
+      for (int j = 0; j < Ee; ++j) m[static_cast<long>(b) * S + i * Ee + j] = id[i] * em[j] * in.keep[b];
+  }
+  float* zs_m = arena.alloc<float>(static_cast<size_t>(B) * d);
+  float* zs_a = arena.alloc<float>(static_cast<size_t>(B) * a);
+  lin(ctx, W.style_to_motion, m, B, zs_m);
+  lin(ctx, W.style_to_audio, m, B, zs_a);
+
+  // Time token: mlp.2(silu(mlp.0(pe(t)))), pe interleaved sin/cos.
+  float* pe = arena.alloc<float>(static_cast<size_t>(B) * d);
+  float* zt_m = arena.alloc<float>(static_cast<size_t>(B) * d);
+  float* zt_a = arena.alloc<float>(static_cast<size_t>(B) * a);
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < d / 2; ++i) {
+      // float32 steps as in the twin: w = exp(2i * (-ln(10000)/d)), angle = t * w.
+      const float wi = std::exp(static_cast<float>(2 * i) * (-std::log(10000.0f) / static_cast<float>(d)));
+      const float ang = in.t[b] * wi;
+      pe[static_cast<long>(b) * d + 2 * i] = std::sin(ang);
+      pe[static_cast<long>(b) * d + 2 * i + 1] = std::cos(ang);
+    }
+  lin(ctx, W.time_mlp0, pe, B, zt_m);
+  for (long i = 0; i < static_cast<long>(B) * d; ++i) zt_m[i] = zt_m[i] / (1.0f + std::exp(-zt_m[i]));
+  std::memcpy(pe, zt_m, sizeof(float) * B * d);
+  lin(ctx, W.time_mlp2, pe, B, zt_m);
+  lin(ctx, W.time_to_audio, zt_m, B, zt_a);
+
+  // Motion branch tokens [zs_m, h_0..h_{T-1}, zt_m].
+  float* xm = arena.alloc<float>(static_cast<size_t>(B) * L * d);
+  for (int b = 0; b < B; ++b) {
+    float* tok = xm + static_cast<long>(b) * L * d;
+    const float* xt = in.x_t + static_cast<long>(b) * T * D;
+    linear(ctx, xt, T, D, D, W.motion_x.w, W.motion_x.b, d, tok + d, d);
+    std::memcpy(tok, zs_m + static_cast<long>(b) * d, sizeof(float) * d);
+    std::memcpy(tok + static_cast<long>(L - 1) * d, zt_m + static_cast<long>(b) * d, sizeof(float) * d);
+  }
+  if (in.known) {
+    // h += known.weight (known ⊙ Kc) + mask.weight K, K the same for every part of a frame.
+    const size_t km = arena.mark();
+    float* kc = arena.alloc<float>(static_cast<size_t>(B) * T * D);
+    float* kp = arena.alloc<float>(static_cast<size_t>(B) * T * P);
+    for (long r = 0; r < static_cast<long>(B) * T; ++r) {
+      const float k = in.known_frame[r];
+      for (int j = 0; j < D; ++j) kc[r * D + j] = in.known[r * D + j] * k;
+      for (int p = 0; p < P; ++p) kp[r * P + p] = k;
+    }
+    for (int b = 0; b < B; ++b) {
+      float* tok = xm + static_cast<long>(b) * L * d + d;
+      linear(ctx, kc + static_cast<long>(b) * T * D, T, D, D, W.motion_known.w, nullptr, d, tok, d, true);
+      linear(ctx, kp + static_cast<long>(b) * T * P, T, P, P, W.motion_mask.w, nullptr, d, tok, d, true);
+    }
+    arena.rewind(km);
+  }
+  rotary(ctx, rot_motion_, xm, B, L, d);
+  encoder(W.motion_enc, xm, B, L, d, c.heads, c.ffn, arena, ctx);
+
+  // Audio branch tokens [zs_a, audio_in(s), zt_a] at width a, then up to width d.
+  float* xa_small = arena.alloc<float>(static_cast<size_t>(B) * L * a);
+  for (int b = 0; b < B; ++b) {
+    float* tok = xa_small + static_cast<long>(b) * L * a;
+    linear(ctx, in.audio + static_cast<long>(b) * T * c.audio_dim, T, c.audio_dim, c.audio_dim, W.audio_in.w,
+           W.audio_in.b, a, tok + a, a);
+    std::memcpy(tok, zs_a + static_cast<long>(b) * a, sizeof(float) * a);
+    std::memcpy(tok + static_cast<long>(L - 1) * a, zt_a + static_cast<long>(b) * a, sizeof(float) * a);
+  }
+  rotary(ctx, rot_audio_, xa_small, B, L, a);
+  encoder(W.audio_enc, xa_small, B, L, a, c.audio_heads, c.audio_ffn, arena, ctx);
+  float* xa = arena.alloc<float>(static_cast<size_t>(B) * L * d);
+  lin(ctx, W.audio_to_motion, xa_small, B * L, xa);
+
+  // Shared stage: Fz = MHA(ln_q(X), ln_kv(S)); Fz += ff2(gelu(ff1(ln_ff(Fz)))).
+  const long nL = static_cast<long>(B) * L;
+  float* lq = arena.alloc<float>(nL * d);
+  float* lkv = arena.alloc<float>(nL * d);
+  float* fz = arena.alloc<float>(nL * d);
+  float* hid = arena.alloc<float>(nL * c.ffn);
+  layer_norm(ctx, xm, nL, d, W.fuse_ln_q.g, W.fuse_ln_q.b, c.ln_eps, lq);
+  layer_norm(ctx, xa, nL, d, W.fuse_ln_kv.g, W.fuse_ln_kv.b, c.ln_eps, lkv);
+  std::memset(fz, 0, sizeof(float) * nL * d);
+  mha(ctx, arena, W.fuse_attn, lq, L, lkv, L, B, d, c.heads, fz);
+  layer_norm(ctx, fz, nL, d, W.fuse_ln_ff.g, W.fuse_ln_ff.b, c.ln_eps, lq);
+  lin(ctx, W.fuse_ff1, lq, nL, hid);
+  gelu(ctx, hid, nL * c.ffn);
+  lin(ctx, W.fuse_ff2, hid, nL, fz, true);
+
+  // Output stage tokens [S0+S_{T+1}, X0+X_{T+1}, F0+F_{T+1}, concat([X, S, F] frames)].
+  const int L3 = T + 3;
+  float* cat = arena.alloc<float>(static_cast<size_t>(B) * T * 3 * d);
+  float* y = arena.alloc<float>(static_cast<size_t>(B) * L3 * d);
+  for (int b = 0; b < B; ++b) {
+    const float* X = xm + static_cast<long>(b) * L * d;
+    const float* Sa = xa + static_cast<long>(b) * L * d;
+    const float* F = fz + static_cast<long>(b) * L * d;
+    float* yb = y + static_cast<long>(b) * L3 * d;
+    for (int j = 0; j < d; ++j) {
+      yb[j] = Sa[j] + Sa[static_cast<long>(L - 1) * d + j];
+      yb[d + j] = X[j] + X[static_cast<long>(L - 1) * d + j];
+      yb[2 * d + j] = F[j] + F[static_cast<long>(L - 1) * d + j];
+    }
+    for (int i = 0; i < T; ++i) {
+      float* row = cat + (static_cast<long>(b) * T + i) * 3 * d;
+      std::memcpy(row, X + static_cast<long>(i + 1) * d, sizeof(float) * d);
+      std::memcpy(row + d, Sa + static_cast<long>(i + 1) * d, sizeof(float) * d);
+      std::memcpy(row + 2 * d, F + static_cast<long>(i + 1) * d, sizeof(float) * d);
+    }
+    linear(ctx, cat + static_cast<long>(b) * T * 3 * d, T, 3 * d, 3 * d, W.concat.w, W.concat.b, d, yb + 3 * d, d);
+  }
+  encoder(W.out_enc, y, B, L3, d, c.heads, c.ffn, arena, ctx);
+  for (int b = 0; b < B; ++b)
+    linear(ctx, y + (static_cast<long>(b) * L3 + 3) * d, T, d, d, W.out.w, W.out.b, D, out + static_cast<long>(b) * T * D,
+           D);
+  arena.rewind(mark);
+}
+
+}  // namespace motus

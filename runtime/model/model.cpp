@@ -1,0 +1,205 @@
+#include "runtime/model/model.h"
+
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "runtime/error.h"
+
+namespace motus {
+
+namespace {
+
+// Fields of motus.config this runtime knows; anything else means a newer exporter.
+const std::set<std::string> kKnownFields = {
+    "rep_dim", "column_part", "part_names", "audio_dim", "fps", "features_version", "skeleton_version",
+    "representation_version", "max_frames", "d_model", "ffn", "heads", "motion_layers", "audio_width", "audio_ffn",
+    "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
+    "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
+    "guidance"};
+
+ModelConfig parse_config(const std::string& path, const std::string& text) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path, std::string("motus.config is not valid JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw InputError(path, "motus.config is not a JSON object");
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!kKnownFields.count(it.key()))
+      throw InputError(path, "motus.config has unknown field '" + it.key() + "' (exported by a newer motus?)");
+  ModelConfig c;
+  auto get = [&](const char* key, auto& out) {
+    if (!j.contains(key)) throw InputError(path, std::string("motus.config is missing '") + key + "'");
+    try {
+      j.at(key).get_to(out);
+    } catch (const nlohmann::json::exception&) {
+      throw InputError(path, std::string("motus.config field '") + key + "' has the wrong type");
+    }
+  };
+  get("rep_dim", c.rep_dim);
+  get("column_part", c.column_part);
+  get("part_names", c.part_names);
+  get("audio_dim", c.audio_dim);
+  get("fps", c.fps);
+  get("features_version", c.features_version);
+  get("skeleton_version", c.skeleton_version);
+  get("representation_version", c.representation_version);
+  get("max_frames", c.max_frames);
+  get("d_model", c.d_model);
+  get("ffn", c.ffn);
+  get("heads", c.heads);
+  get("motion_layers", c.motion_layers);
+  get("audio_width", c.audio_width);
+  get("audio_ffn", c.audio_ffn);
+  get("audio_heads", c.audio_heads);
+  get("audio_layers", c.audio_layers);
+  get("out_layers", c.out_layers);
+  get("emotions", c.emotions);
+  get("identities", c.identities);
+  get("emotion_dim", c.emotion_dim);
+  get("identity_dim", c.identity_dim);
+  get("ln_eps", c.ln_eps);
+  get("rope_base", c.rope_base);
+  get("diffusion_steps", c.diffusion_steps);
+  get("cosine_s", c.cosine_s);
+  get("guidance", c.guidance);
+  std::string schedule, prediction;
+  get("schedule", schedule);
+  get("prediction", prediction);
+  if (schedule != "cosine") throw InputError(path, "unsupported diffusion schedule '" + schedule + "' (only cosine)");
+  if (prediction != "x0") throw InputError(path, "unsupported prediction '" + prediction + "' (only x0)");
+  auto positive = [&](const char* name, int v, int max) {
+    if (v <= 0 || v > max)
+      throw InputError(path, std::string("motus.config '") + name + "' = " + std::to_string(v) + " is out of range");
+  };
+  positive("rep_dim", c.rep_dim, 1 << 16);
+  positive("audio_dim", c.audio_dim, 1 << 16);
+  positive("d_model", c.d_model, 1 << 14);
+  positive("ffn", c.ffn, 1 << 16);
+  positive("heads", c.heads, 256);
+  positive("audio_width", c.audio_width, 1 << 14);
+  positive("audio_ffn", c.audio_ffn, 1 << 16);
+  positive("audio_heads", c.audio_heads, 256);
+  positive("max_frames", c.max_frames, 1 << 16);
+  positive("diffusion_steps", c.diffusion_steps, 100000);
+  positive("emotion_dim", c.emotion_dim, 4096);
+  positive("identity_dim", c.identity_dim, 4096);
+  if (c.motion_layers < 0 || c.audio_layers < 0 || c.out_layers < 0 || c.motion_layers > 256 ||
+      c.audio_layers > 256 || c.out_layers > 256)
+    throw InputError(path, "motus.config layer counts out of range");
+  if (c.d_model % c.heads || c.audio_width % c.audio_heads || c.d_model % 2 || c.audio_width % 2)
+    throw InputError(path, "motus.config widths must be even and divisible by their head counts");
+  if (static_cast<int>(c.column_part.size()) != c.rep_dim)
+    throw InputError(path, "motus.config column_part has " + std::to_string(c.column_part.size()) +
+                               " entries, rep_dim is " + std::to_string(c.rep_dim));
+  for (int p : c.column_part)
+    if (p < 0 || p >= c.n_parts()) throw InputError(path, "motus.config column_part names a part outside part_names");
+  if (c.emotions.empty() || c.identities.empty()) throw InputError(path, "motus.config has empty style tables");
+  if (!(c.ln_eps > 0) || !(c.rope_base > 1) || !(c.cosine_s >= 0))
+    throw InputError(path, "motus.config numeric constants out of range");
+  return c;
+}
+
+}  // namespace
+
+std::unique_ptr<Model> Model::load(const std::string& path) {
+  auto f = SafetensorsFile::open(path);
+  auto it = f.metadata().find("motus.format_version");
+  if (it == f.metadata().end()) throw InputError(path, "not a motus model (no motus.format_version metadata)");
+  if (it->second != std::to_string(kModelFormatVersion))
+    throw InputError(path, "model format version " + it->second + ", this runtime reads " +
+                               std::to_string(kModelFormatVersion));
+  auto cit = f.metadata().find("motus.config");
+  if (cit == f.metadata().end()) throw InputError(path, "model has no motus.config metadata");
+
+  std::unique_ptr<Model> m(new Model(std::move(f)));
+  ModelConfig& c = m->config_ = parse_config(path, cit->second);
+  const SafetensorsFile& st = m->file_;
+  std::set<std::string> used;
+  auto T = [&](const std::string& name, std::vector<int64_t> shape) {
+    used.insert(name);
+    const float* p = st.f32(name, shape);
+    m->params_ += st.get(name).numel();
+    return p;
+  };
+  auto lin = [&](const std::string& name, int out, int in, bool bias = true) {
+    LinearW l;
+    l.w = T(name + ".weight", {out, in});
+    l.b = bias ? T(name + ".bias", {out}) : nullptr;
+    l.out = out;
+    l.in = in;
+    return l;
+  };
+  auto norm = [&](const std::string& name, int w) { return NormW{T(name + ".weight", {w}), T(name + ".bias", {w})}; };
+  auto attn = [&](const std::string& name, int w) {
+    return AttentionW{lin(name + ".q", w, w), lin(name + ".k", w, w), lin(name + ".v", w, w), lin(name + ".o", w, w)};
+  };
+  auto layers = [&](const std::string& name, int n, int w, int ffn) {
+    std::vector<EncoderLayerW> v;
+    for (int i = 0; i < n; ++i) {
+      const std::string p = name + ".layers." + std::to_string(i);
+      v.push_back({attn(p + ".attn", w), norm(p + ".ln1", w), norm(p + ".ln2", w), lin(p + ".ff1", ffn, w),
+                   lin(p + ".ff2", w, ffn)});
+    }
+    return v;
+  };
+  const int d = c.d_model, a = c.audio_width, D = c.rep_dim, A = c.audio_dim, P = c.n_parts(), S = c.style_dim();
+  const int ne = static_cast<int>(c.emotions.size()), ni = static_cast<int>(c.identities.size());
+  ModelWeights& w = m->weights_;
+  w.motion_mean = T("norm.motion_mean", {D});
+  w.motion_std = T("norm.motion_std", {D});
+  w.audio_mean = T("norm.audio_mean", {A});
+  w.audio_std = T("norm.audio_std", {A});
+  for (int i = 0; i < D; ++i)
+    if (!(w.motion_std[i] > 0)) throw InputError(path, "norm.motion_std has a non-positive entry");
+  for (int i = 0; i < A; ++i)
+    if (!(w.audio_std[i] > 0)) throw InputError(path, "norm.audio_std has a non-positive entry");
+  T("schedule.alphas_cumprod", {c.diffusion_steps});  // recomputed in double by the sampler
+  w.emotion_emb = T("style.emotion.weight", {ne, c.emotion_dim});
+  w.identity_emb = T("style.identity.weight", {ni, c.identity_dim});
+  w.style_to_motion = lin("style.to_motion", d, S);
+  w.style_to_audio = lin("style.to_audio", a, S);
+  w.time_mlp0 = lin("time.mlp.0", d, d);
+  w.time_mlp2 = lin("time.mlp.2", d, d);
+  w.time_to_audio = lin("time.to_audio", a, d);
+  w.motion_x = lin("motion_in.x", d, D);
+  w.motion_known = lin("motion_in.known", d, D, false);
+  w.motion_mask = lin("motion_in.mask", d, P, false);
+  T("motion_in.empty", {P, d});  // training-time visibility only (EXPORT.md step 4)
+  w.audio_in = lin("audio_in", a, A);
+  T("audio_empty", {a});  // training-time speech dropout only
+  w.motion_enc = layers("motion_enc", c.motion_layers, d, c.ffn);
+  w.audio_enc = layers("audio_enc", c.audio_layers, a, c.audio_ffn);
+  w.audio_to_motion = lin("audio_to_motion", d, a);
+  w.fuse_ln_q = norm("fuse.ln_q", d);
+  w.fuse_ln_kv = norm("fuse.ln_kv", d);
+  w.fuse_ln_ff = norm("fuse.ln_ff", d);
+  w.fuse_attn = attn("fuse.attn", d);
+  w.fuse_ff1 = lin("fuse.ff1", c.ffn, d);
+  w.fuse_ff2 = lin("fuse.ff2", d, c.ffn);
+  w.concat = lin("concat", d, 3 * d);
+  w.out_enc = layers("out_enc", c.out_layers, d, c.ffn);
+  w.out = lin("out", D, d);
+  for (auto& [name, t] : st.tensors())
+    if (!used.count(name)) throw InputError(path, "unexpected tensor '" + name + "' (model layout mismatch)");
+  return m;
+}
+
+double Model::flops_per_forward(int frames) const {
+  const ModelConfig& c = config_;
+  const double n = frames + 2, d = c.d_model, a = c.audio_width, D = c.rep_dim;
+  auto layer = [](double w, double ffn, double len, double kv) {
+    return 2 * (len * w * w * 2 + kv * w * w * 2 + len * w * ffn * 2 + 2 * len * kv * w);
+  };
+  double f = 2.0 * frames * d * D;
+  f += c.motion_layers * layer(d, c.ffn, n, n);
+  f += 2.0 * frames * a * c.audio_dim + c.audio_layers * layer(a, c.audio_ffn, n, n) + 2 * n * a * d;
+  f += layer(d, c.ffn, n, n);
+  f += 2.0 * frames * 3 * d * d;
+  f += c.out_layers * layer(d, c.ffn, frames + 3, frames + 3);
+  f += 2.0 * frames * d * D;
+  return f;
+}
+
+}  // namespace motus

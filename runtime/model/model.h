@@ -1,0 +1,87 @@
+// The immutable MMoFusion weights and hyperparameters, loaded from one safetensors file
+// (layout and semantics: training/EXPORT.md). Tensors stay in the read-only mapping (no copy);
+// loading checks the format version, every config field and every tensor's dtype and shape,
+// and refuses what it does not know.
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/model/safetensors.h"
+
+namespace motus {
+
+inline constexpr int kModelFormatVersion = 1;
+
+struct ModelConfig {
+  int rep_dim = 0, audio_dim = 0, fps = 30, max_frames = 300;
+  std::vector<int> column_part;
+  std::vector<std::string> part_names;
+  std::string features_version, skeleton_version, representation_version;
+  int d_model = 0, ffn = 0, heads = 0, motion_layers = 0;
+  int audio_width = 0, audio_ffn = 0, audio_heads = 0, audio_layers = 0;
+  int out_layers = 0;
+  std::vector<std::string> emotions, identities;
+  int emotion_dim = 0, identity_dim = 0;
+  float ln_eps = 1e-5f, rope_base = 10000.0f;
+  int diffusion_steps = 1000;
+  double cosine_s = 0.008;
+  float guidance = 3.0f;
+  int style_dim() const { return emotion_dim * identity_dim; }
+  int n_parts() const { return static_cast<int>(part_names.size()); }
+};
+
+// Weight views. Linear: w is [out, in] (y = x w^T + b); b may be null.
+struct LinearW {
+  const float* w = nullptr;
+  const float* b = nullptr;
+  int out = 0, in = 0;
+};
+struct NormW {
+  const float* g = nullptr;
+  const float* b = nullptr;
+};
+struct AttentionW {
+  LinearW q, k, v, o;
+};
+struct EncoderLayerW {
+  AttentionW attn;
+  NormW ln1, ln2;
+  LinearW ff1, ff2;
+};
+struct ModelWeights {
+  const float *motion_mean, *motion_std, *audio_mean, *audio_std;
+  const float *emotion_emb, *identity_emb;  // [n_e, E_e], [n_i, E_i]
+  LinearW style_to_motion, style_to_audio;
+  LinearW time_mlp0, time_mlp2, time_to_audio;
+  LinearW motion_x, motion_known, motion_mask;  // known / mask: no bias
+  LinearW audio_in;
+  std::vector<EncoderLayerW> motion_enc, audio_enc, out_enc;
+  LinearW audio_to_motion;
+  NormW fuse_ln_q, fuse_ln_kv, fuse_ln_ff;
+  AttentionW fuse_attn;
+  LinearW fuse_ff1, fuse_ff2;
+  LinearW concat, out;
+};
+
+class Model {
+ public:
+  static std::unique_ptr<Model> load(const std::string& path);
+
+  const ModelConfig& config() const { return config_; }
+  const ModelWeights& weights() const { return weights_; }
+  const std::string& path() const { return file_.path(); }
+  const std::map<std::string, std::string>& metadata() const { return file_.metadata(); }
+  size_t parameter_count() const { return params_; }
+  // Multiply-add x 2 of one denoiser forward over one window of `frames` (matmuls + attention).
+  double flops_per_forward(int frames) const;
+
+ private:
+  explicit Model(SafetensorsFile file) : file_(std::move(file)) {}
+  SafetensorsFile file_;
+  ModelConfig config_;
+  ModelWeights weights_{};
+  size_t params_ = 0;
+};
+
+}  // namespace motus
