@@ -11,8 +11,8 @@ gtest_discover_tests(test_vtuber DISCOVERY_MODE PRE_TEST
 if(TARGET motus_shared AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   add_executable(test_plugin_c ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   set_target_properties(test_plugin_c PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
-  target_link_libraries(test_plugin_c PRIVATE motus_shared Threads::Threads)
+  target_link_libraries(test_plugin_c PRIVATE motus_shared Threads::Threads m)
   add_test(NAME plugin.c_api COMMAND test_plugin_c ${CMAKE_SOURCE_DIR}
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-  set_tests_properties(plugin.c_api PROPERTIES LABELS vtuber TIMEOUT 600)
+  set_tests_properties(plugin.c_api PROPERTIES LABELS vtuber TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()
