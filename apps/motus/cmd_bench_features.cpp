@@ -1,0 +1,122 @@
+// `motus bench features`: feature extraction speed on one core, as a multiple of real time,
+// whole signal vs 10 ms streaming chunks side by side, plus peak memory of a long stream.
+#include "cli.h"
+#include "runtime/clock.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/features.h"
+
+#include <sched.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+namespace {
+
+struct Params {
+  std::string audio = std::string(MOTUS_SOURCE_DIR) + "/assets/samples/beat2_scott_excerpt.wav";
+  double min_seconds = 2.0;
+  double long_minutes = 60;
+};
+
+double peak_rss_mib() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;
+}
+
+// Runs `fn` until at least min_s of wall time has passed; returns audio seconds per wall second.
+template <typename F>
+double speed(double audio_s, double min_s, F&& fn) {
+  int reps = 0;
+  const double t0 = motus::now_seconds();
+  double t = t0;
+  do {
+    fn();
+    ++reps;
+    t = motus::now_seconds();
+  } while (t - t0 < min_s);
+  return audio_s * reps / (t - t0);
+}
+
+std::vector<float> stream(const std::vector<float>& x, size_t chunk) {
+  motus::FeatureExtractor fx;
+  std::vector<float> out;
+  for (size_t i = 0; i < x.size(); i += chunk) {
+    fx.push(x.data() + i, std::min(chunk, x.size() - i));
+    fx.pop(out);
+  }
+  fx.finish();
+  fx.pop(out);
+  return out;
+}
+
+int run(const Params& p) {
+  // One core: pin to the CPU we are on so the figure is a single-core figure.
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  const int cpu = sched_getcpu();
+  CPU_SET(cpu >= 0 ? cpu : 0, &set);
+  const bool pinned = sched_setaffinity(0, sizeof set, &set) == 0;
+
+  const double t_load = motus::now_seconds();
+  const std::vector<float> x = motus::load_audio_16k(p.audio);
+  const double audio_s = static_cast<double>(x.size()) / motus::kAudioRate;
+  const double decode_x = audio_s / std::max(1e-9, motus::now_seconds() - t_load);
+
+  std::vector<float> whole, chunked;
+  const double whole_x = speed(audio_s, p.min_seconds, [&] { whole = motus::extract_features(x.data(), x.size()); });
+  const double chunk_x = speed(audio_s, p.min_seconds, [&] { chunked = stream(x, 160); });
+  double diff = whole.size() == chunked.size() ? 0.0 : INFINITY;
+  for (size_t i = 0; i < whole.size() && i < chunked.size(); ++i)
+    diff = std::max(diff, static_cast<double>(std::fabs(whole[i] - chunked[i])));
+  const double rss_short = peak_rss_mib();
+
+  // A long synthetic stream (a chirp plus noise floor) in 10 ms chunks: memory must stay flat.
+  const int64_t long_n = static_cast<int64_t>(p.long_minutes * 60 * motus::kAudioRate);
+  motus::FeatureExtractor fx;
+  std::vector<float> buf(160), out;
+  int64_t frames = 0;
+  uint32_t rng = 12345;
+  const double t_long = motus::now_seconds();
+  for (int64_t i = 0; i < long_n; i += 160) {
+    for (int j = 0; j < 160; ++j) {
+      const double t = static_cast<double>(i + j) / motus::kAudioRate;
+      rng = rng * 1664525u + 1013904223u;
+      buf[j] = static_cast<float>(0.3 * std::sin(2 * M_PI * (120 + 20 * std::sin(t)) * t) +
+                                  1e-3 * (static_cast<double>(rng >> 8) / (1 << 24) - 0.5));
+    }
+    fx.push(buf.data(), 160);
+    frames += static_cast<int64_t>(fx.pop(out));
+    out.clear();
+  }
+  fx.finish();
+  frames += static_cast<int64_t>(fx.pop(out));
+  const double long_x = p.long_minutes * 60 / std::max(1e-9, motus::now_seconds() - t_long);
+
+  std::printf("bench features: %s (%.1f s), %s\n", p.audio.c_str(), audio_s,
+              pinned ? "pinned to one core" : "NOT pinned (sched_setaffinity failed)");
+  std::printf("  %-34s %9.0fx real time\n", "decode + resample (libsndfile)", decode_x);
+  std::printf("  %-34s %9.0fx real time  (baseline)\n", "extract, whole signal", whole_x);
+  std::printf("  %-34s %9.0fx real time  (%.2f of baseline)\n", "extract, 10 ms chunks", chunk_x, chunk_x / whole_x);
+  std::printf("  %-34s %9.2g\n", "max |whole - chunked|", diff);
+  std::printf("  %-34s %9.1f MiB\n", "peak RSS after the clip", rss_short);
+  std::printf("  %-34s %9.0fx real time, %lld frames, peak RSS %.1f MiB\n",
+              (std::to_string(static_cast<int>(p.long_minutes)) + " min synthetic stream, 10 ms").c_str(), long_x,
+              static_cast<long long>(frames), peak_rss_mib());
+  return diff <= 1e-5 ? motus::cli::kOk : motus::cli::kRuntime;
+}
+
+motus::cli::BenchSubject bench_features("features", [](CLI::App& app) {
+  auto p = std::make_shared<Params>();
+  app.description("Feature extraction speed (x real time, one core) and peak memory");
+  app.add_option("--audio", p->audio, "Speech file to measure on")->capture_default_str();
+  app.add_option("--min-seconds", p->min_seconds, "Minimum wall time per measurement")->capture_default_str();
+  app.add_option("--long-minutes", p->long_minutes, "Length of the synthetic stream for the memory check")
+      ->capture_default_str();
+  return [p]() { return run(*p); };
+});
+
+}  // namespace

@@ -1,0 +1,66 @@
+// motus_features: the runtime's own feature extractor for training, so the model learns on
+// exactly the features it will see at inference.
+#include "runtime/error.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/features.h"
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+
+namespace py = pybind11;
+
+namespace {
+
+py::array_t<float> to_frames(std::vector<float>&& v) {
+  auto* heap = new std::vector<float>(std::move(v));
+  py::capsule owner(heap, [](void* p) { delete static_cast<std::vector<float>*>(p); });
+  const py::ssize_t rows = static_cast<py::ssize_t>(heap->size() / motus::kFeatureDim);
+  return py::array_t<float>({rows, static_cast<py::ssize_t>(motus::kFeatureDim)},
+                            {static_cast<py::ssize_t>(motus::kFeatureDim * sizeof(float)), static_cast<py::ssize_t>(sizeof(float))},
+                            heap->data(), owner);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(motus_features, m) {
+  m.doc() = "motus speech features (runtime/stream/FEATURES.md): 30 fps x 109 from 16 kHz mono audio";
+  m.attr("VERSION") = motus::kFeaturesVersion;
+  m.attr("DIM") = motus::kFeatureDim;
+  m.attr("FPS") = motus::kFeatureFps;
+  m.attr("SAMPLE_RATE") = motus::kAudioRate;
+  m.attr("LOOKAHEAD_SAMPLES") = motus::FeatureExtractor::lookahead_samples();
+  py::register_exception<motus::InputError>(m, "InputError", PyExc_ValueError);
+
+  m.def(
+      "load_audio",
+      [](const std::string& path) {
+        std::vector<float> x;
+        {
+          py::gil_scoped_release nogil;
+          x = motus::load_audio_16k(path);
+        }
+        auto* heap = new std::vector<float>(std::move(x));
+        py::capsule owner(heap, [](void* p) { delete static_cast<std::vector<float>*>(p); });
+        // Shape and strides spelled out: the (count, ptr, base) overload can pick a zero stride.
+        return py::array_t<float>(std::vector<py::ssize_t>{static_cast<py::ssize_t>(heap->size())},
+                                  std::vector<py::ssize_t>{static_cast<py::ssize_t>(sizeof(float))}, heap->data(), owner);
+      },
+      py::arg("path"), "Decode any audio file to float32 mono 16 kHz (same decoder and resampler as the runtime)");
+
+  m.def(
+      "extract",
+      [](py::array_t<float, py::array::c_style | py::array::forcecast> samples) {
+        if (samples.ndim() != 1) throw motus::InputError("samples", "expected a 1-D float32 array of 16 kHz mono audio");
+        const float* p = samples.data();
+        const size_t n = static_cast<size_t>(samples.shape(0));
+        std::vector<float> f;
+        {
+          py::gil_scoped_release nogil;
+          f = motus::extract_features(p, n);
+        }
+        return to_frames(std::move(f));
+      },
+      py::arg("samples"), "Features of a whole 16 kHz mono signal: float32 array (T, 109), T = ceil(3 N / 1600)");
+
+  m.def("frame_count", [](int64_t n) { return motus::frame_count(n); }, py::arg("num_samples"));
+}
