@@ -25,8 +25,9 @@ target_link_libraries(motus_stream PUBLIC motus_core motus_motion motus_model
   PkgConfig::SNDFILE PkgConfig::SAMPLERATE PkgConfig::FFTW PkgConfig::PORTAUDIO fftw3)
 
 motus_module(motus_render ${CMAKE_CURRENT_SOURCE_DIR}/render)
+# No OpenGL::GL: render loads every gl* entry point through the current context (gl_api.h).
 target_link_libraries(motus_render PUBLIC motus_core motus_motion
-  PkgConfig::OSMESA PkgConfig::GLFW OpenGL::GL ${OpenCV_LIBS})
+  PkgConfig::OSMESA PkgConfig::GLFW ${OpenCV_LIBS} tinygltf PkgConfig::SNDFILE)
 target_include_directories(motus_render PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)

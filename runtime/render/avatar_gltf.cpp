@@ -1,0 +1,378 @@
+// VRM 0.x / 1.0 and humanoid glTF loading through tinygltf. The humanoid map comes from the
+// VRM extension when present (VRM 1.0 renames the thumb: its thumbMetacarpal / thumbProximal /
+// thumbDistal are Unity's ThumbProximal / ThumbIntermediate / ThumbDistal), otherwise from node
+// names equal to the Unity bone names. VRM 0.x faces -Z and is turned to face +Z.
+#include <tiny_gltf.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+
+#include <glm/gtc/constants.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "runtime/error.h"
+#include "runtime/render/avatar.h"
+
+namespace motus::render {
+namespace {
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// Canonical (Unity) bone name -> the VRM 1.0 humanBones key.
+std::string vrm1_key(const std::string& unity) {
+  std::string k = unity;
+  k[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(k[0])));
+  for (const char* side : {"left", "right"}) {
+    const std::string s = side;
+    if (k == s + "ThumbProximal") return s + "ThumbMetacarpal";
+    if (k == s + "ThumbIntermediate") return s + "ThumbProximal";
+  }
+  return k;
+}
+
+std::string vrm0_key(const std::string& unity) {
+  std::string k = unity;
+  k[0] = static_cast<char>(std::tolower(static_cast<unsigned char>(k[0])));
+  return k;
+}
+
+// Required by both VRM versions; without them the avatar cannot follow a gesture.
+const char* const kRequired[] = {"Hips", "Spine", "Head", "LeftUpperArm", "LeftLowerArm", "LeftHand",
+                                 "RightUpperArm", "RightLowerArm", "RightHand", "LeftUpperLeg",
+                                 "LeftLowerLeg", "LeftFoot", "RightUpperLeg", "RightLowerLeg", "RightFoot"};
+
+class Reader {
+ public:
+  Reader(const tinygltf::Model& m, const std::string& path) : m_(m), path_(path) {}
+
+  // Any accessor as floats (normalized integers mapped to [0,1] / [-1,1]); `comps` per element.
+  std::vector<float> floats(int index, int& comps) const {
+    const tinygltf::Accessor& a = accessor(index);
+    comps = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
+    std::vector<float> out(a.count * comps);
+    each(a, [&](size_t i, int c, const unsigned char* p) {
+      float v = 0;
+      switch (a.componentType) {
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: std::memcpy(&v, p, 4); break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: v = a.normalized ? *p / 255.0f : *p; break;
+        case TINYGLTF_COMPONENT_TYPE_BYTE: v = a.normalized ? std::max(*reinterpret_cast<const int8_t*>(p) / 127.0f, -1.0f) : *reinterpret_cast<const int8_t*>(p); break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t u; std::memcpy(&u, p, 2); v = a.normalized ? u / 65535.0f : u; break; }
+        case TINYGLTF_COMPONENT_TYPE_SHORT: { int16_t s; std::memcpy(&s, p, 2); v = a.normalized ? std::max(s / 32767.0f, -1.0f) : s; break; }
+        default: fail("accessor " + std::to_string(index) + " has an unsupported component type");
+      }
+      out[i * comps + c] = v;
+    });
+    return out;
+  }
+
+  std::vector<uint32_t> uints(int index, int& comps) const {
+    const tinygltf::Accessor& a = accessor(index);
+    comps = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
+    std::vector<uint32_t> out(a.count * comps);
+    each(a, [&](size_t i, int c, const unsigned char* p) {
+      uint32_t v = 0;
+      switch (a.componentType) {
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: v = *p; break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t u; std::memcpy(&u, p, 2); v = u; break; }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: std::memcpy(&v, p, 4); break;
+        default: fail("accessor " + std::to_string(index) + " must hold unsigned integers");
+      }
+      out[i * comps + c] = v;
+    });
+    return out;
+  }
+
+  [[noreturn]] void fail(const std::string& what) const { throw InputError(path_, what); }
+
+ private:
+  const tinygltf::Accessor& accessor(int index) const {
+    if (index < 0 || index >= static_cast<int>(m_.accessors.size())) fail("accessor " + std::to_string(index) + " does not exist");
+    return m_.accessors[index];
+  }
+  void each(const tinygltf::Accessor& a, const std::function<void(size_t, int, const unsigned char*)>& f) const {
+    if (a.bufferView < 0) return;  // all zeros (sparse-only accessors are not supported: left zero)
+    const tinygltf::BufferView& view = m_.bufferViews.at(a.bufferView);
+    const tinygltf::Buffer& buf = m_.buffers.at(view.buffer);
+    const int comps = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
+    const int csize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
+    if (comps <= 0 || csize <= 0) fail("accessor has an unknown type");
+    const size_t stride = view.byteStride ? view.byteStride : static_cast<size_t>(comps * csize);
+    const size_t start = view.byteOffset + a.byteOffset;
+    if (a.count > 0 && (start + stride * (a.count - 1) + comps * csize > buf.data.size() ||
+                        a.byteOffset + stride * (a.count - 1) + comps * csize > view.byteLength))
+      fail("accessor reads past the end of its buffer");
+    for (size_t i = 0; i < a.count; ++i)
+      for (int c = 0; c < comps; ++c) f(i, c, buf.data.data() + start + i * stride + c * csize);
+  }
+
+  const tinygltf::Model& m_;
+  std::string path_;
+};
+
+bool has_magic(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[4] = {};
+  in.read(magic, 4);
+  return in.gcount() == 4 && std::memcmp(magic, "glTF", 4) == 0;
+}
+
+}  // namespace
+
+Avatar load_avatar(const std::string& path) {
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw InputError(path, "cannot open the avatar file");
+  }
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  const bool binary = has_magic(path);
+  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  if (!ok) {
+    std::string e = err.empty() ? "not a glTF / GLB / VRM file" : err;
+    e.erase(std::remove(e.begin(), e.end(), '\n'), e.end());
+    throw InputError(path, "cannot read as glTF: " + e);
+  }
+  Reader rd(model, path);
+  Avatar av;
+  av.name = path.substr(path.find_last_of('/') + 1);
+
+  // Node order: parents before children, walking the scene roots.
+  const size_t n = model.nodes.size();
+  std::vector<int> parent(n, -1);
+  for (size_t i = 0; i < n; ++i)
+    for (int c : model.nodes[i].children) {
+      if (c < 0 || c >= static_cast<int>(n) || parent[c] >= 0) rd.fail("node tree is malformed");
+      parent[c] = static_cast<int>(i);
+    }
+  std::vector<int> remap(n, -1);
+  std::function<void(int, int)> visit = [&](int node, int depth) {
+    if (depth > 512) rd.fail("node tree is too deep or cyclic");
+    remap[node] = static_cast<int>(av.nodes.size());
+    const tinygltf::Node& src = model.nodes[node];
+    AvatarNode dst;
+    dst.name = src.name;
+    dst.parent = parent[node] >= 0 ? remap[parent[node]] : -1;
+    if (src.matrix.size() == 16) {
+      glm::dmat4 m = glm::make_mat4(src.matrix.data());
+      dst.translation = glm::vec3(m[3]);
+      glm::vec3 sx(m[0]), sy(m[1]), sz(m[2]);
+      dst.scale = {glm::length(sx), glm::length(sy), glm::length(sz)};
+      dst.rotation = glm::quat_cast(glm::mat3(sx / dst.scale.x, sy / dst.scale.y, sz / dst.scale.z));
+    } else {
+      if (src.translation.size() == 3) dst.translation = {src.translation[0], src.translation[1], src.translation[2]};
+      if (src.rotation.size() == 4)
+        dst.rotation = glm::quat(static_cast<float>(src.rotation[3]), static_cast<float>(src.rotation[0]),
+                                 static_cast<float>(src.rotation[1]), static_cast<float>(src.rotation[2]));
+      if (src.scale.size() == 3) dst.scale = {src.scale[0], src.scale[1], src.scale[2]};
+    }
+    av.nodes.push_back(dst);
+    for (int c : src.children) visit(c, depth + 1);
+  };
+  for (size_t i = 0; i < n; ++i)
+    if (parent[i] < 0) visit(static_cast<int>(i), 0);
+
+  // Humanoid map and orientation.
+  const Skeleton& skel = canonical_skeleton();
+  auto set_bone = [&](int bone, int node) {
+    if (node < 0 || node >= static_cast<int>(n)) rd.fail("humanoid bone " + skel.bones[bone].name + " names a missing node");
+    av.humanoid[bone] = remap[node];
+  };
+  if (auto it = model.extensions.find("VRMC_vrm"); it != model.extensions.end()) {
+    av.kind = "vrm1";
+    const tinygltf::Value& bones = it->second.Get("humanoid").Get("humanBones");
+    if (!bones.IsObject()) rd.fail("VRMC_vrm has no humanoid.humanBones");
+    for (int b = 0; b < skel.size(); ++b) {
+      const tinygltf::Value& entry = bones.Get(vrm1_key(skel.bones[b].name));
+      if (entry.IsObject() && entry.Get("node").IsInt()) set_bone(b, entry.Get("node").GetNumberAsInt());
+    }
+  } else if (auto it0 = model.extensions.find("VRM"); it0 != model.extensions.end()) {
+    av.kind = "vrm0";
+    av.orientation = glm::angleAxis(glm::pi<float>(), glm::vec3(0, 1, 0));
+    const tinygltf::Value& bones = it0->second.Get("humanoid").Get("humanBones");
+    if (!bones.IsArray()) rd.fail("VRM extension has no humanoid.humanBones");
+    std::map<std::string, int> by_name;
+    for (size_t i = 0; i < bones.ArrayLen(); ++i) {
+      const tinygltf::Value& e = bones.Get(static_cast<int>(i));
+      if (e.Get("bone").IsString() && e.Get("node").IsInt()) by_name[e.Get("bone").Get<std::string>()] = e.Get("node").GetNumberAsInt();
+    }
+    for (int b = 0; b < skel.size(); ++b)
+      if (auto f = by_name.find(vrm0_key(skel.bones[b].name)); f != by_name.end()) set_bone(b, f->second);
+  } else {
+    av.kind = "gltf";
+    std::map<std::string, int> by_name;
+    for (size_t i = 0; i < n; ++i) by_name[lower(model.nodes[i].name)] = static_cast<int>(i);
+    for (int b = 0; b < skel.size(); ++b)
+      if (auto f = by_name.find(lower(skel.bones[b].name)); f != by_name.end()) set_bone(b, f->second);
+  }
+  std::string missing;
+  for (const char* req : kRequired)
+    if (av.humanoid[bone_index(req)] < 0) missing += (missing.empty() ? "" : ", ") + std::string(req);
+  if (!missing.empty())
+    rd.fail(std::string("not a humanoid avatar (") +
+            (av.kind == "gltf" ? "no VRM humanoid extension and no nodes named as the humanoid bones; "
+                               : "its humanoid map ") +
+            "missing: " + missing + ")");
+
+  // Skins.
+  for (const tinygltf::Skin& s : model.skins) {
+    AvatarSkin skin;
+    for (int j : s.joints) {
+      if (j < 0 || j >= static_cast<int>(n)) rd.fail("skin joint " + std::to_string(j) + " does not exist");
+      skin.joints.push_back(remap[j]);
+    }
+    skin.inverse_bind.assign(skin.joints.size(), glm::mat4(1.0f));
+    if (s.inverseBindMatrices >= 0) {
+      int comps = 0;
+      std::vector<float> m = rd.floats(s.inverseBindMatrices, comps);
+      if (comps != 16 || m.size() / 16 < skin.joints.size()) rd.fail("skin inverse bind matrices do not match its joints");
+      for (size_t j = 0; j < skin.joints.size(); ++j) skin.inverse_bind[j] = glm::make_mat4(&m[j * 16]);
+    }
+    av.skins.push_back(std::move(skin));
+  }
+
+  // Textures and materials.
+  for (const tinygltf::Image& img : model.images) {
+    AvatarTexture t;
+    if (img.width > 0 && img.height > 0 && img.component > 0 && img.bits == 8 && !img.image.empty()) {
+      t.width = img.width;
+      t.height = img.height;
+      t.rgba.resize(static_cast<size_t>(img.width) * img.height * 4, 255);
+      for (size_t p = 0; p < static_cast<size_t>(img.width) * img.height; ++p)
+        for (int c = 0; c < std::min(img.component, 4); ++c) t.rgba[p * 4 + c] = img.image[p * img.component + c];
+      if (img.component < 3)
+        for (size_t p = 0; p < static_cast<size_t>(img.width) * img.height; ++p) t.rgba[p * 4 + 1] = t.rgba[p * 4 + 2] = t.rgba[p * 4];
+    } else {
+      t.width = t.height = 1;
+      t.rgba = {255, 255, 255, 255};
+    }
+    av.textures.push_back(std::move(t));
+  }
+  for (const tinygltf::Material& mat : model.materials) {
+    AvatarMaterial am;
+    const auto& f = mat.pbrMetallicRoughness.baseColorFactor;
+    if (f.size() == 4) am.base_color = {f[0], f[1], f[2], f[3]};
+    const int tex = mat.pbrMetallicRoughness.baseColorTexture.index;
+    if (tex >= 0 && tex < static_cast<int>(model.textures.size())) {
+      const int src = model.textures[tex].source;
+      if (src >= 0 && src < static_cast<int>(av.textures.size())) am.texture = src;
+    }
+    am.alpha = mat.alphaMode == "BLEND" ? AvatarMaterial::Alpha::Blend
+               : mat.alphaMode == "MASK" ? AvatarMaterial::Alpha::Mask
+                                         : AvatarMaterial::Alpha::Opaque;
+    am.alpha_cutoff = static_cast<float>(mat.alphaCutoff);
+    am.double_sided = mat.doubleSided;
+    av.materials.push_back(am);
+  }
+  const int default_material = static_cast<int>(av.materials.size());
+  av.materials.push_back(AvatarMaterial{});
+
+  // Meshes: every node with a mesh; all triangle primitives merged per node.
+  bool skinned = false;
+  for (size_t i = 0; i < n; ++i) {
+    const tinygltf::Node& node = model.nodes[i];
+    if (node.mesh < 0) continue;
+    if (node.mesh >= static_cast<int>(model.meshes.size())) rd.fail("node " + std::to_string(i) + " names a missing mesh");
+    AvatarMesh mesh;
+    mesh.node = remap[i];
+    if (node.skin >= 0) {
+      if (node.skin >= static_cast<int>(av.skins.size())) rd.fail("node " + std::to_string(i) + " names a missing skin");
+      mesh.skin = node.skin;
+    }
+    for (const tinygltf::Primitive& prim : model.meshes[node.mesh].primitives) {
+      if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != -1) continue;
+      auto attr = [&](const char* name) {
+        auto it = prim.attributes.find(name);
+        return it == prim.attributes.end() ? -1 : it->second;
+      };
+      if (attr("POSITION") < 0) continue;
+      int c = 0;
+      std::vector<float> pos = rd.floats(attr("POSITION"), c);
+      if (c != 3) rd.fail("POSITION must be VEC3");
+      const size_t count = pos.size() / 3, base = mesh.vertices.size();
+      mesh.vertices.resize(base + count);
+      for (size_t v = 0; v < count; ++v) mesh.vertices[base + v].position = glm::make_vec3(&pos[v * 3]);
+      bool have_normals = false;
+      if (attr("NORMAL") >= 0) {
+        std::vector<float> nrm = rd.floats(attr("NORMAL"), c);
+        if (c == 3 && nrm.size() == pos.size()) {
+          have_normals = true;
+          for (size_t v = 0; v < count; ++v) mesh.vertices[base + v].normal = glm::make_vec3(&nrm[v * 3]);
+        }
+      }
+      if (attr("TEXCOORD_0") >= 0) {
+        std::vector<float> uv = rd.floats(attr("TEXCOORD_0"), c);
+        if (c == 2 && uv.size() / 2 == count)
+          for (size_t v = 0; v < count; ++v) mesh.vertices[base + v].uv = glm::make_vec2(&uv[v * 2]);
+      }
+      if (attr("COLOR_0") >= 0) {
+        std::vector<float> col = rd.floats(attr("COLOR_0"), c);
+        if ((c == 3 || c == 4) && col.size() / c == count)
+          for (size_t v = 0; v < count; ++v)
+            mesh.vertices[base + v].color = glm::vec4(col[v * c], col[v * c + 1], col[v * c + 2], c == 4 ? col[v * c + 3] : 1.0f);
+      }
+      if (mesh.skin >= 0 && attr("JOINTS_0") >= 0 && attr("WEIGHTS_0") >= 0) {
+        std::vector<uint32_t> jt = rd.uints(attr("JOINTS_0"), c);
+        int cw = 0;
+        std::vector<float> wt = rd.floats(attr("WEIGHTS_0"), cw);
+        if (c != 4 || cw != 4 || jt.size() / 4 != count || wt.size() / 4 != count) rd.fail("JOINTS_0 / WEIGHTS_0 must be VEC4 per vertex");
+        const size_t joints = av.skins[mesh.skin].joints.size();
+        for (size_t v = 0; v < count; ++v) {
+          AvatarVertex& vx = mesh.vertices[base + v];
+          float sum = 0;
+          for (int k = 0; k < 4; ++k) {
+            if (jt[v * 4 + k] >= joints) rd.fail("a vertex names skin joint " + std::to_string(jt[v * 4 + k]) + " that does not exist");
+            vx.joints[k] = static_cast<uint16_t>(jt[v * 4 + k]);
+            vx.weights[k] = wt[v * 4 + k];
+            sum += wt[v * 4 + k];
+          }
+          for (int k = 0; k < 4; ++k) vx.weights[k] = sum > 0 ? vx.weights[k] / sum : (k == 0 ? 1.0f : 0.0f);
+        }
+        skinned = true;
+      } else if (mesh.skin >= 0) {
+        mesh.skin = -1;  // a skinned node without weights draws rigidly with its node
+      }
+      const uint32_t first = static_cast<uint32_t>(mesh.indices.size());
+      if (prim.indices >= 0) {
+        std::vector<uint32_t> idx = rd.uints(prim.indices, c);
+        for (uint32_t x : idx) {
+          if (x >= count) rd.fail("an index points past the vertices of its primitive");
+          mesh.indices.push_back(static_cast<uint32_t>(base) + x);
+        }
+      } else {
+        for (size_t v = 0; v < count; ++v) mesh.indices.push_back(static_cast<uint32_t>(base + v));
+      }
+      mesh.indices.resize(first + (mesh.indices.size() - first) / 3 * 3);
+      if (!have_normals) {
+        for (uint32_t t = first; t + 2 < mesh.indices.size(); t += 3) {
+          auto& a = mesh.vertices[mesh.indices[t]];
+          auto& b = mesh.vertices[mesh.indices[t + 1]];
+          auto& d = mesh.vertices[mesh.indices[t + 2]];
+          glm::vec3 fn = glm::cross(b.position - a.position, d.position - a.position);
+          for (AvatarVertex* x : {&a, &b, &d}) x->normal = (x->normal == glm::vec3(0, 1, 0) ? glm::vec3(0) : x->normal) + fn;
+        }
+        for (size_t v = base; v < mesh.vertices.size(); ++v) {
+          float l = glm::length(mesh.vertices[v].normal);
+          mesh.vertices[v].normal = l > 0 ? mesh.vertices[v].normal / l : glm::vec3(0, 1, 0);
+        }
+      }
+      const int mat = prim.material >= 0 && prim.material < default_material ? prim.material : default_material;
+      mesh.primitives.push_back({first, static_cast<uint32_t>(mesh.indices.size()) - first, mat});
+    }
+    if (!mesh.indices.empty()) av.meshes.push_back(std::move(mesh));
+  }
+  if (!skinned) rd.fail("has no skinned mesh (JOINTS_0 / WEIGHTS_0) to pose");
+  return av;
+}
+
+Avatar avatar_or_default(const std::string& path) { return path.empty() ? make_default_avatar() : load_avatar(path); }
+
+}  // namespace motus::render

@@ -1,0 +1,465 @@
+#include "runtime/render/renderer.h"
+
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
+
+#include <glm/gtc/type_ptr.hpp>
+
+#include "runtime/error.h"
+#include "runtime/render/shaders.h"
+#include "runtime/render/text_quads.h"
+
+namespace motus::render {
+
+namespace {
+
+struct MeshGpu {
+  GLuint vao = 0, vbo = 0, ebo = 0;
+  GLsizei vertex_count = 0;
+  int joint_base = 0;  // first matrix of the mesh's skin in the joint buffer
+};
+
+struct Uniforms {
+  GLint joint_matrices, joint_base, skinned, model, view_proj, texture, base_color, alpha_mode, alpha_cutoff, eye;
+  void find(const GlApi& gl, GLuint p) {
+    joint_matrices = gl.GetUniformLocation(p, "u_joint_matrices");
+    joint_base = gl.GetUniformLocation(p, "u_joint_base");
+    skinned = gl.GetUniformLocation(p, "u_skinned");
+    model = gl.GetUniformLocation(p, "u_model");
+    view_proj = gl.GetUniformLocation(p, "u_view_proj");
+    texture = gl.GetUniformLocation(p, "u_texture");
+    base_color = gl.GetUniformLocation(p, "u_base_color");
+    alpha_mode = gl.GetUniformLocation(p, "u_alpha_mode");
+    alpha_cutoff = gl.GetUniformLocation(p, "u_alpha_cutoff");
+    eye = gl.GetUniformLocation(p, "u_eye");
+  }
+};
+
+// Canonical bones that cast a blob of contact shadow, with the blob's radius in metres.
+struct Blob {
+  const char* bone;
+  float radius;
+};
+constexpr Blob kBlobs[] = {{"Hips", 0.20f},     {"LeftFoot", 0.07f},  {"RightFoot", 0.07f}, {"LeftToes", 0.06f},
+                           {"RightToes", 0.06f}, {"LeftLowerLeg", 0.07f}, {"RightLowerLeg", 0.07f},
+                           {"LeftHand", 0.06f},  {"RightHand", 0.06f}};
+
+}  // namespace
+
+struct Renderer::Gpu {
+  GLuint avatar_prog = 0, feedback_prog = 0, ground_prog = 0, overlay_prog = 0;
+  Uniforms avatar_u{}, feedback_u{};
+  std::vector<MeshGpu> meshes;
+  std::vector<GLuint> textures;
+  GLuint white = 0;
+  GLuint joint_buffer = 0, joint_texture = 0;
+  std::vector<float> joint_data;
+  GLuint ground_vao = 0, ground_vbo = 0;
+  GLuint overlay_vao = 0, overlay_vbo = 0;
+  // Offscreen targets: multisampled (when msaa > 1) and the single-sample resolve.
+  GLuint ms_fbo = 0, ms_color = 0, ms_depth = 0;
+  GLuint fbo = 0, color = 0, depth = 0;
+  bool resolved = false;
+};
+
+Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, const SceneOptions& scene)
+    : ctx_(ctx), gl_(ctx.gl()), avatar_(avatar), scene_(scene), width_(width), height_(height),
+      camera_(scene.framing, scene.follow), gpu_(std::make_unique<Gpu>()) {
+  if (width <= 0 || height <= 0 || width > 8192 || height > 8192)
+    throw InputError("render size", std::to_string(width) + "x" + std::to_string(height) + " is out of range");
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  g.avatar_prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar");
+  g.feedback_prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar feedback", "v_world");
+  g.ground_prog = build_program(gl, kGroundVertexShader, kGroundFragmentShader, "ground");
+  g.overlay_prog = build_program(gl, kOverlayVertexShader, kOverlayFragmentShader, "overlay");
+  g.avatar_u.find(gl, g.avatar_prog);
+  g.feedback_u.find(gl, g.feedback_prog);
+
+  // Meshes.
+  int joint_base = 0;
+  std::vector<int> skin_base(avatar_.skins.size());
+  for (size_t s = 0; s < avatar_.skins.size(); ++s) {
+    skin_base[s] = joint_base;
+    joint_base += static_cast<int>(avatar_.skins[s].joints.size());
+  }
+  for (const AvatarMesh& m : avatar_.meshes) {
+    MeshGpu mg;
+    mg.vertex_count = static_cast<GLsizei>(m.vertices.size());
+    mg.joint_base = m.skin >= 0 ? skin_base[m.skin] : 0;
+    gl.GenVertexArrays(1, &mg.vao);
+    gl.BindVertexArray(mg.vao);
+    gl.GenBuffers(1, &mg.vbo);
+    gl.BindBuffer(GL_ARRAY_BUFFER, mg.vbo);
+    gl.BufferData(GL_ARRAY_BUFFER, m.vertices.size() * sizeof(AvatarVertex), m.vertices.data(), GL_STATIC_DRAW);
+    gl.GenBuffers(1, &mg.ebo);
+    gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, mg.ebo);
+    gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, m.indices.size() * sizeof(uint32_t), m.indices.data(), GL_STATIC_DRAW);
+    const GLsizei stride = sizeof(AvatarVertex);
+    auto attr = [&](GLuint loc, GLint n, size_t off) {
+      gl.EnableVertexAttribArray(loc);
+      gl.VertexAttribPointer(loc, n, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(off));
+    };
+    attr(0, 3, offsetof(AvatarVertex, position));
+    attr(1, 3, offsetof(AvatarVertex, normal));
+    attr(2, 2, offsetof(AvatarVertex, uv));
+    attr(3, 4, offsetof(AvatarVertex, color));
+    gl.EnableVertexAttribArray(4);
+    gl.VertexAttribIPointer(4, 4, GL_UNSIGNED_SHORT, stride, reinterpret_cast<void*>(offsetof(AvatarVertex, joints)));
+    attr(5, 4, offsetof(AvatarVertex, weights));
+    g.meshes.push_back(mg);
+  }
+  gl.BindVertexArray(0);
+
+  // Textures (sRGB storage so sampling returns linear colour).
+  auto upload = [&](int w, int h, const uint8_t* rgba) {
+    GLuint t;
+    gl.GenTextures(1, &t);
+    gl.BindTexture(GL_TEXTURE_2D, t);
+    gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
+    gl.GenerateMipmap(GL_TEXTURE_2D);
+    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+    return t;
+  };
+  const uint8_t white[4] = {255, 255, 255, 255};
+  g.white = upload(1, 1, white);
+  for (const AvatarTexture& t : avatar_.textures) g.textures.push_back(upload(t.width, t.height, t.rgba.data()));
+
+  // Joint matrices live in a texture buffer.
+  g.joint_data.resize(static_cast<size_t>(std::max(joint_base, 1)) * 16);
+  gl.GenBuffers(1, &g.joint_buffer);
+  gl.BindBuffer(GL_TEXTURE_BUFFER, g.joint_buffer);
+  gl.BufferData(GL_TEXTURE_BUFFER, g.joint_data.size() * sizeof(float), nullptr, GL_DYNAMIC_DRAW);
+  gl.GenTextures(1, &g.joint_texture);
+  gl.BindTexture(GL_TEXTURE_BUFFER, g.joint_texture);
+  gl.TexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, g.joint_buffer);
+
+  // Ground: one quad around the avatar, recentred each frame.
+  const float r = 12.0f;
+  const float quad[] = {-r, -r, r, -r, r, r, -r, -r, r, r, -r, r};
+  gl.GenVertexArrays(1, &g.ground_vao);
+  gl.BindVertexArray(g.ground_vao);
+  gl.GenBuffers(1, &g.ground_vbo);
+  gl.BindBuffer(GL_ARRAY_BUFFER, g.ground_vbo);
+  gl.BufferData(GL_ARRAY_BUFFER, sizeof quad, quad, GL_STATIC_DRAW);
+  gl.EnableVertexAttribArray(0);
+  gl.VertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 0, nullptr);
+
+  gl.GenVertexArrays(1, &g.overlay_vao);
+  gl.BindVertexArray(g.overlay_vao);
+  gl.GenBuffers(1, &g.overlay_vbo);
+  gl.BindBuffer(GL_ARRAY_BUFFER, g.overlay_vbo);
+  gl.EnableVertexAttribArray(0);
+  gl.VertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, sizeof(TextVertex), reinterpret_cast<void*>(offsetof(TextVertex, x)));
+  gl.EnableVertexAttribArray(1);
+  gl.VertexAttribPointer(1, 4, GL_FLOAT, GL_FALSE, sizeof(TextVertex), reinterpret_cast<void*>(offsetof(TextVertex, r)));
+  gl.BindVertexArray(0);
+
+  create_targets();
+  check_gl(gl, "renderer setup");
+}
+
+Renderer::~Renderer() {
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  destroy_targets();
+  for (auto& m : g.meshes) {
+    gl.DeleteVertexArrays(1, &m.vao);
+    gl.DeleteBuffers(1, &m.vbo);
+    gl.DeleteBuffers(1, &m.ebo);
+  }
+  for (GLuint t : g.textures) gl.DeleteTextures(1, &t);
+  gl.DeleteTextures(1, &g.white);
+  gl.DeleteTextures(1, &g.joint_texture);
+  gl.DeleteBuffers(1, &g.joint_buffer);
+  gl.DeleteVertexArrays(1, &g.ground_vao);
+  gl.DeleteBuffers(1, &g.ground_vbo);
+  gl.DeleteVertexArrays(1, &g.overlay_vao);
+  gl.DeleteBuffers(1, &g.overlay_vbo);
+  for (GLuint p : {g.avatar_prog, g.feedback_prog, g.ground_prog, g.overlay_prog}) gl.DeleteProgram(p);
+}
+
+void Renderer::create_targets() {
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  auto renderbuffer = [&](GLenum format, int samples) {
+    GLuint rb;
+    gl.GenRenderbuffers(1, &rb);
+    gl.BindRenderbuffer(GL_RENDERBUFFER, rb);
+    gl.RenderbufferStorageMultisample(GL_RENDERBUFFER, samples, format, width_, height_);
+    return rb;
+  };
+  auto framebuffer = [&](GLuint color, GLuint depth) {
+    GLuint fb;
+    gl.GenFramebuffers(1, &fb);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, fb);
+    gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color);
+    if (depth) gl.FramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth);
+    if (gl.CheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
+      throw RuntimeError("OpenGL: offscreen framebuffer is incomplete");
+    return fb;
+  };
+  GLint max_samples = 0;
+  gl.GetIntegerv(GL_MAX_SAMPLES, &max_samples);
+  const int samples = std::min(scene_.msaa, static_cast<int>(max_samples));
+  if (samples > 1) {
+    g.ms_color = renderbuffer(GL_RGBA8, samples);
+    g.ms_depth = renderbuffer(GL_DEPTH_COMPONENT24, samples);
+    g.ms_fbo = framebuffer(g.ms_color, g.ms_depth);
+    g.color = renderbuffer(GL_RGBA8, 0);
+    g.fbo = framebuffer(g.color, 0);
+  } else {
+    g.color = renderbuffer(GL_RGBA8, 0);
+    g.depth = renderbuffer(GL_DEPTH_COMPONENT24, 0);
+    g.fbo = framebuffer(g.color, g.depth);
+  }
+}
+
+void Renderer::destroy_targets() {
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  for (GLuint* fb : {&g.ms_fbo, &g.fbo})
+    if (*fb) gl.DeleteFramebuffers(1, fb), *fb = 0;
+  for (GLuint* rb : {&g.ms_color, &g.ms_depth, &g.color, &g.depth})
+    if (*rb) gl.DeleteRenderbuffers(1, rb), *rb = 0;
+}
+
+void Renderer::resize(int width, int height) {
+  if (width == width_ && height == height_) return;
+  if (width <= 0 || height <= 0 || width > 8192 || height > 8192)
+    throw InputError("render size", std::to_string(width) + "x" + std::to_string(height) + " is out of range");
+  destroy_targets();
+  width_ = width;
+  height_ = height;
+  create_targets();
+}
+
+void Renderer::upload_joints() {
+  Gpu& g = *gpu_;
+  size_t k = 0;
+  for (const auto& skin : posed_.skin_matrices)
+    for (const glm::mat4& m : skin) {
+      std::memcpy(&g.joint_data[k], glm::value_ptr(m), 16 * sizeof(float));
+      k += 16;
+    }
+  gl_.BindBuffer(GL_TEXTURE_BUFFER, g.joint_buffer);
+  gl_.BufferSubData(GL_TEXTURE_BUFFER, 0, k * sizeof(float), g.joint_data.data());
+}
+
+void Renderer::draw(const Pose& pose, double dt) {
+  if (pose.rotations.size() != static_cast<size_t>(kCanonicalBones))
+    throw InputError("pose", "has " + std::to_string(pose.rotations.size()) + " rotations, expected " +
+                                 std::to_string(kCanonicalBones));
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  pose_avatar(avatar_, pose, posed_);
+  camera_view_ = camera_.update(posed_.bone_positions, dt, static_cast<float>(width_) / height_);
+  upload_joints();
+
+  gl.BindFramebuffer(GL_FRAMEBUFFER, g.ms_fbo ? g.ms_fbo : g.fbo);
+  gl.Viewport(0, 0, width_, height_);
+  const glm::vec4 bg = scene_.background;
+  gl.ClearColor(bg.r, bg.g, bg.b, scene_.transparent ? 0.0f : bg.a);
+  gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  gl.Enable(GL_DEPTH_TEST);
+  gl.DepthFunc(GL_LEQUAL);
+  gl.BlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
+
+  draw_avatar(false);
+  draw_ground();
+  draw_avatar(true);
+  g.resolved = false;
+}
+
+void Renderer::draw_avatar(bool blended) {
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  const Uniforms& u = g.avatar_u;
+  gl.UseProgram(g.avatar_prog);
+  const glm::mat4 vp = camera_view_.proj * camera_view_.view;
+  gl.UniformMatrix4fv(u.view_proj, 1, GL_FALSE, glm::value_ptr(vp));
+  gl.Uniform3f(u.eye, camera_view_.eye.x, camera_view_.eye.y, camera_view_.eye.z);
+  gl.ActiveTexture(GL_TEXTURE1);
+  gl.BindTexture(GL_TEXTURE_BUFFER, g.joint_texture);
+  gl.Uniform1i(u.joint_matrices, 1);
+  gl.Uniform1i(u.texture, 0);
+  gl.ActiveTexture(GL_TEXTURE0);
+  if (blended) {
+    gl.Enable(GL_BLEND);
+    gl.DepthMask(GL_FALSE);
+  }
+  for (size_t i = 0; i < avatar_.meshes.size(); ++i) {
+    const AvatarMesh& m = avatar_.meshes[i];
+    const MeshGpu& mg = g.meshes[i];
+    gl.BindVertexArray(mg.vao);
+    gl.Uniform1i(u.skinned, m.skin >= 0 ? 1 : 0);
+    gl.Uniform1i(u.joint_base, mg.joint_base);
+    const glm::mat4 model = m.skin >= 0 ? glm::mat4(1.0f)
+                            : m.node >= 0 ? posed_.node_world[m.node]
+                                          : glm::mat4_cast(avatar_.orientation);
+    gl.UniformMatrix4fv(u.model, 1, GL_FALSE, glm::value_ptr(model));
+    for (const AvatarPrimitive& p : m.primitives) {
+      const AvatarMaterial& mat = avatar_.materials[p.material];
+      if ((mat.alpha == AvatarMaterial::Alpha::Blend) != blended) continue;
+      if (mat.double_sided) gl.Disable(GL_CULL_FACE);
+      else gl.Enable(GL_CULL_FACE);
+      gl.Uniform4f(u.base_color, mat.base_color.r, mat.base_color.g, mat.base_color.b, mat.base_color.a);
+      gl.Uniform1i(u.alpha_mode, static_cast<int>(mat.alpha));
+      gl.Uniform1f(u.alpha_cutoff, mat.alpha_cutoff);
+      gl.BindTexture(GL_TEXTURE_2D, mat.texture >= 0 ? g.textures[mat.texture] : g.white);
+      gl.DrawElements(GL_TRIANGLES, p.index_count, GL_UNSIGNED_INT,
+                      reinterpret_cast<void*>(static_cast<size_t>(p.first_index) * sizeof(uint32_t)));
+    }
+  }
+  gl.Disable(GL_CULL_FACE);
+  gl.Disable(GL_BLEND);
+  gl.DepthMask(GL_TRUE);
+  gl.BindVertexArray(0);
+}
+
+void Renderer::draw_ground() {
+  if (!scene_.ground && !scene_.transparent) return;
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  const GLuint p = g.ground_prog;
+  gl.UseProgram(p);
+  const glm::mat4 vp = camera_view_.proj * camera_view_.view;
+  gl.UniformMatrix4fv(gl.GetUniformLocation(p, "u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
+  const glm::vec3 hips = posed_.bone_positions[0];
+  gl.Uniform2f(gl.GetUniformLocation(p, "u_center"), hips.x, hips.z);
+  const glm::vec4 bg = scene_.background;
+  gl.Uniform4f(gl.GetUniformLocation(p, "u_background"), bg.r, bg.g, bg.b, bg.a);
+  gl.Uniform3f(gl.GetUniformLocation(p, "u_ground_color"), 0.80f, 0.80f, 0.78f);
+  const bool show = scene_.ground && !scene_.transparent;
+  gl.Uniform1i(gl.GetUniformLocation(p, "u_show_ground"), show ? 1 : 0);
+  float blobs[16 * 4] = {};
+  int n = 0;
+  for (const Blob& b : kBlobs) {
+    const int bone = bone_index(b.bone);
+    if (bone < 0) continue;
+    const glm::vec3 pos = posed_.bone_positions[bone];
+    const float lift = b.radius > 0.15f ? std::max(0.0f, pos.y - 0.75f) : pos.y;  // hips: body shadow
+    blobs[4 * n + 0] = pos.x;
+    blobs[4 * n + 1] = lift;
+    blobs[4 * n + 2] = pos.z;
+    blobs[4 * n + 3] = b.radius;
+    ++n;
+  }
+  gl.Uniform1i(gl.GetUniformLocation(p, "u_blob_count"), n);
+  gl.Uniform4fv(gl.GetUniformLocation(p, "u_blobs"), n, blobs);
+  if (!show) gl.Enable(GL_BLEND);
+  // The floor is drawn after opaque parts of the avatar; a small offset is unnecessary because
+  // feet stand on it rather than in it.
+  gl.BindVertexArray(g.ground_vao);
+  gl.DrawArrays(GL_TRIANGLES, 0, 6);
+  gl.BindVertexArray(0);
+  gl.Disable(GL_BLEND);
+}
+
+void Renderer::draw_text(const std::string& text, float x, float y, float scale, const glm::vec4& color) {
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  std::vector<TextVertex> verts = text_triangles(text, x, y, scale, color, true);
+  if (verts.empty()) return;
+  gl.BindFramebuffer(GL_FRAMEBUFFER, g.ms_fbo ? g.ms_fbo : g.fbo);
+  gl.Viewport(0, 0, width_, height_);
+  gl.Disable(GL_DEPTH_TEST);
+  gl.Enable(GL_BLEND);
+  gl.UseProgram(g.overlay_prog);
+  gl.Uniform2f(gl.GetUniformLocation(g.overlay_prog, "u_viewport"), static_cast<float>(width_),
+               static_cast<float>(height_));
+  gl.BindVertexArray(g.overlay_vao);
+  gl.BindBuffer(GL_ARRAY_BUFFER, g.overlay_vbo);
+  gl.BufferData(GL_ARRAY_BUFFER, verts.size() * sizeof(TextVertex), verts.data(), GL_STREAM_DRAW);
+  gl.DrawArrays(GL_TRIANGLES, 0, static_cast<GLsizei>(verts.size()));
+  gl.BindVertexArray(0);
+  gl.Disable(GL_BLEND);
+  gl.Enable(GL_DEPTH_TEST);
+  g.resolved = false;
+}
+
+void Renderer::resolve() {
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  if (g.ms_fbo && !g.resolved) {
+    gl.BindFramebuffer(GL_READ_FRAMEBUFFER, g.ms_fbo);
+    gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, g.fbo);
+    gl.BlitFramebuffer(0, 0, width_, height_, 0, 0, width_, height_, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+  }
+  g.resolved = true;
+}
+
+void Renderer::read_rgba(std::vector<uint8_t>& out) {
+  const GlApi& gl = gl_;
+  resolve();
+  const size_t row = static_cast<size_t>(width_) * 4;
+  out.resize(row * height_);
+  gl.BindFramebuffer(GL_READ_FRAMEBUFFER, gpu_->fbo);
+  gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  gl.ReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, out.data());
+  check_gl(gl, "read back");
+  // GL rows run bottom-up; images run top-down.
+  std::vector<uint8_t> tmp(row);
+  for (int y = 0; y < height_ / 2; ++y) {
+    uint8_t* a = out.data() + y * row;
+    uint8_t* b = out.data() + (height_ - 1 - y) * row;
+    std::memcpy(tmp.data(), a, row);
+    std::memcpy(a, b, row);
+    std::memcpy(b, tmp.data(), row);
+  }
+}
+
+void Renderer::present(int fb_width, int fb_height) {
+  const GlApi& gl = gl_;
+  resolve();
+  gl.BindFramebuffer(GL_READ_FRAMEBUFFER, gpu_->fbo);
+  gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
+  gl.BlitFramebuffer(0, 0, width_, height_, 0, 0, fb_width, fb_height, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
+}
+
+std::vector<glm::vec3> Renderer::gpu_skinned_positions(const Pose& pose, int mesh) {
+  const GlApi& gl = gl_;
+  Gpu& g = *gpu_;
+  pose_avatar(avatar_, pose, posed_);
+  upload_joints();
+  const AvatarMesh& m = avatar_.meshes.at(mesh);
+  const MeshGpu& mg = g.meshes[mesh];
+  GLuint out_buf;
+  gl.GenBuffers(1, &out_buf);
+  gl.BindBuffer(GL_TRANSFORM_FEEDBACK_BUFFER, out_buf);
+  gl.BufferData(GL_TRANSFORM_FEEDBACK_BUFFER, m.vertices.size() * sizeof(glm::vec3), nullptr, GL_STATIC_READ);
+  gl.BindBufferBase(GL_TRANSFORM_FEEDBACK_BUFFER, 0, out_buf);
+  gl.UseProgram(g.feedback_prog);
+  const Uniforms& u = g.feedback_u;
+  const glm::mat4 id(1.0f);
+  gl.UniformMatrix4fv(u.view_proj, 1, GL_FALSE, glm::value_ptr(id));
+  const glm::mat4 model = m.node >= 0 ? posed_.node_world[m.node] : glm::mat4_cast(avatar_.orientation);
+  gl.UniformMatrix4fv(u.model, 1, GL_FALSE, glm::value_ptr(model));
+  gl.Uniform1i(u.skinned, m.skin >= 0 ? 1 : 0);
+  gl.Uniform1i(u.joint_base, mg.joint_base);
+  gl.ActiveTexture(GL_TEXTURE1);
+  gl.BindTexture(GL_TEXTURE_BUFFER, g.joint_texture);
+  gl.Uniform1i(u.joint_matrices, 1);
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.Enable(GL_RASTERIZER_DISCARD);
+  gl.BindVertexArray(mg.vao);
+  gl.BeginTransformFeedback(GL_POINTS);
+  gl.DrawArrays(GL_POINTS, 0, mg.vertex_count);
+  gl.EndTransformFeedback();
+  gl.BindVertexArray(0);
+  gl.Disable(GL_RASTERIZER_DISCARD);
+  std::vector<glm::vec3> out(m.vertices.size());
+  gl.GetBufferSubData(GL_TRANSFORM_FEEDBACK_BUFFER, 0, out.size() * sizeof(glm::vec3), out.data());
+  gl.DeleteBuffers(1, &out_buf);
+  check_gl(gl, "transform feedback");
+  return out;
+}
+
+}  // namespace motus::render
