@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include "runtime/error.h"
+#include "runtime/motion/bvh.h"
 #include "runtime/motion/representation.h"
 
 namespace py = pybind11;
@@ -102,4 +103,30 @@ PYBIND11_MODULE(motus_motion_native, m) {
         return clip_to_dict(c);
       },
       py::arg("rep"), py::arg("fps"), py::arg("start") = std::make_tuple(0.f, 0.f, 0.f));
+  m.def(
+      "read_bvh", [](const std::string& path) { return clip_to_dict(read_bvh(path)); }, py::arg("path"),
+      "BVH retargeted to the canonical skeleton: dict(fps, root (T,3), quats (T,J,4) xyzw, parts, meta)");
+  m.def(
+      "check_bvh",
+      [](const std::string& path) {
+        BvhData b = load_bvh(path);
+        BoneMap map = auto_map_bones(b.skeleton, path);
+        MotionClip c = to_canonical(b.skeleton, b.motion, map, {}, path);
+        DirectionCheck d = check_directions(b.skeleton, b.motion, map, c, {});
+        py::dict out;
+        out["max_degrees"] = d.max_degrees;
+        out["mean_degrees"] = d.mean_degrees;
+        out["worst_bone"] = d.worst_bone;
+        out["segments"] = d.segments;
+        py::dict mapping;
+        for (int i = 0; i < kCanonicalBones; ++i)
+          if (map[i] >= 0) mapping[py::str(canonical_skeleton().bones[i].name)] = b.skeleton.names[map[i]];
+        out["map"] = mapping;
+        return out;
+      },
+      py::arg("path"), "Retarget a BVH and measure bone-direction agreement with the source by FK");
+  m.def(
+      "write_bvh",
+      [](const std::string& path, double fps, F64 root, F64 quats) { write_bvh(clip_from_arrays(root, quats, fps), path); },
+      py::arg("path"), py::arg("fps"), py::arg("root"), py::arg("quats"));
 }
