@@ -159,7 +159,7 @@ PYBIND11_MODULE(motus_engine, m) {
     return out;
   });
   m.def("gaussian_noise", [](uint64_t seed, uint64_t stream, long n) {
-    F32 out(n);
+    F32 out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(n)});
     gaussian_noise(seed, stream, out.mutable_data(), n);
     return out;
   });

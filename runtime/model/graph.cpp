@@ -88,7 +88,7 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
   const ModelWeights& W = model_.weights();
   const int B = in.batch, T = in.frames, L = T + 2, d = c.d_model, a = c.audio_width, D = c.rep_dim;
   const int S = c.style_dim(), Ee = c.emotion_dim, Ei = c.identity_dim, P = c.n_parts();
-  if (T < 1 || 2 * L > rot_motion_.max_len) throw InputError("", "window of " + std::to_string(T) + " frames is too long");
+  if (T < 1 || L > rot_motion_.max_len) throw InputError("", "window of " + std::to_string(T) + " frames is too long");
   const size_t mark = arena.mark();
 
   // Style matrix m[i*Ee + j] = id[i] * emo[j] * keep, and its two tokens.

@@ -1,0 +1,190 @@
+"""The C++ engine (motus_engine) against the PyTorch twin on the same weights and inputs.
+
+Bounds from issue 5: max abs difference <= 1e-4 per forward, <= 1e-3 after full DDIM sampling
+from the same starting noise; for a given seed the output does not depend on the thread count.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "training"))
+
+from motus_train import diffusion  # noqa: E402
+from motus_train.config import default_config, tiny_config  # noqa: E402
+from motus_train.export import load, save  # noqa: E402
+from motus_train.model import MMoFusion  # noqa: E402
+from motus_train.native import load_native  # noqa: E402
+
+eng_mod = load_native("engine")
+SHIPPED = REPO / "assets" / "models" / "default.safetensors"
+
+
+def _export(tmp: Path, cfg, seed: int) -> Path:
+    """Random weights with non-trivial normalisation stats (so de-normalisation is exercised)."""
+    torch.manual_seed(seed)
+    model = MMoFusion(cfg)
+    rng = np.random.default_rng(seed)
+    stats = {"motion_mean": rng.normal(0, 1, cfg.rep_dim).astype(np.float32),
+             "motion_std": rng.uniform(0.5, 2, cfg.rep_dim).astype(np.float32),
+             "audio_mean": rng.normal(0, 1, cfg.audio_dim).astype(np.float32),
+             "audio_std": rng.uniform(0.5, 2, cfg.audio_dim).astype(np.float32)}
+    path = tmp / f"random_{seed}.safetensors"
+    save(path, model, stats, {"kind": "random", "seed": seed})
+    return path
+
+
+@pytest.fixture(scope="module")
+def default_file(tmp_path_factory) -> Path:
+    return _export(tmp_path_factory.mktemp("engine"), default_config(), 3)
+
+
+@pytest.fixture(scope="module")
+def tiny_file(tmp_path_factory) -> Path:
+    return _export(tmp_path_factory.mktemp("engine_tiny"), tiny_config(), 5)
+
+
+def _forward_pair(path: Path, frames: int, batch: int = 2, with_known: bool = False, threads: int = 2):
+    model, _, _ = load(path)
+    cfg = model.cfg
+    g = torch.Generator().manual_seed(frames)
+    x = torch.randn(batch, frames, cfg.rep_dim, generator=g)
+    a = torch.randn(batch, frames, cfg.audio_dim, generator=g)
+    t = torch.randint(0, cfg.diffusion_steps, (batch,), generator=g)
+    emo = torch.randint(0, len(cfg.emotions), (batch,), generator=g)
+    ide = torch.randint(0, len(cfg.identities), (batch,), generator=g)
+    keep = torch.tensor([1.0, 0.0] * batch)[:batch]
+    kn = km = None
+    if with_known:
+        kn = torch.randn(batch, frames, cfg.rep_dim, generator=g)
+        km = (torch.rand(batch, frames, generator=g) > 0.5).float()
+    with torch.no_grad():
+        ref = model(x, t, a, emo, ide, keep, kn, km).numpy()
+    eng = eng_mod.Engine(str(path), threads)
+    out = eng.forward(x.numpy(), t.numpy().astype(np.float32), a.numpy(), emo.numpy().astype(np.int32),
+                      ide.numpy().astype(np.int32), keep.numpy(),
+                      None if kn is None else kn.numpy(), None if km is None else km.numpy())
+    return out, ref
+
+
+@pytest.mark.parametrize("frames", [1, 40, 300])
+def test_forward_matches_torch(default_file, frames):
+    out, ref = _forward_pair(default_file, frames)
+    assert out.shape == ref.shape
+    assert np.isfinite(out).all()
+    assert np.abs(out - ref).max() <= 1e-4, np.abs(out - ref).max()
+
+
+def test_forward_with_inpainting_context_matches_torch(default_file):
+    out, ref = _forward_pair(default_file, 50, with_known=True)
+    assert np.abs(out - ref).max() <= 1e-4
+
+
+def test_tiny_model_forward(tiny_file):
+    out, ref = _forward_pair(tiny_file, 30, batch=3, with_known=True, threads=3)
+    assert np.abs(out - ref).max() <= 1e-4
+
+
+@pytest.mark.skipif(not SHIPPED.exists(), reason="assets/models/default.safetensors not shipped yet")
+def test_shipped_model_forward():
+    out, ref = _forward_pair(SHIPPED, 60)
+    assert np.abs(out - ref).max() <= 1e-4
+
+
+def _torch_ddim(path: Path, feats: np.ndarray, emo, ide, x_T: np.ndarray, steps: int, guidance: float):
+    model, stats, _ = load(path)
+    cfg = model.cfg
+    audio = torch.from_numpy((feats - stats["audio_mean"]) / stats["audio_std"]).float()
+    den = diffusion.guided(model, audio, torch.tensor(emo), torch.tensor(ide), guidance)
+    sched = diffusion.Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
+    x0 = diffusion.sample(den, x_T.shape, sched, "ddim", steps, x_T=torch.from_numpy(x_T)).numpy()
+    return x0 * stats["motion_std"] + stats["motion_mean"]
+
+
+@pytest.mark.parametrize("steps,guidance", [(10, 3.0), (4, 1.0)])
+def test_ddim_sampling_matches_torch(default_file, steps, guidance):
+    model, _, _ = load(default_file)
+    cfg = model.cfg
+    B, T = 2, 40
+    rng = np.random.default_rng(7)
+    feats = rng.normal(0, 1, (B, T, cfg.audio_dim)).astype(np.float32)
+    x_T = rng.normal(0, 1, (B, T, cfg.rep_dim)).astype(np.float32)
+    emo, ide = [1, 2], [0, 3]
+    ref = _torch_ddim(default_file, feats, emo, ide, x_T, steps, guidance)
+    eng = eng_mod.Engine(str(default_file), 2)
+    out = eng.generate(feats, np.array(emo, np.int32), np.array(ide, np.int32), np.array([1, 2], np.uint64),
+                       "ddim", steps, guidance, initial_noise=x_T)
+    assert np.abs(out - ref).max() <= 1e-3, np.abs(out - ref).max()
+
+
+def test_output_independent_of_thread_count(tiny_file):
+    rng = np.random.default_rng(1)
+    feats = rng.normal(0, 1, (3, 45, 109)).astype(np.float32)
+    args = (feats, np.array([0, 1, 2], np.int32), np.array([1, 0, 2], np.int32), np.array([11, 12, 13], np.uint64))
+    outs = {}
+    for threads in (1, 2, 3):
+        eng = eng_mod.Engine(str(tiny_file), threads)
+        outs[threads] = (eng.generate(*args, "ddim", 8, 3.0), eng.generate(*args, "ddpm", 20, 2.0))
+    for threads in (2, 3):
+        assert np.array_equal(outs[1][0], outs[threads][0])
+        assert np.array_equal(outs[1][1], outs[threads][1])
+    # Seeds matter: different windows (different seeds) differ.
+    assert not np.array_equal(outs[1][0][0], outs[1][0][1])
+
+
+def test_inpainting_clamps_known_frames(tiny_file):
+    eng = eng_mod.Engine(str(tiny_file), 2)
+    rng = np.random.default_rng(2)
+    T, D = 60, eng.rep_dim
+    feats = rng.normal(0, 1, (1, T, 109)).astype(np.float32)
+    known = rng.normal(0, 1, (1, T, D)).astype(np.float32)
+    mask = np.zeros((1, T), np.uint8)
+    mask[0, :20] = 1  # continuation: the first 20 frames come from the previous window
+    mask[0, -5:] = 1  # in-betweening: a target pose at the end
+    args = (feats, np.array([0], np.int32), np.array([0], np.int32), np.array([5], np.uint64))
+    free = eng.generate(*args, "ddim", 10, 3.0)
+    out = eng.generate(*args, "ddim", 10, 3.0, known=known, known_mask=mask)
+    assert np.array_equal(out[0, mask[0] == 1], known[0, mask[0] == 1])
+    assert not np.allclose(out[0, 20:-5], free[0, 20:-5])  # the context changed the free frames
+
+
+def test_schedule_and_steps_golden():
+    ac = np.array(eng_mod.cosine_alphas_cumprod(1000, 0.008))
+    assert np.allclose(ac, diffusion.cosine_alphas_cumprod(1000, 0.008), rtol=0, atol=1e-15)
+    for n in (1, 2, 7, 10, 25, 50, 333, 999, 1000):
+        assert eng_mod.respaced_timesteps(1000, n) == diffusion.respaced_timesteps(1000, n)
+    with pytest.raises(ValueError):
+        eng_mod.respaced_timesteps(1000, 0)
+    rng = np.random.default_rng(3)
+    x_t, x0, z = (rng.normal(0, 1, 1000).astype(np.float32) for _ in range(3))
+    for t, tp in ((999, 940), (500, 480), (20, 0)):
+        ab, abp = float(ac[t]), float(ac[tp])
+        # The PyTorch sampler's step, written out exactly as in diffusion.sample.
+        xt_, x0_, z_ = map(torch.from_numpy, (x_t, x0, z))
+        eps = (xt_ - math.sqrt(ab) * x0_) / math.sqrt(1 - ab)
+        ref_ddim = (math.sqrt(abp) * x0_ + math.sqrt(max(1 - abp, 0.0)) * eps).numpy()
+        beta = 1 - ab / abp
+        ref_ddpm = (math.sqrt(abp) * beta / (1 - ab) * x0_ + math.sqrt(1 - beta) * (1 - abp) / (1 - ab) * xt_
+                    + math.sqrt(beta * (1 - abp) / (1 - ab)) * z_).numpy()
+        assert np.abs(eng_mod.ddim_step(x_t, x0, ab, abp) - ref_ddim).max() <= 1e-5
+        assert np.abs(eng_mod.ddpm_step(x_t, x0, z, ab, abp) - ref_ddpm).max() <= 1e-5
+
+
+def test_noise_is_standard_normal_and_seeded():
+    a = np.asarray(eng_mod.gaussian_noise(1, 0, 200001))
+    assert abs(a.mean()) < 0.01 and abs(a.std() - 1) < 0.01
+    assert np.array_equal(a[:100], np.asarray(eng_mod.gaussian_noise(1, 0, 100)))
+    assert not np.array_equal(a[:100], np.asarray(eng_mod.gaussian_noise(2, 0, 100)))
+
+
+def test_bad_model_file_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all")
+    with pytest.raises(ValueError, match="bad.safetensors"):
+        eng_mod.Engine(str(bad), 1)
