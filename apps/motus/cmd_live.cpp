@@ -1,0 +1,165 @@
+// `motus live`: speech from a microphone, stdin or a file replayed in real time -> poses at
+// 30 Hz, to a BVH, a window, a VMC receiver; latency and deadline misses to --stats-json.
+// The capture thread only reads and feeds (never waits on the model); the main thread shows
+// the window or waits for the end of the speech.
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "cli.h"
+#include "runtime/clock.h"
+#include "runtime/error.h"
+#include "runtime/model/model.h"
+#include "runtime/motion/bvh.h"
+#include "runtime/render/live_window.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/latency_stats.h"
+#include "runtime/stream/pipeline.h"
+#include "runtime/vtuber/vmc_sink.h"
+#include "stream_cli.h"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+void on_sigint(int) { g_stop.store(true); }
+
+struct LiveArgs {
+  std::string audio, mic = "__none__", out_bvh, stats_json, vmc, avatar, format = "s16le";
+  bool realtime = false, window = false;
+  int stdin_rate = 0;
+  motus::LiveWindowing live;
+  motus::cli::StyleArgs style;
+};
+
+std::unique_ptr<motus::AudioSource> open_source(const LiveArgs& a) {
+  using namespace motus;
+  const int n = (!a.audio.empty()) + (a.mic != "__none__") + (a.stdin_rate > 0);
+  if (n != 1) throw InputError("motus live", "give exactly one of --audio F --realtime, --mic [DEVICE], --stdin RATE");
+  if (!a.audio.empty()) {
+    if (!a.realtime) throw InputError("motus live", "--audio needs --realtime (use `motus render` for offline files)");
+    return make_paced(open_audio_file(a.audio, 320));
+  }
+  if (a.stdin_rate > 0) return open_stdin_pcm(parse_pcm_format(a.format), a.stdin_rate, 1, 320);
+  return open_microphone(a.mic == "default" ? "" : a.mic, 320);
+}
+
+int run_live(const LiveArgs& a) {
+  using namespace motus;
+  auto source = open_source(a);
+  PipelineOptions o;
+  o.mode = PipelineMode::kLive;
+  o.model_path = a.style.model;
+  o.threads = a.style.threads;
+  o.seed = a.style.seed;
+  o.sampler.steps = a.style.steps > 0 ? a.style.steps : 6;
+  o.live = a.live;
+  if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
+  auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
+  o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : model->config().guidance;
+  Pipeline p(model, o);
+  cli::apply_style(p, a.style);
+
+  cli::ClipSink clip;
+  if (!a.out_bvh.empty()) p.add_sink(&clip);
+  std::unique_ptr<vtuber::VmcSink> vmc;
+  if (!a.vmc.empty()) {
+    vmc = std::make_unique<vtuber::VmcSink>(vtuber::parse_vmc_target(a.vmc));
+    p.add_sink(vmc.get());
+    spdlog::info("live: sending VMC to {}:{}", vmc->options().host, vmc->options().port);
+  }
+  std::unique_ptr<render::LiveWindow> win;
+  if (a.window) {
+    render::LiveWindowOptions wo;
+    wo.avatar = a.avatar;
+    win = std::make_unique<render::LiveWindow>(wo);
+  }
+  p.start();  // warm-up window: the playout delay is fixed before speech arrives
+  spdlog::info("live: {} -> window {} frames (context {}, lookahead {}), playout delay {:.0f} ms", source->name(),
+               o.live.window, o.live.context, o.live.lookahead, p.stats().playout_delay * 1e3);
+
+  std::signal(SIGINT, on_sigint);
+  std::atomic<bool> capture_done{false};
+  std::string capture_error;
+  std::thread capture([&] {
+    try {
+      AudioChunk c;
+      while (!g_stop.load() && source->read(c)) p.feed_audio(c.samples.data(), c.samples.size(), kAudioRate, c.capture_time);
+    } catch (const std::exception& e) {
+      capture_error = e.what();
+    }
+    capture_done.store(true);
+  });
+
+  if (win) {
+    int emotion = p.emotion_index(a.style.emotion), identity = p.identity_index(a.style.identity);
+    const auto& emotions = model->config().emotions;
+    TimedPose tp;
+    bool have = false;
+    while (!capture_done.load() && !win->should_close() && !g_stop.load()) {
+      TimedPose next;
+      if (p.wait_pose(next, 1.0 / 60)) {
+        tp = std::move(next);
+        have = true;
+        while (p.poll_pose(next)) tp = std::move(next);  // show the newest
+      }
+      const PipelineStats st = p.stats();
+      render::LiveStats ls;
+      ls.latency_ms = st.latency.p50_ms;
+      ls.misses = st.deadline_misses;
+      ls.emotion = emotion < static_cast<int>(emotions.size()) ? emotions[emotion] : "";
+      win->show(have ? tp.pose : p.idle_pose(), ls);
+      for (const auto& k : win->poll_keys()) {
+        if (k.kind == render::LiveKey::kQuit) g_stop.store(true);
+        if (k.kind == render::LiveKey::kEmotion && k.emotion < static_cast<int>(emotions.size())) {
+          emotion = k.emotion;
+          p.set_style(emotion, identity);
+        }
+      }
+    }
+    g_stop.store(true);
+  }
+  capture.join();
+  p.finish();
+  if (!capture_error.empty()) throw InputError(source->name(), capture_error);
+
+  const PipelineStats st = p.stats();
+  spdlog::info("live: {} frames, {} windows, latency p50 {:.0f} / p95 {:.0f} / max {:.0f} ms, {} deadline misses",
+               st.frames, st.windows, st.latency.p50_ms, st.latency.p95_ms, st.latency.max_ms, st.deadline_misses);
+  if (st.audio_dropped > 0) spdlog::warn("live: {} audio samples dropped (input ring full)", st.audio_dropped);
+  if (!a.stats_json.empty()) write_stats_json(st, a.stats_json);
+  if (!a.out_bvh.empty()) {
+    clip.clip.meta.source = "generated";
+    write_bvh(clip.clip, a.out_bvh);
+    std::printf("wrote %s (%d frames)\n", a.out_bvh.c_str(), clip.clip.frames());
+  }
+  return 0;
+}
+
+motus::cli::Command live_cmd("live", [](CLI::App& app) {
+  auto a = std::make_shared<LiveArgs>();
+  app.description("Live speech -> gestures at 30 Hz (mic, stdin, or a file replayed in real time)");
+  app.add_option("--audio", a->audio, "Speech file to replay (needs --realtime)");
+  app.add_flag("--realtime", a->realtime, "Replay --audio at wall-clock speed, as if captured live");
+  app.add_option("--mic", a->mic, "Microphone (default device, index, or name substring)")->expected(0, 1)->default_str("default");
+  app.add_option("--stdin", a->stdin_rate, "Raw mono PCM on stdin at RATE Hz (see --format)");
+  app.add_option("--format", a->format, "stdin PCM format: s16le or f32le")->capture_default_str();
+  app.add_option("--out-bvh", a->out_bvh, "Write the published motion as BVH at the end");
+  app.add_option("--stats-json", a->stats_json, "Write latency and deadline misses as JSON at the end");
+  app.add_flag("--window", a->window, "Show the avatar in a window (keys 1-9,0: emotion; Esc: quit)");
+  app.add_option("--avatar", a->avatar, "VRM/glTF avatar for --window");
+  app.add_option("--vmc", a->vmc, "Send VMC protocol to HOST:PORT (e.g. 127.0.0.1:39539)");
+  app.add_option("--live-window", a->live.window, "Frames per model window")->capture_default_str();
+  app.add_option("--context", a->live.context, "Frames clamped to the previous output")->capture_default_str();
+  app.add_option("--lookahead", a->live.lookahead, "Frames of speech heard ahead, not published")->capture_default_str();
+  app.add_option("--blend", a->live.blend, "Cross-fade frames into each window (<= lookahead)")->capture_default_str();
+  app.add_option("--playout-delay", a->live.playout_delay, "Seconds the motion trails capture (0 = measured)");
+  motus::cli::add_style_options(app, a->style);
+  return [a]() { return run_live(*a); };
+});
+
+}  // namespace

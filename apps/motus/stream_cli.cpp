@@ -1,0 +1,23 @@
+#include "stream_cli.h"
+
+#include <filesystem>
+
+#include "runtime/error.h"
+
+namespace motus::cli {
+
+void add_style_options(CLI::App& app, StyleArgs& a) {
+  app.add_option("--model", a.model, "Model weights (.safetensors)")->capture_default_str();
+  app.add_option("--steps", a.steps, "Sampler steps (DDIM); default: 20 offline, 6 live");
+  app.add_option("--guidance", a.guidance, "Classifier-free guidance weight (default: the model's)");
+  app.add_option("--emotion", a.emotion, "Emotion name or index (the model's table)")->capture_default_str();
+  app.add_option("--identity", a.identity, "Speaker identity name or index")->capture_default_str();
+  app.add_option("--seed", a.seed, "Noise seed")->capture_default_str();
+  app.add_option("--threads", a.threads, "Model threads (0 = all cores)")->capture_default_str();
+}
+
+void apply_style(Pipeline& p, const StyleArgs& a) {
+  p.set_style(p.emotion_index(a.emotion), p.identity_index(a.identity));
+}
+
+}  // namespace motus::cli

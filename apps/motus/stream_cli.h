@@ -1,0 +1,36 @@
+// Options shared by `motus render` and `motus live`: model, sampler and style, and the sink that
+// gathers poses into a clip for the BVH / video writers.
+#pragma once
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "runtime/motion/clip.h"
+#include "runtime/stream/pipeline.h"
+
+namespace motus::cli {
+
+struct StyleArgs {
+  std::string model = "assets/models/default.safetensors";
+  int steps = -1;  // -1: the mode's default
+  float guidance = -1;
+  std::string emotion = "0", identity = "0";
+  uint64_t seed = 0;
+  int threads = 0;
+};
+
+void add_style_options(CLI::App& app, StyleArgs& a);
+// Applies the parsed options; throws InputError for a missing model or unknown style names.
+void apply_style(Pipeline& p, const StyleArgs& a);
+
+// Accumulates poses into a 30 fps clip (frame order; gaps cannot occur, the scheduler publishes
+// every frame).
+struct ClipSink : PoseSink {
+  MotionClip clip;
+  void on_pose(const TimedPose& tp) override {
+    const int f = clip.frames();
+    clip.resize(f + 1);
+    clip.set_pose(f, tp.pose);
+  }
+};
+
+}  // namespace motus::cli

@@ -1,0 +1,47 @@
+// Shared helpers for the scheduler tests: the tiny random-weight model (exported with
+// `python -m motus_train.export --random --size tiny` into tests/data; random weights are
+// fine here, the tests check scheduling, not gesture quality) and pose metrics.
+#pragma once
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "runtime/model/model.h"
+#include "runtime/stream/pose_stream.h"
+#include "runtime/stream/scheduler_model.h"
+
+namespace motus::test {
+
+inline std::string tiny_model_path() { return std::string(MOTUS_TEST_DATA) + "/stream_tiny_random.safetensors"; }
+inline std::string sample_speech() { return std::string(MOTUS_SOURCE_DIR) + "/assets/samples/beat2_scott_excerpt.wav"; }
+
+inline std::shared_ptr<const Model> tiny_model() {
+  static std::shared_ptr<const Model> m = load_model_shared(tiny_model_path());
+  return m;
+}
+
+// Collects every published pose.
+struct Collect : PoseSink {
+  std::vector<TimedPose> poses;
+  bool ended = false;
+  void on_pose(const TimedPose& p) override { poses.push_back(p); }
+  void on_end() override { ended = true; }
+};
+
+// Largest bone rotation change between two poses, radians.
+inline double pose_step(const Pose& a, const Pose& b) {
+  double m = 0;
+  for (size_t i = 0; i < a.rotations.size(); ++i) {
+    const float d = std::min(1.0f, std::abs(glm::dot(a.rotations[i], b.rotations[i])));
+    m = std::max(m, 2.0 * std::acos(static_cast<double>(d)));
+  }
+  return m;
+}
+
+inline double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1)))];
+}
+
+}  // namespace motus::test

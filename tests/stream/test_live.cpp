@@ -1,0 +1,145 @@
+// Live scheduling on the real engine (tiny random-weight model), replayed in real time: every
+// frame is published in order, misses from an artificially slowed model are counted and ride
+// on the hold / blend-back path without jumps. No wall-clock thresholds: the slow model sleeps
+// longer than the playout delay, so its windows are late on any machine.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <thread>
+
+#include "runtime/clock.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/pipeline.h"
+#include "stream_test_util.h"
+
+using namespace motus;
+using namespace motus::test;
+
+namespace {
+// The real generator, with every `every`-th window delayed by `delay_s`.
+class SlowModel : public WindowModel {
+ public:
+  SlowModel(std::unique_ptr<WindowModel> inner, double delay_s, int every)
+      : inner_(std::move(inner)), delay_s_(delay_s), every_(every) {}
+  std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& s) override {
+    auto out = inner_->generate(r, s);
+    if (++calls_ % every_ == 0) std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
+    return out;
+  }
+  int rep_dim() const override { return inner_->rep_dim(); }
+  const std::vector<std::string>& emotions() const override { return inner_->emotions(); }
+  const std::vector<std::string>& identities() const override { return inner_->identities(); }
+
+ private:
+  std::unique_ptr<WindowModel> inner_;
+  double delay_s_;
+  int every_;
+  int calls_ = 0;
+};
+
+PipelineOptions live_options() {
+  PipelineOptions o;
+  o.mode = PipelineMode::kLive;
+  o.threads = 1;
+  o.sampler.steps = 2;
+  o.live = {24, 12, 4, 4, 0.35};  // hop 8 frames, fixed playout delay
+  return o;
+}
+
+// Feeds `audio` paced at real time from a capture thread, as a microphone would.
+void feed_realtime(Pipeline& p, const std::vector<float>& audio) {
+  const size_t chunk = 320;
+  const double t0 = now_seconds();
+  for (size_t i = 0; i < audio.size(); i += chunk) {
+    const size_t n = std::min(chunk, audio.size() - i);
+    const double t = t0 + static_cast<double>(i) / kAudioRate;
+    sleep_until_seconds(t + static_cast<double>(n) / kAudioRate);
+    p.feed_audio(audio.data() + i, n, kAudioRate, t);
+  }
+  p.finish();
+}
+
+std::vector<float> speech_seconds(double s) {
+  std::vector<float> a = load_audio_16k(sample_speech());
+  a.resize(static_cast<size_t>(s * kAudioRate));
+  return a;
+}
+}  // namespace
+
+TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
+  auto inner = make_generator_model(tiny_model(), 1, 1, 24);
+  Pipeline p(std::make_unique<SlowModel>(std::move(inner), 0.6, 3), live_options());
+  Collect c;
+  p.add_sink(&c);
+  const auto audio = speech_seconds(5.0);
+  feed_realtime(p, audio);
+  ASSERT_TRUE(c.ended);
+  // No stall: every frame of the speech, in order, once.
+  ASSERT_EQ(static_cast<int64_t>(c.poses.size()), frame_count(audio.size()));
+  for (size_t f = 0; f < c.poses.size(); ++f) ASSERT_EQ(c.poses[f].frame, static_cast<int64_t>(f));
+  const PipelineStats st = p.stats();
+  EXPECT_GE(st.deadline_misses, 1);
+  EXPECT_EQ(st.frames, static_cast<int64_t>(c.poses.size()));
+  int hold = 0, back = 0;
+  double model_max = 0, edge_max = 0;
+  for (size_t f = 1; f < c.poses.size(); ++f) {
+    const auto s0 = c.poses[f - 1].source, s1 = c.poses[f].source;
+    hold += s1 == PoseSource::kHold;
+    back += s1 == PoseSource::kBlendIn;
+    const double step = pose_step(c.poses[f - 1].pose, c.poses[f].pose);
+    if (s0 == PoseSource::kModel && s1 == PoseSource::kModel) model_max = std::max(model_max, step);
+    else edge_max = std::max(edge_max, step);
+  }
+  EXPECT_GT(hold, 0);
+  EXPECT_GT(back, 0);
+  ASSERT_GT(model_max, 0.0);
+  // Entering, riding and leaving the miss path moves no faster than the model's own motion.
+  EXPECT_LE(edge_max, model_max);
+  // Latency is measured on every frame and is at least the playout delay.
+  EXPECT_EQ(st.latency.samples, st.frames);
+  EXPECT_GE(st.latency.p50_ms, 350.0);
+}
+
+TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
+  PipelineOptions o = live_options();
+  o.live.playout_delay = 0;  // derived from a warm-up window
+  Pipeline p(tiny_model(), o);
+  Collect c;
+  p.add_sink(&c);
+  const auto audio = speech_seconds(3.0);
+  std::thread styler([&] {
+    sleep_until_seconds(now_seconds() + 1.5);
+    p.set_style(1 % static_cast<int>(p.model()->config().emotions.size()), 0);
+  });
+  feed_realtime(p, audio);
+  styler.join();
+  ASSERT_EQ(static_cast<int64_t>(c.poses.size()), frame_count(audio.size()));
+  const PipelineStats st = p.stats();
+  EXPECT_GT(st.windows, 0);
+  EXPECT_GT(st.playout_delay, 0.0);
+  int model = 0;
+  for (const auto& tp : c.poses) {
+    model += tp.source == PoseSource::kModel;
+    EXPECT_GE(tp.publish_time, tp.capture_time);
+  }
+  EXPECT_GT(model, 0);
+  TimedPose q;
+  EXPECT_TRUE(p.poll_pose(q));  // the poll queue holds the newest poses too
+}
+
+TEST(LiveSched, SilenceIdlesInsteadOfFreezing) {
+  Pipeline p(tiny_model(), live_options());
+  Collect c;
+  p.add_sink(&c);
+  feed_realtime(p, std::vector<float>(kAudioRate * 3, 0.0f));
+  ASSERT_EQ(c.poses.size(), 90u);
+  int idle = 0;
+  double moved = 0;
+  for (size_t f = 60; f < c.poses.size(); ++f) {
+    idle += c.poses[f].source == PoseSource::kIdle || c.poses[f].source == PoseSource::kHold;
+    moved += pose_step(c.poses[f - 1].pose, c.poses[f].pose);
+  }
+  EXPECT_EQ(idle, 30);
+  EXPECT_GT(moved, 0.0);
+}
