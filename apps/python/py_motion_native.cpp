@@ -5,6 +5,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <map>
+#include <optional>
+
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/representation.h"
@@ -129,4 +132,54 @@ PYBIND11_MODULE(motus_motion_native, m) {
       "write_bvh",
       [](const std::string& path, double fps, F64 root, F64 quats) { write_bvh(clip_from_arrays(root, quats, fps), path); },
       py::arg("path"), py::arg("fps"), py::arg("root"), py::arg("quats"));
+  m.def(
+      "retarget",
+      [](std::vector<std::string> names, std::vector<int> parents, F64 offsets, double fps, F64 quats, F64 translations,
+         std::optional<std::map<std::string, int>> mapping, int up_axis, const std::string& source) {
+        SourceSkeleton sk;
+        const int S = static_cast<int>(names.size());
+        if (static_cast<int>(parents.size()) != S || offsets.ndim() != 2 || offsets.shape(0) != S || offsets.shape(1) != 3)
+          throw InputError(source, "names, parents and offsets (S,3) must agree");
+        sk.names = names;
+        sk.parents = parents;
+        sk.end_sites.resize(S);
+        for (int j = 0; j < S; ++j) {
+          if (parents[j] >= j) throw InputError(source, "parents must come before children");
+          sk.offsets.push_back({offsets.at(j, 0), offsets.at(j, 1), offsets.at(j, 2)});
+        }
+        if (quats.ndim() != 3 || quats.shape(1) != S || quats.shape(2) != 4 || translations.ndim() != 3 ||
+            translations.shape(0) != quats.shape(0) || translations.shape(1) != S || translations.shape(2) != 3)
+          throw InputError(source, "quats (T,S,4) and translations (T,S,3) expected");
+        SourceMotion mo;
+        mo.fps = fps;
+        mo.frames = static_cast<int>(quats.shape(0));
+        auto q = quats.unchecked<3>();
+        auto tr = translations.unchecked<3>();
+        for (int t = 0; t < mo.frames; ++t)
+          for (int j = 0; j < S; ++j) {
+            mo.local.push_back(glm::normalize(glm::dquat(q(t, j, 3), q(t, j, 0), q(t, j, 1), q(t, j, 2))));
+            mo.translation.push_back({tr(t, j, 0), tr(t, j, 1), tr(t, j, 2)});
+          }
+        BoneMap map;
+        if (mapping) {
+          map.fill(-1);
+          for (auto& [canon, j] : *mapping) {
+            int c = bone_index(canon);
+            if (c < 0 || j < 0 || j >= S) throw InputError(source, "bad mapping entry " + canon);
+            map[c] = j;
+          }
+        } else {
+          map = auto_map_bones(sk, source);
+        }
+        ConvertOptions opt;
+        opt.up_axis = up_axis;
+        MotionClip c = to_canonical(sk, mo, map, opt, source);
+        DirectionCheck d = check_directions(sk, mo, map, c, opt);
+        py::dict out = clip_to_dict(c);
+        out["check_max_degrees"] = d.max_degrees;
+        return out;
+      },
+      py::arg("names"), py::arg("parents"), py::arg("offsets"), py::arg("fps"), py::arg("quats"), py::arg("translations"),
+      py::arg("mapping") = py::none(), py::arg("up_axis") = 1, py::arg("source") = "source",
+      "Convert motion on any skeleton (local quats xyzw, local translations) to the canonical one");
 }

@@ -142,6 +142,9 @@ glm::dvec3 end_vector(const SourceSkeleton& s, int j, int* driver) {
   // The direction a leaf joint points: its End Site, else its first non-zero descendant.
   *driver = j;
   if (s.end_sites[j] && glm::length(*s.end_sites[j]) > 1e-9) return *s.end_sites[j];
+  int kids = 0;
+  for (int c = 0; c < s.size(); ++c) kids += s.parents[c] == j;
+  if (kids != 1) return glm::dvec3(0.0);  // a branching joint (chest with arms) has no one direction
   std::vector<int> frontier{j};
   for (int guard = 0; guard < 8 && !frontier.empty(); ++guard) {
     std::vector<int> next;
