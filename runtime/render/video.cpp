@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -179,6 +180,47 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
     }
   }
   return res;
+}
+
+}  // namespace motus::render
+
+namespace motus::render {
+
+MotionClip resample_clip(const MotionClip& clip, double fps) {
+  if (!(fps > 0) || std::abs(clip.fps - fps) < 1e-6 || clip.frames() < 2) return clip;
+  MotionClip out;
+  out.fps = fps;
+  out.parts = clip.parts;
+  out.meta = clip.meta;
+  const int n = std::max(1, static_cast<int>(std::floor(clip.seconds() * fps + 1e-6)));
+  out.resize(n);
+  for (int f = 0; f < n; ++f) {
+    const double src = f * clip.fps / fps;
+    const int a = std::min(static_cast<int>(src), clip.frames() - 1), b = std::min(a + 1, clip.frames() - 1);
+    const float t = static_cast<float>(src - a);
+    out.root_positions[f] = glm::mix(clip.root_positions[a], clip.root_positions[b], t);
+    for (int j = 0; j < kCanonicalBones; ++j) out.rot(f, j) = glm::slerp(clip.rot(a, j), clip.rot(b, j), t);
+  }
+  return out;
+}
+
+void parse_background(const std::string& text, SceneOptions& scene) {
+  if (text == "transparent") {
+    scene.transparent = true;
+    return;
+  }
+  unsigned r = 0, g = 0, b = 0;
+  float fr, fg, fb;
+  char extra;
+  if (text.size() == 7 && std::sscanf(text.c_str(), "#%2x%2x%2x%c", &r, &g, &b, &extra) == 3) {
+    scene.background = {r / 255.0f, g / 255.0f, b / 255.0f, 1.0f};
+  } else if (std::sscanf(text.c_str(), "%f,%f,%f%c", &fr, &fg, &fb, &extra) == 3 && fr >= 0 && fr <= 1 && fg >= 0 &&
+             fg <= 1 && fb >= 0 && fb <= 1) {
+    scene.background = {fr, fg, fb, 1.0f};
+  } else {
+    throw InputError("--background", "'" + text + "' is not 'transparent', '#rrggbb' or 'r,g,b' (0..1)");
+  }
+  scene.transparent = false;
 }
 
 }  // namespace motus::render

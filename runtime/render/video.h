@@ -38,6 +38,12 @@ struct VideoResult {
 // Throws InputError (bad avatar / audio file, unwritable output) or RuntimeError (no GL).
 VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& options);
 
+// The clip at `fps` (slerped rotations, lerped root); the clip itself when it already runs at it.
+MotionClip resample_clip(const MotionClip& clip, double fps);
+
+// Parses a background: "transparent", "#rrggbb" or "r,g,b" in 0..1 (throws InputError).
+void parse_background(const std::string& text, SceneOptions& scene);
+
 // Parses "1280x720" (throws InputError naming `what` on anything else).
 void parse_size(const std::string& text, int& width, int& height, const std::string& what = "--size");
 

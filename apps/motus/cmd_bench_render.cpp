@@ -1,0 +1,105 @@
+// `motus bench render`: render + readback time per frame at 720p, headless (OSMesa/llvmpipe),
+// for the default avatar (baseline) and the same avatar subdivided to >= 100k triangles, run
+// side by side in one command on one context.
+#include "cli.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "runtime/error.h"
+#include "runtime/render/renderer.h"
+#include "runtime/render/video.h"
+
+namespace {
+
+struct Params {
+  std::string size = "1280x720";
+  int frames = 120;
+  int msaa = 4;
+  size_t heavy_triangles = 100000;
+  std::string avatar;
+};
+
+// A moving pose so the camera, skinning and shadow all do their per-frame work.
+motus::Pose gesture(int f) {
+  motus::Pose p = motus::render::rest_pose();
+  const float t = f / 30.0f;
+  auto rot = [&](const char* bone, glm::vec3 axis, float deg) {
+    p.rotations[motus::bone_index(bone)] = glm::angleAxis(glm::radians(deg), glm::normalize(axis));
+  };
+  rot("LeftUpperArm", {0, 0, 1}, -65 + 20 * std::sin(t * 2.1f));
+  rot("RightUpperArm", {0, 0, 1}, 60 + 25 * std::sin(t * 1.7f));
+  rot("LeftLowerArm", {0, 1, 0}, 40 + 30 * std::sin(t * 2.5f));
+  rot("RightLowerArm", {0, 1, 0}, -50 - 30 * std::sin(t * 2.9f));
+  rot("Head", {0, 1, 0}, 15 * std::sin(t));
+  p.root_position.x = 0.05f * std::sin(t * 0.5f);
+  return p;
+}
+
+struct Timing {
+  double mean_ms, median_ms, p95_ms;
+  size_t triangles;
+};
+
+Timing measure(motus::render::GlContext& ctx, const motus::render::Avatar& avatar, int w, int h, const Params& p) {
+  motus::render::SceneOptions scene;
+  scene.msaa = p.msaa;
+  motus::render::Renderer r(ctx, avatar, w, h, scene);
+  std::vector<uint8_t> px;
+  for (int f = 0; f < 5; ++f) {  // warm-up: shader compilation, first allocation
+    r.draw(gesture(f), 1.0 / 30);
+    r.read_rgba(px);
+  }
+  std::vector<double> ms;
+  for (int f = 0; f < p.frames; ++f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    r.draw(gesture(f), 1.0 / 30);
+    r.read_rgba(px);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  Timing t{};
+  for (double m : ms) t.mean_ms += m / ms.size();
+  std::sort(ms.begin(), ms.end());
+  t.median_ms = ms[ms.size() / 2];
+  t.p95_ms = ms[std::min(ms.size() - 1, ms.size() * 95 / 100)];
+  t.triangles = avatar.triangle_count();
+  return t;
+}
+
+int run(const Params& p) {
+  int w = 0, h = 0;
+  motus::render::parse_size(p.size, w, h);
+  if (p.frames < 1) throw motus::InputError("--frames", "must be at least 1");
+  auto ctx = motus::render::create_osmesa_context();
+  const motus::render::Avatar base = motus::render::avatar_or_default(p.avatar);
+  const motus::render::Avatar heavy = motus::render::densify_avatar(base, p.heavy_triangles);
+  const Timing a = measure(*ctx, base, w, h, p);
+  const Timing b = measure(*ctx, heavy, w, h, p);
+  const char* threads = std::getenv("LP_NUM_THREADS");
+  std::printf("bench render: %dx%d, msaa %d, %d frames each, render + readback (RGBA)\n", w, h, p.msaa, p.frames);
+  std::printf("  GL: %s (%s), LP_NUM_THREADS=%s\n", ctx->gl().renderer.c_str(), ctx->gl().version.c_str(),
+              threads ? threads : "default");
+  std::printf("  %-28s %9s %9s %9s %9s\n", "avatar", "triangles", "mean ms", "median", "p95");
+  std::printf("  %-28s %9zu %9.2f %9.2f %9.2f  (baseline)\n", p.avatar.empty() ? "default" : "given avatar",
+              a.triangles, a.mean_ms, a.median_ms, a.p95_ms);
+  std::printf("  %-28s %9zu %9.2f %9.2f %9.2f  (%.2fx baseline)\n", "subdivided (>= heavy count)", b.triangles,
+              b.mean_ms, b.median_ms, b.p95_ms, b.mean_ms / a.mean_ms);
+  std::printf("  goal <= 10 ms per frame for the default avatar: %s\n", a.mean_ms <= 10.0 ? "met" : "NOT met");
+  return motus::cli::kOk;
+}
+
+motus::cli::BenchSubject bench_render("render", [](CLI::App& app) {
+  auto p = std::make_shared<Params>();
+  app.description("Headless render + readback ms per frame: default avatar vs a 100k-triangle avatar");
+  app.add_option("--size", p->size, "Frame size WxH")->capture_default_str();
+  app.add_option("--frames", p->frames, "Timed frames per avatar")->capture_default_str();
+  app.add_option("--msaa", p->msaa, "Multisamples per pixel (1 = off)")->capture_default_str();
+  app.add_option("--heavy-triangles", p->heavy_triangles, "Triangle count of the heavy avatar")->capture_default_str();
+  app.add_option("--avatar", p->avatar, "Measure this avatar instead of the default");
+  return [p]() { return run(*p); };
+});
+
+}  // namespace
