@@ -43,7 +43,9 @@ PipelineOptions live_options() {
   o.mode = PipelineMode::kLive;
   o.threads = 1;
   o.sampler.steps = 2;
-  o.live = {24, 12, 4, 4, 0.35};  // hop 8 frames, fixed playout delay
+  // Hop 8 frames: a window's first frame waits 12 frames (400 ms) for its speech, so a fixed
+  // 0.6 s playout delay leaves the tiny model ample time; the slow model's 0.6 s sleep cannot fit.
+  o.live = {24, 12, 4, 4, 0.6};
   return o;
 }
 
@@ -98,7 +100,7 @@ TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
   EXPECT_LE(edge_max, model_max);
   // Latency is measured on every frame and is at least the playout delay.
   EXPECT_EQ(st.latency.samples, st.frames);
-  EXPECT_GE(st.latency.p50_ms, 350.0);
+  EXPECT_GE(st.latency.p50_ms, 600.0);
 }
 
 TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
@@ -129,11 +131,14 @@ TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
 }
 
 TEST(LiveSched, SilenceIdlesInsteadOfFreezing) {
-  Pipeline p(tiny_model(), live_options());
+  PipelineOptions o = live_options();
+  o.live.playout_delay = 0;
+  Pipeline p(tiny_model(), o);
   Collect c;
   p.add_sink(&c);
   feed_realtime(p, std::vector<float>(kAudioRate * 3, 0.0f));
   ASSERT_EQ(c.poses.size(), 90u);
+
   int idle = 0;
   double moved = 0;
   for (size_t f = 60; f < c.poses.size(); ++f) {

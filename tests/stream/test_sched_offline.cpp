@@ -2,6 +2,8 @@
 // smooth seams, any length, silence.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
@@ -60,7 +62,19 @@ TEST(SchedOffline, OutputDoesNotDependOnChunking) {
 }
 
 TEST(SchedOffline, SeamSpeedWithinTheClipsOwn99thPercentile) {
-  const auto poses = render(long_speech(), 1600);
+  // Random weights give per-frame noise (every frame is as fast as a seam can be), so smoothness
+  // is only meaningful on the trained shipped model.
+  const std::string shipped = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
+  if (!std::filesystem::exists(shipped)) GTEST_SKIP() << "needs the trained model " << shipped;
+  PipelineOptions o = offline_options();
+  Pipeline pipe(std::shared_ptr<const Model>(Model::load(shipped)), o);
+  Collect col;
+  pipe.add_sink(&col);
+  const auto speech = long_speech();
+  for (size_t i = 0; i < speech.size(); i += 1600)
+    pipe.feed_audio(speech.data() + i, std::min<size_t>(1600, speech.size() - i), kAudioRate, 0);
+  pipe.finish();
+  const auto& poses = col.poses;
   ASSERT_GT(poses.size(), 1500u);
   std::vector<double> speed;
   for (size_t f = 1; f < poses.size(); ++f) speed.push_back(pose_step(poses[f - 1].pose, poses[f].pose));
