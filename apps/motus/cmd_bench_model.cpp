@@ -1,0 +1,280 @@
+// `motus bench model`: speed of the denoiser and sampler on this machine, with two baselines
+// run side by side in the same command: OpenBLAS sgemm on the forward's own matrix shapes, and
+// (with --compare-torch) the PyTorch twin on the same inputs and thread count.
+#include <cblas.h>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "cli.h"
+#include "runtime/error.h"
+#include "runtime/model/generator.h"
+#include "runtime/model/graph.h"
+#include "runtime/model/model.h"
+#include "runtime/thread_pool.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+struct Params {
+  std::string model = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
+  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 5;
+  float guidance = -1;
+  std::string precision = "fp32", json_out;
+  bool compare_torch = false;
+};
+
+double peak_rss_mb() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_maxrss / 1024.0;
+}
+
+struct Shape {
+  int M, K, N, count;
+};
+
+// The matrix products of one guided step (batch 2B) of the forward, as the graph issues them.
+std::vector<Shape> forward_shapes(const motus::ModelConfig& c, int B2, int T) {
+  const int L = T + 2, L3 = T + 3, d = c.d_model, a = c.audio_width;
+  std::vector<Shape> s;
+  auto enc = [&](int layers, int M, int w, int f) {
+    if (!layers) return;
+    s.push_back({M, w, w, 4 * layers});
+    s.push_back({M, w, f, layers});
+    s.push_back({M, f, w, layers});
+  };
+  s.push_back({T, c.rep_dim, d, B2});
+  enc(c.motion_layers, B2 * L, d, c.ffn);
+  s.push_back({T, c.audio_dim, a, B2});
+  enc(c.audio_layers, B2 * L, a, c.audio_ffn);
+  s.push_back({B2 * L, a, d, 1});
+  s.push_back({B2 * L, d, d, 4});
+  s.push_back({B2 * L, d, c.ffn, 1});
+  s.push_back({B2 * L, c.ffn, d, 1});
+  s.push_back({T, 3 * d, d, B2});
+  enc(c.out_layers, B2 * L3, d, c.ffn);
+  s.push_back({T, d, c.rep_dim, B2});
+  return s;
+}
+
+// OpenBLAS on those shapes with every worker running its own full sgemm at once: the rate the
+// library itself reaches on this machine and thread count, the ceiling the engine is held to.
+double blas_gflops(motus::ThreadPool& pool, const std::vector<Shape>& shapes) {
+  double flop = 0, sec = 0;
+  for (const Shape& sh : shapes) {
+    std::vector<std::vector<float>> A(pool.size()), W(pool.size()), C(pool.size());
+    for (int w = 0; w < pool.size(); ++w) {
+      A[w].assign(static_cast<size_t>(sh.M) * sh.K, 0.5f);
+      W[w].assign(static_cast<size_t>(sh.N) * sh.K, 0.25f);
+      C[w].assign(static_cast<size_t>(sh.M) * sh.N, 0.0f);
+    }
+    auto run = [&] {
+      pool.parallel_for(pool.size(), [&](int b, int e, int) {
+        for (int w = b; w < e; ++w)
+          cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, sh.M, sh.N, sh.K, 1.0f, A[w].data(), sh.K, W[w].data(),
+                      sh.K, 0.0f, C[w].data(), sh.N);
+      });
+    };
+    run();
+    const int reps = 5;
+    const auto t0 = Clock::now();
+    for (int r = 0; r < reps; ++r) run();
+    const double t = seconds_since(t0) / reps;
+    flop += 2.0 * sh.M * sh.K * sh.N * sh.count * pool.size();
+    sec += t * sh.count;
+  }
+  return flop / sec * 1e-9;
+}
+
+struct Timing {
+  double ms_per_step, ms_per_forward, gflops;
+};
+
+// ms per guided denoising step from a full DDIM run of one window, and the forward alone.
+Timing time_config(const motus::Model& model, motus::ThreadPool& pool, int frames, int steps, float guidance) {
+  const auto& c = model.config();
+  std::vector<float> feats(static_cast<size_t>(frames) * c.audio_dim);
+  std::mt19937 rng(1);
+  std::normal_distribution<float> nd;
+  for (auto& f : feats) f = nd(rng);
+  motus::Generator gen(model, pool, {1, frames});
+  motus::WindowRequest req;
+  req.features = feats.data();
+  req.frames = frames;
+  req.seed = 7;
+  motus::SamplerSettings s{"ddim", std::min(2, steps), guidance};
+  gen.generate(std::span(&req, 1), s);  // warm-up: page in weights, fill caches
+  const auto f0 = gen.stats().forward_seconds;
+  const auto g0 = gen.stats().gflop;
+  s.steps = steps;
+  const auto t0 = Clock::now();
+  gen.generate(std::span(&req, 1), s);
+  const double total = seconds_since(t0);
+  const double fsec = gen.stats().forward_seconds - f0;
+  return {1e3 * total / steps, 1e3 * fsec / steps, (gen.stats().gflop - g0) / fsec};
+}
+
+int run_bench(const Params& p) {
+  if (p.precision == "bf16")
+    throw motus::InputError("--precision", "bf16 is not implemented yet in this build (fp32 only)");
+  if (p.precision != "fp32") throw motus::InputError("--precision", "must be fp32 or bf16");
+  if (p.frames < 1 || p.live_frames < 31 || p.steps < 1) throw motus::InputError("bench model", "bad --frames/--steps");
+  const int threads = p.threads > 0 ? p.threads : motus::ThreadPool::hardware_threads();
+  auto model = motus::Model::load(p.model);
+  const auto& c = model->config();
+  const float guidance = p.guidance >= 0 ? p.guidance : c.guidance;
+  motus::ThreadPool pool(threads);
+  const int B2 = guidance != 1.0f ? 2 : 1;
+
+  const Timing off = time_config(*model, pool, p.frames, p.steps, guidance);
+  const Timing live = time_config(*model, pool, p.live_frames, p.steps, guidance);
+  // Real-time factor = compute time / duration of the new motion a window adds (< 1 is faster
+  // than real time). Offline: 300-frame windows, stride 270; live: stride = frames - 30 (fade).
+  const double fps = c.fps;
+  const double rtf_off = off.ms_per_step * p.steps / 1e3 / (std::max(p.frames - 30, 1) / fps);
+  const double rtf_live = live.ms_per_step * p.steps / 1e3 / ((p.live_frames - 30) / fps);
+  const double blas = blas_gflops(pool, forward_shapes(c, B2, p.frames));
+
+  nlohmann::json j;
+  j["model"] = p.model;
+  j["parameters"] = model->parameter_count();
+  j["threads"] = threads;
+  j["precision"] = p.precision;
+  j["steps"] = p.steps;
+  j["frames"] = p.frames;
+  j["guidance"] = guidance;
+  j["ms_per_step"] = off.ms_per_step;
+  j["ms_per_forward"] = off.ms_per_forward;
+  j["rtf"] = rtf_off;
+  j["gflops"] = off.gflops;
+  j["live"] = {{"frames", p.live_frames}, {"ms_per_step", live.ms_per_step}, {"rtf", rtf_live}, {"gflops", live.gflops}};
+  j["blas_gflops"] = blas;
+  j["fraction_of_blas"] = off.gflops / blas;
+
+  std::printf("model %s: %zu parameters, %d threads, fp32, DDIM %d steps, guidance %.1f\n", p.model.c_str(),
+              model->parameter_count(), threads, p.steps, guidance);
+  std::printf("offline T=%d: %.2f ms/step (forward %.2f), %.1f GFLOP/s, RTF %.3f (%s real time)\n", p.frames,
+              off.ms_per_step, off.ms_per_forward, off.gflops, rtf_off, rtf_off < 1 ? "faster than" : "slower than");
+  std::printf("live    T=%d: %.2f ms/step, %.1f GFLOP/s, RTF %.3f\n", p.live_frames, live.ms_per_step, live.gflops,
+              rtf_live);
+  std::printf("baseline OpenBLAS sgemm on the forward's shapes: %.1f GFLOP/s; engine reaches %.0f%% of it\n", blas,
+              100 * off.gflops / blas);
+
+  if (p.compare_torch) {
+    namespace fs = std::filesystem;
+    const std::string py = std::string(MOTUS_SOURCE_DIR) + "/.venv/bin/python";
+    const std::string script = std::string(MOTUS_SOURCE_DIR) + "/bench/torch_forward.py";
+    if (!fs::exists(py)) throw motus::RuntimeError("--compare-torch needs " + py + " (make setup)");
+    for (int frames : {p.frames, p.live_frames}) {
+      const fs::path dir = fs::temp_directory_path() / ("motus_bench_" + std::to_string(::getpid()));
+      fs::create_directories(dir);
+      std::mt19937 rng(3);
+      std::normal_distribution<float> nd;
+      auto vec = [&](size_t n) {
+        std::vector<float> v(n);
+        for (auto& x : v) x = nd(rng);
+        return v;
+      };
+      auto x = vec(static_cast<size_t>(B2) * frames * c.rep_dim), a = vec(static_cast<size_t>(B2) * frames * c.audio_dim);
+      std::vector<float> t(B2, 500.0f), keep(B2, 0.0f), emof(B2, 0.0f), idf(B2, 0.0f);
+      keep[0] = 1.0f;
+      auto wr = [&](const char* name, const std::vector<float>& v) {
+        std::ofstream o(dir / name, std::ios::binary);
+        o.write(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(float));
+      };
+      wr("x_t.f32", x), wr("audio.f32", a), wr("t.f32", t), wr("keep.f32", keep), wr("emotion.f32", emof),
+          wr("identity.f32", idf);
+      std::ofstream(dir / "shape.json") << nlohmann::json{{"batch", B2}, {"frames", frames}, {"rep_dim", c.rep_dim},
+                                                            {"audio_dim", c.audio_dim}}
+                                                   .dump();
+      // The engine on the same inputs.
+      motus::Graph graph(*model);
+      motus::Arena arena(graph.scratch_bytes(B2, frames));
+      std::vector<motus::Arena> scratch(pool.size());
+      for (auto& s : scratch) s.reserve(sizeof(float) * graph.worker_scratch_floats(frames));
+      motus::ops::OpContext ctx{pool, scratch};
+      std::vector<int> emo(B2, 0), id(B2, 0);
+      motus::ForwardInputs in;
+      in.batch = B2, in.frames = frames, in.x_t = x.data(), in.t = t.data(), in.audio = a.data();
+      in.emotion = emo.data(), in.identity = id.data(), in.keep = keep.data();
+      std::vector<float> out(static_cast<size_t>(B2) * frames * c.rep_dim);
+      graph.forward(in, out.data(), arena, ctx);
+      std::vector<double> times;
+      for (int r = 0; r < p.repeats; ++r) {
+        const auto t0 = Clock::now();
+        graph.forward(in, out.data(), arena, ctx);
+        times.push_back(seconds_since(t0));
+      }
+      std::sort(times.begin(), times.end());
+      const double ms_engine = 1e3 * times[times.size() / 2];
+      const std::string cmd = py + " " + script + " '" + p.model + "' '" + dir.string() + "' " +
+                              std::to_string(threads) + " " + std::to_string(p.repeats);
+      FILE* f = popen(cmd.c_str(), "r");
+      if (!f) throw motus::RuntimeError("cannot run " + py);
+      std::string line;
+      char buf[4096];
+      while (fgets(buf, sizeof buf, f)) line += buf;
+      const int rc = pclose(f);
+      if (rc != 0) throw motus::RuntimeError("the PyTorch comparison failed (" + cmd + ")");
+      const auto tj = nlohmann::json::parse(line.substr(line.rfind('{')));
+      std::vector<float> ref(out.size());
+      std::ifstream(dir / "out.f32", std::ios::binary).read(reinterpret_cast<char*>(ref.data()), ref.size() * 4);
+      double md = 0;
+      for (size_t i = 0; i < out.size(); ++i) md = std::max(md, static_cast<double>(std::fabs(out[i] - ref[i])));
+      fs::remove_all(dir);
+      const double ms_torch = tj["ms_per_forward"].get<double>();
+      std::printf("vs PyTorch eager T=%d (%d threads, batch %d = one guided step): engine %.2f ms, torch %.2f ms, "
+                  "speedup %.2fx, max abs diff %.2e\n",
+                  frames, threads, B2, ms_engine, ms_torch, ms_torch / ms_engine, md);
+      nlohmann::json cmp = {{"frames", frames},       {"ms_engine", ms_engine}, {"ms_torch", ms_torch},
+                            {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md}};
+      if (frames == p.frames) {
+        j["speedup_vs_torch"] = ms_torch / ms_engine;
+        j["max_abs_diff"] = md;
+        j["torch"] = cmp;
+      } else {
+        j["live"]["speedup_vs_torch"] = ms_torch / ms_engine;
+        j["live"]["max_abs_diff"] = md;
+      }
+    }
+  }
+  j["peak_rss_mb"] = peak_rss_mb();
+  std::printf("peak RSS %.1f MB\n", j["peak_rss_mb"].get<double>());
+  if (!p.json_out.empty()) {
+    std::ofstream o(p.json_out);
+    if (!o) throw motus::InputError(p.json_out, "cannot write JSON output");
+    o << j.dump(2) << "\n";
+  }
+  return 0;
+}
+
+motus::cli::BenchSubject bench_model("model", [](CLI::App& app) {
+  app.description("Denoiser speed: ms per step, real-time factor, GFLOP/s vs OpenBLAS, optional PyTorch comparison");
+  auto p = std::make_shared<Params>();
+  app.add_option("--model", p->model, "weights file")->capture_default_str();
+  app.add_option("--steps", p->steps, "DDIM steps")->capture_default_str();
+  app.add_option("--frames", p->frames, "offline window frames")->capture_default_str();
+  app.add_option("--live-frames", p->live_frames, "live window frames (> 30)")->capture_default_str();
+  app.add_option("--threads", p->threads, "worker threads (0 = all cores)")->capture_default_str();
+  app.add_option("--guidance", p->guidance, "omega (default: the model's)");
+  app.add_option("--precision", p->precision, "fp32 | bf16")->capture_default_str();
+  app.add_option("--repeats", p->repeats, "timed forwards for the PyTorch comparison")->capture_default_str();
+  app.add_flag("--compare-torch", p->compare_torch, "also time the PyTorch model (.venv) on the same inputs");
+  app.add_option("--json", p->json_out, "write the figures as JSON");
+  return [p]() { return run_bench(*p); };
+});
+
+}  // namespace
