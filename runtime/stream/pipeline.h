@@ -38,15 +38,18 @@ class WindowModel;
 enum class PipelineMode { kOffline, kLive };
 
 struct LiveWindowing {
+  // Defaults are set by the latency goal (p95 <= 500 ms on 2 cores): a window's first new frame
+  // waits (hop + lookahead) frames for its speech, here 6 + 2 = 267 ms, leaving ~170 ms for the
+  // extractor lookahead, one tick and the model (hop = window - context - lookahead = 6).
   // Frames per window (the model sees this many frames at once).
-  int window = 48;
+  int window = 20;
   // Frames at the window's start clamped to the previous output (inpainting context).
-  int context = 16;
+  int context = 12;
   // Frames at the window's end generated with the speech but not published: they let the
   // model hear a little ahead and are the source of the cross-fade into the next window.
-  int lookahead = 8;
+  int lookahead = 2;
   // Cross-fade length into each new window's frames (<= lookahead).
-  int blend = 8;
+  int blend = 2;
   // Playout delay: how far the published motion trails capture, seconds. <= 0 = derived from
   // the window plan and the measured model time at start-up.
   double playout_delay = 0.0;
