@@ -133,7 +133,20 @@ def main(argv=None):
     b.add_argument("--src", default="../shared/data", type=Path)
     b.add_argument("--out", default="data", type=Path)
     b.add_argument("--limit", type=int, default=None, help="only the first N files (smoke tests)")
+    c = sub.add_parser("convert", help="any supported motion file -> canonical BVH")
+    c.add_argument("input", type=Path)
+    c.add_argument("output", type=Path)
     a = ap.parse_args(argv)
+    if a.cmd == "convert":
+        from .bvh import write_bvh
+        try:
+            clip = load("", a.input)
+        except (ValueError, OSError) as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
+        write_bvh(clip, a.output)
+        print(f"{a.input}: {clip.frames} frames at {clip.fps:g} fps -> {a.output}")
+        return 0
     m = build(a.src, a.out, a.limit)
     for src, s in m["summary"].items():
         print(f"{src:7s} {s['clips']:5d} clips {s['minutes']:8.1f} min  parts: {','.join(s['parts'])}")
