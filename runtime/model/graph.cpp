@@ -40,7 +40,9 @@ size_t mha_floats(int B, int Lq, int Lk, int width) {
 Graph::Graph(const Model& model)
     : model_(model),
       rot_motion_(model.config().max_frames * 2 + 2, model.config().d_model, model.config().rope_base),
-      rot_audio_(model.config().max_frames * 2 + 2, model.config().audio_width, model.config().rope_base) {}
+      rot_audio_(model.config().max_frames * 2 + 2, model.config().audio_width, model.config().rope_base) {
+  init_blas();
+}
 
 long Graph::worker_scratch_floats(int frames) const { return attention_scratch_floats(frames + 3, frames + 3) + 16; }
 

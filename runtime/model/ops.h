@@ -15,6 +15,11 @@ struct OpContext {
   std::vector<Arena>& scratch;  // one per worker, each at least attention_scratch_floats()
 };
 
+// Makes BLAS single-threaded: motus drives the threads. Needed even though CMake links the serial
+// OpenBLAS, because the dynamic loader may bind cblas_* to the pthread build (libblas.so.3 pulled
+// in by OpenCV/Ceres), which would otherwise spawn its own threads inside every worker.
+void init_blas();
+
 // y[M,N] = x[M,K] * w[N,K]^T (+ b[N]) (+ y if accumulate). w is PyTorch's Linear layout.
 // ldx / ldy are the row strides of x and y (>= K and >= N), so a linear can write one slice of
 // a concatenation in place.

@@ -12,6 +12,8 @@ namespace {
 constexpr int kTileN = 64;
 }
 
+void init_blas() { openblas_set_num_threads(1); }
+
 void linear(OpContext& ctx, const float* x, int M, int K, int ldx, const float* w, const float* b, int N, float* y,
             int ldy, bool accumulate) {
   if (M <= 0 || N <= 0) return;
