@@ -2,6 +2,7 @@
 // whole signal vs 10 ms streaming chunks side by side, plus peak memory of a long stream.
 #include "cli.h"
 #include "runtime/clock.h"
+#include "runtime/error.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 
@@ -10,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <cstdio>
 #include <memory>
 
@@ -20,6 +22,18 @@ struct Params {
   double min_seconds = 2.0;
   double long_minutes = 60;
 };
+
+// Resident memory now (VmRSS), to tell the libraries' share from what extraction adds.
+double current_rss_mib() {
+  std::FILE* f = std::fopen("/proc/self/status", "r");
+  if (!f) return 0;
+  char line[256];
+  double kib = 0;
+  while (std::fgets(line, sizeof line, f))
+    if (std::sscanf(line, "VmRSS: %lf kB", &kib) == 1) break;
+  std::fclose(f);
+  return kib / 1024.0;
+}
 
 double peak_rss_mib() {
   rusage ru{};
@@ -61,8 +75,10 @@ int run(const Params& p) {
   CPU_SET(cpu >= 0 ? cpu : 0, &set);
   const bool pinned = sched_setaffinity(0, sizeof set, &set) == 0;
 
+  const double rss_start = current_rss_mib();
   const double t_load = motus::now_seconds();
   const std::vector<float> x = motus::load_audio_16k(p.audio);
+  if (x.size() < 16000) throw motus::InputError(p.audio, "bench needs at least 1 s of audio");
   const double audio_s = static_cast<double>(x.size()) / motus::kAudioRate;
   const double decode_x = audio_s / std::max(1e-9, motus::now_seconds() - t_load);
 
@@ -74,21 +90,15 @@ int run(const Params& p) {
     diff = std::max(diff, static_cast<double>(std::fabs(whole[i] - chunked[i])));
   const double rss_short = peak_rss_mib();
 
-  // A long synthetic stream (a chirp plus noise floor) in 10 ms chunks: memory must stay flat.
+  // A long stream in 10 ms chunks (the clip looped) must keep memory flat.
   const int64_t long_n = static_cast<int64_t>(p.long_minutes * 60 * motus::kAudioRate);
   motus::FeatureExtractor fx;
-  std::vector<float> buf(160), out;
+  std::vector<float> out;
   int64_t frames = 0;
-  uint32_t rng = 12345;
   const double t_long = motus::now_seconds();
   for (int64_t i = 0; i < long_n; i += 160) {
-    for (int j = 0; j < 160; ++j) {
-      const double t = static_cast<double>(i + j) / motus::kAudioRate;
-      rng = rng * 1664525u + 1013904223u;
-      buf[j] = static_cast<float>(0.3 * std::sin(2 * M_PI * (120 + 20 * std::sin(t)) * t) +
-                                  1e-3 * (static_cast<double>(rng >> 8) / (1 << 24) - 0.5));
-    }
-    fx.push(buf.data(), 160);
+    const size_t at = static_cast<size_t>(i % static_cast<int64_t>(x.size() - 160));
+    fx.push(x.data() + at, 160);
     frames += static_cast<int64_t>(fx.pop(out));
     out.clear();
   }
@@ -102,10 +112,12 @@ int run(const Params& p) {
   std::printf("  %-34s %9.0fx real time  (baseline)\n", "extract, whole signal", whole_x);
   std::printf("  %-34s %9.0fx real time  (%.2f of baseline)\n", "extract, 10 ms chunks", chunk_x, chunk_x / whole_x);
   std::printf("  %-34s %9.2g\n", "max |whole - chunked|", diff);
-  std::printf("  %-34s %9.1f MiB\n", "peak RSS after the clip", rss_short);
-  std::printf("  %-34s %9.0fx real time, %lld frames, peak RSS %.1f MiB\n",
-              (std::to_string(static_cast<int>(p.long_minutes)) + " min synthetic stream, 10 ms").c_str(), long_x,
-              static_cast<long long>(frames), peak_rss_mib());
+  std::printf("  %-34s %9.1f MiB\n", "RSS at start (CLI's libraries)", rss_start);
+  std::printf("  %-34s %9.1f MiB (+%.1f)\n", "peak RSS after the clip", rss_short, rss_short - rss_start);
+  std::printf("  %-34s %9.0fx real time, %lld frames, peak RSS %.1f MiB (+%.1f)\n",
+              (std::to_string(static_cast<int>(p.long_minutes)) + " min stream (clip looped), 10 ms").c_str(), long_x,
+              static_cast<long long>(frames), peak_rss_mib(),
+              peak_rss_mib() - rss_start);
   return diff <= 1e-5 ? motus::cli::kOk : motus::cli::kRuntime;
 }
 

@@ -8,16 +8,42 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fcntl.h>
+
 #include <cstring>
+#include <fstream>
 
 using namespace motus;
 using namespace motus::test;
 
-TEST(FeaturesSlow, SixHoursOnStdinWithBoundedMemory) {
+namespace {
+std::string motus_bin() {
   char self[4096];
   const ssize_t len = ::readlink("/proc/self/exe", self, sizeof self - 1);
   self[len > 0 ? len : 0] = 0;
-  const std::string bin = (std::filesystem::path(self).parent_path() / "motus").string();
+  return (std::filesystem::path(self).parent_path() / "motus").string();
+}
+
+// Peak RSS (KiB) of `motus version`: what the CLI's shared libraries alone take.
+long baseline_rss_kib(const std::string& bin) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int devnull = ::open("/dev/null", O_WRONLY);
+    ::dup2(devnull, 1);
+    ::execl(bin.c_str(), bin.c_str(), "version", static_cast<char*>(nullptr));
+    std::_Exit(127);
+  }
+  int status = 0;
+  rusage ru{};
+  ::wait4(pid, &status, 0, &ru);
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? ru.ru_maxrss : -1;
+}
+}  // namespace
+
+TEST(FeaturesSlow, SixHoursOnStdinWithBoundedMemory) {
+  const std::string bin = motus_bin();
+  const long base_kib = baseline_rss_kib(bin);
+  ASSERT_GT(base_kib, 0) << bin << " version failed";
   const std::string out = (temp_dir() / "six_hours.npy").string();
   const int64_t n = int64_t{6} * 3600 * kAudioRate;
 
@@ -57,8 +83,8 @@ TEST(FeaturesSlow, SixHoursOnStdinWithBoundedMemory) {
   ASSERT_EQ(::wait4(pid, &status, 0, &ru), pid);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0);
-  // Peak memory of the child: far below the 1.4 GB the samples would take.
-  EXPECT_LT(ru.ru_maxrss, 200 * 1024) << "peak RSS " << ru.ru_maxrss << " KiB";
+  // What six hours add to the CLI's own footprint: far below the 1.4 GB the samples would take.
+  EXPECT_LT(ru.ru_maxrss - base_kib, 64 * 1024) << "peak RSS " << ru.ru_maxrss << " KiB, baseline " << base_kib;
   const int64_t frames = frame_count(n);
   EXPECT_EQ(static_cast<int64_t>(std::filesystem::file_size(out)), 128 + frames * kFeatureDim * 4);
   std::string header(128, '\0');
