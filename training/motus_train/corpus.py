@@ -57,5 +57,11 @@ def synthetic(n_clips: int = 6, frames: int = 200, rep_dim: int = 316, audio_dim
 
 
 def load(path: str) -> Corpus:
-    from . import data_corpus  # adapter to MOTION's shard format
-    return data_corpus.load(path)
+    """A corpus cache written by motus_train.corpus_build (`<path>/corpus.pkl`)."""
+    import pickle
+    from pathlib import Path
+    f = Path(path) / "corpus.pkl" if Path(path).is_dir() else Path(path)
+    if not f.exists():
+        raise FileNotFoundError(f"{f}: no corpus cache; build it: python -m motus_train.corpus_build --out {path}")
+    with open(f, "rb") as fh:
+        return pickle.load(fh)

@@ -90,7 +90,9 @@ def main(argv=None) -> int:
     ap.add_argument("--max-frames", type=int, default=300)
     ap.add_argument("--prior-mix", type=float, default=0.25, help="finetune: share of motion-only batches")
     ap.add_argument("--ema", type=float, default=0.995)
-    ap.add_argument("--threads", type=int, default=2)
+    # 1 thread by default: on a shared, oversubscribed 2-core machine a 2-thread step measured
+    # ~10x more CPU time (OpenMP barrier spinning while the other thread is descheduled).
+    ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
     ap.add_argument("--log", help="JSON-lines log (default: training/runs/<out stem>.jsonl)")
@@ -205,7 +207,7 @@ def main(argv=None) -> int:
             for pe, pm in zip(ema.parameters(), model.parameters()):
                 pe.mul_(decay).add_(pm, alpha=1 - decay)
         if rank == 0:
-            rec = {"step": step, "phase": phase, "loss": float(loss), **parts, "gnorm": gnorm,
+            rec = {"step": step, "phase": phase, "loss": float(loss.detach()), **parts, "gnorm": gnorm,
                    "frames": int(b["x0"].shape[1]), "batch": int(b["x0"].shape[0]), "speech": bool(use_speech),
                    "sec": round(time.time() - t0, 1)}
             if step % args.eval_every == 0:

@@ -4,4 +4,4 @@ from pathlib import Path
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-torch.set_num_threads(2)
+torch.set_num_threads(1)  # see train.py --threads: 2 threads spin on a shared machine

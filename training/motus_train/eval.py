@@ -1,0 +1,273 @@
+"""Evaluate a model and three baselines on one clip (or every held-out paired clip).
+
+  python -m motus_train.eval --model M.safetensors --audio A.wav --reference R --reference-format bvh --json out.json
+  python -m motus_train.eval --model M.safetensors --heldout --json table.json     # held-out paired takes
+  python -m motus_train.eval --train-fgd --out assets/models/fgd_autoencoder.safetensors
+
+Systems: `model` (generated here, or read from --generated, e.g. motion the C++ engine produced),
+`mean_pose` (the training mean, constant), `random_clip` (a random other real paired take),
+`nearest_neighbour` (for each 2 s window of the speech, the training motion whose speech
+features are closest, cross-faded). Metrics (metrics.py, fgd.py): fgd, beat_align, diversity,
+l1_div, speed_ratio (mean joint speed over the reference's). The JSON holds one object per
+system, plus `reference` (the ground truth's own beat_align / l1_div / diversity) and `settings`.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from . import fgd as fgdmod
+from . import metrics as M
+from . import representation as R
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_FGD = REPO / "assets" / "models" / "fgd_autoencoder.safetensors"
+DEFAULT_CORPUS = REPO / "training" / "runs" / "cache"
+FORMATS = ("zeggs9", "bvh", "beat2")
+SYSTEMS = ("model", "mean_pose", "random_clip", "nearest_neighbour")
+
+
+class EvalError(Exception):
+    pass
+
+
+def read_reference(path: str, fmt: str) -> np.ndarray:
+    """Reference motion -> (T, REP_DIM) representation at 30 fps."""
+    from . import importers
+    from .corpus_build import resample
+    p = Path(path)
+    if not p.exists():
+        raise EvalError(f"{path}: no such file")
+    try:
+        clip = {"bvh": importers.read_bvh if hasattr(importers, "read_bvh") else None,
+                "zeggs9": importers.read_zeggs9_npy, "beat2": importers.read_smplx_npz}[fmt]
+        if clip is None:
+            from .bvh import read_bvh as clip
+        return R.encode(resample(clip(p))).astype(np.float32)
+    except EvalError:
+        raise
+    except Exception as e:
+        raise EvalError(f"{path}: cannot read as {fmt}: {e}") from e
+
+
+def crossfade(windows: list[np.ndarray], starts: list[int], total: int, overlap: int = 30) -> np.ndarray:
+    """Linear cross-fade of overlapping windows placed at `starts` (the runtime's blending)."""
+    d = windows[0].shape[1]
+    out = np.zeros((total, d), np.float64)
+    wsum = np.zeros((total, 1))
+    for w, s in zip(windows, starts):
+        n = len(w)
+        ramp = np.ones(n)
+        k = min(overlap, n)
+        if s > 0:
+            ramp[:k] = (np.arange(k) + 1) / (k + 1)
+        if s + n < total:
+            ramp[n - k:] = np.minimum(ramp[n - k:], (k - np.arange(k)) / (k + 1))
+        out[s:s + n] += w * ramp[:, None]
+        wsum[s:s + n] += ramp[:, None]
+    return (out / np.maximum(wsum, 1e-9)).astype(np.float32)
+
+
+def plan(total: int, window: int, overlap: int = 30) -> list[int]:
+    if total <= window:
+        return [0]
+    stride = window - overlap
+    starts = list(range(0, total - window + 1, stride))
+    if starts[-1] + window < total:
+        starts.append(total - window)
+    return starts
+
+
+def generate(model, stats, feats: np.ndarray, steps=25, guidance=3.0, sampler="ddim", seed=0,
+             emotion=0, identity=0, window=None) -> np.ndarray:
+    """Speech features (T, A) -> de-normalised motion (T, D), all windows denoised as one batch."""
+    from .diffusion import Schedule, guided, sample
+    cfg = model.cfg
+    window = min(window or cfg.max_frames, cfg.max_frames)
+    total = len(feats)
+    starts = plan(total, window)
+    n = min(window, total)
+    a = (feats - stats["audio_mean"]) / stats["audio_std"]
+    batch = torch.as_tensor(np.stack([a[s:s + n] for s in starts]), dtype=torch.float32)
+    b = len(starts)
+    emo = torch.full((b,), emotion, dtype=torch.long)
+    ide = torch.full((b,), identity, dtype=torch.long)
+    sched = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
+    gen = torch.Generator().manual_seed(seed)
+    x0 = sample(guided(model, batch, emo, ide, guidance), (b, n, cfg.rep_dim), sched, sampler, steps, generator=gen)
+    x = x0.numpy() * stats["motion_std"] + stats["motion_mean"]
+    return crossfade(list(x), starts, total)
+
+
+def nearest_neighbour(feats: np.ndarray, paired: list, stats: dict, seg: int = 60, hop: int = 30) -> np.ndarray:
+    """Motion retrieved by speech-feature distance from the training takes, cross-faded."""
+    norm = lambda f: (f - stats["audio_mean"]) / stats["audio_std"]
+    bank_a, bank_m = [], []
+    for c in paired:
+        fa = norm(c.audio)
+        for s in range(0, len(fa) - seg + 1, 5):
+            bank_a.append(fa[s:s + seg].reshape(-1))
+            bank_m.append(c.rep[s:s + seg])
+    bank_a = np.stack(bank_a).astype(np.float32)
+    starts = plan(len(feats), seg, seg - hop)
+    q = norm(feats)
+    wins = []
+    for s in starts:
+        piece = q[s:s + seg]
+        if len(piece) < seg:
+            piece = np.concatenate([piece, np.repeat(piece[-1:], seg - len(piece), 0)])
+        i = int(((bank_a - piece.reshape(-1)) ** 2).sum(1).argmin())
+        wins.append(bank_m[i][: min(seg, len(feats) - s)])
+    return crossfade(wins, starts, len(feats), overlap=seg - hop)
+
+
+def random_clip(total: int, paired: list, rng: np.random.Generator, exclude: str = "") -> np.ndarray:
+    pool = [c for c in paired if c.name != exclude] or paired
+    c = pool[int(rng.integers(len(pool)))]
+    reps = np.concatenate([c.rep] * (total // c.frames + 1))
+    s = int(rng.integers(0, len(reps) - total + 1))
+    return reps[s:s + total]
+
+
+def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
+    pos = fgdmod.eval_positions(rep)
+    z_gen, z_ref = fgdmod.latents(ae, pos), fgdmod.latents(ae, ref_pos)
+    return {"fgd": M.frechet(z_gen, z_ref) if len(z_gen) > 1 and len(z_ref) > 1 else float("nan"),
+            "beat_align": M.beat_align(M.motion_beats(pos), onsets),
+            "diversity": M.diversity(z_gen), "l1_div": M.l1_diversity(pos), "speed_ratio": M.speed_ratio(pos, ref_pos)}
+
+
+def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:
+    n = min(len(feats), len(ref_rep)) if gen_rep is None else min(len(feats), len(ref_rep), len(gen_rep))
+    feats, ref_rep = feats[:n], ref_rep[:n]
+    ref_pos = fgdmod.eval_positions(ref_rep)
+    onsets = M.audio_onsets(audio16k)
+    onsets = onsets[onsets < n / 30.0]
+    rng = np.random.default_rng(args.seed)
+    if gen_rep is None:
+        gen_rep = generate(model, stats, feats, args.steps, args.guidance, args.sampler, args.seed,
+                           args.emotion_id, args.identity_id)
+    systems = {"model": gen_rep[:n],
+               "mean_pose": np.repeat(stats["motion_mean"][None], n, 0),
+               "random_clip": random_clip(n, paired, rng, exclude),
+               "nearest_neighbour": nearest_neighbour(feats, [c for c in paired if c.name != exclude], stats)}
+    out = {k: score(v, ref_pos, onsets, ae) for k, v in systems.items()}
+    z_ref = fgdmod.latents(ae, ref_pos)
+    out["reference"] = {"beat_align": M.beat_align(M.motion_beats(ref_pos), onsets),
+                        "diversity": M.diversity(z_ref), "l1_div": M.l1_diversity(ref_pos), "frames": n}
+    return out
+
+
+def load_corpus(path):
+    from . import corpus
+    try:
+        return corpus.load(str(path))
+    except FileNotFoundError as e:
+        raise EvalError(str(e)) from e
+
+
+def train_fgd(corpus_path, out, steps):
+    c = load_corpus(corpus_path)
+    wins = [fgdmod.windows(fgdmod.eval_positions(clip.rep), stride=30) for clip in c.train]
+    wins = np.concatenate([w for w in wins if len(w)])
+    ae = fgdmod.train_autoencoder(wins.astype(np.float32), steps=steps)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    fgdmod.save(ae, out)
+    print(f"wrote {out}: trained on {len(wins)} windows of {fgdmod.WINDOW} frames")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model")
+    ap.add_argument("--audio")
+    ap.add_argument("--reference")
+    ap.add_argument("--reference-format", choices=FORMATS)
+    ap.add_argument("--generated", help="(T, D) float32 .npy motion representation to score as `model`")
+    ap.add_argument("--heldout", action="store_true", help="every held-out paired take of the corpus")
+    ap.add_argument("--json")
+    ap.add_argument("--corpus", default=str(DEFAULT_CORPUS))
+    ap.add_argument("--fgd", default=str(DEFAULT_FGD))
+    ap.add_argument("--train-fgd", action="store_true")
+    ap.add_argument("--fgd-steps", type=int, default=1500)
+    ap.add_argument("--out")
+    ap.add_argument("--steps", type=int, default=25)
+    ap.add_argument("--guidance", type=float, default=None)
+    ap.add_argument("--sampler", choices=["ddim", "ddpm"], default="ddim")
+    ap.add_argument("--emotion", default="neutral")
+    ap.add_argument("--identity", default=None)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    try:
+        if args.train_fgd:
+            train_fgd(args.corpus, args.out or str(DEFAULT_FGD), args.fgd_steps)
+            return 0
+        if not args.model or not args.json:
+            ap.error("--model and --json are required")
+        from .export import load
+        try:
+            model, stats, _ = load(args.model)
+        except (OSError, ValueError, KeyError) as e:
+            raise EvalError(f"{args.model}: cannot load model: {e}") from e
+        if not Path(args.fgd).exists():
+            raise EvalError(f"{args.fgd}: no FGD autoencoder; train it with --train-fgd")
+        ae = fgdmod.load(args.fgd)
+        cfg = model.cfg
+        args.guidance = cfg.guidance if args.guidance is None else args.guidance
+        if args.emotion not in cfg.emotions:
+            raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
+        args.emotion_id = cfg.emotions.index(args.emotion)
+        corpus = load_corpus(args.corpus)
+        paired = [c for c in corpus.train if c.audio is not None]
+        if not paired:
+            raise EvalError(f"{args.corpus}: no paired training takes for the baselines")
+        from .native import load_native
+        feat = load_native("features")
+        results = {}
+        if args.heldout:
+            for c in [c for c in corpus.val if c.audio is not None]:
+                wav = {"beat2": "paired/beat2", "zeggs": "paired/zeggs"}[c.source]
+                audio = np.asarray(feat.load_audio(str(REPO.parent / "shared" / "data" / wav / (c.name + ".wav"))))
+                args.identity_id = c.identity if args.identity is None else cfg.identities.index(args.identity)
+                results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name)
+            keys = [k for k in results]
+            results["mean"] = {s: {m: float(np.mean([results[k][s][m] for k in keys]))
+                                   for m in results[keys[0]][s]} for s in SYSTEMS}
+        else:
+            if not (args.audio and args.reference and args.reference_format):
+                ap.error("--audio, --reference and --reference-format are required (or --heldout)")
+            if not Path(args.audio).exists():
+                raise EvalError(f"{args.audio}: no such file")
+            audio = np.asarray(feat.load_audio(args.audio))
+            feats = np.asarray(feat.extract(audio), np.float32)
+            ref = read_reference(args.reference, args.reference_format)
+            args.identity_id = cfg.identities.index(args.identity) if args.identity else 0
+            gen = None
+            if args.generated:
+                gen = np.load(args.generated).astype(np.float32)
+                if gen.ndim != 2 or gen.shape[1] != cfg.rep_dim:
+                    raise EvalError(f"{args.generated}: expected (T, {cfg.rep_dim}), got {gen.shape}")
+            results = evaluate_clip(model, stats, feats, audio, ref, paired, ae, args,
+                                    Path(args.reference).stem, gen)
+        results["settings"] = {"steps": args.steps, "guidance": args.guidance, "sampler": args.sampler,
+                               "seed": args.seed, "generated_by": "engine" if args.generated else "python"}
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(results, indent=1))
+        table = results.get("mean", results)
+        print(f"{'system':<18}" + "".join(f"{m:>12}" for m in ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio")))
+        for s in SYSTEMS:
+            print(f"{s:<18}" + "".join(f"{table[s][m]:>12.4f}" for m in ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio")))
+        return 0
+    except EvalError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
