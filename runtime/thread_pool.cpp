@@ -35,7 +35,7 @@ void ThreadPool::run_range(int worker) {
   const int end = begin + base + (worker < extra ? 1 : 0);
   if (begin >= end) return;
   try {
-    (*fn_)(begin, end, worker);
+    call_(fn_, begin, end, worker);
   } catch (...) {
     std::lock_guard<std::mutex> lock(mu_);
     if (!error_) error_ = std::current_exception();
@@ -59,15 +59,16 @@ void ThreadPool::worker_main(int worker) {
   }
 }
 
-void ThreadPool::parallel_for(int n, const RangeFn& fn) {
+void ThreadPool::run(int n, Trampoline call, void* fn) {
   if (n <= 0) return;
   if (threads_ == 1 || n == 1) {
-    fn(0, n, 0);
+    call(fn, 0, n, 0);
     return;
   }
   {
     std::lock_guard<std::mutex> lock(mu_);
-    fn_ = &fn;
+    call_ = call;
+    fn_ = fn;
     n_ = n;
     error_ = nullptr;
     pending_ = threads_ - 1;

@@ -11,6 +11,7 @@
 #include <functional>
 #include <mutex>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 namespace motus {
@@ -28,12 +29,21 @@ class ThreadPool {
 
   // Blocks until every range is done. Not re-entrant: fn must not call parallel_for on the
   // same pool. An exception thrown by fn is rethrown here (the first one, after all finish).
-  void parallel_for(int n, const RangeFn& fn);
+  // Any callable (void(int begin, int end, int worker)) is taken by reference, never copied
+  // into a std::function, so a call does not allocate.
+  template <class F>
+  void parallel_for(int n, F&& fn) {
+    using Fn = std::remove_reference_t<F>;
+    run(n, [](void* f, int b, int e, int w) { (*static_cast<Fn*>(f))(b, e, w); },
+        const_cast<void*>(static_cast<const void*>(&fn)));
+  }
 
   // Number of threads the machine offers (at least 1), for defaults chosen by the caller.
   static int hardware_threads();
 
  private:
+  using Trampoline = void (*)(void* fn, int begin, int end, int worker);
+  void run(int n, Trampoline call, void* fn);
   void worker_main(int worker);
   void run_range(int worker);
 
@@ -44,7 +54,8 @@ class ThreadPool {
   uint64_t generation_ = 0;  // bumped once per parallel_for; workers wait for a new value
   int pending_ = 0;          // workers that have not yet finished the current generation
   bool stop_ = false;
-  const RangeFn* fn_ = nullptr;
+  Trampoline call_ = nullptr;
+  void* fn_ = nullptr;
   int n_ = 0;
   std::exception_ptr error_;
 };

@@ -1,0 +1,134 @@
+// The Generator on a tiny random-weight export (tests/model/data/tiny_random.safetensors,
+// written by `python -m motus_train.export --random --size tiny --seed 1`).
+#include "runtime/model/generator.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+#include <random>
+#include <vector>
+
+#include "runtime/error.h"
+#include "runtime/model/model.h"
+#include "runtime/thread_pool.h"
+
+// Counts every heap allocation made by this test binary (all threads).
+static std::atomic<long> g_allocs{0};
+void* operator new(std::size_t n) {
+  g_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return ::operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+const std::string kTiny = std::string(MOTUS_SOURCE_DIR) + "/tests/model/data/tiny_random.safetensors";
+
+struct Windows {
+  std::vector<std::vector<float>> feats, known;
+  std::vector<std::vector<uint8_t>> mask;
+  std::vector<motus::WindowRequest> reqs;
+  Windows(int n, int frames, int D, bool with_known) {
+    std::mt19937 g(42);
+    std::normal_distribution<float> nd;
+    feats.resize(n), known.resize(n), mask.resize(n);
+    for (int i = 0; i < n; ++i) {
+      feats[i].resize(static_cast<size_t>(frames) * 109);
+      for (auto& f : feats[i]) f = nd(g);
+      known[i].resize(static_cast<size_t>(frames) * D);
+      for (auto& f : known[i]) f = nd(g);
+      mask[i].assign(frames, 0);
+      for (int f = 0; f < frames / 3; ++f) mask[i][f] = 1;
+      motus::WindowRequest r;
+      r.features = feats[i].data();
+      r.frames = frames;
+      r.emotion = i % 2;
+      r.identity = i % 3;
+      r.seed = 100 + i;
+      if (with_known) {
+        r.known = known[i].data();
+        r.known_mask = mask[i].data();
+      }
+      reqs.push_back(r);
+    }
+  }
+};
+
+}  // namespace
+
+TEST(Generator, SteadyStateDoesNotAllocate) {
+  auto model = motus::Model::load(kTiny);
+  motus::ThreadPool pool(2);
+  motus::Generator gen(*model, pool, {3, 40});
+  Windows w(3, 40, gen.rep_dim(), true);
+  std::vector<std::vector<float>> out(3, std::vector<float>(40 * gen.rep_dim()));
+  std::vector<float*> ptrs = {out[0].data(), out[1].data(), out[2].data()};
+  for (const char* kind : {"ddim", "ddpm"}) {
+    motus::SamplerSettings s{kind, 12, 3.0f};
+    gen.generate_into(w.reqs, s, ptrs);  // warm-up (first use may touch lazy state)
+    const long before = g_allocs.load();
+    gen.generate_into(w.reqs, s, ptrs);
+    EXPECT_EQ(g_allocs.load() - before, 0) << kind;
+  }
+  EXPECT_GT(gen.stats().forwards, 0);
+}
+
+TEST(Generator, ThreadCountDoesNotChangeOutput) {
+  auto model = motus::Model::load(kTiny);
+  std::vector<std::vector<std::vector<float>>> results;
+  for (int threads : {1, 2, 4}) {
+    motus::ThreadPool pool(threads);
+    motus::Generator gen(*model, pool);
+    Windows w(2, 35, gen.rep_dim(), false);
+    results.push_back(gen.generate(w.reqs, {"ddim", 6, 2.5f}));
+  }
+  EXPECT_EQ(results[0], results[1]);
+  EXPECT_EQ(results[0], results[2]);
+  EXPECT_NE(results[0][0], results[0][1]);
+}
+
+TEST(Generator, KnownFramesAreKeptExactly) {
+  auto model = motus::Model::load(kTiny);
+  motus::ThreadPool pool(2);
+  motus::Generator gen(*model, pool);
+  const int D = gen.rep_dim(), T = 30;
+  Windows w(1, T, D, true);
+  auto out = gen.generate(w.reqs, {"ddim", 5, 3.0f});
+  for (int f = 0; f < T; ++f)
+    for (int j = 0; j < D; ++j) {
+      if (w.mask[0][f]) EXPECT_EQ(out[0][f * D + j], w.known[0][f * D + j]);
+    }
+  for (float v : out[0]) EXPECT_TRUE(std::isfinite(v));
+}
+
+TEST(Generator, RejectsBadRequests) {
+  auto model = motus::Model::load(kTiny);
+  motus::ThreadPool pool(1);
+  motus::Generator gen(*model, pool);
+  Windows w(1, 20, gen.rep_dim(), false);
+  EXPECT_THROW(gen.generate(w.reqs, {"euler", 5, 1.0f}), motus::InputError);
+  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 0, 1.0f}), motus::InputError);
+  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 1001, 1.0f}), motus::InputError);
+  w.reqs[0].emotion = 99;
+  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 5, 1.0f}), motus::InputError);
+  w.reqs[0].emotion = 0;
+  w.reqs[0].frames = 0;
+  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 5, 1.0f}), motus::InputError);
+}
+
+TEST(Model, RefusesBrokenFiles) {
+  EXPECT_THROW(motus::Model::load("/nonexistent.safetensors"), motus::InputError);
+  try {
+    motus::Model::load(std::string(MOTUS_SOURCE_DIR) + "/tests/model/test_generator.cpp");
+    FAIL();
+  } catch (const motus::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("test_generator.cpp"), std::string::npos);
+  }
+}
