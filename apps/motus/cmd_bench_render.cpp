@@ -9,6 +9,9 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include "runtime/error.h"
 #include "runtime/render/renderer.h"
 #include "runtime/render/video.h"
@@ -39,14 +42,22 @@ motus::Pose gesture(int f) {
   return p;
 }
 
+double cpu_seconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+}
+
 struct Timing {
   double mean_ms, median_ms, p95_ms;
+  double cpu_ms;  // process CPU time per frame (all llvmpipe threads): less skewed by busy neighbours
   size_t triangles;
 };
 
-Timing measure(motus::render::GlContext& ctx, const motus::render::Avatar& avatar, int w, int h, const Params& p) {
+Timing measure(motus::render::GlContext& ctx, const motus::render::Avatar& avatar, int w, int h, int msaa,
+               const Params& p) {
   motus::render::SceneOptions scene;
-  scene.msaa = p.msaa;
+  scene.msaa = msaa;
   motus::render::Renderer r(ctx, avatar, w, h, scene);
   std::vector<uint8_t> px;
   for (int f = 0; f < 5; ++f) {  // warm-up: shader compilation, first allocation
@@ -54,6 +65,7 @@ Timing measure(motus::render::GlContext& ctx, const motus::render::Avatar& avata
     r.read_rgba(px);
   }
   std::vector<double> ms;
+  const double cpu0 = cpu_seconds();
   for (int f = 0; f < p.frames; ++f) {
     const auto t0 = std::chrono::steady_clock::now();
     r.draw(gesture(f), 1.0 / 30);
@@ -61,6 +73,7 @@ Timing measure(motus::render::GlContext& ctx, const motus::render::Avatar& avata
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   Timing t{};
+  t.cpu_ms = (cpu_seconds() - cpu0) * 1000.0 / p.frames;
   for (double m : ms) t.mean_ms += m / ms.size();
   std::sort(ms.begin(), ms.end());
   t.median_ms = ms[ms.size() / 2];
@@ -76,18 +89,26 @@ int run(const Params& p) {
   auto ctx = motus::render::create_osmesa_context();
   const motus::render::Avatar base = motus::render::avatar_or_default(p.avatar);
   const motus::render::Avatar heavy = motus::render::densify_avatar(base, p.heavy_triangles);
-  const Timing a = measure(*ctx, base, w, h, p);
-  const Timing b = measure(*ctx, heavy, w, h, p);
+  const Timing a = measure(*ctx, base, w, h, 1, p);
+  const Timing b = measure(*ctx, heavy, w, h, 1, p);
+  const Timing c = measure(*ctx, base, w, h, p.msaa, p);
   const char* threads = std::getenv("LP_NUM_THREADS");
-  std::printf("bench render: %dx%d, msaa %d, %d frames each, render + readback (RGBA)\n", w, h, p.msaa, p.frames);
+  std::printf("bench render: %dx%d, %d frames each, render + readback (RGBA), one OSMesa context\n", w, h, p.frames);
   std::printf("  GL: %s (%s), LP_NUM_THREADS=%s\n", ctx->gl().renderer.c_str(), ctx->gl().version.c_str(),
               threads ? threads : "default");
-  std::printf("  %-28s %9s %9s %9s %9s\n", "avatar", "triangles", "mean ms", "median", "p95");
-  std::printf("  %-28s %9zu %9.2f %9.2f %9.2f  (baseline)\n", p.avatar.empty() ? "default" : "given avatar",
-              a.triangles, a.mean_ms, a.median_ms, a.p95_ms);
-  std::printf("  %-28s %9zu %9.2f %9.2f %9.2f  (%.2fx baseline)\n", "subdivided (>= heavy count)", b.triangles,
-              b.mean_ms, b.median_ms, b.p95_ms, b.mean_ms / a.mean_ms);
-  std::printf("  goal <= 10 ms per frame for the default avatar: %s\n", a.mean_ms <= 10.0 ? "met" : "NOT met");
+  std::printf("  %-30s %9s %9s %9s %9s %9s\n", "avatar", "triangles", "mean ms", "median", "p95", "cpu ms");
+  const std::string name = p.avatar.empty() ? "default" : "given avatar";
+  std::printf("  %-30s %9zu %9.2f %9.2f %9.2f %9.2f  (baseline)\n", (name + ", no msaa").c_str(), a.triangles, a.mean_ms,
+              a.median_ms, a.p95_ms, a.cpu_ms);
+  std::printf("  %-30s %9zu %9.2f %9.2f %9.2f %9.2f  (%.2fx baseline)\n", ("subdivided " + name + ", no msaa").c_str(),
+              b.triangles, b.mean_ms, b.median_ms, b.p95_ms, b.cpu_ms, b.mean_ms / a.mean_ms);
+  std::printf("  %-30s %9zu %9.2f %9.2f %9.2f %9.2f  (%.2fx baseline; video default)\n",
+              (name + ", msaa " + std::to_string(p.msaa)).c_str(), c.triangles, c.mean_ms, c.median_ms, c.p95_ms,
+              c.cpu_ms, c.mean_ms / a.mean_ms);
+  double load[1] = {0};
+  getloadavg(load, 1);
+  std::printf("  goal <= 10 ms per frame for the default avatar: %s (load average %.1f on %ld cores)\n",
+              a.mean_ms <= 10.0 ? "met" : "NOT met", load[0], sysconf(_SC_NPROCESSORS_ONLN));
   return motus::cli::kOk;
 }
 
@@ -96,7 +117,7 @@ motus::cli::BenchSubject bench_render("render", [](CLI::App& app) {
   app.description("Headless render + readback ms per frame: default avatar vs a 100k-triangle avatar");
   app.add_option("--size", p->size, "Frame size WxH")->capture_default_str();
   app.add_option("--frames", p->frames, "Timed frames per avatar")->capture_default_str();
-  app.add_option("--msaa", p->msaa, "Multisamples per pixel (1 = off)")->capture_default_str();
+  app.add_option("--msaa", p->msaa, "Multisamples for the third row (the video setting)")->capture_default_str();
   app.add_option("--heavy-triangles", p->heavy_triangles, "Triangle count of the heavy avatar")->capture_default_str();
   app.add_option("--avatar", p->avatar, "Measure this avatar instead of the default");
   return [p]() { return run(*p); };

@@ -13,7 +13,7 @@ struct Params {
   std::string bvh, out_video, frames_dir, avatar, audio, size = "1280x720", background;
   double fps = 30.0;
   double start = 0.0, duration = -1.0;
-  int msaa = 4;
+  int msaa = 4;  // the video default
 };
 
 int run(const Params& p) {

@@ -10,7 +10,9 @@ struct SceneOptions {
   bool ground = true;        // ground plane with a soft contact shadow
   bool follow = true;        // camera follows the upper body (smoothed); false = fixed framing
   float framing = 1.0f;      // >1 shows more around the upper body, <1 closer
-  int msaa = 4;              // multisample count for the offscreen target (0/1 = none)
+  // Multisamples for the offscreen target (0/1 = none). Off by default: on llvmpipe 4x costs
+  // about as much as the rest of the frame; offline video turns it on (VideoOptions).
+  int msaa = 1;
 };
 
 }  // namespace motus::render

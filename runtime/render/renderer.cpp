@@ -140,7 +140,7 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
   gl.TexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, g.joint_buffer);
 
   // Ground: one quad around the avatar, recentred each frame.
-  const float r = 12.0f;
+  const float r = 5.0f;  // the shader has faded the floor into the background by 5 m
   const float quad[] = {-r, -r, r, -r, r, r, -r, -r, r, r, -r, r};
   gl.GenVertexArrays(1, &g.ground_vao);
   gl.BindVertexArray(g.ground_vao);

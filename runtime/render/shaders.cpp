@@ -105,7 +105,9 @@ uniform vec4 u_blobs[16];    // x, height above ground, z, radius
 out vec4 frag;
 void main() {
   float light = 1.0;
-  for (int i = 0; i < u_blob_count; ++i) {
+  // Blobs only reach ~1.5 m from the hips; skipping the loop elsewhere keeps llvmpipe fast.
+  int blobs = length(v_xz - u_center) < 1.5 ? u_blob_count : 0;
+  for (int i = 0; i < blobs; ++i) {
     vec4 b = u_blobs[i];
     float h = max(b.y, 0.0);
     float r = b.w * (1.0 + 1.5 * h);

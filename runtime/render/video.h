@@ -15,6 +15,12 @@ struct MotionClip;
 
 namespace motus::render {
 
+inline SceneOptions video_scene() {
+  SceneOptions s;
+  s.msaa = 4;
+  return s;
+}
+
 struct VideoOptions {
   std::string out_video;   // .mp4 (or .avi); empty = no video
   std::string frames_dir;  // numbered PNGs frame_000000.png ... in render order; empty = none
@@ -23,7 +29,7 @@ struct VideoOptions {
   int height = 720;
   std::string audio_path;  // speech to mux into the video; empty = silent video
   double audio_offset_s = 0.0;  // audio time of the clip's frame 0
-  SceneOptions scene;      // background, ground, camera framing
+  SceneOptions scene = video_scene();  // background, ground, camera framing (4x MSAA)
   // Called after each frame with (frames done, total); return false to stop early.
   std::function<bool(int64_t, int64_t)> progress;
 };
