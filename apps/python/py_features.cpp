@@ -62,5 +62,25 @@ PYBIND11_MODULE(motus_features, m) {
       },
       py::arg("samples"), "Features of a whole 16 kHz mono signal: float32 array (T, 109), T = ceil(3 N / 1600)");
 
+  py::class_<motus::FeatureExtractor>(m, "FeatureExtractor", "Streaming extractor: push chunks, pop frames")
+      .def(py::init<>())
+      .def(
+          "push",
+          [](motus::FeatureExtractor& fx, py::array_t<float, py::array::c_style | py::array::forcecast> samples) {
+            if (samples.ndim() != 1) throw motus::InputError("samples", "expected a 1-D float32 array");
+            fx.push(samples.data(), static_cast<size_t>(samples.shape(0)));
+          },
+          py::arg("samples"))
+      .def("pop",
+           [](motus::FeatureExtractor& fx) {
+             std::vector<float> f;
+             fx.pop(f);
+             return to_frames(std::move(f));
+           })
+      .def("finish", &motus::FeatureExtractor::finish)
+      .def("reset", &motus::FeatureExtractor::reset)
+      .def_property_readonly_static("lookahead_samples",
+                                    [](py::object) { return motus::FeatureExtractor::lookahead_samples(); });
+
   m.def("frame_count", [](int64_t n) { return motus::frame_count(n); }, py::arg("num_samples"));
 }

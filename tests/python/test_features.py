@@ -110,6 +110,19 @@ def test_binding_equals_cli(mf, tmp_path):
     assert np.array_equal(cli, py), np.abs(cli - py).max()
 
 
+def test_streaming_binding_equals_whole(mf):
+    x = mf.load_audio(str(SAMPLE))[: 16000 * 4]
+    fx = mf.FeatureExtractor()
+    parts = []
+    for i in range(0, len(x), 333):
+        fx.push(x[i:i + 333])
+        parts.append(fx.pop())
+    fx.finish()
+    parts.append(fx.pop())
+    assert np.array_equal(np.concatenate(parts), mf.extract(x))
+    assert mf.FeatureExtractor.lookahead_samples == mf.LOOKAHEAD_SAMPLES == 496
+
+
 def test_load_audio_resamples_and_rejects_bad_files(mf, tmp_path):
     import soundfile as sf
     t = np.arange(44100) / 44100
