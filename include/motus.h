@@ -106,6 +106,12 @@ MOTUS_API int motus_poll_pose(motus_context* ctx, double now, motus_pose* out);
  * range are MOTUS_ERR_INVALID_ARGUMENT. */
 MOTUS_API int motus_set_style(motus_context* ctx, int emotion, int identity);
 
+/* Changes the classifier-free guidance weight (0..20; larger follows the style and speech more
+ * strongly, 1 = no unconditional pass) from the next window on. Out of range or NaN is
+ * MOTUS_ERR_INVALID_ARGUMENT. motus_get_guidance reads the weight in use. */
+MOTUS_API int motus_set_guidance(motus_context* ctx, float guidance);
+MOTUS_API int motus_get_guidance(motus_context* ctx, float* out);
+
 /* Looks up an emotion or identity by name in the model's tables ("neutral", "2_scott", or a
  * number as text); returns the id (>= 0) or a negative motus_status. */
 MOTUS_API int motus_emotion_index(motus_context* ctx, const char* name);

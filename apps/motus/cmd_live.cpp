@@ -1,11 +1,14 @@
 // `motus live`: speech from a microphone, stdin or a file replayed in real time -> poses at
 // 30 Hz, to a BVH, a window, a VMC receiver; latency and deadline misses to --stats-json.
 // The capture thread only reads and feeds (never waits on the model); the main thread shows
-// the window or waits for the end of the speech.
+// the window or waits for the end of the speech. With --avatar, the window and the VMC stream
+// show the motion retargeted onto that avatar's rest pose and proportions (Ceres solver);
+// --hotkeys binds Stream Deck keys / gamepad buttons to style changes.
 #include <atomic>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -15,11 +18,14 @@
 #include "runtime/error.h"
 #include "runtime/model/model.h"
 #include "runtime/motion/bvh.h"
+#include "runtime/render/avatar_retarget.h"
 #include "runtime/render/live_window.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/pipeline.h"
+#include "runtime/vtuber/hotkeys.h"
+#include "runtime/vtuber/live_style.h"
 #include "runtime/vtuber/vmc_sink.h"
 #include "stream_cli.h"
 
@@ -29,7 +35,7 @@ std::atomic<bool> g_stop{false};
 void on_sigint(int) { g_stop.store(true); }
 
 struct LiveArgs {
-  std::string audio, mic = "__none__", out_bvh, stats_json, vmc, avatar, format = "s16le";
+  std::string audio, mic = "__none__", out_bvh, stats_json, vmc, avatar, hotkeys, format = "s16le";
   bool realtime = false, window = false;
   int stdin_rate = 0;
   motus::LiveWindowing live;
@@ -63,12 +69,23 @@ int run_live(const LiveArgs& a) {
   o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : model->config().guidance;
   Pipeline p(model, o);
   cli::apply_style(p, a.style);
+  vtuber::LiveStyle style(p, p.emotion_index(a.style.emotion), p.identity_index(a.style.identity));
+
+  // The user's avatar: loaded once, for the window and for retargeting the VMC stream.
+  std::optional<render::Avatar> avatar;
+  RetargetSkeleton avatar_skel;
+  if (!a.avatar.empty()) {
+    avatar = render::load_avatar(a.avatar);
+    avatar_skel = render::retarget_skeleton(*avatar);
+    spdlog::info("live: retargeting onto {} ({} humanoid bones)", a.avatar, avatar_skel.size());
+  }
 
   cli::ClipSink clip;
   if (!a.out_bvh.empty()) p.add_sink(&clip);
   std::unique_ptr<vtuber::VmcSink> vmc;
   if (!a.vmc.empty()) {
-    vmc = std::make_unique<vtuber::VmcSink>(vtuber::parse_vmc_target(a.vmc));
+    const vtuber::VmcOptions vo = vtuber::parse_vmc_target(a.vmc);
+    vmc = avatar ? std::make_unique<vtuber::VmcSink>(vo, avatar_skel) : std::make_unique<vtuber::VmcSink>(vo);
     p.add_sink(vmc.get());
     spdlog::info("live: sending VMC to {}:{}", vmc->options().host, vmc->options().port);
   }
@@ -77,6 +94,20 @@ int run_live(const LiveArgs& a) {
     render::LiveWindowOptions wo;
     wo.avatar = a.avatar;
     win = std::make_unique<render::LiveWindow>(wo);
+  }
+  std::unique_ptr<vtuber::HotkeyReader> hotkeys;
+  if (!a.hotkeys.empty()) {
+    vtuber::HotkeyConfig cfg = vtuber::load_hotkey_config(a.hotkeys);
+    style.check(cfg, a.hotkeys);
+    const size_t n = cfg.bindings.size();
+    hotkeys = std::make_unique<vtuber::HotkeyReader>(std::move(cfg), [&style](const vtuber::HotkeyAction& act) {
+      try {
+        spdlog::info("hotkey: {}", style.apply(act));
+      } catch (const std::exception& e) {
+        spdlog::warn("hotkey: {}", e.what());
+      }
+    });
+    spdlog::info("live: {} hotkey bindings from {} (devices are picked up when plugged in)", n, a.hotkeys);
   }
   p.start();  // warm-up window: the playout delay is fixed before speech arrives
   spdlog::info("live: {} -> window {} frames (context {}, lookahead {}), playout delay {:.0f} ms", source->name(),
@@ -96,8 +127,9 @@ int run_live(const LiveArgs& a) {
   });
 
   if (win) {
-    int emotion = p.emotion_index(a.style.emotion), identity = p.identity_index(a.style.identity);
     const auto& emotions = model->config().emotions;
+    std::optional<Retargeter> window_retarget;  // its own solver: the window shows a subset of frames
+    if (avatar) window_retarget.emplace(avatar_skel);
     TimedPose tp;
     bool have = false;
     while (!capture_done.load() && !win->should_close() && !g_stop.load()) {
@@ -111,25 +143,33 @@ int run_live(const LiveArgs& a) {
       render::LiveStats ls;
       ls.latency_ms = st.latency.p50_ms;
       ls.misses = st.deadline_misses;
+      const int emotion = style.emotion();
       ls.emotion = emotion < static_cast<int>(emotions.size()) ? emotions[emotion] : "";
-      win->show(have ? tp.pose : p.idle_pose(), ls);
+      const Pose& shown = have ? tp.pose : p.idle_pose();
+      win->show(window_retarget ? render::canonical_pose_for(avatar_skel, window_retarget->solve(shown)) : shown, ls);
       for (const auto& k : win->poll_keys()) {
         if (k.kind == render::LiveKey::kQuit) g_stop.store(true);
-        if (k.kind == render::LiveKey::kEmotion && k.emotion < static_cast<int>(emotions.size())) {
-          emotion = k.emotion;
-          p.set_style(emotion, identity);
-        }
+        if (k.kind == render::LiveKey::kEmotion && k.emotion < static_cast<int>(emotions.size()))
+          style.set_emotion(k.emotion);
       }
     }
     g_stop.store(true);
   }
   capture.join();
   p.finish();
+  hotkeys.reset();
   if (!capture_error.empty()) throw InputError(source->name(), capture_error);
 
   const PipelineStats st = p.stats();
   spdlog::info("live: {} frames, {} windows, latency p50 {:.0f} / p95 {:.0f} / max {:.0f} ms, {} deadline misses",
                st.frames, st.windows, st.latency.p50_ms, st.latency.p95_ms, st.latency.max_ms, st.deadline_misses);
+  if (vmc) {
+    vmc->close();
+    const vtuber::VmcStats vs = vmc->stats();
+    spdlog::info("live: VMC {} frames in {} datagrams ({} send errors, {} merged, {} dropped), capture -> sent p50 {:.1f} / p95 {:.1f} / max {:.1f} ms",
+                 vs.frames_sent, vs.datagrams_sent, vs.send_errors, vs.skipped, vs.dropped, vs.latency.p50_ms,
+                 vs.latency.p95_ms, vs.latency.max_ms);
+  }
   if (st.audio_dropped > 0) spdlog::warn("live: {} audio samples dropped (input ring full)", st.audio_dropped);
   if (!a.stats_json.empty()) write_stats_json(st, a.stats_json);
   if (!a.out_bvh.empty()) {
@@ -151,7 +191,8 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
   app.add_option("--out-bvh", a->out_bvh, "Write the published motion as BVH at the end");
   app.add_option("--stats-json", a->stats_json, "Write latency and deadline misses as JSON at the end");
   app.add_flag("--window", a->window, "Show the avatar in a window (keys 1-9,0: emotion; Esc: quit)");
-  app.add_option("--avatar", a->avatar, "VRM/glTF avatar for --window");
+  app.add_option("--avatar", a->avatar, "VRM/glTF avatar: shown by --window, and --vmc sends the motion retargeted onto it");
+  app.add_option("--hotkeys", a->hotkeys, "JSON file binding Stream Deck keys / gamepad buttons to emotion, identity, guidance");
   app.add_option("--vmc", a->vmc, "Send VMC protocol to HOST:PORT (e.g. 127.0.0.1:39539)");
   app.add_option("--live-window", a->live.window, "Frames per model window")->capture_default_str();
   app.add_option("--context", a->live.context, "Frames clamped to the previous output")->capture_default_str();

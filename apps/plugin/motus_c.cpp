@@ -9,6 +9,7 @@
 #include "apps/plugin/motus_c_errors.h"
 #include "include/motus.h"
 #include "runtime/error.h"
+#include "runtime/model/model.h"
 #include "runtime/motion/skeleton.h"
 #include "runtime/stream/pipeline.h"
 
@@ -106,6 +107,13 @@ int motus_create(const char* model_path, const motus_params* params, motus_conte
     o.identity = p.identity;
     o.seed = p.seed;
     ctx->pipeline = std::make_unique<motus::Pipeline>(o);
+    // "< 0 = the model's default" (motus.h): the weight the model was trained to sample with.
+    const float g = p.guidance >= 0 ? p.guidance : ctx->pipeline->model()->config().guidance;
+    try {
+      ctx->pipeline->set_guidance(g);
+    } catch (const motus::InputError& e) {
+      throw std::invalid_argument(e.what());
+    }
     *out = ctx.release();
     return MOTUS_OK;
   });
@@ -169,6 +177,27 @@ int motus_set_style(motus_context* ctx, int emotion, int identity) {
       // Out-of-range ids are the caller's argument, not a bad file.
       throw std::invalid_argument(e.what());
     }
+    return MOTUS_OK;
+  });
+}
+
+int motus_set_guidance(motus_context* ctx, float guidance) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  return guarded(ctx->error, [&] {
+    try {
+      ctx->pipeline->set_guidance(guidance);
+    } catch (const motus::InputError& e) {
+      throw std::invalid_argument(e.what());
+    }
+    return MOTUS_OK;
+  });
+}
+
+int motus_get_guidance(motus_context* ctx, float* out) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_get_guidance: out is NULL");
+  return guarded(ctx->error, [&] {
+    *out = ctx->pipeline->guidance();
     return MOTUS_OK;
   });
 }

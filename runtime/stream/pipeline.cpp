@@ -1,6 +1,8 @@
 #include "runtime/stream/pipeline.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <mutex>
 
 #include "runtime/clock.h"
@@ -165,6 +167,22 @@ void Pipeline::set_style(int emotion, int identity) {
   m.identity = identity;
   if (m.live) m.live->set_style(emotion, identity);
   if (m.offline) m.offline->set_style(emotion, identity);
+}
+
+void Pipeline::set_guidance(float guidance) {
+  Impl& m = *impl_;
+  if (!std::isfinite(guidance) || guidance < 0.0f || guidance > kMaxGuidance) {
+    char msg[96];
+    std::snprintf(msg, sizeof msg, "%g is outside 0..%g", guidance, kMaxGuidance);
+    throw InputError("guidance", msg);
+  }
+  if (!m.live) throw InputError("guidance", "can only change during a live stream (offline: set it in the options)");
+  m.live->set_guidance(guidance);
+}
+
+float Pipeline::guidance() const {
+  const Impl& m = *impl_;
+  return m.live ? m.live->guidance() : m.opt.sampler.guidance;
 }
 
 int Pipeline::emotion_index(const std::string& s) const {

@@ -123,6 +123,12 @@ class Pipeline {
   // Emotion / identity for the next window (indices into the model's tables; throws
   // InputError when out of range). The change is cross-faded like any window seam.
   void set_style(int emotion, int identity);
+  // Classifier-free guidance weight for the next window on (live; 0..kMaxGuidance, finite;
+  // throws InputError otherwise, or in offline mode where the windows are batched ahead).
+  static constexpr float kMaxGuidance = 20.0f;
+  void set_guidance(float guidance);
+  // The weight in use (the last set_guidance, else the sampler setting).
+  float guidance() const;
   // Names -> indices through the model's tables ("neutral", "2_scott", or a number).
   int emotion_index(const std::string& name_or_index) const;
   int identity_index(const std::string& name_or_index) const;

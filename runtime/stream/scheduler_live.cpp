@@ -26,6 +26,7 @@ LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, P
       ring_(settings.ring_seconds * kAudioRate),
       anchors_ring_(4096) {
   s_.plan.validate();
+  guidance_.store(s_.sampler.guidance);
   if (model_.rep_dim() != kRepDim)
     throw InputError("model", "motion representation has " + std::to_string(model_.rep_dim()) +
                                   " columns, this runtime expects " + std::to_string(kRepDim));
@@ -125,8 +126,10 @@ void LiveScheduler::model_main() {
     Result r;
     r.k = job.k;
     const auto t0 = std::chrono::steady_clock::now();
+    SamplerSettings sampler = s_.sampler;
+    sampler.guidance = job.guidance;
     try {
-      auto out = model_.generate(std::span<const WindowRequest>(&job.req, 1), s_.sampler);
+      auto out = model_.generate(std::span<const WindowRequest>(&job.req, 1), sampler);
       r.rep = std::move(out[0]);
     } catch (const std::exception& e) {
       spdlog::error("live: window {} failed: {}", job.k, e.what());
@@ -270,6 +273,7 @@ void LiveScheduler::maybe_launch(double now) {
   job.req.emotion = emotion_.load();
   job.req.identity = identity_.load();
   job.req.seed = window_seed(s_.seed, k);
+  job.guidance = guidance_.load();
   {
     std::lock_guard<std::mutex> lock(mu_);
     job_ = std::move(job);

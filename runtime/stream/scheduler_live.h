@@ -59,6 +59,9 @@ class LiveScheduler {
     emotion_.store(emotion);
     identity_.store(identity);
   }
+  // Classifier-free guidance weight for windows launched from now on (hotkeys, host apps).
+  void set_guidance(float guidance) { guidance_.store(guidance); }
+  float guidance() const { return guidance_.load(); }
   LiveCounters counters() const;
   LatencySummary latency() const;
 
@@ -72,6 +75,7 @@ class LiveScheduler {
     std::vector<float> features, known;
     std::vector<uint8_t> mask;
     WindowRequest req;
+    float guidance = 0;
   };
   struct Result {
     int64_t k = 0;
@@ -138,6 +142,7 @@ class LiveScheduler {
   bool stop_ = false, ended_ = false;
 
   std::atomic<int> emotion_{0}, identity_{0};
+  std::atomic<float> guidance_{0};
   mutable std::mutex stats_mu_;
   LiveCounters counters_;
   std::thread tick_thread_, model_thread_;

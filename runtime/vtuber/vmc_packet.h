@@ -28,6 +28,9 @@ struct VmcFrame {
   std::vector<VmcBone> bones;
   float time = 0.0f;  // seconds, sent as /VMC/Ext/T
   int32_t loaded = 1;  // /VMC/Ext/OK: 1 = avatar loaded and tracking
+  // Not sent: motus clock time the frame's speech was captured (< 0 = unknown), so the sender
+  // can measure capture -> datagram latency.
+  double capture_time = -1.0;
 };
 
 // motus's canonical space is right-handed (Y up, facing +Z), Unity's is left-handed (Y up,

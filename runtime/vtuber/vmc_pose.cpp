@@ -21,4 +21,20 @@ VmcFrame pose_to_vmc(const Pose& pose, const Skeleton& skel, float time) {
   return f;
 }
 
+VmcFrame retargeted_to_vmc(const RetargetPose& pose, const RetargetSkeleton& avatar, float time) {
+  if (static_cast<int>(pose.local_rotations.size()) != avatar.size())
+    throw std::invalid_argument("retargeted pose has " + std::to_string(pose.local_rotations.size()) +
+                                " rotations, the avatar has " + std::to_string(avatar.size()) + " bones");
+  VmcFrame f;
+  f.time = time;
+  f.root_position = to_unity(glm::vec3(pose.root_position.x, 0.0f, pose.root_position.z));
+  f.bones.reserve(avatar.bones.size());
+  for (int i = 0; i < avatar.size(); ++i) {
+    const RetargetBone& b = avatar.bones[i];
+    const glm::vec3 local = b.parent < 0 ? glm::vec3(0.0f, pose.root_position.y, 0.0f) : b.rest_translation;
+    f.bones.push_back({b.name, to_unity(local), to_unity(glm::normalize(pose.local_rotations[i]))});
+  }
+  return f;
+}
+
 }  // namespace motus::vtuber

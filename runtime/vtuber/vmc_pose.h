@@ -2,6 +2,7 @@
 // HumanBodyBones names, so the mapping is one to one; only the handedness changes.
 #pragma once
 #include "runtime/motion/clip.h"
+#include "runtime/motion/retarget_skeleton.h"
 #include "runtime/vtuber/vmc_packet.h"
 
 namespace motus::vtuber {
@@ -12,5 +13,12 @@ namespace motus::vtuber {
 // must outlive the frame (bone names are views into it). Throws std::invalid_argument if the
 // pose has the wrong bone count.
 VmcFrame pose_to_vmc(const Pose& pose, const Skeleton& skel, float time);
+
+// A frame retargeted onto the user's avatar (retarget_solver.h): the same layout, but only the
+// bones the avatar has, each with the avatar's own rest offset and its solved local rotation
+// (which replaces the avatar's rest rotation: what a receiver showing that avatar applies to
+// its bone transforms). `avatar` must outlive the frame. Throws std::invalid_argument on a
+// rotation count that does not match.
+VmcFrame retargeted_to_vmc(const RetargetPose& pose, const RetargetSkeleton& avatar, float time);
 
 }  // namespace motus::vtuber

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "runtime/clock.h"
 #include "runtime/error.h"
 
 namespace motus::vtuber {
@@ -16,18 +17,24 @@ VmcSender::VmcSender(const VmcOptions& options)
   thread_ = std::thread([this] { run(); });
 }
 
-VmcSender::~VmcSender() {
+VmcSender::~VmcSender() { close(); }
+
+void VmcSender::close() {
   {
     std::lock_guard<std::mutex> lock(mu_);
     stop_ = true;
   }
   cv_.notify_one();
-  thread_.join();
+  if (thread_.joinable()) thread_.join();
 }
 
 void VmcSender::push(VmcFrame frame) {
   {
     std::lock_guard<std::mutex> lock(mu_);
+    if (stop_) {
+      dropped_.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
     if (queue_.size() >= options_.queue) {
       queue_.pop_front();
       dropped_.fetch_add(1, std::memory_order_relaxed);
@@ -44,6 +51,8 @@ VmcStats VmcSender::stats() const {
   s.send_errors = send_errors_.load();
   s.dropped = dropped_.load();
   s.skipped = skipped_.load();
+  std::lock_guard<std::mutex> lock(latency_mu_);
+  s.latency = latency_.summary();
   return s;
 }
 
@@ -67,6 +76,11 @@ void VmcSender::run() {
         datagrams_sent_.fetch_add(1, std::memory_order_relaxed);
       else
         send_errors_.fetch_add(1, std::memory_order_relaxed);
+    }
+    if (frame.capture_time >= 0) {
+      const double sent = now_seconds();
+      std::lock_guard<std::mutex> l(latency_mu_);
+      latency_.add(sent - frame.capture_time);
     }
     frames_sent_.fetch_add(1, std::memory_order_relaxed);
     next_send = std::max(next_send + period, Clock::now());

@@ -10,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include "runtime/stream/latency_stats.h"
 #include "runtime/vtuber/udp_socket.h"
 #include "runtime/vtuber/vmc_packet.h"
 
@@ -28,13 +29,18 @@ struct VmcStats {
   uint64_t send_errors = 0;  // datagrams the kernel refused (receiver gone, buffer full)
   uint64_t dropped = 0;      // frames lost because the queue was full
   uint64_t skipped = 0;      // frames superseded by a newer one within one send period
+  // Speech captured -> the frame's last datagram handed to the kernel, over frames that carry
+  // a capture time.
+  LatencySummary latency;
 };
 
 class VmcSender {
  public:
   // Throws InputError for a bad host/port or a rate outside 1..240 Hz.
   explicit VmcSender(const VmcOptions& options);
-  ~VmcSender();  // sends what is queued, then joins the thread
+  ~VmcSender();  // close()
+  // Sends what is queued, then stops the thread; later pushes are dropped. Idempotent.
+  void close();
   VmcSender(const VmcSender&) = delete;
   VmcSender& operator=(const VmcSender&) = delete;
 
@@ -53,6 +59,8 @@ class VmcSender {
   std::deque<VmcFrame> queue_;
   bool stop_ = false;
   std::atomic<uint64_t> frames_sent_{0}, datagrams_sent_{0}, send_errors_{0}, dropped_{0}, skipped_{0};
+  mutable std::mutex latency_mu_;
+  LatencyStats latency_;
   std::thread thread_;
 };
 

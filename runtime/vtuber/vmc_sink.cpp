@@ -9,8 +9,15 @@ namespace motus::vtuber {
 
 VmcSink::VmcSink(const VmcOptions& options) : sender_(options) {}
 
+VmcSink::VmcSink(const VmcOptions& options, RetargetSkeleton avatar, RetargetOptions retarget)
+    : retargeter_(std::make_unique<Retargeter>(std::move(avatar), retarget)), sender_(options) {}
+
 void VmcSink::on_pose(const TimedPose& pose) {
-  sender_.push(pose_to_vmc(pose.pose, canonical_skeleton(), static_cast<float>(pose.time)));
+  const float t = static_cast<float>(pose.time);
+  VmcFrame f = retargeter_ ? retargeted_to_vmc(retargeter_->solve(pose.pose), retargeter_->avatar(), t)
+                           : pose_to_vmc(pose.pose, canonical_skeleton(), t);
+  f.capture_time = pose.capture_time;
+  sender_.push(std::move(f));
 }
 
 std::unique_ptr<VmcSink> make_vmc_sink(const std::string& host, int port, double rate_hz) {

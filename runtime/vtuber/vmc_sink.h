@@ -1,10 +1,14 @@
 // The VMC sender as a pose consumer: `motus live --vmc HOST:PORT` adds one to the Pipeline.
 // on_pose() runs on the scheduler thread and only converts and queues; the network work is on
-// the sender's own thread (vmc_sender.h).
+// the sender's own thread (vmc_sender.h). Given the user's avatar (`motus live --avatar A.vrm`),
+// each pose is first retargeted onto its rest pose and proportions with the Ceres solver (about
+// a millisecond per frame on one core, well inside the 33 ms tick) and sent as that avatar's
+// bones.
 #pragma once
 #include <memory>
 #include <string>
 
+#include "runtime/motion/retarget_solver.h"
 #include "runtime/stream/pose_stream.h"
 #include "runtime/vtuber/vmc_sender.h"
 
@@ -13,11 +17,19 @@ namespace motus::vtuber {
 class VmcSink : public PoseSink {
  public:
   explicit VmcSink(const VmcOptions& options);
+  // Retargets onto `avatar` (throws InputError when the solver cannot use it).
+  VmcSink(const VmcOptions& options, RetargetSkeleton avatar, RetargetOptions retarget = {});
   void on_pose(const TimedPose& pose) override;
+  // Sends what is queued and stops (stats() are final after this).
+  void close() { sender_.close(); }
+  bool retargeting() const { return retargeter_ != nullptr; }
   VmcStats stats() const { return sender_.stats(); }
   const VmcOptions& options() const { return sender_.options(); }
 
  private:
+  // Declared before the sender: queued frames name the avatar's bones until the sender's
+  // destructor has flushed them.
+  std::unique_ptr<Retargeter> retargeter_;
   VmcSender sender_;
 };
 

@@ -14,5 +14,5 @@ if(TARGET motus_shared AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   target_link_libraries(test_plugin_c PRIVATE motus_shared Threads::Threads m)
   add_test(NAME plugin.c_api COMMAND test_plugin_c ${CMAKE_SOURCE_DIR}
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-  set_tests_properties(plugin.c_api PROPERTIES LABELS vtuber TIMEOUT 600 SKIP_RETURN_CODE 77)
+  set_tests_properties(plugin.c_api PROPERTIES LABELS vtuber TIMEOUT 600)
 endif()

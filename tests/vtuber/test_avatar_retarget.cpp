@@ -1,0 +1,343 @@
+// Retargeting onto a user's VRM: the test writes a VRM 1.0 file with tinygltf (an A-pose rest,
+// a longer spine, long upper arms, short forearms, no toes, under a non-humanoid "Armature"
+// node), loads it with RENDER's loader, converts it for the solver and checks that the solved
+// motion is what both consumers get: the renderer's posing (pose_avatar) and the VMC stream
+// (decoded by liblo on loopback).
+#include <gtest/gtest.h>
+#include <lo/lo.h>
+#include <tiny_gltf.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <set>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "runtime/error.h"
+#include "runtime/motion/fk.h"
+#include "runtime/motion/retarget_solver.h"
+#include "runtime/motion/skeleton.h"
+#include "runtime/render/avatar_pose.h"
+#include "runtime/render/avatar_retarget.h"
+#include "runtime/vtuber/vmc_sink.h"
+
+using namespace motus;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr float kAPose = 40.0f;  // degrees the upper arms rest below horizontal
+
+float proportion(const std::string& name) {
+  if (name == "Spine" || name == "Chest" || name == "UpperChest") return 1.15f;
+  if (name.find("LowerArm") != std::string::npos) return 1.3f;  // the upper arm's length
+  if (name == "LeftHand" || name == "RightHand") return 0.75f;   // the forearm's
+  if (name.find("Proximal") != std::string::npos) return 1.2f;
+  return 1.0f;
+}
+
+bool in_avatar(const std::string& name) { return name.find("Toes") == std::string::npos; }
+
+template <typename T>
+int add_accessor(tinygltf::Model& m, const std::vector<T>& data, int component, int type) {
+  tinygltf::Buffer& buf = m.buffers[0];
+  while (buf.data.size() % 4) buf.data.push_back(0);
+  const size_t offset = buf.data.size();
+  buf.data.resize(offset + data.size() * sizeof(T));
+  std::memcpy(buf.data.data() + offset, data.data(), data.size() * sizeof(T));
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = offset;
+  view.byteLength = data.size() * sizeof(T);
+  m.bufferViews.push_back(view);
+  tinygltf::Accessor acc;
+  acc.bufferView = static_cast<int>(m.bufferViews.size() - 1);
+  acc.componentType = component;
+  acc.type = type;
+  acc.count = data.size() * sizeof(T) /
+              (tinygltf::GetComponentSizeInBytes(component) * tinygltf::GetNumComponentsInType(type));
+  if (type == TINYGLTF_TYPE_VEC3) {
+    glm::vec3 lo(1e9f), hi(-1e9f);
+    for (size_t i = 0; i + 2 < data.size(); i += 3)
+      for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], float(data[i + c])), hi[c] = std::max(hi[c], float(data[i + c]));
+    acc.minValues = {lo.x, lo.y, lo.z};
+    acc.maxValues = {hi.x, hi.y, hi.z};
+  }
+  m.accessors.push_back(acc);
+  return static_cast<int>(m.accessors.size() - 1);
+}
+
+struct WrittenAvatar {
+  std::string path;
+  std::map<std::string, glm::vec3> world;  // rest world position of each humanoid bone
+};
+
+// Node 0 is "Armature" (non-humanoid, offset 10 cm back); the bones follow in canonical order.
+WrittenAvatar write_a_pose_vrm() {
+  const Skeleton& skel = canonical_skeleton();
+  const glm::vec3 armature(0.0f, 0.0f, -0.1f);
+  tinygltf::Model m;
+  m.asset.version = "2.0";
+  m.buffers.resize(1);
+  tinygltf::Node root;
+  root.name = "Armature";
+  root.translation = {armature.x, armature.y, armature.z};
+  m.nodes.push_back(root);
+  std::vector<int> node_of(skel.size(), -1);
+  std::vector<glm::mat4> world(skel.size());
+  WrittenAvatar out;
+  for (int b = 0; b < skel.size(); ++b) {
+    const Bone& bone = skel.bones[b];
+    if (!in_avatar(bone.name)) continue;
+    tinygltf::Node n;
+    n.name = "J_Bip_" + bone.name;
+    const glm::vec3 off = b == 0 ? glm::vec3(0, 1.05f, 0) : bone.offset * proportion(bone.name);
+    n.translation = {off.x, off.y, off.z};
+    glm::quat r(1, 0, 0, 0);
+    if (bone.name == "LeftUpperArm") r = glm::angleAxis(glm::radians(-kAPose), glm::vec3(0, 0, 1));
+    if (bone.name == "RightUpperArm") r = glm::angleAxis(glm::radians(kAPose), glm::vec3(0, 0, 1));
+    if (r.w != 1.0f) n.rotation = {r.x, r.y, r.z, r.w};
+    const glm::mat4 local = glm::translate(glm::mat4(1.0f), off) * glm::mat4_cast(r);
+    world[b] = (b == 0 ? glm::translate(glm::mat4(1.0f), armature) : world[bone.parent]) * local;
+    out.world[bone.name] = glm::vec3(world[b][3]);
+    node_of[b] = static_cast<int>(m.nodes.size());
+    m.nodes.push_back(n);
+    m.nodes[b == 0 ? 0 : node_of[bone.parent]].children.push_back(node_of[b]);
+  }
+  // A small box at each bone, rigidly bound to it.
+  std::vector<float> pos, weights, ibm;
+  std::vector<uint16_t> joints;
+  std::vector<uint32_t> idx;
+  tinygltf::Skin skin;
+  for (int b = 0; b < skel.size(); ++b) {
+    if (node_of[b] < 0) continue;
+    const uint16_t j = static_cast<uint16_t>(skin.joints.size());
+    skin.joints.push_back(node_of[b]);
+    const glm::mat4 inv = glm::inverse(world[b]);
+    ibm.insert(ibm.end(), &inv[0][0], &inv[0][0] + 16);
+    const uint32_t base = static_cast<uint32_t>(pos.size() / 3);
+    const glm::vec3 c = glm::vec3(world[b][3]);
+    for (int k = 0; k < 8; ++k) {
+      const float s = 0.015f;
+      const glm::vec3 p = c + glm::vec3(k & 1 ? s : -s, k & 2 ? s : -s, k & 4 ? s : -s);
+      pos.insert(pos.end(), {p.x, p.y, p.z});
+      joints.insert(joints.end(), {j, 0, 0, 0});
+      weights.insert(weights.end(), {1, 0, 0, 0});
+    }
+    const uint32_t faces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
+                                   {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+    for (auto& f : faces) idx.insert(idx.end(), {base + f[0], base + f[1], base + f[2]});
+  }
+  tinygltf::Primitive prim;
+  prim.attributes["POSITION"] = add_accessor(m, pos, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3);
+  prim.attributes["JOINTS_0"] = add_accessor(m, joints, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4);
+  prim.attributes["WEIGHTS_0"] = add_accessor(m, weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4);
+  prim.indices = add_accessor(m, idx, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR);
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  skin.inverseBindMatrices = add_accessor(m, ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4);
+  m.skins.push_back(skin);
+  tinygltf::Mesh mesh;
+  mesh.primitives.push_back(prim);
+  m.meshes.push_back(mesh);
+  tinygltf::Node body;
+  body.name = "Body";
+  body.mesh = 0;
+  body.skin = 0;
+  m.nodes.push_back(body);
+  m.materials.emplace_back();
+  m.meshes[0].primitives[0].material = 0;
+  tinygltf::Scene scene;
+  scene.nodes = {0, static_cast<int>(m.nodes.size() - 1)};
+  m.scenes.push_back(scene);
+  m.defaultScene = 0;
+
+  tinygltf::Value::Object bones;
+  for (int b = 0; b < skel.size(); ++b) {
+    if (node_of[b] < 0) continue;
+    std::string key = skel.bones[b].name;
+    key[0] = static_cast<char>(std::tolower(key[0]));
+    for (std::string side : {"left", "right"}) {  // VRM 1.0 thumbs are one joint further in
+      if (key == side + "ThumbProximal") key = side + "ThumbMetacarpal";
+      else if (key == side + "ThumbIntermediate") key = side + "ThumbProximal";
+    }
+    bones[key] = tinygltf::Value(tinygltf::Value::Object{{"node", tinygltf::Value(node_of[b])}});
+  }
+  m.extensions["VRMC_vrm"] = tinygltf::Value(tinygltf::Value::Object{
+      {"specVersion", tinygltf::Value(std::string("1.0"))},
+      {"humanoid", tinygltf::Value(tinygltf::Value::Object{{"humanBones", tinygltf::Value(bones)}})}});
+  m.extensionsUsed.push_back("VRMC_vrm");
+
+  const fs::path dir = fs::temp_directory_path() / ("motus_test_retarget_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  out.path = (dir / "a_pose.vrm").string();
+  tinygltf::TinyGLTF writer;
+  EXPECT_TRUE(writer.WriteGltfSceneToFile(&m, out.path, true, true, true, true)) << out.path;
+  return out;
+}
+
+// Arms waving down and forward, elbows bending 20..100 degrees, hips turning.
+Pose gesture(int t) {
+  const float x = t / 30.0f;
+  Pose p;
+  p.root_position = {0.02f * std::sin(x), 0.98f, 0.0f};
+  p.rotations.assign(kCanonicalBones, glm::quat(1, 0, 0, 0));
+  p.rotations[0] = glm::angleAxis(0.2f * std::sin(0.7f * x), glm::vec3(0, 1, 0));
+  p.rotations[bone_index("Spine")] = glm::angleAxis(0.1f * std::sin(1.3f * x), glm::vec3(1, 0, 0));
+  for (int side = 0; side < 2; ++side) {
+    const float sg = side == 0 ? 1.0f : -1.0f;
+    const std::string pre = side == 0 ? "Left" : "Right";
+    p.rotations[bone_index(pre + "UpperArm")] =
+        glm::angleAxis(sg * (-1.0f + 0.4f * std::sin(2.0f * x + side)), glm::vec3(0, 0, 1)) *
+        glm::angleAxis(sg * 0.5f * std::sin(1.5f * x), glm::vec3(0, 1, 0));
+    p.rotations[bone_index(pre + "LowerArm")] =
+        glm::angleAxis(sg * (1.0f + 0.7f * std::sin(2.5f * x + 0.5f * side)), glm::vec3(0, 1, 0));
+    p.rotations[bone_index(pre + "Hand")] = glm::angleAxis(0.3f * std::sin(3.0f * x), glm::vec3(1, 0, 0));
+  }
+  return p;
+}
+
+struct Loaded {
+  WrittenAvatar file;
+  render::Avatar avatar;
+  RetargetSkeleton skel;
+};
+
+const Loaded& loaded() {
+  static const Loaded l = [] {
+    Loaded x;
+    x.file = write_a_pose_vrm();
+    x.avatar = render::load_avatar(x.file.path);
+    x.skel = render::retarget_skeleton(x.avatar);
+    return x;
+  }();
+  return l;
+}
+
+}  // namespace
+
+TEST(VrmRetarget, SkeletonIsTheFileRestInMetres) {
+  const Loaded& l = loaded();
+  ASSERT_EQ(l.avatar.kind, "vrm1");
+  ASSERT_EQ(l.skel.size(), kCanonicalBones - 2);  // no toes
+  EXPECT_EQ(l.skel.bones[0].name, "Hips");
+  EXPECT_EQ(l.skel.find("LeftToes"), -1);
+  // Forward kinematics of the converted rest reproduces every bone where the file put it,
+  // the non-humanoid Armature offset included.
+  const auto rest = avatar_fk(l.skel, {}, nullptr);
+  for (int i = 0; i < l.skel.size(); ++i) {
+    const glm::vec3 want = l.file.world.at(l.skel.bones[i].name);
+    EXPECT_LT(glm::length(rest[i].position - want), 1e-5f) << l.skel.bones[i].name;
+  }
+  // A-pose: the forearm points 40 degrees below horizontal, out to the character's left (+X).
+  const glm::vec3 fore = rest[l.skel.find("LeftHand")].position - rest[l.skel.find("LeftLowerArm")].position;
+  EXPECT_NEAR(glm::degrees(std::asin(-glm::normalize(fore).y)), kAPose, 0.01);
+  EXPECT_GT(fore.x, 0.0f);
+  EXPECT_THROW(render::retarget_skeleton(render::Avatar{}), InputError);
+}
+
+TEST(VrmRetarget, SolvedHandsFollowAndTheRendererShowsTheSolve) {
+  const Loaded& l = loaded();
+  Retargeter rt(l.skel);
+  const int frames = 60;
+  double max_err = 0, acc_a = 0, acc_c = 0, max_render_gap = 0, max_rot_gap = 0;
+  std::vector<glm::vec3> hand_a, hand_c;
+  const int hand = l.skel.find("LeftHand"), chest = l.skel.find("UpperChest");
+  ASSERT_GE(hand, 0);
+  ASSERT_GE(chest, 0);
+  for (int t = 0; t < frames; ++t) {
+    const Pose p = gesture(t);
+    const RetargetPose sol = rt.solve(p);
+    const auto g = avatar_fk(l.skel, sol.root_position, sol.local_rotations.data());
+    const auto c = forward_kinematics(p);
+    for (const std::string side : {"Left", "Right"}) {
+      const glm::vec3 got = g[l.skel.find(side + "Hand")].position - g[chest].position;
+      const glm::vec3 want = (c[bone_index(side + "Hand")].position - c[bone_index("UpperChest")].position) *
+                             static_cast<float>(rt.arm_scale(side == "Left"));
+      max_err = std::max(max_err, double(glm::length(got - want)));
+    }
+    hand_a.push_back(g[hand].position - g[chest].position);
+    hand_c.push_back((c[bone_index("LeftHand")].position - c[bone_index("UpperChest")].position) *
+                     static_cast<float>(rt.arm_scale(true)));
+    // The renderer's posing of the canonical stand-in lands every bone where the solver put it.
+    render::PosedAvatar posed;
+    render::pose_avatar(l.avatar, render::canonical_pose_for(l.skel, sol), posed);
+    for (int i = 0; i < l.skel.size(); ++i) {
+      const int node = l.avatar.humanoid[bone_index(l.skel.bones[i].name)];
+      const glm::mat4& w = posed.node_world[node];
+      max_render_gap = std::max(max_render_gap, double(glm::length(glm::vec3(w[3]) - g[i].position)));
+      const glm::quat r = glm::normalize(glm::quat_cast(glm::mat3(w)));
+      max_rot_gap = std::max(max_rot_gap, 1.0 - std::abs(double(glm::dot(r, g[i].rotation))));
+    }
+  }
+  for (int t = 1; t + 1 < frames; ++t) {
+    acc_a = std::max(acc_a, double(glm::length(hand_a[t + 1] - 2.0f * hand_a[t] + hand_a[t - 1])));
+    acc_c = std::max(acc_c, double(glm::length(hand_c[t + 1] - 2.0f * hand_c[t] + hand_c[t - 1])));
+  }
+  std::printf("VRM A-pose avatar: hand error %.2f cm, renderer gap %.2g m\n", max_err * 100, max_render_gap);
+  EXPECT_LT(max_err, 0.02);  // hands within 2 cm of the scaled canonical hands, relative to the chest
+  ASSERT_GT(acc_c, 0.0);
+  EXPECT_LT(acc_a, 1.5 * acc_c + 1e-4);  // no jitter beyond the source's own acceleration
+  EXPECT_LT(max_render_gap, 1e-4);
+  EXPECT_LT(max_rot_gap, 1e-5);
+}
+
+namespace {
+struct RxBone {
+  glm::vec3 pos;
+  glm::quat rot;
+};
+// liblo on an ephemeral loopback port, keeping the last Bone/Pos of each bone and the T count.
+struct BoneReceiver {
+  lo_server server = lo_server_new_with_proto(nullptr, LO_UDP, nullptr);
+  std::map<std::string, RxBone> bones;
+  int frames = 0;
+  BoneReceiver() { lo_server_add_method(server, nullptr, nullptr, &BoneReceiver::on, this); }
+  ~BoneReceiver() { lo_server_free(server); }
+  static int on(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* self) {
+    auto* r = static_cast<BoneReceiver*>(self);
+    if (std::string(path) == "/VMC/Ext/T") ++r->frames;
+    if (std::string(path) == "/VMC/Ext/Bone/Pos" && argc == 8 && std::string(types) == "sfffffff")
+      r->bones[&argv[0]->s] = {{argv[1]->f, argv[2]->f, argv[3]->f}, glm::quat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f)};
+    return 0;
+  }
+  void pump_until_frames(int n) {
+    for (int idle = 0; idle < 50 && frames < n;) idle = lo_server_recv_noblock(server, 100) > 0 ? 0 : idle + 1;
+  }
+};
+}  // namespace
+
+TEST(VrmRetarget, VmcSinkSendsTheAvatarsBonesSolved) {
+  const Loaded& l = loaded();
+  BoneReceiver rx;
+  ASSERT_NE(rx.server, nullptr);
+  vtuber::VmcOptions o;
+  o.port = lo_server_get_port(rx.server);
+  vtuber::VmcSink sink(o, l.skel);
+  ASSERT_TRUE(sink.retargeting());
+  TimedPose tp;
+  tp.pose = gesture(7);
+  tp.capture_time = -1;
+  sink.on_pose(tp);
+  rx.pump_until_frames(1);
+  sink.close();
+  ASSERT_EQ(rx.frames, 1);
+  // The avatar's bones, by name, and nothing it lacks.
+  std::set<std::string> names;
+  for (const auto& [n, b] : rx.bones) names.insert(n);
+  std::set<std::string> want;
+  for (const auto& b : l.skel.bones) want.insert(b.name);
+  EXPECT_EQ(names, want);
+  // Its own rest offsets and the solver's rotations, in Unity space (X mirrored).
+  Retargeter fresh(l.skel);
+  const RetargetPose sol = fresh.solve(gesture(7));
+  for (int i = 1; i < l.skel.size(); ++i) {
+    const RetargetBone& b = l.skel.bones[i];
+    const RxBone& got = rx.bones.at(b.name);
+    EXPECT_LT(glm::length(got.pos - glm::vec3(-b.rest_translation.x, b.rest_translation.y, b.rest_translation.z)), 1e-6f)
+        << b.name;
+    const glm::quat q = sol.local_rotations[i];
+    EXPECT_GT(std::abs(glm::dot(got.rot, glm::quat(q.w, q.x, -q.y, -q.z))), 1.0f - 1e-6f) << b.name;
+  }
+}
