@@ -14,7 +14,7 @@ motus_module(motus_core ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(motus_core PUBLIC spdlog::spdlog nlohmann_json::nlohmann_json glm::glm Threads::Threads)
 
 motus_module(motus_motion ${CMAKE_CURRENT_SOURCE_DIR}/motion)
-target_link_libraries(motus_motion PUBLIC motus_core Ceres::ceres Eigen3::Eigen)
+target_link_libraries(motus_motion PUBLIC motus_core Ceres::ceres Eigen3::Eigen z)  # z: .npz members (deflate)
 
 motus_module(motus_model ${CMAKE_CURRENT_SOURCE_DIR}/model)
 target_include_directories(motus_model PUBLIC ${OPENBLAS_INCLUDE})
@@ -25,9 +25,11 @@ target_link_libraries(motus_stream PUBLIC motus_core motus_motion motus_model
   PkgConfig::SNDFILE PkgConfig::SAMPLERATE PkgConfig::FFTW PkgConfig::PORTAUDIO fftw3)
 
 motus_module(motus_render ${CMAKE_CURRENT_SOURCE_DIR}/render)
-# No OpenGL::GL: render loads every gl* entry point through the current context (gl_api.h).
+# No OpenGL::GL: render loads every gl* entry point through the current context (gl_api.h);
+# libOSMesa is dlopen()ed on first use (osmesa_raw.cpp), so only its headers are needed here.
 target_link_libraries(motus_render PUBLIC motus_core motus_motion
-  PkgConfig::OSMESA PkgConfig::GLFW ${OpenCV_LIBS} tinygltf PkgConfig::SNDFILE)
+  PkgConfig::GLFW ${OpenCV_LIBS} tinygltf PkgConfig::SNDFILE ${CMAKE_DL_LIBS})
+target_include_directories(motus_render PUBLIC ${OSMESA_INCLUDE_DIRS})
 target_include_directories(motus_render PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)

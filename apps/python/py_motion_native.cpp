@@ -10,6 +10,7 @@
 
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
+#include "runtime/motion/capture_import.h"
 #include "runtime/motion/representation.h"
 
 namespace py = pybind11;
@@ -109,6 +110,9 @@ PYBIND11_MODULE(motus_motion_native, m) {
   m.def(
       "read_bvh", [](const std::string& path) { return clip_to_dict(read_bvh(path)); }, py::arg("path"),
       "BVH retargeted to the canonical skeleton: dict(fps, root (T,3), quats (T,J,4) xyzw, parts, meta)");
+  m.def(
+      "read_motion", [](const std::string& path) { return clip_to_dict(read_motion_file(path)); }, py::arg("path"),
+      "Any supported motion file (.bvh, SMPL-X .npz, ZEGGS 9-joint .npy) by the C++ importers (motus convert's)");
   m.def(
       "check_bvh",
       [](const std::string& path) {

@@ -232,9 +232,14 @@ MotionClip read_bvh(const std::string& path, const ConvertOptions& opt) {
   return bvh_to_canonical(load_bvh(path), path, opt);
 }
 
-std::string bvh_text(const MotionClip& clip) {
+namespace {
+
+constexpr double kCm = 100.0;
+// Room for any frame count a 64-bit counter reaches, padded with spaces (parsers split on blanks).
+constexpr int kFramesWidth = 20;
+
+std::string bvh_hierarchy() {
   const Skeleton& k = canonical_skeleton();
-  constexpr double kCm = 100.0;
   std::string o = "HIERARCHY\n";
   char buf[256];
   std::vector<int> open;  // indent stack of joints whose braces are open
@@ -266,29 +271,101 @@ std::string bvh_text(const MotionClip& clip) {
     open.pop_back();
     o += indent(open.size()) + "}\n";
   }
-  std::snprintf(buf, sizeof buf, "MOTION\nFrames: %d\nFrame Time: %.9f\n", clip.frames(), 1.0 / clip.fps);
+  return o;
+}
+
+std::string frames_field(int64_t n) {
+  std::string f = std::to_string(n);
+  f.resize(kFramesWidth, ' ');
+  return f;
+}
+
+std::string frame_time_line(double fps) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "Frame Time: %.9f\n", 1.0 / fps);
+  return buf;
+}
+
+void append_frame(std::string& o, const glm::vec3& root, const glm::quat* rotations) {
+  char buf[128];
+  glm::dvec3 p = glm::dvec3(root) * kCm;
+  std::snprintf(buf, sizeof buf, "%.6f %.6f %.6f", p.x, p.y, p.z);
   o += buf;
-  for (int t = 0; t < clip.frames(); ++t) {
-    glm::dvec3 p = glm::dvec3(clip.root_positions[t]) * kCm;
-    std::snprintf(buf, sizeof buf, "%.6f %.6f %.6f", p.x, p.y, p.z);
+  for (int j = 0; j < kCanonicalBones; ++j) {
+    double z, x, y;
+    glm::extractEulerAngleZXY(glm::dmat4(glm::mat4_cast(glm::dquat(rotations[j]))), z, x, y);
+    std::snprintf(buf, sizeof buf, " %.6f %.6f %.6f", glm::degrees(z), glm::degrees(x), glm::degrees(y));
     o += buf;
-    for (int j = 0; j < k.size(); ++j) {
-      double z, x, y;
-      glm::extractEulerAngleZXY(glm::dmat4(glm::mat4_cast(glm::dquat(clip.rot(t, j)))), z, x, y);
-      std::snprintf(buf, sizeof buf, " %.6f %.6f %.6f", glm::degrees(z), glm::degrees(x), glm::degrees(y));
-      o += buf;
-    }
-    o += "\n";
   }
+  o += "\n";
+}
+
+}  // namespace
+
+std::string bvh_text(const MotionClip& clip) {
+  std::string o = bvh_hierarchy() + "MOTION\nFrames: " + frames_field(clip.frames()) + "\n" + frame_time_line(clip.fps);
+  for (int t = 0; t < clip.frames(); ++t) append_frame(o, clip.root_positions[t], &clip.rot(t, 0));
   return o;
 }
 
 void write_bvh(const MotionClip& clip, const std::string& path) {
   if (clip.frames() == 0) throw InputError(path, "nothing to write: the clip has no frames");
-  std::ofstream out(path, std::ios::binary);
-  if (!out) throw RuntimeError(path + ": cannot open for writing");
-  out << bvh_text(clip);
-  if (!out) throw RuntimeError(path + ": write failed");
+  BvhStreamWriter w(path, clip.fps);
+  Pose p;
+  for (int t = 0; t < clip.frames(); ++t) {
+    p.root_position = clip.root_positions[t];
+    p.rotations.assign(&clip.rot(t, 0), &clip.rot(t, 0) + kCanonicalBones);
+    w.write(p);
+  }
+  w.close();
+}
+
+BvhStreamWriter::BvhStreamWriter(const std::string& path, double fps) : path_(path) {
+  if (!(fps > 0 && fps <= 1000)) throw InputError(path, "implausible frame rate " + std::to_string(fps));
+  f_ = std::fopen(path.c_str(), "wb");
+  if (!f_) throw RuntimeError(path + ": cannot open for writing");
+  const std::string head = bvh_hierarchy() + "MOTION\nFrames: ";
+  frames_field_ = static_cast<long>(head.size());
+  const std::string all = head + frames_field(0) + "\n" + frame_time_line(fps);
+  if (std::fwrite(all.data(), 1, all.size(), f_) != all.size()) {
+    std::fclose(f_);
+    f_ = nullptr;
+    throw RuntimeError(path + ": write failed");
+  }
+}
+
+BvhStreamWriter::~BvhStreamWriter() {
+  if (!f_) return;
+  try {
+    close();
+  } catch (...) {  // a destructor must not throw; close() explicitly to see errors
+  }
+}
+
+void BvhStreamWriter::write(const Pose& pose) {
+  if (!f_) throw RuntimeError(path_ + ": write after close");
+  if (pose.rotations.size() != static_cast<size_t>(kCanonicalBones))
+    throw RuntimeError(path_ + ": pose has " + std::to_string(pose.rotations.size()) + " rotations, expected " +
+                       std::to_string(kCanonicalBones));
+  std::string line;
+  line.reserve(64 + kCanonicalBones * 36);
+  append_frame(line, pose.root_position, pose.rotations.data());
+  if (std::fwrite(line.data(), 1, line.size(), f_) != line.size()) throw RuntimeError(path_ + ": write failed");
+  ++frames_;
+}
+
+void BvhStreamWriter::close() {
+  if (!f_) return;
+  std::FILE* f = f_;
+  f_ = nullptr;
+  const std::string n = frames_field(frames_);
+  const bool ok = std::fseek(f, frames_field_, SEEK_SET) == 0 && std::fwrite(n.data(), 1, n.size(), f) == n.size();
+  const bool closed = std::fclose(f) == 0;
+  if (frames_ == 0) {
+    std::remove(path_.c_str());
+    throw InputError(path_, "nothing to write: no frames");
+  }
+  if (!ok || !closed) throw RuntimeError(path_ + ": write failed");
 }
 
 }  // namespace motus

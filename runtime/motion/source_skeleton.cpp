@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include <glm/gtx/quaternion.hpp>
 
@@ -276,39 +277,104 @@ void source_fk(const SourceSkeleton& s, const SourceMotion& m, int t, std::vecto
   }
 }
 
-// Rigs whose joint axes differ from the canonical ones (Maya joint orients, mirrored sides) leave
-// a whole quarter or half turn of twist about some bones after the rest alignment. People's mean
-// twist about a bone's axis is well inside +-45 degrees, so a clip-mean twist relative to the
-// parent beyond 67.5 degrees is rounded to a multiple of 90 and removed (directions unchanged).
-void snap_mean_twists(MotionClip& clip, const Plan& plan) {
+double angle_about(const glm::dquat& q, const glm::dvec3& axis) {
+  return 2.0 * std::atan2(glm::dot(glm::dvec3(q.x, q.y, q.z), axis), q.w);
+}
+
+glm::dvec3 canonical_direction(int c) {
+  const Skeleton& k = canonical_skeleton();
+  int kc = primary_child(c);
+  glm::dvec3 d = kc >= 0 ? canonical_rest_position(kc) - canonical_rest_position(c)
+                         : (k.bones[c].tip ? glm::dvec3(*k.bones[c].tip) : glm::dvec3(0.0));
+  return glm::length(d) > 1e-12 ? glm::normalize(d) : d;
+}
+
+// Hinge joints fix the twist of the bone above them: the elbow flexes the forearm toward the
+// front, the knee the shin toward the back, about an axis fixed in the upper arm / thigh
+// (anatomical frames are defined the same way). `flex` is that direction in the canonical T-pose.
+struct Hinge {
+  const char* bone;
+  const char* child;
+  glm::dvec3 flex;
+};
+const Hinge kHinges[] = {{"LeftUpperArm", "LeftLowerArm", {0, 0, 1}},
+                         {"RightUpperArm", "RightLowerArm", {0, 0, 1}},
+                         {"LeftUpperLeg", "LeftLowerLeg", {0, 0, -1}},
+                         {"RightUpperLeg", "RightLowerLeg", {0, 0, -1}}};
+
+// The twist about `u` (the bone's canonical direction) that turns the clip's measured hinge
+// axis onto the canonical one, or nullopt when the clip barely bends the joint (the axis is
+// then unknown). The measured axis is the mean of u x d over frames, d the child's direction in
+// the bone's frame: its length is the sine of the bend, so bent frames dominate; a hinge bends
+// one way only, so a real one sums coherently.
+std::optional<double> hinge_twist(const MotionClip& clip, int c, int child, const glm::dvec3& u,
+                                  const glm::dvec3& flex) {
+  const glm::dvec3 uh = canonical_direction(child);
+  glm::dvec3 sum(0.0);
+  double mag = 0;
+  for (int t = 0; t < clip.frames(); ++t) {
+    glm::dvec3 n = glm::cross(u, glm::dquat(clip.rot(t, child)) * uh);
+    sum += n;
+    mag += glm::length(n);
+  }
+  sum -= glm::dot(sum, u) * u;
+  const double T = std::max(1, clip.frames());
+  // Mean bend under ~6 degrees, or bends that cancel (not a hinge): no reliable axis.
+  if (mag / T < 0.1 || glm::length(sum) < 0.5 * mag) return std::nullopt;
+  const glm::dvec3 want = glm::normalize(glm::cross(u, flex));
+  const glm::dvec3 have = glm::normalize(sum);
+  (void)c;
+  return std::atan2(glm::dot(u, glm::cross(want, have)), glm::dot(want, have));
+}
+
+// The rest alignment swings each bone onto its canonical direction, which leaves the twist
+// about the bone as the source rig had it. Twists are set per bone, parent first:
+//  - a bone above a hinge (upper arm, thigh) takes the twist that puts the clip's elbow / knee
+//    axis on the canonical one (continuous: CMU's elbow axes are not axis aligned), and its
+//    hinge child the same twist, so the joint's rotation axis carries over;
+//  - other bones (and hinges the clip never bends) keep their swing unless the clip-mean twist
+//    relative to the parent exceeds 67.5 degrees: people's mean twist about a bone is well
+//    inside +-45, so that is a rig axis offset (Maya orients, mirrored sides), removed in
+//    whole quarter turns.
+// Directions are unchanged by construction (every correction turns a bone about its own axis).
+void align_twists(MotionClip& clip, const Plan& plan) {
   const Skeleton& k = canonical_skeleton();
   std::array<glm::dquat, kCanonicalBones> T;
   T.fill(glm::dquat(1, 0, 0, 0));
-  for (int c = 1; c < kCanonicalBones; ++c) {
+  std::array<std::optional<double>, kCanonicalBones> base{};  // hinge-derived twist per bone
+  for (const Hinge& h : kHinges) {
+    const int c = bone_index(h.bone), ch = bone_index(h.child);
+    if (plan.driver[c] < 0 || plan.driver[ch] < 0) continue;
+    if (auto phi = hinge_twist(clip, c, ch, canonical_direction(c), h.flex)) base[c] = base[ch] = *phi;
+  }
+  auto apply = [&](int c) {
     const glm::dquat Tp_inv = glm::inverse(T[k.bones[c].parent]);
-    int kc = primary_child(c);
-    glm::dvec3 axis = kc >= 0 ? canonical_rest_position(kc) - canonical_rest_position(c)
-                              : (k.bones[c].tip ? glm::dvec3(*k.bones[c].tip) : glm::dvec3(0.0));
-    if (plan.driver[c] < 0 || glm::length(axis) < 1e-12) {
-      // No direction of its own: the bone keeps its parent's correction.
-      T[c] = T[k.bones[c].parent];
-      for (int t = 0; t < clip.frames(); ++t)
-        clip.rot(t, c) = glm::quat(glm::normalize(Tp_inv * glm::dquat(clip.rot(t, c)) * T[c]));
-      continue;
-    }
-    axis = glm::normalize(axis);
-    double sx = 0, sy = 0;
-    for (int t = 0; t < clip.frames(); ++t) {
-      glm::dquat l = Tp_inv * glm::dquat(clip.rot(t, c));
-      double a = 2.0 * std::atan2(glm::dot(glm::dvec3(l.x, l.y, l.z), axis), l.w);
-      sx += std::cos(a), sy += std::sin(a);
-    }
-    double mean = std::atan2(sy, sx);
-    // Only clear rig offsets: a mean within 67.5 degrees may be the performer's own.
-    double quarter = std::abs(mean) > glm::radians(67.5) ? std::round(mean / (glm::pi<double>() / 2)) : 0.0;
-    T[c] = glm::angleAxis(quarter * glm::pi<double>() / 2, axis);
     for (int t = 0; t < clip.frames(); ++t)
       clip.rot(t, c) = glm::quat(glm::normalize(Tp_inv * glm::dquat(clip.rot(t, c)) * T[c]));
+  };
+  for (int c = 1; c < kCanonicalBones; ++c) {
+    const glm::dvec3 axis = canonical_direction(c);
+    if (plan.driver[c] < 0 || glm::length(axis) < 1e-12) {
+      T[c] = T[k.bones[c].parent];  // no direction of its own: the bone keeps its parent's correction
+      apply(c);
+      continue;
+    }
+    const bool hinge_parent = std::any_of(std::begin(kHinges), std::end(kHinges),
+                                          [&](const Hinge& h) { return bone_index(h.bone) == c; });
+    const glm::dquat B = glm::angleAxis(base[c].value_or(0.0), axis);
+    double quarter = 0.0;
+    if (!(hinge_parent && base[c])) {
+      const glm::dquat Tp_inv = glm::inverse(T[k.bones[c].parent]);
+      double sx = 0, sy = 0;
+      for (int t = 0; t < clip.frames(); ++t) {
+        const double a = angle_about(Tp_inv * glm::dquat(clip.rot(t, c)) * B, axis);
+        sx += std::cos(a), sy += std::sin(a);
+      }
+      const double mean = std::atan2(sy, sx);
+      if (std::abs(mean) > glm::radians(67.5)) quarter = std::round(mean / (glm::pi<double>() / 2));
+    }
+    T[c] = B * glm::angleAxis(quarter * glm::pi<double>() / 2, axis);
+    apply(c);
   }
 }
 
@@ -466,7 +532,7 @@ MotionClip to_canonical(const SourceSkeleton& s, const SourceMotion& m, const Bo
       clip.rot(t, c) = glm::quat(glm::normalize(l));
     }
   }
-  if (opt.snap_twists) snap_mean_twists(clip, plan);
+  if (opt.snap_twists) align_twists(clip, plan);
   return clip;
 }
 

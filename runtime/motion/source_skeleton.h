@@ -43,8 +43,9 @@ struct ConvertOptions {
   // Which source axis is up (0 = X, 1 = Y, 2 = Z; sign by `up_sign`). BVH is Y-up by convention.
   int up_axis = 1;
   int up_sign = 1;
-  // Remove whole quarter turns of mean twist per bone (rigs with other joint axes); off for a
-  // skeleton that already is the canonical one (a motus export read back).
+  // Set each bone's twist from the motion (hinge axes of elbows and knees; whole quarter turns
+  // of rig axis offset elsewhere), see align_twists in source_skeleton.cpp; off for a skeleton
+  // that already is the canonical one (a motus export read back).
   bool snap_twists = true;
 };
 
