@@ -166,9 +166,9 @@ int run_live(const LiveArgs& a) {
   if (vmc) {
     vmc->close();
     const vtuber::VmcStats vs = vmc->stats();
-    spdlog::info("live: VMC {} frames in {} datagrams ({} send errors, {} merged, {} dropped), capture -> sent p50 {:.1f} / p95 {:.1f} / max {:.1f} ms",
+    spdlog::info("live: VMC {} frames in {} datagrams ({} send errors, {} merged, {} dropped), capture -> sent p50 {:.1f} / p95 {:.1f} / max {:.1f} ms (published -> sent p50 {:.2f} / p95 {:.2f} ms)",
                  vs.frames_sent, vs.datagrams_sent, vs.send_errors, vs.skipped, vs.dropped, vs.latency.p50_ms,
-                 vs.latency.p95_ms, vs.latency.max_ms);
+                 vs.latency.p95_ms, vs.latency.max_ms, vs.hop.p50_ms, vs.hop.p95_ms);
   }
   if (st.audio_dropped > 0) spdlog::warn("live: {} audio samples dropped (input ring full)", st.audio_dropped);
   if (!a.stats_json.empty()) write_stats_json(st, a.stats_json);

@@ -5,6 +5,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string_view>
 #include <vector>
 
@@ -28,9 +29,11 @@ struct VmcFrame {
   std::vector<VmcBone> bones;
   float time = 0.0f;  // seconds, sent as /VMC/Ext/T
   int32_t loaded = 1;  // /VMC/Ext/OK: 1 = avatar loaded and tracking
-  // Not sent: motus clock time the frame's speech was captured (< 0 = unknown), so the sender
-  // can measure capture -> datagram latency.
-  double capture_time = -1.0;
+  // Not sent: motus clock times the frame's speech was captured and its pose published (NaN =
+  // unknown; the clock's origin is arbitrary, so any finite value is a time), so the sender can
+  // measure capture -> datagram latency and its own hop.
+  double capture_time = std::numeric_limits<double>::quiet_NaN();
+  double publish_time = std::numeric_limits<double>::quiet_NaN();
 };
 
 // motus's canonical space is right-handed (Y up, facing +Z), Unity's is left-handed (Y up,

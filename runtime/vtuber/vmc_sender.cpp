@@ -1,6 +1,7 @@
 #include "runtime/vtuber/vmc_sender.h"
 
 #include <chrono>
+#include <cmath>
 
 #include "runtime/clock.h"
 #include "runtime/error.h"
@@ -53,6 +54,7 @@ VmcStats VmcSender::stats() const {
   s.skipped = skipped_.load();
   std::lock_guard<std::mutex> lock(latency_mu_);
   s.latency = latency_.summary();
+  s.hop = hop_.summary();
   return s;
 }
 
@@ -77,10 +79,11 @@ void VmcSender::run() {
       else
         send_errors_.fetch_add(1, std::memory_order_relaxed);
     }
-    if (frame.capture_time >= 0) {
+    if (!std::isnan(frame.capture_time) || !std::isnan(frame.publish_time)) {
       const double sent = now_seconds();
       std::lock_guard<std::mutex> l(latency_mu_);
-      latency_.add(sent - frame.capture_time);
+      if (!std::isnan(frame.capture_time)) latency_.add(sent - frame.capture_time);
+      if (!std::isnan(frame.publish_time)) hop_.add(sent - frame.publish_time);
     }
     frames_sent_.fetch_add(1, std::memory_order_relaxed);
     next_send = std::max(next_send + period, Clock::now());

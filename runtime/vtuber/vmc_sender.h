@@ -32,6 +32,8 @@ struct VmcStats {
   // Speech captured -> the frame's last datagram handed to the kernel, over frames that carry
   // a capture time.
   LatencySummary latency;
+  // Pose published -> last datagram sent: what the VMC path itself adds.
+  LatencySummary hop;
 };
 
 class VmcSender {
@@ -60,7 +62,7 @@ class VmcSender {
   bool stop_ = false;
   std::atomic<uint64_t> frames_sent_{0}, datagrams_sent_{0}, send_errors_{0}, dropped_{0}, skipped_{0};
   mutable std::mutex latency_mu_;
-  LatencyStats latency_;
+  LatencyStats latency_, hop_;
   std::thread thread_;
 };
 

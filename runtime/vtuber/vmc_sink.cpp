@@ -17,6 +17,7 @@ void VmcSink::on_pose(const TimedPose& pose) {
   VmcFrame f = retargeter_ ? retargeted_to_vmc(retargeter_->solve(pose.pose), retargeter_->avatar(), t)
                            : pose_to_vmc(pose.pose, canonical_skeleton(), t);
   f.capture_time = pose.capture_time;
+  f.publish_time = pose.publish_time;
   sender_.push(std::move(f));
 }
 

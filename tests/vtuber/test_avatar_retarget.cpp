@@ -318,7 +318,6 @@ TEST(VrmRetarget, VmcSinkSendsTheAvatarsBonesSolved) {
   ASSERT_TRUE(sink.retargeting());
   TimedPose tp;
   tp.pose = gesture(7);
-  tp.capture_time = -1;
   sink.on_pose(tp);
   rx.pump_until_frames(1);
   sink.close();

@@ -14,6 +14,7 @@
 #include "runtime/vtuber/vmc_packet.h"
 #include "runtime/vtuber/vmc_pose.h"
 #include "runtime/vtuber/vmc_sender.h"
+#include "runtime/clock.h"
 #include "runtime/error.h"
 
 namespace motus::vtuber {
@@ -207,6 +208,42 @@ TEST(VmcSender, FullQueueDropsOldestWithoutBlocking) {
     EXPECT_GT(s.dropped, 0u);
   }
   EXPECT_LE(s.frames_sent + s.dropped + s.skipped, 50u);
+}
+
+TEST(VmcSender, MeasuresCaptureToSentAndCloseFlushes) {
+  Receiver rx;
+  const Skeleton& skel = canonical_skeleton();
+  VmcSender tx({"127.0.0.1", rx.port(), 60.0, 8});
+  const double captured = now_seconds() - 0.25;  // speech heard 250 ms before these frames
+  for (int i = 0; i < 5; ++i) {
+    VmcFrame f = pose_to_vmc(known_pose(), skel, i / 30.0f);
+    f.capture_time = captured;
+    f.publish_time = now_seconds();
+    tx.push(std::move(f));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  tx.push(pose_to_vmc(known_pose(), skel, 1.0f));  // no times: sent, not measured
+  tx.close();
+  const VmcStats s = tx.stats();
+  EXPECT_EQ(s.frames_sent + s.skipped + s.dropped, 6u);
+  // The timeless frame was the newest at close, so it went out; every other sent frame is measured.
+  EXPECT_EQ(static_cast<uint64_t>(s.latency.samples) + 1, s.frames_sent);
+  EXPECT_GE(s.latency.samples, 1);
+  EXPECT_GE(s.latency.p50_ms, 250.0);          // at least the age of the speech
+  EXPECT_GE(s.latency.max_ms, s.latency.p50_ms);
+  EXPECT_EQ(s.hop.samples, s.latency.samples);
+  EXPECT_LT(s.hop.max_ms, s.latency.p50_ms);   // the hop is part of the whole
+  tx.push(pose_to_vmc(known_pose(), skel, 2.0f));  // after close: dropped, no thread to send it
+  tx.close();                                      // idempotent
+  EXPECT_EQ(tx.stats().dropped, s.dropped + 1);
+  EXPECT_EQ(tx.stats().frames_sent, s.frames_sent);
+  int ts = 0;
+  rx.pump([&] {
+    ts = 0;
+    for (const auto& m : rx.messages) ts += m.path == "/VMC/Ext/T";
+    return ts == static_cast<int>(s.frames_sent);
+  });
+  EXPECT_EQ(ts, static_cast<int>(s.frames_sent));
 }
 
 TEST(VmcSender, BadOptionsAreInputErrors) {
