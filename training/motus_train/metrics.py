@@ -62,10 +62,11 @@ def frechet(a: np.ndarray, b: np.ndarray) -> float:
     mu1, mu2 = a.mean(0), b.mean(0)
     s1, s2 = np.cov(a, rowvar=False), np.cov(b, rowvar=False)
     s1, s2 = np.atleast_2d(s1), np.atleast_2d(s2)
-    covmean, _ = linalg.sqrtm(s1 @ s2, disp=False)
-    if not np.isfinite(covmean).all():
-        eps = np.eye(len(s1)) * 1e-6
+    eps = np.eye(len(s1)) * 1e-9   # a constant motion (mean pose) has a singular covariance
+    with np.errstate(all="ignore"):
         covmean = linalg.sqrtm((s1 + eps) @ (s2 + eps))
+    if not np.isfinite(covmean).all():
+        covmean = np.zeros_like(s1)
     covmean = covmean.real
     return float(max(((mu1 - mu2) ** 2).sum() + np.trace(s1 + s2 - 2 * covmean), 0.0))
 

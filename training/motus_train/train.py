@@ -125,7 +125,15 @@ def main(argv=None) -> int:
     if phase == "finetune" and not any(c.audio is not None for c in data.train):
         print("error: fine-tuning needs paired clips with speech features; the data has none", file=sys.stderr)
         return 1
-    # Normalisation stats come from all motion; audio stats only exist once paired data is seen.
+    # Starting a new phase from another run's weights: statistics over this corpus (the motion
+    # columns are dominated by the same capture, so pretrained weights stay valid; audio stats
+    # only exist once paired data is seen).
+    if args.init and not args.resume:
+        stats = compute_stats(data.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
+        if phase == "finetune":
+            fresh = compute_stats([c for c in data.train if c.audio is not None], cfg.rep_dim,
+                                  np.asarray(cfg.column_part), cfg.audio_dim)
+            stats["audio_mean"], stats["audio_std"] = fresh["audio_mean"], fresh["audio_std"]
     if phase == "finetune" and not np.any(np.asarray(stats["audio_std"]) != 1.0):
         stats = dict(stats)
         fresh = compute_stats([c for c in data.train if c.audio is not None], cfg.rep_dim,
