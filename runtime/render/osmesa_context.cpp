@@ -13,7 +13,7 @@ class OsMesaContext final : public GlContext {
  public:
   OsMesaContext() : placeholder_(4 * 4 * 4) {
     ctx_ = osmesa::create_core_context();
-    if (!ctx_) throw RuntimeError("OSMesa: could not create an OpenGL 3.3 core context");
+    if (!ctx_) throw RuntimeError("OSMesa: could not load libOSMesa.so.8 or create an OpenGL 3.3 core context");
     make_current();
     gl_ = load_gl_api(&osmesa::proc_address);
   }
