@@ -17,6 +17,14 @@
 
 namespace {
 
+// Streams poses straight into a BVH file (motus::BvhStreamWriter): nothing accumulates, so a
+// BVH render of hours of speech keeps memory flat.
+struct BvhSink : motus::PoseSink {
+  motus::BvhStreamWriter writer;
+  BvhSink(const std::string& path, double fps) : writer(path, fps) {}
+  void on_pose(const motus::TimedPose& tp) override { writer.write(tp.pose); }
+};
+
 struct RenderArgs {
   std::string audio, out_bvh, out_video, frames_dir, avatar, size = "1280x720";
   motus::cli::StyleArgs style;
@@ -41,22 +49,30 @@ int run_render(const RenderArgs& a) {
   o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : model->config().guidance;
   Pipeline p(model, o);
   cli::apply_style(p, a.style);
+  // BVH streams to disk as poses arrive (memory stays flat for hours of speech); only the video
+  // writer needs the whole clip.
+  const bool want_video = !a.out_video.empty() || !a.frames_dir.empty();
   cli::ClipSink clip;
-  p.add_sink(&clip);
+  if (want_video) p.add_sink(&clip);
+  std::unique_ptr<BvhSink> bvh;
+  if (!a.out_bvh.empty()) {
+    bvh = std::make_unique<BvhSink>(a.out_bvh, static_cast<double>(kFeatureFps));
+    p.add_sink(bvh.get());
+  }
   AudioChunk chunk;
   while (source->read(chunk)) p.feed_audio(chunk.samples.data(), chunk.samples.size(), kAudioRate, chunk.capture_time);
   p.finish();
   clip.clip.meta.source = "generated";
   clip.clip.meta.file = a.audio;
   const PipelineStats st = p.stats();
-  const double secs = clip.clip.seconds();
+  const double secs = static_cast<double>(st.frames) / kFeatureFps;
   spdlog::info("render: {} frames ({:.1f} s) from {} windows, model {:.1f} s ({:.2f}x real time)", st.frames, secs,
                st.windows, st.model_seconds, secs > 0 ? st.model_seconds / secs : 0.0);
-  if (!a.out_bvh.empty()) {
-    write_bvh(clip.clip, a.out_bvh);
-    std::printf("wrote %s (%d frames)\n", a.out_bvh.c_str(), clip.clip.frames());
+  if (bvh) {
+    bvh->writer.close();
+    std::printf("wrote %s (%lld frames)\n", a.out_bvh.c_str(), static_cast<long long>(bvh->writer.frames()));
   }
-  if (!a.out_video.empty() || !a.frames_dir.empty()) {
+  if (want_video) {
     render::VideoOptions v;
     v.out_video = a.out_video;
     v.frames_dir = a.frames_dir;
