@@ -184,7 +184,15 @@ Plan make_plan(const SourceSkeleton& s, const BoneMap& map, const ConvertOptions
   for (int j = 0; j < s.size(); ++j) Z[j] = (s.parents[j] >= 0 ? Z[s.parents[j]] : glm::dvec3(0.0)) + s.offsets[j];
   auto src = [&](const char* name) { return map[bone_index(name)]; };
   const int hips = map[0];
-  int top = src("Neck") >= 0 ? src("Neck") : src("Head");
+  // The body's up: hips to the highest mapped trunk joint (ZEGGS 9-joint has no neck or head).
+  const char* top_name = nullptr;
+  for (const char* n : {"Neck", "Head", "UpperChest", "Chest", "Spine"})
+    if (src(n) >= 0) {
+      top_name = n;
+      break;
+    }
+  if (!top_name) throw InputError(source, "no spine, neck or head joint mapped: cannot tell the body's up");
+  const int top = src(top_name);
   glm::dvec3 up_l = Z[top] - Z[hips];
   glm::dvec3 left_l = (src("LeftUpperLeg") >= 0 && src("RightUpperLeg") >= 0)
                           ? Z[src("LeftUpperLeg")] - Z[src("RightUpperLeg")]
@@ -245,16 +253,18 @@ Plan make_plan(const SourceSkeleton& s, const BoneMap& map, const ConvertOptions
     plan.ref[j] = parent * swing;
   }
 
-  // Root translation scale: canonical over source leg (or spine) length.
-  const double canon_leg = glm::length(glm::dvec3(k.bones[bone_index("LeftLowerLeg")].offset)) +
-                           glm::length(glm::dvec3(k.bones[bone_index("LeftFoot")].offset));
+  // Root translation scale: canonical over source leg length; without legs the arm (upper arm
+  // to wrist: trunk joints are placed too differently between rigs), else the trunk.
+  auto bone_len = [&](const char* n) { return glm::length(glm::dvec3(k.bones[bone_index(n)].offset)); };
   if (src("LeftUpperLeg") >= 0 && src("LeftFoot") >= 0) {
     double l = chain_length(s, src("LeftUpperLeg"), src("LeftFoot"));
-    plan.scale = l > 1e-9 ? canon_leg / l : 1.0;
+    plan.scale = l > 1e-9 ? (bone_len("LeftLowerLeg") + bone_len("LeftFoot")) / l : 1.0;
+  } else if (src("LeftUpperArm") >= 0 && src("LeftHand") >= 0 && is_ancestor(s, src("LeftUpperArm"), src("LeftHand"))) {
+    double l = chain_length(s, src("LeftUpperArm"), src("LeftHand"));
+    plan.scale = l > 1e-9 ? (bone_len("LeftLowerArm") + bone_len("LeftHand")) / l : 1.0;
   } else {
     double l = chain_length(s, hips, top);
-    double canon = glm::length(canonical_rest_position(bone_index(src("Neck") >= 0 ? "Neck" : "Head")) -
-                               canonical_rest_position(0));
+    double canon = glm::length(canonical_rest_position(bone_index(top_name)) - canonical_rest_position(0));
     plan.scale = l > 1e-9 ? canon / l : 1.0;
   }
   return plan;

@@ -94,6 +94,9 @@ def test_zeggs9_npy_bone_directions_match_the_source_positions_by_fk():
         worst[bone] = dir_angle_deg(canon, a[:, j1, :3] - a[:, j0, :3]).max()
     assert max(worst.values()) < 5.0, worst
     assert c.meta["check_max_degrees"] < 5.0
+    # no legs: root translation is scaled by arm length, so the hips keep about their real height
+    # (the file is in metres already)
+    assert abs(np.median(c.root[:, 1]) / np.median(a[:, 0, 1]) - 1) < 0.1
 
 
 def test_zeggs9_cpp_importer_agrees_with_python():
