@@ -26,3 +26,10 @@ Pose pose_with(const char* bone, glm::vec3 axis, float degrees, Pose base) {
 }
 
 }  // namespace motus::render::rtest
+
+// Mesa (llvmpipe, GLX) and GLFW keep small allocations alive until exit by design; the ASan
+// rerun would otherwise fail every render test on them. Leaks in motus code still report.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:libOSMesa.so\nleak:libLLVM\nleak:libGLX_mesa.so\nleak:swrast_dri.so\nleak:libgallium\n"
+         "leak:libglfw.so\nleak:libX11.so\nleak:libglapi.so\n";
+}

@@ -32,7 +32,9 @@ TEST(RenderWindow, GlfwDrawsAFrameWithOverlay) {
     const ssize_t n = readlink("/proc/self/exe", self, sizeof self - 1);
     ASSERT_GT(n, 0);
     self[n] = 0;
-    const std::string cmd = std::string("MOTUS_UNDER_XVFB=1 xvfb-run -a '") + self +
+    // The GLX driver is dlclose()d at glfwTerminate, so LeakSanitizer cannot even name the frames
+    // of its exit-time allocations; leak checking stays on for every other render test.
+    const std::string cmd = std::string("MOTUS_UNDER_XVFB=1 ASAN_OPTIONS=detect_leaks=0 xvfb-run -a '") + self +
                             "' --gtest_filter=RenderWindow.GlfwDrawsAFrameWithOverlay";
     const int rc = std::system(cmd.c_str());
     ASSERT_TRUE(WIFEXITED(rc));
