@@ -131,12 +131,13 @@ int run_live(const LiveArgs& a) {
     std::optional<Retargeter> window_retarget;  // its own solver: the window shows a subset of frames
     if (avatar) window_retarget.emplace(avatar_skel);
     TimedPose tp;
-    bool have = false;
+    bool have = false, fresh = true;
+    Pose drawn;  // what the window shows: the newest pose, retargeted once when an avatar is given
     while (!capture_done.load() && !win->should_close() && !g_stop.load()) {
       TimedPose next;
       if (p.wait_pose(next, 1.0 / 60)) {
         tp = std::move(next);
-        have = true;
+        have = fresh = true;
         while (p.poll_pose(next)) tp = std::move(next);  // show the newest
       }
       const PipelineStats st = p.stats();
@@ -145,8 +146,12 @@ int run_live(const LiveArgs& a) {
       ls.misses = st.deadline_misses;
       const int emotion = style.emotion();
       ls.emotion = emotion < static_cast<int>(emotions.size()) ? emotions[emotion] : "";
-      const Pose& shown = have ? tp.pose : p.idle_pose();
-      win->show(window_retarget ? render::canonical_pose_for(avatar_skel, window_retarget->solve(shown)) : shown, ls);
+      if (fresh) {
+        const Pose& shown = have ? tp.pose : p.idle_pose();
+        drawn = window_retarget ? render::canonical_pose_for(avatar_skel, window_retarget->solve(shown)) : shown;
+        fresh = false;
+      }
+      win->show(drawn, ls);
       for (const auto& k : win->poll_keys()) {
         if (k.kind == render::LiveKey::kQuit) g_stop.store(true);
         if (k.kind == render::LiveKey::kEmotion && k.emotion < static_cast<int>(emotions.size()))
