@@ -125,7 +125,7 @@ def run_live(tmp_path, extra=()):
 def check_stream(frames, sizes, tags, log, bone_offsets):
     assert max(sizes) <= 1200
     # Root/Pos and Bone/Pos: a string and seven float32; OK: int32; T: float32. No doubles.
-    assert tags <= {"sfffffff", "i", "f"}, tags
+    assert tags <= {",sfffffff", ",i", ",f"}, tags
     sent = re.search(r"VMC (\d+) frames in (\d+) datagrams \((\d+) send errors", log)
     assert sent, log
     n_sent, n_datagrams, errors = map(int, sent.groups())
@@ -202,6 +202,28 @@ def test_bad_avatar_is_one_line_error(tmp_path):
     assert str(bad) in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
+
+
+def test_hotkeys_config_checked_against_the_model(tmp_path):
+    """--hotkeys: a name the model lacks fails at start, one line naming the file and binding;
+    a good config runs (no device plugged in is fine)."""
+    bad = tmp_path / "keys.json"
+    bad.write_text(json.dumps({"bindings": [{"device": "streamdeck", "key": 0, "emotion": "neutral"},
+                                            {"device": "gamepad", "button": 2, "emotion": "no_such_mood"}]}))
+    r = subprocess.run([str(MOTUS), "live", "--audio", str(AUDIO), "--realtime", "--model", str(model()),
+                        "--hotkeys", str(bad)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1
+    err = r.stderr.strip().splitlines()
+    assert len(err) == 1 and str(bad) in err[0] and "binding 1" in err[0] and "no_such_mood" in err[0], r.stderr
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps({"bindings": [{"device": "gamepad", "button": 1, "guidance_step": 0.5}]}))
+    a, rate = sf.read(str(AUDIO), dtype="float32")
+    wav = tmp_path / "one_second.wav"
+    sf.write(str(wav), a[:rate], rate, subtype="PCM_16")
+    r = subprocess.run([str(MOTUS), "live", "--audio", str(wav), "--realtime", "--model", str(model()),
+                        "--hotkeys", str(good)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "1 hotkey bindings" in r.stdout + r.stderr
 
 
 def _quat_matrix(q):
