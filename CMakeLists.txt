@@ -46,13 +46,11 @@ pkg_check_modules(HIDAPI REQUIRED IMPORTED_TARGET hidapi-hidraw)
 find_package(OpenGL REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(Ceres REQUIRED)
-# The serial OpenBLAS: motus drives its own threads, OpenBLAS must not spawn more.
-find_library(OPENBLAS_SERIAL NAMES openblas
-  PATHS /usr/lib/x86_64-linux-gnu/openblas-serial /usr/lib/aarch64-linux-gnu/openblas-serial
-  NO_DEFAULT_PATH)
-if(NOT OPENBLAS_SERIAL)
-  find_library(OPENBLAS_SERIAL NAMES openblas REQUIRED)
-endif()
+# OpenBLAS: the one Debian's alternatives select (libopenblas.so.0 and libblas.so.3, which OpenCV
+# and Ceres pull in, must be the same build, or the loader mixes two OpenBLAS copies in one process).
+# motus drives its own threads: the engine calls openblas_set_num_threads(1) at start-up, which makes
+# the pthread build behave as the serial one.
+find_library(OPENBLAS_LIB NAMES openblas REQUIRED)
 find_path(OPENBLAS_INCLUDE cblas.h PATH_SUFFIXES openblas REQUIRED)
 
 set(MOTUS_ROOT ${CMAKE_SOURCE_DIR})

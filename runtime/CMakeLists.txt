@@ -18,7 +18,7 @@ target_link_libraries(motus_motion PUBLIC motus_core Ceres::ceres Eigen3::Eigen 
 
 motus_module(motus_model ${CMAKE_CURRENT_SOURCE_DIR}/model)
 target_include_directories(motus_model PUBLIC ${OPENBLAS_INCLUDE})
-target_link_libraries(motus_model PUBLIC motus_core motus_motion ${OPENBLAS_SERIAL})
+target_link_libraries(motus_model PUBLIC motus_core motus_motion ${OPENBLAS_LIB})
 
 motus_module(motus_stream ${CMAKE_CURRENT_SOURCE_DIR}/stream)
 target_link_libraries(motus_stream PUBLIC motus_core motus_motion motus_model
