@@ -3,6 +3,7 @@
 #include "cli.h"
 #include "runtime/error.h"
 
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -45,6 +46,8 @@ int main(int argc, char** argv) {
     int rc = app.exit(e);
     return rc == 0 ? kOk : kUsage;
   }
+  // Logs go to stderr so that stdout carries only results (summary lines, JSON) for scripts.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("motus"));
   spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::info);
   spdlog::set_pattern("%^%l%$: %v");
   for (auto& [sub, run] : runners) {
