@@ -5,7 +5,10 @@
 #include <cmath>
 #include <cstring>
 
+#include <spdlog/spdlog.h>
+
 #include "runtime/error.h"
+#include "runtime/model/cpu_features.h"
 #include "runtime/model/graph.h"
 #include "runtime/model/model.h"
 #include "runtime/model/noise.h"
@@ -23,6 +26,7 @@ struct Generator::Impl {
   Arena arena;
   std::vector<Arena> worker_scratch;
   GeneratorStats stats;
+  bool warned_bf16 = false;
 
   Impl(const Model& m, ThreadPool& p, GeneratorOptions o)
       : model(m), pool(p), opt(o), graph(m), schedule(Schedule::cosine(m.config().diffusion_steps, m.config().cosine_s)) {
@@ -45,7 +49,7 @@ struct Generator::Impl {
     for (auto& a : worker_scratch) a.reserve(sizeof(float) * graph.worker_scratch_floats(opt.max_frames));
   }
 
-  void run_chunk(const WindowRequest* req, float* const* outs, int B, int T, const SamplerSettings& s);
+  void run_chunk(const WindowRequest* req, float* const* outs, int B, int T, const SamplerSettings& s, ops::Precision prec);
 };
 
 Generator::Generator(const Model& model, ThreadPool& pool, GeneratorOptions options)
@@ -53,6 +57,7 @@ Generator::Generator(const Model& model, ThreadPool& pool, GeneratorOptions opti
 Generator::~Generator() = default;
 const GeneratorStats& Generator::stats() const { return impl_->stats; }
 int Generator::rep_dim() const { return impl_->model.config().rep_dim; }
+bool Generator::supports_precision(const std::string& p) { return Graph::supports(ops::parse_precision(p, "generator")); }
 
 std::vector<std::vector<float>> Generator::generate(std::span<const WindowRequest> requests,
                                                     const SamplerSettings& settings) {
@@ -78,6 +83,15 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
   if (s.kind == "ddpm" && s.steps > c.diffusion_steps)
     throw InputError("generator", "ddpm steps must be at most " + std::to_string(c.diffusion_steps));
   if (!std::isfinite(s.guidance)) throw InputError("generator", "guidance must be finite");
+  ops::Precision prec = ops::parse_precision(s.precision, "generator");
+  if (prec == ops::Precision::bf16 && !Graph::supports(prec)) {
+    if (!I.warned_bf16)
+      spdlog::warn("precision bf16 needs AVX512_BF16, which this CPU lacks ({}): running fp32", ops::cpu_isa_summary());
+    I.warned_bf16 = true;
+    prec = ops::Precision::fp32;
+  }
+  I.graph.prepare(prec);  // packs bf16 weights on first use (outside the steady state)
+  I.stats.precision = ops::precision_name(prec);
   for (const WindowRequest& r : requests) {
     if (r.frames < 1 || r.frames > 2 * c.max_frames)
       throw InputError("generator", "window of " + std::to_string(r.frames) + " frames (1.." +
@@ -101,12 +115,13 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
       I.opt.max_frames = std::max(I.opt.max_frames, T);
       I.plan();
     }
-    I.run_chunk(&requests[i], &outputs[i], B, T, s);
+    I.run_chunk(&requests[i], &outputs[i], B, T, s, prec);
     i = j;
   }
 }
 
-void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, int B, int T, const SamplerSettings& s) {
+void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, int B, int T, const SamplerSettings& s,
+                                ops::Precision prec) {
   const ModelConfig& c = model.config();
   const ModelWeights& W = model.weights();
   const int D = c.rep_dim, A = c.audio_dim;
@@ -196,7 +211,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
     for (int q = 0; q < (guided ? 2 : 1); ++q) std::memcpy(x_in + q * n, x, sizeof(float) * n);
     for (int b = 0; b < B2; ++b) tvec[b] = static_cast<float>(t);
     const auto t0 = std::chrono::steady_clock::now();
-    graph.forward(in, x0_all, arena, ctx);
+    graph.forward(in, x0_all, arena, ctx, prec);
     stats.forward_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     stats.forwards += B2;
     stats.gflop += B2 * model.flops_per_forward(T) * 1e-9;

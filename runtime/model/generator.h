@@ -32,6 +32,10 @@ struct SamplerSettings {
   std::string kind = "ddim";  // "ddim" (respaced, deterministic, eta = 0) or "ddpm" (full chain)
   int steps = 50;             // ddim: respaced step count (1..T); ddpm: ignored (always T)
   float guidance = 3.0f;      // omega: out = uncond + omega * (cond - uncond); 1 = no uncond pass
+  // "fp32" (exact, parity with the PyTorch twin) or "bf16" (bf16 weights and activations in the
+  // matrix products, fp32 accumulation; needs AVX512_BF16). On a CPU without it bf16 falls
+  // back to fp32 with a warning; GeneratorStats::precision says what ran.
+  std::string precision = "fp32";
 };
 
 struct GeneratorOptions {
@@ -43,6 +47,7 @@ struct GeneratorStats {
   int64_t forwards = 0;       // denoiser evaluations (a guided step of B windows counts 2B)
   double forward_seconds = 0;  // wall time spent inside the denoiser
   double gflop = 0;            // floating-point work done by the denoiser, in 1e9 operations
+  std::string precision = "fp32";  // the arithmetic of the last generate() call
 };
 
 class Generator {
@@ -64,6 +69,8 @@ class Generator {
 
   const GeneratorStats& stats() const;
   int rep_dim() const;
+  // Whether this CPU runs SamplerSettings::precision `p` natively ("fp32" always).
+  static bool supports_precision(const std::string& p);
 
  private:
   struct Impl;

@@ -11,57 +11,96 @@ using namespace ops;
 
 namespace {
 
-void lin(OpContext& ctx, const LinearW& l, const float* x, int M, float* y, bool accumulate = false) {
-  linear(ctx, x, M, l.in, l.in, l.w, l.b, l.out, y, l.out, accumulate);
-}
-
-// Multi-head attention with separate q / kv inputs (self-attention passes the same buffer).
-void mha(OpContext& ctx, Arena& arena, const AttentionW& w, const float* xq, int Lq, const float* xkv, int Lk, int B,
-         int width, int heads, float* out) {
-  const size_t mark = arena.mark();
-  float* q = arena.alloc<float>(static_cast<size_t>(B) * Lq * width);
-  float* k = arena.alloc<float>(static_cast<size_t>(B) * Lk * width);
-  float* v = arena.alloc<float>(static_cast<size_t>(B) * Lk * width);
-  float* a = arena.alloc<float>(static_cast<size_t>(B) * Lq * width);
-  lin(ctx, w.q, xq, B * Lq, q);
-  lin(ctx, w.k, xkv, B * Lk, k);
-  lin(ctx, w.v, xkv, B * Lk, v);
-  attention(ctx, B, heads, width / heads, q, Lq, width, k, v, Lk, width, width, a, width);
-  lin(ctx, w.o, a, B * Lq, out, true);  // out already holds the residual (or zeros)
-  arena.rewind(mark);
+void lin(OpContext& ctx, const PackedLinear& l, const float* x, int M, float* y, Precision p = Precision::fp32,
+         const float* residual = nullptr, Epilogue ep = Epilogue::none) {
+  linear(ctx, l, x, M, l.in, y, l.out, residual, l.out, ep, p);
 }
 
 size_t mha_floats(int B, int Lq, int Lk, int width) {
   return Arena::round_up(sizeof(float) * B * Lq * width) * 2 + Arena::round_up(sizeof(float) * B * Lk * width) * 2;
 }
 
+PackedLinear pack(const LinearW& l) { return PackedLinear{l}; }
+
+Graph::Layer pack_layer(const EncoderLayerW& l) {
+  return {PackedLinear{l.attn.q, l.attn.k, l.attn.v}, pack(l.attn.o), pack(l.ff1), pack(l.ff2), l.ln1, l.ln2};
+}
+
 }  // namespace
+
+template <class F>
+void Graph::each_linear(F&& f) {
+  Packed& k = pk_;
+  for (PackedLinear* l : {&k.style_to_motion, &k.style_to_audio, &k.time_mlp0, &k.time_mlp2, &k.time_to_audio,
+                          &k.motion_x, &k.motion_known, &k.motion_mask, &k.audio_in, &k.audio_to_motion, &k.fuse_q,
+                          &k.fuse_kv, &k.fuse_o, &k.fuse_ff1, &k.fuse_ff2, &k.concat, &k.out})
+    f(*l);
+  for (auto* v : {&k.motion_enc, &k.audio_enc, &k.out_enc})
+    for (Layer& l : *v)
+      for (PackedLinear* p : {&l.qkv, &l.o, &l.ff1, &l.ff2}) f(*p);
+}
 
 Graph::Graph(const Model& model)
     : model_(model),
       rot_motion_(model.config().max_frames * 2 + 2, model.config().d_model, model.config().rope_base),
       rot_audio_(model.config().max_frames * 2 + 2, model.config().audio_width, model.config().rope_base) {
   init_blas();
+  const ModelWeights& W = model.weights();
+  Packed& k = pk_;
+  k.style_to_motion = pack(W.style_to_motion);
+  k.style_to_audio = pack(W.style_to_audio);
+  k.time_mlp0 = pack(W.time_mlp0);
+  k.time_mlp2 = pack(W.time_mlp2);
+  k.time_to_audio = pack(W.time_to_audio);
+  k.motion_x = pack(W.motion_x);
+  k.motion_known = pack(W.motion_known);
+  k.motion_mask = pack(W.motion_mask);
+  k.audio_in = pack(W.audio_in);
+  k.audio_to_motion = pack(W.audio_to_motion);
+  k.fuse_q = pack(W.fuse_attn.q);
+  k.fuse_kv = PackedLinear{W.fuse_attn.k, W.fuse_attn.v};
+  k.fuse_o = pack(W.fuse_attn.o);
+  k.fuse_ff1 = pack(W.fuse_ff1);
+  k.fuse_ff2 = pack(W.fuse_ff2);
+  k.concat = pack(W.concat);
+  k.out = pack(W.out);
+  for (const auto& l : W.motion_enc) k.motion_enc.push_back(pack_layer(l));
+  for (const auto& l : W.audio_enc) k.audio_enc.push_back(pack_layer(l));
+  for (const auto& l : W.out_enc) k.out_enc.push_back(pack_layer(l));
+  each_linear([&](PackedLinear& l) { max_in_ = std::max(max_in_, l.in); });
 }
 
-long Graph::worker_scratch_floats(int frames) const { return attention_scratch_floats(frames + 3, frames + 3) + 16; }
+bool Graph::supports(Precision p) { return p == Precision::fp32 || cpu_has_avx512_bf16(); }
 
-void Graph::encoder(const std::vector<EncoderLayerW>& layers, float* x, int B, int L, int w, int heads, int ffn,
-                    Arena& arena, OpContext& ctx) const {
+void Graph::prepare(Precision p) {
+  if (p == Precision::fp32) return;
+  if (!supports(p))
+    throw InputError("--precision bf16", "this CPU has no AVX512_BF16 (" + cpu_isa_summary() + "); use fp32");
+  each_linear([](PackedLinear& l) { l.pack_bf16(); });
+}
+
+long Graph::worker_scratch_floats(int frames) const {
+  return std::max(attention_scratch_floats(frames + 3, frames + 3), linear_scratch_floats(max_in_)) + 16;
+}
+
+void Graph::encoder(const std::vector<Layer>& layers, float* x, int B, int L, int w, int heads, Arena& arena,
+                    OpContext& ctx, Precision p) const {
   const float eps = model_.config().ln_eps;
   const long n = static_cast<long>(B) * L;
   const size_t mark = arena.mark();
   float* tmp = arena.alloc<float>(n * w);
-  float* hid = arena.alloc<float>(n * ffn);
-  for (const EncoderLayerW& l : layers) {
-    // Post-norm: x = LN1(x + MHA(x, x)); x = LN2(x + ff2(gelu(ff1(x)))).
-    std::memcpy(tmp, x, sizeof(float) * n * w);
-    mha(ctx, arena, l.attn, x, L, x, L, B, w, heads, tmp);
+  float* hid = arena.alloc<float>(n * (layers.empty() ? 1 : layers[0].ff1.out));
+  float* qkv = arena.alloc<float>(n * 3 * w);
+  float* a = arena.alloc<float>(n * w);
+  for (const Layer& l : layers) {
+    // Post-norm: x = LN1(x + MHA(x, x)); x = LN2(x + ff2(gelu(ff1(x)))); residuals added in
+    // the projections' epilogues, GELU in ff1's.
+    lin(ctx, l.qkv, x, n, qkv, p);
+    attention(ctx, B, heads, w / heads, qkv, L, 3 * w, qkv + w, qkv + 2 * w, L, 3 * w, 3 * w, a, w);
+    lin(ctx, l.o, a, n, tmp, p, x);
     layer_norm(ctx, tmp, n, w, l.ln1.g, l.ln1.b, eps, x);
-    lin(ctx, l.ff1, x, n, hid);
-    gelu(ctx, hid, n * ffn);
-    std::memcpy(tmp, x, sizeof(float) * n * w);
-    lin(ctx, l.ff2, hid, n, tmp, true);
+    lin(ctx, l.ff1, x, n, hid, p, nullptr, Epilogue::gelu);
+    lin(ctx, l.ff2, hid, n, tmp, p, x);
     layer_norm(ctx, tmp, n, w, l.ln2.g, l.ln2.b, eps, x);
   }
   arena.rewind(mark);
@@ -85,7 +124,8 @@ size_t Graph::scratch_bytes(int B, int T) const {
   return s + 1024;
 }
 
-void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext& ctx) const {
+void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext& ctx, Precision p) const {
+  const Packed& K = pk_;
   const ModelConfig& c = model_.config();
   const ModelWeights& W = model_.weights();
   const int B = in.batch, T = in.frames, L = T + 2, d = c.d_model, a = c.audio_width, D = c.rep_dim;
@@ -103,8 +143,8 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
   }
   float* zs_m = arena.alloc<float>(static_cast<size_t>(B) * d);
   float* zs_a = arena.alloc<float>(static_cast<size_t>(B) * a);
-  lin(ctx, W.style_to_motion, m, B, zs_m);
-  lin(ctx, W.style_to_audio, m, B, zs_a);
+  lin(ctx, K.style_to_motion, m, B, zs_m);
+  lin(ctx, K.style_to_audio, m, B, zs_a);
 
   // Time token: mlp.2(silu(mlp.0(pe(t)))), pe interleaved sin/cos.
   float* pe = arena.alloc<float>(static_cast<size_t>(B) * d);
@@ -118,18 +158,18 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
       pe[static_cast<long>(b) * d + 2 * i] = std::sin(ang);
       pe[static_cast<long>(b) * d + 2 * i + 1] = std::cos(ang);
     }
-  lin(ctx, W.time_mlp0, pe, B, zt_m);
+  lin(ctx, K.time_mlp0, pe, B, zt_m);
   for (long i = 0; i < static_cast<long>(B) * d; ++i) zt_m[i] = zt_m[i] / (1.0f + std::exp(-zt_m[i]));
   std::memcpy(pe, zt_m, sizeof(float) * B * d);
-  lin(ctx, W.time_mlp2, pe, B, zt_m);
-  lin(ctx, W.time_to_audio, zt_m, B, zt_a);
+  lin(ctx, K.time_mlp2, pe, B, zt_m);
+  lin(ctx, K.time_to_audio, zt_m, B, zt_a);
 
   // Motion branch tokens [zs_m, h_0..h_{T-1}, zt_m].
   float* xm = arena.alloc<float>(static_cast<size_t>(B) * L * d);
   for (int b = 0; b < B; ++b) {
     float* tok = xm + static_cast<long>(b) * L * d;
     const float* xt = in.x_t + static_cast<long>(b) * T * D;
-    linear(ctx, xt, T, D, D, W.motion_x.w, W.motion_x.b, d, tok + d, d);
+    linear(ctx, K.motion_x, xt, T, D, tok + d, d, nullptr, 0, Epilogue::none, p);
     std::memcpy(tok, zs_m + static_cast<long>(b) * d, sizeof(float) * d);
     std::memcpy(tok + static_cast<long>(L - 1) * d, zt_m + static_cast<long>(b) * d, sizeof(float) * d);
   }
@@ -145,27 +185,27 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
     }
     for (int b = 0; b < B; ++b) {
       float* tok = xm + static_cast<long>(b) * L * d + d;
-      linear(ctx, kc + static_cast<long>(b) * T * D, T, D, D, W.motion_known.w, nullptr, d, tok, d, true);
-      linear(ctx, kp + static_cast<long>(b) * T * P, T, P, P, W.motion_mask.w, nullptr, d, tok, d, true);
+      linear(ctx, K.motion_known, kc + static_cast<long>(b) * T * D, T, D, tok, d, tok, d, Epilogue::none, p);
+      linear(ctx, K.motion_mask, kp + static_cast<long>(b) * T * P, T, P, tok, d, tok, d);
     }
     arena.rewind(km);
   }
   rotary(ctx, rot_motion_, xm, B, L, d);
-  encoder(W.motion_enc, xm, B, L, d, c.heads, c.ffn, arena, ctx);
+  encoder(K.motion_enc, xm, B, L, d, c.heads, arena, ctx, p);
 
   // Audio branch tokens [zs_a, audio_in(s), zt_a] at width a, then up to width d.
   float* xa_small = arena.alloc<float>(static_cast<size_t>(B) * L * a);
   for (int b = 0; b < B; ++b) {
     float* tok = xa_small + static_cast<long>(b) * L * a;
-    linear(ctx, in.audio + static_cast<long>(b) * T * c.audio_dim, T, c.audio_dim, c.audio_dim, W.audio_in.w,
-           W.audio_in.b, a, tok + a, a);
+    linear(ctx, K.audio_in, in.audio + static_cast<long>(b) * T * c.audio_dim, T, c.audio_dim, tok + a, a, nullptr, 0,
+           Epilogue::none, p);
     std::memcpy(tok, zs_a + static_cast<long>(b) * a, sizeof(float) * a);
     std::memcpy(tok + static_cast<long>(L - 1) * a, zt_a + static_cast<long>(b) * a, sizeof(float) * a);
   }
   rotary(ctx, rot_audio_, xa_small, B, L, a);
-  encoder(W.audio_enc, xa_small, B, L, a, c.audio_heads, c.audio_ffn, arena, ctx);
+  encoder(K.audio_enc, xa_small, B, L, a, c.audio_heads, arena, ctx, p);
   float* xa = arena.alloc<float>(static_cast<size_t>(B) * L * d);
-  lin(ctx, W.audio_to_motion, xa_small, B * L, xa);
+  lin(ctx, K.audio_to_motion, xa_small, B * L, xa, p);
 
   // Shared stage: Fz = MHA(ln_q(X), ln_kv(S)); Fz += ff2(gelu(ff1(ln_ff(Fz)))).
   const long nL = static_cast<long>(B) * L;
@@ -175,12 +215,20 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
   float* hid = arena.alloc<float>(nL * c.ffn);
   layer_norm(ctx, xm, nL, d, W.fuse_ln_q.g, W.fuse_ln_q.b, c.ln_eps, lq);
   layer_norm(ctx, xa, nL, d, W.fuse_ln_kv.g, W.fuse_ln_kv.b, c.ln_eps, lkv);
-  std::memset(fz, 0, sizeof(float) * nL * d);
-  mha(ctx, arena, W.fuse_attn, lq, L, lkv, L, B, d, c.heads, fz);
+  {
+    const size_t am = arena.mark();
+    float* q = arena.alloc<float>(nL * d);
+    float* kv = arena.alloc<float>(nL * 2 * d);
+    float* att = lq;  // ln_q(X) is dead once q is projected
+    lin(ctx, K.fuse_q, lq, nL, q, p);
+    lin(ctx, K.fuse_kv, lkv, nL, kv, p);
+    attention(ctx, B, c.heads, d / c.heads, q, L, d, kv, kv + d, L, 2 * d, 2 * d, att, d);
+    lin(ctx, K.fuse_o, att, nL, fz, p);
+    arena.rewind(am);
+  }
   layer_norm(ctx, fz, nL, d, W.fuse_ln_ff.g, W.fuse_ln_ff.b, c.ln_eps, lq);
-  lin(ctx, W.fuse_ff1, lq, nL, hid);
-  gelu(ctx, hid, nL * c.ffn);
-  lin(ctx, W.fuse_ff2, hid, nL, fz, true);
+  lin(ctx, K.fuse_ff1, lq, nL, hid, p, nullptr, Epilogue::gelu);
+  lin(ctx, K.fuse_ff2, hid, nL, fz, p, fz);
 
   // Output stage tokens [S0+S_{T+1}, X0+X_{T+1}, F0+F_{T+1}, concat([X, S, F] frames)].
   const int L3 = T + 3;
@@ -202,12 +250,12 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
       std::memcpy(row + d, Sa + static_cast<long>(i + 1) * d, sizeof(float) * d);
       std::memcpy(row + 2 * d, F + static_cast<long>(i + 1) * d, sizeof(float) * d);
     }
-    linear(ctx, cat + static_cast<long>(b) * T * 3 * d, T, 3 * d, 3 * d, W.concat.w, W.concat.b, d, yb + 3 * d, d);
+    linear(ctx, K.concat, cat + static_cast<long>(b) * T * 3 * d, T, 3 * d, yb + 3 * d, d, nullptr, 0, Epilogue::none, p);
   }
-  encoder(W.out_enc, y, B, L3, d, c.heads, c.ffn, arena, ctx);
+  encoder(K.out_enc, y, B, L3, d, c.heads, arena, ctx, p);
   for (int b = 0; b < B; ++b)
-    linear(ctx, y + (static_cast<long>(b) * L3 + 3) * d, T, d, d, W.out.w, W.out.b, D, out + static_cast<long>(b) * T * D,
-           D);
+    linear(ctx, K.out, y + (static_cast<long>(b) * L3 + 3) * d, T, d, out + static_cast<long>(b) * T * D, D, nullptr, 0,
+           Epilogue::none, p);
   arena.rewind(mark);
 }
 

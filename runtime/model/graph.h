@@ -7,6 +7,7 @@
 #include "runtime/arena.h"
 #include "runtime/model/model.h"
 #include "runtime/model/ops.h"
+#include "runtime/model/packed_linear.h"
 
 namespace motus {
 
@@ -26,18 +27,41 @@ struct ForwardInputs {
 
 class Graph {
  public:
+  // Repacks every linear for the kernels (fp32; bf16 on demand, see prepare()).
   explicit Graph(const Model& model);
+  // Whether this CPU runs `p` (fp32 always; bf16 needs AVX512_BF16).
+  static bool supports(ops::Precision p);
+  // Packs the weights `p` needs (an allocation: call before the steady state). Throws
+  // InputError if the CPU lacks the instructions.
+  void prepare(ops::Precision p);
   // Bytes of arena one forward of this shape needs (with inpainting context or without).
   size_t scratch_bytes(int batch, int frames) const;
   // Per-worker scratch floats (attention scores) for windows of up to `frames`.
   long worker_scratch_floats(int frames) const;
   // x0 (batch x frames x D, normalised) into `out`.
-  void forward(const ForwardInputs& in, float* out, Arena& arena, ops::OpContext& ctx) const;
+  // bf16: the large matrix products in bf16 (fp32 accumulation); prepare(bf16) first.
+  void forward(const ForwardInputs& in, float* out, Arena& arena, ops::OpContext& ctx,
+               ops::Precision p = ops::Precision::fp32) const;
 
+ public:
+  struct Layer {
+    ops::PackedLinear qkv, o, ff1, ff2;
+    NormW ln1, ln2;
+  };
  private:
-  void encoder(const std::vector<EncoderLayerW>& layers, float* x, int B, int L, int w, int heads, int ffn,
-               Arena& arena, ops::OpContext& ctx) const;
+  struct Packed {
+    ops::PackedLinear style_to_motion, style_to_audio, time_mlp0, time_mlp2, time_to_audio;
+    ops::PackedLinear motion_x, motion_known, motion_mask, audio_in, audio_to_motion;
+    ops::PackedLinear fuse_q, fuse_kv, fuse_o, fuse_ff1, fuse_ff2, concat, out;
+    std::vector<Layer> motion_enc, audio_enc, out_enc;
+  };
+  void encoder(const std::vector<Layer>& layers, float* x, int B, int L, int w, int heads, Arena& arena,
+               ops::OpContext& ctx, ops::Precision p) const;
+  template <class F>
+  void each_linear(F&& f);
   const Model& model_;
+  Packed pk_;
+  int max_in_ = 0;
   ops::RotaryTable rot_motion_, rot_audio_;
 };
 

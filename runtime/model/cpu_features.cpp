@@ -1,0 +1,50 @@
+#include "runtime/model/cpu_features.h"
+
+#include <cstdlib>
+#include <cstring>
+
+#include "runtime/error.h"
+
+namespace motus::ops {
+
+namespace {
+bool forced_generic() {
+  const char* v = std::getenv("MOTUS_ISA");
+  return v && std::strcmp(v, "generic") == 0;
+}
+}  // namespace
+
+bool cpu_has_avx512() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool ok = !forced_generic() && __builtin_cpu_supports("avx512f") &&
+                         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw") &&
+                         __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("fma");
+  return ok;
+#else
+  return false;
+#endif
+}
+
+bool cpu_has_avx512_bf16() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool ok = cpu_has_avx512() && __builtin_cpu_supports("avx512bf16");
+  return ok;
+#else
+  return false;
+#endif
+}
+
+std::string cpu_isa_summary() {
+  if (!cpu_has_avx512()) return forced_generic() ? "generic (MOTUS_ISA=generic)" : "generic (no AVX-512)";
+  return cpu_has_avx512_bf16() ? "avx512 + avx512_bf16" : "avx512 (no avx512_bf16)";
+}
+
+Precision parse_precision(const std::string& s, const std::string& what) {
+  if (s == "fp32") return Precision::fp32;
+  if (s == "bf16") return Precision::bf16;
+  throw InputError(what, "unknown precision '" + s + "' (fp32|bf16)");
+}
+
+const char* precision_name(Precision p) { return p == Precision::bf16 ? "bf16" : "fp32"; }
+
+}  // namespace motus::ops

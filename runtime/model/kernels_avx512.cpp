@@ -1,0 +1,323 @@
+// AVX-512 micro-kernels. GEMM: 6 rows x 64 columns of accumulators (24 zmm) per tile, the
+// panel streamed k by k, input elements broadcast; every output element is one fixed chain of
+// FMAs over k, whatever the tiling, so results do not depend on how work is split.
+// Attention: one head per call, K transposed once, scores of 12 query rows at a time kept in
+// scratch (L1-sized), softmax normalisation folded into the output scaling.
+#include "runtime/model/kernels_avx512.h"
+
+#include <immintrin.h>
+
+#include <algorithm>
+#include <cmath>
+
+#define MOTUS_AVX512 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,fma")))
+#define MOTUS_AVX512_BF16 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,fma,avx512bf16")))
+
+namespace motus::ops::avx512 {
+
+namespace {
+
+// e^x, the polynomial of vec_math.h's fast_exp, 16 lanes.
+MOTUS_AVX512 inline __m512 exp16(__m512 x) {
+  x = _mm512_max_ps(_mm512_min_ps(x, _mm512_set1_ps(88.7f)), _mm512_set1_ps(-87.3f));
+  const __m512 t = _mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f));
+  const __m512 n = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  const __m512 f = _mm512_sub_ps(t, n);
+  __m512 p = _mm512_set1_ps(1.5403530393381606e-4f);
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.3333558146428443e-3f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(9.6181291076284772e-3f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(5.5504108664821580e-2f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(2.4022650695910071e-1f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(6.9314718055994531e-1f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
+  return _mm512_scalef_ps(p, n);
+}
+
+// Exact-form GELU 0.5 x (1 + erf(x / sqrt 2)), erf as vec_math.h's fast_erf.
+MOTUS_AVX512 inline __m512 gelu16(__m512 x) {
+  const __m512 z = _mm512_mul_ps(x, _mm512_set1_ps(0.70710678118654752f));
+  const __m512 az = _mm512_abs_ps(z);
+  const __m512 t = _mm512_div_ps(_mm512_set1_ps(1.0f), _mm512_fmadd_ps(az, _mm512_set1_ps(0.3275911f), _mm512_set1_ps(1.0f)));
+  __m512 y = _mm512_set1_ps(1.061405429f);
+  y = _mm512_fmadd_ps(y, t, _mm512_set1_ps(-1.453152027f));
+  y = _mm512_fmadd_ps(y, t, _mm512_set1_ps(1.421413741f));
+  y = _mm512_fmadd_ps(y, t, _mm512_set1_ps(-0.284496736f));
+  y = _mm512_fmadd_ps(y, t, _mm512_set1_ps(0.254829592f));
+  const __m512 e = exp16(_mm512_sub_ps(_mm512_setzero_ps(), _mm512_mul_ps(az, az)));
+  __m512 erf = _mm512_sub_ps(_mm512_set1_ps(1.0f), _mm512_mul_ps(_mm512_mul_ps(y, t), e));
+  // copysign(erf, z)
+  const __m512i sign = _mm512_and_si512(_mm512_castps_si512(z), _mm512_set1_epi32(static_cast<int>(0x80000000u)));
+  erf = _mm512_castsi512_ps(_mm512_or_si512(_mm512_castps_si512(erf), sign));
+  return _mm512_mul_ps(_mm512_mul_ps(_mm512_set1_ps(0.5f), x), _mm512_add_ps(_mm512_set1_ps(1.0f), erf));
+}
+
+MOTUS_AVX512 inline __mmask16 tail_mask(int n) {
+  return n >= 16 ? static_cast<__mmask16>(0xFFFF) : (n <= 0 ? 0 : static_cast<__mmask16>((1u << n) - 1));
+}
+
+template <int MR>
+MOTUS_AVX512 inline void store_tile(__m512 (&acc)[MR][4], const Epi& e) {
+  __mmask16 m[4];
+  for (int j = 0; j < 4; ++j) m[j] = tail_mask(e.cols - 16 * j);
+#pragma GCC unroll 6
+  for (int r = 0; r < MR; ++r) {
+#pragma GCC unroll 4
+    for (int j = 0; j < 4; ++j) {
+      if (!m[j]) continue;
+      __m512 v = _mm512_add_ps(acc[r][j], _mm512_loadu_ps(e.bias + 16 * j));
+      if (e.r) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(m[j], e.r + r * e.ldr + 16 * j));
+      if (e.gelu) v = gelu16(v);
+      _mm512_mask_storeu_ps(e.y + r * e.ldy + 16 * j, m[j], v);
+    }
+  }
+}
+
+template <int MR>
+MOTUS_AVX512 void tile_f32(const float* x, long ldx, const float* P, int K, const Epi& e) {
+  __m512 acc[MR][4];
+#pragma GCC unroll 6
+  for (int r = 0; r < MR; ++r)
+#pragma GCC unroll 4
+    for (int j = 0; j < 4; ++j) acc[r][j] = _mm512_setzero_ps();
+  for (int k = 0; k < K; ++k) {
+    const float* p = P + static_cast<long>(k) * 64;
+    const __m512 b0 = _mm512_loadu_ps(p), b1 = _mm512_loadu_ps(p + 16), b2 = _mm512_loadu_ps(p + 32),
+                 b3 = _mm512_loadu_ps(p + 48);
+#pragma GCC unroll 6
+    for (int r = 0; r < MR; ++r) {
+      const __m512 a = _mm512_set1_ps(x[r * ldx + k]);
+      acc[r][0] = _mm512_fmadd_ps(a, b0, acc[r][0]);
+      acc[r][1] = _mm512_fmadd_ps(a, b1, acc[r][1]);
+      acc[r][2] = _mm512_fmadd_ps(a, b2, acc[r][2]);
+      acc[r][3] = _mm512_fmadd_ps(a, b3, acc[r][3]);
+    }
+  }
+  store_tile<MR>(acc, e);
+}
+
+template <int MR>
+MOTUS_AVX512_BF16 void tile_bf16(const uint32_t* a, long lda, const uint16_t* P, int K2, const Epi& e) {
+  __m512 acc[MR][4];
+#pragma GCC unroll 6
+  for (int r = 0; r < MR; ++r)
+#pragma GCC unroll 4
+    for (int j = 0; j < 4; ++j) acc[r][j] = _mm512_setzero_ps();
+  for (int kk = 0; kk < K2; ++kk) {
+    const uint16_t* p = P + static_cast<long>(kk) * 128;
+    const __m512bh b0 = (__m512bh)_mm512_loadu_si512(p), b1 = (__m512bh)_mm512_loadu_si512(p + 32),
+                   b2 = (__m512bh)_mm512_loadu_si512(p + 64), b3 = (__m512bh)_mm512_loadu_si512(p + 96);
+#pragma GCC unroll 6
+    for (int r = 0; r < MR; ++r) {
+      const __m512bh av = (__m512bh)_mm512_set1_epi32(static_cast<int>(a[r * lda + kk]));
+      acc[r][0] = _mm512_dpbf16_ps(acc[r][0], av, b0);
+      acc[r][1] = _mm512_dpbf16_ps(acc[r][1], av, b1);
+      acc[r][2] = _mm512_dpbf16_ps(acc[r][2], av, b2);
+      acc[r][3] = _mm512_dpbf16_ps(acc[r][3], av, b3);
+    }
+  }
+  store_tile<MR>(acc, e);
+}
+
+Epi offset_rows(const Epi& e, int m) {
+  Epi o = e;
+  o.y = e.y + m * e.ldy;
+  if (e.r) o.r = e.r + m * e.ldr;
+  return o;
+}
+
+}  // namespace
+
+MOTUS_AVX512 void gemm_f32_rows(const float* x, long ldx, int rows, const float* panel, int K, const Epi& e) {
+  int m = 0;
+  for (; m + 6 <= rows; m += 6) tile_f32<6>(x + m * ldx, ldx, panel, K, offset_rows(e, m));
+  const Epi t = offset_rows(e, m);
+  switch (rows - m) {
+    case 5: tile_f32<5>(x + m * ldx, ldx, panel, K, t); break;
+    case 4: tile_f32<4>(x + m * ldx, ldx, panel, K, t); break;
+    case 3: tile_f32<3>(x + m * ldx, ldx, panel, K, t); break;
+    case 2: tile_f32<2>(x + m * ldx, ldx, panel, K, t); break;
+    case 1: tile_f32<1>(x + m * ldx, ldx, panel, K, t); break;
+    default: break;
+  }
+}
+
+MOTUS_AVX512_BF16 void gemm_bf16_rows(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2,
+                                      const Epi& e) {
+  int m = 0;
+  for (; m + 6 <= rows; m += 6) tile_bf16<6>(a + m * lda, lda, panel, K2, offset_rows(e, m));
+  const Epi t = offset_rows(e, m);
+  switch (rows - m) {
+    case 5: tile_bf16<5>(a + m * lda, lda, panel, K2, t); break;
+    case 4: tile_bf16<4>(a + m * lda, lda, panel, K2, t); break;
+    case 3: tile_bf16<3>(a + m * lda, lda, panel, K2, t); break;
+    case 2: tile_bf16<2>(a + m * lda, lda, panel, K2, t); break;
+    case 1: tile_bf16<1>(a + m * lda, lda, panel, K2, t); break;
+    default: break;
+  }
+}
+
+MOTUS_AVX512_BF16 void to_bf16_pairs(const float* x, long ldx, int rows, int K, uint32_t* a, long lda) {
+  for (int r = 0; r < rows; ++r) {
+    const float* xr = x + r * ldx;
+    uint16_t* ar = reinterpret_cast<uint16_t*>(a + r * lda);
+    int k = 0;
+    for (; k + 32 <= K; k += 32) {
+      const __m512bh v = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(xr + k + 16), _mm512_loadu_ps(xr + k));
+      _mm512_storeu_si512(ar + k, (__m512i)v);
+    }
+    if (k < K) {
+      const int n = K - k, K2 = (K + 1) / 2;
+      const __m512 lo = _mm512_maskz_loadu_ps(tail_mask(n), xr + k);
+      const __m512 hi = _mm512_maskz_loadu_ps(tail_mask(n - 16), xr + k + 16);
+      const __m512bh v = _mm512_cvtne2ps_pbh(hi, lo);
+      // Whole pairs up to K2 (the odd tail's partner is the zero from the masked load).
+      const int words = K2 - k / 2;
+      _mm512_mask_storeu_epi32(ar + k, tail_mask(words), (__m512i)v);
+    }
+  }
+}
+
+long attention_head_scratch_floats(int Lk, int dh) {
+  const long Lp = (Lk + 63) / 64 * 64;
+  return Lp * (dh + 12) + 64;
+}
+
+namespace {
+
+// Scores of 6 query rows against all keys: s[r][j] = scale * q_r . k_j over the transposed K.
+MOTUS_AVX512 void scores6(const float* const* qr, const float* kt, int Lp, int dh, float scale, float* s) {
+  const __m512 sc = _mm512_set1_ps(scale);
+  for (int jb = 0; jb < Lp; jb += 64) {
+    __m512 acc[6][4];
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r)
+#pragma GCC unroll 4
+      for (int j = 0; j < 4; ++j) acc[r][j] = _mm512_setzero_ps();
+    for (int d = 0; d < dh; ++d) {
+      const float* p = kt + static_cast<long>(d) * Lp + jb;
+      const __m512 b0 = _mm512_loadu_ps(p), b1 = _mm512_loadu_ps(p + 16), b2 = _mm512_loadu_ps(p + 32),
+                   b3 = _mm512_load_ps(p + 48);
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) {
+        const __m512 a = _mm512_set1_ps(qr[r][d]);
+        acc[r][0] = _mm512_fmadd_ps(a, b0, acc[r][0]);
+        acc[r][1] = _mm512_fmadd_ps(a, b1, acc[r][1]);
+        acc[r][2] = _mm512_fmadd_ps(a, b2, acc[r][2]);
+        acc[r][3] = _mm512_fmadd_ps(a, b3, acc[r][3]);
+      }
+    }
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r)
+#pragma GCC unroll 4
+      for (int j = 0; j < 4; ++j) _mm512_store_ps(s + static_cast<long>(r) * Lp + jb + 16 * j, _mm512_mul_ps(acc[r][j], sc));
+  }
+}
+
+// In place: s = exp(s - max) over [0, Lk), zero on the padding; returns 1 / sum.
+MOTUS_AVX512 float softmax_row(float* s, int Lk, int Lp) {
+  __m512 m = _mm512_set1_ps(-INFINITY);
+  for (int j = 0; j < Lk; j += 16) m = _mm512_mask_max_ps(m, tail_mask(Lk - j), m, _mm512_load_ps(s + j));
+  const __m512 mx = _mm512_set1_ps(_mm512_reduce_max_ps(m));
+  __m512 sum = _mm512_setzero_ps();
+  for (int j = 0; j < Lp; j += 16) {
+    const __m512 e = _mm512_maskz_mov_ps(tail_mask(Lk - j), exp16(_mm512_sub_ps(_mm512_load_ps(s + j), mx)));
+    _mm512_store_ps(s + j, e);
+    sum = _mm512_add_ps(sum, e);
+  }
+  return 1.0f / _mm512_reduce_add_ps(sum);
+}
+
+// out rows = (P rows . V) * inv, MR rows, NV zmm of the head width.
+template <int MR, int NV>
+MOTUS_AVX512 void pv_tile(const float* const* pr, const float* v, long ldv, int Lk, int dh, const float* inv,
+                          float* const* orow, int rows) {
+  __m512 acc[MR][NV];
+#pragma GCC unroll 12
+  for (int r = 0; r < MR; ++r)
+#pragma GCC unroll 4
+    for (int j = 0; j < NV; ++j) acc[r][j] = _mm512_setzero_ps();
+  __mmask16 m[NV];
+  for (int j = 0; j < NV; ++j) m[j] = tail_mask(dh - 16 * j);
+  for (int k = 0; k < Lk; ++k) {
+    const float* vr = v + k * ldv;
+    __m512 b[NV];
+#pragma GCC unroll 4
+    for (int j = 0; j < NV; ++j) b[j] = _mm512_maskz_loadu_ps(m[j], vr + 16 * j);
+#pragma GCC unroll 12
+    for (int r = 0; r < MR; ++r) {
+      const __m512 a = _mm512_set1_ps(pr[r][k]);
+#pragma GCC unroll 4
+      for (int j = 0; j < NV; ++j) acc[r][j] = _mm512_fmadd_ps(a, b[j], acc[r][j]);
+    }
+  }
+  for (int r = 0; r < rows; ++r)
+    for (int j = 0; j < NV; ++j)
+      _mm512_mask_storeu_ps(orow[r] + 16 * j, m[j], _mm512_mul_ps(acc[r][j], _mm512_set1_ps(inv[r])));
+}
+
+}  // namespace
+
+MOTUS_AVX512 void attention_head(const float* q, long ldq, int Lq, const float* k, long ldk, const float* v, long ldv,
+                                 int Lk, int dh, float scale, float* out, long ldo, float* scratch) {
+  const int Lp = (Lk + 63) / 64 * 64;
+  float* kt = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
+  float* s = kt + static_cast<long>(dh) * Lp;
+  for (int d = 0; d < dh; ++d) {
+    float* row = kt + static_cast<long>(d) * Lp;
+    for (int j = 0; j < Lk; ++j) row[j] = k[j * ldk + d];
+    for (int j = Lk; j < Lp; ++j) row[j] = 0.0f;
+  }
+  for (int i0 = 0; i0 < Lq; i0 += 12) {
+    const int rows = std::min(12, Lq - i0);
+    const float* qr[12];
+    const float* pr[12];
+    float* orow[12];
+    float inv[12];
+    for (int r = 0; r < 12; ++r) {
+      const int rr = std::min(r, rows - 1);  // tail rows repeat the last (computed, never stored)
+      qr[r] = q + (i0 + rr) * ldq;
+      pr[r] = s + static_cast<long>(rr) * Lp;
+      orow[r] = out + (i0 + rr) * ldo;
+    }
+    scores6(qr, kt, Lp, dh, scale, s);
+    if (rows > 6) scores6(qr + 6, kt, Lp, dh, scale, s + 6L * Lp);
+    for (int r = 0; r < rows; ++r) inv[r] = softmax_row(s + static_cast<long>(r) * Lp, Lk, Lp);
+    for (int r = rows; r < 12; ++r) inv[r] = inv[rows - 1];
+    if (dh <= 16) {
+      pv_tile<12, 1>(pr, v, ldv, Lk, dh, inv, orow, rows);
+    } else if (dh <= 32) {
+      pv_tile<12, 2>(pr, v, ldv, Lk, dh, inv, orow, rows);
+    } else if (dh <= 48) {
+      pv_tile<6, 3>(pr, v, ldv, Lk, dh, inv, orow, std::min(rows, 6));
+      if (rows > 6) pv_tile<6, 3>(pr + 6, v, ldv, Lk, dh, inv + 6, orow + 6, rows - 6);
+    } else {
+      pv_tile<6, 4>(pr, v, ldv, Lk, dh, inv, orow, std::min(rows, 6));
+      if (rows > 6) pv_tile<6, 4>(pr + 6, v, ldv, Lk, dh, inv + 6, orow + 6, rows - 6);
+    }
+  }
+}
+
+MOTUS_AVX512 void layer_norm_rows(const float* x, int rows, int C, const float* g, const float* b, float eps, float* y) {
+  for (int r = 0; r < rows; ++r) {
+    const float* xr = x + static_cast<long>(r) * C;
+    float* yr = y + static_cast<long>(r) * C;
+    __m512 s = _mm512_setzero_ps();
+    for (int c = 0; c < C; c += 16) s = _mm512_add_ps(s, _mm512_maskz_loadu_ps(tail_mask(C - c), xr + c));
+    const float mean = _mm512_reduce_add_ps(s) / C;
+    const __m512 mv = _mm512_set1_ps(mean);
+    __m512 v = _mm512_setzero_ps();
+    for (int c = 0; c < C; c += 16) {
+      const __mmask16 m = tail_mask(C - c);
+      const __m512 d = _mm512_maskz_sub_ps(m, _mm512_maskz_loadu_ps(m, xr + c), mv);
+      v = _mm512_fmadd_ps(d, d, v);
+    }
+    const __m512 rs = _mm512_set1_ps(1.0f / std::sqrt(_mm512_reduce_add_ps(v) / C + eps));
+    for (int c = 0; c < C; c += 16) {
+      const __mmask16 m = tail_mask(C - c);
+      const __m512 d = _mm512_mul_ps(_mm512_sub_ps(_mm512_maskz_loadu_ps(m, xr + c), mv), rs);
+      _mm512_mask_storeu_ps(yr + c, m, _mm512_fmadd_ps(d, _mm512_maskz_loadu_ps(m, g + c), _mm512_maskz_loadu_ps(m, b + c)));
+    }
+  }
+}
+
+}  // namespace motus::ops::avx512
