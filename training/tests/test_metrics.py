@@ -1,0 +1,52 @@
+import numpy as np
+import torch
+
+from motus_train import fgd, metrics as M
+from motus_train.eval import crossfade, plan
+
+
+def wavy(t=300, seed=0, hz=1.5):
+    rng = np.random.default_rng(seed)
+    tt = np.arange(t)[:, None, None] / 30.0
+    base = rng.normal(0, 0.2, (1, 11, 3))
+    return base + 0.05 * np.sin(2 * np.pi * hz * tt + rng.uniform(0, 6, (1, 11, 3)))
+
+
+def test_identical_motion_gives_fgd_near_zero_and_shifted_does_not():
+    torch.manual_seed(0)
+    ae = fgd.MotionAE()
+    a = wavy(600)
+    za = fgd.latents(ae, a)
+    zb = fgd.latents(ae, a + 0.3)
+    shifted = M.frechet(za, zb)
+    assert shifted > 0
+    assert M.frechet(za, za) < 1e-6 * shifted
+
+
+def test_static_pose_has_low_beat_align():
+    onsets = np.arange(0.25, 10, 0.5)
+    static = np.repeat(wavy(1)[:1], 300, 0)
+    assert M.beat_align(M.motion_beats(static), onsets) == 0.0
+    # motion that stops exactly at the onsets aligns well
+    t = np.arange(300) / 30.0
+    amp = np.abs(np.sin(np.pi * (t - 0.25) / 0.5))[:, None, None]
+    pos = np.cumsum(amp * 0.02 * np.ones((300, 11, 3)), 0)
+    assert M.beat_align(M.motion_beats(pos), onsets) > 0.8
+
+
+def test_l1_div_speed_ratio_and_diversity():
+    a = wavy(300)
+    assert M.l1_diversity(np.repeat(a[:1], 50, 0)) < 1e-12
+    assert abs(M.speed_ratio(a, a) - 1.0) < 1e-9
+    b = a.mean(0) + 0.5 * (a - a.mean(0))
+    assert abs(M.speed_ratio(b, a) - 0.5) < 1e-6
+    assert M.diversity(np.zeros((10, 4))) == 0.0 and M.diversity(np.eye(4)) > 1.0
+
+
+def test_crossfade_of_equal_windows_is_identity():
+    total, window = 700, 300
+    x = np.random.default_rng(0).normal(size=(total, 5)).astype(np.float32)
+    starts = plan(total, window)
+    assert starts[0] == 0 and starts[-1] + window == total
+    out = crossfade([x[s:s + window] for s in starts], starts, total)
+    np.testing.assert_allclose(out, x, atol=1e-5)
