@@ -298,8 +298,12 @@ struct BoneReceiver {
   static int on(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* self) {
     auto* r = static_cast<BoneReceiver*>(self);
     if (std::string(path) == "/VMC/Ext/T") ++r->frames;
-    if (std::string(path) == "/VMC/Ext/Bone/Pos" && argc == 8 && std::string(types) == "sfffffff")
-      r->bones[&argv[0]->s] = {{argv[1]->f, argv[2]->f, argv[3]->f}, glm::quat(argv[7]->f, argv[4]->f, argv[5]->f, argv[6]->f)};
+    if (std::string(path) == "/VMC/Ext/Bone/Pos" && argc == 8 && std::string(types) == "sfffffff") {
+      // liblo's arguments are only 4-byte aligned: copy the floats out rather than read the union.
+      float v[7];
+      for (int k = 0; k < 7; ++k) std::memcpy(&v[k], argv[k + 1], sizeof(float));
+      r->bones[reinterpret_cast<const char*>(argv[0])] = {{v[0], v[1], v[2]}, glm::quat(v[6], v[3], v[4], v[5])};
+    }
     return 0;
   }
   void pump_until_frames(int n) {

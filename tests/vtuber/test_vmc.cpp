@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <string>
@@ -47,8 +48,13 @@ class Receiver {
   static int on_message(const char* path, const char* types, lo_arg** argv, int argc, lo_message, void* self) {
     Received r{path, types, {}, {}};
     for (int i = 0; i < argc; ++i) {
-      if (types[i] == 's' && r.name.empty()) r.name = &argv[i]->s;
-      if (types[i] == 'f' || types[i] == 'i') r.args.push_back(*argv[i]);
+      if (types[i] == 's' && r.name.empty()) r.name = reinterpret_cast<const char*>(argv[i]);
+      if (types[i] == 'f' || types[i] == 'i') {
+        // liblo's arguments are only 4-byte aligned: copy the 32-bit value out of the 8-byte union.
+        lo_arg a{};
+        std::memcpy(&a, argv[i], 4);
+        r.args.push_back(a);
+      }
     }
     static_cast<Receiver*>(self)->messages.push_back(std::move(r));
     return 0;
