@@ -112,7 +112,7 @@ MOTUS_API int motus_set_style(motus_context* ctx, int emotion, int identity);
 MOTUS_API int motus_set_guidance(motus_context* ctx, float guidance);
 MOTUS_API int motus_get_guidance(motus_context* ctx, float* out);
 
-/* Looks up an emotion or identity by name in the model's tables ("neutral", "2_scott", or a
+/* Looks up an emotion or identity by name in the model's tables ("neutral", "beat2_scott", or a
  * number as text); returns the id (>= 0) or a negative motus_status. */
 MOTUS_API int motus_emotion_index(motus_context* ctx, const char* name);
 MOTUS_API int motus_identity_index(motus_context* ctx, const char* name);

@@ -6,7 +6,7 @@
 // Config (docs/vtuber.md):
 //   {"bindings": [
 //     {"device": "streamdeck", "key": 0, "emotion": "happy"},
-//     {"device": "gamepad", "button": 3, "identity": "2_scott"},
+//     {"device": "gamepad", "button": 3, "identity": "beat2_scott"},
 //     {"device": "gamepad", "button": 5, "guidance": 2.5},
 //     {"device": "gamepad", "button": 6, "guidance_step": -0.5}]}
 // Keys count from 0 left to right, top to bottom; gamepad buttons from 1 as the HID usage.
