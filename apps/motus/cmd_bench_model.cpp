@@ -18,9 +18,13 @@
 
 #include "cli.h"
 #include "runtime/error.h"
+#include "runtime/model/cpu_features.h"
 #include "runtime/model/generator.h"
 #include "runtime/model/graph.h"
 #include "runtime/model/model.h"
+#include "runtime/motion/representation.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/features.h"
 #include "runtime/thread_pool.h"
 
 namespace {
@@ -30,7 +34,8 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 struct Params {
   std::string model = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
-  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 5;
+  std::string audio = std::string(MOTUS_SOURCE_DIR) + "/assets/samples/beat2_scott_excerpt.wav";
+  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 5, rounds = 3;
   float guidance = -1;
   std::string precision = "fp32", json_out;
   bool compare_torch = false;
@@ -104,7 +109,8 @@ struct Timing {
 };
 
 // ms per guided denoising step from a full DDIM run of one window, and the forward alone.
-Timing time_config(const motus::Model& model, motus::ThreadPool& pool, int frames, int steps, float guidance) {
+Timing time_config(const motus::Model& model, motus::ThreadPool& pool, int frames, int steps, float guidance,
+                   const std::string& precision) {
   const auto& c = model.config();
   std::vector<float> feats(static_cast<size_t>(frames) * c.audio_dim);
   std::mt19937 rng(1);
@@ -115,7 +121,7 @@ Timing time_config(const motus::Model& model, motus::ThreadPool& pool, int frame
   req.features = feats.data();
   req.frames = frames;
   req.seed = 7;
-  motus::SamplerSettings s{"ddim", std::min(2, steps), guidance};
+  motus::SamplerSettings s{"ddim", std::min(2, steps), guidance, precision};
   gen.generate(std::span(&req, 1), s);  // warm-up: page in weights, fill caches
   const auto f0 = gen.stats().forward_seconds;
   const auto g0 = gen.stats().gflop;
@@ -127,11 +133,32 @@ Timing time_config(const motus::Model& model, motus::ThreadPool& pool, int frame
   return {1e3 * total / steps, 1e3 * fsec / steps, (gen.stats().gflop - g0) / fsec};
 }
 
+// Largest angle (degrees) between the local joint rotations of two decoded clips, and the mean.
+std::pair<double, double> joint_angle_diff(const motus::MotionClip& a, const motus::MotionClip& b) {
+  double mx = 0, sum = 0;
+  long n = 0;
+  for (int f = 0; f < std::min(a.frames(), b.frames()); ++f)
+    for (int j = 0; j < motus::kCanonicalBones; ++j) {
+      const double d = std::min(1.0, std::fabs(static_cast<double>(glm::dot(a.rot(f, j), b.rot(f, j)))));
+      const double deg = 2.0 * std::acos(d) * 180.0 / M_PI;
+      mx = std::max(mx, deg);
+      sum += deg;
+      ++n;
+    }
+  return {mx, n ? sum / n : 0.0};
+}
+
 int run_bench(const Params& p) {
-  if (p.precision == "bf16")
-    throw motus::InputError("--precision", "bf16 is not implemented yet in this build (fp32 only)");
-  if (p.precision != "fp32") throw motus::InputError("--precision", "must be fp32 or bf16");
-  if (p.frames < 1 || p.live_frames < 31 || p.steps < 1) throw motus::InputError("bench model", "bad --frames/--steps");
+  const motus::ops::Precision requested = motus::ops::parse_precision(p.precision, "--precision");
+  if (p.frames < 1 || p.live_frames < 31 || p.steps < 1 || p.rounds < 1)
+    throw motus::InputError("bench model", "bad --frames/--steps/--rounds");
+  std::string precision = motus::ops::precision_name(requested);
+  if (!motus::Generator::supports_precision(precision)) {
+    std::printf("--precision %s: this CPU lacks AVX512_BF16 (%s); running fp32 instead\n", precision.c_str(),
+                motus::ops::cpu_isa_summary().c_str());
+    precision = "fp32";
+  }
+  const bool bf16 = precision == "bf16";
   const int threads = p.threads > 0 ? p.threads : motus::ThreadPool::hardware_threads();
   auto model = motus::Model::load(p.model);
   const auto& c = model->config();
@@ -139,23 +166,40 @@ int run_bench(const Params& p) {
   motus::ThreadPool pool(threads);
   const int B2 = guidance != 1.0f ? 2 : 1;
 
-  const Timing off = time_config(*model, pool, p.frames, p.steps, guidance);
-  const Timing live = time_config(*model, pool, p.live_frames, p.steps, guidance);
+  // Engine and baselines interleaved over a few rounds, the best of each kept: neighbours on a
+  // shared host slow some rounds down, and the best round is the one closest to the machine.
+  auto best = [](Timing& b, const Timing& t) {
+    if (b.ms_per_step == 0 || t.ms_per_step < b.ms_per_step) b = t;
+  };
+  Timing off{}, live{}, off32{}, live32{};
+  double blas = 0;
+  const auto shapes = forward_shapes(c, B2, p.frames);
+  for (int r = 0; r < p.rounds; ++r) {
+    best(off, time_config(*model, pool, p.frames, p.steps, guidance, precision));
+    best(live, time_config(*model, pool, p.live_frames, p.steps, guidance, precision));
+    if (bf16) {
+      best(off32, time_config(*model, pool, p.frames, p.steps, guidance, "fp32"));
+      best(live32, time_config(*model, pool, p.live_frames, p.steps, guidance, "fp32"));
+    }
+    blas = std::max(blas, blas_gflops(pool, shapes));
+  }
   // Real-time factor = compute time / duration of the new motion a window adds (< 1 is faster
   // than real time). Offline: 300-frame windows, stride 270; live: stride = frames - 30 (fade).
   const double fps = c.fps;
   const double rtf_off = off.ms_per_step * p.steps / 1e3 / (std::max(p.frames - 30, 1) / fps);
   const double rtf_live = live.ms_per_step * p.steps / 1e3 / ((p.live_frames - 30) / fps);
-  const double blas = blas_gflops(pool, forward_shapes(c, B2, p.frames));
 
   nlohmann::json j;
   j["model"] = p.model;
   j["parameters"] = model->parameter_count();
   j["threads"] = threads;
-  j["precision"] = p.precision;
+  j["precision"] = precision;
+  j["precision_requested"] = p.precision;
+  j["cpu_isa"] = motus::ops::cpu_isa_summary();
   j["steps"] = p.steps;
   j["frames"] = p.frames;
   j["guidance"] = guidance;
+  j["rounds"] = p.rounds;
   j["ms_per_step"] = off.ms_per_step;
   j["ms_per_forward"] = off.ms_per_forward;
   j["rtf"] = rtf_off;
@@ -164,14 +208,53 @@ int run_bench(const Params& p) {
   j["blas_gflops"] = blas;
   j["fraction_of_blas"] = off.gflops / blas;
 
-  std::printf("model %s: %zu parameters, %d threads, fp32, DDIM %d steps, guidance %.1f\n", p.model.c_str(),
-              model->parameter_count(), threads, p.steps, guidance);
+  std::printf("model %s: %zu parameters, %d threads, %s (%s), DDIM %d steps, guidance %.1f, best of %d rounds\n",
+              p.model.c_str(), model->parameter_count(), threads, precision.c_str(),
+              motus::ops::cpu_isa_summary().c_str(), p.steps, guidance, p.rounds);
   std::printf("offline T=%d: %.2f ms/step (forward %.2f), %.1f GFLOP/s, RTF %.3f (%s real time)\n", p.frames,
               off.ms_per_step, off.ms_per_forward, off.gflops, rtf_off, rtf_off < 1 ? "faster than" : "slower than");
   std::printf("live    T=%d: %.2f ms/step, %.1f GFLOP/s, RTF %.3f\n", p.live_frames, live.ms_per_step, live.gflops,
               rtf_live);
-  std::printf("baseline OpenBLAS sgemm on the forward's shapes: %.1f GFLOP/s; engine reaches %.0f%% of it\n", blas,
+  std::printf("baseline OpenBLAS fp32 sgemm on the forward's shapes: %.1f GFLOP/s; engine reaches %.0f%% of it\n", blas,
               100 * off.gflops / blas);
+
+  if (bf16) {
+    j["fp32"] = {{"ms_per_step", off32.ms_per_step},
+                 {"gflops", off32.gflops},
+                 {"live_ms_per_step", live32.ms_per_step},
+                 {"fraction_of_blas", off32.gflops / blas}};
+    j["speedup_vs_fp32"] = off32.ms_per_step / off.ms_per_step;
+    j["live"]["speedup_vs_fp32"] = live32.ms_per_step / live.ms_per_step;
+    std::printf("fp32 path: %.2f ms/step offline, %.2f live; bf16 is %.2fx / %.2fx faster\n", off32.ms_per_step,
+                live32.ms_per_step, off32.ms_per_step / off.ms_per_step, live32.ms_per_step / live.ms_per_step);
+    // Where the difference matters: the sampled motion, bf16 vs fp32 from the same noise and
+    // the same speech, decoded to joint rotations.
+    const std::vector<float> audio = motus::load_audio_16k(p.audio);
+    std::vector<float> feats = motus::extract_features(audio.data(), audio.size());
+    const int T = std::min<int>(p.frames, static_cast<int>(feats.size() / c.audio_dim));
+    if (T < 1) throw motus::InputError(p.audio, "too short for one frame of features");
+    motus::Generator gen(*model, pool, {1, T});
+    motus::WindowRequest req;
+    req.features = feats.data();
+    req.frames = T;
+    req.seed = 11;
+    motus::SamplerSettings s{"ddim", p.steps, guidance, "fp32"};
+    const auto rep32 = gen.generate(std::span(&req, 1), s);
+    s.precision = "bf16";
+    const auto rep16 = gen.generate(std::span(&req, 1), s);
+    const auto clip32 = motus::decode(rep32[0], T, fps), clip16 = motus::decode(rep16[0], T, fps);
+    const auto [mx, mean] = joint_angle_diff(clip32, clip16);
+    double root = 0;
+    for (int f = 0; f < T; ++f)
+      root = std::max(root, static_cast<double>(glm::length(clip32.root_positions[f] - clip16.root_positions[f])));
+    j["max_joint_angle_diff_deg"] = mx;
+    j["mean_joint_angle_diff_deg"] = mean;
+    j["max_root_position_diff_m"] = root;
+    j["angle_diff_window"] = {{"audio", p.audio}, {"frames", T}, {"steps", p.steps}, {"seed", 11}};
+    std::printf("bf16 vs fp32 sampled motion (%s, %d frames, same noise): max joint angle diff %.3f deg, mean %.4f deg, "
+                "max root position diff %.4f m\n",
+                p.audio.c_str(), T, mx, mean, root);
+  }
 
   if (p.compare_torch) {
     namespace fs = std::filesystem;
@@ -202,6 +285,7 @@ int run_bench(const Params& p) {
                                                    .dump();
       // The engine on the same inputs.
       motus::Graph graph(*model);
+      graph.prepare(motus::ops::parse_precision(precision));
       motus::Arena arena(graph.scratch_bytes(B2, frames));
       std::vector<motus::Arena> scratch(pool.size());
       for (auto& s : scratch) s.reserve(sizeof(float) * graph.worker_scratch_floats(frames));
@@ -211,11 +295,12 @@ int run_bench(const Params& p) {
       in.batch = B2, in.frames = frames, in.x_t = x.data(), in.t = t.data(), in.audio = a.data();
       in.emotion = emo.data(), in.identity = id.data(), in.keep = keep.data();
       std::vector<float> out(static_cast<size_t>(B2) * frames * c.rep_dim);
-      graph.forward(in, out.data(), arena, ctx);
+      const auto prec = motus::ops::parse_precision(precision);
+      graph.forward(in, out.data(), arena, ctx, prec);
       std::vector<double> times;
       for (int r = 0; r < p.repeats; ++r) {
         const auto t0 = Clock::now();
-        graph.forward(in, out.data(), arena, ctx);
+        graph.forward(in, out.data(), arena, ctx, prec);
         times.push_back(seconds_since(t0));
       }
       std::sort(times.begin(), times.end());
@@ -236,9 +321,9 @@ int run_bench(const Params& p) {
       for (size_t i = 0; i < out.size(); ++i) md = std::max(md, static_cast<double>(std::fabs(out[i] - ref[i])));
       fs::remove_all(dir);
       const double ms_torch = tj["ms_per_forward"].get<double>();
-      std::printf("vs PyTorch eager T=%d (%d threads, batch %d = one guided step): engine %.2f ms, torch %.2f ms, "
+      std::printf("vs PyTorch eager fp32 T=%d (%d threads, batch %d = one guided step): engine %s %.2f ms, torch %.2f ms, "
                   "speedup %.2fx, max abs diff %.2e\n",
-                  frames, threads, B2, ms_engine, ms_torch, ms_torch / ms_engine, md);
+                  frames, threads, B2, precision.c_str(), ms_engine, ms_torch, ms_torch / ms_engine, md);
       nlohmann::json cmp = {{"frames", frames},       {"ms_engine", ms_engine}, {"ms_torch", ms_torch},
                             {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md}};
       if (frames == p.frames) {
@@ -270,8 +355,12 @@ motus::cli::BenchSubject bench_model("model", [](CLI::App& app) {
   app.add_option("--live-frames", p->live_frames, "live window frames (> 30)")->capture_default_str();
   app.add_option("--threads", p->threads, "worker threads (0 = all cores)")->capture_default_str();
   app.add_option("--guidance", p->guidance, "omega (default: the model's)");
-  app.add_option("--precision", p->precision, "fp32 | bf16")->capture_default_str();
+  app.add_option("--precision", p->precision, "fp32 | bf16 (bf16 needs AVX512_BF16; else fp32 runs, said so)")
+      ->capture_default_str();
   app.add_option("--repeats", p->repeats, "timed forwards for the PyTorch comparison")->capture_default_str();
+  app.add_option("--rounds", p->rounds, "interleaved timing rounds (engine, fp32, OpenBLAS); the best is kept")
+      ->capture_default_str();
+  app.add_option("--audio", p->audio, "speech for the bf16-vs-fp32 motion comparison")->capture_default_str();
   app.add_flag("--compare-torch", p->compare_torch, "also time the PyTorch model (.venv) on the same inputs");
   app.add_option("--json", p->json_out, "write the figures as JSON");
   return [p]() { return run_bench(*p); };

@@ -7,11 +7,16 @@
 
 #include <immintrin.h>
 
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cpuid.h>
 
 #define MOTUS_AVX512 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,fma")))
 #define MOTUS_AVX512_BF16 __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,fma,avx512bf16")))
+#define MOTUS_AMX __attribute__((target("avx512f,avx512dq,avx512bw,avx512vl,fma,avx512bf16,amx-tile,amx-bf16")))
 
 namespace motus::ops::avx512 {
 
@@ -156,25 +161,100 @@ MOTUS_AVX512_BF16 void gemm_bf16_rows(const uint32_t* a, long lda, int rows, con
   }
 }
 
-MOTUS_AVX512_BF16 void to_bf16_pairs(const float* x, long ldx, int rows, int K, uint32_t* a, long lda) {
+MOTUS_AVX512_BF16 void to_bf16_pairs(const float* x, long ldx, int rows, int K, uint32_t* a, long lda, int K2,
+                                     int pad_rows) {
+  const int used = (K + 1) / 2;
   for (int r = 0; r < rows; ++r) {
     const float* xr = x + r * ldx;
-    uint16_t* ar = reinterpret_cast<uint16_t*>(a + r * lda);
+    uint32_t* aw = a + r * lda;
+    uint16_t* ar = reinterpret_cast<uint16_t*>(aw);
     int k = 0;
     for (; k + 32 <= K; k += 32) {
       const __m512bh v = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(xr + k + 16), _mm512_loadu_ps(xr + k));
       _mm512_storeu_si512(ar + k, (__m512i)v);
     }
     if (k < K) {
-      const int n = K - k, K2 = (K + 1) / 2;
+      const int n = K - k;
       const __m512 lo = _mm512_maskz_loadu_ps(tail_mask(n), xr + k);
       const __m512 hi = _mm512_maskz_loadu_ps(tail_mask(n - 16), xr + k + 16);
       const __m512bh v = _mm512_cvtne2ps_pbh(hi, lo);
-      // Whole pairs up to K2 (the odd tail's partner is the zero from the masked load).
-      const int words = K2 - k / 2;
-      _mm512_mask_storeu_epi32(ar + k, tail_mask(words), (__m512i)v);
+      // Whole pairs (the odd tail's partner is the zero from the masked load).
+      _mm512_mask_storeu_epi32(ar + k, tail_mask(used - k / 2), (__m512i)v);
+    }
+    for (int w = used; w < K2; ++w) aw[w] = 0;
+  }
+  for (int r = rows; r < pad_rows; ++r)
+    for (int w = 0; w < K2; ++w) a[r * lda + w] = 0;
+}
+
+bool amx_enable() {
+  static const bool ok = [] {
+    unsigned eax, ebx, ecx, edx;
+    if (!__get_cpuid_count(7, 0, &eax, &ebx, &ecx, &edx)) return false;
+    const bool tile = edx & (1u << 24), bf16 = edx & (1u << 22);
+    if (!tile || !bf16) return false;
+    constexpr long kReqXcompPerm = 0x1023, kXtiledata = 18;  // Linux arch_prctl
+    return syscall(SYS_arch_prctl, kReqXcompPerm, kXtiledata) == 0;
+  }();
+  return ok;
+}
+
+namespace {
+struct alignas(64) TileConfig {
+  uint8_t palette = 1, start_row = 0;
+  uint8_t reserved[14] = {};
+  uint16_t colsb[16] = {};
+  uint8_t rows[16] = {};
+};
+}  // namespace
+
+MOTUS_AMX void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, float* c,
+                              const Epi& e) {
+  // tmm0-3: C (2 x 2 tiles of 16 x 16), tmm4-5: A (16 rows x 32 bf16), tmm6-7: B (16 pairs x 16 cols).
+  TileConfig cfg;
+  for (int t = 0; t < 8; ++t) {
+    cfg.rows[t] = 16;
+    cfg.colsb[t] = 64;
+  }
+  _tile_loadconfig(&cfg);
+  const bool two = rows > 16;
+  const long sa = lda * 4;
+  for (int h = 0; h < 2; ++h) {
+    _tile_zero(0);
+    _tile_zero(1);
+    _tile_zero(2);
+    _tile_zero(3);
+    for (int kk = 0; kk < K2; kk += 16) {
+      const uint16_t* b = panel + (static_cast<long>(kk) * 64 + h * 32) * 2;
+      _tile_loadd(4, a + kk, sa);
+      _tile_loadd(6, b, 256);
+      _tile_loadd(7, b + 32, 256);
+      _tile_dpbf16ps(0, 4, 6);
+      _tile_dpbf16ps(1, 4, 7);
+      if (two) {
+        _tile_loadd(5, a + 16 * lda + kk, sa);
+        _tile_dpbf16ps(2, 5, 6);
+        _tile_dpbf16ps(3, 5, 7);
+      }
+    }
+    _tile_stored(0, c + h * 32, 256);
+    _tile_stored(1, c + h * 32 + 16, 256);
+    if (two) {
+      _tile_stored(2, c + 16 * 64 + h * 32, 256);
+      _tile_stored(3, c + 16 * 64 + h * 32 + 16, 256);
     }
   }
+  _tile_release();
+  __mmask16 m[4];
+  for (int j = 0; j < 4; ++j) m[j] = tail_mask(e.cols - 16 * j);
+  for (int r = 0; r < rows; ++r)
+    for (int j = 0; j < 4; ++j) {
+      if (!m[j]) continue;
+      __m512 v = _mm512_add_ps(_mm512_loadu_ps(c + r * 64 + 16 * j), _mm512_loadu_ps(e.bias + 16 * j));
+      if (e.r) v = _mm512_add_ps(v, _mm512_maskz_loadu_ps(m[j], e.r + r * e.ldr + 16 * j));
+      if (e.gelu) v = gelu16(v);
+      _mm512_mask_storeu_ps(e.y + r * e.ldy + 16 * j, m[j], v);
+    }
 }
 
 long attention_head_scratch_floats(int Lk, int dh) {
@@ -227,16 +307,22 @@ MOTUS_AVX512 float softmax_row(float* s, int Lk, int Lp) {
   return 1.0f / _mm512_reduce_add_ps(sum);
 }
 
-// out rows = (P rows . V) * inv, MR rows, NV zmm of the head width.
+// out rows = (P rows . V) * inv for MR consecutive score rows (stride Lp), NV zmm of the head
+// width; rows >= `rows` are computed (valid scratch) but not stored. Indices are compile-time
+// so the accumulators stay in registers.
 template <int MR, int NV>
-MOTUS_AVX512 void pv_tile(const float* const* pr, const float* v, long ldv, int Lk, int dh, const float* inv,
-                          float* const* orow, int rows) {
+MOTUS_AVX512 void pv_tile(const float* s, long Lp, const float* v, long ldv, int Lk, int dh, const float* inv,
+                          float* out, long ldo, int rows) {
   __m512 acc[MR][NV];
+  const float* p[MR];
 #pragma GCC unroll 12
-  for (int r = 0; r < MR; ++r)
+  for (int r = 0; r < MR; ++r) {
+    p[r] = s + r * Lp;
 #pragma GCC unroll 4
     for (int j = 0; j < NV; ++j) acc[r][j] = _mm512_setzero_ps();
+  }
   __mmask16 m[NV];
+#pragma GCC unroll 4
   for (int j = 0; j < NV; ++j) m[j] = tail_mask(dh - 16 * j);
   for (int k = 0; k < Lk; ++k) {
     const float* vr = v + k * ldv;
@@ -245,14 +331,18 @@ MOTUS_AVX512 void pv_tile(const float* const* pr, const float* v, long ldv, int 
     for (int j = 0; j < NV; ++j) b[j] = _mm512_maskz_loadu_ps(m[j], vr + 16 * j);
 #pragma GCC unroll 12
     for (int r = 0; r < MR; ++r) {
-      const __m512 a = _mm512_set1_ps(pr[r][k]);
+      const __m512 a = _mm512_set1_ps(p[r][k]);
 #pragma GCC unroll 4
       for (int j = 0; j < NV; ++j) acc[r][j] = _mm512_fmadd_ps(a, b[j], acc[r][j]);
     }
   }
-  for (int r = 0; r < rows; ++r)
+#pragma GCC unroll 12
+  for (int r = 0; r < MR; ++r) {
+    if (r >= rows) break;
+#pragma GCC unroll 4
     for (int j = 0; j < NV; ++j)
-      _mm512_mask_storeu_ps(orow[r] + 16 * j, m[j], _mm512_mul_ps(acc[r][j], _mm512_set1_ps(inv[r])));
+      _mm512_mask_storeu_ps(out + r * ldo + 16 * j, m[j], _mm512_mul_ps(acc[r][j], _mm512_set1_ps(inv[r])));
+  }
 }
 
 }  // namespace
@@ -262,37 +352,33 @@ MOTUS_AVX512 void attention_head(const float* q, long ldq, int Lq, const float* 
   const int Lp = (Lk + 63) / 64 * 64;
   float* kt = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
   float* s = kt + static_cast<long>(dh) * Lp;
-  for (int d = 0; d < dh; ++d) {
-    float* row = kt + static_cast<long>(d) * Lp;
-    for (int j = 0; j < Lk; ++j) row[j] = k[j * ldk + d];
-    for (int j = Lk; j < Lp; ++j) row[j] = 0.0f;
-  }
+  // Row by row (contiguous reads), scattered over dh rows of the transpose.
+  for (int j = 0; j < Lk; ++j)
+    for (int d = 0; d < dh; ++d) kt[static_cast<long>(d) * Lp + j] = k[j * ldk + d];
+  for (int d = 0; d < dh; ++d)
+    for (int j = Lk; j < Lp; ++j) kt[static_cast<long>(d) * Lp + j] = 0.0f;
   for (int i0 = 0; i0 < Lq; i0 += 12) {
     const int rows = std::min(12, Lq - i0);
     const float* qr[12];
-    const float* pr[12];
-    float* orow[12];
     float inv[12];
-    for (int r = 0; r < 12; ++r) {
-      const int rr = std::min(r, rows - 1);  // tail rows repeat the last (computed, never stored)
-      qr[r] = q + (i0 + rr) * ldq;
-      pr[r] = s + static_cast<long>(rr) * Lp;
-      orow[r] = out + (i0 + rr) * ldo;
-    }
+    for (int r = 0; r < 12; ++r) qr[r] = q + (i0 + std::min(r, rows - 1)) * ldq;  // tail rows repeat the last
     scores6(qr, kt, Lp, dh, scale, s);
     if (rows > 6) scores6(qr + 6, kt, Lp, dh, scale, s + 6L * Lp);
-    for (int r = 0; r < rows; ++r) inv[r] = softmax_row(s + static_cast<long>(r) * Lp, Lk, Lp);
-    for (int r = rows; r < 12; ++r) inv[r] = inv[rows - 1];
+    const int live = rows > 6 ? 12 : 6;  // score rows written (all valid scratch)
+    for (int r = 0; r < live; ++r) inv[r] = softmax_row(s + static_cast<long>(r) * Lp, Lk, Lp);
+    float* o = out + i0 * ldo;
     if (dh <= 16) {
-      pv_tile<12, 1>(pr, v, ldv, Lk, dh, inv, orow, rows);
+      if (rows > 6) pv_tile<12, 1>(s, Lp, v, ldv, Lk, dh, inv, o, ldo, rows);
+      else pv_tile<6, 1>(s, Lp, v, ldv, Lk, dh, inv, o, ldo, rows);
     } else if (dh <= 32) {
-      pv_tile<12, 2>(pr, v, ldv, Lk, dh, inv, orow, rows);
+      if (rows > 6) pv_tile<12, 2>(s, Lp, v, ldv, Lk, dh, inv, o, ldo, rows);
+      else pv_tile<6, 2>(s, Lp, v, ldv, Lk, dh, inv, o, ldo, rows);
     } else if (dh <= 48) {
-      pv_tile<6, 3>(pr, v, ldv, Lk, dh, inv, orow, std::min(rows, 6));
-      if (rows > 6) pv_tile<6, 3>(pr + 6, v, ldv, Lk, dh, inv + 6, orow + 6, rows - 6);
+      pv_tile<6, 3>(s, Lp, v, ldv, Lk, dh, inv, o, ldo, std::min(rows, 6));
+      if (rows > 6) pv_tile<6, 3>(s + 6 * Lp, Lp, v, ldv, Lk, dh, inv + 6, o + 6 * ldo, ldo, rows - 6);
     } else {
-      pv_tile<6, 4>(pr, v, ldv, Lk, dh, inv, orow, std::min(rows, 6));
-      if (rows > 6) pv_tile<6, 4>(pr + 6, v, ldv, Lk, dh, inv + 6, orow + 6, rows - 6);
+      pv_tile<6, 4>(s, Lp, v, ldv, Lk, dh, inv, o, ldo, std::min(rows, 6));
+      if (rows > 6) pv_tile<6, 4>(s + 6 * Lp, Lp, v, ldv, Lk, dh, inv + 6, o + 6 * ldo, ldo, rows - 6);
     }
   }
 }

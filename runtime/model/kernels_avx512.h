@@ -21,8 +21,15 @@ void gemm_f32_rows(const float* x, long ldx, int rows, const float* panel, int K
 // The same with bf16 operands: a holds rows of K2 = ceil(K/2) bf16 pairs (stride lda words), the
 // panel K2 x 64 x 2 bf16.
 void gemm_bf16_rows(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, const Epi& e);
-// x (rows x K, stride ldx) to bf16 pairs, rounding to nearest even; odd K padded with 0.
-void to_bf16_pairs(const float* x, long ldx, int rows, int K, uint32_t* a, long lda);
+// x (rows x K, stride ldx) to bf16 pairs, rounding to nearest even; words [ceil(K/2), K2) and
+// rows [rows, pad_rows) are zero.
+void to_bf16_pairs(const float* x, long ldx, int rows, int K, uint32_t* a, long lda, int K2, int pad_rows);
+
+// AMX (tdpbf16ps): rows <= 32 of `a` (32 rows present, zero-padded; K2 a multiple of 16) times a
+// bf16 panel; c is 32 x 64 floats of scratch. Needs amx_enable() to have succeeded.
+void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, float* c, const Epi& e);
+// Asks the kernel for the AMX tile state (once per process); false if refused or absent.
+bool amx_enable();
 
 // softmax(q k^T * scale) v for one head: q Lq x dh (stride ldq), k / v Lk x dh, out Lq x dh.
 // dh <= 64. scratch: attention_head_scratch_floats(Lk, dh).

@@ -64,7 +64,10 @@ void PackedLinear::pack_bf16() {
   }
 }
 
-long linear_scratch_floats(int max_in) { return static_cast<long>(kRowBlock) * ((max_in + 1) / 2 + 16) + 16; }
+long linear_scratch_floats(int max_in) {
+  const long K2 = ((max_in + 1) / 2 + 15) / 16 * 16;
+  return static_cast<long>(kRowBlock) * (K2 + 16) + kAmxRows * kPanel + 64;
+}
 
 void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ldx, float* y, int ldy, const float* r,
             int ldr, Epilogue ep, Precision p) {
@@ -86,18 +89,43 @@ void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ld
     }
     return;
   }
-  const int P = l.panel_count(), RB = (M + kRowBlock - 1) / kRowBlock;
+  const int P = l.panel_count();
+  auto epi = [&](int m0, int pn) {
+    avx512::Epi e;
+    e.bias = l.bias.data() + static_cast<long>(pn) * kPanel;
+    e.r = r ? r + static_cast<long>(m0) * ldr + pn * kPanel : nullptr;
+    e.ldr = ldr;
+    e.y = y + static_cast<long>(m0) * ldy + pn * kPanel;
+    e.ldy = ldy;
+    e.cols = std::min(kPanel, l.out - pn * kPanel);
+    e.gelu = ep == Epilogue::gelu;
+    return e;
+  };
+  if (p == Precision::bf16 && avx512::amx_enable()) {
+    // AMX: a task is 32 rows across every panel, so each row block is converted to bf16 once.
+    const int K2 = l.pairs(), RB = (M + kAmxRows - 1) / kAmxRows;
+    ctx.pool.parallel_for(RB, [&](int t0, int t1, int worker) {
+      Arena& s = ctx.scratch[worker];
+      const size_t mark = s.mark();
+      const long lda = K2 + 16;  // 64-byte rows apart from a multiple of 16 words: fewer bank conflicts
+      uint32_t* a = s.alloc<uint32_t>(static_cast<size_t>(kAmxRows) * lda);
+      float* cbuf = s.alloc<float>(static_cast<size_t>(kAmxRows) * kPanel);
+      for (int t = t0; t < t1; ++t) {
+        const int m0 = t * kAmxRows, rows = std::min(kAmxRows, M - m0);
+        avx512::to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, kAmxRows);
+        for (int pn = 0; pn < P; ++pn)
+          avx512::gemm_amx_block(a, lda, rows, l.panels_bf16.data() + static_cast<long>(pn) * K2 * kPanel * 2, K2, cbuf,
+                                 epi(m0, pn));
+      }
+      s.rewind(mark);
+    });
+    return;
+  }
+  const int RB = (M + kRowBlock - 1) / kRowBlock;
   ctx.pool.parallel_for(RB * P, [&](int t0, int t1, int worker) {
     for (int t = t0; t < t1; ++t) {
       const int rb = t / P, pn = t % P, m0 = rb * kRowBlock, rows = std::min(kRowBlock, M - m0);
-      avx512::Epi e;
-      e.bias = l.bias.data() + static_cast<long>(pn) * kPanel;
-      e.r = r ? r + static_cast<long>(m0) * ldr + pn * kPanel : nullptr;
-      e.ldr = ldr;
-      e.y = y + static_cast<long>(m0) * ldy + pn * kPanel;
-      e.ldy = ldy;
-      e.cols = std::min(kPanel, l.out - pn * kPanel);
-      e.gelu = ep == Epilogue::gelu;
+      const avx512::Epi e = epi(m0, pn);
       if (p == Precision::fp32) {
         avx512::gemm_f32_rows(x + static_cast<long>(m0) * ldx, ldx, rows, l.panels.data() + static_cast<long>(pn) * l.in * kPanel,
                               l.in, e);
@@ -107,7 +135,7 @@ void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ld
         const int K2 = l.pairs();
         const long lda = K2 + 16;
         uint32_t* a = s.alloc<uint32_t>(static_cast<size_t>(rows) * lda);
-        avx512::to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda);
+        avx512::to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, rows);
         avx512::gemm_bf16_rows(a, lda, rows, l.panels_bf16.data() + static_cast<long>(pn) * K2 * kPanel * 2, K2, e);
         s.rewind(mark);
       }

@@ -16,6 +16,7 @@ namespace motus::ops {
 
 constexpr int kPanel = 64;    // output columns per panel (4 zmm)
 constexpr int kRowBlock = 48;  // rows per task: 8 micro-tiles of 6
+constexpr int kAmxRows = 32;   // rows per AMX task: 2 tiles of 16
 
 struct PackedLinear {
   int in = 0, out = 0;
@@ -27,7 +28,7 @@ struct PackedLinear {
   PackedLinear() = default;
   PackedLinear(std::initializer_list<LinearW> layers);
   int panel_count() const { return (out + kPanel - 1) / kPanel; }
-  int pairs() const { return (in + 1) / 2; }
+  int pairs() const { return ((in + 1) / 2 + 15) / 16 * 16; }  // padded for AMX tiles
   void pack_bf16();  // idempotent
 };
 
