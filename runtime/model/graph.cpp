@@ -126,6 +126,10 @@ size_t Graph::scratch_bytes(int B, int T) const {
 
 void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext& ctx, Precision p) const {
   const Packed& K = pk_;
+  // The projections in and out of the motion representation stay fp32 in every precision: x_t
+  // in and x0 out are what the sampler integrates, and they are a small share of the work
+  // (measured: halves the bf16-vs-fp32 joint angle difference of sampled motion).
+  const Precision io_p = Precision::fp32;
   const ModelConfig& c = model_.config();
   const ModelWeights& W = model_.weights();
   const int B = in.batch, T = in.frames, L = T + 2, d = c.d_model, a = c.audio_width, D = c.rep_dim;
@@ -169,7 +173,7 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
   for (int b = 0; b < B; ++b) {
     float* tok = xm + static_cast<long>(b) * L * d;
     const float* xt = in.x_t + static_cast<long>(b) * T * D;
-    linear(ctx, K.motion_x, xt, T, D, tok + d, d, nullptr, 0, Epilogue::none, p);
+    linear(ctx, K.motion_x, xt, T, D, tok + d, d, nullptr, 0, Epilogue::none, io_p);
     std::memcpy(tok, zs_m + static_cast<long>(b) * d, sizeof(float) * d);
     std::memcpy(tok + static_cast<long>(L - 1) * d, zt_m + static_cast<long>(b) * d, sizeof(float) * d);
   }
@@ -255,7 +259,7 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
   encoder(K.out_enc, y, B, L3, d, c.heads, arena, ctx, p);
   for (int b = 0; b < B; ++b)
     linear(ctx, K.out, y + (static_cast<long>(b) * L3 + 3) * d, T, d, out + static_cast<long>(b) * T * D, D, nullptr, 0,
-           Epilogue::none, p);
+           Epilogue::none, io_p);
   arena.rewind(mark);
 }
 

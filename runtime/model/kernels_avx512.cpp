@@ -187,6 +187,33 @@ MOTUS_AVX512_BF16 void to_bf16_pairs(const float* x, long ldx, int rows, int K, 
     for (int w = 0; w < K2; ++w) a[r * lda + w] = 0;
 }
 
+MOTUS_AVX512_BF16 void to_bf16_split(const float* x, long ldx, int rows, int K, uint32_t* a, long lda, int K2,
+                                     int pad_rows) {
+  const int used = (K + 1) / 2;
+  for (int r = 0; r < rows; ++r) {
+    const float* xr = x + r * ldx;
+    uint16_t* hi = reinterpret_cast<uint16_t*>(a + r * lda);
+    uint16_t* lo = reinterpret_cast<uint16_t*>(a + r * lda + K2);
+    for (int k = 0; k < K; k += 32) {
+      const __m512 x0 = _mm512_maskz_loadu_ps(tail_mask(K - k), xr + k);
+      const __m512 x1 = _mm512_maskz_loadu_ps(tail_mask(K - k - 16), xr + k + 16);
+      const __m512bh h = _mm512_cvtne2ps_pbh(x1, x0);
+      // bf16 -> fp32 is a shift into the high half; the remainder rounds to the low term.
+      const __m512i hw = (__m512i)h;
+      const __m512 h0 = _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(_mm512_castsi512_si256(hw)), 16));
+      const __m512 h1 =
+          _mm512_castsi512_ps(_mm512_slli_epi32(_mm512_cvtepu16_epi32(_mm512_extracti64x4_epi64(hw, 1)), 16));
+      const __m512bh l = _mm512_cvtne2ps_pbh(_mm512_sub_ps(x1, h1), _mm512_sub_ps(x0, h0));
+      const __mmask16 m = tail_mask(used - k / 2);
+      _mm512_mask_storeu_epi32(hi + k, m, hw);
+      _mm512_mask_storeu_epi32(lo + k, m, (__m512i)l);
+    }
+    for (int w = used; w < K2; ++w) a[r * lda + w] = a[r * lda + K2 + w] = 0;
+  }
+  for (int r = rows; r < pad_rows; ++r)
+    for (int w = 0; w < 2 * K2; ++w) a[r * lda + w] = 0;
+}
+
 bool amx_enable() {
   static const bool ok = [] {
     unsigned eax, ebx, ecx, edx;
@@ -209,40 +236,40 @@ struct alignas(64) TileConfig {
 }  // namespace
 
 MOTUS_AMX void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, float* c,
-                              const Epi& e) {
-  // tmm0-3: C (2 x 2 tiles of 16 x 16), tmm4-5: A (16 rows x 32 bf16), tmm6-7: B (16 pairs x 16 cols).
+                              const Epi& e, bool split) {
+  // Per 16-row group: tmm0-3 C (16 x 64 fp32), tmm4 A high part, tmm5 A low part (split), tmm6 B.
   TileConfig cfg;
   for (int t = 0; t < 8; ++t) {
     cfg.rows[t] = 16;
     cfg.colsb[t] = 64;
   }
   _tile_loadconfig(&cfg);
-  const bool two = rows > 16;
   const long sa = lda * 4;
-  for (int h = 0; h < 2; ++h) {
+  for (int g = 0; g < (rows > 16 ? 2 : 1); ++g) {
+    const uint32_t* ag = a + g * 16 * lda;
     _tile_zero(0);
     _tile_zero(1);
     _tile_zero(2);
     _tile_zero(3);
     for (int kk = 0; kk < K2; kk += 16) {
-      const uint16_t* b = panel + (static_cast<long>(kk) * 64 + h * 32) * 2;
-      _tile_loadd(4, a + kk, sa);
-      _tile_loadd(6, b, 256);
-      _tile_loadd(7, b + 32, 256);
-      _tile_dpbf16ps(0, 4, 6);
-      _tile_dpbf16ps(1, 4, 7);
-      if (two) {
-        _tile_loadd(5, a + 16 * lda + kk, sa);
-        _tile_dpbf16ps(2, 5, 6);
-        _tile_dpbf16ps(3, 5, 7);
-      }
+      const uint16_t* b = panel + static_cast<long>(kk) * 128;
+      _tile_loadd(4, ag + kk, sa);
+      if (split) _tile_loadd(5, ag + K2 + kk, sa);
+#define MOTUS_AMX_COL(cb)                \
+  _tile_loadd(6, b + (cb) * 32, 256);    \
+  _tile_dpbf16ps(cb, 4, 6);              \
+  if (split) _tile_dpbf16ps(cb, 5, 6);
+      MOTUS_AMX_COL(0)
+      MOTUS_AMX_COL(1)
+      MOTUS_AMX_COL(2)
+      MOTUS_AMX_COL(3)
+#undef MOTUS_AMX_COL
     }
-    _tile_stored(0, c + h * 32, 256);
-    _tile_stored(1, c + h * 32 + 16, 256);
-    if (two) {
-      _tile_stored(2, c + 16 * 64 + h * 32, 256);
-      _tile_stored(3, c + 16 * 64 + h * 32 + 16, 256);
-    }
+    float* cg = c + g * 16 * 64;
+    _tile_stored(0, cg, 256);
+    _tile_stored(1, cg + 16, 256);
+    _tile_stored(2, cg + 32, 256);
+    _tile_stored(3, cg + 48, 256);
   }
   _tile_release();
   __mmask16 m[4];

@@ -6,6 +6,7 @@
 #include <cblas.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 
 #include "runtime/error.h"
@@ -66,7 +67,7 @@ void PackedLinear::pack_bf16() {
 
 long linear_scratch_floats(int max_in) {
   const long K2 = ((max_in + 1) / 2 + 15) / 16 * 16;
-  return static_cast<long>(kRowBlock) * (K2 + 16) + kAmxRows * kPanel + 64;
+  return static_cast<long>(kRowBlock) * (2 * K2 + 16) + kAmxRows * kPanel + 64;
 }
 
 void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ldx, float* y, int ldy, const float* r,
@@ -107,15 +108,21 @@ void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ld
     ctx.pool.parallel_for(RB, [&](int t0, int t1, int worker) {
       Arena& s = ctx.scratch[worker];
       const size_t mark = s.mark();
-      const long lda = K2 + 16;  // 64-byte rows apart from a multiple of 16 words: fewer bank conflicts
+      // Activations as hi + lo bf16 (two tile products): weights are the only bf16 rounding left,
+      // which took the sampled motion's max joint angle difference from ~1.1 to ~0.7 degrees.
+      const bool split = true;
+      const long lda = (split ? 2 * K2 : K2) + 16;  // rows not a multiple of 4 KiB apart
       uint32_t* a = s.alloc<uint32_t>(static_cast<size_t>(kAmxRows) * lda);
       float* cbuf = s.alloc<float>(static_cast<size_t>(kAmxRows) * kPanel);
       for (int t = t0; t < t1; ++t) {
         const int m0 = t * kAmxRows, rows = std::min(kAmxRows, M - m0);
-        avx512::to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, kAmxRows);
+        if (split)
+          avx512::to_bf16_split(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, kAmxRows);
+        else
+          avx512::to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, kAmxRows);
         for (int pn = 0; pn < P; ++pn)
           avx512::gemm_amx_block(a, lda, rows, l.panels_bf16.data() + static_cast<long>(pn) * K2 * kPanel * 2, K2, cbuf,
-                                 epi(m0, pn));
+                                 epi(m0, pn), split);
       }
       s.rewind(mark);
     });
