@@ -154,7 +154,7 @@ int run_bench(const Params& p) {
     throw motus::InputError("bench model", "bad --frames/--steps/--rounds");
   std::string precision = motus::ops::precision_name(requested);
   if (!motus::Generator::supports_precision(precision)) {
-    std::printf("--precision %s: this CPU lacks AVX512_BF16 (%s); running fp32 instead\n", precision.c_str(),
+    std::printf("--precision %s needs AVX512_BF16, which is not available here (%s): running fp32 instead\n", precision.c_str(),
                 motus::ops::cpu_isa_summary().c_str());
     precision = "fp32";
   }

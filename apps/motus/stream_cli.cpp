@@ -14,6 +14,9 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
   app.add_option("--identity", a.identity, "Speaker identity name or index")->capture_default_str();
   app.add_option("--seed", a.seed, "Noise seed")->capture_default_str();
   app.add_option("--threads", a.threads, "Model threads (0 = all cores)")->capture_default_str();
+  app.add_option("--precision", a.precision, "Model arithmetic: fp32 (exact) or bf16 (AVX512_BF16/AMX CPUs)")
+      ->check(CLI::IsMember({"fp32", "bf16"}))
+      ->capture_default_str();
 }
 
 void apply_style(Pipeline& p, const StyleArgs& a) {

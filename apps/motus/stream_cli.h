@@ -16,6 +16,9 @@ struct StyleArgs {
   std::string emotion = "0", identity = "0";
   uint64_t seed = 0;
   int threads = 0;
+  // Matrix-product arithmetic: "fp32" (exact) or "bf16" (needs AVX512_BF16/AMX; the engine
+  // falls back to fp32 with a warning elsewhere). Goes into PipelineOptions::sampler.precision.
+  std::string precision = "fp32";
 };
 
 void add_style_options(CLI::App& app, StyleArgs& a);

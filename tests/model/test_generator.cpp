@@ -80,6 +80,23 @@ TEST(Generator, SteadyStateDoesNotAllocate) {
   EXPECT_GT(gen.stats().forwards, 0);
 }
 
+// The bf16 path packs its weights on first use (the warm-up), then is as allocation-free.
+TEST(Generator, SteadyStateDoesNotAllocateBf16) {
+  if (!motus::Generator::supports_precision("bf16")) GTEST_SKIP() << "this CPU has no AVX512_BF16";
+  auto model = motus::Model::load(kTiny);
+  motus::ThreadPool pool(2);
+  motus::Generator gen(*model, pool, {3, 40});
+  Windows w(3, 40, gen.rep_dim(), true);
+  std::vector<std::vector<float>> out(3, std::vector<float>(40 * gen.rep_dim()));
+  std::vector<float*> ptrs = {out[0].data(), out[1].data(), out[2].data()};
+  motus::SamplerSettings s{"ddim", 8, 3.0f, "bf16"};
+  gen.generate_into(w.reqs, s, ptrs);
+  const long before = g_allocs.load();
+  gen.generate_into(w.reqs, s, ptrs);
+  EXPECT_EQ(g_allocs.load() - before, 0);
+  EXPECT_EQ(gen.stats().precision, "bf16");
+}
+
 TEST(Generator, ThreadCountDoesNotChangeOutput) {
   auto model = motus::Model::load(kTiny);
   std::vector<std::vector<std::vector<float>>> results;
