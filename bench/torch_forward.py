@@ -2,7 +2,8 @@
 
 argv: model.safetensors inputs_dir threads repeats. Reads raw float32 files written by the C++
 side (x_t, t, audio, emotion, identity, keep as float32), writes out.f32 (x0 of the last run),
-prints one JSON line {"ms_per_forward": ...}.
+prints one JSON line {"ms_per_forward": best of the repeats, "ms_median": ...}. The best run is
+the one least disturbed by neighbours on a shared host, as the engine's side takes its best too.
 """
 import json
 import sys
@@ -33,7 +34,8 @@ def main() -> int:
             out = model(x, t, a, emo, ide, keep)
             times.append(time.perf_counter() - t0)
     out.numpy().astype(np.float32).tofile(d / "out.f32")
-    print(json.dumps({"ms_per_forward": 1e3 * float(np.median(times)), "threads": torch.get_num_threads()}))
+    print(json.dumps({"ms_per_forward": 1e3 * float(np.min(times)), "ms_median": 1e3 * float(np.median(times)),
+                      "threads": torch.get_num_threads()}))
     return 0
 
 

@@ -35,7 +35,7 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 struct Params {
   std::string model = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
   std::string audio = std::string(MOTUS_SOURCE_DIR) + "/assets/samples/beat2_scott_excerpt.wav";
-  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 5, rounds = 3;
+  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 10, rounds = 5;
   float guidance = -1;
   std::string precision = "fp32", json_out;
   bool compare_torch = false;
@@ -171,18 +171,31 @@ int run_bench(const Params& p) {
   auto best = [](Timing& b, const Timing& t) {
     if (b.ms_per_step == 0 || t.ms_per_step < b.ms_per_step) b = t;
   };
+  // The fraction of OpenBLAS is taken per round (engine run right before its baseline, so both
+  // see the same neighbours) and the median of the rounds reported.
   Timing off{}, live{}, off32{}, live32{};
   double blas = 0;
+  std::vector<double> fraction, fraction32;
   const auto shapes = forward_shapes(c, B2, p.frames);
   for (int r = 0; r < p.rounds; ++r) {
-    best(off, time_config(*model, pool, p.frames, p.steps, guidance, precision));
+    const Timing o = time_config(*model, pool, p.frames, p.steps, guidance, precision);
+    const double b = blas_gflops(pool, shapes);
+    fraction.push_back(o.gflops / b);
+    best(off, o);
+    blas = std::max(blas, b);
     best(live, time_config(*model, pool, p.live_frames, p.steps, guidance, precision));
     if (bf16) {
-      best(off32, time_config(*model, pool, p.frames, p.steps, guidance, "fp32"));
+      const Timing o32 = time_config(*model, pool, p.frames, p.steps, guidance, "fp32");
+      fraction32.push_back(o32.gflops / blas_gflops(pool, shapes));
+      best(off32, o32);
       best(live32, time_config(*model, pool, p.live_frames, p.steps, guidance, "fp32"));
     }
-    blas = std::max(blas, blas_gflops(pool, shapes));
   }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  };
   // Real-time factor = compute time / duration of the new motion a window adds (< 1 is faster
   // than real time). Offline: 300-frame windows, stride 270; live: stride = frames - 30 (fade).
   const double fps = c.fps;
@@ -206,7 +219,8 @@ int run_bench(const Params& p) {
   j["gflops"] = off.gflops;
   j["live"] = {{"frames", p.live_frames}, {"ms_per_step", live.ms_per_step}, {"rtf", rtf_live}, {"gflops", live.gflops}};
   j["blas_gflops"] = blas;
-  j["fraction_of_blas"] = off.gflops / blas;
+  j["fraction_of_blas"] = median(fraction);
+  j["fraction_of_blas_rounds"] = fraction;
 
   std::printf("model %s: %zu parameters, %d threads, %s (%s), DDIM %d steps, guidance %.1f, best of %d rounds\n",
               p.model.c_str(), model->parameter_count(), threads, precision.c_str(),
@@ -215,14 +229,15 @@ int run_bench(const Params& p) {
               off.ms_per_step, off.ms_per_forward, off.gflops, rtf_off, rtf_off < 1 ? "faster than" : "slower than");
   std::printf("live    T=%d: %.2f ms/step, %.1f GFLOP/s, RTF %.3f\n", p.live_frames, live.ms_per_step, live.gflops,
               rtf_live);
-  std::printf("baseline OpenBLAS fp32 sgemm on the forward's shapes: %.1f GFLOP/s; engine reaches %.0f%% of it\n", blas,
-              100 * off.gflops / blas);
+  std::printf("baseline OpenBLAS fp32 sgemm on the forward's shapes: %.1f GFLOP/s (best round); engine reaches %.0f%% "
+              "of it (median of per-round ratios)\n",
+              blas, 100 * median(fraction));
 
   if (bf16) {
     j["fp32"] = {{"ms_per_step", off32.ms_per_step},
                  {"gflops", off32.gflops},
                  {"live_ms_per_step", live32.ms_per_step},
-                 {"fraction_of_blas", off32.gflops / blas}};
+                 {"fraction_of_blas", median(fraction32)}};
     j["speedup_vs_fp32"] = off32.ms_per_step / off.ms_per_step;
     j["live"]["speedup_vs_fp32"] = live32.ms_per_step / live.ms_per_step;
     std::printf("fp32 path: %.2f ms/step offline, %.2f live; bf16 is %.2fx / %.2fx faster\n", off32.ms_per_step,
@@ -304,7 +319,7 @@ int run_bench(const Params& p) {
         times.push_back(seconds_since(t0));
       }
       std::sort(times.begin(), times.end());
-      const double ms_engine = 1e3 * times[times.size() / 2];
+      const double ms_engine = 1e3 * times.front();  // best run, as the PyTorch side reports
       const std::string cmd = py + " " + script + " '" + p.model + "' '" + dir.string() + "' " +
                               std::to_string(threads) + " " + std::to_string(p.repeats);
       FILE* f = popen(cmd.c_str(), "r");
@@ -325,7 +340,9 @@ int run_bench(const Params& p) {
                   "speedup %.2fx, max abs diff %.2e\n",
                   frames, threads, B2, precision.c_str(), ms_engine, ms_torch, ms_torch / ms_engine, md);
       nlohmann::json cmp = {{"frames", frames},       {"ms_engine", ms_engine}, {"ms_torch", ms_torch},
-                            {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md}};
+                            {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md},
+                            {"ms_torch_median", tj.value("ms_median", ms_torch)},
+                            {"ms_engine_median", 1e3 * times[times.size() / 2]}};
       if (frames == p.frames) {
         j["speedup_vs_torch"] = ms_torch / ms_engine;
         j["max_abs_diff"] = md;
@@ -357,7 +374,7 @@ motus::cli::BenchSubject bench_model("model", [](CLI::App& app) {
   app.add_option("--guidance", p->guidance, "omega (default: the model's)");
   app.add_option("--precision", p->precision, "fp32 | bf16 (bf16 needs AVX512_BF16; else fp32 runs, said so)")
       ->capture_default_str();
-  app.add_option("--repeats", p->repeats, "timed forwards for the PyTorch comparison")->capture_default_str();
+  app.add_option("--repeats", p->repeats, "timed forwards for the PyTorch comparison (best kept)")->capture_default_str();
   app.add_option("--rounds", p->rounds, "interleaved timing rounds (engine, fp32, OpenBLAS); the best is kept")
       ->capture_default_str();
   app.add_option("--audio", p->audio, "speech for the bf16-vs-fp32 motion comparison")->capture_default_str();

@@ -320,15 +320,39 @@ MOTUS_AVX512 void scores6(const float* const* qr, const float* kt, int Lp, int d
   }
 }
 
-// In place: s = exp(s - max) over [0, Lk), zero on the padding; returns 1 / sum.
-MOTUS_AVX512 float softmax_row(float* s, int Lk, int Lp) {
+// 2^t for t <= 0 (scores minus their max, in base-2 units): no clamping needed, scalef takes
+// very negative exponents to 0. Same polynomial as exp16.
+MOTUS_AVX512 inline __m512 exp2_nonpos(__m512 t) {
+  const __m512 n = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+  const __m512 f = _mm512_sub_ps(t, n);
+  __m512 p = _mm512_set1_ps(1.5403530393381606e-4f);
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.3333558146428443e-3f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(9.6181291076284772e-3f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(5.5504108664821580e-2f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(2.4022650695910071e-1f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(6.9314718055994531e-1f));
+  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
+  return _mm512_scalef_ps(p, n);
+}
+
+// In place over [0, Lk) (the padding is never read): s = 2^(s - max), s holding scores times
+// log2(e); returns 1 / sum.
+MOTUS_AVX512 float softmax_row(float* s, int Lk) {
+  const int full = Lk & ~15;
   __m512 m = _mm512_set1_ps(-INFINITY);
-  for (int j = 0; j < Lk; j += 16) m = _mm512_mask_max_ps(m, tail_mask(Lk - j), m, _mm512_load_ps(s + j));
+  for (int j = 0; j < full; j += 16) m = _mm512_max_ps(m, _mm512_load_ps(s + j));
+  const __mmask16 tm = tail_mask(Lk - full);
+  if (tm) m = _mm512_mask_max_ps(m, tm, m, _mm512_load_ps(s + full));
   const __m512 mx = _mm512_set1_ps(_mm512_reduce_max_ps(m));
   __m512 sum = _mm512_setzero_ps();
-  for (int j = 0; j < Lp; j += 16) {
-    const __m512 e = _mm512_maskz_mov_ps(tail_mask(Lk - j), exp16(_mm512_sub_ps(_mm512_load_ps(s + j), mx)));
+  for (int j = 0; j < full; j += 16) {
+    const __m512 e = exp2_nonpos(_mm512_sub_ps(_mm512_load_ps(s + j), mx));
     _mm512_store_ps(s + j, e);
+    sum = _mm512_add_ps(sum, e);
+  }
+  if (tm) {
+    const __m512 e = _mm512_maskz_mov_ps(tm, exp2_nonpos(_mm512_sub_ps(_mm512_load_ps(s + full), mx)));
+    _mm512_store_ps(s + full, e);
     sum = _mm512_add_ps(sum, e);
   }
   return 1.0f / _mm512_reduce_add_ps(sum);
@@ -377,6 +401,7 @@ MOTUS_AVX512 void pv_tile(const float* s, long Lp, const float* v, long ldv, int
 MOTUS_AVX512 void attention_head(const float* q, long ldq, int Lq, const float* k, long ldk, const float* v, long ldv,
                                  int Lk, int dh, float scale, float* out, long ldo, float* scratch) {
   const int Lp = (Lk + 63) / 64 * 64;
+  const float scale2 = scale * 1.44269504088896341f;  // softmax in base 2: e^x = 2^(x log2 e)
   float* kt = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
   float* s = kt + static_cast<long>(dh) * Lp;
   // Row by row (contiguous reads), scattered over dh rows of the transpose.
@@ -389,10 +414,10 @@ MOTUS_AVX512 void attention_head(const float* q, long ldq, int Lq, const float* 
     const float* qr[12];
     float inv[12];
     for (int r = 0; r < 12; ++r) qr[r] = q + (i0 + std::min(r, rows - 1)) * ldq;  // tail rows repeat the last
-    scores6(qr, kt, Lp, dh, scale, s);
-    if (rows > 6) scores6(qr + 6, kt, Lp, dh, scale, s + 6L * Lp);
+    scores6(qr, kt, Lp, dh, scale2, s);
+    if (rows > 6) scores6(qr + 6, kt, Lp, dh, scale2, s + 6L * Lp);
     const int live = rows > 6 ? 12 : 6;  // score rows written (all valid scratch)
-    for (int r = 0; r < live; ++r) inv[r] = softmax_row(s + static_cast<long>(r) * Lp, Lk, Lp);
+    for (int r = 0; r < live; ++r) inv[r] = softmax_row(s + static_cast<long>(r) * Lp, Lk);
     float* o = out + i0 * ldo;
     if (dh <= 16) {
       if (rows > 6) pv_tile<12, 1>(s, Lp, v, ldv, Lk, dh, inv, o, ldo, rows);
