@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "runtime/error.h"
+#include "runtime/model/cpu_features.h"
 #include "runtime/model/generator.h"
 #include "runtime/model/graph.h"
 #include "runtime/model/model.h"
@@ -37,8 +38,11 @@ struct Engine {
 
   // One denoiser forward, the PyTorch model's signature (normalised inputs, x0 normalised out).
   F32 forward(F32 x_t, F32 t, F32 audio, I32 emotion, I32 identity, F32 keep, std::optional<F32> known,
-              std::optional<F32> known_frame) {
+              std::optional<F32> known_frame, const std::string& precision) {
     const ModelConfig& c = model->config();
+    const ops::Precision prec = ops::parse_precision(precision);
+    if (!Graph::supports(prec)) throw py::value_error("precision " + precision + " is not available on this CPU");
+    graph->prepare(prec);
     if (x_t.ndim() != 3) throw py::value_error("x_t must be (B, T, D)");
     const int B = x_t.shape(0), T = x_t.shape(1);
     expect_shape(x_t, {B, T, c.rep_dim}, "x_t");
@@ -74,7 +78,7 @@ struct Engine {
     F32 out({B, T, c.rep_dim});
     {
       py::gil_scoped_release nogil;
-      graph->forward(in, out.mutable_data(), arena, ctx);
+      graph->forward(in, out.mutable_data(), arena, ctx, prec);
     }
     return out;
   }
@@ -82,7 +86,8 @@ struct Engine {
   // Generator::generate over B windows of features (B, T, A) raw; returns (B, T, D) de-normalised.
   F32 generate(F32 features, I32 emotion, I32 identity, py::array_t<uint64_t> seeds, const std::string& kind,
                int steps, float guidance, std::optional<F32> initial_noise, std::optional<F32> known,
-               std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_mask) {
+               std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_mask,
+               const std::string& precision) {
     const ModelConfig& c = model->config();
     if (features.ndim() != 3) throw py::value_error("features must be (B, T, A)");
     const int B = features.shape(0), T = features.shape(1);
@@ -111,7 +116,7 @@ struct Engine {
         r.known_mask = known_mask->data() + static_cast<long>(b) * T;
       }
     }
-    SamplerSettings s{kind, steps, guidance};
+    SamplerSettings s{kind, steps, guidance, precision};
     F32 out({B, T, c.rep_dim});
     std::vector<float*> outs(B);
     for (int b = 0; b < B; ++b) outs[b] = out.mutable_data() + static_cast<long>(b) * T * c.rep_dim;
@@ -128,13 +133,18 @@ struct Engine {
 PYBIND11_MODULE(motus_engine, m) {
   m.doc() = "motus C++ inference engine (runtime/model/)";
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  m.def("supports_precision", &Generator::supports_precision, py::arg("precision"),
+        "whether this CPU runs the precision natively (bf16 needs AVX512_BF16)");
+  m.def("cpu_isa", &ops::cpu_isa_summary);
   py::class_<Engine>(m, "Engine")
       .def(py::init<const std::string&, int>(), py::arg("path"), py::arg("threads") = 1)
       .def("forward", &Engine::forward, py::arg("x_t"), py::arg("t"), py::arg("audio"), py::arg("emotion"),
-           py::arg("identity"), py::arg("keep"), py::arg("known") = py::none(), py::arg("known_frame") = py::none())
+           py::arg("identity"), py::arg("keep"), py::arg("known") = py::none(), py::arg("known_frame") = py::none(),
+           py::arg("precision") = "fp32")
       .def("generate", &Engine::generate, py::arg("features"), py::arg("emotion"), py::arg("identity"),
            py::arg("seeds"), py::arg("kind") = "ddim", py::arg("steps") = 50, py::arg("guidance") = 3.0f,
-           py::arg("initial_noise") = py::none(), py::arg("known") = py::none(), py::arg("known_mask") = py::none())
+           py::arg("initial_noise") = py::none(), py::arg("known") = py::none(), py::arg("known_mask") = py::none(),
+           py::arg("precision") = "fp32")
       .def_property_readonly("threads", [](const Engine& e) { return e.pool->size(); })
       .def_property_readonly("rep_dim", [](const Engine& e) { return e.model->config().rep_dim; })
       .def_property_readonly("audio_dim", [](const Engine& e) { return e.model->config().audio_dim; })
