@@ -49,15 +49,15 @@ class MotusConfig:
     max_frames: int = 300                # longest window seen in training
 
     # --- motion branch / shared stage width ------------------------------------------------
-    d_model: int = 192
-    ffn: int = 512
-    heads: int = 8
-    motion_layers: int = 4
+    d_model: int = 128
+    ffn: int = 384
+    heads: int = 4
+    motion_layers: int = 3
     # --- audio branch ----------------------------------------------------------------------
-    audio_width: int = 96
-    audio_ffn: int = 256
-    audio_heads: int = 8
-    audio_layers: int = 4
+    audio_width: int = 64
+    audio_ffn: int = 192
+    audio_heads: int = 4
+    audio_layers: int = 3
     # --- output stage: layers applied in sequence. The public MMoFusion code builds 2 output
     # layers but feeds both the same input and keeps only the last result (the first is dead
     # compute); here layer i+1 consumes layer i's output, as the paper's Eq. 8 describes.
