@@ -8,10 +8,11 @@
 namespace motus::ops {
 
 namespace {
-bool forced_generic() {
+bool isa_is(const char* name) {
   const char* v = std::getenv("MOTUS_ISA");
-  return v && std::strcmp(v, "generic") == 0;
+  return v && std::strcmp(v, name) == 0;
 }
+bool forced_generic() { return isa_is("generic"); }
 }  // namespace
 
 bool cpu_has_avx512() {
@@ -34,9 +35,12 @@ bool cpu_has_avx512_bf16() {
 #endif
 }
 
+bool amx_allowed() { return !isa_is("avx512"); }
+
 std::string cpu_isa_summary() {
   if (!cpu_has_avx512()) return forced_generic() ? "generic (MOTUS_ISA=generic)" : "generic (no AVX-512)";
-  return cpu_has_avx512_bf16() ? "avx512 + avx512_bf16" : "avx512 (no avx512_bf16)";
+  if (!cpu_has_avx512_bf16()) return "avx512 (no avx512_bf16)";
+  return amx_allowed() ? "avx512 + avx512_bf16 (+ AMX if the kernel grants it)" : "avx512 + avx512_bf16 (AMX off: MOTUS_ISA=avx512)";
 }
 
 Precision parse_precision(const std::string& s, const std::string& what) {

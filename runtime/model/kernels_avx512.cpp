@@ -5,6 +5,8 @@
 // scratch (L1-sized), softmax normalisation folded into the output scaling.
 #include "runtime/model/kernels_avx512.h"
 
+#include "runtime/model/cpu_features.h"
+
 #include <immintrin.h>
 
 #include <sys/syscall.h>
@@ -216,6 +218,7 @@ MOTUS_AVX512_BF16 void to_bf16_split(const float* x, long ldx, int rows, int K, 
 
 bool amx_enable() {
   static const bool ok = [] {
+    if (!cpu_has_avx512_bf16() || !amx_allowed()) return false;
     unsigned eax, ebx, ecx, edx;
     if (!__get_cpuid_count(7, 0, &eax, &ebx, &ecx, &edx)) return false;
     const bool tile = edx & (1u << 24), bf16 = edx & (1u << 22);
