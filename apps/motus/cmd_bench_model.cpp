@@ -35,7 +35,7 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 struct Params {
   std::string model = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
   std::string audio = std::string(MOTUS_SOURCE_DIR) + "/assets/samples/beat2_scott_excerpt.wav";
-  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 10, rounds = 5;
+  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 10, rounds = 5, pairs = 20;
   float guidance = -1;
   std::string precision = "fp32", json_out;
   bool compare_torch = false;
@@ -104,6 +104,69 @@ double blas_gflops(motus::ThreadPool& pool, const std::vector<Shape>& shapes) {
   return flop / sec * 1e-9;
 }
 
+// Engine forward and the OpenBLAS pass over the same shapes, alternated `pairs` times so both
+// see the same neighbours on a shared host; returns engine GFLOP/s over OpenBLAS GFLOP/s, each
+// from its summed time. The fair ratio under load: a few seconds apart, the two can see
+// machines twice as busy.
+double paired_fraction(const motus::Model& model, motus::ThreadPool& pool, int B2, int T, motus::ops::Precision prec,
+                       int pairs) {
+  const auto& c = model.config();
+  const auto shapes = forward_shapes(c, B2, T);
+  struct Buf {
+    std::vector<float> A, W, C;
+  };
+  std::vector<std::vector<Buf>> bufs(shapes.size(), std::vector<Buf>(pool.size()));
+  for (size_t i = 0; i < shapes.size(); ++i)
+    for (auto& b : bufs[i]) {
+      b.A.assign(static_cast<size_t>(shapes[i].M) * shapes[i].K, 0.5f);
+      b.W.assign(static_cast<size_t>(shapes[i].N) * shapes[i].K, 0.25f);
+      b.C.assign(static_cast<size_t>(shapes[i].M) * shapes[i].N, 0.0f);
+    }
+  double blas_flop = 0;
+  for (const Shape& sh : shapes) blas_flop += 2.0 * sh.M * sh.K * sh.N * sh.count * pool.size();
+  auto blas_pass = [&] {
+    for (size_t i = 0; i < shapes.size(); ++i) {
+      const Shape& sh = shapes[i];
+      for (int n = 0; n < sh.count; ++n)
+        pool.parallel_for(pool.size(), [&](int b, int e, int) {
+          for (int w = b; w < e; ++w)
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, sh.M, sh.N, sh.K, 1.0f, bufs[i][w].A.data(), sh.K,
+                        bufs[i][w].W.data(), sh.K, 0.0f, bufs[i][w].C.data(), sh.N);
+        });
+    }
+  };
+  motus::Graph graph(model);
+  graph.prepare(prec);
+  motus::Arena arena(graph.scratch_bytes(B2, T));
+  std::vector<motus::Arena> scratch(pool.size());
+  for (auto& a : scratch) a.reserve(sizeof(float) * graph.worker_scratch_floats(T));
+  motus::ops::OpContext ctx{pool, scratch};
+  std::mt19937 rng(5);
+  std::normal_distribution<float> nd;
+  std::vector<float> x(static_cast<size_t>(B2) * T * c.rep_dim), a(static_cast<size_t>(B2) * T * c.audio_dim);
+  for (auto& v : x) v = nd(rng);
+  for (auto& v : a) v = nd(rng);
+  std::vector<float> t(B2, 500.0f), keep(B2, 0.0f), out(x.size());
+  keep[0] = 1.0f;
+  std::vector<int> zero(B2, 0);
+  motus::ForwardInputs in;
+  in.batch = B2, in.frames = T, in.x_t = x.data(), in.t = t.data(), in.audio = a.data();
+  in.emotion = zero.data(), in.identity = zero.data(), in.keep = keep.data();
+  graph.forward(in, out.data(), arena, ctx, prec);
+  blas_pass();
+  double te = 0, tb = 0;
+  for (int r = 0; r < pairs; ++r) {
+    auto t0 = Clock::now();
+    graph.forward(in, out.data(), arena, ctx, prec);
+    te += seconds_since(t0);
+    t0 = Clock::now();
+    blas_pass();
+    tb += seconds_since(t0);
+  }
+  const double engine = B2 * model.flops_per_forward(T) * pairs / te, blas = blas_flop * pairs / tb;
+  return engine / blas;
+}
+
 struct Timing {
   double ms_per_step, ms_per_forward, gflops;
 };
@@ -150,8 +213,8 @@ std::pair<double, double> joint_angle_diff(const motus::MotionClip& a, const mot
 
 int run_bench(const Params& p) {
   const motus::ops::Precision requested = motus::ops::parse_precision(p.precision, "--precision");
-  if (p.frames < 1 || p.live_frames < 31 || p.steps < 1 || p.rounds < 1)
-    throw motus::InputError("bench model", "bad --frames/--steps/--rounds");
+  if (p.frames < 1 || p.live_frames < 31 || p.steps < 1 || p.rounds < 1 || p.pairs < 1)
+    throw motus::InputError("bench model", "bad --frames/--steps/--rounds/--pairs");
   std::string precision = motus::ops::precision_name(requested);
   if (!motus::Generator::supports_precision(precision)) {
     std::printf("--precision %s needs AVX512_BF16, which is not available here (%s): running fp32 instead\n", precision.c_str(),
@@ -191,6 +254,8 @@ int run_bench(const Params& p) {
       best(live32, time_config(*model, pool, p.live_frames, p.steps, guidance, "fp32"));
     }
   }
+  const double paired = paired_fraction(*model, pool, B2, p.frames, motus::ops::parse_precision(precision), p.pairs);
+  const double paired32 = bf16 ? paired_fraction(*model, pool, B2, p.frames, motus::ops::Precision::fp32, p.pairs) : 0;
   auto median = [](std::vector<double> v) {
     if (v.empty()) return 0.0;
     std::sort(v.begin(), v.end());
@@ -219,8 +284,8 @@ int run_bench(const Params& p) {
   j["gflops"] = off.gflops;
   j["live"] = {{"frames", p.live_frames}, {"ms_per_step", live.ms_per_step}, {"rtf", rtf_live}, {"gflops", live.gflops}};
   j["blas_gflops"] = blas;
-  j["fraction_of_blas"] = median(fraction);
-  j["fraction_of_blas_rounds"] = fraction;
+  j["fraction_of_blas"] = paired;
+  j["fraction_of_blas_rounds"] = fraction;  // per round, engine sampler vs a later baseline pass
 
   std::printf("model %s: %zu parameters, %d threads, %s (%s), DDIM %d steps, guidance %.1f, best of %d rounds\n",
               p.model.c_str(), model->parameter_count(), threads, precision.c_str(),
@@ -229,15 +294,15 @@ int run_bench(const Params& p) {
               off.ms_per_step, off.ms_per_forward, off.gflops, rtf_off, rtf_off < 1 ? "faster than" : "slower than");
   std::printf("live    T=%d: %.2f ms/step, %.1f GFLOP/s, RTF %.3f\n", p.live_frames, live.ms_per_step, live.gflops,
               rtf_live);
-  std::printf("baseline OpenBLAS fp32 sgemm on the forward's shapes: %.1f GFLOP/s (best round); engine reaches %.0f%% "
-              "of it (median of per-round ratios)\n",
-              blas, 100 * median(fraction));
+  std::printf("baseline OpenBLAS fp32 sgemm on the forward's shapes: %.1f GFLOP/s (best round); engine forward reaches "
+              "%.0f%% of it (%d alternated forward/baseline pairs; per-round median %.0f%%)\n",
+              blas, 100 * paired, p.pairs, 100 * median(fraction));
 
   if (bf16) {
     j["fp32"] = {{"ms_per_step", off32.ms_per_step},
                  {"gflops", off32.gflops},
                  {"live_ms_per_step", live32.ms_per_step},
-                 {"fraction_of_blas", median(fraction32)}};
+                 {"fraction_of_blas", paired32}};
     j["speedup_vs_fp32"] = off32.ms_per_step / off.ms_per_step;
     j["live"]["speedup_vs_fp32"] = live32.ms_per_step / live.ms_per_step;
     std::printf("fp32 path: %.2f ms/step offline, %.2f live; bf16 is %.2fx / %.2fx faster\n", off32.ms_per_step,
@@ -377,6 +442,7 @@ motus::cli::BenchSubject bench_model("model", [](CLI::App& app) {
   app.add_option("--repeats", p->repeats, "timed forwards for the PyTorch comparison (best kept)")->capture_default_str();
   app.add_option("--rounds", p->rounds, "interleaved timing rounds (engine, fp32, OpenBLAS); the best is kept")
       ->capture_default_str();
+  app.add_option("--pairs", p->pairs, "alternated forward / OpenBLAS pairs for fraction_of_blas")->capture_default_str();
   app.add_option("--audio", p->audio, "speech for the bf16-vs-fp32 motion comparison")->capture_default_str();
   app.add_flag("--compare-torch", p->compare_torch, "also time the PyTorch model (.venv) on the same inputs");
   app.add_option("--json", p->json_out, "write the figures as JSON");
