@@ -3,7 +3,8 @@
 // The capture thread only reads and feeds (never waits on the model); the main thread shows
 // the window or waits for the end of the speech. With --avatar, the window and the VMC stream
 // show the motion retargeted onto that avatar's rest pose and proportions (Ceres solver);
-// --hotkeys binds Stream Deck keys / gamepad buttons to style changes.
+// --hotkeys binds Stream Deck keys / gamepad buttons to style changes. --render-offscreen draws
+// every pose headless on its own thread (the real CPU cost of a renderer, for latency runs).
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -14,12 +15,14 @@
 #include <spdlog/spdlog.h>
 
 #include "cli.h"
+#include "live_offscreen.h"
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
 #include "runtime/motion/bvh.h"
 #include "runtime/render/avatar_retarget.h"
 #include "runtime/render/live_window.h"
+#include "runtime/render/video.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/latency_stats.h"
@@ -36,6 +39,7 @@ void on_sigint(int) { g_stop.store(true); }
 
 struct LiveArgs {
   std::string audio, mic = "__none__", out_bvh, stats_json, vmc, avatar, hotkeys, format = "s16le";
+  std::string offscreen_size, offscreen_frames;
   bool realtime = false, window = false;
   int stdin_rate = 0;
   motus::LiveWindowing live;
@@ -64,6 +68,10 @@ int run_live(const LiveArgs& a) {
   o.seed = a.style.seed;
   o.sampler.steps = a.style.steps > 0 ? a.style.steps : 6;
   o.live = a.live;
+  cli::apply_pipeline_options(o, a.style);
+  int off_w = 0, off_h = 0;
+  if (!a.offscreen_size.empty() || !a.offscreen_frames.empty())
+    render::parse_size(a.offscreen_size.empty() ? "1280x720" : a.offscreen_size, off_w, off_h, "--render-offscreen");
   if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
   o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : model->config().guidance;
@@ -88,6 +96,13 @@ int run_live(const LiveArgs& a) {
     vmc = avatar ? std::make_unique<vtuber::VmcSink>(vo, avatar_skel) : std::make_unique<vtuber::VmcSink>(vo);
     p.add_sink(vmc.get());
     spdlog::info("live: sending VMC to {}:{}", vmc->options().host, vmc->options().port);
+  }
+  std::unique_ptr<cli::OffscreenLiveRender> offscreen;
+  if (off_w > 0) {
+    offscreen = std::make_unique<cli::OffscreenLiveRender>(a.avatar, off_w, off_h, a.offscreen_frames);
+    p.add_sink(offscreen.get());
+    spdlog::info("live: rendering offscreen at {}x{}{}", off_w, off_h,
+                 a.offscreen_frames.empty() ? "" : " to " + a.offscreen_frames);
   }
   std::unique_ptr<render::LiveWindow> win;
   if (a.window) {
@@ -175,6 +190,11 @@ int run_live(const LiveArgs& a) {
                  vs.frames_sent, vs.datagrams_sent, vs.send_errors, vs.skipped, vs.dropped, vs.latency.p50_ms,
                  vs.latency.p95_ms, vs.latency.max_ms, vs.hop.p50_ms, vs.hop.p95_ms);
   }
+  if (offscreen) {
+    const cli::OffscreenStats os = offscreen->finish();
+    spdlog::info("live: rendered {} frames offscreen ({} poses skipped while behind), draw+read p50 {:.1f} / p95 {:.1f} / max {:.1f} ms",
+                 os.frames_drawn, os.poses_skipped, os.draw.p50_ms, os.draw.p95_ms, os.draw.max_ms);
+  }
   if (st.audio_dropped > 0) spdlog::warn("live: {} audio samples dropped (input ring full)", st.audio_dropped);
   if (!a.stats_json.empty()) write_stats_json(st, a.stats_json);
   if (!a.out_bvh.empty()) {
@@ -198,6 +218,10 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
   app.add_flag("--window", a->window, "Show the avatar in a window (keys 1-9,0: emotion; Esc: quit)");
   app.add_option("--avatar", a->avatar, "VRM/glTF avatar: shown by --window, and --vmc sends the motion retargeted onto it");
   app.add_option("--hotkeys", a->hotkeys, "JSON file binding Stream Deck keys / gamepad buttons to emotion, identity, guidance");
+  app.add_option("--render-offscreen", a->offscreen_size, "Also draw every pose headless (OSMesa) at WxH, e.g. 1280x720")
+      ->expected(0, 1)
+      ->default_str("1280x720");
+  app.add_option("--frames-dir", a->offscreen_frames, "With --render-offscreen: write the drawn frames as PNGs here");
   app.add_option("--vmc", a->vmc, "Send VMC protocol to HOST:PORT (e.g. 127.0.0.1:39539)");
   app.add_option("--live-window", a->live.window, "Frames per model window")->capture_default_str();
   app.add_option("--context", a->live.context, "Frames clamped to the previous output")->capture_default_str();

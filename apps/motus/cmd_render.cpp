@@ -1,5 +1,7 @@
 // `motus render`: speech file in, motion out (BVH, and video through the renderer), offline:
-// 300-frame windows, stride 270, 30-frame cross-fades, batched.
+// 300-frame windows, stride 270, 30-frame cross-fades, batched. With --avatar the video shows
+// the motion retargeted onto that avatar's rest pose and proportions (Ceres solver), as
+// `motus live --avatar` does; the BVH stays on the canonical skeleton.
 #include <cstdio>
 #include <filesystem>
 
@@ -9,6 +11,9 @@
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
 #include "runtime/model/model.h"
+#include "runtime/motion/retarget_solver.h"
+#include "runtime/render/avatar.h"
+#include "runtime/render/avatar_retarget.h"
 #include "runtime/render/video.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
@@ -44,6 +49,7 @@ int run_render(const RenderArgs& a) {
   o.threads = a.style.threads;
   o.seed = a.style.seed;
   o.sampler.steps = a.style.steps > 0 ? a.style.steps : 20;
+  cli::apply_pipeline_options(o, a.style);
   if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
   o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : model->config().guidance;
@@ -71,6 +77,16 @@ int run_render(const RenderArgs& a) {
   if (bvh) {
     bvh->writer.close();
     std::printf("wrote %s (%lld frames)\n", a.out_bvh.c_str(), static_cast<long long>(bvh->writer.frames()));
+  }
+  if (want_video && !a.avatar.empty()) {
+    // Retarget every frame in order (the solver warm-starts from the previous frame), then
+    // express the result as canonical poses that pose_avatar() turns into exactly the solution.
+    const render::Avatar avatar = render::load_avatar(a.avatar);
+    const RetargetSkeleton skel = render::retarget_skeleton(avatar);
+    Retargeter solver(skel);
+    for (int f = 0; f < clip.clip.frames(); ++f)
+      clip.clip.set_pose(f, render::canonical_pose_for(skel, solver.solve(clip.clip.pose(f))));
+    spdlog::info("render: retargeted {} frames onto {} ({} humanoid bones)", clip.clip.frames(), a.avatar, skel.size());
   }
   if (want_video) {
     render::VideoOptions v;

@@ -17,6 +17,15 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
   app.add_option("--precision", a.precision, "Model arithmetic: fp32 (exact) or bf16 (AVX512_BF16/AMX CPUs)")
       ->check(CLI::IsMember({"fp32", "bf16"}))
       ->capture_default_str();
+  app.add_option("--root", a.root,
+                 "Root motion: pinned (in place, facing the camera; sway kept, drift removed) or free (the model's trajectory)")
+      ->check(CLI::IsMember({"pinned", "free"}))
+      ->capture_default_str();
+}
+
+void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
+  o.root = parse_root_policy(a.root);
+  o.sampler.precision = a.precision;
 }
 
 void apply_style(Pipeline& p, const StyleArgs& a) {

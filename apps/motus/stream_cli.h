@@ -19,11 +19,15 @@ struct StyleArgs {
   // Matrix-product arithmetic: "fp32" (exact) or "bf16" (needs AVX512_BF16/AMX; the engine
   // falls back to fp32 with a warning elsewhere). Goes into PipelineOptions::sampler.precision.
   std::string precision = "fp32";
+  // Root policy (runtime/stream/root_policy.h): "pinned" (in place, facing the camera) or "free".
+  std::string root = "pinned";
 };
 
 void add_style_options(CLI::App& app, StyleArgs& a);
 // Applies the parsed options; throws InputError for a missing model or unknown style names.
 void apply_style(Pipeline& p, const StyleArgs& a);
+// The options a Pipeline takes from these arguments before it is built (root policy, precision).
+void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a);
 
 // Accumulates poses into a 30 fps clip (frame order; gaps cannot occur, the scheduler publishes
 // every frame).

@@ -24,6 +24,7 @@ struct Pipeline::Impl {
   std::vector<PoseSink*> sinks;
   PoseQueue queue;
   IdleMotion idle;
+  RootFilter root;
   std::unique_ptr<OfflineScheduler> offline;
   std::unique_ptr<LiveScheduler> live;
   // Offline feature extraction happens on the feeding thread.
@@ -37,9 +38,11 @@ struct Pipeline::Impl {
   bool started = false, finished = false;
   int emotion = 0, identity = 0;
 
-  explicit Impl(const PipelineOptions& o) : opt(o), queue(o.pose_queue) {}
+  explicit Impl(const PipelineOptions& o)
+      : opt(o), queue(o.pose_queue), root(o.root, kFeatureFps, o.root_time_constant) {}
 
   void publish(TimedPose&& tp) {
+    root.apply(tp.pose);  // the one place every consumer's poses pass through
     for (PoseSink* s : sinks) s->on_pose(tp);
     ++frames_published;
     queue.push(std::move(tp));

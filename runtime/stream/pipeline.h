@@ -29,6 +29,7 @@
 #include "runtime/model/generator.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/pose_stream.h"
+#include "runtime/stream/root_policy.h"
 
 namespace motus {
 
@@ -70,6 +71,11 @@ struct PipelineOptions {
   int offline_batch = 4;  // windows denoised together per generate() call
 
   LiveWindowing live;
+  // Root heading / XZ position of the published poses (runtime/stream/root_policy.h): pinned
+  // keeps the avatar in place facing the camera (sway kept, drift removed); free is the
+  // model's own trajectory. Applied to every consumer (sinks and poll_pose alike).
+  RootPolicy root = RootPolicy::kPinned;
+  double root_time_constant = 3.0;  // seconds: drift slower than this is removed when pinned
   // Poses held for poll_pose(); the oldest is dropped when nobody polls.
   size_t pose_queue = 256;
 };

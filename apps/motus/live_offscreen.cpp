@@ -1,0 +1,74 @@
+#include "live_offscreen.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <vector>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "runtime/error.h"
+#include "runtime/render/avatar.h"
+#include "runtime/render/gl_context.h"
+#include "runtime/render/renderer.h"
+#include "runtime/render/video.h"
+
+namespace motus::cli {
+
+OffscreenLiveRender::OffscreenLiveRender(const std::string& avatar, int width, int height, const std::string& frames_dir)
+    : avatar_(avatar), frames_dir_(frames_dir), width_(width), height_(height) {
+  if (!frames_dir_.empty()) std::filesystem::create_directories(frames_dir_);
+  thread_ = std::thread([this] { run(); });
+}
+
+OffscreenLiveRender::~OffscreenLiveRender() {
+  queue_.close();
+  if (thread_.joinable()) thread_.join();
+}
+
+void OffscreenLiveRender::run() {
+  try {
+    // The GL context belongs to this thread: created and made current here.
+    auto ctx = render::create_osmesa_context();
+    ctx->make_current();
+    const render::Avatar avatar = render::avatar_or_default(avatar_);
+    render::Renderer r(*ctx, avatar, width_, height_, render::video_scene());
+    std::vector<uint8_t> rgba;
+    TimedPose tp, newer;
+    double last_time = -1;
+    while (queue_.pop_wait(tp, 0.5) || !queue_.closed()) {
+      if (tp.pose.rotations.empty()) continue;  // timed out before the first pose
+      if (queue_.pop_latest(newer)) tp = std::move(newer);
+      const auto t0 = std::chrono::steady_clock::now();
+      r.draw(tp.pose, last_time < 0 ? 0.0 : tp.time - last_time);
+      r.read_rgba(rgba);
+      draw_.add(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      last_time = tp.time;
+      const int64_t n = drawn_.fetch_add(1) + 1;
+      if (!frames_dir_.empty()) {
+        cv::Mat img(height_, width_, CV_8UC4, rgba.data()), bgr;
+        cv::cvtColor(img, bgr, cv::COLOR_RGBA2BGR);
+        char name[64];
+        std::snprintf(name, sizeof name, "/frame_%06lld.png", static_cast<long long>(n - 1));
+        cv::imwrite(frames_dir_ + name, bgr);
+      }
+      tp.pose.rotations.clear();
+    }
+  } catch (const std::exception& e) {
+    error_ = e.what();
+  }
+}
+
+OffscreenStats OffscreenLiveRender::finish() {
+  queue_.close();
+  if (thread_.joinable()) thread_.join();
+  if (!error_.empty()) throw RuntimeError("render-offscreen: " + error_);
+  OffscreenStats s;
+  s.frames_drawn = drawn_.load();
+  s.poses_skipped = static_cast<int64_t>(queue_.dropped());
+  s.draw = draw_.summary();
+  return s;
+}
+
+}  // namespace motus::cli

@@ -1,0 +1,45 @@
+// What the avatar's root does over a long stream. The model integrates the Hips heading from
+// its predicted yaw rate and the XZ position from its predicted velocity, so small biases add up:
+// after a minute of speech the avatar can face sideways or walk out of frame. Co-speech
+// gestures and VTubers want it standing in place, facing the camera, with the body's sway kept.
+//
+//   kPinned: heading and XZ position are high-passed (a one-pole low-pass with time constant
+//            `time_constant` s is subtracted), so sway and turns shorter than a few seconds
+//            stay while drift does not; the heading is measured from +Z (the camera's side),
+//            so the avatar faces the camera on average, and the XZ sway is re-expressed in
+//            the corrected heading frame (a step to the character's left stays to its left).
+//   kFree:   the model's own trajectory, unchanged.
+//
+// Applied once, by the Pipeline, to every published pose (BVH, video, VMC, plugin, window);
+// the schedulers keep conditioning the model on its own, unfiltered motion.
+#pragma once
+#include <string>
+
+#include "runtime/motion/clip.h"
+
+namespace motus {
+
+enum class RootPolicy { kPinned, kFree };
+
+// "pinned" / "free"; throws InputError naming `what` otherwise.
+RootPolicy parse_root_policy(const std::string& text, const std::string& what = "--root");
+const char* root_policy_name(RootPolicy p);
+
+class RootFilter {
+ public:
+  explicit RootFilter(RootPolicy policy = RootPolicy::kPinned, double fps = 30.0, double time_constant = 3.0);
+  // Filters the next pose of the stream in place (poses must come in frame order).
+  void apply(Pose& pose);
+  void reset() { started_ = false; }
+  RootPolicy policy() const { return policy_; }
+
+ private:
+  RootPolicy policy_;
+  double alpha_;        // low-pass step per frame: 1 - exp(-1 / (fps * tau))
+  bool started_ = false;
+  double last_yaw_ = 0;  // the model's heading, unwrapped (rad)
+  double low_yaw_ = 0;   // its slow part (the drift)
+  double low_x_ = 0, low_z_ = 0;
+};
+
+}  // namespace motus
