@@ -134,12 +134,56 @@ def build(src: Path, out: Path, log=print, bandai_limit: int = 0) -> Corpus:
     return corpus
 
 
+def from_shards(shards: Path, out: Path, log=print) -> Corpus:
+    """The corpus from MOTION's data build (`python -m motus_train.data build`, training/DATA.md):
+    its retargeted 30 fps representation, relabelled with this package's identity/emotion tables
+    and split (VAL_FILES and every 20th Bandai file held out); speech features for the paired clips."""
+    t0 = time.time()
+    from .export import skeleton_version
+    man = json.loads((shards / "manifest.json").read_text())
+    if man.get("rep_dim") != R.REP_DIM:
+        raise ValueError(f"{shards}: rep_dim {man.get('rep_dim')} != {R.REP_DIM}")
+    arrays: dict = {}
+    ident = {"beat2": "beat2_scott", "zeggs": "zeggs_actress", "bandai": "bandai", "cmu": "cmu_131"}
+    bandai = sorted((c for c in man["clips"] if c["source"] == "bandai"), key=lambda c: Path(c["file"]).stem)
+    held_bandai = {id(c) for i, c in enumerate(bandai) if i % 20 == 10}
+    train, val, fv = [], [], "unknown"
+    for c in man["clips"]:
+        if c["shard"] not in arrays:
+            z = np.load(shards / "shards" / f"{c['shard']}.npz")
+            arrays[c["shard"]] = (z["rep"], z["offsets"])
+        rep_all, off = arrays[c["shard"]]
+        rep = np.asarray(rep_all[off[c["index"]]:off[c["index"] + 1]], np.float32)
+        parts = np.array([p in c["parts"] for p in man["parts"]], bool)
+        name = Path(c["file"]).stem
+        audio = None
+        if c.get("wav"):
+            audio, fv = features(Path(c["wav"]))
+            n = min(len(rep), len(audio))
+            rep, audio = rep[:n], audio[:n]
+        clip = Clip(name, c["source"], rep, parts, DEFAULT_IDENTITIES.index(ident[c["source"]]),
+                    emotion_of(c.get("style") or "normal"), audio, {"licence": LICENCES[c["source"]]})
+        (val if name in VAL_FILES or id(c) in held_bandai else train).append(clip)
+    corpus = Corpus(train, val, features_version=fv, skeleton_version=skeleton_version())
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "corpus.pkl", "wb") as f:
+        pickle.dump(corpus, f, protocol=pickle.HIGHEST_PROTOCOL)
+    (out / "summary.json").write_text(json.dumps(corpus.summary(), indent=1))
+    log(f"built {len(train)} train / {len(val)} val clips from {shards} in {time.time() - t0:.0f} s: "
+        f"{json.dumps(corpus.summary())}")
+    return corpus
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--src", default="../shared/data")
     ap.add_argument("--out", default="training/runs/cache")
     ap.add_argument("--bandai-limit", type=int, default=0, help="first N Bandai files only (smoke runs)")
+    ap.add_argument("--shards", help="read MOTION's data build (manifest.json + shards/) instead of the raw files")
     args = ap.parse_args(argv)
+    if args.shards:
+        from_shards(Path(args.shards), Path(args.out))
+        return 0
     src = Path(args.src)
     if not (src / "README.md").exists() and not (src / "paired").exists():
         print(f"error: {src}: not the shared data folder (no paired/ inside)", file=sys.stderr)

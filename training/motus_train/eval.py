@@ -27,7 +27,7 @@ from . import representation as R
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_FGD = REPO / "assets" / "models" / "fgd_autoencoder.safetensors"
-DEFAULT_CORPUS = REPO / "training" / "runs" / "cache"
+DEFAULT_CORPUS = REPO / "training" / "runs" / "cache3"   # corpus_build --shards (fixed readers)
 FORMATS = ("zeggs9", "bvh", "beat2")
 SYSTEMS = ("model", "mean_pose", "random_clip", "nearest_neighbour")
 

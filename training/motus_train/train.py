@@ -41,7 +41,8 @@ def to_torch(batch: dict) -> dict:
     return {k: torch.from_numpy(v) for k, v in batch.items()}
 
 
-def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None):
+def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,
+              w_vel: float = 0.1, w_acc: float = 0.01):
     x0 = b["x0"]
     n = x0.shape[0]
     t = torch.randint(0, schedule.steps, (n,), generator=gen)
@@ -49,7 +50,7 @@ def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = 
     x_t = schedule.q_sample(x0, t, noise)
     pred = model(x_t, t, b["audio"], b["emotion"], b["identity"], b["keep"], known=x0,
                  known_mask=b["known_mask"], visible=b["visible"], audio_present=b["audio_present"])
-    return diffusion_loss(pred, x0, b["weight"])
+    return diffusion_loss(pred, x0, b["weight"], w_vel, w_acc)
 
 
 @torch.no_grad()
@@ -90,6 +91,8 @@ def main(argv=None) -> int:
     ap.add_argument("--max-frames", type=int, default=300)
     ap.add_argument("--prior-mix", type=float, default=0.25, help="finetune: share of motion-only batches")
     ap.add_argument("--ema", type=float, default=0.995)
+    ap.add_argument("--w-vel", type=float, default=0.1, help="velocity loss weight (MMoFusion: 0.1)")
+    ap.add_argument("--w-acc", type=float, default=0.01, help="acceleration loss weight (MMoFusion: 0.01)")
     # 1 thread by default: on a shared, oversubscribed 2-core machine a 2-thread step measured
     # ~10x more CPU time (OpenMP barrier spinning while the other thread is descheduled).
     ap.add_argument("--threads", type=int, default=1)
@@ -203,7 +206,7 @@ def main(argv=None) -> int:
             g["lr"] = lr_at(step, args.lr, args.warmup, args.total_steps)
         use_speech = speech is not None and np.random.random() >= args.prior_mix
         b = to_torch((speech if use_speech else prior).batch())
-        loss, parts = step_loss(ddp_model, schedule, b)
+        loss, parts = step_loss(ddp_model, schedule, b, w_vel=args.w_vel, w_acc=args.w_acc)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0))

@@ -126,7 +126,11 @@ class WindowSampler:
             avail[t_eff:] = 0
             weight = avail[:, self.col_part]
 
-            vis = avail.copy()
+            # Every part is visible unless a random LMM mask hides it: inference runs with V = 1
+            # (EXPORT.md), so parts a capture lacks (always face, often hands) must not put their
+            # empty tokens into every training window; their columns only drop out of the loss.
+            vis = np.ones_like(avail)
+            vis[t_eff:] = 0
             if not self.speech or r.random() < 0.5:   # LMM random masks; lighter while fine-tuning
                 if r.random() < m.part_mask_p:
                     hide = (r.random(self.n_parts) < m.part_hide_p) & clip.parts

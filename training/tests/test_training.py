@@ -57,7 +57,12 @@ def test_sampler_style_dropout_and_masks():
                         masks=MaskSettings(part_mask_p=1.0, time_mask_p=1.0))
     b = pre.batch(frames=40, batch_size=30)
     assert not b["audio_present"].any()
-    assert b["visible"].mean() < b["weight"].mean()   # some available parts hidden from x_t
+    assert b["visible"].mean() < 1.0   # random LMM masks hide some parts of x_t
+    # without random masks every part is visible, also parts the capture lacks (face, legs of
+    # clip 2): inference runs with V = 1, so training must not see their empty tokens otherwise
+    plain = WindowSampler([c.train[2]], stats, cfg.column_part, speech=False, seed=3,
+                          masks=MaskSettings(part_mask_p=0, time_mask_p=0))
+    assert plain.batch(frames=40, batch_size=4)["visible"].all()
     # captures without legs (synthetic clip 2) never put loss on leg columns
     legs = np.isin(np.asarray(cfg.column_part), [6, 7])
     ws_legless = WindowSampler([c.train[2]], stats, cfg.column_part, speech=True, seed=2)
