@@ -58,8 +58,8 @@ struct Forward {
 }  // namespace
 
 // Bound: bf16 weights (8-bit mantissa, relative rounding <= 2^-9) through ~12 matrix products
-// of the forward, x0 in normalised units (spread > 1). Measured on the shipped model: 7.3e-3;
-// 2e-2 leaves ~3x for other AMX/AVX512_BF16 CPUs while still catching a wrong kernel.
+// of the forward, x0 in normalised units (spread > 1). Measured on the shipped models so far:
+// 7.3e-3 and 1.1e-2; 3e-2 leaves room for retrained weights while a wrong kernel is off by >> 0.1.
 TEST(Bf16, ForwardMatchesFp32WithinTolerance) {
   SKIP_WITHOUT_BF16();
   Forward f;
@@ -73,7 +73,7 @@ TEST(Bf16, ForwardMatchesFp32WithinTolerance) {
     spread = std::max(spread, static_cast<double>(std::fabs(ref[i])));
   }
   RecordProperty("max_abs_diff", std::to_string(md));
-  EXPECT_LE(md, 2e-2) << "bf16 forward drifted from fp32";
+  EXPECT_LE(md, 3e-2) << "bf16 forward drifted from fp32";
   EXPECT_GT(md, 0.0) << "bf16 gave bitwise the fp32 result: the bf16 kernels did not run";
   EXPECT_GT(spread, 1.0);
 }

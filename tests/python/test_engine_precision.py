@@ -47,7 +47,7 @@ def test_bf16_forward_close_to_torch_fp32():
     d_low, d_exact = np.abs(low - ref).max(), np.abs(exact - ref).max()
     # Same bound as the C++ Bf16 test (bf16 weights: ~2^-9 relative rounding per product).
     assert np.isfinite(low).all()
-    assert d_low <= 2e-2, d_low
+    assert d_low <= 3e-2, d_low
     assert d_exact <= 1e-4, d_exact
     assert d_low > 10 * d_exact, "bf16 matched fp32 exactly: the bf16 kernels did not run"
 
