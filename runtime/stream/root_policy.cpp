@@ -32,25 +32,23 @@ void RootFilter::apply(Pose& pose) {
   if (!started_) {
     started_ = true;
     last_yaw_ = yaw_wrapped;
-    // The slow part starts at the camera's side (0) for the heading, so the avatar faces the
-    // camera from the first frame, and at the start position for XZ.
-    low_yaw_ = 0.0;
-    low_x_ = x;
-    low_z_ = z;
+    // The drift estimate starts at the camera's side (0) for the heading, so the avatar faces
+    // the camera from the first frame, and at the start position for XZ.
+    yaw_ = Smooth{0.0, 0.0};
+    x_ = Smooth{x, x};
+    z_ = Smooth{z, z};
   } else {
     // Unwrap: the model's heading turns continuously, atan2 jumps at +-pi.
-    double d = yaw_wrapped - std::remainder(last_yaw_, 2 * kPi);
-    d = std::remainder(d, 2 * kPi);
-    last_yaw_ += d;
-    low_yaw_ += alpha_ * (last_yaw_ - low_yaw_);
-    low_x_ += alpha_ * (x - low_x_);
-    low_z_ += alpha_ * (z - low_z_);
+    last_yaw_ += std::remainder(yaw_wrapped - std::remainder(last_yaw_, 2 * kPi), 2 * kPi);
+    yaw_.step(last_yaw_, alpha_);
+    x_.step(x, alpha_);
+    z_.step(z, alpha_);
   }
   // Turn the whole body about the vertical axis by -drift.
-  const float correction = static_cast<float>(-low_yaw_);
+  const float correction = static_cast<float>(-yaw_.drift());
   const glm::quat turn = glm::angleAxis(correction, glm::vec3(0, 1, 0));
   pose.rotations[0] = glm::normalize(turn * pose.rotations[0]);
-  const glm::vec3 sway(static_cast<float>(x - low_x_), 0.0f, static_cast<float>(z - low_z_));
+  const glm::vec3 sway(static_cast<float>(x - x_.drift()), 0.0f, static_cast<float>(z - z_.drift()));
   const glm::vec3 turned = turn * sway;
   pose.root_position.x = turned.x;
   pose.root_position.z = turned.z;

@@ -3,9 +3,11 @@
 // after a minute of speech the avatar can face sideways or walk out of frame. Co-speech
 // gestures and VTubers want it standing in place, facing the camera, with the body's sway kept.
 //
-//   kPinned: heading and XZ position are high-passed (a one-pole low-pass with time constant
-//            `time_constant` s is subtracted), so sway and turns shorter than a few seconds
-//            stay while drift does not; the heading is measured from +Z (the camera's side),
+//   kPinned: heading and XZ position are high-passed (two one-pole high-passes with time
+//            constant `time_constant` s in cascade, i.e. the drift estimate 2*L(x) - L(L(x)) is
+//            subtracted), so sway and turns shorter than a few seconds stay while drift does
+//            not -- a steady turn or walk (the typical integration bias) leaves no residue,
+//            which a single high-pass would (rate x time constant); the heading is measured from +Z (the camera's side),
 //            so the avatar faces the camera on average, and the XZ sway is re-expressed in
 //            the corrected heading frame (a step to the character's left stays to its left).
 //   kFree:   the model's own trajectory, unchanged.
@@ -35,11 +37,19 @@ class RootFilter {
 
  private:
   RootPolicy policy_;
-  double alpha_;        // low-pass step per frame: 1 - exp(-1 / (fps * tau))
+  // Double exponential smoothing: the slow part of a signal, tracking ramps without lag.
+  struct Smooth {
+    double s1 = 0, s2 = 0;
+    void step(double v, double a) {
+      s1 += a * (v - s1);
+      s2 += a * (s1 - s2);
+    }
+    double drift() const { return 2 * s1 - s2; }
+  };
+  double alpha_;         // low-pass step per frame: 1 - exp(-1 / (fps * tau))
   bool started_ = false;
   double last_yaw_ = 0;  // the model's heading, unwrapped (rad)
-  double low_yaw_ = 0;   // its slow part (the drift)
-  double low_x_ = 0, low_z_ = 0;
+  Smooth yaw_, x_, z_;
 };
 
 }  // namespace motus

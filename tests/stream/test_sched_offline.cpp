@@ -2,11 +2,15 @@
 // smooth seams, any length, silence.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
+#include <span>
 
+#include "runtime/motion/representation.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
+#include "runtime/stream/scheduler_model.h"
 #include "runtime/stream/window_plan.h"
 #include "stream_test_util.h"
 
@@ -61,32 +65,116 @@ TEST(SchedOffline, OutputDoesNotDependOnChunking) {
   }
 }
 
-TEST(SchedOffline, SeamSpeedWithinTheClipsOwn99thPercentile) {
-  // Random weights give per-frame noise (every frame is as fast as a seam can be), so smoothness
-  // is only meaningful on the trained shipped model.
-  const std::string shipped = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
-  if (!std::filesystem::exists(shipped)) GTEST_SKIP() << "needs the trained model " << shipped;
+namespace {
+// Every other window turned by a fixed rotation on every non-root bone, so consecutive windows
+// really disagree in their overlap and the cross-fade has work to do. (The shipped model's
+// windows agree closely where they overlap: on its own output even a hard cut leaves no mark
+// above its frame-to-frame motion, so it could not show that the blend matters.)
+class DisagreeingWindows : public WindowModel {
+ public:
+  DisagreeingWindows(std::unique_ptr<WindowModel> inner, float angle) : inner_(std::move(inner)), c_(std::cos(angle)), s_(std::sin(angle)) {}
+  std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& st) override {
+    auto out = inner_->generate(r, st);
+    for (auto& rep : out) {
+      if (count_++ % 2 == 0) continue;
+      const RepLayout& L = rep_layout();
+      for (size_t f = 0; f * kRepDim < rep.size(); ++f)
+        for (int b = 1; b < kCanonicalBones; ++b)
+          for (int c = 0; c < 2; ++c) {  // both 6D columns, rotated about X
+            float* v = &rep[f * kRepDim + static_cast<size_t>(L.rot6d[b]) + 3 * c];
+            const float y = v[1], z = v[2];
+            v[1] = c_ * y - s_ * z;
+            v[2] = s_ * y + c_ * z;
+          }
+    }
+    return out;
+  }
+  int rep_dim() const override { return inner_->rep_dim(); }
+  const std::vector<std::string>& emotions() const override { return inner_->emotions(); }
+  const std::vector<std::string>& identities() const override { return inner_->identities(); }
+
+ private:
+  std::unique_ptr<WindowModel> inner_;
+  float c_, s_;
+  int count_ = 0;
+};
+
+// Per-frame joint speed, rad/frame, averaged over the joints: the mean, not the max, so that one
+// joint flipping near 180 degrees (as the shipped model's forearms do on some frames) cannot
+// decide the figure for the whole body.
+std::vector<double> mean_joint_speed(const std::vector<TimedPose>& poses) {
+  std::vector<double> v;
+  for (size_t f = 1; f < poses.size(); ++f) {
+    double sum = 0;
+    const auto& a = poses[f - 1].pose.rotations;
+    const auto& b = poses[f].pose.rotations;
+    for (size_t j = 0; j < a.size(); ++j)
+      sum += 2.0 * std::acos(static_cast<double>(std::min(1.0f, std::abs(glm::dot(a[j], b[j])))));
+    v.push_back(sum / static_cast<double>(a.size()));
+  }
+  return v;
+}
+
+struct SeamCheck {
+  int seams = 0, bad = 0;
+  std::string report;
+};
+
+// Joint speed at the blend seams against the clip's own 99th percentile: per seam, the mean over
+// the frames entering, inside and leaving the cross-fade must be within it (a seam that moves
+// faster throughout), and its fastest frame within 1.5x it (a jump). One seam frame above the
+// p99 by itself is not a finding: about 1% of all frames are, seams or not.
+SeamCheck check_seams(const std::vector<TimedPose>& poses, int blend) {
+  const std::vector<double> speed = mean_joint_speed(poses);
+  const double p99 = percentile(speed, 0.99);
+  OfflinePlan plan;
+  SeamCheck c;
+  for (int64_t k = 1; plan.start(k) + plan.blend < static_cast<int64_t>(poses.size()); ++k, ++c.seams) {
+    double sum = 0, peak = 0;
+    int n = 0;
+    for (int64_t f = plan.start(k); f <= plan.start(k) + blend; ++f, ++n) {
+      sum += speed[static_cast<size_t>(f - 1)];
+      peak = std::max(peak, speed[static_cast<size_t>(f - 1)]);
+    }
+    const bool bad = sum / n > p99 || peak > 1.5 * p99;
+    c.bad += bad;
+    c.report += "seam " + std::to_string(k) + ": mean " + std::to_string(sum / n) + " peak " + std::to_string(peak) +
+                " p99 " + std::to_string(p99) + (bad ? " BAD\n" : "\n");
+  }
+  return c;
+}
+
+std::vector<TimedPose> shipped_with_disagreeing_windows(const std::string& shipped, int blend) {
   PipelineOptions o = offline_options();
-  Pipeline pipe(std::shared_ptr<const Model>(Model::load(shipped)), o);
+  o.offline_blend = blend;
+  o.root = RootPolicy::kFree;
+  auto inner = make_generator_model(load_model_shared(shipped), o.threads, o.offline_batch, o.offline_window);
+  Pipeline pipe(std::make_unique<DisagreeingWindows>(std::move(inner), 0.6f), o);
   Collect col;
   pipe.add_sink(&col);
   const auto speech = long_speech();
   for (size_t i = 0; i < speech.size(); i += 1600)
     pipe.feed_audio(speech.data() + i, std::min<size_t>(1600, speech.size() - i), kAudioRate, 0);
   pipe.finish();
-  const auto& poses = col.poses;
-  ASSERT_GT(poses.size(), 1500u);
-  std::vector<double> speed;
-  for (size_t f = 1; f < poses.size(); ++f) speed.push_back(pose_step(poses[f - 1].pose, poses[f].pose));
-  const double p99 = percentile(speed, 0.99);
-  OfflinePlan plan;
-  int seams = 0;
-  for (int64_t k = 1; plan.start(k) + plan.blend < static_cast<int64_t>(poses.size()); ++k, ++seams) {
-    // Speed on entering, inside and leaving the cross-fade.
-    for (int64_t f = plan.start(k); f <= plan.start(k) + plan.blend; ++f)
-      EXPECT_LE(speed[static_cast<size_t>(f - 1)], p99) << "seam " << k << " frame " << f;
-  }
-  EXPECT_GE(seams, 5);
+  return col.poses;
+}
+}  // namespace
+
+TEST(SchedOffline, SeamSpeedWithinTheClipsOwn99thPercentile) {
+  // Random weights give per-frame noise (every frame is as fast as a seam can be), so smoothness
+  // is only meaningful on the trained shipped model.
+  const std::string shipped = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
+  if (!std::filesystem::exists(shipped)) GTEST_SKIP() << "needs the trained model " << shipped;
+  const OfflinePlan plan;
+  const auto blended = shipped_with_disagreeing_windows(shipped, plan.blend);
+  ASSERT_GT(blended.size(), 1500u);
+  const SeamCheck ok = check_seams(blended, plan.blend);
+  EXPECT_GE(ok.seams, 5);
+  EXPECT_EQ(ok.bad, 0) << ok.report;
+  // The same check on a hard cut (no cross-fade) between the same windows must find the jumps:
+  // otherwise it would pass whatever the blend did.
+  const SeamCheck cut = check_seams(shipped_with_disagreeing_windows(shipped, 0), plan.blend);
+  EXPECT_EQ(cut.bad, cut.seams) << cut.report;
 }
 
 TEST(SchedOffline, AnyLengthFromOneSecond) {
