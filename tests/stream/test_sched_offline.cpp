@@ -144,12 +144,13 @@ SeamCheck check_seams(const std::vector<TimedPose>& poses, int blend) {
   return c;
 }
 
-std::vector<TimedPose> shipped_with_disagreeing_windows(const std::string& shipped, int blend) {
+// angle 0 = the model's own windows.
+std::vector<TimedPose> shipped_with_disagreeing_windows(const std::string& shipped, int blend, float angle) {
   PipelineOptions o = offline_options();
   o.offline_blend = blend;
   o.root = RootPolicy::kFree;
   auto inner = make_generator_model(load_model_shared(shipped), o.threads, o.offline_batch, o.offline_window);
-  Pipeline pipe(std::make_unique<DisagreeingWindows>(std::move(inner), 0.6f), o);
+  Pipeline pipe(std::make_unique<DisagreeingWindows>(std::move(inner), angle), o);
   Collect col;
   pipe.add_sink(&col);
   const auto speech = long_speech();
@@ -166,14 +167,23 @@ TEST(SchedOffline, SeamSpeedWithinTheClipsOwn99thPercentile) {
   const std::string shipped = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
   if (!std::filesystem::exists(shipped)) GTEST_SKIP() << "needs the trained model " << shipped;
   const OfflinePlan plan;
-  const auto blended = shipped_with_disagreeing_windows(shipped, plan.blend);
+  // The disagreement scales with the model's own motion (3x its p99 joint speed per frame), so
+  // the test means the same for a jittery model and a smooth one: a hard cut then jumps by 3x
+  // the p99 at every seam, a 30-frame cross-fade spreads that over 31 frames (+0.1x the p99).
+  const auto own_poses = shipped_with_disagreeing_windows(shipped, plan.blend, 0);
+  const double own_p99 = percentile(mean_joint_speed(own_poses), 0.99);
+  const float angle = static_cast<float>(std::min(1.5, 3.0 * own_p99));
+  const auto blended = shipped_with_disagreeing_windows(shipped, plan.blend, angle);
   ASSERT_GT(blended.size(), 1500u);
   const SeamCheck ok = check_seams(blended, plan.blend);
   EXPECT_GE(ok.seams, 5);
   EXPECT_EQ(ok.bad, 0) << ok.report;
+  // The model's own seams pass too.
+  const SeamCheck own = check_seams(own_poses, plan.blend);
+  EXPECT_EQ(own.bad, 0) << own.report;
   // The same check on a hard cut (no cross-fade) between the same windows must find the jumps:
   // otherwise it would pass whatever the blend did.
-  const SeamCheck cut = check_seams(shipped_with_disagreeing_windows(shipped, 0), plan.blend);
+  const SeamCheck cut = check_seams(shipped_with_disagreeing_windows(shipped, 0, angle), plan.blend);
   EXPECT_EQ(cut.bad, cut.seams) << cut.report;
 }
 
