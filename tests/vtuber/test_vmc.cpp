@@ -116,6 +116,8 @@ TEST(VmcSender, KnownPoseArrivesInUnitySpace) {
     VmcSender tx({"127.0.0.1", rx.port(), 60.0, 8});
     tx.push(pose_to_vmc(pose, skel, 2.25f));
     rx.pump([&] { return !rx.messages.empty() && rx.messages.back().path == "/VMC/Ext/T"; });
+    // The receiver can see the last datagram before the sender thread counts the frame: join it first.
+    tx.close();
     EXPECT_EQ(tx.stats().frames_sent, 1u);
     EXPECT_EQ(tx.stats().send_errors, 0u);
   }
