@@ -88,6 +88,8 @@ def main(argv=None) -> int:
     ap.add_argument("--size", choices=["default", "paper", "tiny"], default="default", help="with --random")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--info-json", help="JSON object merged into motus.info (provenance of earlier phases)")
+    ap.add_argument("--guidance", type=float, help="default guidance ω written into the config")
     args = ap.parse_args(argv)
     if args.random:
         torch.manual_seed(args.seed)
@@ -101,9 +103,15 @@ def main(argv=None) -> int:
         except (OSError, RuntimeError) as e:
             print(f"error: {args.checkpoint}: cannot read checkpoint ({e})", file=sys.stderr)
             return 1
-        model = MMoFusion(MotusConfig.from_dict(ckpt["config"]))
+        cfg = MotusConfig.from_dict(ckpt["config"])
+        if args.guidance is not None:
+            cfg.guidance = args.guidance
+        model = MMoFusion(cfg)
         model.load_state_dict(ckpt.get("ema", ckpt["model"]))
-        save(args.out, model, ckpt["stats"], ckpt.get("info", {}))
+        info = dict(ckpt.get("info", {}))
+        if args.info_json:
+            info.update(json.loads(Path(args.info_json).read_text()))
+        save(args.out, model, ckpt["stats"], info)
     print(f"wrote {args.out}: {count_params(model)} parameters")
     return 0
 
