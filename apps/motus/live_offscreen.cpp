@@ -5,6 +5,9 @@
 #include <filesystem>
 #include <vector>
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -28,6 +31,9 @@ OffscreenLiveRender::~OffscreenLiveRender() {
 }
 
 void OffscreenLiveRender::run() {
+  // The motion comes first: on a busy machine this thread, not the model's, gives way (it
+  // draws the newest pose whenever it gets to run). Linux applies nice per thread.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
   try {
     // The GL context belongs to this thread: created and made current here.
     auto ctx = render::create_osmesa_context();
