@@ -104,3 +104,23 @@ def test_known_context_and_empty_tokens_change_output():
         assert not torch.allclose(base, m(**x, known=known, known_mask=km))
         vis[:, :, 4] = 0
         assert not torch.allclose(base, m(**x, visible=vis))
+
+
+def test_checkpoint_export_cli_exports_ema_with_guidance_and_provenance(tmp_path):
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    model, ema = MMoFusion(cfg), MMoFusion(cfg)
+    ckpt = tmp_path / "c.pt"
+    torch.save({"model": model.state_dict(), "ema": ema.state_dict(), "config": cfg.to_dict(),
+                "stats": identity_stats(cfg), "info": {"step": 7}}, ckpt)
+    extra = tmp_path / "info.json"
+    extra.write_text('{"history": "earlier phases"}')
+    out = tmp_path / "e.safetensors"
+    subprocess.run([sys.executable, "-m", "motus_train.export", "--checkpoint", str(ckpt), "--out", str(out),
+                    "--guidance", "1.5", "--info-json", str(extra)], cwd=TRAINING, check=True, capture_output=True)
+    m, _, info = load(out)
+    assert m.cfg.guidance == 1.5 and info == {"step": 7, "history": "earlier phases"}
+    # the EMA weights are the ones exported, not the raw model's
+    k = "out.weight"
+    assert torch.equal(m.state_dict()[k], ema.state_dict()[k])
+    assert not torch.equal(m.state_dict()[k], model.state_dict()[k])
