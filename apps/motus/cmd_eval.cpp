@@ -101,6 +101,13 @@ int run_python(const fs::path& python, const fs::path& root, const std::vector<s
   if (pid == 0) {
     const std::string training = (root / "training").string();
     setenv("PYTHONPATH", training.c_str(), 1);
+    // The child runs in training/: a relative MOTUS_BUILD (where the bindings are) must stay
+    // relative to the caller's directory.
+    if (const char* build = std::getenv("MOTUS_BUILD"); build && *build && fs::path(build).is_relative()) {
+      std::error_code ec;
+      const std::string abs_build = fs::absolute(build, ec).string();
+      if (!ec) setenv("MOTUS_BUILD", abs_build.c_str(), 1);
+    }
     if (chdir(training.c_str()) != 0) _exit(127);
     execv(python.c_str(), argv.data());
     _exit(127);
