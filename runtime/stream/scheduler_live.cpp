@@ -66,13 +66,13 @@ void LiveScheduler::start() {
   if (delay_ <= 0) {
     const double t_model = warm_up();
     // The first committed frame of a window waits for hop + lookahead frames of speech, the
-    // extractor's lookahead, the model, and up to one tick; 1.5x the model time and two more
+    // extractor's lookahead, the model, and up to one tick; 1.5x the model time and three more
     // ticks absorb jitter from other work on the same cores (rendering, capture, other
-    // processes). Measured on 2 loaded cores (load ~8) with an offscreen renderer: one extra
-    // tick of slack took 10 minutes of speech from 45 misses (1.5% of windows) to none, for
-    // +33 ms of latency.
+    // processes). 10 minutes of speech with a 1280x720 offscreen renderer on 2 shared cores:
+    // 2 ticks gave 45 misses (load ~8), 3 ticks 10 misses (load ~7), 4 ticks none (load 7 -> 2
+    // during the run), p95 410 / 438 / 468 ms.
     delay_ = (s_.plan.hop() + s_.plan.lookahead) * kTick + static_cast<double>(FeatureExtractor::lookahead_samples()) / kAudioRate +
-             1.5 * t_model + 3 * kTick;
+             1.5 * t_model + 4 * kTick;
     spdlog::debug("live: model {:.0f} ms per {}-frame window, playout delay {:.0f} ms", t_model * 1e3, s_.plan.window,
                   delay_ * 1e3);
   }
