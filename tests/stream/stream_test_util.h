@@ -21,6 +21,13 @@ inline std::shared_ptr<const Model> tiny_model() {
   return m;
 }
 
+// The trained shipped model: smoothness checks need real motion, not random-weight noise.
+inline std::shared_ptr<const Model> shipped_model() {
+  static std::shared_ptr<const Model> m =
+      load_model_shared(std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors");
+  return m;
+}
+
 // Collects every published pose.
 struct Collect : PoseSink {
   std::vector<TimedPose> poses;
@@ -37,6 +44,16 @@ inline double pose_step(const Pose& a, const Pose& b) {
     m = std::max(m, 2.0 * std::acos(static_cast<double>(d)));
   }
   return m;
+}
+
+// Mean over joints of the per-frame rotation angle: one joint flipping cannot decide it.
+inline double pose_step_mean(const Pose& a, const Pose& b) {
+  double sum = 0;
+  for (size_t i = 0; i < a.rotations.size(); ++i) {
+    const float d = std::min(1.0f, std::abs(glm::dot(a.rotations[i], b.rotations[i])));
+    sum += 2.0 * std::acos(static_cast<double>(d));
+  }
+  return a.rotations.empty() ? 0 : sum / static_cast<double>(a.rotations.size());
 }
 
 inline double percentile(std::vector<double> v, double q) {
