@@ -1,6 +1,11 @@
 # One GoogleTest executable per runtime module, built from tests/<module>/*.cpp.
 # A module folder with its own CMakeLists.txt (extra programs, fixtures) is added instead.
-find_package(GTest REQUIRED)
+# `make demo` installs only the runtime's packages: without GoogleTest the tests are left out.
+find_package(GTest)
+if(NOT GTest_FOUND)
+  message(STATUS "GoogleTest not found: tests skipped (make test installs it)")
+  return()
+endif()
 include(GoogleTest)
 
 function(motus_test_module mod)
