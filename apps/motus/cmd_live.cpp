@@ -66,7 +66,7 @@ int run_live(const LiveArgs& a) {
   o.model_path = a.style.model;
   o.threads = a.style.threads;
   o.seed = a.style.seed;
-  o.sampler.kind = a.style.sampler.empty() ? "ddim" : a.style.sampler;
+  o.sampler.kind = a.style.sampler;
   o.sampler.steps = a.style.steps > 0 ? a.style.steps : 6;
   o.live = a.live;
   cli::apply_pipeline_options(o, a.style);

@@ -48,8 +48,8 @@ int run_render(const RenderArgs& a) {
   o.model_path = a.style.model;
   o.threads = a.style.threads;
   o.seed = a.style.seed;
-  o.sampler.kind = a.style.sampler.empty() ? "ddpm" : a.style.sampler;
-  o.sampler.steps = a.style.steps > 0 ? a.style.steps : 10;
+  o.sampler.kind = a.style.sampler;
+  o.sampler.steps = a.style.steps > 0 ? a.style.steps : 25;
   cli::apply_pipeline_options(o, a.style);
   if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));

@@ -8,11 +8,12 @@ namespace motus::cli {
 
 void add_style_options(CLI::App& app, StyleArgs& a) {
   app.add_option("--model", a.model, "Model weights (.safetensors)")->capture_default_str();
-  app.add_option("--steps", a.steps, "Sampler steps; default: 10 offline (DDPM), 6 live (DDIM)");
-  // Offline defaults to respaced DDPM 10: of the held-out steps table (assets/models/MODEL_CARD.md)
-  // it keeps gesture speed closest to the capture and BeatAlign highest, where DDIM at few steps
-  // over-speeds. Live keeps DDIM 6, the setting its latency budget was measured with.
-  app.add_option("--sampler", a.sampler, "Sampler: ddpm (respaced) or ddim; default: ddpm offline, ddim live")
+  app.add_option("--steps", a.steps, "Sampler steps; default: 25 offline, 6 live");
+  // Offline defaults to DDIM 25, from the held-out steps table (assets/models/MODEL_CARD.md): gesture
+  // speed within 20% of the capture (1.12) at the same BeatAlign as 1000 steps. Respaced DDPM 10
+  // scores a closer speed but shrinks pose amplitude by a third on the bundled speech. Live keeps
+  // DDIM 6, the setting its latency budget was measured with.
+  app.add_option("--sampler", a.sampler, "Sampler: ddim or ddpm (respaced); default: ddim")
       ->check(CLI::IsMember({"ddpm", "ddim"}));
   app.add_option("--guidance", a.guidance, "Classifier-free guidance weight (default: the model's)");
   app.add_option("--emotion", a.emotion, "Emotion name or index (the model's table)")->capture_default_str();

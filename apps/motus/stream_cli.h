@@ -12,7 +12,7 @@ namespace motus::cli {
 struct StyleArgs {
   std::string model = "assets/models/default.safetensors";
   int steps = -1;        // -1: the mode's default
-  std::string sampler;   // "" : the mode's default (offline ddpm, live ddim)
+  std::string sampler = "ddim";
   float guidance = -1;
   std::string emotion = "0", identity = "0";
   uint64_t seed = 0;
