@@ -37,16 +37,16 @@ def lr_at(step: int, base: float, warmup: int, total: int, floor: float = 0.1) -
     return base * (floor + (1 - floor) * 0.5 * (1 + math.cos(math.pi * p)))
 
 
-def to_torch(batch: dict) -> dict:
-    return {k: torch.from_numpy(v) for k, v in batch.items()}
+def to_torch(batch: dict, device="cpu") -> dict:
+    return {k: torch.from_numpy(v).to(device) for k, v in batch.items()}
 
 
 def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,
               w_vel: float = 0.1, w_acc: float = 0.01):
     x0 = b["x0"]
     n = x0.shape[0]
-    t = torch.randint(0, schedule.steps, (n,), generator=gen)
-    noise = torch.randn(x0.shape, generator=gen)
+    t = torch.randint(0, schedule.steps, (n,), generator=gen).to(x0.device)
+    noise = torch.randn(x0.shape, generator=gen).to(x0.device)
     x_t = schedule.q_sample(x0, t, noise)
     pred = model(x_t, t, b["audio"], b["emotion"], b["identity"], b["keep"], known=x0,
                  known_mask=b["known_mask"], visible=b["visible"], audio_present=b["audio_present"])
@@ -66,11 +66,46 @@ def validate(model, schedule, batches) -> dict:
     return tot
 
 
-def ddp_setup():
+def pick_device(name: str) -> torch.device:
+    """auto: the GPU of this process's local rank when CUDA is there, else the CPU."""
+    if name == "auto":
+        name = "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda":
+        if not torch.cuda.is_available():
+            raise SystemExit("error: --device cuda: no CUDA device is visible")
+        return torch.device("cuda", int(os.environ.get("LOCAL_RANK", 0)))
+    return torch.device("cpu")
+
+
+def ddp_setup(device: torch.device):
+    """torchrun sets RANK/WORLD_SIZE/LOCAL_RANK: NCCL across GPUs, gloo across CPU processes."""
     if "RANK" not in os.environ:
         return 0, 1
-    torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    if device.type == "cuda":
+        torch.cuda.set_device(device)
+    torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
     return torch.distributed.get_rank(), torch.distributed.get_world_size()
+
+
+def any_rank(flag: bool, device, world: int) -> bool:
+    """True on every rank when it is true on one: a stop decided by one rank's clock must be taken
+    by all, or the others wait forever in the next gradient all-reduce."""
+    if world == 1:
+        return flag
+    v = torch.tensor([1.0 if flag else 0.0], device=device)
+    torch.distributed.all_reduce(v, op=torch.distributed.ReduceOp.MAX)
+    return bool(v.item() > 0)
+
+
+def replica_spread(model, device, world: int) -> float:
+    """Largest difference of any parameter between ranks (0 when DDP kept the replicas in step)."""
+    if world == 1:
+        return 0.0
+    flat = torch.cat([p.detach().reshape(-1) for p in model.parameters()]).to(device)
+    hi, lo = flat.clone(), flat.clone()
+    torch.distributed.all_reduce(hi, op=torch.distributed.ReduceOp.MAX)
+    torch.distributed.all_reduce(lo, op=torch.distributed.ReduceOp.MIN)
+    return float((hi - lo).max())
 
 
 def main(argv=None) -> int:
@@ -98,10 +133,14 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
-    ap.add_argument("--log", help="JSON-lines log (default: training/runs/<out stem>.jsonl)")
+    # --log-file, not --log: torchrun would take "--log" for an abbreviation of its own --log-dir
+    ap.add_argument("--log-file", "--log", dest="log", help="JSON-lines log (default: training/runs/<out stem>.jsonl)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
+                    help="auto: CUDA when present (one GPU per torchrun process), else CPU")
     args = ap.parse_args(argv)
-    rank, world = ddp_setup()
+    device = pick_device(args.device)
+    rank, world = ddp_setup(device)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed + rank)
 
@@ -144,11 +183,13 @@ def main(argv=None) -> int:
         stats["audio_mean"], stats["audio_std"] = fresh["audio_mean"], fresh["audio_std"]
 
     model = MMoFusion(cfg)
+    if ckpt is not None:
+        model.load_state_dict(ckpt["model"])
+    model.to(device)
     ema = copy.deepcopy(model)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     step, elapsed0 = 0, 0.0
     if ckpt is not None:
-        model.load_state_dict(ckpt["model"])
         ema.load_state_dict(ckpt.get("ema", ckpt["model"]))
         if args.resume:
             opt.load_state_dict(ckpt["opt"])
@@ -157,7 +198,8 @@ def main(argv=None) -> int:
         p.requires_grad_(False)
     ddp_model = model
     if world > 1:
-        ddp_model = torch.nn.parallel.DistributedDataParallel(model)
+        ddp_model = torch.nn.parallel.DistributedDataParallel(
+            model, device_ids=[device.index] if device.type == "cuda" else None)
 
     motion_only = [c for c in data.train]  # every capture is motion for the prior (speech dropped)
     paired = [c for c in data.train if c.audio is not None]
@@ -174,7 +216,7 @@ def main(argv=None) -> int:
     vs = WindowSampler(val, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
                        tokens_per_batch=args.tokens, speech=phase == "finetune", style_dropout=0.0,
                        masks=MaskSettings(part_mask_p=0, time_mask_p=0, known_p=0, downsample_p=0), seed=99)
-    val_batches = [to_torch(vs.batch(frames=f)) for f in (45, 120, 300) if f <= max(c.frames for c in val)]
+    val_batches = [to_torch(vs.batch(frames=f), device) for f in (45, 120, 300) if f <= max(c.frames for c in val)]
 
     schedule = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
     log_path = Path(args.log or Path(__file__).resolve().parents[1] / "runs" / (Path(out).stem + ".jsonl"))
@@ -182,30 +224,32 @@ def main(argv=None) -> int:
         log_path.parent.mkdir(parents=True, exist_ok=True)
         print(f"{phase}: {count_params(model)} params, {len(data.train)} train clips "
               f"({sum(c.frames for c in data.train) / 1800:.1f} min), {len(paired)} paired, "
-              f"{len(data.val)} val clips; log {log_path}", flush=True)
+              f"{len(data.val)} val clips; {world} process(es) on {device}; log {log_path}", flush=True)
     logf = open(log_path, "a") if rank == 0 else None
 
     def save(tag=""):
         if rank != 0:
             return
         info = {"phase": phase, "step": step, "train_seconds": elapsed0 + time.time() - t0,
-                "threads": args.threads, "data": data.summary(), "device": "cpu"}
+                "threads": args.threads, "data": data.summary(), "device": str(device), "world": world}
         tmp = Path(out).with_suffix(".tmp")
         Path(out).parent.mkdir(parents=True, exist_ok=True)
-        torch.save({"model": model.state_dict(), "ema": ema.state_dict(), "opt": opt.state_dict(),
+        cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}
+        torch.save({"model": cpu(model.state_dict()), "ema": cpu(ema.state_dict()), "opt": opt.state_dict(),
                     "config": cfg.to_dict(), "step": step, "phase": phase, "stats": stats, "info": info}, tmp)
         os.replace(tmp, out)
 
     t0 = time.time()
     model.train()
     run_steps = 0
+    mix = np.random.default_rng(args.seed * 7919 + rank + step)
     while run_steps < args.steps:
-        if args.minutes and time.time() - t0 > args.minutes * 60:
+        if any_rank(bool(args.minutes and time.time() - t0 > args.minutes * 60), device, world):
             break
         for g in opt.param_groups:
             g["lr"] = lr_at(step, args.lr, args.warmup, args.total_steps)
-        use_speech = speech is not None and np.random.random() >= args.prior_mix
-        b = to_torch((speech if use_speech else prior).batch())
+        use_speech = speech is not None and mix.random() >= args.prior_mix
+        b = to_torch((speech if use_speech else prior).batch(), device)
         loss, parts = step_loss(ddp_model, schedule, b, w_vel=args.w_vel, w_acc=args.w_acc)
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -228,11 +272,16 @@ def main(argv=None) -> int:
             logf.flush()
             if step % args.save_every == 0:
                 save()
+    spread = replica_spread(model, device, world)
     if rank == 0:
         final = validate(ema, schedule, val_batches)
-        print(json.dumps({"step": step, "final_val": final, "sec": round(time.time() - t0, 1)}), flush=True)
-        logf.write(json.dumps({"step": step, "final_val": final}) + "\n")
+        rec = {"step": step, "final_val": final, "sec": round(time.time() - t0, 1), "world": world,
+               "replica_spread": spread}
+        print(json.dumps(rec), flush=True)
+        logf.write(json.dumps(rec) + "\n")
         save()
+    if world > 1:
+        torch.distributed.destroy_process_group()
     return 0
 
 

@@ -37,21 +37,38 @@ class MaskSettings:
     downsample_p: float = 0.25     # chance of 2x / 3x frame-rate downsampling (motion-only)
 
 
-def compute_stats(clips: list[Clip], rep_dim: int, column_part: np.ndarray, audio_dim: int) -> dict:
-    """Per-column mean/std over frames of clips that have that column's part; std floored so
-    near-constant columns are not blown up."""
-    s = np.zeros(rep_dim), np.zeros(rep_dim), np.zeros(rep_dim)
+def compute_stats(clips: list[Clip], rep_dim: int, column_part: np.ndarray, audio_dim: int,
+                  balance: bool = True, floor: float = 0.05) -> dict:
+    """Per-column mean/std over frames of clips that have that column's part.
+
+    balance: every source counts equally (the mixture of per-source Gaussians), not every frame.
+    Frame-weighted statistics let the hours of motion-only capture set the scale: Bandai's
+    near-pure-hinge forearms gave one 6D column a std of 0.03 that BEAT2's forearms span ±0.5, so
+    the speech captures sat at ±24σ, where the Huber loss is flat, and the model could not even
+    reproduce a clean BEAT2 input. std is floored (rad/m units, ~3°) so near-constant columns are
+    not blown up."""
+    groups: dict[str, list[Clip]] = {}
     for c in clips:
-        have = c.parts[column_part].astype(np.float64)
-        x = c.rep.astype(np.float64)
-        s[0][:] += have * c.frames
-        s[1][:] += have * x.sum(0)
-        s[2][:] += have * (x ** 2).sum(0)
-    n = np.maximum(s[0], 1)
-    mean = s[1] / n
-    std = np.sqrt(np.maximum(s[2] / n - mean ** 2, 0))
-    std = np.where(s[0] > 0, np.maximum(std, 0.02), 1.0)
-    mean = np.where(s[0] > 0, mean, 0.0)
+        groups.setdefault(c.source if balance else "all", []).append(c)
+    means, variances, present = [], [], []
+    for group in groups.values():
+        n, s1, s2 = np.zeros(rep_dim), np.zeros(rep_dim), np.zeros(rep_dim)
+        for c in group:
+            have = c.parts[column_part].astype(np.float64)
+            x = c.rep.astype(np.float64)
+            n += have * c.frames
+            s1 += have * x.sum(0)
+            s2 += have * (x ** 2).sum(0)
+        m = s1 / np.maximum(n, 1)
+        means.append(m)
+        variances.append(np.maximum(s2 / np.maximum(n, 1) - m ** 2, 0))
+        present.append(n > 0)
+    w = np.asarray(present, np.float64)                     # (sources, D)
+    cnt = w.sum(0)
+    mean = (w * np.asarray(means)).sum(0) / np.maximum(cnt, 1)
+    var = (w * (np.asarray(variances) + (np.asarray(means) - mean) ** 2)).sum(0) / np.maximum(cnt, 1)
+    std = np.where(cnt > 0, np.maximum(np.sqrt(var), floor), 1.0)
+    mean = np.where(cnt > 0, mean, 0.0)
     aud = [c.audio for c in clips if c.audio is not None]
     if aud:
         a = np.concatenate(aud).astype(np.float64)

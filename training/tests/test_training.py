@@ -92,3 +92,19 @@ def test_tiny_overfit_loss_falls():
     with torch.no_grad():
         last = float(step_loss(m, s, batch, gen())[0])
     assert last < 0.5 * first, (first, last)
+
+
+def test_stats_balance_sources_not_frames():
+    # 10000 frames of a near-still source must not set the scale for 100 frames of a moving one:
+    # frame-weighted, the moving source would sit at ~±28σ (the BEAT2-under-Bandai failure)
+    from motus_train.windows import Clip
+    rng = np.random.default_rng(0)
+    still = Clip("still", "big", rng.normal(0, 0.01, (10000, 4)).astype(np.float32), np.ones(1, bool), 0, 0)
+    moving = Clip("moving", "small", rng.normal(0, 0.5, (100, 4)).astype(np.float32), np.ones(1, bool), 0, 0)
+    col = np.zeros(4, int)
+    bal = compute_stats([still, moving], 4, col, 3)
+    frame = compute_stats([still, moving], 4, col, 3, balance=False)
+    z_bal = np.abs((moving.rep - bal["motion_mean"]) / bal["motion_std"]).max()
+    z_frame = np.abs((moving.rep - frame["motion_mean"]) / frame["motion_std"]).max()
+    assert z_frame > 20 and z_bal < 6
+    assert np.all(bal["motion_std"] >= 0.05 - 1e-7)   # the floor
