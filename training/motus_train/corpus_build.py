@@ -1,6 +1,10 @@
-"""Build the training corpus cache from ../shared/data with MOTION's readers and AUDIO's features.
+"""Build the training corpus cache with MOTION's readers and AUDIO's features.
 
   python -m motus_train.corpus_build --src ../shared/data --out training/runs/cache
+  python -m motus_train.corpus_build --src /data/beat_v2.0.0 --src /data/ZeroEGGS/data/original --out cache
+
+--src takes ../shared/data or any release in its published layout (BEAT2, BEAT, ZEGGS, Bandai,
+CMU: motus_train.layouts), once or several times.
 
 Motion: every source retargeted to the canonical skeleton (motus_train.bvh / importers), resampled
 to 30 fps, encoded (motus_train.representation). Speech: runtime features through the
@@ -20,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import layouts
 from . import representation as R
 from .config import DEFAULT_EMOTIONS, DEFAULT_IDENTITIES
 from .corpus import STYLE_EMOTION, Corpus
@@ -43,14 +48,14 @@ def emotion_of(style: str) -> int:
     return DEFAULT_EMOTIONS.index(STYLE_EMOTION.get(style, "neutral"))
 
 
-def make(name, source, clip: R.Clip, identity: str, emotion: int, audio=None) -> Clip:
+def make(name, source, clip: R.Clip, identity: int, emotion: int, audio=None) -> Clip:
     clip = resample(clip)
     rep = R.encode(clip).astype(np.float32)
     if audio is not None:
         n = min(len(rep), len(audio))
         rep, audio = rep[:n], audio[:n].astype(np.float32)
-    return Clip(name, source, rep, np.asarray(clip.parts, bool), DEFAULT_IDENTITIES.index(identity), emotion,
-                audio, {"licence": LICENCES[source]})
+    return Clip(name, source, rep, np.asarray(clip.parts, bool), identity, emotion,
+                audio, {"licence": LICENCES.get(source, "see the release")})
 
 
 def features(wav: Path):
@@ -59,73 +64,68 @@ def features(wav: Path):
     return np.asarray(f.extract(f.load_audio(str(wav))), np.float32), str(f.VERSION)
 
 
-def bandai_clips(archive: Path, unpack: Path, log):
-    from .bvh import read_bvh
+def unpack_archive(archive: Path, unpack: Path, log) -> Path:
     if not any(unpack.rglob("*.bvh")):
         log(f"unpacking {archive} -> {unpack}")
         unpack.mkdir(parents=True, exist_ok=True)
         with tarfile.open(archive) as tf:
             tf.extractall(unpack, filter="data")
-    files = sorted(unpack.rglob("*.bvh"))
-    for i, p in enumerate(files):
-        m = re.match(r"dataset-\d+_(.+)_([a-z-]+)_\d+$", p.stem)
-        style = m.group(2) if m else "normal"
-        try:
-            clip = read_bvh(p)
-        except Exception as e:  # one bad file must not stop the build; say which
-            log(f"skip {p.name}: {e}")
-            continue
-        yield i, make(p.stem, "bandai", clip, "bandai", emotion_of(style))
+    return unpack
 
 
-def paired_and_other(src: Path, log):
+def read_motion(take: layouts.Take) -> R.Clip:
+    if take.reader == "smplx":
+        from .importers import read_smplx_npz
+        return read_smplx_npz(take.path)
+    if take.reader == "zeggs9":
+        from .importers import read_zeggs9_npy
+        return read_zeggs9_npy(take.path)
     from .bvh import read_bvh
-    out, fv = [], "unknown"
-    for p in sorted((src / "motion" / "cmu").glob("*.bvh")):
-        out.append(make(p.stem, "cmu", read_bvh(p), "cmu_131", emotion_of("normal")))
-    z = src / "paired" / "zeggs"
-    for p in sorted(z.glob("*.bvh")):
-        wav = p.with_suffix(".wav")
-        audio, fv = features(wav) if wav.exists() else (None, fv)
-        out.append(make(p.stem, "zeggs", read_bvh(p), "zeggs_actress", emotion_of("normal"), audio))
-    try:
-        from . import importers  # MOTION: BEAT2 npz and ZEGGS 9-joint npy
-    except ImportError:
-        importers = None
-        log("motus_train.importers not available: BEAT2 npz and ZEGGS npy skipped")
-    if importers is not None:
-        for p in sorted(z.glob("*.npy")) + sorted((src / "paired" / "beat2").glob("*.npz")) + \
-                sorted((src / "motion" / "beat2").glob("*.npz")):
-            try:
-                clip = importers.read_zeggs9_npy(p) if p.suffix == ".npy" else importers.read_smplx_npz(p)
-            except Exception as e:  # one bad file must not stop the build; say which
-                log(f"skip {p}: {e}")
-                continue
-            wav = p.with_suffix(".wav")
-            audio = None
-            if wav.exists():
-                audio, fv = features(wav)
-            src_name = "zeggs" if p.suffix == ".npy" else "beat2"
-            ident = "zeggs_actress" if src_name == "zeggs" else "beat2_scott"
-            out.append(make(p.stem, src_name, clip, ident, emotion_of("normal"), audio))
-    return out, fv
+    return read_bvh(take.path)
 
 
-def build(src: Path, out: Path, log=print, bandai_limit: int = 0) -> Corpus:
+def assign_splits(takes: list[layouts.Take], val_files=VAL_FILES, bandai_every: int = 20) -> list[str]:
+    """The release's own split where it has one (BEAT2's CSV); else the takes named in val_files
+    (with their mirrors) and every bandai_every-th Bandai file are held out; the rest train."""
+    bandai = sorted((t for t in takes if t.source == "bandai"), key=lambda t: t.name)
+    held = {id(t) for i, t in enumerate(bandai) if i % bandai_every == bandai_every // 2}
+    return [t.split or ("val" if t.group in val_files or t.name in val_files or id(t) in held else "train")
+            for t in takes]
+
+
+def build(src, out: Path, log=print, bandai_limit: int = 0, val_files=VAL_FILES) -> Corpus:
+    """Every take layouts.discover finds under src (any published layout; the Bandai archive of
+    ../shared/data is unpacked into out first), read onto the canonical skeleton at 30 fps, with
+    speech features where a take has a wav."""
     t0 = time.time()
     from .export import skeleton_version
-    train, val = [], []
-    arch = src / "motion" / "bandai-namco.tar.xz"
-    unpack = out / "bandai"
-    if arch.exists():
-        for i, c in bandai_clips(arch, unpack, log):
-            if bandai_limit and i >= bandai_limit:
-                break
-            (val if i % 20 == 10 else train).append(c)
-    others, fv = paired_and_other(src, log)
-    for c in others:
-        (val if c.name in VAL_FILES else train).append(c)
-    corpus = Corpus(train, val, features_version=fv, skeleton_version=skeleton_version())
+    out = Path(out)
+    takes = []
+    out_abs = out.resolve()
+    for root in [Path(p) for p in (src if isinstance(src, (list, tuple)) else [src])]:
+        arch = root / "motion" / "bandai-namco.tar.xz"
+        if arch.exists():
+            takes += layouts.discover(unpack_archive(arch, out / "bandai", log))
+        takes += [t for t in layouts.discover(root) if out_abs not in t.path.resolve().parents]
+    if bandai_limit:
+        keep = {id(t) for t in sorted((t for t in takes if t.source == "bandai"), key=lambda t: t.name)[:bandai_limit]}
+        takes = [t for t in takes if t.source != "bandai" or id(t) in keep]
+    identities = list(DEFAULT_IDENTITIES)
+    train, val, fv = [], [], "unknown"
+    for take, split in zip(takes, assign_splits(takes, val_files)):
+        try:
+            clip = read_motion(take)
+        except Exception as e:  # one bad file must not stop the build; say which
+            log(f"skip {take.path}: {e}")
+            continue
+        audio = None
+        if take.wav is not None:
+            audio, fv = features(take.wav)
+        if take.identity not in identities:
+            identities.append(take.identity)
+        c = make(take.name, take.source, clip, identities.index(take.identity), emotion_of(take.style), audio)
+        (val if split == "val" else train).append(c)
+    corpus = Corpus(train, val, identities=identities, features_version=fv, skeleton_version=skeleton_version())
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "corpus.pkl", "wb") as f:
         pickle.dump(corpus, f, protocol=pickle.HIGHEST_PROTOCOL)
@@ -176,7 +176,7 @@ def from_shards(shards: Path, out: Path, log=print) -> Corpus:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--src", default="../shared/data")
+    ap.add_argument("--src", action="append", help="data root (repeatable; default ../shared/data)")
     ap.add_argument("--out", default="training/runs/cache")
     ap.add_argument("--bandai-limit", type=int, default=0, help="first N Bandai files only (smoke runs)")
     ap.add_argument("--shards", help="read MOTION's data build (manifest.json + shards/) instead of the raw files")
@@ -184,11 +184,12 @@ def main(argv=None) -> int:
     if args.shards:
         from_shards(Path(args.shards), Path(args.out))
         return 0
-    src = Path(args.src)
-    if not (src / "README.md").exists() and not (src / "paired").exists():
-        print(f"error: {src}: not the shared data folder (no paired/ inside)", file=sys.stderr)
+    src = [Path(p) for p in (args.src or ["../shared/data"])]
+    try:
+        build(src, Path(args.out), bandai_limit=args.bandai_limit)
+    except (OSError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
         return 1
-    build(src, Path(args.out), bandai_limit=args.bandai_limit)
     return 0
 
 
