@@ -21,3 +21,43 @@ def diffusion_loss(pred: torch.Tensor, target: torch.Tensor, weight: torch.Tenso
     acc = _masked_mean((da_p - da_t) ** 2, wv[:, 1:] * wv[:, :-1])
     total = huber + w_vel * vel + w_acc * acc
     return total, {"huber": float(huber.detach()), "vel": float(vel.detach()), "acc": float(acc.detach())}
+
+
+class PositionLoss:
+    """Forward-kinematics loss on joint positions (relative to the Hips, in decimetres): L1 on
+    positions and on their frame-to-frame differences.
+
+    Why: with rotation losses alone the model mixed two ways of posing an arm (upper-arm twist vs
+    forearm deviation, which the sources disagree on) frame by frame; each frame's 6D columns were
+    close to one capture or the other, but the wrist jumped by decimetres between frames. Positions
+    see those jumps; the rotation columns do not. A joint counts only where its whole chain to the
+    Hips is captured (per-column loss weights)."""
+
+    def __init__(self, mean, std, w_pos: float, w_pvel: float):
+        from . import representation as R, skeleton as sk
+        self.mean = torch.as_tensor(mean, dtype=torch.float32)
+        self.std = torch.as_tensor(std, dtype=torch.float32)
+        self.w_pos, self.w_pvel = w_pos, w_pvel
+        self.first_col = torch.as_tensor(R.ROT6D_COLUMN, dtype=torch.long)
+        self.parents = [int(p) for p in sk.canonical().parents]
+
+    def chain_weight(self, weight: torch.Tensor) -> torch.Tensor:
+        """(B,T,D) column weights -> (B,T,J): 1 where the joint and all its ancestors are captured."""
+        own = weight[..., self.first_col.to(weight.device)]
+        out = [None] * len(self.parents)
+        for j, p in enumerate(self.parents):
+            out[j] = own[..., j] if p < 0 else own[..., j] * out[p]
+        return torch.stack(out, -1)
+
+    def __call__(self, pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor):
+        from .representation import torch_local_positions
+        mean, std = self.mean.to(pred.device), self.std.to(pred.device)
+        pp = torch_local_positions(pred * std + mean)
+        pt = torch_local_positions(target * std + mean)
+        pp, pt = (pp - pp[..., :1, :]) * 10.0, (pt - pt[..., :1, :]) * 10.0
+        w = self.chain_weight(weight)[..., None].expand_as(pp)
+        pos = _masked_mean((pp - pt).abs(), w)
+        dv = (pp[:, 1:] - pp[:, :-1]) - (pt[:, 1:] - pt[:, :-1])
+        pvel = _masked_mean(dv.abs(), w[:, 1:] * w[:, :-1])
+        total = self.w_pos * pos + self.w_pvel * pvel
+        return total, {"pos": float(pos.detach()), "pvel": float(pvel.detach())}

@@ -25,7 +25,7 @@ import torch
 from . import corpus
 from .config import MotusConfig, default_config, paper_config, tiny_config
 from .diffusion import Schedule
-from .losses import diffusion_loss
+from .losses import PositionLoss, diffusion_loss
 from .model import MMoFusion, count_params
 from .windows import MaskSettings, WindowSampler, compute_stats
 
@@ -42,7 +42,7 @@ def to_torch(batch: dict, device="cpu") -> dict:
 
 
 def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,
-              w_vel: float = 0.1, w_acc: float = 0.01):
+              w_vel: float = 0.1, w_acc: float = 0.01, pos_loss=None):
     x0 = b["x0"]
     n = x0.shape[0]
     t = torch.randint(0, schedule.steps, (n,), generator=gen).to(x0.device)
@@ -50,7 +50,11 @@ def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = 
     x_t = schedule.q_sample(x0, t, noise)
     pred = model(x_t, t, b["audio"], b["emotion"], b["identity"], b["keep"], known=x0,
                  known_mask=b["known_mask"], visible=b["visible"], audio_present=b["audio_present"])
-    return diffusion_loss(pred, x0, b["weight"], w_vel, w_acc)
+    loss, parts = diffusion_loss(pred, x0, b["weight"], w_vel, w_acc)
+    if pos_loss is not None:
+        extra, more = pos_loss(pred, x0, b["weight"])
+        loss, parts = loss + extra, {**parts, **more}
+    return loss, parts
 
 
 @torch.no_grad()
@@ -130,6 +134,9 @@ def main(argv=None) -> int:
     ap.add_argument("--w-acc", type=float, default=0.01, help="acceleration loss weight (MMoFusion: 0.01)")
     # 1 thread by default: on a shared, oversubscribed 2-core machine a 2-thread step measured
     # ~10x more CPU time (OpenMP barrier spinning while the other thread is descheduled).
+    ap.add_argument("--w-pos", type=float, default=0.0,
+                    help="forward-kinematics joint position loss weight (decimetres, L1; 0 = off, as MMoFusion)")
+    ap.add_argument("--w-pvel", type=float, default=0.0, help="joint position velocity loss weight")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -239,6 +246,9 @@ def main(argv=None) -> int:
                     "config": cfg.to_dict(), "step": step, "phase": phase, "stats": stats, "info": info}, tmp)
         os.replace(tmp, out)
 
+    pos_loss = None
+    if args.w_pos > 0 or args.w_pvel > 0:
+        pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel)
     t0 = time.time()
     model.train()
     run_steps = 0
@@ -250,7 +260,7 @@ def main(argv=None) -> int:
             g["lr"] = lr_at(step, args.lr, args.warmup, args.total_steps)
         use_speech = speech is not None and mix.random() >= args.prior_mix
         b = to_torch((speech if use_speech else prior).batch(), device)
-        loss, parts = step_loss(ddp_model, schedule, b, w_vel=args.w_vel, w_acc=args.w_acc)
+        loss, parts = step_loss(ddp_model, schedule, b, w_vel=args.w_vel, w_acc=args.w_acc, pos_loss=pos_loss)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0))

@@ -108,3 +108,47 @@ def test_stats_balance_sources_not_frames():
     z_frame = np.abs((moving.rep - frame["motion_mean"]) / frame["motion_std"]).max()
     assert z_frame > 20 and z_bal < 6
     assert np.all(bal["motion_std"] >= 0.05 - 1e-7)   # the floor
+
+
+def _tpose_stats():
+    from motus_train import representation as R
+    mean = np.zeros(R.REP_DIM, np.float32)
+    for b in range(R.N_BONES):
+        mean[R.ROT6D_COLUMN[b]:R.ROT6D_COLUMN[b] + 6] = [1, 0, 0, 0, 1, 0]   # identity rotations
+    mean[3] = 1.0
+    return mean, np.full(R.REP_DIM, 0.1, np.float32)
+
+
+def test_position_loss_sees_a_one_frame_arm_jump():
+    from motus_train import representation as R, skeleton as sk
+    from motus_train.losses import PositionLoss
+    mean, std = _tpose_stats()
+    pl = PositionLoss(mean, std, 1.0, 1.0)
+    x0 = torch.zeros(1, 10, R.REP_DIM)
+    w = torch.ones_like(x0)
+    col = R.ROT6D_COLUMN[sk.canonical().index("LeftUpperArm")] + 1    # swing the upper arm (c0.y)
+    spike, offset = x0.clone(), x0.clone()
+    spike[0, 5, col] = 5.0            # one frame, 0.5 in 6D units
+    offset[0, :, col] = 5.0           # every frame: a pose error, but no jump
+    _, p0 = pl(x0, x0, w)
+    _, ps = pl(spike, x0, w)
+    _, po = pl(offset, x0, w)
+    assert p0["pos"] == 0 and p0["pvel"] == 0
+    assert po["pos"] > 0 and po["pvel"] < 1e-6
+    assert ps["pvel"] > 0 and ps["pvel"] > ps["pos"]   # a jump costs twice, once in and once out
+
+
+def test_position_loss_skips_joints_whose_chain_is_missing():
+    from motus_train import representation as R, skeleton as sk
+    from motus_train.losses import PositionLoss
+    mean, std = _tpose_stats()
+    pl = PositionLoss(mean, std, 1.0, 1.0)
+    s = sk.canonical()
+    x0 = torch.zeros(1, 6, R.REP_DIM)
+    w = torch.ones_like(x0)
+    b, e = R.PART_COLUMNS["left_arm"]
+    w[..., b:e] = 0                                       # a capture without the left arm
+    pred = x0.clone()
+    pred[..., R.ROT6D_COLUMN[s.index("LeftShoulder")] + 1] = 5.0  # moves the whole left arm and hand
+    assert pl(pred, x0, w)[1]["pos"] == 0                 # left hand bones hang off the missing arm
+    assert pl(pred, x0, torch.ones_like(x0))[1]["pos"] > 0
