@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import re
 import sys
 import tarfile
 from pathlib import Path
@@ -45,28 +44,29 @@ def _unpack_bandai(src: Path, out: Path) -> Path:
 
 
 def collect(src: Path, out: Path):
-    """(source, path, wav or None, labels) for everything in ../shared/data."""
-    items = []
-    for npz in sorted((src / "paired" / "beat2").glob("*.npz")):
-        wav = npz.with_suffix(".wav")
-        items.append(("beat2", npz, wav if wav.exists() else None, {"speaker": "beat2:scott"}))
-    for npz in sorted((src / "motion" / "beat2").glob("*.npz")):
-        items.append(("beat2", npz, None, {"speaker": "beat2:scott"}))
-    for f in sorted((src / "paired" / "zeggs").iterdir()):
-        if f.suffix in (".npy", ".bvh"):
-            wav = f.with_suffix(".wav")
-            items.append(("zeggs", f, wav if wav.exists() else None, {"speaker": "zeggs:actress", "emotion": "neutral"}))
-    for f in sorted((src / "motion" / "cmu").glob("*.bvh")):
-        items.append(("cmu", f, None, {"speaker": "cmu:131"}))
+    """(source, path, wav or None, labels) for every take under src, found by layouts.discover in
+    any published layout (BEAT2, BEAT, ZEGGS, Bandai, CMU); ../shared/data's Bandai archive is
+    unpacked into out first."""
+    from . import layouts
+    takes = []
     if (src / "motion" / "bandai-namco.tar.xz").exists():
-        root = _unpack_bandai(src, out)
-        for f in sorted(root.rglob("*.bvh")):
-            m = re.match(r"dataset-(\d)_(.+)_([a-z-]+)_(\d+)\.bvh$", f.name)
-            style = m.group(3) if m else ""
-            lab = {"speaker": f"bandai:dataset-{m.group(1) if m else '?'}", "style": style}
-            if style in BANDAI_EMOTION:
-                lab["emotion"] = BANDAI_EMOTION[style]
-            items.append(("bandai", f, None, lab))
+        takes += layouts.discover(_unpack_bandai(src, out))
+    out_abs = out.resolve()
+    takes += [t for t in layouts.discover(src) if out_abs not in t.path.resolve().parents]
+    items = []
+    for t in takes:
+        if t.source == "bandai":
+            m = layouts.BANDAI_NAME.match(t.name)
+            lab = {"speaker": f"bandai:dataset-{m.group(1)}", "style": t.style}
+        else:
+            who = t.identity.split("_", 1)[-1] if "_" in t.identity else t.identity
+            lab = {"speaker": f"{t.identity.split('_', 1)[0]}:{who}"}
+            if t.source == "zeggs":
+                lab["style"] = t.style
+        emotion = BANDAI_EMOTION.get(t.style) or ("neutral" if t.source == "zeggs" else None)
+        if emotion:
+            lab["emotion"] = emotion
+        items.append((t.source, t.path, t.wav, lab))
     return items
 
 
