@@ -62,20 +62,11 @@ int run_live(const LiveArgs& a) {
   using namespace motus;
   auto source = open_source(a);
   PipelineOptions o;
-  o.mode = PipelineMode::kLive;
-  o.model_path = a.style.model;
-  o.threads = a.style.threads;
-  o.seed = a.style.seed;
-  o.sampler.kind = a.style.sampler;
-  o.sampler.steps = a.style.steps > 0 ? a.style.steps : 6;
   o.live = a.live;
-  cli::apply_pipeline_options(o, a.style);
   int off_w = 0, off_h = 0;
   if (!a.offscreen_size.empty() || !a.offscreen_frames.empty())
     render::parse_size(a.offscreen_size.empty() ? "1280x720" : a.offscreen_size, off_w, off_h, "--render-offscreen");
-  if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
-  auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
-  o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : model->config().guidance;
+  auto model = cli::configure_pipeline(o, a.style, PipelineMode::kLive, 6);
   Pipeline p(model, o);
   cli::apply_style(p, a.style);
   vtuber::LiveStyle style(p, p.emotion_index(a.style.emotion), p.identity_index(a.style.identity));

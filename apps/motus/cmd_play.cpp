@@ -6,25 +6,19 @@
 
 #include "runtime/motion/bvh.h"
 #include "runtime/render/video.h"
+#include "video_cli.h"
 
 namespace {
 
 struct Params {
-  std::string bvh, out_video, frames_dir, avatar, audio, size = "1280x720", background;
+  std::string bvh, audio;
+  motus::cli::VideoArgs video;
   double fps = 30.0;
   double start = 0.0, duration = -1.0;
-  int msaa = 4;  // the video default
 };
 
 int run(const Params& p) {
-  motus::render::VideoOptions opt;
-  opt.out_video = p.out_video;
-  opt.frames_dir = p.frames_dir;
-  opt.avatar = p.avatar;
-  opt.audio_path = p.audio;
-  motus::render::parse_size(p.size, opt.width, opt.height);
-  if (!p.background.empty()) motus::render::parse_background(p.background, opt.scene);
-  opt.scene.msaa = p.msaa;
+  motus::render::VideoOptions opt = motus::cli::video_options(p.video, p.audio);
   motus::MotionClip clip = motus::render::resample_clip(motus::read_bvh(p.bvh), p.fps);
   const int first = std::min(clip.frames(), static_cast<int>(p.start * clip.fps + 0.5));
   const int count = p.duration < 0 ? clip.frames() - first
@@ -45,7 +39,7 @@ int run(const Params& p) {
   if (!res.video_path.empty())
     std::printf("%s: %lld frames at %.0f fps%s\n", res.video_path.c_str(), static_cast<long long>(res.frames), clip.fps,
                 res.audio_muxed ? ", speech muxed" : res.wav_path.empty() ? "" : (", speech in " + res.wav_path).c_str());
-  if (!p.frames_dir.empty()) std::printf("%s: %lld PNG frames\n", p.frames_dir.c_str(), static_cast<long long>(res.frames));
+  if (!p.video.frames_dir.empty()) std::printf("%s: %lld PNG frames\n", p.video.frames_dir.c_str(), static_cast<long long>(res.frames));
   return motus::cli::kOk;
 }
 
@@ -53,18 +47,13 @@ motus::cli::Command play_cmd("play", [](CLI::App& app) {
   auto p = std::make_shared<Params>();
   app.description("Render a BVH on an avatar to an MP4 and/or PNG frames (headless)");
   app.add_option("bvh", p->bvh, "Motion to render (any BVH; retargeted to the canonical skeleton)")->required();
-  app.add_option("--out-video", p->out_video, "MP4 (or .avi) to write");
-  app.add_option("--frames-dir", p->frames_dir, "Directory for numbered PNG frames (frame_000000.png ...)");
-  app.add_option("--avatar", p->avatar, "VRM 0.x/1.0 or humanoid glTF/GLB avatar (default: built-in)");
+  motus::cli::add_video_options(app, p->video);
   app.add_option("--audio", p->audio, "Speech to put in the video (muxed with ffmpeg, else a WAV beside it)");
-  app.add_option("--size", p->size, "Frame size WxH")->capture_default_str();
   app.add_option("--fps", p->fps, "Video frame rate (the motion is resampled)")->capture_default_str();
   app.add_option("--start", p->start, "Start time in the BVH, seconds")->capture_default_str();
   app.add_option("--duration", p->duration, "Seconds to render (default: to the end)");
-  app.add_option("--background", p->background, "'transparent' (PNG alpha), '#rrggbb' or 'r,g,b'");
-  app.add_option("--msaa", p->msaa, "Multisamples per pixel (1 = off)")->capture_default_str();
   return [p]() {
-    if (p->out_video.empty() && p->frames_dir.empty()) {
+    if (!p->video.wanted()) {
       std::fprintf(stderr, "motus play: error: give --out-video and/or --frames-dir\n");
       return static_cast<int>(motus::cli::kUsage);
     }

@@ -14,6 +14,7 @@
 #include "runtime/motion/retarget_solver.h"
 #include "runtime/render/avatar.h"
 #include "runtime/render/avatar_retarget.h"
+#include "video_cli.h"
 #include "runtime/render/video.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
@@ -31,34 +32,26 @@ struct BvhSink : motus::PoseSink {
 };
 
 struct RenderArgs {
-  std::string audio, out_bvh, out_video, frames_dir, avatar, size = "1280x720";
+  std::string audio, out_bvh;
+  motus::cli::VideoArgs video;
   motus::cli::StyleArgs style;
 };
 
 int run_render(const RenderArgs& a) {
   using namespace motus;
-  if (a.out_bvh.empty() && a.out_video.empty() && a.frames_dir.empty())
+  if (a.out_bvh.empty() && !a.video.wanted())
     throw InputError("motus render", "nothing to write: give --out-bvh, --out-video or --frames-dir");
-  int width = 1280, height = 720;
-  if (!a.out_video.empty() || !a.frames_dir.empty()) render::parse_size(a.size, width, height);
+  const bool want_video = a.video.wanted();
+  // Parsed before the model loads, so a bad --size or --background fails at once.
+  const render::VideoOptions video = want_video ? cli::video_options(a.video, a.audio) : render::VideoOptions{};
   auto source = open_audio_file(a.audio, 16000);  // validates the file before the model loads
 
   PipelineOptions o;
-  o.mode = PipelineMode::kOffline;
-  o.model_path = a.style.model;
-  o.threads = a.style.threads;
-  o.seed = a.style.seed;
-  o.sampler.kind = a.style.sampler;
-  o.sampler.steps = a.style.steps > 0 ? a.style.steps : 25;
-  cli::apply_pipeline_options(o, a.style);
-  if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
-  auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
-  o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : model->config().guidance;
+  auto model = cli::configure_pipeline(o, a.style, PipelineMode::kOffline, 25);
   Pipeline p(model, o);
   cli::apply_style(p, a.style);
   // BVH streams to disk as poses arrive (memory stays flat for hours of speech); only the video
   // writer needs the whole clip.
-  const bool want_video = !a.out_video.empty() || !a.frames_dir.empty();
   cli::ClipSink clip;
   if (want_video) p.add_sink(&clip);
   std::unique_ptr<BvhSink> bvh;
@@ -79,29 +72,22 @@ int run_render(const RenderArgs& a) {
     bvh->writer.close();
     std::printf("wrote %s (%lld frames)\n", a.out_bvh.c_str(), static_cast<long long>(bvh->writer.frames()));
   }
-  if (want_video && !a.avatar.empty()) {
+  if (want_video && !a.video.avatar.empty()) {
     // Retarget every frame in order (the solver warm-starts from the previous frame), then
     // express the result as canonical poses that pose_avatar() turns into exactly the solution.
-    const render::Avatar avatar = render::load_avatar(a.avatar);
+    const render::Avatar avatar = render::load_avatar(a.video.avatar);
     const RetargetSkeleton skel = render::retarget_skeleton(avatar);
     Retargeter solver(skel);
     for (int f = 0; f < clip.clip.frames(); ++f)
       clip.clip.set_pose(f, render::canonical_pose_for(skel, solver.solve(clip.clip.pose(f))));
-    spdlog::info("render: retargeted {} frames onto {} ({} humanoid bones)", clip.clip.frames(), a.avatar, skel.size());
+    spdlog::info("render: retargeted {} frames onto {} ({} humanoid bones)", clip.clip.frames(), a.video.avatar, skel.size());
   }
   if (want_video) {
-    render::VideoOptions v;
-    v.out_video = a.out_video;
-    v.frames_dir = a.frames_dir;
-    v.avatar = a.avatar;
-    v.width = width;
-    v.height = height;
-    v.audio_path = a.audio;
-    const render::VideoResult r = render::render_clip_to_video(clip.clip, v);
+    const render::VideoResult r = render::render_clip_to_video(clip.clip, video);
     if (!r.video_path.empty())
       std::printf("wrote %s (%lld frames%s)\n", r.video_path.c_str(), static_cast<long long>(r.frames),
                   r.audio_muxed ? ", with speech" : "");
-    if (!a.frames_dir.empty()) std::printf("wrote %s/ (%lld PNG frames)\n", a.frames_dir.c_str(), static_cast<long long>(r.frames));
+    if (!a.video.frames_dir.empty()) std::printf("wrote %s/ (%lld PNG frames)\n", a.video.frames_dir.c_str(), static_cast<long long>(r.frames));
   }
   return 0;
 }
@@ -111,10 +97,7 @@ motus::cli::Command render_cmd("render", [](CLI::App& app) {
   app.description("Speech file -> gestures (offline): BVH and/or video");
   app.add_option("--audio", a->audio, "Speech (WAV/FLAC/OGG, any rate)")->required();
   app.add_option("--out-bvh", a->out_bvh, "Write the motion as BVH (canonical skeleton)");
-  app.add_option("--out-video", a->out_video, "Write an MP4 of the avatar (speech muxed when ffmpeg exists)");
-  app.add_option("--frames-dir", a->frames_dir, "Write numbered PNG frames here");
-  app.add_option("--avatar", a->avatar, "VRM/glTF avatar (default: the built-in one)");
-  app.add_option("--size", a->size, "Video size WxH")->capture_default_str();
+  motus::cli::add_video_options(app, a->video);
   motus::cli::add_style_options(app, a->style);
   return [a]() { return run_render(*a); };
 });

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "runtime/error.h"
+#include "runtime/model/model.h"
 
 namespace motus::cli {
 
@@ -32,6 +33,21 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
   o.root = parse_root_policy(a.root);
   o.sampler.precision = a.precision;
+}
+
+std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode,
+                                                int default_steps) {
+  o.mode = mode;
+  o.model_path = a.model;
+  o.threads = a.threads;
+  o.seed = a.seed;
+  o.sampler.kind = a.sampler;
+  o.sampler.steps = a.steps > 0 ? a.steps : default_steps;
+  apply_pipeline_options(o, a);
+  if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
+  auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
+  o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().guidance;
+  return model;
 }
 
 void apply_style(Pipeline& p, const StyleArgs& a) {

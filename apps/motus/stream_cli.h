@@ -2,6 +2,7 @@
 // gathers poses into a clip for the BVH / video writers.
 #pragma once
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <string>
 
 #include "runtime/motion/clip.h"
@@ -29,6 +30,10 @@ void add_style_options(CLI::App& app, StyleArgs& a);
 void apply_style(Pipeline& p, const StyleArgs& a);
 // The options a Pipeline takes from these arguments before it is built (root policy, precision).
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a);
+// Fills o from the arguments (mode, model, threads, seed, sampler with the mode's default step
+// count, guidance from the model unless given), loads and returns the model.
+std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode,
+                                                int default_steps);
 
 // Accumulates poses into a 30 fps clip (frame order; gaps cannot occur, the scheduler publishes
 // every frame).

@@ -1,0 +1,26 @@
+#include "video_cli.h"
+
+namespace motus::cli {
+
+void add_video_options(CLI::App& app, VideoArgs& a) {
+  app.add_option("--out-video", a.out_video, "MP4 (or .avi) of the avatar; speech muxed when ffmpeg exists");
+  app.add_option("--frames-dir", a.frames_dir, "Directory for numbered PNG frames (frame_000000.png ...)");
+  app.add_option("--avatar", a.avatar, "VRM 0.x/1.0 or humanoid glTF/GLB avatar (default: built-in)");
+  app.add_option("--size", a.size, "Frame size WxH")->capture_default_str();
+  app.add_option("--background", a.background, "'transparent' (PNG alpha), '#rrggbb' or 'r,g,b'");
+  app.add_option("--msaa", a.msaa, "Multisamples per pixel (1 = off)")->capture_default_str();
+}
+
+render::VideoOptions video_options(const VideoArgs& a, const std::string& audio_path) {
+  render::VideoOptions v;
+  v.out_video = a.out_video;
+  v.frames_dir = a.frames_dir;
+  v.avatar = a.avatar;
+  v.audio_path = audio_path;
+  render::parse_size(a.size, v.width, v.height);
+  if (!a.background.empty()) render::parse_background(a.background, v.scene);
+  v.scene.msaa = a.msaa;
+  return v;
+}
+
+}  // namespace motus::cli
