@@ -221,6 +221,12 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
     } else {
       std::memcpy(x0, x0_all, sizeof(float) * n);
     }
+    if (c.predicts_v) {
+      // Guidance is linear, so combining the v outputs first and converting once is the same as
+      // converting both passes.
+      const float sab = static_cast<float>(std::sqrt(ab)), s1ab = static_cast<float>(std::sqrt(1.0 - ab));
+      for (long e = 0; e < n; ++e) x0[e] = sab * x[e] - s1ab * x0[e];
+    }
     if (tp < 0) {
       std::memcpy(x, x0, sizeof(float) * n);
       break;

@@ -68,7 +68,9 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
   get("schedule", schedule);
   get("prediction", prediction);
   if (schedule != "cosine") throw InputError(path, "unsupported diffusion schedule '" + schedule + "' (only cosine)");
-  if (prediction != "x0") throw InputError(path, "unsupported prediction '" + prediction + "' (only x0)");
+  if (prediction != "x0" && prediction != "v")
+    throw InputError(path, "unsupported prediction '" + prediction + "' (x0 or v)");
+  c.predicts_v = prediction == "v";
   auto positive = [&](const char* name, int v, int max) {
     if (v <= 0 || v > max)
       throw InputError(path, std::string("motus.config '") + name + "' = " + std::to_string(v) + " is out of range");

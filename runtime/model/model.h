@@ -26,6 +26,9 @@ struct ModelConfig {
   float ln_eps = 1e-5f, rope_base = 10000.0f;
   int diffusion_steps = 1000;
   double cosine_s = 0.008;
+  // What the network outputs: x0 (MMoFusion), or v = sqrt(ab)·eps - sqrt(1-ab)·x0, from which the
+  // sampler recovers x0 = sqrt(ab)·x_t - sqrt(1-ab)·v (training/EXPORT.md).
+  bool predicts_v = false;
   float guidance = 3.0f;
   int style_dim() const { return emotion_dim * identity_dim; }
   int n_parts() const { return static_cast<int>(part_names.size()); }

@@ -50,6 +50,11 @@ def tiny_file(tmp_path_factory) -> Path:
     return _export(tmp_path_factory.mktemp("engine_tiny"), tiny_config(), 5)
 
 
+@pytest.fixture(scope="module")
+def tiny_v_file(tmp_path_factory) -> Path:
+    return _export(tmp_path_factory.mktemp("engine_tiny_v"), tiny_config(prediction="v"), 6)
+
+
 def _forward_pair(path: Path, frames: int, batch: int = 2, with_known: bool = False, threads: int = 2):
     model, _, _ = load(path)
     cfg = model.cfg
@@ -65,7 +70,7 @@ def _forward_pair(path: Path, frames: int, batch: int = 2, with_known: bool = Fa
         kn = torch.randn(batch, frames, cfg.rep_dim, generator=g)
         km = (torch.rand(batch, frames, generator=g) > 0.5).float()
     with torch.no_grad():
-        ref = model(x, t, a, emo, ide, keep, kn, km).numpy()
+        ref = model(x, t, a, emo, ide, keep, kn, km, raw=True).numpy()   # the network, as the graph
     eng = eng_mod.Engine(str(path), threads)
     out = eng.forward(x.numpy(), t.numpy().astype(np.float32), a.numpy(), emo.numpy().astype(np.int32),
                       ide.numpy().astype(np.int32), keep.numpy(),
@@ -97,9 +102,12 @@ def test_shipped_model_forward():
     assert np.abs(out - ref).max() <= 1e-4
 
 
-def _torch_ddim(path: Path, feats: np.ndarray, emo, ide, x_T: np.ndarray, steps: int, guidance: float):
+def _torch_ddim(path: Path, feats: np.ndarray, emo, ide, x_T: np.ndarray, steps: int, guidance: float,
+                as_x0: bool = False):
     model, stats, _ = load(path)
     cfg = model.cfg
+    if as_x0:   # read the network's output as x0 whatever the file says
+        cfg.prediction = "x0"
     audio = torch.from_numpy((feats - stats["audio_mean"]) / stats["audio_std"]).float()
     den = diffusion.guided(model, audio, torch.tensor(emo), torch.tensor(ide), guidance)
     sched = diffusion.Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
@@ -121,6 +129,26 @@ def test_ddim_sampling_matches_torch(default_file, steps, guidance):
     out = eng.generate(feats, np.array(emo, np.int32), np.array(ide, np.int32), np.array([1, 2], np.uint64),
                        "ddim", steps, guidance, initial_noise=x_T)
     assert np.abs(out - ref).max() <= 1e-3, np.abs(out - ref).max()
+
+
+def test_v_prediction_model_matches_torch(tiny_v_file):
+    model, _, _ = load(tiny_v_file)
+    assert model.cfg.prediction == "v"
+    out, ref = _forward_pair(tiny_v_file, 30, batch=2)
+    assert np.abs(out - ref).max() <= 1e-4
+    B, T = 2, 30
+    rng = np.random.default_rng(9)
+    feats = rng.normal(0, 1, (B, T, model.cfg.audio_dim)).astype(np.float32)
+    x_T = rng.normal(0, 1, (B, T, model.cfg.rep_dim)).astype(np.float32)
+    emo, ide = [0, 1], [1, 0]
+    ref = _torch_ddim(tiny_v_file, feats, emo, ide, x_T, 8, 3.0)
+    eng = eng_mod.Engine(str(tiny_v_file), 2)
+    out = eng.generate(feats, np.array(emo, np.int32), np.array(ide, np.int32), np.array([1, 2], np.uint64),
+                       "ddim", 8, 3.0, initial_noise=x_T)
+    assert np.abs(out - ref).max() <= 1e-3, np.abs(out - ref).max()
+    # the same weights read as an x0 network sample something else: the engine did convert v
+    as_x0 = _torch_ddim(tiny_v_file, feats, emo, ide, x_T, 8, 3.0, as_x0=True)
+    assert np.abs(out - as_x0).max() > 0.1
 
 
 def test_output_independent_of_thread_count(tiny_file):
@@ -187,4 +215,20 @@ def test_bad_model_file_is_a_clear_error(tmp_path):
     bad = tmp_path / "bad.safetensors"
     bad.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json at all")
     with pytest.raises(ValueError, match="bad.safetensors"):
+        eng_mod.Engine(str(bad), 1)
+
+
+def test_unknown_prediction_is_refused(tiny_v_file, tmp_path):
+    import json
+    from safetensors import safe_open
+    from safetensors.torch import save_file
+    with safe_open(str(tiny_v_file), "pt") as f:
+        meta = dict(f.metadata())
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    cfg = json.loads(meta["motus.config"])
+    cfg["prediction"] = "eps"
+    meta["motus.config"] = json.dumps(cfg)
+    bad = tmp_path / "eps.safetensors"
+    save_file(tensors, str(bad), metadata=meta)
+    with pytest.raises(ValueError, match="unsupported prediction 'eps'"):
         eng_mod.Engine(str(bad), 1)

@@ -79,6 +79,9 @@ class MotusConfig:
     diffusion_steps: int = 1000
     schedule: str = "cosine"
     cosine_s: float = 0.008
+    # "x0": the network's output is x0 (MMoFusion). "v": it outputs v = sqrt(ab)·eps - sqrt(1-ab)·x0
+    # and x0 = sqrt(ab)·x_t - sqrt(1-ab)·v (Salimans & Ho 2022), so x_t passes straight through at
+    # low noise; the x0 network could not reproduce its own near-clean input (EXPORT.md).
     prediction: str = "x0"
     guidance: float = 3.0                # default ω (MMoFusion evaluates with 3)
 
@@ -99,8 +102,8 @@ class MotusConfig:
             raise ValueError("widths must divide by head counts")
         if self.d_model % 2 or self.audio_width % 2:
             raise ValueError("rotary positions need even widths")
-        if self.schedule != "cosine" or self.prediction != "x0":
-            raise ValueError("only the cosine schedule with x0 prediction is implemented")
+        if self.schedule != "cosine" or self.prediction not in ("x0", "v"):
+            raise ValueError("only the cosine schedule with x0 or v prediction is implemented")
         return self
 
     def to_dict(self) -> dict:

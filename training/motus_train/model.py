@@ -153,6 +153,9 @@ class MMoFusion(nn.Module):
         self.cfg = cfg
         d, a = cfg.d_model, cfg.audio_width
         self.register_buffer("col_part", torch.tensor(cfg.column_part, dtype=torch.long), persistent=False)
+        from .diffusion import cosine_alphas_cumprod
+        self.register_buffer("alphas_cumprod", torch.tensor(cosine_alphas_cumprod(cfg.diffusion_steps, cfg.cosine_s),
+                                                            dtype=torch.float64), persistent=False)
         self.style = Style(cfg)
         self.time = TimeEmbed(cfg)
         self.motion_in = MotionIn(cfg)
@@ -170,11 +173,12 @@ class MMoFusion(nn.Module):
         return m[..., self.col_part]
 
     def forward(self, x_t, t, audio, emotion, identity, style_keep=None, known=None, known_mask=None,
-                visible=None, audio_present=None):
+                visible=None, audio_present=None, raw=False):
         """x_t (B,T,D) normalised; t (B,) step index; audio (B,T,A) normalised features;
         emotion/identity (B,) ids; style_keep (B,) 1 = conditional, 0 = ∅ style;
         known (B,T,D) normalised clean context; known_mask (B,T,P) or (B,T); visible (B,T,P);
-        audio_present (B,) 0 = speech dropped. Returns x0 (B,T,D) normalised."""
+        audio_present (B,) 0 = speech dropped. Returns x0 (B,T,D) normalised; raw=True returns the
+        network's own output (v for prediction "v"), which is what the C++ graph computes."""
         b, n, _ = x_t.shape
         cfg = self.cfg
         ones = x_t.new_ones(b)
@@ -205,8 +209,11 @@ class MMoFusion(nn.Module):
         f = self.fuse(xm, xa)
         tok = torch.stack([xa[:, 0] + xa[:, -1], xm[:, 0] + xm[:, -1], f[:, 0] + f[:, -1]], 1)
         hyb = self.concat(torch.cat([xm[:, 1:-1], xa[:, 1:-1], f[:, 1:-1]], -1))
-        y = self.out_enc(torch.cat([tok, hyb], 1))[:, 3:]
-        return self.out(y)
+        y = self.out(self.out_enc(torch.cat([tok, hyb], 1))[:, 3:])
+        if raw or cfg.prediction == "x0":
+            return y
+        ab = self.alphas_cumprod[t.long()][:, None, None]
+        return ab.sqrt().to(y.dtype) * x_t - (1 - ab).sqrt().to(y.dtype) * y
 
 
 def count_params(model: nn.Module) -> int:

@@ -70,6 +70,15 @@ def validate(model, schedule, batches) -> dict:
     return tot
 
 
+def x0_to_v_init(m) -> None:
+    """Turns x0-network weights into a v-network start: x0 = sqrt(ab) x_t - sqrt(1-ab) v with v equal
+    to minus the old output gives x0 = sqrt(ab) x_t + sqrt(1-ab) x0_old, exact at low noise (where
+    the x0 network could not copy its input) and the old model at high noise."""
+    with torch.no_grad():
+        m.out.weight.neg_()
+        m.out.bias.neg_()
+
+
 def pick_device(name: str) -> torch.device:
     """auto: the GPU of this process's local rank when CUDA is there, else the CPU."""
     if name == "auto":
@@ -143,6 +152,9 @@ def main(argv=None) -> int:
     # --log-file, not --log: torchrun would take "--log" for an abbreviation of its own --log-dir
     ap.add_argument("--log-file", "--log", dest="log", help="JSON-lines log (default: training/runs/<out stem>.jsonl)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--prediction", choices=["x0", "v"],
+                    help="what the network outputs (default: the checkpoint's, else x0 as MMoFusion); with --init "
+                         "from an x0 checkpoint, v starts from the same x0 estimate (output layer negated)")
     ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                     help="auto: CUDA when present (one GPU per torchrun process), else CPU")
     args = ap.parse_args(argv)
@@ -163,13 +175,21 @@ def main(argv=None) -> int:
             ckpt = torch.load(args.init, map_location="cpu", weights_only=False)
 
     data = corpus.load(args.data)
+    switch_to_v = False
     if ckpt is not None:
         cfg = MotusConfig.from_dict(ckpt["config"])
         stats = ckpt["stats"]
+        if args.prediction and args.prediction != cfg.prediction:
+            if args.resume:
+                ap.error("--prediction cannot change on --resume (use --init)")
+            switch_to_v = cfg.prediction == "x0" and args.prediction == "v"
+            cfg.prediction = args.prediction
     else:
         size = {"default": default_config, "paper": paper_config, "tiny": tiny_config}[args.size]
         cfg = size(emotions=data.emotions, identities=data.identities, max_frames=args.max_frames,
                    features_version=data.features_version, skeleton_version=data.skeleton_version)
+        if args.prediction:
+            cfg.prediction = args.prediction
         stats = compute_stats(data.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
     if phase == "finetune" and not any(c.audio is not None for c in data.train):
         print("error: fine-tuning needs paired clips with speech features; the data has none", file=sys.stderr)
@@ -192,12 +212,16 @@ def main(argv=None) -> int:
     model = MMoFusion(cfg)
     if ckpt is not None:
         model.load_state_dict(ckpt["model"])
+        if switch_to_v:
+            x0_to_v_init(model)
     model.to(device)
     ema = copy.deepcopy(model)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     step, elapsed0 = 0, 0.0
     if ckpt is not None:
         ema.load_state_dict(ckpt.get("ema", ckpt["model"]))
+        if switch_to_v:
+            x0_to_v_init(ema)
         if args.resume:
             opt.load_state_dict(ckpt["opt"])
             step, elapsed0 = ckpt["step"], ckpt.get("info", {}).get("train_seconds", 0.0)

@@ -152,3 +152,28 @@ def test_position_loss_skips_joints_whose_chain_is_missing():
     pred[..., R.ROT6D_COLUMN[s.index("LeftShoulder")] + 1] = 5.0  # moves the whole left arm and hand
     assert pl(pred, x0, w)[1]["pos"] == 0                 # left hand bones hang off the missing arm
     assert pl(pred, x0, torch.ones_like(x0))[1]["pos"] > 0
+
+
+def test_v_init_from_x0_weights_keeps_the_x0_estimate():
+    import copy
+    from motus_train.train import x0_to_v_init
+    torch.manual_seed(0)
+    m = MMoFusion(tiny_config()).eval()
+    cfg_v = copy.deepcopy(m.cfg)
+    cfg_v.prediction = "v"
+    mv = MMoFusion(cfg_v).eval()
+    mv.load_state_dict(m.state_dict())
+    x0_to_v_init(mv)
+    x = torch.randn(2, 20, m.cfg.rep_dim)
+    a = torch.randn(2, 20, m.cfg.audio_dim)
+    e = torch.zeros(2, dtype=torch.long)
+    s = Schedule.cosine(m.cfg.diffusion_steps)
+    for step in (0, 500, 999):
+        t = torch.full((2,), step)
+        ab = float(s.alphas_cumprod[step])
+        with torch.no_grad():
+            want = ab ** 0.5 * x + (1 - ab) ** 0.5 * m(x, t, a, e, e)
+            got = mv(x, t, a, e, e)
+        assert torch.allclose(got, want, atol=1e-5)
+    with torch.no_grad():   # at t = 0 the v network returns (almost) its input: the skip path
+        assert (mv(x, torch.zeros(2, dtype=torch.long), a, e, e) - x).abs().max() < 0.05
