@@ -27,11 +27,11 @@ def main() -> int:
     x, t, a = rd("x_t.f32", B, T, D), rd("t.f32", B).long(), rd("audio.f32", B, T, A)
     emo, ide, keep = rd("emotion.f32", B).long(), rd("identity.f32", B).long(), rd("keep.f32", B)
     with torch.inference_mode():
-        out = model(x, t, a, emo, ide, keep)  # warm-up
+        out = model(x, t, a, emo, ide, keep, raw=True)  # warm-up; raw: the network, as the C++ graph
         times = []
         for _ in range(repeats):
             t0 = time.perf_counter()
-            out = model(x, t, a, emo, ide, keep)
+            out = model(x, t, a, emo, ide, keep, raw=True)
             times.append(time.perf_counter() - t0)
     out.numpy().astype(np.float32).tofile(d / "out.f32")
     print(json.dumps({"ms_per_forward": 1e3 * float(np.min(times)), "ms_median": 1e3 * float(np.median(times)),
