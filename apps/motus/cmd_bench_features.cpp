@@ -55,18 +55,6 @@ double speed(double audio_s, double min_s, F&& fn) {
   return audio_s * reps / (t - t0);
 }
 
-std::vector<float> stream(const std::vector<float>& x, size_t chunk) {
-  motus::FeatureExtractor fx;
-  std::vector<float> out;
-  for (size_t i = 0; i < x.size(); i += chunk) {
-    fx.push(x.data() + i, std::min(chunk, x.size() - i));
-    fx.pop(out);
-  }
-  fx.finish();
-  fx.pop(out);
-  return out;
-}
-
 int run(const Params& p) {
   // One core: pin to the CPU we are on so the figure is a single-core figure.
   cpu_set_t set;
@@ -84,7 +72,7 @@ int run(const Params& p) {
 
   std::vector<float> whole, chunked;
   const double whole_x = speed(audio_s, p.min_seconds, [&] { whole = motus::extract_features(x.data(), x.size()); });
-  const double chunk_x = speed(audio_s, p.min_seconds, [&] { chunked = stream(x, 160); });
+  const double chunk_x = speed(audio_s, p.min_seconds, [&] { chunked = motus::extract_features_chunked(x.data(), x.size(), 160); });
   double diff = whole.size() == chunked.size() ? 0.0 : INFINITY;
   for (size_t i = 0; i < whole.size() && i < chunked.size(); ++i)
     diff = std::max(diff, static_cast<double>(std::fabs(whole[i] - chunked[i])));

@@ -168,4 +168,17 @@ std::vector<float> extract_features(const float* audio16k, size_t n) {
   return out;
 }
 
+std::vector<float> extract_features_chunked(const float* audio16k, size_t n, size_t chunk) {
+  if (chunk == 0) chunk = 1;
+  FeatureExtractor fx;
+  std::vector<float> out;
+  for (size_t i = 0; i < n; i += chunk) {
+    fx.push(audio16k + i, std::min(chunk, n - i));
+    fx.pop(out);
+  }
+  fx.finish();
+  fx.pop(out);
+  return out;
+}
+
 }  // namespace motus

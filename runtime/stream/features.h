@@ -56,5 +56,8 @@ class FeatureExtractor {
 
 // Whole-signal extraction: frame_count(n) x 109 floats, row-major.
 std::vector<float> extract_features(const float* audio16k, size_t n);
+// The same signal fed in chunks of `chunk` samples (popping after each): equal to
+// extract_features() for every chunk size; the streaming contract tests and benches rely on it.
+std::vector<float> extract_features_chunked(const float* audio16k, size_t n, size_t chunk);
 
 }  // namespace motus

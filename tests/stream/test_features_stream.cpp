@@ -15,15 +15,7 @@ using namespace motus::test;
 namespace {
 
 std::vector<float> streamed(const std::vector<float>& x, size_t chunk) {
-  FeatureExtractor fx;
-  std::vector<float> out;
-  for (size_t i = 0; i < x.size(); i += chunk) {
-    fx.push(x.data() + i, std::min(chunk, x.size() - i));
-    fx.pop(out);
-  }
-  fx.finish();
-  fx.pop(out);
-  return out;
+  return extract_features_chunked(x.data(), x.size(), chunk);
 }
 
 float at(const std::vector<float>& f, int64_t frame, int index) { return f[frame * kFeatureDim + index]; }
