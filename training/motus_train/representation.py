@@ -241,3 +241,35 @@ def torch_local_positions(rep):
             G[j] = G[p] @ mats[j]
             P[j] = P[p] + (G[p] @ offsets[j].unsqueeze(-1)).squeeze(-1)
     return torch.stack(P, dim=-2)
+
+
+# ---- mirroring (augmentation) -----------------------------------------------------------------
+
+def _mirror_bone_map() -> np.ndarray:
+    s = sk.canonical()
+    swap = lambda n: n.replace("Left", "\0").replace("Right", "Left").replace("\0", "Right")
+    return np.array([s.index(swap(n)) for n in s.names])
+
+
+def mirror(rep: np.ndarray) -> np.ndarray:
+    """The motion reflected through the character's sagittal plane (x -> -x): left and right bones
+    swap, each local rotation R becomes M R M with M = diag(-1, 1, 1), so a 6D block (c0, c1) becomes
+    (c0x, -c0y, -c0z, -c1x, c1y, c1z); the yaw rate and the sideways root velocity change sign.
+    What ZEGGS ships as `_mirror_` takes, for any capture (the canonical T-pose is symmetric)."""
+    rep = np.asarray(rep)
+    out = rep.copy()
+    out[..., 0] = -rep[..., 0]
+    out[..., 1] = -rep[..., 1]
+    sign = np.array([1, -1, -1, -1, 1, 1], rep.dtype)
+    out[..., 4:10] = rep[..., 4:10] * sign
+    for j, k in enumerate(_mirror_bone_map()):
+        a, b = ROT6D_COLUMN[j], ROT6D_COLUMN[k]
+        out[..., a:a + 6] = rep[..., b:b + 6] * sign
+    return out
+
+
+def mirror_parts(parts: np.ndarray) -> np.ndarray:
+    """Part availability of the mirrored capture (left and right parts swap)."""
+    names = list(sk.PARTS)
+    swap = lambda n: n.replace("left", "\0").replace("right", "left").replace("\0", "right")
+    return np.asarray(parts)[[names.index(swap(n)) for n in names]]

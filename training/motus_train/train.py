@@ -79,6 +79,22 @@ def x0_to_v_init(m) -> None:
         m.out.bias.neg_()
 
 
+def add_mirrored(clips: list) -> list:
+    """Each paired take that has no mirrored twin in the corpus gains one (ZEGGS ships its own
+    `_mirror_` takes; BEAT2 does not): twice the paired speech for the price of a reflection."""
+    import dataclasses
+    from . import representation as R
+    names = {c.name for c in clips}
+    extra = []
+    for c in clips:
+        twin = c.name.replace("_mirror_x_", "_x_") if "_mirror_" in c.name else c.name.replace("_x_", "_mirror_x_")
+        if c.audio is None or twin in names and twin != c.name:
+            continue
+        extra.append(dataclasses.replace(c, name=c.name + "_mirrored", rep=R.mirror(c.rep).astype(np.float32),
+                                         parts=R.mirror_parts(c.parts)))
+    return clips + extra
+
+
 def pick_device(name: str) -> torch.device:
     """auto: the GPU of this process's local rank when CUDA is there, else the CPU."""
     if name == "auto":
@@ -152,6 +168,8 @@ def main(argv=None) -> int:
     # --log-file, not --log: torchrun would take "--log" for an abbreviation of its own --log-dir
     ap.add_argument("--log-file", "--log", dest="log", help="JSON-lines log (default: training/runs/<out stem>.jsonl)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--mirror-paired", action="store_true",
+                    help="add a mirrored copy of every paired take that has none (augmentation)")
     ap.add_argument("--prediction", choices=["x0", "v"],
                     help="what the network outputs (default: the checkpoint's, else x0 as MMoFusion); with --init "
                          "from an x0 checkpoint, v starts from the same x0 estimate (output layer negated)")
@@ -232,6 +250,11 @@ def main(argv=None) -> int:
         ddp_model = torch.nn.parallel.DistributedDataParallel(
             model, device_ids=[device.index] if device.type == "cuda" else None)
 
+    if args.mirror_paired:
+        n0 = len(data.train)
+        data.train = add_mirrored(data.train)
+        if rank == 0:
+            print(f"mirrored {len(data.train) - n0} paired takes", flush=True)
     motion_only = [c for c in data.train]  # every capture is motion for the prior (speech dropped)
     paired = [c for c in data.train if c.audio is not None]
     col_part = np.asarray(cfg.column_part)

@@ -177,3 +177,37 @@ def test_v_init_from_x0_weights_keeps_the_x0_estimate():
         assert torch.allclose(got, want, atol=1e-5)
     with torch.no_grad():   # at t = 0 the v network returns (almost) its input: the skip path
         assert (mv(x, torch.zeros(2, dtype=torch.long), a, e, e) - x).abs().max() < 0.05
+
+
+def test_mirror_reflects_positions_and_swaps_sides():
+    from pathlib import Path
+    from motus_train import importers, representation as R, skeleton as sk
+    npz = Path(__file__).resolve().parents[3] / "shared" / "data" / "paired" / "beat2" / "2_scott_0_1_1.npz"
+    if not npz.exists():
+        import pytest
+        pytest.skip("../shared/data not present")
+    rep = R.encode(importers.read_smplx_npz(npz))[:120].astype(np.float32)
+    m = R.mirror(rep)
+    assert np.array_equal(R.mirror(m), rep)
+    s = sk.canonical()
+    p = R.torch_local_positions(torch.from_numpy(rep)).numpy()
+    pm = R.torch_local_positions(torch.from_numpy(m)).numpy()
+    other = [s.index(n.replace("Left", "\0").replace("Right", "Left").replace("\0", "Right")) for n in s.names]
+    want = p[:, other] * np.array([-1.0, 1.0, 1.0])
+    assert np.abs(pm - want).max() < 1e-4              # every joint, including fingers
+    assert np.abs(pm - p).max() > 0.05                 # and the motion is not symmetric already
+    assert np.allclose(m[:, 0], -rep[:, 0]) and np.allclose(m[:, 1], -rep[:, 1])   # turn and sidestep
+    parts = np.array([p_ in ("left_arm", "root") for p_ in sk.PARTS])
+    assert list(np.asarray(sk.PARTS)[R.mirror_parts(parts)]) == ["root", "right_arm"]
+
+
+def test_add_mirrored_skips_takes_that_ship_a_mirror():
+    from motus_train.train import add_mirrored
+    from motus_train.windows import Clip
+    rep = np.zeros((10, 316), np.float32)
+    mk = lambda name, audio=True: Clip(name, "s", rep, np.ones(10, bool), 0, 0,
+                                       np.zeros((10, 109), np.float32) if audio else None)
+    clips = [mk("2_scott_0_1_1"), mk("001_Neutral_0_x_1_0"), mk("001_Neutral_0_mirror_x_1_0"), mk("bandai_walk", False)]
+    out = add_mirrored(clips)
+    assert [c.name for c in out[len(clips):]] == ["2_scott_0_1_1_mirrored"]
+    assert out[-1].audio is clips[0].audio
