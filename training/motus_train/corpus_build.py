@@ -93,10 +93,11 @@ def assign_splits(takes: list[layouts.Take], val_files=VAL_FILES, bandai_every: 
             for t in takes]
 
 
-def build(src, out: Path, log=print, bandai_limit: int = 0, val_files=VAL_FILES) -> Corpus:
+def build(src, out: Path, log=print, bandai_limit: int = 0, val_files=VAL_FILES, paired_only: bool = False) -> Corpus:
     """Every take layouts.discover finds under src (any published layout; the Bandai archive of
     ../shared/data is unpacked into out first), read onto the canonical skeleton at 30 fps, with
-    speech features where a take has a wav."""
+    speech features where a take has a wav. paired_only: only the takes with speech (seconds, for
+    the evaluation baselines; no motion prior)."""
     t0 = time.time()
     from .export import skeleton_version
     out = Path(out)
@@ -104,9 +105,10 @@ def build(src, out: Path, log=print, bandai_limit: int = 0, val_files=VAL_FILES)
     out_abs = out.resolve()
     for root in [Path(p) for p in (src if isinstance(src, (list, tuple)) else [src])]:
         arch = root / "motion" / "bandai-namco.tar.xz"
-        if arch.exists():
+        if arch.exists() and not paired_only:
             takes += layouts.discover(unpack_archive(arch, out / "bandai", log))
-        takes += [t for t in layouts.discover(root) if out_abs not in t.path.resolve().parents]
+        takes += [t for t in layouts.discover(root) if out_abs not in t.path.resolve().parents
+                  and (t.wav is not None or not paired_only)]
     if bandai_limit:
         keep = {id(t) for t in sorted((t for t in takes if t.source == "bandai"), key=lambda t: t.name)[:bandai_limit]}
         takes = [t for t in takes if t.source != "bandai" or id(t) in keep]

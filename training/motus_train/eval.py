@@ -28,6 +28,7 @@ from . import representation as R
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_FGD = REPO / "assets" / "models" / "fgd_autoencoder.safetensors"
 DEFAULT_CORPUS = REPO / "training" / "runs" / "cache3"   # corpus_build --shards (fixed readers)
+DEFAULT_SRC = REPO.parent / "shared" / "data"
 FORMATS = ("zeggs9", "bvh", "beat2")
 SYSTEMS = ("model", "mean_pose", "random_clip", "nearest_neighbour")
 
@@ -163,8 +164,20 @@ def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, excl
     return out
 
 
-def load_corpus(path):
+def load_corpus(path, src=DEFAULT_SRC):
+    """The corpus cache at path; when there is none, the paired takes of src are read into it
+    (a few seconds: the baselines need only paired speech, not the motion prior)."""
     from . import corpus
+    if not (Path(path) / "corpus.pkl").exists() and not Path(path).is_file():
+        if not Path(src).exists():
+            raise EvalError(f"{path}: no corpus cache, and no data at {src} to build one "
+                            f"(python -m motus_train.corpus_build --out {path})")
+        from .corpus_build import build
+        print(f"eval: no corpus cache at {path}; reading the paired takes of {src} into it", file=sys.stderr)
+        try:
+            build([Path(src)], Path(path), log=lambda *_: None, paired_only=True)
+        except (OSError, ValueError) as e:
+            raise EvalError(f"{src}: {e}") from e
     try:
         return corpus.load(str(path))
     except FileNotFoundError as e:
@@ -190,7 +203,9 @@ def main(argv=None) -> int:
     ap.add_argument("--generated", help="(T, D) float32 .npy motion representation to score as `model`")
     ap.add_argument("--heldout", action="store_true", help="every held-out paired take of the corpus")
     ap.add_argument("--json")
-    ap.add_argument("--corpus", default=str(DEFAULT_CORPUS))
+    ap.add_argument("--corpus", default=str(DEFAULT_CORPUS),
+                    help="corpus cache for the baselines (built from --data-src's paired takes when missing)")
+    ap.add_argument("--data-src", default=str(DEFAULT_SRC))
     ap.add_argument("--fgd", default=str(DEFAULT_FGD))
     ap.add_argument("--train-fgd", action="store_true")
     ap.add_argument("--fgd-steps", type=int, default=1500)
@@ -223,7 +238,7 @@ def main(argv=None) -> int:
         if args.emotion not in cfg.emotions:
             raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
         args.emotion_id = cfg.emotions.index(args.emotion)
-        corpus = load_corpus(args.corpus)
+        corpus = load_corpus(args.corpus, args.data_src)
         paired = [c for c in corpus.train if c.audio is not None]
         if not paired:
             raise EvalError(f"{args.corpus}: no paired training takes for the baselines")
@@ -233,7 +248,7 @@ def main(argv=None) -> int:
         if args.heldout:
             for c in [c for c in corpus.val if c.audio is not None]:
                 wav = {"beat2": "paired/beat2", "zeggs": "paired/zeggs"}[c.source]
-                audio = np.asarray(feat.load_audio(str(REPO.parent / "shared" / "data" / wav / (c.name + ".wav"))))
+                audio = np.asarray(feat.load_audio(str(Path(args.data_src) / wav / (c.name + ".wav"))))
                 args.identity_id = c.identity if args.identity is None else cfg.identities.index(args.identity)
                 results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name)
             keys = [k for k in results]

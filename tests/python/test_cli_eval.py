@@ -1,0 +1,61 @@
+"""`motus eval` end to end on a held-out excerpt: the engine generates, the Python metrics score the
+model and the three baselines side by side; the baselines' corpus is built on the fly when absent."""
+import json
+import os
+import pathlib
+import subprocess
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+BUILD = pathlib.Path(os.environ.get("MOTUS_BUILD", ROOT / "build"))
+MOTUS = BUILD / "bin" / "motus"
+SHARED = ROOT.parent / "shared" / "data"
+TAKE = SHARED / "paired" / "beat2" / "2_scott_0_2_2"   # held out of the shipped model's training
+pytestmark = pytest.mark.skipif(not TAKE.with_suffix(".npz").exists(), reason="../shared/data not present")
+
+
+def excerpt(tmp_path, seconds=20):
+    a, sr = sf.read(TAKE.with_suffix(".wav"), dtype="float32")
+    sf.write(tmp_path / "speech.wav", a[: seconds * sr], sr)
+    d = np.load(TAKE.with_suffix(".npz"))
+    n = seconds * 30
+    np.savez(tmp_path / "motion.npz", poses=d["poses"][:n], trans=d["trans"][:n], mocap_frame_rate=d["mocap_frame_rate"])
+    return tmp_path / "speech.wav", tmp_path / "motion.npz"
+
+
+def test_motus_eval_prints_model_and_baselines(tmp_path):
+    wav, ref = excerpt(tmp_path)
+    out = tmp_path / "eval.json"
+    r = subprocess.run([str(MOTUS), "eval", "--model", str(ROOT / "assets/models/default.safetensors"),
+                        "--audio", str(wav), "--reference", str(ref), "--reference-format", "beat2",
+                        "--json", str(out), "--steps", "10", "--corpus", str(tmp_path / "corpus")],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "reading the paired takes" in r.stderr                      # no cache: built from ../shared
+    res = json.loads(out.read_text())
+    systems = ("model", "mean_pose", "random_clip", "nearest_neighbour")
+    for s in systems:
+        assert set(res[s]) == {"fgd", "beat_align", "diversity", "l1_div", "speed_ratio"}
+        assert all(np.isfinite(v) for v in res[s].values())
+    assert res["settings"]["generated_by"] == "engine"
+    assert res["mean_pose"]["speed_ratio"] == 0 and res["mean_pose"]["beat_align"] == 0
+    assert res["model"]["speed_ratio"] > 0 and res["model"]["l1_div"] > 0
+    assert res["mean_pose"]["fgd"] > res["nearest_neighbour"]["fgd"]   # real motion beats a statue
+    table = [line for line in r.stdout.splitlines() if line.split()[:1] and line.split()[0] in systems]
+    assert [line.split()[0] for line in table] == list(systems)        # printed side by side
+
+
+def test_motus_eval_bad_reference_is_one_line(tmp_path):
+    wav, _ = excerpt(tmp_path, 2)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not an npz")
+    r = subprocess.run([str(MOTUS), "eval", "--model", str(ROOT / "assets/models/default.safetensors"),
+                        "--audio", str(wav), "--reference", str(bad), "--reference-format", "beat2",
+                        "--json", str(tmp_path / "x.json"), "--steps", "2", "--corpus", str(tmp_path / "corpus")],
+                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 1
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error")]
+    assert len(errors) == 1 and "bad.npz" in errors[0]
