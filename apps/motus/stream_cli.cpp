@@ -17,6 +17,10 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
   app.add_option("--sampler", a.sampler, "Sampler: ddim or ddpm (respaced); default: ddim")
       ->check(CLI::IsMember({"ddpm", "ddim"}));
   app.add_option("--guidance", a.guidance, "Classifier-free guidance weight (default: the model's)");
+  app.add_option("--uncond", a.uncond,
+                 "What guidance's unconditional pass drops: style (MMoFusion) or speech (speech and style); "
+                 "default: the model's")
+      ->check(CLI::IsMember({"style", "speech"}));
   app.add_option("--emotion", a.emotion, "Emotion name or index (the model's table)")->capture_default_str();
   app.add_option("--identity", a.identity, "Speaker identity name or index")->capture_default_str();
   app.add_option("--seed", a.seed, "Noise seed")->capture_default_str();
@@ -47,6 +51,7 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
   o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().guidance;
+  o.sampler.uncond = a.uncond;
   return model;
 }
 

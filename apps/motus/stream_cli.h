@@ -21,6 +21,8 @@ struct StyleArgs {
   // Matrix-product arithmetic: "fp32" (exact) or "bf16" (needs AVX512_BF16/AMX; the engine
   // falls back to fp32 with a warning elsewhere). Goes into PipelineOptions::sampler.precision.
   std::string precision = "fp32";
+  // Guidance's unconditional pass: "" (the model's), "style" or "speech" (ModelConfig::uncond).
+  std::string uncond;
   // Root policy (runtime/stream/root_policy.h): "pinned" (in place, facing the camera) or "free".
   std::string root = "pinned";
 };

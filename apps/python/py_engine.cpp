@@ -87,7 +87,7 @@ struct Engine {
   F32 generate(F32 features, I32 emotion, I32 identity, py::array_t<uint64_t> seeds, const std::string& kind,
                int steps, float guidance, std::optional<F32> initial_noise, std::optional<F32> known,
                std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_mask,
-               const std::string& precision) {
+               const std::string& precision, const std::string& uncond) {
     const ModelConfig& c = model->config();
     if (features.ndim() != 3) throw py::value_error("features must be (B, T, A)");
     const int B = features.shape(0), T = features.shape(1);
@@ -116,7 +116,7 @@ struct Engine {
         r.known_mask = known_mask->data() + static_cast<long>(b) * T;
       }
     }
-    SamplerSettings s{kind, steps, guidance, precision};
+    SamplerSettings s{kind, steps, guidance, precision, uncond};
     F32 out({B, T, c.rep_dim});
     std::vector<float*> outs(B);
     for (int b = 0; b < B; ++b) outs[b] = out.mutable_data() + static_cast<long>(b) * T * c.rep_dim;
@@ -144,7 +144,7 @@ PYBIND11_MODULE(motus_engine, m) {
       .def("generate", &Engine::generate, py::arg("features"), py::arg("emotion"), py::arg("identity"),
            py::arg("seeds"), py::arg("kind") = "ddim", py::arg("steps") = 50, py::arg("guidance") = 3.0f,
            py::arg("initial_noise") = py::none(), py::arg("known") = py::none(), py::arg("known_mask") = py::none(),
-           py::arg("precision") = "fp32")
+           py::arg("precision") = "fp32", py::arg("uncond") = "")
       .def_property_readonly("threads", [](const Engine& e) { return e.pool->size(); })
       .def_property_readonly("rep_dim", [](const Engine& e) { return e.model->config().rep_dim; })
       .def_property_readonly("audio_dim", [](const Engine& e) { return e.model->config().audio_dim; })

@@ -83,6 +83,8 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
   if (s.kind == "ddpm" && s.steps > c.diffusion_steps)
     throw InputError("generator", "ddpm steps must be at most " + std::to_string(c.diffusion_steps));
   if (!std::isfinite(s.guidance)) throw InputError("generator", "guidance must be finite");
+  if (!s.uncond.empty() && s.uncond != "style" && s.uncond != "speech")
+    throw InputError("generator", "unknown uncond '" + s.uncond + "' (style|speech)");
   ops::Precision prec = ops::parse_precision(s.precision, "generator");
   if (prec == ops::Precision::bf16 && !Graph::supports(prec)) {
     if (!I.warned_bf16)
@@ -143,6 +145,8 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
   float* kframe = arena.alloc<float>(static_cast<size_t>(B2) * T);
   float* tvec = arena.alloc<float>(B2);
   float* keep = arena.alloc<float>(B2);
+  float* present = arena.alloc<float>(B2);
+  const std::string& uncond = s.uncond.empty() ? c.uncond : s.uncond;
   int* emo = arena.alloc<int>(B2);
   int* ident = arena.alloc<int>(B2);
   int* ts = arena.alloc<int>(c.diffusion_steps);
@@ -154,6 +158,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
     for (int k = 0; k < (guided ? 2 : 1); ++k) {
       const int bb = b + k * B;
       keep[bb] = k == 0 ? 1.0f : 0.0f;
+      present[bb] = k == 0 || uncond != "speech" ? 1.0f : 0.0f;
       emo[bb] = r.emotion;
       ident[bb] = r.identity;
       float* au = audio + static_cast<long>(bb) * T * A;
@@ -196,6 +201,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
   in.emotion = emo;
   in.identity = ident;
   in.keep = keep;
+  in.audio_present = present;
   if (any_known) {
     in.known = known_in;
     in.known_frame = kframe;

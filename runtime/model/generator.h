@@ -36,6 +36,8 @@ struct SamplerSettings {
   // matrix products, fp32 accumulation; needs AVX512_BF16). On a CPU without it bf16 falls
   // back to fp32 with a warning; GeneratorStats::precision says what ran.
   std::string precision = "fp32";
+  // Guidance's unconditional pass: "" = the model's (ModelConfig::uncond), "style" or "speech".
+  std::string uncond;
 };
 
 struct GeneratorOptions {

@@ -201,8 +201,12 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
   float* xa_small = arena.alloc<float>(static_cast<size_t>(B) * L * a);
   for (int b = 0; b < B; ++b) {
     float* tok = xa_small + static_cast<long>(b) * L * a;
-    linear(ctx, K.audio_in, in.audio + static_cast<long>(b) * T * c.audio_dim, T, c.audio_dim, tok + a, a, nullptr, 0,
-           Epilogue::none, p);
+    if (in.audio_present && in.audio_present[b] == 0.0f) {
+      for (int f = 0; f < T; ++f) std::memcpy(tok + static_cast<long>(1 + f) * a, W.audio_empty, sizeof(float) * a);
+    } else {
+      linear(ctx, K.audio_in, in.audio + static_cast<long>(b) * T * c.audio_dim, T, c.audio_dim, tok + a, a, nullptr,
+             0, Epilogue::none, p);
+    }
     std::memcpy(tok, zs_a + static_cast<long>(b) * a, sizeof(float) * a);
     std::memcpy(tok + static_cast<long>(L - 1) * a, zt_a + static_cast<long>(b) * a, sizeof(float) * a);
   }

@@ -19,6 +19,7 @@ struct ForwardInputs {
   const int* emotion = nullptr;  // batch
   const int* identity = nullptr;
   const float* keep = nullptr;  // batch: 1 conditional, 0 the unconditional style
+  const float* audio_present = nullptr;  // batch, optional: 0 replaces the speech by audio_empty
   // Inpainting context, both or neither: known (batch x frames x D, normalised) and a per-frame
   // known flag (batch x frames, 0/1, the same for every part).
   const float* known = nullptr;

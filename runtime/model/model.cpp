@@ -15,7 +15,7 @@ const std::set<std::string> kKnownFields = {
     "representation_version", "max_frames", "d_model", "ffn", "heads", "motion_layers", "audio_width", "audio_ffn",
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
-    "guidance"};
+    "guidance", "uncond"};
 
 ModelConfig parse_config(const std::string& path, const std::string& text) {
   nlohmann::json j;
@@ -71,6 +71,11 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
   if (prediction != "x0" && prediction != "v")
     throw InputError(path, "unsupported prediction '" + prediction + "' (x0 or v)");
   c.predicts_v = prediction == "v";
+  if (j.contains("uncond")) {  // absent in files from before it existed: MMoFusion's style-only pass
+    get("uncond", c.uncond);
+    if (c.uncond != "style" && c.uncond != "speech")
+      throw InputError(path, "unsupported uncond '" + c.uncond + "' (style or speech)");
+  }
   auto positive = [&](const char* name, int v, int max) {
     if (v <= 0 || v > max)
       throw InputError(path, std::string("motus.config '") + name + "' = " + std::to_string(v) + " is out of range");
@@ -170,7 +175,7 @@ std::unique_ptr<Model> Model::load(const std::string& path) {
   w.motion_mask = lin("motion_in.mask", d, P, false);
   T("motion_in.empty", {P, d});  // training-time visibility only (EXPORT.md step 4)
   w.audio_in = lin("audio_in", a, A);
-  T("audio_empty", {a});  // training-time speech dropout only
+  w.audio_empty = T("audio_empty", {a});  // stands in for dropped speech (guidance with uncond "speech")
   w.motion_enc = layers("motion_enc", c.motion_layers, d, c.ffn);
   w.audio_enc = layers("audio_enc", c.audio_layers, a, c.audio_ffn);
   w.audio_to_motion = lin("audio_to_motion", d, a);

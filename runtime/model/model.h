@@ -29,6 +29,9 @@ struct ModelConfig {
   // What the network outputs: x0 (MMoFusion), or v = sqrt(ab)·eps - sqrt(1-ab)·x0, from which the
   // sampler recovers x0 = sqrt(ab)·x_t - sqrt(1-ab)·v (training/EXPORT.md).
   bool predicts_v = false;
+  // Guidance's unconditional pass drops the style only ("style", MMoFusion) or the speech as well
+  // ("speech": the audio tokens become the learnt audio_empty vector).
+  std::string uncond = "style";
   float guidance = 3.0f;
   int style_dim() const { return emotion_dim * identity_dim; }
   int n_parts() const { return static_cast<int>(part_names.size()); }
@@ -59,6 +62,7 @@ struct ModelWeights {
   LinearW time_mlp0, time_mlp2, time_to_audio;
   LinearW motion_x, motion_known, motion_mask;  // known / mask: no bias
   LinearW audio_in;
+  const float* audio_empty = nullptr;  // [audio_width]
   std::vector<EncoderLayerW> motion_enc, audio_enc, out_enc;
   LinearW audio_to_motion;
   NormW fuse_ln_q, fuse_ln_kv, fuse_ln_ff;

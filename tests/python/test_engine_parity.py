@@ -109,7 +109,7 @@ def _torch_ddim(path: Path, feats: np.ndarray, emo, ide, x_T: np.ndarray, steps:
     if as_x0:   # read the network's output as x0 whatever the file says
         cfg.prediction = "x0"
     audio = torch.from_numpy((feats - stats["audio_mean"]) / stats["audio_std"]).float()
-    den = diffusion.guided(model, audio, torch.tensor(emo), torch.tensor(ide), guidance)
+    den = diffusion.guided(model, audio, torch.tensor(emo), torch.tensor(ide), guidance, uncond=cfg.uncond)
     sched = diffusion.Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
     x0 = diffusion.sample(den, x_T.shape, sched, "ddim", steps, x_T=torch.from_numpy(x_T)).numpy()
     return x0 * stats["motion_std"] + stats["motion_mean"]
@@ -149,6 +149,30 @@ def test_v_prediction_model_matches_torch(tiny_v_file):
     # the same weights read as an x0 network sample something else: the engine did convert v
     as_x0 = _torch_ddim(tiny_v_file, feats, emo, ide, x_T, 8, 3.0, as_x0=True)
     assert np.abs(out - as_x0).max() > 0.1
+
+
+def test_speech_dropping_guidance_matches_torch(tiny_file, tmp_path):
+    """uncond "speech": the unconditional pass reads audio_empty instead of the speech."""
+    model, _, _ = load(tiny_file)
+    B, T = 2, 24
+    rng = np.random.default_rng(4)
+    feats = rng.normal(0, 1, (B, T, model.cfg.audio_dim)).astype(np.float32)
+    x_T = rng.normal(0, 1, (B, T, model.cfg.rep_dim)).astype(np.float32)
+    with torch.no_grad():   # a visible audio_empty (random init is ~0.02) so the two passes differ
+        model.audio_empty.copy_(torch.randn(model.audio_empty.shape) * 3)
+    _, stats, _ = load(tiny_file)
+    model.cfg.uncond = "speech"
+    path = tmp_path / "speech_uncond.safetensors"
+    save(path, model, stats, {"kind": "random"})
+    eng = eng_mod.Engine(str(path), 2)
+    args = (feats, np.array([0, 1], np.int32), np.array([1, 0], np.int32), np.array([1, 2], np.uint64), "ddim", 6, 3.0)
+    out = eng.generate(*args, initial_noise=x_T)
+    ref = _torch_ddim(path, feats, [0, 1], [1, 0], x_T, 6, 3.0)
+    assert np.abs(out - ref).max() <= 1e-3, np.abs(out - ref).max()
+    style_only = eng.generate(*args, initial_noise=x_T, uncond="style")   # the setting overrides the file
+    assert np.abs(out - style_only).max() > 1e-2
+    with pytest.raises(ValueError, match="unknown uncond"):
+        eng.generate(*args, uncond="noise")
 
 
 def test_output_independent_of_thread_count(tiny_file):

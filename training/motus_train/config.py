@@ -84,6 +84,7 @@ class MotusConfig:
     # low noise; the x0 network could not reproduce its own near-clean input (EXPORT.md).
     prediction: str = "x0"
     guidance: float = 3.0                # default ω (MMoFusion evaluates with 3)
+    uncond: str = "style"                # guidance's ∅ pass drops: "style" (MMoFusion) or "speech" (and style)
 
     @property
     def n_parts(self) -> int:
@@ -102,6 +103,8 @@ class MotusConfig:
             raise ValueError("widths must divide by head counts")
         if self.d_model % 2 or self.audio_width % 2:
             raise ValueError("rotary positions need even widths")
+        if self.uncond not in ("style", "speech"):
+            raise ValueError(f"uncond must be 'style' or 'speech', got {self.uncond!r}")
         if self.schedule != "cosine" or self.prediction not in ("x0", "v"):
             raise ValueError("only the cosine schedule with x0 or v prediction is implemented")
         return self

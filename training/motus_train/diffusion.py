@@ -50,19 +50,28 @@ class Schedule:
 Denoiser = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
 
-def guided(model, audio, emotion, identity, guidance: float, known=None, known_mask=None) -> Denoiser:
-    """x0 = uncond + ω (cond − uncond): cond and ∅-style passes batched as one 2B forward.
-    Only the style is dropped for the unconditional pass, never the speech."""
+def guided(model, audio, emotion, identity, guidance: float, known=None, known_mask=None,
+           uncond: str = "style") -> Denoiser:
+    """x0 = uncond + ω (cond − uncond): cond and ∅ passes batched as one 2B forward.
+    uncond "style" (MMoFusion): the ∅ pass drops the style only, never the speech.
+    uncond "speech": it drops the speech as well (the model's audio_empty token, trained by LMM's
+    speech-dropped batches), so ω scales the speech-driven motion itself; EXPORT.md has the figures."""
+    if uncond not in ("style", "speech"):
+        raise ValueError(f"uncond must be 'style' or 'speech', got {uncond!r}")
     b = audio.shape[0]
 
     def run(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         if guidance == 1.0:
             return model(x_t, t, audio, emotion, identity, None, known, known_mask)
         keep = torch.cat([torch.ones(b), torch.zeros(b)]).to(x_t)
+        present = None
+        if uncond == "speech":
+            present = torch.cat([torch.ones(b), torch.zeros(b)]).to(x_t)
         dup = lambda v: None if v is None else torch.cat([v, v])
-        out = model(dup(x_t), dup(t), dup(audio), dup(emotion), dup(identity), keep, dup(known), dup(known_mask))
-        cond, uncond = out[:b], out[b:]
-        return uncond + guidance * (cond - uncond)
+        out = model(dup(x_t), dup(t), dup(audio), dup(emotion), dup(identity), keep, dup(known), dup(known_mask),
+                    audio_present=present)
+        cond, uncond_out = out[:b], out[b:]
+        return uncond_out + guidance * (cond - uncond_out)
 
     return run
 

@@ -85,7 +85,7 @@ def plan(total: int, window: int, overlap: int = 30) -> list[int]:
 
 
 def generate(model, stats, feats: np.ndarray, steps=25, guidance=3.0, sampler="ddim", seed=0,
-             emotion=0, identity=0, window=None) -> np.ndarray:
+             emotion=0, identity=0, window=None, uncond=None) -> np.ndarray:
     """Speech features (T, A) -> de-normalised motion (T, D), all windows denoised as one batch."""
     from .diffusion import Schedule, guided, sample
     cfg = model.cfg
@@ -100,7 +100,8 @@ def generate(model, stats, feats: np.ndarray, steps=25, guidance=3.0, sampler="d
     ide = torch.full((b,), identity, dtype=torch.long)
     sched = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
     gen = torch.Generator().manual_seed(seed)
-    x0 = sample(guided(model, batch, emo, ide, guidance), (b, n, cfg.rep_dim), sched, sampler, steps, generator=gen)
+    den = guided(model, batch, emo, ide, guidance, uncond=uncond or cfg.uncond)
+    x0 = sample(den, (b, n, cfg.rep_dim), sched, sampler, steps, generator=gen)
     x = x0.numpy() * stats["motion_std"] + stats["motion_mean"]
     return crossfade(list(x), starts, total)
 
@@ -152,7 +153,7 @@ def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, excl
     rng = np.random.default_rng(args.seed)
     if gen_rep is None:
         gen_rep = generate(model, stats, feats, args.steps, args.guidance, args.sampler, args.seed,
-                           args.emotion_id, args.identity_id)
+                           args.emotion_id, args.identity_id, uncond=args.uncond)
     systems = {"model": gen_rep[:n],
                "mean_pose": np.repeat(stats["motion_mean"][None], n, 0),
                "random_clip": random_clip(n, paired, rng, exclude),
@@ -212,6 +213,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out")
     ap.add_argument("--steps", type=int, default=25)
     ap.add_argument("--guidance", type=float, default=None)
+    ap.add_argument("--uncond", choices=["style", "speech"], default=None, help="guidance ∅ pass (default: the model's)")
     ap.add_argument("--sampler", choices=["ddim", "ddpm"], default="ddim")
     ap.add_argument("--emotion", default="neutral")
     ap.add_argument("--identity", default=None)
@@ -235,6 +237,7 @@ def main(argv=None) -> int:
         ae = fgdmod.load(args.fgd)
         cfg = model.cfg
         args.guidance = cfg.guidance if args.guidance is None else args.guidance
+        args.uncond = args.uncond or cfg.uncond
         if args.emotion not in cfg.emotions:
             raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
         args.emotion_id = cfg.emotions.index(args.emotion)
@@ -270,7 +273,7 @@ def main(argv=None) -> int:
                     raise EvalError(f"{args.generated}: expected (T, {cfg.rep_dim}), got {gen.shape}")
             results = evaluate_clip(model, stats, feats, audio, ref, paired, ae, args,
                                     Path(args.reference).stem, gen)
-        results["settings"] = {"steps": args.steps, "guidance": args.guidance, "sampler": args.sampler,
+        results["settings"] = {"steps": args.steps, "guidance": args.guidance, "uncond": args.uncond, "sampler": args.sampler,
                                "seed": args.seed, "generated_by": "engine" if args.generated else "python"}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))

@@ -90,6 +90,7 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--info-json", help="JSON object merged into motus.info (provenance of earlier phases)")
     ap.add_argument("--guidance", type=float, help="default guidance ω written into the config")
+    ap.add_argument("--uncond", choices=["style", "speech"], help="default guidance ∅ pass written into the config")
     args = ap.parse_args(argv)
     if args.random:
         torch.manual_seed(args.seed)
@@ -106,6 +107,8 @@ def main(argv=None) -> int:
         cfg = MotusConfig.from_dict(ckpt["config"])
         if args.guidance is not None:
             cfg.guidance = args.guidance
+        if args.uncond is not None:
+            cfg.uncond = args.uncond
         model = MMoFusion(cfg)
         model.load_state_dict(ckpt.get("ema", ckpt["model"]))
         info = dict(ckpt.get("info", {}))
