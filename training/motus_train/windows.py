@@ -96,7 +96,10 @@ class WindowSampler:
     def __init__(self, clips: list[Clip], stats: dict, column_part, n_parts: int = N_PARTS,
                  min_frames: int = 30, max_frames: int = 300, tokens_per_batch: int = 2400,
                  masks: MaskSettings | None = None, speech: bool = False, style_dropout: float = 0.1,
-                 seed: int = 0):
+                 seed: int = 0, speech_dropout: float = 0.0):
+        """speech_dropout: share of paired windows whose speech AND style are both dropped, the
+        unconditional pass of guidance with uncond "speech" (LMM's prior batches drop the speech
+        but keep the style)."""
         self.clips = [c for c in clips if c.frames >= min_frames]
         if not self.clips:
             raise ValueError(f"no clip has {min_frames} frames")
@@ -108,6 +111,7 @@ class WindowSampler:
         self.masks = masks or MaskSettings()
         self.speech = speech
         self.style_dropout = style_dropout
+        self.speech_dropout = speech_dropout
         self.rng = np.random.default_rng(seed)
         self.lengths = np.array([c.frames for c in self.clips])
 
@@ -166,6 +170,8 @@ class WindowSampler:
                     known[t - int(r.integers(1, max(2, t // 6))):] = 1
                 known *= avail
             has_audio = self.speech and clip.audio is not None and k == 1
+            drop_both = has_audio and self.speech_dropout > 0 and r.random() < self.speech_dropout
+            has_audio = has_audio and not drop_both
             if has_audio:
                 a = clip.audio[start:start + t_eff]
                 if len(a) < t:
@@ -175,7 +181,7 @@ class WindowSampler:
                 a = np.zeros((t, len(self.stats["audio_mean"])), np.float32)
             out["x0"].append(x0); out["audio"].append(a)
             out["emotion"].append(clip.emotion); out["identity"].append(clip.identity)
-            out["keep"].append(float(r.random() >= self.style_dropout))
+            out["keep"].append(0.0 if drop_both else float(r.random() >= self.style_dropout))
             out["known_mask"].append(known); out["visible"].append(vis); out["weight"].append(weight)
             out["audio_present"].append(float(has_audio))
         res = {}

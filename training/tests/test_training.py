@@ -211,3 +211,16 @@ def test_add_mirrored_skips_takes_that_ship_a_mirror():
     out = add_mirrored(clips)
     assert [c.name for c in out[len(clips):]] == ["2_scott_0_1_1_mirrored"]
     assert out[-1].audio is clips[0].audio
+
+
+def test_speech_dropout_drops_speech_and_style_together():
+    cfg = tiny_config()
+    c = corpus.synthetic(frames=120)
+    stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
+    ws = WindowSampler(c.train, stats, np.asarray(cfg.column_part), speech=True, style_dropout=0.0,
+                       speech_dropout=0.5, tokens_per_batch=4000, min_frames=40, max_frames=40, seed=3)
+    b = ws.batch()
+    dropped = b["audio_present"] == 0
+    assert 0.25 < dropped.mean() < 0.75
+    assert np.all(b["keep"][dropped] == 0) and np.all(b["keep"][~dropped] == 1)
+    assert np.all(b["audio"][dropped] == 0)
