@@ -36,6 +36,10 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=300)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--uncond", nargs="+", default=None, choices=["style", "speech"], help="default: the model's")
+    ap.add_argument("--split", choices=["val", "train"], default="val",
+                    help="val: the held-out takes (report); train: the paired training takes (to choose settings "
+                         "without looking at the held-out ones; mirrored copies skipped)")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     from .export import load
@@ -43,9 +47,11 @@ def main(argv=None) -> int:
     model, stats, _ = load(args.model)
     ae = fgdmod.load(args.fgd)
     feat = load_native("features")
-    clips = [c for c in load_corpus(args.corpus).val if c.audio is not None]
+    corpus = load_corpus(args.corpus)
+    clips = [c for c in (corpus.val if args.split == "val" else corpus.train)
+             if c.audio is not None and "_mirror" not in c.name]
     if not clips:
-        print(f"error: {args.corpus}: no held-out paired takes", file=sys.stderr)
+        print(f"error: {args.corpus}: no {args.split} paired takes", file=sys.stderr)
         return 1
     refs = []
     for c in clips:
@@ -54,25 +60,27 @@ def main(argv=None) -> int:
         onsets = M.audio_onsets(np.asarray(feat.load_audio(str(wav))))
         refs.append((c, n, fgdmod.eval_positions(c.rep[:n]), onsets[onsets < n / 30.0]))
     rows = []
-    for w in args.guidance or [model.cfg.guidance]:
+    for uncond, w in [(u, w) for u in (args.uncond or [model.cfg.uncond]) for w in (args.guidance or [model.cfg.guidance])]:
         for kind in args.samplers:
             for steps in args.steps:
                 per = {}
                 t0 = time.time()
                 for c, n, ref, onsets in refs:
-                    rep = generate(model, stats, c.audio[:n], steps, w, kind, args.seed, 0, c.identity)
+                    rep = generate(model, stats, c.audio[:n], steps, w, kind, args.seed, 0, c.identity, uncond=uncond)
                     pos = fgdmod.eval_positions(rep)
                     per[c.name] = {"speed_ratio": M.speed_ratio(pos, ref),
                                    "beat_align": M.beat_align(M.motion_beats(pos), onsets),
                                    "fgd": M.frechet(fgdmod.latents(ae, pos), fgdmod.latents(ae, ref))}
-                row = {"sampler": kind, "steps": steps, "guidance": w, "seconds": round(time.time() - t0, 1),
+                row = {"sampler": kind, "steps": steps, "guidance": w, "uncond": uncond, "seconds": round(time.time() - t0, 1),
                        **{m: float(np.mean([v[m] for v in per.values()])) for m in ("speed_ratio", "beat_align", "fgd")},
                        "clips": per}
                 rows.append(row)
-                print(f"{kind:>5} {steps:>5} w={w:<4} speed {row['speed_ratio']:.3f}  beat_align {row['beat_align']:.3f}"
-                      f"  fgd {row['fgd']:.1f}  ({row['seconds']} s)", flush=True)
+                each = " ".join(f"{v['speed_ratio']:.2f}" for v in per.values())
+                print(f"{kind:>5} {steps:>5} w={w:<4} uncond={uncond:<6} speed {row['speed_ratio']:.3f} ({each})"
+                      f"  beat_align {row['beat_align']:.3f}  fgd {row['fgd']:.1f}  ({row['seconds']} s)", flush=True)
     gt = {c.name: M.beat_align(M.motion_beats(ref), onsets) for c, n, ref, onsets in refs}
-    out = {"rows": rows, "reference_beat_align": gt, "frames": args.frames, "seed": args.seed}
+    out = {"rows": rows, "reference_beat_align": gt, "frames": args.frames, "seed": args.seed, "split": args.split,
+           "clips": [c.name for c, *_ in refs]}
     Path(args.json).parent.mkdir(parents=True, exist_ok=True)
     Path(args.json).write_text(json.dumps(out, indent=1))
     return 0
