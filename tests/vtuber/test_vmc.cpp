@@ -190,13 +190,9 @@ TEST(VmcSender, KnownPoseArrivesInUnitySpace) {
 }
 
 TEST(VmcSender, AbsentReceiverIsHarmless) {
-  // Grab a free port, then close it so nobody listens there.
-  int port;
-  {
-    Receiver probe;
-    port = probe.port();
-  }
-  VmcSender tx({"127.0.0.1", port, 240.0, 4});
+  // Port 9 (discard): nobody listens there, and unlike a just-released ephemeral port no test
+  // running in parallel can be handed it (one was, and received these frames).
+  VmcSender tx({"127.0.0.1", 9, 240.0, 4});
   const Skeleton& skel = canonical_skeleton();
   for (int i = 0; i < 20; ++i) {
     tx.push(pose_to_vmc(known_pose(), skel, i / 30.0f));
