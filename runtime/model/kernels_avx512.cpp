@@ -24,10 +24,9 @@ namespace motus::ops::avx512 {
 
 namespace {
 
-// e^x, the polynomial of vec_math.h's fast_exp, 16 lanes.
-MOTUS_AVX512 inline __m512 exp16(__m512 x) {
-  x = _mm512_max_ps(_mm512_min_ps(x, _mm512_set1_ps(88.7f)), _mm512_set1_ps(-87.3f));
-  const __m512 t = _mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f));
+// 2^t, 16 lanes: the polynomial of vec_math.h's fast_exp on the fraction, scalef for the integer
+// part (scalef takes very negative exponents to 0, so t needs no lower clamp).
+MOTUS_AVX512 inline __m512 exp2_16(__m512 t) {
   const __m512 n = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
   const __m512 f = _mm512_sub_ps(t, n);
   __m512 p = _mm512_set1_ps(1.5403530393381606e-4f);
@@ -38,6 +37,12 @@ MOTUS_AVX512 inline __m512 exp16(__m512 x) {
   p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(6.9314718055994531e-1f));
   p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
   return _mm512_scalef_ps(p, n);
+}
+
+// e^x, 16 lanes.
+MOTUS_AVX512 inline __m512 exp16(__m512 x) {
+  x = _mm512_max_ps(_mm512_min_ps(x, _mm512_set1_ps(88.7f)), _mm512_set1_ps(-87.3f));
+  return exp2_16(_mm512_mul_ps(x, _mm512_set1_ps(1.44269504088896341f)));
 }
 
 // Exact-form GELU 0.5 x (1 + erf(x / sqrt 2)), erf as vec_math.h's fast_erf.
@@ -323,21 +328,6 @@ MOTUS_AVX512 void scores6(const float* const* qr, const float* kt, int Lp, int d
   }
 }
 
-// 2^t for t <= 0 (scores minus their max, in base-2 units): no clamping needed, scalef takes
-// very negative exponents to 0. Same polynomial as exp16.
-MOTUS_AVX512 inline __m512 exp2_nonpos(__m512 t) {
-  const __m512 n = _mm512_roundscale_ps(t, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
-  const __m512 f = _mm512_sub_ps(t, n);
-  __m512 p = _mm512_set1_ps(1.5403530393381606e-4f);
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.3333558146428443e-3f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(9.6181291076284772e-3f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(5.5504108664821580e-2f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(2.4022650695910071e-1f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(6.9314718055994531e-1f));
-  p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
-  return _mm512_scalef_ps(p, n);
-}
-
 // In place over [0, Lk) (the padding is never read): s = 2^(s - max), s holding scores times
 // log2(e); returns 1 / sum.
 MOTUS_AVX512 float softmax_row(float* s, int Lk) {
@@ -349,12 +339,12 @@ MOTUS_AVX512 float softmax_row(float* s, int Lk) {
   const __m512 mx = _mm512_set1_ps(_mm512_reduce_max_ps(m));
   __m512 sum = _mm512_setzero_ps();
   for (int j = 0; j < full; j += 16) {
-    const __m512 e = exp2_nonpos(_mm512_sub_ps(_mm512_load_ps(s + j), mx));
+    const __m512 e = exp2_16(_mm512_sub_ps(_mm512_load_ps(s + j), mx));
     _mm512_store_ps(s + j, e);
     sum = _mm512_add_ps(sum, e);
   }
   if (tm) {
-    const __m512 e = _mm512_maskz_mov_ps(tm, exp2_nonpos(_mm512_sub_ps(_mm512_load_ps(s + full), mx)));
+    const __m512 e = _mm512_maskz_mov_ps(tm, exp2_16(_mm512_sub_ps(_mm512_load_ps(s + full), mx)));
     _mm512_store_ps(s + full, e);
     sum = _mm512_add_ps(sum, e);
   }

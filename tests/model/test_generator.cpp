@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <new>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "runtime/error.h"
@@ -63,38 +64,41 @@ struct Windows {
 
 }  // namespace
 
-TEST(Generator, SteadyStateDoesNotAllocate) {
+struct SteadyState {
+  long allocs;
+  std::string precision;
+  long forwards;
+};
+
+// Three 40-frame windows generated twice into the same buffers; the second call is measured (the
+// first may touch lazy state, e.g. the bf16 weights packed on first use).
+SteadyState steady_state(const motus::SamplerSettings& s) {
   auto model = motus::Model::load(kTiny);
   motus::ThreadPool pool(2);
   motus::Generator gen(*model, pool, {3, 40});
   Windows w(3, 40, gen.rep_dim(), true);
   std::vector<std::vector<float>> out(3, std::vector<float>(40 * gen.rep_dim()));
   std::vector<float*> ptrs = {out[0].data(), out[1].data(), out[2].data()};
+  gen.generate_into(w.reqs, s, ptrs);
+  const long before = g_allocs.load();
+  gen.generate_into(w.reqs, s, ptrs);
+  return {g_allocs.load() - before, gen.stats().precision, static_cast<long>(gen.stats().forwards)};
+}
+
+TEST(Generator, SteadyStateDoesNotAllocate) {
   for (const char* kind : {"ddim", "ddpm"}) {
-    motus::SamplerSettings s{kind, 12, 3.0f};
-    gen.generate_into(w.reqs, s, ptrs);  // warm-up (first use may touch lazy state)
-    const long before = g_allocs.load();
-    gen.generate_into(w.reqs, s, ptrs);
-    EXPECT_EQ(g_allocs.load() - before, 0) << kind;
+    const SteadyState r = steady_state({kind, 12, 3.0f});
+    EXPECT_EQ(r.allocs, 0) << kind;
+    EXPECT_GT(r.forwards, 0) << kind;
   }
-  EXPECT_GT(gen.stats().forwards, 0);
 }
 
 // The bf16 path packs its weights on first use (the warm-up), then is as allocation-free.
 TEST(Generator, SteadyStateDoesNotAllocateBf16) {
   if (!motus::Generator::supports_precision("bf16")) GTEST_SKIP() << "this CPU has no AVX512_BF16";
-  auto model = motus::Model::load(kTiny);
-  motus::ThreadPool pool(2);
-  motus::Generator gen(*model, pool, {3, 40});
-  Windows w(3, 40, gen.rep_dim(), true);
-  std::vector<std::vector<float>> out(3, std::vector<float>(40 * gen.rep_dim()));
-  std::vector<float*> ptrs = {out[0].data(), out[1].data(), out[2].data()};
-  motus::SamplerSettings s{"ddim", 8, 3.0f, "bf16"};
-  gen.generate_into(w.reqs, s, ptrs);
-  const long before = g_allocs.load();
-  gen.generate_into(w.reqs, s, ptrs);
-  EXPECT_EQ(g_allocs.load() - before, 0);
-  EXPECT_EQ(gen.stats().precision, "bf16");
+  const SteadyState r = steady_state({"ddim", 8, 3.0f, "bf16"});
+  EXPECT_EQ(r.allocs, 0);
+  EXPECT_EQ(r.precision, "bf16");
 }
 
 TEST(Generator, ThreadCountDoesNotChangeOutput) {

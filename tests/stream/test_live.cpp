@@ -12,27 +12,24 @@
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "stream_test_util.h"
+#include "tests/support/wrapped_model.h"
 
 using namespace motus;
 using namespace motus::test;
 
 namespace {
 // The real generator, with every `every`-th window delayed by `delay_s`.
-class SlowModel : public WindowModel {
+class SlowModel : public motus::test::WrappedModel {
  public:
   SlowModel(std::unique_ptr<WindowModel> inner, double delay_s, int every)
-      : inner_(std::move(inner)), delay_s_(delay_s), every_(every) {}
+      : WrappedModel(std::move(inner)), delay_s_(delay_s), every_(every) {}
   std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& s) override {
     auto out = inner_->generate(r, s);
     if (++calls_ % every_ == 0) std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
     return out;
   }
-  int rep_dim() const override { return inner_->rep_dim(); }
-  const std::vector<std::string>& emotions() const override { return inner_->emotions(); }
-  const std::vector<std::string>& identities() const override { return inner_->identities(); }
 
  private:
-  std::unique_ptr<WindowModel> inner_;
   double delay_s_;
   int every_;
   int calls_ = 0;

@@ -13,6 +13,7 @@
 #include "runtime/stream/scheduler_model.h"
 #include "runtime/stream/window_plan.h"
 #include "stream_test_util.h"
+#include "tests/support/wrapped_model.h"
 
 using namespace motus;
 using namespace motus::test;
@@ -70,9 +71,9 @@ namespace {
 // really disagree in their overlap and the cross-fade has work to do. (The shipped model's
 // windows agree closely where they overlap: on its own output even a hard cut leaves no mark
 // above its frame-to-frame motion, so it could not show that the blend matters.)
-class DisagreeingWindows : public WindowModel {
+class DisagreeingWindows : public WrappedModel {
  public:
-  DisagreeingWindows(std::unique_ptr<WindowModel> inner, float angle) : inner_(std::move(inner)), c_(std::cos(angle)), s_(std::sin(angle)) {}
+  DisagreeingWindows(std::unique_ptr<WindowModel> inner, float angle) : WrappedModel(std::move(inner)), c_(std::cos(angle)), s_(std::sin(angle)) {}
   std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& st) override {
     auto out = inner_->generate(r, st);
     for (auto& rep : out) {
@@ -89,12 +90,8 @@ class DisagreeingWindows : public WindowModel {
     }
     return out;
   }
-  int rep_dim() const override { return inner_->rep_dim(); }
-  const std::vector<std::string>& emotions() const override { return inner_->emotions(); }
-  const std::vector<std::string>& identities() const override { return inner_->identities(); }
 
  private:
-  std::unique_ptr<WindowModel> inner_;
   float c_, s_;
   int count_ = 0;
 };

@@ -16,6 +16,7 @@
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/scheduler_model.h"
 #include "runtime/vtuber/live_style.h"
+#include "tests/support/wrapped_model.h"
 
 using namespace motus;
 
@@ -27,13 +28,13 @@ std::shared_ptr<const Model> tiny() {
 }
 
 // The real generator, recording each window's style and guidance as it is generated.
-class Recording : public WindowModel {
+class Recording : public motus::test::WrappedModel {
  public:
   struct Call {
     int emotion, identity;
     float guidance;
   };
-  explicit Recording(std::unique_ptr<WindowModel> inner) : inner_(std::move(inner)) {}
+  explicit Recording(std::unique_ptr<WindowModel> inner) : WrappedModel(std::move(inner)) {}
   std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& s) override {
     {
       std::lock_guard<std::mutex> lock(mu_);
@@ -41,16 +42,12 @@ class Recording : public WindowModel {
     }
     return inner_->generate(r, s);
   }
-  int rep_dim() const override { return inner_->rep_dim(); }
-  const std::vector<std::string>& emotions() const override { return inner_->emotions(); }
-  const std::vector<std::string>& identities() const override { return inner_->identities(); }
   std::vector<Call> calls() const {
     std::lock_guard<std::mutex> lock(mu_);
     return calls_;
   }
 
  private:
-  std::unique_ptr<WindowModel> inner_;
   mutable std::mutex mu_;
   std::vector<Call> calls_;
 };
