@@ -117,8 +117,9 @@ int run_live(const LiveArgs& a) {
     spdlog::info("live: {} hotkey bindings from {} (devices are picked up when plugged in)", n, a.hotkeys);
   }
   p.start();  // warm-up window: the playout delay is fixed before speech arrives
-  spdlog::info("live: {} -> window {} frames (context {}, lookahead {}), playout delay {:.0f} ms", source->name(),
-               o.live.window, o.live.context, o.live.lookahead, p.stats().playout_delay * 1e3);
+  spdlog::info("live: {} -> window {} frames (context {}, lookahead {}), playout delay {:.0f} ms, smoothing {}",
+               source->name(), o.live.window, o.live.context, o.live.lookahead, p.stats().playout_delay * 1e3,
+               cli::smoothing_label(p.stats()));
 
   std::signal(SIGINT, on_sigint);
   std::atomic<bool> capture_done{false};

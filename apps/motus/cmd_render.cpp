@@ -66,8 +66,9 @@ int run_render(const RenderArgs& a) {
   clip.clip.meta.file = a.audio;
   const PipelineStats st = p.stats();
   const double secs = static_cast<double>(st.frames) / kFeatureFps;
-  spdlog::info("render: {} frames ({:.1f} s) from {} windows, model {:.1f} s ({:.2f}x real time)", st.frames, secs,
-               st.windows, st.model_seconds, secs > 0 ? st.model_seconds / secs : 0.0);
+  spdlog::info("render: {} frames ({:.1f} s) from {} windows, model {:.1f} s ({:.2f}x real time), smoothing {}",
+               st.frames, secs, st.windows, st.model_seconds, secs > 0 ? st.model_seconds / secs : 0.0,
+               cli::smoothing_label(st));
   if (bvh) {
     bvh->writer.close();
     std::printf("wrote %s (%lld frames)\n", a.out_bvh.c_str(), static_cast<long long>(bvh->writer.frames()));

@@ -1,9 +1,12 @@
 #include "stream_cli.h"
 
+#include <cstdio>
 #include <filesystem>
 
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/pose_smoother.h"
 
 namespace motus::cli {
 
@@ -32,10 +35,15 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
                  "Root motion: pinned (in place, facing the camera; sway kept, drift removed) or free (the model's trajectory)")
       ->check(CLI::IsMember({"pinned", "free"}))
       ->capture_default_str();
+  app.add_option("--smooth", a.smooth,
+                 "Low-pass on the output motion, cutoff in Hz (0 = off); default: the model's "
+                 "(4 for the shipped model: removes its frame-to-frame shake, adds ~56 ms of lag)");
 }
 
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
   o.root = parse_root_policy(a.root);
+  if (!(a.smooth < 0)) check_smooth_cutoff(a.smooth, kFeatureFps, "--smooth");
+  o.smooth_hz = a.smooth < 0 ? -1.0 : a.smooth;
   o.sampler.precision = a.precision;
 }
 
@@ -53,6 +61,13 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().guidance;
   o.sampler.uncond = a.uncond;
   return model;
+}
+
+std::string smoothing_label(const PipelineStats& st) {
+  if (st.smooth_hz <= 0) return "off";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%g Hz low-pass, %.0f ms lag", st.smooth_hz, st.smooth_lag * 1e3);
+  return buf;
 }
 
 void apply_style(Pipeline& p, const StyleArgs& a) {

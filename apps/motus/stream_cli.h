@@ -25,17 +25,23 @@ struct StyleArgs {
   std::string uncond;
   // Root policy (runtime/stream/root_policy.h): "pinned" (in place, facing the camera) or "free".
   std::string root = "pinned";
+  // Output low-pass cutoff, Hz (runtime/stream/pose_smoother.h): < 0 = the model's, 0 = off.
+  double smooth = -1;
 };
 
 void add_style_options(CLI::App& app, StyleArgs& a);
 // Applies the parsed options; throws InputError for a missing model or unknown style names.
 void apply_style(Pipeline& p, const StyleArgs& a);
-// The options a Pipeline takes from these arguments before it is built (root policy, precision).
+// The options a Pipeline takes from these arguments before it is built (root policy, smoothing,
+// precision).
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a);
 // Fills o from the arguments (mode, model, threads, seed, sampler with the mode's default step
 // count, guidance from the model unless given), loads and returns the model.
 std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode,
                                                 int default_steps);
+
+// "off" or "4 Hz low-pass, 56 ms lag", for the start-up log line.
+std::string smoothing_label(const PipelineStats& st);
 
 // Accumulates poses into a 30 fps clip (frame order; gaps cannot occur, the scheduler publishes
 // every frame).

@@ -1,5 +1,6 @@
 #include "runtime/model/model.h"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -15,7 +16,7 @@ const std::set<std::string> kKnownFields = {
     "representation_version", "max_frames", "d_model", "ffn", "heads", "motion_layers", "audio_width", "audio_ffn",
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
-    "guidance", "uncond"};
+    "guidance", "uncond", "smooth_hz"};
 
 ModelConfig parse_config(const std::string& path, const std::string& text) {
   nlohmann::json j;
@@ -75,6 +76,12 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
     get("uncond", c.uncond);
     if (c.uncond != "style" && c.uncond != "speech")
       throw InputError(path, "unsupported uncond '" + c.uncond + "' (style or speech)");
+  }
+  if (j.contains("smooth_hz")) {  // absent in files from before it existed: no smoothing
+    get("smooth_hz", c.smooth_hz);
+    if (!std::isfinite(c.smooth_hz) || c.smooth_hz < 0.0f || c.smooth_hz >= c.fps / 2.0)
+      throw InputError(path, "motus.config 'smooth_hz' = " + std::to_string(c.smooth_hz) +
+                                 " is outside [0, fps/2)");
   }
   auto positive = [&](const char* name, int v, int max) {
     if (v <= 0 || v > max)

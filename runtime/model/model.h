@@ -33,6 +33,9 @@ struct ModelConfig {
   // ("speech": the audio tokens become the learnt audio_empty vector).
   std::string uncond = "style";
   float guidance = 3.0f;
+  // The low-pass the runtime applies to this model's published motion by default, Hz; 0 = none
+  // (runtime/stream/pose_smoother.h).
+  float smooth_hz = 0.0f;
   int style_dim() const { return emotion_dim * identity_dim; }
   int n_parts() const { return static_cast<int>(part_names.size()); }
 };

@@ -45,6 +45,9 @@ std::string stats_json(const PipelineStats& s) {
   j["deadline_misses"] = s.deadline_misses;
   j["windows"] = s.windows;
   j["frames"] = s.frames;
+  // The output low-pass: the latency above is to publication; the smoothed motion trails its
+  // speech by lag_ms more.
+  j["smoothing"] = {{"cutoff_hz", s.smooth_hz}, {"lag_ms", s.smooth_lag * 1e3}};
   return j.dump(2) + "\n";
 }
 

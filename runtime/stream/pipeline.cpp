@@ -10,6 +10,7 @@
 #include "runtime/model/model.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/live_idle.h"
+#include "runtime/stream/pose_smoother.h"
 #include "runtime/stream/resample.h"
 #include "runtime/stream/scheduler_live.h"
 #include "runtime/stream/scheduler_model.h"
@@ -25,6 +26,7 @@ struct Pipeline::Impl {
   PoseQueue queue;
   IdleMotion idle;
   RootFilter root;
+  PoseSmoother smoother;
   std::unique_ptr<OfflineScheduler> offline;
   std::unique_ptr<LiveScheduler> live;
   // Offline feature extraction happens on the feeding thread.
@@ -43,6 +45,7 @@ struct Pipeline::Impl {
 
   void publish(TimedPose&& tp) {
     root.apply(tp.pose);  // the one place every consumer's poses pass through
+    smoother.apply(tp.pose);
     for (PoseSink* s : sinks) s->on_pose(tp);
     ++frames_published;
     queue.push(std::move(tp));
@@ -56,6 +59,9 @@ struct Pipeline::Impl {
     const int max_frames = opt.mode == PipelineMode::kOffline ? opt.offline_window : opt.live.window;
     const int max_batch = opt.mode == PipelineMode::kOffline ? opt.offline_batch : 1;
     if (!wm) wm = make_generator_model(model, opt.threads, max_batch, max_frames);
+    double hz = opt.smooth_hz;
+    if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
+    smoother = PoseSmoother(hz, kFeatureFps);
     emotion = opt.emotion;
     identity = opt.identity;
     check_style(emotion, identity);
@@ -199,6 +205,8 @@ PipelineStats Pipeline::stats() const {
   const Impl& m = *impl_;
   PipelineStats s;
   s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
+  s.smooth_hz = m.smoother.cutoff_hz();
+  s.smooth_lag = m.smoother.lag_seconds();
   if (m.live) {
     const LiveCounters c = m.live->counters();
     s.latency = m.live->latency();

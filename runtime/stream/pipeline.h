@@ -76,6 +76,10 @@ struct PipelineOptions {
   // model's own trajectory. Applied to every consumer (sinks and poll_pose alike).
   RootPolicy root = RootPolicy::kPinned;
   double root_time_constant = 3.0;  // seconds: drift slower than this is removed when pinned
+  // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied after
+  // the root policy to every consumer. < 0 = the model's default (its smooth_hz; none for a
+  // WindowModel without a file), 0 = off.
+  double smooth_hz = -1.0;
   // Poses held for poll_pose(); the oldest is dropped when nobody polls.
   size_t pose_queue = 256;
 };
@@ -90,6 +94,8 @@ struct PipelineStats {
   int64_t poses_dropped = 0;   // poses dropped from the poll queue (nobody polled)
   double model_seconds = 0;    // wall time inside the generator
   double playout_delay = 0;    // live: the delay in use, seconds
+  double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
+  double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds
 };
 
 class Pipeline {

@@ -26,21 +26,40 @@ def excerpt(tmp_path, seconds=20):
     return tmp_path / "speech.wav", tmp_path / "motion.npz"
 
 
+def shipped_smooth_hz():
+    header = (ROOT / "assets/models/default.safetensors").open("rb")
+    n = int.from_bytes(header.read(8), "little")
+    return json.loads(json.loads(header.read(n))["__metadata__"]["motus.config"]).get("smooth_hz", 0.0)
+
+
+def run_eval(tmp_path, wav, ref, out, *extra):
+    return subprocess.run([str(MOTUS), "eval", "--model", str(ROOT / "assets/models/default.safetensors"),
+                           "--audio", str(wav), "--reference", str(ref), "--reference-format", "beat2",
+                           "--json", str(out), "--steps", "10", "--corpus", str(tmp_path / "corpus"), *extra],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT)
+
+
 def test_motus_eval_prints_model_and_baselines(tmp_path):
     wav, ref = excerpt(tmp_path)
     out = tmp_path / "eval.json"
-    r = subprocess.run([str(MOTUS), "eval", "--model", str(ROOT / "assets/models/default.safetensors"),
-                        "--audio", str(wav), "--reference", str(ref), "--reference-format", "beat2",
-                        "--json", str(out), "--steps", "10", "--corpus", str(tmp_path / "corpus")],
-                       capture_output=True, text=True, timeout=600, cwd=ROOT)
+    r = run_eval(tmp_path, wav, ref, out)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "reading the paired takes" in r.stderr                      # no cache: built from ../shared
     res = json.loads(out.read_text())
     systems = ("model", "mean_pose", "random_clip", "nearest_neighbour")
     for s in systems:
-        assert set(res[s]) == {"fgd", "beat_align", "diversity", "l1_div", "speed_ratio"}
+        assert set(res[s]) == {"fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99"}
         assert all(np.isfinite(v) for v in res[s].values())
     assert res["settings"]["generated_by"] == "engine"
+    # scored as render/live publish it: through the model's output low-pass
+    assert res["settings"]["smooth_hz"] == shipped_smooth_hz() > 0
+    raw = tmp_path / "raw.json"
+    r = run_eval(tmp_path, wav, ref, raw, "--smooth", "0")
+    assert r.returncode == 0, r.stderr[-3000:]
+    unsmoothed = json.loads(raw.read_text())
+    assert unsmoothed["settings"]["smooth_hz"] == 0
+    assert res["model"]["hand_acc_p99"] < 0.7 * unsmoothed["model"]["hand_acc_p99"]   # the shake it removes
+    assert res["mean_pose"] == unsmoothed["mean_pose"]                                # baselines untouched
     assert res["mean_pose"]["speed_ratio"] == 0 and res["mean_pose"]["beat_align"] == 0
     assert res["model"]["speed_ratio"] > 0 and res["model"]["l1_div"] > 0
     assert res["mean_pose"]["fgd"] > res["nearest_neighbour"]["fgd"]   # real motion beats a statue
@@ -59,3 +78,11 @@ def test_motus_eval_bad_reference_is_one_line(tmp_path):
     assert r.returncode == 1
     errors = [line for line in r.stderr.splitlines() if line.startswith("error")]
     assert len(errors) == 1 and "bad.npz" in errors[0]
+
+
+def test_motus_eval_bad_smoothing_cutoff_is_one_line(tmp_path):
+    wav, ref = excerpt(tmp_path, 2)
+    r = run_eval(tmp_path, wav, ref, tmp_path / "x.json", "--smooth", "20")
+    assert r.returncode != 0
+    errors = [line for line in r.stderr.splitlines() if "error" in line.lower()]
+    assert len(errors) == 1 and "--smooth" in errors[0] and "Hz" in errors[0], r.stderr

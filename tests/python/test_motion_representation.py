@@ -84,3 +84,43 @@ def test_stats_skip_missing_parts():
     b, e = rep.PART_COLUMNS["right_hand"]
     assert np.allclose(s.mean[b:e], r[:, b:e].mean(0), atol=1e-6)
     assert np.allclose(s.denormalize(s.normalize(r)), r, atol=1e-5)
+
+
+def _scipy_lowpass(c, cutoff_hz):
+    """An independent implementation of the runtime's output low-pass: scipy's Butterworth on each
+    channel (quaternions kept on one hemisphere, renormalised), started at rest on the first frame."""
+    from scipy.signal import butter, lfilter
+    b, a = butter(2, cutoff_hz / (c.fps / 2))
+    f = lambda x: lfilter(b, a, x - x[:1], axis=0) + x[:1]
+    q = c.quats.copy()
+    for t in range(1, len(q)):
+        q[t] *= np.where((q[t] * q[t - 1]).sum(-1, keepdims=True) < 0, -1.0, 1.0)
+    q = f(q)
+    return f(c.root), q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def test_output_lowpass_matches_scipy_butterworth():
+    # The Pipeline's PoseSmoother through the binding (what motus_train.eval scores) against scipy,
+    # on motion with frame-to-frame shake added to every bone.
+    c = smooth_clip(T=300)
+    rng = np.random.default_rng(1)
+    shake = Rotation.from_rotvec(rng.normal(scale=0.03, size=(300 * sk.N_BONES, 3)))
+    c.quats = (Rotation.from_quat(c.quats.reshape(-1, 4)) * shake).as_quat().reshape(c.quats.shape)
+    r = rep.encode(c)
+    out = native().smooth_rep(r.astype(np.float32), 4.0, 30.0)
+    d = rep.decode(out, 30.0)
+    root0 = rep.decode(r, 30.0).root
+    c0 = rep.Clip(30.0, root0, rep.decode(r, 30.0).quats)
+    want_root, want_q = _scipy_lowpass(c0, 4.0)
+    assert np.abs(d.root - want_root).max() < 1e-4
+    assert quat_angle_deg(d.quats, want_q) < 0.01
+    # and it did filter: the shake's frame-to-frame rotation is mostly gone
+    step = lambda q: quat_angle_deg(q[1:], q[:-1])
+    assert step(d.quats) < 0.5 * step(c0.quats)
+    # 0 Hz is off: the representation comes back as it went in (but for frame 0's root velocity,
+    # which decoding does not use)
+    off = native().smooth_rep(r.astype(np.float32), 0.0, 30.0)
+    np.testing.assert_allclose(off[1:], r[1:], atol=1e-4)  # float32 root rates
+    np.testing.assert_allclose(off[0, 3:], r[0, 3:], atol=1e-5)
+    with pytest.raises(ValueError, match="cutoff"):
+        native().smooth_rep(r.astype(np.float32), 15.0, 30.0)

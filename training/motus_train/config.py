@@ -85,6 +85,8 @@ class MotusConfig:
     prediction: str = "x0"
     guidance: float = 3.0                # default ω (MMoFusion evaluates with 3)
     uncond: str = "style"                # guidance's ∅ pass drops: "style" (MMoFusion) or "speech" (and style)
+    # The runtime's default low-pass on this model's output, Hz (runtime/stream/pose_smoother.h); 0 = none.
+    smooth_hz: float = 0.0
 
     @property
     def n_parts(self) -> int:
@@ -105,6 +107,8 @@ class MotusConfig:
             raise ValueError("rotary positions need even widths")
         if self.uncond not in ("style", "speech"):
             raise ValueError(f"uncond must be 'style' or 'speech', got {self.uncond!r}")
+        if not 0.0 <= self.smooth_hz < self.fps / 2:
+            raise ValueError(f"smooth_hz must be in [0, {self.fps / 2}), got {self.smooth_hz}")
         if self.schedule != "cosine" or self.prediction not in ("x0", "v"):
             raise ValueError("only the cosine schedule with x0 or v prediction is implemented")
         return self

@@ -31,6 +31,7 @@ DEFAULT_CORPUS = REPO / "training" / "runs" / "cache3"   # corpus_build --shards
 DEFAULT_SRC = REPO.parent / "shared" / "data"
 FORMATS = ("zeggs9", "bvh", "beat2")
 SYSTEMS = ("model", "mean_pose", "random_clip", "nearest_neighbour")
+COLUMNS = ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99")
 
 
 class EvalError(Exception):
@@ -106,6 +107,15 @@ def generate(model, stats, feats: np.ndarray, steps=25, guidance=3.0, sampler="d
     return crossfade(list(x), starts, total)
 
 
+def smooth(rep: np.ndarray, cutoff_hz: float) -> np.ndarray:
+    """The runtime's output low-pass (runtime/stream/pose_smoother.h, through the binding, so these
+    figures are what `motus render`/`live` publish); cutoff 0 returns rep unchanged."""
+    if not cutoff_hz:
+        return rep
+    from .native import load_native
+    return np.asarray(load_native("motion_native").smooth_rep(np.asarray(rep, np.float32), float(cutoff_hz), 30.0))
+
+
 def nearest_neighbour(feats: np.ndarray, paired: list, stats: dict, seg: int = 60, hop: int = 30) -> np.ndarray:
     """Motion retrieved by speech-feature distance from the training takes, cross-faded."""
     norm = lambda f: (f - stats["audio_mean"]) / stats["audio_std"]
@@ -141,7 +151,8 @@ def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
     z_gen, z_ref = fgdmod.latents(ae, pos), fgdmod.latents(ae, ref_pos)
     return {"fgd": M.frechet(z_gen, z_ref) if len(z_gen) > 1 and len(z_ref) > 1 else float("nan"),
             "beat_align": M.beat_align(M.motion_beats(pos), onsets),
-            "diversity": M.diversity(z_gen), "l1_div": M.l1_diversity(pos), "speed_ratio": M.speed_ratio(pos, ref_pos)}
+            "diversity": M.diversity(z_gen), "l1_div": M.l1_diversity(pos), "speed_ratio": M.speed_ratio(pos, ref_pos),
+            "hand_acc_p99": M.hand_acc_p99(pos)}
 
 
 def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:
@@ -154,6 +165,7 @@ def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, excl
     if gen_rep is None:
         gen_rep = generate(model, stats, feats, args.steps, args.guidance, args.sampler, args.seed,
                            args.emotion_id, args.identity_id, uncond=args.uncond)
+    gen_rep = smooth(gen_rep, getattr(args, "smooth", 0.0))
     systems = {"model": gen_rep[:n],
                "mean_pose": np.repeat(stats["motion_mean"][None], n, 0),
                "random_clip": random_clip(n, paired, rng, exclude),
@@ -161,7 +173,8 @@ def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, excl
     out = {k: score(v, ref_pos, onsets, ae) for k, v in systems.items()}
     z_ref = fgdmod.latents(ae, ref_pos)
     out["reference"] = {"beat_align": M.beat_align(M.motion_beats(ref_pos), onsets),
-                        "diversity": M.diversity(z_ref), "l1_div": M.l1_diversity(ref_pos), "frames": n}
+                        "diversity": M.diversity(z_ref), "l1_div": M.l1_diversity(ref_pos),
+                        "hand_acc_p99": M.hand_acc_p99(ref_pos), "frames": n}
     return out
 
 
@@ -215,6 +228,8 @@ def main(argv=None) -> int:
     ap.add_argument("--guidance", type=float, default=None)
     ap.add_argument("--uncond", choices=["style", "speech"], default=None, help="guidance ∅ pass (default: the model's)")
     ap.add_argument("--sampler", choices=["ddim", "ddpm"], default="ddim")
+    ap.add_argument("--smooth", type=float, default=None,
+                    help="output low-pass cutoff applied to the model's motion, Hz (default: the model's; 0 = off)")
     ap.add_argument("--emotion", default="neutral")
     ap.add_argument("--identity", default=None)
     ap.add_argument("--seed", type=int, default=0)
@@ -238,6 +253,9 @@ def main(argv=None) -> int:
         cfg = model.cfg
         args.guidance = cfg.guidance if args.guidance is None else args.guidance
         args.uncond = args.uncond or cfg.uncond
+        args.smooth = cfg.smooth_hz if args.smooth is None else args.smooth
+        if not 0.0 <= args.smooth < 15.0:
+            raise EvalError(f"--smooth {args.smooth}: outside [0, 15) Hz")
         if args.emotion not in cfg.emotions:
             raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
         args.emotion_id = cfg.emotions.index(args.emotion)
@@ -274,13 +292,13 @@ def main(argv=None) -> int:
             results = evaluate_clip(model, stats, feats, audio, ref, paired, ae, args,
                                     Path(args.reference).stem, gen)
         results["settings"] = {"steps": args.steps, "guidance": args.guidance, "uncond": args.uncond, "sampler": args.sampler,
-                               "seed": args.seed, "generated_by": "engine" if args.generated else "python"}
+                               "smooth_hz": args.smooth, "seed": args.seed, "generated_by": "engine" if args.generated else "python"}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))
         table = results.get("mean", results)
-        print(f"{'system':<18}" + "".join(f"{m:>12}" for m in ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio")))
+        print(f"{'system':<18}" + "".join(f"{m:>12}" for m in COLUMNS))
         for s in SYSTEMS:
-            print(f"{s:<18}" + "".join(f"{table[s][m]:>12.4f}" for m in ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio")))
+            print(f"{s:<18}" + "".join(f"{table[s][m]:>12.4f}" for m in COLUMNS))
         return 0
     except EvalError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -91,6 +91,7 @@ def main(argv=None) -> int:
     ap.add_argument("--info-json", help="JSON object merged into motus.info (provenance of earlier phases)")
     ap.add_argument("--guidance", type=float, help="default guidance ω written into the config")
     ap.add_argument("--uncond", choices=["style", "speech"], help="default guidance ∅ pass written into the config")
+    ap.add_argument("--smooth-hz", type=float, help="default output low-pass (Hz, 0 = none) written into the config")
     args = ap.parse_args(argv)
     if args.random:
         torch.manual_seed(args.seed)
@@ -109,6 +110,13 @@ def main(argv=None) -> int:
             cfg.guidance = args.guidance
         if args.uncond is not None:
             cfg.uncond = args.uncond
+        if args.smooth_hz is not None:
+            cfg.smooth_hz = args.smooth_hz
+        try:
+            cfg.validate()
+        except ValueError as e:
+            print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
+            return 1
         model = MMoFusion(cfg)
         model.load_state_dict(ckpt.get("ema", ckpt["model"]))
         info = dict(ckpt.get("info", {}))

@@ -5,6 +5,7 @@
   least `min_dip` below the larger of the neighbouring maxima; no beats (a static pose) gives 0.
 - L1 diversity: mean absolute deviation of every joint position from its mean over the clip (m).
 - Speed ratio: mean joint speed of a motion over that of the ground truth.
+- Hand acceleration p99: the 99th percentile of the hands' acceleration (m/s²), the shake measure.
 - FGD / Diversity: in the latent space of the motion autoencoder (fgd.py); `frechet` here.
 """
 from __future__ import annotations
@@ -55,6 +56,15 @@ def l1_diversity(pos: np.ndarray) -> float:
 def speed_ratio(pos: np.ndarray, ref: np.ndarray, fps: float = 30.0) -> float:
     ref_speed = joint_speed(ref, fps).mean()
     return float(joint_speed(pos, fps).mean() / max(ref_speed, 1e-9))
+
+
+def hand_acc_p99(pos: np.ndarray, fps: float = 30.0, hands=(6, 10)) -> float:
+    """99th percentile of the hands' acceleration (m/s²; fgd.EVAL_BONES indices): shake shows here
+    first, where the mean speed barely moves."""
+    if len(pos) < 3:
+        return 0.0
+    a = np.diff(pos[:, list(hands)], 2, axis=0) * fps * fps
+    return float(np.percentile(np.linalg.norm(a, axis=-1), 99))
 
 
 def frechet(a: np.ndarray, b: np.ndarray) -> float:

@@ -21,7 +21,7 @@ import torch
 
 from . import fgd as fgdmod
 from . import metrics as M
-from .eval import DEFAULT_CORPUS, DEFAULT_FGD, REPO, generate, load_corpus
+from .eval import DEFAULT_CORPUS, DEFAULT_FGD, REPO, generate, load_corpus, smooth
 
 
 def main(argv=None) -> int:
@@ -37,6 +37,7 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--uncond", nargs="+", default=None, choices=["style", "speech"], help="default: the model's")
+    ap.add_argument("--smooth", type=float, default=None, help="output low-pass, Hz (default: the model's; 0 = off)")
     ap.add_argument("--split", choices=["val", "train"], default="val",
                     help="val: the held-out takes (report); train: the paired training takes (to choose settings "
                          "without looking at the held-out ones; mirrored copies skipped)")
@@ -60,6 +61,7 @@ def main(argv=None) -> int:
         onsets = M.audio_onsets(np.asarray(feat.load_audio(str(wav))))
         refs.append((c, n, fgdmod.eval_positions(c.rep[:n]), onsets[onsets < n / 30.0]))
     rows = []
+    hz = model.cfg.smooth_hz if args.smooth is None else args.smooth
     for uncond, w in [(u, w) for u in (args.uncond or [model.cfg.uncond]) for w in (args.guidance or [model.cfg.guidance])]:
         for kind in args.samplers:
             for steps in args.steps:
@@ -67,17 +69,18 @@ def main(argv=None) -> int:
                 t0 = time.time()
                 for c, n, ref, onsets in refs:
                     rep = generate(model, stats, c.audio[:n], steps, w, kind, args.seed, 0, c.identity, uncond=uncond)
-                    pos = fgdmod.eval_positions(rep)
-                    per[c.name] = {"speed_ratio": M.speed_ratio(pos, ref),
+                    pos = fgdmod.eval_positions(smooth(rep, hz))
+                    per[c.name] = {"speed_ratio": M.speed_ratio(pos, ref), "hand_acc_p99": M.hand_acc_p99(pos),
                                    "beat_align": M.beat_align(M.motion_beats(pos), onsets),
                                    "fgd": M.frechet(fgdmod.latents(ae, pos), fgdmod.latents(ae, ref))}
                 row = {"sampler": kind, "steps": steps, "guidance": w, "uncond": uncond, "seconds": round(time.time() - t0, 1),
-                       **{m: float(np.mean([v[m] for v in per.values()])) for m in ("speed_ratio", "beat_align", "fgd")},
+                       "smooth_hz": hz,
+                       **{m: float(np.mean([v[m] for v in per.values()])) for m in ("speed_ratio", "beat_align", "fgd", "hand_acc_p99")},
                        "clips": per}
                 rows.append(row)
                 each = " ".join(f"{v['speed_ratio']:.2f}" for v in per.values())
                 print(f"{kind:>5} {steps:>5} w={w:<4} uncond={uncond:<6} speed {row['speed_ratio']:.3f} ({each})"
-                      f"  beat_align {row['beat_align']:.3f}  fgd {row['fgd']:.1f}  ({row['seconds']} s)", flush=True)
+                      f"  beat_align {row['beat_align']:.3f}  fgd {row['fgd']:.1f}  hand acc p99 {row['hand_acc_p99']:.0f}  ({row['seconds']} s)", flush=True)
     gt = {c.name: M.beat_align(M.motion_beats(ref), onsets) for c, n, ref, onsets in refs}
     out = {"rows": rows, "reference_beat_align": gt, "frames": args.frames, "seed": args.seed, "split": args.split,
            "clips": [c.name for c, *_ in refs]}

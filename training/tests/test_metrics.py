@@ -50,3 +50,18 @@ def test_crossfade_of_equal_windows_is_identity():
     assert starts[0] == 0 and starts[-1] + window == total
     out = crossfade([x[s:s + window] for s in starts], starts, total)
     np.testing.assert_allclose(out, x, atol=1e-5)
+
+
+def test_hand_acc_p99_is_the_analytic_acceleration():
+    # Hands on a circle of radius r at f Hz accelerate at r (2 pi f)^2 everywhere; a static pose at 0.
+    t = np.arange(600) / 30.0
+    pos = np.zeros((600, 11, 3))
+    r, f = 0.2, 1.0
+    pos[:, [6, 10], 0] = (r * np.cos(2 * np.pi * f * t))[:, None]
+    pos[:, [6, 10], 1] = (r * np.sin(2 * np.pi * f * t))[:, None]
+    want = r * (2 * np.pi * f) ** 2
+    assert abs(M.hand_acc_p99(pos) - want) < 0.02 * want  # finite differences at 30 fps: < 2% low
+    assert M.hand_acc_p99(np.zeros((100, 11, 3))) == 0.0
+    shaky = pos.copy()
+    shaky[::2, 6, 2] += 0.01  # 1 cm frame-to-frame shake: 2 cm * 900 = 18 m/s² per frame
+    assert M.hand_acc_p99(shaky) > 10 * want / 8
