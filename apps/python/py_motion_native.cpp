@@ -110,24 +110,38 @@ PYBIND11_MODULE(motus_motion_native, m) {
       py::arg("rep"), py::arg("fps"), py::arg("start") = std::make_tuple(0.f, 0.f, 0.f));
   m.def(
       "smooth_rep",
-      [](F32 rep, double cutoff_hz, double fps) {
+      [](F32 rep, double cutoff_hz, double fps, bool aligned) {
         if (rep.ndim() != 2 || rep.shape(1) != kRepDim) throw InputError("rep", "must be (T," + std::to_string(kRepDim) + ")");
         const int T = static_cast<int>(rep.shape(0));
         MotionClip c = decode(std::span<const float>(rep.data(), rep.size()), T, fps, RootStart{});
-        PoseSmoother smoother(cutoff_hz, fps);
-        for (int t = 0; t < T; ++t) {
-          Pose p = c.pose(t);
-          smoother.apply(p);
-          c.set_pose(t, p);
+        if (aligned) {
+          AlignedPoseSmoother smoother(cutoff_hz, fps);
+          // Emitted frames are always behind the one being read, so the clip is filtered in place.
+          auto emit = [&](TimedPose&& tp) { c.set_pose(static_cast<int>(tp.frame), tp.pose); };
+          for (int t = 0; t < T; ++t) {
+            TimedPose tp;
+            tp.frame = t;
+            tp.pose = c.pose(t);
+            smoother.push(std::move(tp), emit);
+          }
+          smoother.flush(emit);
+        } else {
+          PoseSmoother smoother(cutoff_hz, fps);
+          for (int t = 0; t < T; ++t) {
+            Pose p = c.pose(t);
+            smoother.apply(p);
+            c.set_pose(t, p);
+          }
         }
         std::vector<float> out = encode(c);
         py::array_t<float> arr({T, kRepDim});
         std::copy(out.begin(), out.end(), arr.mutable_data());
         return arr;
       },
-      py::arg("rep"), py::arg("cutoff_hz"), py::arg("fps") = 30.0,
-      "The runtime's output low-pass (PoseSmoother, what the Pipeline publishes) applied to a (T, D) "
-      "representation: decoded, filtered pose by pose, re-encoded");
+      py::arg("rep"), py::arg("cutoff_hz"), py::arg("fps") = 30.0, py::arg("aligned") = true,
+      "The runtime's output low-pass applied to a (T, D) representation: decoded, filtered pose by pose, "
+      "re-encoded. aligned=True: as offline render publishes it (lag taken out, AlignedPoseSmoother); "
+      "False: as live does (causal PoseSmoother)");
   m.def(
       "read_bvh", [](const std::string& path) { return clip_to_dict(read_bvh(path)); }, py::arg("path"),
       "BVH retargeted to the canonical skeleton: dict(fps, root (T,3), quats (T,J,4) xyzw, parts, meta)");

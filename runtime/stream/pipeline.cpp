@@ -26,7 +26,9 @@ struct Pipeline::Impl {
   PoseQueue queue;
   IdleMotion idle;
   RootFilter root;
+  // Live: causal (the future is not known yet). Offline: lag taken out (pose_smoother.h).
   PoseSmoother smoother;
+  AlignedPoseSmoother aligned;
   std::unique_ptr<OfflineScheduler> offline;
   std::unique_ptr<LiveScheduler> live;
   // Offline feature extraction happens on the feeding thread.
@@ -45,12 +47,20 @@ struct Pipeline::Impl {
 
   void publish(TimedPose&& tp) {
     root.apply(tp.pose);  // the one place every consumer's poses pass through
+    if (offline) {
+      aligned.push(std::move(tp), [this](TimedPose&& out) { emit(std::move(out)); });
+      return;
+    }
     smoother.apply(tp.pose);
+    emit(std::move(tp));
+  }
+  void emit(TimedPose&& tp) {
     for (PoseSink* s : sinks) s->on_pose(tp);
     ++frames_published;
     queue.push(std::move(tp));
   }
   void end() {
+    if (offline) aligned.flush([this](TimedPose&& out) { emit(std::move(out)); });
     for (PoseSink* s : sinks) s->on_end();
     queue.close();
   }
@@ -62,6 +72,7 @@ struct Pipeline::Impl {
     double hz = opt.smooth_hz;
     if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
     smoother = PoseSmoother(hz, kFeatureFps);
+    aligned = AlignedPoseSmoother(hz, kFeatureFps);
     emotion = opt.emotion;
     identity = opt.identity;
     check_style(emotion, identity);
@@ -206,7 +217,7 @@ PipelineStats Pipeline::stats() const {
   PipelineStats s;
   s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
   s.smooth_hz = m.smoother.cutoff_hz();
-  s.smooth_lag = m.smoother.lag_seconds();
+  s.smooth_lag = m.offline ? m.aligned.residual_lag_seconds() : m.smoother.lag_seconds();
   if (m.live) {
     const LiveCounters c = m.live->counters();
     s.latency = m.live->latency();

@@ -77,8 +77,9 @@ struct PipelineOptions {
   RootPolicy root = RootPolicy::kPinned;
   double root_time_constant = 3.0;  // seconds: drift slower than this is removed when pinned
   // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied after
-  // the root policy to every consumer. < 0 = the model's default (its smooth_hz; none for a
-  // WindowModel without a file), 0 = off.
+  // the root policy to every consumer; offline with its lag compensated, live causal (trailing by
+  // PipelineStats::smooth_lag). < 0 = the model's default (its smooth_hz; none for a WindowModel
+  // without a file), 0 = off.
   double smooth_hz = -1.0;
   // Poses held for poll_pose(); the oldest is dropped when nobody polls.
   size_t pose_queue = 256;
@@ -95,7 +96,8 @@ struct PipelineStats {
   double model_seconds = 0;    // wall time inside the generator
   double playout_delay = 0;    // live: the delay in use, seconds
   double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
-  double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds
+  double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds (offline:
+                               // what the lag compensation leaves, a few ms either way)
 };
 
 class Pipeline {

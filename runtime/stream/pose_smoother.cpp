@@ -17,7 +17,7 @@ void check_smooth_cutoff(double cutoff_hz, double fps, const std::string& what) 
   }
 }
 
-PoseSmoother::PoseSmoother(double cutoff_hz, double fps) : cutoff_(cutoff_hz) {
+PoseSmoother::PoseSmoother(double cutoff_hz, double fps) : cutoff_(cutoff_hz), fps_(fps) {
   check_smooth_cutoff(cutoff_hz, fps, "smoothing");
   if (!enabled()) return;
   // Bilinear transform of the analogue Butterworth prototype, pre-warped so the -3 dB point is
@@ -69,6 +69,36 @@ void PoseSmoother::apply(Pose& pose) {
     // A filtered quaternion can only be near zero if the input turned ~180 degrees within a
     // few frames; keep the input then rather than divide by ~0.
     pose.rotations[b] = n > 1e-6f ? y / n : q;
+  }
+}
+
+AlignedPoseSmoother::AlignedPoseSmoother(double cutoff_hz, double fps)
+    : smoother_(cutoff_hz, fps), advance_(static_cast<int>(std::lround(smoother_.lag_seconds() * fps))) {}
+
+void AlignedPoseSmoother::push(TimedPose&& tp, const Emit& emit) {
+  if (advance_ == 0) {
+    smoother_.apply(tp.pose);
+    emit(std::move(tp));
+    return;
+  }
+  last_in_ = tp.pose;
+  smoother_.apply(tp.pose);
+  held_.push_back(std::move(tp));
+  if (static_cast<int>(held_.size()) <= advance_) return;
+  TimedPose out = std::move(held_.front());
+  held_.pop_front();
+  out.pose = held_.back().pose;  // the filtered pose `advance_` frames later
+  emit(std::move(out));
+}
+
+void AlignedPoseSmoother::flush(const Emit& emit) {
+  while (!held_.empty()) {
+    Pose p = last_in_;
+    smoother_.apply(p);
+    TimedPose out = std::move(held_.front());
+    held_.pop_front();
+    out.pose = std::move(p);
+    emit(std::move(out));
   }
 }
 

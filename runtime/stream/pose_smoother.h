@@ -6,17 +6,23 @@
 //
 // A second-order Butterworth low-pass (flat pass band, -12 dB/octave) per channel: the root
 // position and each bone's quaternion (kept on the hemisphere of the previous input so a sign
-// flip is not a jump), renormalised after filtering. Causal, so live and offline publish the
-// same poses; the price is a group delay of about sqrt(2) / (2 pi fc): 56 ms at 4 Hz.
+// flip is not a jump), renormalised after filtering. Causal: its price is a group delay of about
+// sqrt(2) / (2 pi fc), 56 ms at 4 Hz. Live pays it (the motion trails the speech by that much
+// more; the future is not known). Offline (AlignedPoseSmoother) publishes the filtered motion
+// that many frames earlier, rounded, so it lines up with the speech: on held-out BEAT2 the causal
+// lag alone cost BeatAlign 0.747 -> 0.724, the aligned filter keeps 0.746 (MODEL_CARD.md).
 //
 // Applied once, by the Pipeline, after the root policy, to every published pose; the
 // schedulers keep conditioning the model on its own unfiltered motion.
 #pragma once
 #include <array>
+#include <deque>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "runtime/motion/clip.h"
+#include "runtime/stream/pose_stream.h"
 
 namespace motus {
 
@@ -30,6 +36,7 @@ class PoseSmoother {
   void reset() { started_ = false; }
   bool enabled() const { return cutoff_ > 0.0; }
   double cutoff_hz() const { return cutoff_; }
+  double fps() const { return fps_; }
   // How far the filtered motion trails its input for slow movement (the group delay at 0 Hz),
   // seconds; 0 when off.
   double lag_seconds() const { return lag_; }
@@ -41,12 +48,34 @@ class PoseSmoother {
   double step(Channel& c, double x) const;
   void rest(size_t bones, const Pose& pose);
 
-  double cutoff_;
+  double cutoff_, fps_;
   double lag_ = 0.0;
   std::array<double, 3> b_{}, a_{};  // a_[0] = 1
   bool started_ = false;
   std::vector<Channel> ch_;         // 3 root + 4 per bone
   std::vector<glm::quat> last_in_;  // the previous input, hemisphere-aligned
+};
+
+// The PoseSmoother with its lag taken out, for streams whose future is known (offline render,
+// eval): frame f is published with the filtered pose of frame f + advance_frames() (its own frame
+// number, time and source kept), once that pose exists; flush() ends the stream by holding the
+// last pose for the filter's look-ahead. Poses come out in order, advance_frames() behind input.
+class AlignedPoseSmoother {
+ public:
+  using Emit = std::function<void(TimedPose&&)>;
+  explicit AlignedPoseSmoother(double cutoff_hz = 0.0, double fps = 30.0);
+  void push(TimedPose&& tp, const Emit& emit);
+  void flush(const Emit& emit);
+  int advance_frames() const { return advance_; }
+  // What is left of the lag after the advance (the rounding: -10 ms at 4 Hz, a slight lead).
+  double residual_lag_seconds() const { return smoother_.lag_seconds() - advance_ / smoother_.fps(); }
+  double cutoff_hz() const { return smoother_.cutoff_hz(); }
+
+ private:
+  PoseSmoother smoother_;
+  int advance_;
+  std::deque<TimedPose> held_;  // frames waiting for their filtered pose
+  Pose last_in_;
 };
 
 // "--smooth" style values: a cutoff in Hz; throws InputError naming `what` when out of range.

@@ -107,7 +107,7 @@ def test_output_lowpass_matches_scipy_butterworth():
     shake = Rotation.from_rotvec(rng.normal(scale=0.03, size=(300 * sk.N_BONES, 3)))
     c.quats = (Rotation.from_quat(c.quats.reshape(-1, 4)) * shake).as_quat().reshape(c.quats.shape)
     r = rep.encode(c)
-    out = native().smooth_rep(r.astype(np.float32), 4.0, 30.0)
+    out = native().smooth_rep(r.astype(np.float32), 4.0, 30.0, aligned=False)   # live: causal
     d = rep.decode(out, 30.0)
     root0 = rep.decode(r, 30.0).root
     c0 = rep.Clip(30.0, root0, rep.decode(r, 30.0).quats)
@@ -117,6 +117,13 @@ def test_output_lowpass_matches_scipy_butterworth():
     # and it did filter: the shake's frame-to-frame rotation is mostly gone
     step = lambda q: quat_angle_deg(q[1:], q[:-1])
     assert step(d.quats) < 0.5 * step(c0.quats)
+    # offline (the default): the same filter with its ~1.7-frame lag taken out, 2 frames earlier,
+    # the last pose held for the look-ahead at the end
+    a = rep.decode(native().smooth_rep(r.astype(np.float32), 4.0, 30.0), 30.0)
+    assert quat_angle_deg(a.quats[:-2], want_q[2:]) < 0.01
+    held = rep.Clip(30.0, np.concatenate([root0, root0[-1:].repeat(2, 0)]),
+                    np.concatenate([c0.quats, c0.quats[-1:].repeat(2, 0)]))
+    assert quat_angle_deg(a.quats[-2:], _scipy_lowpass(held, 4.0)[1][-2:]) < 0.01
     # 0 Hz is off: the representation comes back as it went in (but for frame 0's root velocity,
     # which decoding does not use)
     off = native().smooth_rep(r.astype(np.float32), 0.0, 30.0)

@@ -11,6 +11,7 @@
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
+#include "runtime/stream/pose_smoother.h"
 #include "stream_test_util.h"
 #include "tests/support/wrapped_model.h"
 
@@ -118,6 +119,7 @@ TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
 TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
   PipelineOptions o = live_options();
   o.live.playout_delay = 0;  // derived from a warm-up window
+  o.smooth_hz = 4.0;         // live smooths causally: no frame waits for a look-ahead
   Pipeline p(tiny_model(), o);
   Collect c;
   p.add_sink(&c);
@@ -132,6 +134,8 @@ TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
   const PipelineStats st = p.stats();
   EXPECT_GT(st.windows, 0);
   EXPECT_GT(st.playout_delay, 0.0);
+  EXPECT_EQ(st.smooth_hz, 4.0);
+  EXPECT_NEAR(st.smooth_lag, PoseSmoother(4.0).lag_seconds(), 1e-12);  // live pays the filter's lag
   int model = 0;
   for (const auto& tp : c.poses) {
     model += tp.source == PoseSource::kModel;

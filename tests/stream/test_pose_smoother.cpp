@@ -142,6 +142,47 @@ TEST(PoseSmoother, RefusesCutoffsOutsideTheBand) {
   EXPECT_NO_THROW(PoseSmoother(14.9, 30.0));
 }
 
+TEST(PoseSmoother, AlignedTakesTheLagOutAndHoldsAtTheEnd) {
+  // A step at frame 100: the causal filter crosses half way ~2 frames late, the aligned one on time.
+  auto step_pose = [](int f) {
+    Pose p = rest_pose();
+    p.root_position.x = f >= 100 ? 1.0f : 0.0f;
+    return p;
+  };
+  PoseSmoother causal(4.0);
+  AlignedPoseSmoother aligned(4.0);
+  EXPECT_EQ(aligned.advance_frames(), 2);  // round(1.69 frames)
+  EXPECT_NEAR(aligned.residual_lag_seconds(), causal.lag_seconds() - 2 / 30.0, 1e-12);
+  std::vector<float> c, a;
+  std::vector<int64_t> frames;
+  auto emit = [&](TimedPose&& tp) {
+    frames.push_back(tp.frame);
+    a.push_back(tp.pose.root_position.x);
+  };
+  for (int f = 0; f < 200; ++f) {
+    Pose p = step_pose(f);
+    causal.apply(p);
+    c.push_back(p.root_position.x);
+    TimedPose tp;
+    tp.frame = f;
+    tp.pose = step_pose(f);
+    aligned.push(std::move(tp), emit);
+  }
+  EXPECT_EQ(a.size(), 198u);  // two frames wait for their look-ahead
+  aligned.flush(emit);
+  ASSERT_EQ(a.size(), 200u);
+  for (int f = 0; f < 200; ++f) ASSERT_EQ(frames[f], f);
+  for (int f = 0; f + 2 < 200; ++f) ASSERT_EQ(a[f], c[f + 2]) << f;  // the causal output, advanced
+  auto half = [](const std::vector<float>& v) {
+    for (size_t i = 1; i < v.size(); ++i)
+      if (v[i] >= 0.5f) return static_cast<double>(i - 1) + (0.5 - v[i - 1]) / (v[i] - v[i - 1]);
+    return -1.0;
+  };
+  EXPECT_GT(half(c) - 99.5, 1.3);               // ~1.7 frames late
+  EXPECT_LT(std::abs(half(a) - 99.5), 0.5);     // on time
+  EXPECT_NEAR(a.back(), 1.0f, 1e-3f);           // the held end settles on the last pose
+}
+
 namespace {
 std::vector<TimedPose> run_offline(std::shared_ptr<const Model> model, const std::vector<float>& audio, double smooth_hz,
                                    PipelineStats* stats = nullptr) {
@@ -157,6 +198,7 @@ std::vector<TimedPose> run_offline(std::shared_ptr<const Model> model, const std
   p.feed_audio(audio.data(), audio.size(), kAudioRate, 0);
   p.finish();
   if (stats) *stats = p.stats();
+  EXPECT_TRUE(c.ended);
   return c.poses;
 }
 }  // namespace
@@ -167,18 +209,25 @@ TEST(PoseSmoother, PipelinePublishesTheFilteredMotionToEverySink) {
   PipelineStats st;
   const auto raw = run_offline(tiny_model(), audio, 0.0, &st);
   EXPECT_EQ(st.smooth_hz, 0.0);
+  EXPECT_EQ(st.smooth_lag, 0.0);
   const auto smooth = run_offline(tiny_model(), audio, 4.0, &st);
   EXPECT_EQ(st.smooth_hz, 4.0);
-  EXPECT_GT(st.smooth_lag, 0.04);
+  EXPECT_LT(std::abs(st.smooth_lag), 0.5 / 30.0);  // offline: the lag is compensated
   ASSERT_EQ(raw.size(), smooth.size());
   ASSERT_GT(raw.size(), 300u);
-  // The published motion is exactly the unfiltered stream through one PoseSmoother.
-  PoseSmoother ref(4.0);
+  // The published motion is exactly the unfiltered stream through one AlignedPoseSmoother, and
+  // every frame keeps its own number and time.
+  AlignedPoseSmoother ref(4.0);
+  std::vector<TimedPose> want;
+  auto emit = [&](TimedPose&& tp) { want.push_back(std::move(tp)); };
+  for (const TimedPose& tp : raw) ref.push(TimedPose(tp), emit);
+  ref.flush(emit);
+  ASSERT_EQ(want.size(), smooth.size());
   for (size_t f = 0; f < raw.size(); ++f) {
-    Pose p = raw[f].pose;
-    ref.apply(p);
-    ASSERT_EQ(p.root_position, smooth[f].pose.root_position) << f;
-    ASSERT_EQ(p.rotations, smooth[f].pose.rotations) << f;
+    ASSERT_EQ(smooth[f].frame, static_cast<int64_t>(f));
+    ASSERT_EQ(smooth[f].time, raw[f].time);
+    ASSERT_EQ(want[f].pose.root_position, smooth[f].pose.root_position) << f;
+    ASSERT_EQ(want[f].pose.rotations, smooth[f].pose.rotations) << f;
   }
   // A model file without smooth_hz (the tiny test model) defaults to no smoothing.
   run_offline(tiny_model(), audio, -1.0, &st);

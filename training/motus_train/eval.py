@@ -296,9 +296,9 @@ def main(argv=None) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))
         table = results.get("mean", results)
-        print(f"{'system':<18}" + "".join(f"{m:>12}" for m in COLUMNS))
+        print(f"{'system':<18}" + "".join(f"{m:>14}" for m in COLUMNS))
         for s in SYSTEMS:
-            print(f"{s:<18}" + "".join(f"{table[s][m]:>12.4f}" for m in COLUMNS))
+            print(f"{s:<18}" + "".join(f"{table[s][m]:>14.4f}" for m in COLUMNS))
         return 0
     except EvalError as e:
         print(f"error: {e}", file=sys.stderr)
