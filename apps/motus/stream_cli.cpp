@@ -13,10 +13,9 @@ namespace motus::cli {
 void add_style_options(CLI::App& app, StyleArgs& a) {
   app.add_option("--model", a.model, "Model weights (.safetensors)")->capture_default_str();
   app.add_option("--steps", a.steps, "Sampler steps; default: 25 offline, 6 live");
-  // Offline defaults to DDIM 25, from the held-out steps table (assets/models/MODEL_CARD.md): gesture
-  // speed within 20% of the capture (1.12) at the same BeatAlign as 1000 steps. Respaced DDPM 10
-  // scores a closer speed but shrinks pose amplitude by a third on the bundled speech. Live keeps
-  // DDIM 6, the setting its latency budget was measured with.
+  // Offline defaults to DDIM 25 and live to DDIM 6: with the shipped model speed and BeatAlign barely
+  // change between 6 and 1000 steps (assets/models/MODEL_CARD.md, "Sampler steps"); 6 is what the
+  // live latency budget was measured with.
   app.add_option("--sampler", a.sampler, "Sampler: ddim or ddpm (respaced); default: ddim")
       ->check(CLI::IsMember({"ddpm", "ddim"}));
   app.add_option("--guidance", a.guidance, "Classifier-free guidance weight (default: the model's)");
@@ -37,7 +36,7 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
       ->capture_default_str();
   app.add_option("--smooth", a.smooth,
                  "Low-pass on the output motion, cutoff in Hz (0 = off); default: the model's "
-                 "(4 for the shipped model: removes its frame-to-frame shake, adds ~56 ms of lag)");
+                 "(4 for the shipped model: removes its frame-to-frame shake; live trails by ~53 ms more)");
 }
 
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {

@@ -1,13 +1,13 @@
 // Low-pass on the published motion. The shipped 128-wide model adds frame-to-frame shake that
-// real capture does not have (wrist p99 acceleration 10-20x the capture's; MODEL_CARD.md,
-// "Jitter"); classifier-free guidance amplifies it. Real co-speech gesture has almost nothing
-// above 4 Hz: a 4 Hz low-pass takes 1-2% off the capture's gesture speed (7% on the most
-// energetic ZEGGS take) while it removes most of the shake.
+// real capture does not have (hands' p99 acceleration ~15x the capture's on held-out BEAT2;
+// MODEL_CARD.md, "Output smoothing"); classifier-free guidance amplifies it. Real co-speech
+// gesture has almost nothing above 4 Hz: a 4 Hz low-pass takes 1-2% off the capture's gesture
+// speed (7% on the most energetic ZEGGS take) while it removes most of the shake.
 //
 // A second-order Butterworth low-pass (flat pass band, -12 dB/octave) per channel: the root
 // position and each bone's quaternion (kept on the hemisphere of the previous input so a sign
 // flip is not a jump), renormalised after filtering. Causal: its price is a group delay of about
-// sqrt(2) / (2 pi fc), 56 ms at 4 Hz. Live pays it (the motion trails the speech by that much
+// sqrt(2) / (2 pi fc), 53 ms at 4 Hz. Live pays it (the motion trails the speech by that much
 // more; the future is not known). Offline (AlignedPoseSmoother) publishes the filtered motion
 // that many frames earlier, rounded, so it lines up with the speech: on held-out BEAT2 the causal
 // lag alone cost BeatAlign 0.747 -> 0.724, the aligned filter keeps 0.746 (MODEL_CARD.md).
