@@ -202,6 +202,27 @@ int motus_get_guidance(motus_context* ctx, float* out) {
   });
 }
 
+int motus_set_smoothing(motus_context* ctx, float cutoff_hz) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  return guarded(ctx->error, [&] {
+    try {
+      ctx->pipeline->set_smoothing(cutoff_hz);
+    } catch (const motus::InputError& e) {
+      throw std::invalid_argument(e.what());
+    }
+    return MOTUS_OK;
+  });
+}
+
+int motus_get_smoothing(motus_context* ctx, float* out) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_get_smoothing: out is NULL");
+  return guarded(ctx->error, [&] {
+    *out = static_cast<float>(ctx->pipeline->smoothing());
+    return MOTUS_OK;
+  });
+}
+
 static int style_index(motus_context* ctx, const char* name, bool emotion) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   if (!name) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "style name is NULL");

@@ -1,6 +1,7 @@
 #include "runtime/stream/pipeline.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
@@ -29,6 +30,10 @@ struct Pipeline::Impl {
   // Live: causal (the future is not known yet). Offline: lag taken out (pose_smoother.h).
   PoseSmoother smoother;
   AlignedPoseSmoother aligned;
+  // set_smoothing() hands a new cutoff to the publishing thread (< 0: none pending); the cutoff
+  // and lag in use are mirrored for stats() on other threads.
+  std::atomic<double> smooth_request{-1.0};
+  std::atomic<double> smooth_hz{0.0}, smooth_lag{0.0};
   std::unique_ptr<OfflineScheduler> offline;
   std::unique_ptr<LiveScheduler> live;
   // Offline feature extraction happens on the feeding thread.
@@ -51,8 +56,14 @@ struct Pipeline::Impl {
       aligned.push(std::move(tp), [this](TimedPose&& out) { emit(std::move(out)); });
       return;
     }
+    if (const double hz = smooth_request.exchange(-1.0); hz >= 0) use_smoother(PoseSmoother(hz, kFeatureFps));
     smoother.apply(tp.pose);
     emit(std::move(tp));
+  }
+  void use_smoother(PoseSmoother s) {
+    smoother = s;
+    smooth_hz = offline ? aligned.cutoff_hz() : smoother.cutoff_hz();
+    smooth_lag = offline ? aligned.residual_lag_seconds() : smoother.lag_seconds();
   }
   void emit(TimedPose&& tp) {
     for (PoseSink* s : sinks) s->on_pose(tp);
@@ -71,7 +82,6 @@ struct Pipeline::Impl {
     if (!wm) wm = make_generator_model(model, opt.threads, max_batch, max_frames);
     double hz = opt.smooth_hz;
     if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
-    smoother = PoseSmoother(hz, kFeatureFps);
     aligned = AlignedPoseSmoother(hz, kFeatureFps);
     emotion = opt.emotion;
     identity = opt.identity;
@@ -94,6 +104,7 @@ struct Pipeline::Impl {
           *wm, s, [this](TimedPose&& tp) { publish(std::move(tp)); }, [this] { end(); });
       live->set_style(emotion, identity);
     }
+    use_smoother(PoseSmoother(hz, kFeatureFps));
   }
 
   void check_style(int e, int i) const {
@@ -205,6 +216,19 @@ float Pipeline::guidance() const {
   return m.live ? m.live->guidance() : m.opt.sampler.guidance;
 }
 
+void Pipeline::set_smoothing(double cutoff_hz) {
+  Impl& m = *impl_;
+  check_smooth_cutoff(cutoff_hz, kFeatureFps, "smoothing");
+  if (!m.live) throw InputError("smoothing", "can only change during a live stream (offline: set it in the options)");
+  m.smooth_request = cutoff_hz;
+}
+
+double Pipeline::smoothing() const {
+  const Impl& m = *impl_;
+  const double pending = m.smooth_request;
+  return pending >= 0 ? pending : m.smooth_hz.load();
+}
+
 int Pipeline::emotion_index(const std::string& s) const {
   return resolve_style_name(impl_->wm->emotions(), s, "--emotion");
 }
@@ -216,8 +240,8 @@ PipelineStats Pipeline::stats() const {
   const Impl& m = *impl_;
   PipelineStats s;
   s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
-  s.smooth_hz = m.smoother.cutoff_hz();
-  s.smooth_lag = m.offline ? m.aligned.residual_lag_seconds() : m.smoother.lag_seconds();
+  s.smooth_hz = m.smooth_hz;
+  s.smooth_lag = m.smooth_lag;
   if (m.live) {
     const LiveCounters c = m.live->counters();
     s.latency = m.live->latency();

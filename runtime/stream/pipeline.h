@@ -143,6 +143,11 @@ class Pipeline {
   void set_guidance(float guidance);
   // The weight in use (the last set_guidance, else the sampler setting).
   float guidance() const;
+  // Output low-pass cutoff from the next published pose on (live; 0 = off, else < 15 Hz; throws
+  // InputError otherwise, or in offline mode). The new filter starts at rest on that pose.
+  void set_smoothing(double cutoff_hz);
+  // The cutoff in use, Hz (0 = off).
+  double smoothing() const;
   // Names -> indices through the model's tables ("neutral", "2_scott", or a number).
   int emotion_index(const std::string& name_or_index) const;
   int identity_index(const std::string& name_or_index) const;

@@ -107,6 +107,15 @@ static long end_to_end(const char* model, const float* samples, size_t n, int ra
   CHECK(motus_set_guidance(ctx, 2.5f) == MOTUS_OK);
   CHECK(motus_get_guidance(ctx, &g) == MOTUS_OK && g == 2.5f);
   CHECK(motus_get_guidance(ctx, NULL) == MOTUS_ERR_INVALID_ARGUMENT);
+  float hz = -1;
+  CHECK(motus_get_smoothing(ctx, &hz) == MOTUS_OK && hz >= 0.0f && hz < 15.0f);
+  CHECK(motus_set_smoothing(ctx, NAN) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_set_smoothing(ctx, 15.0f) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(strstr(motus_last_error(ctx), "15") != NULL);
+  CHECK(motus_set_smoothing(ctx, -1.0f) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_set_smoothing(ctx, 3.0f) == MOTUS_OK);
+  CHECK(motus_get_smoothing(ctx, &hz) == MOTUS_OK && hz == 3.0f);
+  CHECK(motus_get_smoothing(ctx, NULL) == MOTUS_ERR_INVALID_ARGUMENT);
 
   struct feeder fd = {ctx, samples, n, rate, MOTUS_OK, 0};
   pthread_t th;
@@ -128,9 +137,9 @@ static long end_to_end(const char* model, const float* samples, size_t n, int ra
         CHECK(fabsf(sqrtf(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) - 1.0f) < 1e-4f);
       }
       CHECK(isfinite(pose.root_position[0]) && isfinite(pose.root_position[1]) && isfinite(pose.root_position[2]));
-      /* Style and guidance changes mid-stream, from the polling thread. */
+      /* Style, guidance and smoothing changes mid-stream, from the polling thread. */
       if (got == 30) restyled = motus_set_style(ctx, motus_emotion_index(ctx, "1") >= 0 ? 1 : 0, 0) == MOTUS_OK &&
-                                motus_set_guidance(ctx, 1.5f) == MOTUS_OK;
+                                motus_set_guidance(ctx, 1.5f) == MOTUS_OK && motus_set_smoothing(ctx, 0.0f) == MOTUS_OK;
     } else {
       CHECK(st == MOTUS_NOT_READY);
       struct timespec ts = {0, 5 * 1000 * 1000};
@@ -141,6 +150,7 @@ static long end_to_end(const char* model, const float* samples, size_t n, int ra
   pthread_join(th, NULL);
   CHECK(fd.status == MOTUS_OK);
   CHECK(restyled == 1);
+  CHECK(motus_get_smoothing(ctx, &hz) == MOTUS_OK && hz == 0.0f);
   CHECK(motus_poll_pose(ctx, -1.0, &pose) == MOTUS_NOT_READY);
   motus_stats stats;
   CHECK(motus_get_stats(ctx, &stats) == MOTUS_OK);

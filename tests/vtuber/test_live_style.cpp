@@ -16,6 +16,7 @@
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/scheduler_model.h"
 #include "runtime/vtuber/live_style.h"
+#include "tests/stream/stream_test_util.h"
 #include "tests/support/wrapped_model.h"
 
 using namespace motus;
@@ -118,6 +119,45 @@ TEST(LiveStyle, OfflineGuidanceIsFixedAtConstruction) {
   o.threads = 1;
   Pipeline p(tiny(), o);
   EXPECT_THROW(p.set_guidance(2.0f), InputError);
+  EXPECT_THROW(p.set_smoothing(2.0), InputError);
+}
+
+TEST(LiveStyle, SmoothingChangeAppliesFromTheNextPose) {
+  // The random-weight model's raw motion is noise: filtered at 2 Hz it barely moves from frame to
+  // frame; turned off halfway, the steps jump up at once.
+  PipelineOptions o = live_options(3.0f);
+  o.smooth_hz = 2.0;
+  Pipeline p(tiny(), o);
+  test::Collect c;
+  p.add_sink(&c);
+  EXPECT_EQ(p.smoothing(), 2.0);
+  EXPECT_THROW(p.set_smoothing(15.0), InputError);
+  EXPECT_THROW(p.set_smoothing(std::nan("")), InputError);
+  EXPECT_EQ(p.smoothing(), 2.0);
+  double t_switch = 0;
+  feed_realtime(p, 4.0, [&] {
+    t_switch = now_seconds();
+    p.set_smoothing(0.0);
+  });
+  // Poses published after the call are unfiltered (the tick picks the change up at its next pose).
+  size_t switched = 0;
+  while (switched < c.poses.size() && c.poses[switched].publish_time < t_switch) ++switched;
+  EXPECT_EQ(p.smoothing(), 0.0);
+  EXPECT_EQ(p.stats().smooth_hz, 0.0);
+  ASSERT_GT(switched, 40u);
+  ASSERT_GT(c.poses.size(), switched + 40);
+  auto mean_step = [&](size_t from, size_t to) {
+    double sum = 0;
+    for (size_t f = from + 1; f < to; ++f) sum += test::pose_step_mean(c.poses[f - 1].pose, c.poses[f].pose);
+    return sum / static_cast<double>(to - from - 1);
+  };
+  // Model frames only: the idle pose before the speech is still either way.
+  size_t first_model = 0;
+  while (first_model < c.poses.size() && c.poses[first_model].source != PoseSource::kModel) ++first_model;
+  ASSERT_LT(first_model + 20, switched);
+  const double before = mean_step(first_model + 10, switched - 5);
+  const double after = mean_step(switched + 10, c.poses.size() - 5);
+  EXPECT_GT(after, 2.0 * before) << "before " << before << " after " << after;
 }
 
 TEST(LiveStyle, HotkeyActionsResolveNamesAndStepGuidance) {
