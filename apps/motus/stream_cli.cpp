@@ -64,8 +64,11 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
 
 std::string smoothing_label(const PipelineStats& st) {
   if (st.smooth_hz <= 0) return "off";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%g Hz low-pass, %.0f ms lag", st.smooth_hz, st.smooth_lag * 1e3);
+  char buf[96];
+  if (st.smooth_lag < 0)  // offline: the lag is taken out, to the nearest frame
+    std::snprintf(buf, sizeof buf, "%g Hz low-pass, lag taken out (%.0f ms early)", st.smooth_hz, -st.smooth_lag * 1e3);
+  else
+    std::snprintf(buf, sizeof buf, "%g Hz low-pass, %.0f ms lag", st.smooth_hz, st.smooth_lag * 1e3);
   return buf;
 }
 

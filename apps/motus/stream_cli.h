@@ -40,7 +40,7 @@ void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a);
 std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode,
                                                 int default_steps);
 
-// "off" or "4 Hz low-pass, 56 ms lag", for the start-up log line.
+// "off", "4 Hz low-pass, 53 ms lag" (live) or "..., lag taken out (14 ms early)" (offline), for the log.
 std::string smoothing_label(const PipelineStats& st);
 
 // Accumulates poses into a 30 fps clip (frame order; gaps cannot occur, the scheduler publishes
