@@ -51,8 +51,22 @@ void PoseSmoother::rest(size_t bones, const Pose& pose) {
   started_ = true;
 }
 
+namespace {
+bool finite_pose(const Pose& p) {
+  bool ok = std::isfinite(p.root_position.x) && std::isfinite(p.root_position.y) && std::isfinite(p.root_position.z);
+  for (const glm::quat& q : p.rotations) ok = ok && std::isfinite(q.x + q.y + q.z + q.w);
+  return ok;
+}
+}  // namespace
+
 void PoseSmoother::apply(Pose& pose) {
   if (!enabled()) return;
+  // One bad frame must not poison the recursive state for the rest of the stream: it passes
+  // through as it is, and the filter restarts at rest on the next good one.
+  if (!finite_pose(pose)) {
+    started_ = false;
+    return;
+  }
   const size_t bones = pose.rotations.size();
   if (!started_ || last_in_.size() != bones) {
     rest(bones, pose);

@@ -134,6 +134,23 @@ TEST(PoseSmoother, RemovesShakeAndKeepsTheGesture) {
   EXPECT_LT(err_out / n, 0.1 * err_in / n);  // the shake is cut by more than 10x
 }
 
+TEST(PoseSmoother, ANonFinitePoseDoesNotPoisonTheStream) {
+  PoseSmoother s(4.0);
+  Pose p = rest_pose();
+  s.apply(p);
+  Pose bad = rest_pose();
+  bad.rotations[3].x = std::numeric_limits<float>::quiet_NaN();
+  s.apply(bad);
+  EXPECT_TRUE(std::isnan(bad.rotations[3].x));  // passed through, not hidden
+  for (int i = 0; i < 10; ++i) {
+    Pose q = rest_pose();
+    q.root_position.x = 0.5f;
+    s.apply(q);
+    ASSERT_TRUE(std::isfinite(q.root_position.x) && std::isfinite(q.rotations[3].x)) << i;
+    EXPECT_NEAR(q.root_position.x, 0.5f, 1e-6f) << i;  // restarted at rest on the next good pose
+  }
+}
+
 TEST(PoseSmoother, RefusesCutoffsOutsideTheBand) {
   EXPECT_THROW(PoseSmoother(-1.0), InputError);
   EXPECT_THROW(PoseSmoother(15.0, 30.0), InputError);  // Nyquist
