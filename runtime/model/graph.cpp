@@ -1,5 +1,6 @@
 #include "runtime/model/graph.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -112,6 +113,7 @@ size_t Graph::scratch_bytes(int B, int T) const {
   auto f = [](size_t n) { return Arena::round_up(n * sizeof(float)); };
   size_t s = 0;
   s += f(B * c.style_dim()) + f(B * d) * 3 + f(B * a) * 2;  // style matrix, tokens, time
+  if (c.detail_taps) s += f(c.rep_dim);                       // detail gains
   s += f(B * L * d) * 2 + f(B * L * a);                     // xm, xa (width d), audio branch
   s += f(B * L * d) * 2;                                    // ln_q, ln_kv
   s += f(B * L * d) + f(B * L * c.ffn);                     // fused, fuse FFN
@@ -264,7 +266,36 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
   for (int b = 0; b < B; ++b)
     linear(ctx, K.out, y + (static_cast<long>(b) * L3 + 3) * d, T, d, out + static_cast<long>(b) * T * D, D, nullptr, 0,
            Epilogue::none, io_p);
+  if (c.detail_taps) detail(in, zt_m, out, arena);
   arena.rewind(mark);
+}
+
+void Graph::detail(const ForwardInputs& in, const float* te, float* out, Arena& arena) const {
+  // out += g ⊙ (conv(x_t) − out), g = detail_gain(te) per window; the conv runs along time per
+  // column with replicated edges (PyTorch's padding_mode "replicate"). O(B T D taps): a rounding
+  // error next to the trunk, so plain loops.
+  const ModelConfig& c = model_.config();
+  const ModelWeights& W = model_.weights();
+  const int B = in.batch, T = in.frames, D = c.rep_dim, d = c.d_model, k = c.detail_taps, h = k / 2;
+  float* g = arena.alloc<float>(static_cast<size_t>(D));
+  for (int b = 0; b < B; ++b) {
+    const float* tb = te + static_cast<long>(b) * d;
+    for (int j = 0; j < D; ++j) {
+      const float* wr = W.detail_gain.w + static_cast<long>(j) * d;
+      float acc = W.detail_gain.b[j];
+      for (int i = 0; i < d; ++i) acc += wr[i] * tb[i];
+      g[j] = acc;
+    }
+    const float* xt = in.x_t + static_cast<long>(b) * T * D;
+    float* ob = out + static_cast<long>(b) * T * D;
+    for (int f = 0; f < T; ++f)
+      for (int j = 0; j < D; ++j) {
+        float s = W.detail_b[j];
+        for (int q = 0; q < k; ++q) s += W.detail_w[j * k + q] * xt[static_cast<long>(std::clamp(f + q - h, 0, T - 1)) * D + j];
+        float& o = ob[static_cast<long>(f) * D + j];
+        o += g[j] * (s - o);
+      }
+  }
 }
 
 }  // namespace motus

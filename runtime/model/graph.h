@@ -60,6 +60,7 @@ class Graph {
                ops::OpContext& ctx, ops::Precision p) const;
   template <class F>
   void each_linear(F&& f);
+  void detail(const ForwardInputs& in, const float* te, float* out, Arena& arena) const;
   const Model& model_;
   Packed pk_;
   int max_in_ = 0;

@@ -16,7 +16,7 @@ const std::set<std::string> kKnownFields = {
     "representation_version", "max_frames", "d_model", "ffn", "heads", "motion_layers", "audio_width", "audio_ffn",
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
-    "guidance", "uncond", "smooth_hz"};
+    "guidance", "uncond", "smooth_hz", "detail_taps"};
 
 ModelConfig parse_config(const std::string& path, const std::string& text) {
   nlohmann::json j;
@@ -82,6 +82,13 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
     if (!std::isfinite(c.smooth_hz) || c.smooth_hz < 0.0f || c.smooth_hz >= c.fps / 2.0)
       throw InputError(path, "motus.config 'smooth_hz' = " + std::to_string(c.smooth_hz) +
                                  " is outside [0, fps/2)");
+  }
+  if (j.contains("detail_taps")) {  // absent in files from before it existed: no detail path
+    get("detail_taps", c.detail_taps);
+    if (c.detail_taps != 0 && (c.detail_taps < 3 || c.detail_taps > 31 || c.detail_taps % 2 == 0))
+      throw InputError(path, "motus.config 'detail_taps' = " + std::to_string(c.detail_taps) +
+                                 " is not 0 or an odd number in 3..31");
+    if (c.detail_taps && c.predicts_v) throw InputError(path, "motus.config: detail_taps needs prediction x0");
   }
   auto positive = [&](const char* name, int v, int max) {
     if (v <= 0 || v > max)
@@ -195,6 +202,11 @@ std::unique_ptr<Model> Model::load(const std::string& path) {
   w.concat = lin("concat", d, 3 * d);
   w.out_enc = layers("out_enc", c.out_layers, d, c.ffn);
   w.out = lin("out", D, d);
+  if (c.detail_taps) {
+    w.detail_w = T("detail_conv.weight", {D, 1, c.detail_taps});
+    w.detail_b = T("detail_conv.bias", {D});
+    w.detail_gain = lin("detail_gain", D, d);
+  }
   for (auto& [name, t] : st.tensors())
     if (!used.count(name)) throw InputError(path, "unexpected tensor '" + name + "' (model layout mismatch)");
   return m;

@@ -36,6 +36,10 @@ struct ModelConfig {
   // The low-pass the runtime applies to this model's published motion by default, Hz; 0 = none
   // (runtime/stream/pose_smoother.h).
   float smooth_hz = 0.0f;
+  // Taps of the detail path (0 = none): x0 = y + g(t) ⊙ (dwconv(x_t) − y), a per-column temporal
+  // filter of the noisy input mixed into the output by gains from the time embedding, so detail
+  // need not pass the d_model-wide trunk (training/EXPORT.md).
+  int detail_taps = 0;
   int style_dim() const { return emotion_dim * identity_dim; }
   int n_parts() const { return static_cast<int>(part_names.size()); }
 };
@@ -72,6 +76,10 @@ struct ModelWeights {
   AttentionW fuse_attn;
   LinearW fuse_ff1, fuse_ff2;
   LinearW concat, out;
+  // Detail path (config detail_taps > 0): depthwise conv [D, 1, taps] + bias [D], gain Linear d -> D.
+  const float* detail_w = nullptr;
+  const float* detail_b = nullptr;
+  LinearW detail_gain;
 };
 
 class Model {

@@ -30,6 +30,10 @@ def _export(tmp: Path, cfg, seed: int) -> Path:
     """Random weights with non-trivial normalisation stats (so de-normalisation is exercised)."""
     torch.manual_seed(seed)
     model = MMoFusion(cfg)
+    if cfg.detail_taps:   # the detail path starts as a no-op: give it weights that do something
+        with torch.no_grad():
+            for p in (model.detail_conv.weight, model.detail_conv.bias, model.detail_gain.weight, model.detail_gain.bias):
+                p.normal_(0, 0.3)
     rng = np.random.default_rng(seed)
     stats = {"motion_mean": rng.normal(0, 1, cfg.rep_dim).astype(np.float32),
              "motion_std": rng.uniform(0.5, 2, cfg.rep_dim).astype(np.float32),
@@ -53,6 +57,11 @@ def tiny_file(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def tiny_v_file(tmp_path_factory) -> Path:
     return _export(tmp_path_factory.mktemp("engine_tiny_v"), tiny_config(prediction="v"), 6)
+
+
+@pytest.fixture(scope="module")
+def tiny_detail_file(tmp_path_factory) -> Path:
+    return _export(tmp_path_factory.mktemp("engine_tiny_detail"), tiny_config(detail_taps=5), 8)
 
 
 def _forward_pair(path: Path, frames: int, batch: int = 2, with_known: bool = False, threads: int = 2):
@@ -129,6 +138,38 @@ def test_ddim_sampling_matches_torch(default_file, steps, guidance):
     out = eng.generate(feats, np.array(emo, np.int32), np.array(ide, np.int32), np.array([1, 2], np.uint64),
                        "ddim", steps, guidance, initial_noise=x_T)
     assert np.abs(out - ref).max() <= 1e-3, np.abs(out - ref).max()
+
+
+def test_detail_path_matches_torch(tiny_detail_file):
+    # Forward (with and without inpainting context, windows shorter than the taps too) and DDIM
+    # sampling with guidance, on a tiny model whose detail path has random weights.
+    for frames in (1, 3, 30):
+        out, ref = _forward_pair(tiny_detail_file, frames, batch=2, with_known=frames > 1)
+        assert np.abs(out - ref).max() <= 1e-4, (frames, np.abs(out - ref).max())
+    model, _, _ = load(tiny_detail_file)
+    assert model.cfg.detail_taps == 5
+    cfg = model.cfg
+    rng = np.random.default_rng(11)
+    feats = rng.normal(0, 1, (2, 30, cfg.audio_dim)).astype(np.float32)
+    x_T = rng.normal(0, 1, (2, 30, cfg.rep_dim)).astype(np.float32)
+    ref = _torch_ddim(tiny_detail_file, feats, [0, 1], [1, 0], x_T, 8, 2.5)
+    eng = eng_mod.Engine(str(tiny_detail_file), 2)
+    out = eng.generate(feats, np.array([0, 1], np.int32), np.array([1, 0], np.int32), np.array([1, 2], np.uint64),
+                       "ddim", 8, 2.5, initial_noise=x_T)
+    assert np.abs(out - ref).max() <= 1e-3, np.abs(out - ref).max()
+    # and the path is not a no-op here: with its gains zeroed the network's output moves
+    out30, ref30 = _forward_pair(tiny_detail_file, 30, batch=2)
+    g = torch.Generator().manual_seed(30)
+    x = torch.randn(2, 30, cfg.rep_dim, generator=g)
+    with torch.no_grad():
+        model.detail_gain.weight.zero_()
+        model.detail_gain.bias.zero_()
+        a = torch.randn(2, 30, cfg.audio_dim, generator=g)
+        t = torch.randint(0, cfg.diffusion_steps, (2,), generator=g)
+        emo = torch.randint(0, len(cfg.emotions), (2,), generator=g)
+        ide = torch.randint(0, len(cfg.identities), (2,), generator=g)
+        plain = model(x, t, a, emo, ide, torch.tensor([1.0, 0.0]), raw=True).numpy()
+    assert np.abs(plain - ref30).max() > 1e-2
 
 
 def test_v_prediction_model_matches_torch(tiny_v_file):
@@ -256,3 +297,23 @@ def test_unknown_prediction_is_refused(tiny_v_file, tmp_path):
     save_file(tensors, str(bad), metadata=meta)
     with pytest.raises(ValueError, match="unsupported prediction 'eps'"):
         eng_mod.Engine(str(bad), 1)
+
+
+@pytest.mark.parametrize("field,value", [("smooth_hz", 15.0), ("smooth_hz", -1.0), ("detail_taps", 4),
+                                         ("detail_taps", 33)])
+def test_engine_refuses_out_of_range_config(tiny_file, tmp_path, field, value):
+    # The runtime checks the file's config itself (a file need not come from this exporter).
+    import json
+    from safetensors import safe_open
+    from safetensors.torch import save_file
+    with safe_open(str(tiny_file), framework="pt") as f:
+        meta = dict(f.metadata())
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    cfg = json.loads(meta["motus.config"])
+    cfg[field] = value
+    meta["motus.config"] = json.dumps(cfg)
+    bad = tmp_path / "bad.safetensors"
+    save_file(tensors, str(bad), metadata=meta)
+    with pytest.raises(Exception, match=field) as e:
+        eng_mod.Engine(str(bad), 1)
+    assert "bad.safetensors" in str(e.value) and "\n" not in str(e.value)

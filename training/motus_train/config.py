@@ -87,6 +87,9 @@ class MotusConfig:
     uncond: str = "style"                # guidance's ∅ pass drops: "style" (MMoFusion) or "speech" (and style)
     # The runtime's default low-pass on this model's output, Hz (runtime/stream/pose_smoother.h); 0 = none.
     smooth_hz: float = 0.0
+    # Detail path taps (0 = none): x0 = y + g(t) ⊙ (dwconv(x_t) − y), a per-column temporal filter of
+    # the noisy input mixed in by gains from the time embedding, so detail need not pass the trunk.
+    detail_taps: int = 0
 
     @property
     def n_parts(self) -> int:
@@ -109,6 +112,10 @@ class MotusConfig:
             raise ValueError(f"uncond must be 'style' or 'speech', got {self.uncond!r}")
         if not 0.0 <= self.smooth_hz < self.fps / 2:
             raise ValueError(f"smooth_hz must be in [0, {self.fps / 2}), got {self.smooth_hz}")
+        if self.detail_taps and (self.detail_taps < 3 or self.detail_taps > 31 or self.detail_taps % 2 == 0):
+            raise ValueError(f"detail_taps must be 0 or odd in 3..31, got {self.detail_taps}")
+        if self.detail_taps and self.prediction != "x0":
+            raise ValueError("detail_taps needs prediction x0")
         if self.schedule != "cosine" or self.prediction not in ("x0", "v"):
             raise ValueError("only the cosine schedule with x0 or v prediction is implemented")
         return self

@@ -168,6 +168,11 @@ class MMoFusion(nn.Module):
         self.concat = nn.Linear(3 * d, d)
         self.out_enc = Encoder(cfg.out_layers, d, cfg.heads, cfg.ffn, cfg.dropout, cfg.ln_eps)
         self.out = nn.Linear(d, cfg.rep_dim)
+        if cfg.detail_taps:
+            self.detail_conv = nn.Conv1d(cfg.rep_dim, cfg.rep_dim, cfg.detail_taps, padding=cfg.detail_taps // 2,
+                                         groups=cfg.rep_dim, padding_mode="replicate")
+            self.detail_gain = nn.Linear(d, cfg.rep_dim)
+            init_detail(self)
 
     def parts_to_cols(self, m: torch.Tensor) -> torch.Tensor:
         return m[..., self.col_part]
@@ -210,10 +215,24 @@ class MMoFusion(nn.Module):
         tok = torch.stack([xa[:, 0] + xa[:, -1], xm[:, 0] + xm[:, -1], f[:, 0] + f[:, -1]], 1)
         hyb = self.concat(torch.cat([xm[:, 1:-1], xa[:, 1:-1], f[:, 1:-1]], -1))
         y = self.out(self.out_enc(torch.cat([tok, hyb], 1))[:, 3:])
+        if cfg.detail_taps:
+            s = self.detail_conv(x_t.transpose(1, 2)).transpose(1, 2)
+            y = y + self.detail_gain(te)[:, None, :] * (s - y)
         if raw or cfg.prediction == "x0":
             return y
         ab = self.alphas_cumprod[t.long()][:, None, None]
         return ab.sqrt().to(y.dtype) * x_t - (1 - ab).sqrt().to(y.dtype) * y
+
+
+def init_detail(model: "MMoFusion") -> None:
+    """The detail path as a no-op: an identity filter with zero gain, so turning it on in a trained
+    model (train --detail-taps with --init) starts from that model's exact output."""
+    with torch.no_grad():
+        model.detail_conv.weight.zero_()
+        model.detail_conv.weight[:, 0, model.cfg.detail_taps // 2] = 1.0
+        model.detail_conv.bias.zero_()
+        model.detail_gain.weight.zero_()
+        model.detail_gain.bias.zero_()
 
 
 def count_params(model: nn.Module) -> int:

@@ -175,6 +175,9 @@ def main(argv=None) -> int:
     ap.add_argument("--prediction", choices=["x0", "v"],
                     help="what the network outputs (default: the checkpoint's, else x0 as MMoFusion); with --init "
                          "from an x0 checkpoint, v starts from the same x0 estimate (output layer negated)")
+    ap.add_argument("--detail-taps", type=int, default=None,
+                    help="add the detail path (odd taps, e.g. 5; config detail_taps): with --init it starts as a "
+                         "no-op on the checkpoint's weights (default: the checkpoint's, else none)")
     ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                     help="auto: CUDA when present (one GPU per torchrun process), else CPU")
     args = ap.parse_args(argv)
@@ -195,10 +198,14 @@ def main(argv=None) -> int:
             ckpt = torch.load(args.init, map_location="cpu", weights_only=False)
 
     data = corpus.load(args.data)
-    switch_to_v = False
+    switch_to_v = add_detail = False
     if ckpt is not None:
         cfg = MotusConfig.from_dict(ckpt["config"])
         stats = ckpt["stats"]
+        if args.detail_taps is not None and args.detail_taps != cfg.detail_taps:
+            if args.resume or cfg.detail_taps:
+                ap.error("--detail-taps can only be added to a checkpoint without it, with --init")
+            add_detail, cfg.detail_taps = True, args.detail_taps
         if args.prediction and args.prediction != cfg.prediction:
             if args.resume:
                 ap.error("--prediction cannot change on --resume (use --init)")
@@ -210,6 +217,8 @@ def main(argv=None) -> int:
                    features_version=data.features_version, skeleton_version=data.skeleton_version)
         if args.prediction:
             cfg.prediction = args.prediction
+        if args.detail_taps:
+            cfg.detail_taps = args.detail_taps
         stats = compute_stats(data.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
     if phase == "finetune" and not any(c.audio is not None for c in data.train):
         print("error: fine-tuning needs paired clips with speech features; the data has none", file=sys.stderr)
@@ -229,9 +238,20 @@ def main(argv=None) -> int:
                               np.asarray(cfg.column_part), cfg.audio_dim)
         stats["audio_mean"], stats["audio_std"] = fresh["audio_mean"], fresh["audio_std"]
 
+    try:
+        cfg.validate()
+    except ValueError as e:
+        ap.error(str(e))
     model = MMoFusion(cfg)
+
+    def load_weights(m, sd):
+        # A new detail path keeps its no-op initialisation; every other weight must be there.
+        missing, unexpected = m.load_state_dict(sd, strict=not add_detail)
+        if add_detail and (unexpected or any(not k.startswith("detail_") for k in missing)):
+            raise RuntimeError(f"checkpoint layout mismatch: missing {missing}, unexpected {unexpected}")
+
     if ckpt is not None:
-        model.load_state_dict(ckpt["model"])
+        load_weights(model, ckpt["model"])
         if switch_to_v:
             x0_to_v_init(model)
     model.to(device)
@@ -239,7 +259,7 @@ def main(argv=None) -> int:
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
     step, elapsed0 = 0, 0.0
     if ckpt is not None:
-        ema.load_state_dict(ckpt.get("ema", ckpt["model"]))
+        load_weights(ema, ckpt.get("ema", ckpt["model"]))
         if switch_to_v:
             x0_to_v_init(ema)
         if args.resume:

@@ -224,3 +224,32 @@ def test_speech_dropout_drops_speech_and_style_together():
     assert 0.25 < dropped.mean() < 0.75
     assert np.all(b["keep"][dropped] == 0) and np.all(b["keep"][~dropped] == 1)
     assert np.all(b["audio"][dropped] == 0)
+
+
+def test_detail_path_starts_as_a_no_op_and_then_passes_input_detail():
+    torch.manual_seed(0)
+    m = MMoFusion(tiny_config()).eval()
+    md = MMoFusion(tiny_config(detail_taps=5)).eval()
+    missing, unexpected = md.load_state_dict(m.state_dict(), strict=False)
+    assert not unexpected and sorted(missing) == ["detail_conv.bias", "detail_conv.weight", "detail_gain.bias",
+                                                  "detail_gain.weight"]
+    x = torch.randn(2, 20, m.cfg.rep_dim)
+    a = torch.randn(2, 20, m.cfg.audio_dim)
+    e = torch.zeros(2, dtype=torch.long)
+    t = torch.full((2,), 10)
+    with torch.no_grad():
+        assert torch.equal(md(x, t, a, e, e), m(x, t, a, e, e))   # added to a trained model: same output
+        md.detail_gain.bias.fill_(1.0)                            # full gain, identity filter: x0 = x_t
+        assert torch.allclose(md(x, t, a, e, e), x, atol=1e-6)
+    for bad in (4, 1, 33):
+        try:
+            tiny_config(detail_taps=bad)
+        except ValueError:
+            continue
+        raise AssertionError(f"detail_taps={bad} accepted")
+    try:
+        tiny_config(detail_taps=5, prediction="v")
+    except ValueError:
+        pass
+    else:
+        raise AssertionError("detail path with v prediction accepted")
