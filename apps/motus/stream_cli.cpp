@@ -42,7 +42,7 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
   o.root = parse_root_policy(a.root);
   if (!(a.smooth < 0)) check_smooth_cutoff(a.smooth, kFeatureFps, "--smooth");
-  o.smooth_hz = a.smooth < 0 ? -1.0 : a.smooth;
+  o.smooth_hz = a.smooth;  // < 0: the model's
   o.sampler.precision = a.precision;
 }
 

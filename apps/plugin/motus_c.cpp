@@ -53,6 +53,30 @@ void write_pose(const motus::TimedPose& tp, motus_space space, motus_pose* out) 
   }
 }
 
+// For calls whose every InputError is about the caller's own argument (an id out of range, a
+// weight or cutoff outside its band), not a bad file: MOTUS_ERR_INVALID_ARGUMENT with its message.
+template <class Fn>
+int guarded_argument(ErrorSlot& err, Fn&& fn) noexcept {
+  return guarded(err, [&] {
+    try {
+      return fn();
+    } catch (const motus::InputError& e) {
+      throw std::invalid_argument(e.what());
+    }
+  });
+}
+
+// The getters' shared checks: a context, an output pointer, then *out = get().
+template <class Get>
+int get_float(motus_context* ctx, float* out, const char* fn, Get&& get) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, std::string(fn) + ": out is NULL");
+  return guarded(ctx->error, [&] {
+    *out = static_cast<float>(get());
+    return MOTUS_OK;
+  });
+}
+
 }  // namespace
 
 extern "C" {
@@ -170,68 +194,41 @@ int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) {
 
 int motus_set_style(motus_context* ctx, int emotion, int identity) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
-  return guarded(ctx->error, [&] {
-    try {
-      ctx->pipeline->set_style(emotion, identity);
-    } catch (const motus::InputError& e) {
-      // Out-of-range ids are the caller's argument, not a bad file.
-      throw std::invalid_argument(e.what());
-    }
+  return guarded_argument(ctx->error, [&] {
+    ctx->pipeline->set_style(emotion, identity);
     return MOTUS_OK;
   });
 }
 
 int motus_set_guidance(motus_context* ctx, float guidance) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
-  return guarded(ctx->error, [&] {
-    try {
-      ctx->pipeline->set_guidance(guidance);
-    } catch (const motus::InputError& e) {
-      throw std::invalid_argument(e.what());
-    }
+  return guarded_argument(ctx->error, [&] {
+    ctx->pipeline->set_guidance(guidance);
     return MOTUS_OK;
   });
 }
 
 int motus_get_guidance(motus_context* ctx, float* out) {
-  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
-  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_get_guidance: out is NULL");
-  return guarded(ctx->error, [&] {
-    *out = ctx->pipeline->guidance();
-    return MOTUS_OK;
-  });
+  return get_float(ctx, out, "motus_get_guidance", [&] { return ctx->pipeline->guidance(); });
 }
 
 int motus_set_smoothing(motus_context* ctx, float cutoff_hz) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
-  return guarded(ctx->error, [&] {
-    try {
-      ctx->pipeline->set_smoothing(cutoff_hz);
-    } catch (const motus::InputError& e) {
-      throw std::invalid_argument(e.what());
-    }
+  return guarded_argument(ctx->error, [&] {
+    ctx->pipeline->set_smoothing(cutoff_hz);
     return MOTUS_OK;
   });
 }
 
 int motus_get_smoothing(motus_context* ctx, float* out) {
-  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
-  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_get_smoothing: out is NULL");
-  return guarded(ctx->error, [&] {
-    *out = static_cast<float>(ctx->pipeline->smoothing());
-    return MOTUS_OK;
-  });
+  return get_float(ctx, out, "motus_get_smoothing", [&] { return ctx->pipeline->smoothing(); });
 }
 
 static int style_index(motus_context* ctx, const char* name, bool emotion) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   if (!name) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "style name is NULL");
-  return guarded(ctx->error, [&] {
-    try {
-      return emotion ? ctx->pipeline->emotion_index(name) : ctx->pipeline->identity_index(name);
-    } catch (const motus::InputError& e) {
-      throw std::invalid_argument(e.what());
-    }
+  return guarded_argument(ctx->error, [&] {
+    return emotion ? ctx->pipeline->emotion_index(name) : ctx->pipeline->identity_index(name);
   });
 }
 

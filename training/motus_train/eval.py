@@ -165,7 +165,7 @@ def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, excl
     if gen_rep is None:
         gen_rep = generate(model, stats, feats, args.steps, args.guidance, args.sampler, args.seed,
                            args.emotion_id, args.identity_id, uncond=args.uncond)
-    gen_rep = smooth(gen_rep, getattr(args, "smooth", 0.0))
+    gen_rep = smooth(gen_rep, args.smooth)
     systems = {"model": gen_rep[:n],
                "mean_pose": np.repeat(stats["motion_mean"][None], n, 0),
                "random_clip": random_clip(n, paired, rng, exclude),
