@@ -86,3 +86,29 @@ def test_motus_eval_bad_smoothing_cutoff_is_one_line(tmp_path):
     assert r.returncode != 0
     errors = [line for line in r.stderr.splitlines() if "error" in line.lower()]
     assert len(errors) == 1 and "--smooth" in errors[0] and "Hz" in errors[0], r.stderr
+
+
+def python_eval(tmp_path, wav, ref, out, *extra):
+    import sys
+    env = dict(os.environ, MOTUS_BUILD=str(BUILD), PYTHONPATH=str(ROOT / "training"))
+    return subprocess.run([sys.executable, "-m", "motus_train.eval", "--model", str(ROOT / "assets/models/default.safetensors"),
+                           "--audio", str(wav), "--reference", str(ref), "--reference-format", "beat2",
+                           "--json", str(out), "--steps", "4", "--threads", "1", "--corpus", str(tmp_path / "corpus"), *extra],
+                          capture_output=True, text=True, timeout=600, cwd=ROOT / "training", env=env)
+
+
+def test_eval_gain_plays_the_speech_louder_or_quieter(tmp_path):
+    wav, ref = excerpt(tmp_path, 10)
+    runs = {}
+    for g in ("0", "-12"):
+        r = python_eval(tmp_path, wav, ref, tmp_path / f"g{g}.json", "--gain-db", g)
+        assert r.returncode == 0, r.stderr[-3000:]
+        runs[g] = json.loads((tmp_path / f"g{g}.json").read_text())
+    assert runs["-12"]["settings"]["gain_db"] == -12.0 and runs["0"]["settings"]["gain_db"] == 0.0
+    # the model hears different input (same seed, same sampler); the constant baseline does not
+    assert runs["-12"]["model"]["speed_ratio"] != runs["0"]["model"]["speed_ratio"]
+    assert runs["-12"]["mean_pose"] == runs["0"]["mean_pose"]
+    r = python_eval(tmp_path, wav, ref, tmp_path / "bad.json", "--gain-db", "40")
+    assert r.returncode == 1
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error")]
+    assert len(errors) == 1 and "--gain-db" in errors[0]

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .audio_gain import apply_gain
 from . import fgd as fgdmod
 from . import metrics as M
 from . import representation as R
@@ -158,6 +159,9 @@ def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
 def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:
     n = min(len(feats), len(ref_rep)) if gen_rep is None else min(len(feats), len(ref_rep), len(gen_rep))
     feats, ref_rep = feats[:n], ref_rep[:n]
+    if getattr(args, "gain_db", 0.0):   # the same speech through a louder or quieter microphone
+        feats = apply_gain(feats, args.gain_db)
+        audio16k = audio16k * np.float32(10.0 ** (args.gain_db / 20.0))
     ref_pos = fgdmod.eval_positions(ref_rep)
     onsets = M.audio_onsets(audio16k)
     onsets = onsets[onsets < n / 30.0]
@@ -230,6 +234,9 @@ def main(argv=None) -> int:
     ap.add_argument("--sampler", choices=["ddim", "ddpm"], default="ddim")
     ap.add_argument("--smooth", type=float, default=None,
                     help="output low-pass cutoff applied to the model's motion, Hz (default: the model's; 0 = off)")
+    ap.add_argument("--gain-db", type=float, default=0.0,
+                    help="play the speech this many dB louder (negative: quieter) to measure how the "
+                         "motion depends on the microphone level; |gain| <= 30")
     ap.add_argument("--emotion", default="neutral")
     ap.add_argument("--identity", default=None)
     ap.add_argument("--seed", type=int, default=0)
@@ -256,6 +263,8 @@ def main(argv=None) -> int:
         args.smooth = cfg.smooth_hz if args.smooth is None else args.smooth
         if not 0.0 <= args.smooth < 15.0:
             raise EvalError(f"--smooth {args.smooth}: outside [0, 15) Hz")
+        if not abs(args.gain_db) <= 30.0:
+            raise EvalError(f"--gain-db {args.gain_db}: outside [-30, 30] dB")
         if args.emotion not in cfg.emotions:
             raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
         args.emotion_id = cfg.emotions.index(args.emotion)
@@ -292,7 +301,7 @@ def main(argv=None) -> int:
             results = evaluate_clip(model, stats, feats, audio, ref, paired, ae, args,
                                     Path(args.reference).stem, gen)
         results["settings"] = {"steps": args.steps, "guidance": args.guidance, "uncond": args.uncond, "sampler": args.sampler,
-                               "smooth_hz": args.smooth, "seed": args.seed, "generated_by": "engine" if args.generated else "python"}
+                               "smooth_hz": args.smooth, "gain_db": args.gain_db, "seed": args.seed, "generated_by": "engine" if args.generated else "python"}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))
         table = results.get("mean", results)

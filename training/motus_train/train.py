@@ -170,6 +170,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--speech-dropout", type=float, default=0.0,
                     help="finetune: share of paired windows with speech and style both dropped (for uncond speech)")
+    ap.add_argument("--gain-aug", type=float, default=0.0, metavar="DB",
+                    help="finetune: play each paired window's speech at a random gain within +-DB "
+                         "(0 = off), so the model does not read the microphone level as a cue")
     ap.add_argument("--mirror-paired", action="store_true",
                     help="add a mirrored copy of every paired take that has none (augmentation)")
     ap.add_argument("--prediction", choices=["x0", "v"],
@@ -288,7 +291,7 @@ def main(argv=None) -> int:
         speech = WindowSampler(paired, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
                                tokens_per_batch=args.tokens, speech=True, style_dropout=cfg.style_dropout,
                                masks=MaskSettings(known_p=0.4), seed=args.seed * 1000 + 7 + rank + step,
-                               speech_dropout=args.speech_dropout)
+                               speech_dropout=args.speech_dropout, gain_db=args.gain_aug)
     val = [c for c in data.val if (c.audio is not None) == (phase == "finetune")] or data.val
     vs = WindowSampler(val, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
                        tokens_per_batch=args.tokens, speech=phase == "finetune", style_dropout=0.0,

@@ -7,6 +7,8 @@ from typing import Optional
 
 import numpy as np
 
+from .audio_gain import apply_gain
+
 N_PARTS = 10
 # Root columns that are rates (yaw rate, XZ velocity): runtime/motion/representation.h layout.
 VELOCITY_COLUMNS = (0, 1, 2)
@@ -96,10 +98,11 @@ class WindowSampler:
     def __init__(self, clips: list[Clip], stats: dict, column_part, n_parts: int = N_PARTS,
                  min_frames: int = 30, max_frames: int = 300, tokens_per_batch: int = 2400,
                  masks: MaskSettings | None = None, speech: bool = False, style_dropout: float = 0.1,
-                 seed: int = 0, speech_dropout: float = 0.0):
+                 seed: int = 0, speech_dropout: float = 0.0, gain_db: float = 0.0):
         """speech_dropout: share of paired windows whose speech AND style are both dropped, the
         unconditional pass of guidance with uncond "speech" (LMM's prior batches drop the speech
-        but keep the style)."""
+        but keep the style). gain_db: each paired window's speech is played at a gain drawn
+        uniformly from +-gain_db (audio_gain.py), so the input level stops being a cue."""
         self.clips = [c for c in clips if c.frames >= min_frames]
         if not self.clips:
             raise ValueError(f"no clip has {min_frames} frames")
@@ -112,6 +115,7 @@ class WindowSampler:
         self.speech = speech
         self.style_dropout = style_dropout
         self.speech_dropout = speech_dropout
+        self.gain_db = gain_db
         self.rng = np.random.default_rng(seed)
         self.lengths = np.array([c.frames for c in self.clips])
 
@@ -176,6 +180,8 @@ class WindowSampler:
                 a = clip.audio[start:start + t_eff]
                 if len(a) < t:
                     a = np.concatenate([a, np.repeat(a[-1:], t - len(a), 0)])
+                if self.gain_db > 0:
+                    a = apply_gain(a, float(r.uniform(-self.gain_db, self.gain_db)))
                 a = (a - self.stats["audio_mean"]) / self.stats["audio_std"]
             else:
                 a = np.zeros((t, len(self.stats["audio_mean"])), np.float32)

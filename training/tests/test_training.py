@@ -2,6 +2,7 @@ import numpy as np
 import torch
 
 from motus_train import corpus
+from motus_train.audio_gain import apply_gain
 from motus_train.config import tiny_config
 from motus_train.diffusion import Schedule
 from motus_train.losses import diffusion_loss
@@ -253,3 +254,25 @@ def test_detail_path_starts_as_a_no_op_and_then_passes_input_detail():
         pass
     else:
         raise AssertionError("detail path with v prediction accepted")
+
+
+def test_gain_augmentation_shifts_each_window_by_one_level():
+    cfg = tiny_config()
+    c = corpus.synthetic(frames=120)
+    stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
+    kw = dict(speech=True, style_dropout=0.0, min_frames=40, max_frames=40, masks=MaskSettings(known_p=0))
+    shifts = []
+    for seed in range(6):
+        plain = WindowSampler(c.train, stats, np.asarray(cfg.column_part), seed=seed, **kw).batch(batch_size=1)
+        loud = WindowSampler(c.train, stats, np.asarray(cfg.column_part), seed=seed, gain_db=9.0, **kw).batch(batch_size=1)
+        raw = lambda b: b["audio"][0] * stats["audio_std"] + stats["audio_mean"]
+        d = raw(loud) - raw(plain)
+        shift = float(d[:, :64].mean())
+        # one constant level per window, applied as audio_gain does it (which test_audio_gain.py
+        # ties to the C++ extractor), leaving the prosody columns alone
+        assert np.allclose(d[:, :64], shift, atol=1e-3)
+        assert np.allclose(raw(loud), apply_gain(raw(plain), shift), atol=2e-3)
+        assert np.allclose(d[:, 105:], 0, atol=1e-5)
+        assert abs(shift) <= 9.0
+        shifts.append(shift)
+    assert np.ptp(shifts) > 3.0   # the level is drawn per window, not fixed
