@@ -37,7 +37,7 @@ struct SamplerSettings {
   // back to fp32 with a warning; GeneratorStats::precision says what ran.
   std::string precision = "fp32";
   // Guidance's unconditional pass: "" = the model's (ModelConfig::uncond), "style" or "speech".
-  std::string uncond;
+  std::string uncond = {};  // (an initialiser, so partial brace-inits of the settings do not warn)
 };
 
 struct GeneratorOptions {
