@@ -124,7 +124,9 @@ TEST(Generator, KnownFramesAreKeptExactly) {
   auto out = gen.generate(w.reqs, {"ddim", 5, 3.0f});
   for (int f = 0; f < T; ++f)
     for (int j = 0; j < D; ++j) {
-      if (w.mask[0][f]) EXPECT_EQ(out[0][f * D + j], w.known[0][f * D + j]);
+      if (w.mask[0][f]) {
+        EXPECT_EQ(out[0][f * D + j], w.known[0][f * D + j]);
+      }
     }
   for (float v : out[0]) EXPECT_TRUE(std::isfinite(v));
 }

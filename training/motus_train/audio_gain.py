@@ -13,23 +13,13 @@ frames near the floors, which this leaves as they are."""
 from __future__ import annotations
 
 import numpy as np
+from scipy.fft import dct
 
 MEL = slice(0, 64)
 MFCC = slice(64, 104)
 ENERGY = 104
 MEL_FLOOR_DB = -100.0      # 10 log10(1e-10): digital silence
 ENERGY_EPS = 1e-10         # log energy = ln(mean(x^2) + 1e-10)
-
-
-def _dct(n_in: int = 64, n_out: int = 40) -> np.ndarray:
-    m = np.arange(n_in)
-    j = np.arange(n_out)[:, None]
-    d = np.cos(np.pi * j * (2 * m + 1) / (2 * n_in)) * np.sqrt(2.0 / n_in)
-    d[0] /= np.sqrt(2.0)
-    return d
-
-
-_DCT = _dct()
 
 
 def apply_gain(feats: np.ndarray, gain_db: float) -> np.ndarray:
@@ -43,7 +33,7 @@ def apply_gain(feats: np.ndarray, gain_db: float) -> np.ndarray:
     silent = mel <= MEL_FLOOR_DB
     mel = np.where(silent, MEL_FLOOR_DB, np.maximum(mel + gain_db, MEL_FLOOR_DB))
     out[:, MEL] = mel
-    out[:, MFCC] = mel @ _DCT.T
+    out[:, MFCC] = dct(mel, type=2, norm="ortho", axis=1)[:, :MFCC.stop - MFCC.start]
     power = np.maximum(np.exp(out[:, ENERGY]) - ENERGY_EPS, 0.0)
     out[:, ENERGY] = np.log(power * 10.0 ** (gain_db / 10.0) + ENERGY_EPS)
     return out.astype(f.dtype if np.issubdtype(f.dtype, np.floating) else np.float32)

@@ -159,7 +159,7 @@ def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
 def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:
     n = min(len(feats), len(ref_rep)) if gen_rep is None else min(len(feats), len(ref_rep), len(gen_rep))
     feats, ref_rep = feats[:n], ref_rep[:n]
-    if getattr(args, "gain_db", 0.0):   # the same speech through a louder or quieter microphone
+    if args.gain_db:   # the same speech through a louder or quieter microphone
         feats = apply_gain(feats, args.gain_db)
         audio16k = audio16k * np.float32(10.0 ** (args.gain_db / 20.0))
     ref_pos = fgdmod.eval_positions(ref_rep)

@@ -189,6 +189,8 @@ def main(argv=None) -> int:
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed + rank)
 
+    if not 0.0 <= args.gain_aug <= 30.0:
+        ap.error(f"--gain-aug {args.gain_aug}: expected 0 (off) to 30 dB")
     ckpt = None
     if args.resume:
         ckpt = torch.load(args.resume, map_location="cpu", weights_only=False)
