@@ -383,7 +383,8 @@ void align_twists(MotionClip& clip, const Plan& plan) {
       const double mean = std::atan2(sy, sx);
       if (std::abs(mean) > glm::radians(67.5)) quarter = std::round(mean / (glm::pi<double>() / 2));
     }
-    T[c] = B * glm::angleAxis(quarter * glm::pi<double>() / 2, axis);
+    // The correction takes the measured mean twist away: it turns by minus the quarter turns.
+    T[c] = B * glm::angleAxis(-quarter * glm::pi<double>() / 2, axis);
     apply(c);
   }
 }

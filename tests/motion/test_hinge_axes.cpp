@@ -86,3 +86,33 @@ TEST(HingeAxes, CanonicalExportKeepsItsTwists) {
     }
   EXPECT_LT(worst, 1e-3);
 }
+
+// Bandai's rig turns its torso and neck joints a quarter turn about the bone (Maya orients):
+// Spine +90, Chest -90 relative to it, Neck +90, Head -90. The retarget must take those rig
+// offsets out, not double them: a correction of the wrong sign left each of these bones turned
+// 180 degrees about itself (directions and joint positions unchanged, so only the rotations
+// showed it, and a model trained on them learnt two ways of holding the neck).
+glm::dvec3 bone_direction(int j) {  // the canonical rest direction: toward the (middle-finger) child
+  const Skeleton& k = canonical_skeleton();
+  glm::dvec3 d(0.0);
+  for (int x : k.children(j))
+    if (glm::length(d) == 0 || k.bones[x].name.find("MiddleProximal") != std::string::npos) d = glm::dvec3(k.bones[x].offset);
+  if (glm::length(d) == 0 && k.bones[j].tip) d = glm::dvec3(*k.bones[j].tip);
+  return glm::normalize(d);
+}
+
+TEST(HingeAxes, BandaiRigTwistsAreTakenOut) {
+  MotionClip c = read_bvh(kData + "bandai_wave-both-hands_active_001_60f.bvh");
+  for (const char* bone : {"Spine", "Chest", "UpperChest", "Neck", "Head", "LeftShoulder", "RightShoulder",
+                           "LeftHand", "RightHand", "LeftFoot", "RightFoot"}) {
+    const int j = bone_index(bone);
+    double sx = 0, sy = 0;
+    for (int t = 0; t < c.frames(); ++t) {
+      const glm::dquat q(c.rot(t, j));
+      const glm::dvec3 rest = bone_direction(j);
+      const double twist = 2.0 * std::atan2(glm::dot(glm::dvec3(q.x, q.y, q.z), rest), q.w);
+      sx += std::cos(twist), sy += std::sin(twist);
+    }
+    EXPECT_LT(std::abs(glm::degrees(std::atan2(sy, sx))), 45.0) << bone;
+  }
+}

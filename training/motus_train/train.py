@@ -170,6 +170,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--speech-dropout", type=float, default=0.0,
                     help="finetune: share of paired windows with speech and style both dropped (for uncond speech)")
+    ap.add_argument("--keep-stats", action="store_true",
+                    help="with --init: keep that checkpoint's normalisation statistics instead of "
+                         "recomputing them (a data fix that moves a column's statistics would "
+                         "otherwise change what every trained weight sees)")
     ap.add_argument("--gain-aug", type=float, default=0.0, metavar="DB",
                     help="finetune: play each paired window's speech at a random gain within +-DB "
                          "(0 = off), so the model does not read the microphone level as a cue")
@@ -231,7 +235,7 @@ def main(argv=None) -> int:
     # Starting a new phase from another run's weights: statistics over this corpus (the motion
     # columns are dominated by the same capture, so pretrained weights stay valid; audio stats
     # only exist once paired data is seen).
-    if args.init and not args.resume:
+    if args.init and not args.resume and not args.keep_stats:
         stats = compute_stats(data.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
         if phase == "finetune":
             fresh = compute_stats([c for c in data.train if c.audio is not None], cfg.rep_dim,
