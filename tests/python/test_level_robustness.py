@@ -1,7 +1,7 @@
 """The shipped model must not read the microphone level as a cue: the same speech played 12 dB
 quieter (a quiet microphone, or a mic-gain setting) should give gestures of about the same speed.
-Before gain augmentation (train --gain-aug) the model moved 1.4-1.9x as fast on the quieter copy
-of these clips; the engine renders both copies here, and the test compares their joint speeds."""
+Before gain augmentation (train --gain-aug) the model (ft6) moved 1.49x as fast on the quieter
+copy of both clips; the engine renders both copies here, and the test compares their joint speeds."""
 import os
 import pathlib
 import subprocess
@@ -33,11 +33,6 @@ def render_speed(tmp_path, audio, name):
     return joint_speed(out)
 
 
-# Known defect of the shipped model (ft6), kept as a strict xfail so a model that fixes it must
-# turn this into a plain test: ft6 moves 1.49x as fast on both clips at -12 dB. ft8, trained with
-# --gain-aug 12, passed (1.08x / 1.13x) but was not shipped: it turned the neck 180 degrees
-# (MODEL_CARD.md, "Leads tried and not shipped").
-@pytest.mark.xfail(strict=True, reason="the shipped model follows the input level (MODEL_CARD.md)")
 @pytest.mark.parametrize("clip", sorted(CLIPS))
 def test_gesture_speed_barely_depends_on_the_input_level(tmp_path, clip):
     path = CLIPS[clip]
