@@ -7,16 +7,20 @@ renders speech through the engine and reads the BVH's neck and head rotations ba
 import os
 import pathlib
 import subprocess
+import sys
 
 import numpy as np
 import pytest
 import soundfile as sf
-from scipy.spatial.transform import Rotation
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 BUILD = pathlib.Path(os.environ.get("MOTUS_BUILD", ROOT / "build"))
 MOTUS = BUILD / "bin" / "motus"
 MODEL = pathlib.Path(os.environ.get("MOTUS_TEST_MODEL", ROOT / "assets/models/default.safetensors"))
+sys.path.insert(0, str(ROOT / "training"))
+from motus_train import skeleton as sk  # noqa: E402
+
+NECK, HEAD = (sk.canonical().bones_of("head")[i] for i in (0, 1))
 SHARED = ROOT.parent / "shared" / "data" / "paired"
 CASES = {  # speech, identity
     "sample": (ROOT / "assets" / "samples" / "beat2_scott_excerpt.wav", "beat2_scott"),
@@ -25,25 +29,15 @@ CASES = {  # speech, identity
 }
 
 
-def bvh_rotations(path, joints):
-    """{joint: scipy Rotation over frames} from a motus BVH (ZXY Euler channels, degrees)."""
-    lines = pathlib.Path(path).read_text().splitlines()
-    names, counts = [], []
-    for line in lines:
-        w = line.split()
-        if w[:1] and w[0] in ("ROOT", "JOINT"):
-            names.append(w[1])
-        if w[:1] == ["CHANNELS"]:
-            counts.append(int(w[1]))
-    start = lines.index("MOTION") + 3
-    data = np.array([[float(x) for x in line.split()] for line in lines[start:] if line.strip()])
-    offsets = np.cumsum([0] + counts)
-    out = {}
-    for j in joints:
-        k = names.index(j)
-        order = "".join(c[0] for c in lines[[i for i, l in enumerate(lines) if "CHANNELS" in l][k]].split()[-3:])
-        out[j] = Rotation.from_euler(order.upper(), data[:, offsets[k + 1] - 3:offsets[k + 1]], degrees=True)
-    return out
+def head_turn_degrees(bvh):
+    """Per frame, the angle of the head's rotation relative to the upper chest (Neck * Head), read
+    back through the project's own BVH reader and motion representation."""
+    from motus_train import eval as E, representation as R
+    rep = E.read_reference(str(bvh), "bvh")
+    rot = {b: R.matrix_from_6d(rep[:, R.ROT6D_COLUMN[i]:R.ROT6D_COLUMN[i] + 6])
+           for b, i in (("Neck", NECK), ("Head", HEAD))}
+    rel = rot["Neck"] @ rot["Head"]
+    return np.degrees(np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)))
 
 
 @pytest.mark.parametrize("case", sorted(CASES))
@@ -59,7 +53,6 @@ def test_head_never_turns_away_from_the_chest(tmp_path, case):
                         "--identity", identity, "--out-bvh", str(out), "--steps", "10"],
                        capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-2000:]
-    rot = bvh_rotations(out, ("Neck", "Head"))
-    turn = np.degrees((rot["Neck"] * rot["Head"]).magnitude())   # head relative to the upper chest
+    turn = head_turn_degrees(out)
     assert len(turn) >= 0.95 * 30 * len(a) / sr   # every frame of the speech was read back
     assert turn.max() < 100.0, f"head turned {turn.max():.0f} degrees from the chest ({np.mean(turn > 100):.0%} of frames)"
