@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.22)
-project(motus VERSION 0.1.0 LANGUAGES C CXX)
+project(motus VERSION 0.2.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -54,7 +54,7 @@ find_library(OPENBLAS_LIB NAMES openblas REQUIRED)
 find_path(OPENBLAS_INCLUDE cblas.h PATH_SUFFIXES openblas REQUIRED)
 
 set(MOTUS_ROOT ${CMAKE_SOURCE_DIR})
-add_compile_definitions(MOTUS_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_compile_definitions(MOTUS_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MOTUS_VERSION="${PROJECT_VERSION}")
 
 include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/include)
 

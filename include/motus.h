@@ -3,7 +3,22 @@
  * A context owns one speech stream: the host feeds audio (any sample rate, mono float) from one
  * thread and polls timestamped poses from another; both are safe to call concurrently. Every
  * function returns a motus_status (MOTUS_OK = 0, negative = error); no exception or signal ever
- * crosses this boundary. After an error, motus_last_error(ctx) says what went wrong in one line.
+ * crosses this boundary, from the calls or from the library's own threads. After an error,
+ * motus_last_error(ctx) says what went wrong in one line; a call that succeeds clears it.
+ *
+ * Two modes (motus_params.mode):
+ *  - MOTUS_MODE_LIVE (default): a microphone-style stream. motus_feed_audio copies into an input
+ *    queue of MOTUS_LIVE_INPUT_SECONDS of audio and returns at once; poses come out at 30 Hz,
+ *    a fixed playout delay behind the audio. Feed at most in real time: what does not fit in
+ *    the queue is dropped, counted (motus_stats.audio_dropped) and reported by
+ *    MOTUS_ERR_AUDIO_DROPPED from that call. Non-finite samples become silence and are counted.
+ *  - MOTUS_MODE_OFFLINE: for files. motus_feed_audio generates the motion the new audio
+ *    completes on the calling thread (it blocks while the model runs); after motus_finish every
+ *    pose is waiting for motus_poll_pose. The motion is the same as `motus render` gives for the
+ *    same audio, style, seed and steps. Poses are kept until polled: poll while feeding to keep
+ *    memory flat on long files (about 1 KB a pose, 30 poses a second).
+ * If a library thread fails (it should not: a bug), the stream ends, and the next call returns
+ * MOTUS_ERR_RUNTIME with the reason in motus_last_error.
  *
  * Poses are on motus's canonical skeleton: MOTUS_BONE_COUNT bones named as Unity HumanBodyBones
  * (motus_bone_name), local rotations relative to a T-pose with identity rest rotations. Choose
@@ -32,8 +47,10 @@ extern "C" {
 #endif
 
 #define MOTUS_VERSION_MAJOR 0
-#define MOTUS_VERSION_MINOR 1
+#define MOTUS_VERSION_MINOR 2
 #define MOTUS_BONE_COUNT 52
+/* Live mode's input queue holds this much audio (at any input rate). */
+#define MOTUS_LIVE_INPUT_SECONDS 8
 
 typedef enum motus_status {
   MOTUS_OK = 0,
@@ -43,8 +60,15 @@ typedef enum motus_status {
   MOTUS_ERR_RUNTIME = -3,           /* the machine failed: threads, memory maps, devices */
   MOTUS_ERR_OUT_OF_MEMORY = -4,
   MOTUS_ERR_UNAVAILABLE = -5,       /* this build lacks the feature */
-  MOTUS_ERR_INTERNAL = -6           /* a bug in motus: please report the message */
+  MOTUS_ERR_INTERNAL = -6,          /* a bug in motus: please report the message */
+  MOTUS_ERR_AUDIO_DROPPED = -7      /* live: the input queue was full, some of this call's samples
+                                       were dropped (fed faster than real time?); the stream goes on */
 } motus_status;
+
+typedef enum motus_mode {
+  MOTUS_MODE_LIVE = 0,    /* real-time stream: non-blocking feed, poses at 30 Hz */
+  MOTUS_MODE_OFFLINE = 1  /* files: feed blocks while generating; the motion of `motus render` */
+} motus_mode;
 
 typedef enum motus_space {
   MOTUS_SPACE_UNITY = 0,      /* left-handed, Y up, facing +Z, metres */
@@ -55,12 +79,14 @@ typedef struct motus_context motus_context; /* opaque */
 
 typedef struct motus_params {
   int threads;          /* CPU worker threads for the model; 0 = all cores */
-  int sampler_steps;    /* diffusion steps per window; 0 = the model's default */
-  float guidance;       /* classifier-free guidance weight; < 0 = the model's default */
-  int emotion;          /* initial emotion id (see motus_emotion_name) */
-  int identity;         /* initial speaker identity id (see motus_identity_name) */
+  int sampler_steps;    /* diffusion steps per window, 1..1000; 0 = the runtime's default for the
+                           mode (6 live, 25 offline: what `motus live` / `motus render` use) */
+  float guidance;       /* classifier-free guidance weight, 0..20; < 0 = the model's default */
+  int emotion;          /* initial emotion id (see motus_emotion_index) */
+  int identity;         /* initial speaker identity id (see motus_identity_index) */
   uint64_t seed;        /* sampler seed; the same audio and seed give the same motion */
   motus_space space;    /* coordinate space of polled poses */
+  motus_mode mode;      /* live (default) or offline; since 0.2 */
 } motus_params;
 
 typedef struct motus_pose {
@@ -75,23 +101,30 @@ typedef struct motus_stats {
   uint64_t deadline_misses; /* windows finished after their poses were due */
   uint64_t poses_out;       /* poses handed out by motus_poll_pose */
   uint64_t audio_dropped;   /* samples dropped because the input queue was full */
+  /* since 0.2 */
+  uint64_t audio_nonfinite; /* NaN / Inf samples, treated as silence */
+  uint64_t audio_clipped;   /* samples beyond +-10000 (full scale is 1), clamped */
+  uint64_t poses_dropped;   /* live: poses dropped because nobody polled (256 are kept) */
 } motus_stats;
 
-/* Defaults: threads 0, sampler_steps 0, guidance -1, emotion 0, identity 0, seed 0, Unity space. */
+/* Defaults: threads 0, sampler_steps 0, guidance -1, emotion 0, identity 0, seed 0, Unity space,
+ * live mode. Start from these, so fields added in later versions get their defaults. */
 MOTUS_API motus_params motus_default_params(void);
 
 /* A static, never-null description of a status ("invalid argument", ...). */
 MOTUS_API const char* motus_status_str(int status);
 
-/* Loads the model (a .safetensors file exported by motus_train) and starts the stream's
- * threads. On failure *out is NULL and motus_last_error(NULL) holds the reason. */
+/* Loads the model (a .safetensors file exported by motus_train) and, in live mode, starts the
+ * stream's threads and runs one warm-up window (so the first feed never waits for the model).
+ * On failure *out is NULL and motus_last_error(NULL) holds the reason. */
 MOTUS_API int motus_create(const char* model_path, const motus_params* params, motus_context** out);
 
 /* Stops the threads and frees everything; NULL is a no-op. No other call may be in flight. */
 MOTUS_API void motus_destroy(motus_context* ctx);
 
 /* Queues `count` mono samples at `sample_rate` Hz (8000..192000; the rate must stay the same
- * for the whole stream). Never waits for the model. */
+ * for the whole stream). Live: never waits for the model; MOTUS_ERR_AUDIO_DROPPED when the
+ * input queue could not take them all. Offline: generates on this thread. */
 MOTUS_API int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate);
 
 /* Declares the end of the speech: the remaining audio is turned into poses. */
@@ -133,7 +166,8 @@ MOTUS_API const char* motus_bone_name(int bone);
 MOTUS_API int motus_bone_parent(int bone);
 
 /* The last error message on this context (or, for ctx NULL, of the last failed motus_create on
- * this thread); "" when there was none. Valid until the next call on the same context/thread. */
+ * this thread); "" when the last call succeeded. Valid until the next call on the same
+ * context/thread. */
 MOTUS_API const char* motus_last_error(const motus_context* ctx);
 
 #ifdef __cplusplus

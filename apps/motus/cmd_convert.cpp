@@ -2,6 +2,7 @@
 // SMPL-X .npz, ZEGGS 9-joint .npy) onto the canonical skeleton, as BVH.
 #include <filesystem>
 
+#include "checks.h"
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
@@ -26,6 +27,7 @@ motus::cli::Command convert_cmd("convert", [](CLI::App& app) {
     if (!std::filesystem::exists(p->in)) throw motus::InputError(p->in, "no such file");
     if (std::filesystem::path(p->out).extension() != ".bvh")
       throw motus::InputError(p->out, "output must be a .bvh file");
+    motus::cli::check_output_file(p->out, "output");
     motus::ConvertOptions opt;
     opt.up_axis = p->up == "z" ? 2 : 1;
     motus::MotionClip clip = motus::read_motion_file(p->in, opt);

@@ -4,6 +4,7 @@
 // evaluation module (training/motus_train/eval.py) run as a subprocess from the repo's .venv:
 // the metrics need the FGD autoencoder, librosa onsets and the training corpus, which live on
 // the training side. A missing .venv is reported as one line, exit 3.
+#include "checks.h"
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/model/generator.h"
@@ -125,6 +126,8 @@ int run_python(const fs::path& python, const fs::path& root, const std::vector<s
 int run(Params p) {
   for (const std::string* f : {&p.model, &p.audio, &p.reference})
     if (!fs::exists(*f)) throw motus::InputError(*f, "no such file");
+  motus::cli::check_output_file(p.json, "--json");
+  if (p.guidance != -1.0f) motus::cli::check_range(p.guidance, 0, 20, "--guidance");
   const fs::path root = repo_root();
   const char* py_env = std::getenv("MOTUS_PYTHON");
   const fs::path python = py_env ? fs::path(py_env) : root / ".venv" / "bin" / "python";

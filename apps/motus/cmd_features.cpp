@@ -1,5 +1,6 @@
 // `motus features --audio F --out X.npy`: speech features of a file (or raw PCM on stdin with
 // --audio -), streamed chunk by chunk to a (T, 109) float32 .npy.
+#include "checks.h"
 #include "cli.h"
 #include "runtime/clock.h"
 #include "runtime/stream/audio_source.h"
@@ -23,6 +24,7 @@ struct Params {
 
 int run(const Params& p) {
   const double t0 = motus::now_seconds();
+  motus::cli::check_output_file(p.out, "--out");
   std::unique_ptr<motus::AudioSource> src =
       p.audio == "-" ? motus::open_stdin_pcm(motus::parse_pcm_format(p.format), p.rate, p.channels, p.chunk)
                      : motus::open_audio_file(p.audio, p.chunk);

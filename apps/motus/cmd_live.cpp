@@ -12,8 +12,11 @@
 #include <optional>
 #include <thread>
 
+#include <sys/stat.h>
+
 #include <spdlog/spdlog.h>
 
+#include "checks.h"
 #include "cli.h"
 #include "live_offscreen.h"
 #include "runtime/clock.h"
@@ -27,6 +30,7 @@
 #include "runtime/stream/features.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/pipeline.h"
+#include "runtime/stream/window_plan.h"
 #include "runtime/vtuber/hotkeys.h"
 #include "runtime/vtuber/live_style.h"
 #include "runtime/vtuber/vmc_sink.h"
@@ -48,43 +52,68 @@ struct LiveArgs {
 
 std::unique_ptr<motus::AudioSource> open_source(const LiveArgs& a) {
   using namespace motus;
-  const int n = (!a.audio.empty()) + (a.mic != "__none__") + (a.stdin_rate > 0);
-  if (n != 1) throw InputError("motus live", "give exactly one of --audio F --realtime, --mic [DEVICE], --stdin RATE");
+  const int n = (!a.audio.empty()) + (a.mic != "__none__") + (a.stdin_rate != 0);
+  if (n != 1) throw cli::UsageError("give exactly one of --audio F --realtime, --mic [DEVICE], --stdin RATE");
   if (!a.audio.empty()) {
-    if (!a.realtime) throw InputError("motus live", "--audio needs --realtime (use `motus render` for offline files)");
+    if (!a.realtime) throw cli::UsageError("--audio needs --realtime (use `motus render` for offline files)");
     return make_paced(open_audio_file(a.audio, 320));
   }
-  if (a.stdin_rate > 0) return open_stdin_pcm(parse_pcm_format(a.format), a.stdin_rate, 1, 320);
+  if (a.stdin_rate != 0) {
+    cli::check_int_range(a.stdin_rate, 8000, 192000, "--stdin");
+    auto pcm = open_stdin_pcm(parse_pcm_format(a.format), a.stdin_rate, 1, 320);
+    // A file redirected into stdin arrives all at once; live mode would overrun its input ring
+    // and drop most of it. Such input is replayed at wall-clock speed, like --audio --realtime.
+    struct stat st {};
+    const bool regular = ::fstat(0, &st) == 0 && S_ISREG(st.st_mode);
+    if (a.realtime || regular) {
+      if (!a.realtime) spdlog::info("live: stdin is a file: replaying it in real time (as --realtime does)");
+      return make_paced(std::move(pcm));
+    }
+    return pcm;
+  }
   return open_microphone(a.mic == "default" ? "" : a.mic, 320);
 }
 
 int run_live(const LiveArgs& a) {
   using namespace motus;
-  auto source = open_source(a);
-  PipelineOptions o;
-  o.live = a.live;
+  // Every option, output path and input file is checked before the model loads or any audio
+  // is read: a mistake fails in a second, not after the run.
+  cli::check_output_file(a.out_bvh, "--out-bvh");
+  cli::check_output_file(a.stats_json, "--stats-json");
+  cli::check_output_dir(a.offscreen_frames, "--frames-dir");
   int off_w = 0, off_h = 0;
   if (!a.offscreen_size.empty() || !a.offscreen_frames.empty())
     render::parse_size(a.offscreen_size.empty() ? "1280x720" : a.offscreen_size, off_w, off_h, "--render-offscreen");
-  auto model = cli::configure_pipeline(o, a.style, PipelineMode::kLive, 6);
-  Pipeline p(model, o);
-  cli::apply_style(p, a.style);
-  vtuber::LiveStyle style(p, p.emotion_index(a.style.emotion), p.identity_index(a.style.identity));
-
+  LivePlan{a.live.window, a.live.context, a.live.lookahead, a.live.blend}.validate();
+  cli::check_range(a.live.playout_delay, 0, 10, "--playout-delay");
+  std::optional<vtuber::VmcOptions> vmc_target;
+  if (!a.vmc.empty()) vmc_target = vtuber::parse_vmc_target(a.vmc);
+  std::optional<vtuber::HotkeyConfig> hotkey_cfg;
+  if (!a.hotkeys.empty()) hotkey_cfg = vtuber::load_hotkey_config(a.hotkeys);
   // The user's avatar: loaded once, for the window and for retargeting the VMC stream.
   std::optional<render::Avatar> avatar;
   RetargetSkeleton avatar_skel;
   if (!a.avatar.empty()) {
+    cli::check_input_file(a.avatar, "avatar file");
     avatar = render::load_avatar(a.avatar);
     avatar_skel = render::retarget_skeleton(*avatar);
-    spdlog::info("live: retargeting onto {} ({} humanoid bones)", a.avatar, avatar_skel.size());
   }
+  cli::check_style_args(a.style);
+  auto source = open_source(a);
+
+  PipelineOptions o;
+  o.live = a.live;
+  auto model = cli::configure_pipeline(o, a.style, PipelineMode::kLive);
+  Pipeline p(model, o);
+  cli::apply_style(p, a.style);
+  vtuber::LiveStyle style(p, p.emotion_index(a.style.emotion), p.identity_index(a.style.identity));
+  if (avatar) spdlog::info("live: retargeting onto {} ({} humanoid bones)", a.avatar, avatar_skel.size());
 
   cli::ClipSink clip;
   if (!a.out_bvh.empty()) p.add_sink(&clip);
   std::unique_ptr<vtuber::VmcSink> vmc;
-  if (!a.vmc.empty()) {
-    const vtuber::VmcOptions vo = vtuber::parse_vmc_target(a.vmc);
+  if (vmc_target) {
+    const vtuber::VmcOptions& vo = *vmc_target;
     vmc = avatar ? std::make_unique<vtuber::VmcSink>(vo, avatar_skel) : std::make_unique<vtuber::VmcSink>(vo);
     p.add_sink(vmc.get());
     spdlog::info("live: sending VMC to {}:{}", vmc->options().host, vmc->options().port);
@@ -103,8 +132,8 @@ int run_live(const LiveArgs& a) {
     win = std::make_unique<render::LiveWindow>(wo);
   }
   std::unique_ptr<vtuber::HotkeyReader> hotkeys;
-  if (!a.hotkeys.empty()) {
-    vtuber::HotkeyConfig cfg = vtuber::load_hotkey_config(a.hotkeys);
+  if (hotkey_cfg) {
+    vtuber::HotkeyConfig cfg = std::move(*hotkey_cfg);
     style.check(cfg, a.hotkeys);
     const size_t n = cfg.bindings.size();
     hotkeys = std::make_unique<vtuber::HotkeyReader>(std::move(cfg), [&style](const vtuber::HotkeyAction& act) {
@@ -127,7 +156,15 @@ int run_live(const LiveArgs& a) {
   std::thread capture([&] {
     try {
       AudioChunk c;
-      while (!g_stop.load() && source->read(c)) p.feed_audio(c.samples.data(), c.samples.size(), kAudioRate, c.capture_time);
+      bool warned = false;
+      while (!g_stop.load() && source->read(c)) {
+        if (!p.feed_audio(c.samples.data(), c.samples.size(), kAudioRate, c.capture_time) && !warned) {
+          warned = true;  // said once, when it starts; the total is in the summary and --stats-json
+          spdlog::warn("live: audio arrives faster than real time: the {:.0f} s input ring is full and samples are "
+                       "being dropped (for a file, use --audio F --realtime, --stdin RATE --realtime, or `motus render`)",
+                       static_cast<double>(p.stats().input_capacity) / kAudioRate);
+        }
+      }
     } catch (const std::exception& e) {
       capture_error = e.what();
     }
@@ -182,6 +219,11 @@ int run_live(const LiveArgs& a) {
     spdlog::info("live: VMC {} frames in {} datagrams ({} send errors, {} merged, {} dropped), capture -> sent p50 {:.1f} / p95 {:.1f} / max {:.1f} ms (published -> sent p50 {:.2f} / p95 {:.2f} ms)",
                  vs.frames_sent, vs.datagrams_sent, vs.send_errors, vs.skipped, vs.dropped, vs.latency.p50_ms,
                  vs.latency.p95_ms, vs.latency.max_ms, vs.hop.p50_ms, vs.hop.p95_ms);
+    // UDP cannot confirm delivery; a closed port on the receiver's host answers "unreachable".
+    if (vs.refused > 0)
+      spdlog::warn("live: VMC: nothing is listening on {}:{} ({} datagrams refused): is the receiver running, "
+                   "with VMC receiving enabled on that port?",
+                   vmc->options().host, vmc->options().port, vs.refused);
   }
   if (offscreen) {
     const cli::OffscreenStats os = offscreen->finish();
@@ -202,7 +244,8 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
   auto a = std::make_shared<LiveArgs>();
   app.description("Live speech -> gestures at 30 Hz (mic, stdin, or a file replayed in real time)");
   app.add_option("--audio", a->audio, "Speech file to replay (needs --realtime)");
-  app.add_flag("--realtime", a->realtime, "Replay --audio at wall-clock speed, as if captured live");
+  app.add_flag("--realtime", a->realtime,
+               "Replay --audio (or --stdin) at wall-clock speed, as if captured live (a file on stdin always is)");
   app.add_option("--mic", a->mic, "Microphone (default device, index, or name substring)")->expected(0, 1)->default_str("default");
   app.add_option("--stdin", a->stdin_rate, "Raw mono PCM on stdin at RATE Hz (see --format)");
   app.add_option("--format", a->format, "stdin PCM format: s16le or f32le")->capture_default_str();

@@ -1,5 +1,6 @@
 // `motus play X.bvh --out-video Y.mp4`: renders any BVH (retargeted onto the canonical skeleton)
 // on the default avatar or a VRM, headless, to an MP4 and/or numbered PNG frames.
+#include "checks.h"
 #include "cli.h"
 
 #include <cstdio>
@@ -18,6 +19,11 @@ struct Params {
 };
 
 int run(const Params& p) {
+  motus::cli::check_video_outputs(p.video);
+  if (!p.audio.empty()) motus::cli::check_input_file(p.audio, "audio file");
+  motus::cli::check_range(p.fps, 1, 240, "--fps");
+  motus::cli::check_range(p.start, 0, 1e7, "--start");
+  if (p.duration != -1.0) motus::cli::check_range(p.duration, 0.001, 1e7, "--duration");
   motus::render::VideoOptions opt = motus::cli::video_options(p.video, p.audio);
   motus::MotionClip clip = motus::render::resample_clip(motus::read_bvh(p.bvh), p.fps);
   const int first = std::min(clip.frames(), static_cast<int>(p.start * clip.fps + 0.5));
@@ -53,10 +59,7 @@ motus::cli::Command play_cmd("play", [](CLI::App& app) {
   app.add_option("--start", p->start, "Start time in the BVH, seconds")->capture_default_str();
   app.add_option("--duration", p->duration, "Seconds to render (default: to the end)");
   return [p]() {
-    if (!p->video.wanted()) {
-      std::fprintf(stderr, "motus play: error: give --out-video and/or --frames-dir\n");
-      return static_cast<int>(motus::cli::kUsage);
-    }
+    if (!p->video.wanted()) throw motus::cli::UsageError("nothing to write: give --out-video and/or --frames-dir");
     return run(*p);
   };
 });

@@ -4,9 +4,11 @@
 // `motus live --avatar` does; the BVH stays on the canonical skeleton.
 #include <cstdio>
 #include <filesystem>
+#include <optional>
 
 #include <spdlog/spdlog.h>
 
+#include "checks.h"
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
@@ -40,14 +42,23 @@ struct RenderArgs {
 int run_render(const RenderArgs& a) {
   using namespace motus;
   if (a.out_bvh.empty() && !a.video.wanted())
-    throw InputError("motus render", "nothing to write: give --out-bvh, --out-video or --frames-dir");
+    throw cli::UsageError("nothing to write: give --out-bvh, --out-video or --frames-dir");
   const bool want_video = a.video.wanted();
-  // Parsed before the model loads, so a bad --size or --background fails at once.
+  // Everything that can be wrong is checked before the model runs: outputs, video options, the
+  // avatar, the audio file, the style and model options.
+  cli::check_output_file(a.out_bvh, "--out-bvh");
+  cli::check_video_outputs(a.video);
   const render::VideoOptions video = want_video ? cli::video_options(a.video, a.audio) : render::VideoOptions{};
-  auto source = open_audio_file(a.audio, 16000);  // validates the file before the model loads
+  std::optional<render::Avatar> avatar;
+  RetargetSkeleton avatar_skel;
+  if (want_video && !a.video.avatar.empty()) {
+    avatar = render::load_avatar(a.video.avatar);
+    avatar_skel = render::retarget_skeleton(*avatar);
+  }
+  auto source = open_audio_file(a.audio, 16000);
 
   PipelineOptions o;
-  auto model = cli::configure_pipeline(o, a.style, PipelineMode::kOffline, 25);
+  auto model = cli::configure_pipeline(o, a.style, PipelineMode::kOffline);
   Pipeline p(model, o);
   cli::apply_style(p, a.style);
   // BVH streams to disk as poses arrive (memory stays flat for hours of speech); only the video
@@ -73,11 +84,10 @@ int run_render(const RenderArgs& a) {
     bvh->writer.close();
     std::printf("wrote %s (%lld frames)\n", a.out_bvh.c_str(), static_cast<long long>(bvh->writer.frames()));
   }
-  if (want_video && !a.video.avatar.empty()) {
+  if (avatar) {
     // Retarget every frame in order (the solver warm-starts from the previous frame), then
     // express the result as canonical poses that pose_avatar() turns into exactly the solution.
-    const render::Avatar avatar = render::load_avatar(a.video.avatar);
-    const RetargetSkeleton skel = render::retarget_skeleton(avatar);
+    const RetargetSkeleton& skel = avatar_skel;
     Retargeter solver(skel);
     for (int f = 0; f < clip.clip.frames(); ++f)
       clip.clip.set_pose(f, render::canonical_pose_for(skel, solver.solve(clip.clip.pose(f))));

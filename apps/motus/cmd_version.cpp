@@ -6,7 +6,7 @@ namespace {
 motus::cli::Command version_cmd("version", [](CLI::App& app) {
   app.description("Print the motus version");
   return []() {
-    std::printf("motus 0.1.0\n");
+    std::printf("%s\n", motus::cli::version_string());
     return 0;
   };
 });

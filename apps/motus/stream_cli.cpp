@@ -1,5 +1,8 @@
 #include "stream_cli.h"
 
+#include "checks.h"
+#include "model_path.h"
+
 #include <cstdio>
 #include <filesystem>
 
@@ -11,14 +14,12 @@
 namespace motus::cli {
 
 void add_style_options(CLI::App& app, StyleArgs& a) {
-  app.add_option("--model", a.model, "Model weights (.safetensors)")->capture_default_str();
-  app.add_option("--steps", a.steps, "Sampler steps; default: 25 offline, 6 live");
-  // Offline defaults to DDIM 25 and live to DDIM 6: with the shipped model speed and BeatAlign barely
-  // change between 6 and 1000 steps (assets/models/MODEL_CARD.md, "Sampler steps"); 6 is what the
-  // live latency budget was measured with.
+  app.add_option("--model", a.model,
+                 "Model weights (.safetensors); default: $MOTUS_MODEL, else the shipped model next to the executable");
+  app.add_option("--steps", a.steps, "Sampler steps, 1..1000; default: 25 offline, 6 live (pipeline.h)");
   app.add_option("--sampler", a.sampler, "Sampler: ddim or ddpm (respaced); default: ddim")
       ->check(CLI::IsMember({"ddpm", "ddim"}));
-  app.add_option("--guidance", a.guidance, "Classifier-free guidance weight (default: the model's)");
+  app.add_option("--guidance", a.guidance, "Classifier-free guidance weight, 0..20 (default: the model's)");
   app.add_option("--uncond", a.uncond,
                  "What guidance's unconditional pass drops: style (MMoFusion) or speech (speech and style); "
                  "default: the model's")
@@ -39,6 +40,14 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
                  "(4 for the shipped model: removes its frame-to-frame shake; live trails by ~53 ms more)");
 }
 
+void check_style_args(const StyleArgs& a) {
+  if (a.steps != -1) check_int_range(a.steps, 1, 1000, "--steps");
+  if (a.guidance != -1) check_range(a.guidance, 0, Pipeline::kMaxGuidance, "--guidance");
+  check_int_range(a.threads, 0, 1024, "--threads");
+  if (!(a.smooth < 0)) check_smooth_cutoff(a.smooth, kFeatureFps, "--smooth");
+  check_input_file(resolve_model_path(a.model), "model file");
+}
+
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
   o.root = parse_root_policy(a.root);
   if (!(a.smooth < 0)) check_smooth_cutoff(a.smooth, kFeatureFps, "--smooth");
@@ -46,16 +55,15 @@ void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
   o.sampler.precision = a.precision;
 }
 
-std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode,
-                                                int default_steps) {
+std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode) {
+  check_style_args(a);
   o.mode = mode;
-  o.model_path = a.model;
+  o.model_path = resolve_model_path(a.model);
   o.threads = a.threads;
   o.seed = a.seed;
   o.sampler.kind = a.sampler;
-  o.sampler.steps = a.steps > 0 ? a.steps : default_steps;
+  o.sampler.steps = a.steps > 0 ? a.steps : default_steps(mode);
   apply_pipeline_options(o, a);
-  if (!std::filesystem::exists(o.model_path)) throw InputError(o.model_path, "model file not found");
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
   o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().guidance;
   o.sampler.uncond = a.uncond;

@@ -11,7 +11,7 @@
 namespace motus::cli {
 
 struct StyleArgs {
-  std::string model = "assets/models/default.safetensors";
+  std::string model;  // empty: the shipped model (model_path.h finds it)
   int steps = -1;        // -1: the mode's default
   std::string sampler = "ddim";
   float guidance = -1;
@@ -30,15 +30,18 @@ struct StyleArgs {
 };
 
 void add_style_options(CLI::App& app, StyleArgs& a);
+// Range checks of every option above that needs no model (steps, guidance, threads, smoothing),
+// and the model file itself (found, readable); throws InputError naming the option.
+void check_style_args(const StyleArgs& a);
 // Applies the parsed options; throws InputError for a missing model or unknown style names.
 void apply_style(Pipeline& p, const StyleArgs& a);
 // The options a Pipeline takes from these arguments before it is built (root policy, smoothing,
 // precision).
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a);
 // Fills o from the arguments (mode, model, threads, seed, sampler with the mode's default step
-// count, guidance from the model unless given), loads and returns the model.
-std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode,
-                                                int default_steps);
+// count, guidance from the model unless given), loads and returns the model. Checks the
+// arguments first (check_style_args).
+std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode);
 
 // "off", "4 Hz low-pass, 53 ms lag" (live) or "..., lag taken out (14 ms early)" (offline), for the log.
 std::string smoothing_label(const PipelineStats& st);

@@ -1,5 +1,8 @@
 #include "video_cli.h"
 
+#include "checks.h"
+#include "runtime/error.h"
+
 namespace motus::cli {
 
 void add_video_options(CLI::App& app, VideoArgs& a) {
@@ -11,6 +14,13 @@ void add_video_options(CLI::App& app, VideoArgs& a) {
   app.add_option("--msaa", a.msaa, "Multisamples per pixel (1 = off)")->capture_default_str();
 }
 
+void check_video_outputs(const VideoArgs& a) {
+  check_output_file(a.out_video, "--out-video");
+  check_output_dir(a.frames_dir, "--frames-dir");
+  check_int_range(a.msaa, 1, 16, "--msaa");
+  if (!a.avatar.empty()) check_input_file(a.avatar, "avatar file");
+}
+
 render::VideoOptions video_options(const VideoArgs& a, const std::string& audio_path) {
   render::VideoOptions v;
   v.out_video = a.out_video;
@@ -20,6 +30,8 @@ render::VideoOptions video_options(const VideoArgs& a, const std::string& audio_
   render::parse_size(a.size, v.width, v.height);
   if (!a.background.empty()) render::parse_background(a.background, v.scene);
   v.scene.msaa = a.msaa;
+  if (!a.out_video.empty() && (v.width % 2 || v.height % 2))
+    throw InputError("--size", "'" + a.size + "': width and height must be even for MP4 video");
   return v;
 }
 

@@ -17,6 +17,8 @@ struct VideoArgs {
 
 // --out-video, --frames-dir, --avatar, --size, --background, --msaa.
 void add_video_options(CLI::App& app, VideoArgs& a);
+// The output paths, --msaa and the avatar file, checked before any work (checks.h).
+void check_video_outputs(const VideoArgs& a);
 // Parsed into render options (throws InputError for a bad size or background); audio_path is the
 // speech to mux into the MP4, or empty.
 render::VideoOptions video_options(const VideoArgs& a, const std::string& audio_path);

@@ -2,6 +2,7 @@
 // the Pipeline's C++ types and include/motus.h's plain structs. No logic of its own.
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -12,6 +13,7 @@
 #include "runtime/model/model.h"
 #include "runtime/motion/skeleton.h"
 #include "runtime/stream/pipeline.h"
+#include "runtime/stream/scheduler_model.h"
 
 static_assert(MOTUS_BONE_COUNT == motus::kCanonicalBones, "motus.h bone count out of date");
 
@@ -21,6 +23,7 @@ using motus::capi::guarded;
 struct motus_context {
   std::unique_ptr<motus::Pipeline> pipeline;
   motus_space space = MOTUS_SPACE_UNITY;
+  motus_mode mode = MOTUS_MODE_LIVE;
   ErrorSlot error;
   std::atomic<int> sample_rate{0};
   std::atomic<uint64_t> poses_out{0};
@@ -53,6 +56,13 @@ void write_pose(const motus::TimedPose& tp, motus_space space, motus_pose* out) 
   }
 }
 
+// A stream whose library thread failed has ended; every later call says why (motus.h).
+int stream_failed(motus_context* ctx) {
+  const std::string e = ctx->pipeline->error();
+  if (e.empty()) return MOTUS_OK;
+  return fail(ctx->error, MOTUS_ERR_RUNTIME, "stream stopped: " + e);
+}
+
 // For calls whose every InputError is about the caller's own argument (an id out of range, a
 // weight or cutoff outside its band), not a bad file: MOTUS_ERR_INVALID_ARGUMENT with its message.
 template <class Fn>
@@ -70,6 +80,7 @@ int guarded_argument(ErrorSlot& err, Fn&& fn) noexcept {
 template <class Get>
 int get_float(motus_context* ctx, float* out, const char* fn, Get&& get) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, std::string(fn) + ": out is NULL");
   return guarded(ctx->error, [&] {
     *out = static_cast<float>(get());
@@ -90,6 +101,7 @@ motus_params motus_default_params(void) {
   p.identity = 0;
   p.seed = 0;
   p.space = MOTUS_SPACE_UNITY;
+  p.mode = MOTUS_MODE_LIVE;
   return p;
 }
 
@@ -103,6 +115,7 @@ const char* motus_status_str(int status) {
     case MOTUS_ERR_OUT_OF_MEMORY: return "out of memory";
     case MOTUS_ERR_UNAVAILABLE: return "unavailable in this build";
     case MOTUS_ERR_INTERNAL: return "internal error";
+    case MOTUS_ERR_AUDIO_DROPPED: return "audio dropped (input queue full)";
     default: return "unknown status";
   }
 }
@@ -115,29 +128,42 @@ int motus_create(const char* model_path, const motus_params* params, motus_conte
   if (!model_path) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: model_path is NULL");
   const motus_params p = params ? *params : motus_default_params();
   if (p.threads < 0) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: threads must be >= 0");
-  if (p.sampler_steps < 0) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: sampler_steps must be >= 0");
+  if (p.sampler_steps < 0 || p.sampler_steps > 1000)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT,
+                "motus_create: sampler_steps " + std::to_string(p.sampler_steps) + " outside 0..1000 (0 = the default)");
+  if (std::isnan(p.guidance) || p.guidance > motus::Pipeline::kMaxGuidance)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: guidance must be 0..20 (or < 0 for the model's)");
+  if (p.threads > 1024) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: threads must be 0..1024");
   if (p.space != MOTUS_SPACE_UNITY && p.space != MOTUS_SPACE_CANONICAL)
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown space");
+  if (p.mode != MOTUS_MODE_LIVE && p.mode != MOTUS_MODE_OFFLINE)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown mode");
   return guarded(err, [&] {
     auto ctx = std::make_unique<motus_context>();
     ctx->space = p.space;
+    ctx->mode = p.mode;
     motus::PipelineOptions o;
-    o.mode = motus::PipelineMode::kLive;
+    o.mode = p.mode == MOTUS_MODE_OFFLINE ? motus::PipelineMode::kOffline : motus::PipelineMode::kLive;
     o.model_path = model_path;
     o.threads = p.threads;
-    if (p.sampler_steps > 0) o.sampler.steps = p.sampler_steps;
-    if (p.guidance >= 0) o.sampler.guidance = p.guidance;
+    o.sampler.steps = p.sampler_steps > 0 ? p.sampler_steps : motus::default_steps(o.mode);
     o.emotion = p.emotion;
     o.identity = p.identity;
     o.seed = p.seed;
-    ctx->pipeline = std::make_unique<motus::Pipeline>(o);
+    o.guard_audio = true;  // a host's NaN is silence, never a failed stream
+    // Offline poses wait for the host however many there are (feed everything, then poll).
+    if (o.mode == motus::PipelineMode::kOffline) o.pose_queue = std::numeric_limits<size_t>::max();
+    auto model = motus::load_model_shared(model_path);
     // "< 0 = the model's default" (motus.h): the weight the model was trained to sample with.
-    const float g = p.guidance >= 0 ? p.guidance : ctx->pipeline->model()->config().guidance;
+    o.sampler.guidance = p.guidance >= 0 ? p.guidance : model->config().guidance;
     try {
-      ctx->pipeline->set_guidance(g);
+      ctx->pipeline = std::make_unique<motus::Pipeline>(model, o);
     } catch (const motus::InputError& e) {
+      // The model file loaded, so what the pipeline refuses is a parameter (a style id).
       throw std::invalid_argument(e.what());
     }
+    // The warm-up window runs here, not in the host's first (real-time) feed.
+    if (o.mode == motus::PipelineMode::kLive) ctx->pipeline->start();
     *out = ctx.release();
     return MOTUS_OK;
   });
@@ -153,6 +179,7 @@ void motus_destroy(motus_context* ctx) {
 
 int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   if (!samples && count > 0) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_feed_audio: samples is NULL");
   if (sample_rate < 8000 || sample_rate > 192000)
     return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
@@ -162,29 +189,43 @@ int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int
     return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
                 "motus_feed_audio: sample rate changed from " + std::to_string(expected) + " to " +
                     std::to_string(sample_rate));
+  if (const int st = stream_failed(ctx)) return st;
   if (count == 0) return MOTUS_OK;
   return guarded(ctx->error, [&] {
-    ctx->pipeline->feed_audio(samples, count, sample_rate);
-    return MOTUS_OK;
+    const uint64_t before = static_cast<uint64_t>(ctx->pipeline->stats().audio_dropped);
+    if (ctx->pipeline->feed_audio(samples, count, sample_rate)) return static_cast<int>(MOTUS_OK);
+    const uint64_t total = static_cast<uint64_t>(ctx->pipeline->stats().audio_dropped);
+    return fail(ctx->error, MOTUS_ERR_AUDIO_DROPPED,
+                "motus_feed_audio: the live input queue (" + std::to_string(MOTUS_LIVE_INPUT_SECONDS) +
+                    " s of audio) is full: " + std::to_string(total - before) + " samples dropped, " +
+                    std::to_string(total) + " in all; feed in real time, or use MOTUS_MODE_OFFLINE for files");
   });
 }
 
 int motus_finish(motus_context* ctx) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
+  if (const int st = stream_failed(ctx)) return st;
   return guarded(ctx->error, [&] {
     ctx->pipeline->finish();
-    return MOTUS_OK;
+    return stream_failed(ctx);
   });
 }
 
 int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_poll_pose: out is NULL");
   if (std::isnan(now)) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_poll_pose: now is NaN");
   return guarded(ctx->error, [&] {
     std::lock_guard<std::mutex> lock(ctx->poll_mu);
     if (!ctx->has_held) ctx->has_held = ctx->pipeline->poll_pose(ctx->held);
-    if (!ctx->has_held || (now >= 0 && ctx->held.time > now)) return static_cast<int>(MOTUS_NOT_READY);
+    // The poses made before a failure still come out; then the failure is reported.
+    if (!ctx->has_held) {
+      if (const int st = stream_failed(ctx)) return st;
+      return static_cast<int>(MOTUS_NOT_READY);
+    }
+    if (now >= 0 && ctx->held.time > now) return static_cast<int>(MOTUS_NOT_READY);
     write_pose(ctx->held, ctx->space, out);
     ctx->has_held = false;
     ctx->poses_out.fetch_add(1, std::memory_order_relaxed);
@@ -194,6 +235,7 @@ int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) {
 
 int motus_set_style(motus_context* ctx, int emotion, int identity) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   return guarded_argument(ctx->error, [&] {
     ctx->pipeline->set_style(emotion, identity);
     return MOTUS_OK;
@@ -202,6 +244,7 @@ int motus_set_style(motus_context* ctx, int emotion, int identity) {
 
 int motus_set_guidance(motus_context* ctx, float guidance) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   return guarded_argument(ctx->error, [&] {
     ctx->pipeline->set_guidance(guidance);
     return MOTUS_OK;
@@ -214,6 +257,7 @@ int motus_get_guidance(motus_context* ctx, float* out) {
 
 int motus_set_smoothing(motus_context* ctx, float cutoff_hz) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   return guarded_argument(ctx->error, [&] {
     ctx->pipeline->set_smoothing(cutoff_hz);
     return MOTUS_OK;
@@ -226,6 +270,7 @@ int motus_get_smoothing(motus_context* ctx, float* out) {
 
 static int style_index(motus_context* ctx, const char* name, bool emotion) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   if (!name) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "style name is NULL");
   return guarded_argument(ctx->error, [&] {
     return emotion ? ctx->pipeline->emotion_index(name) : ctx->pipeline->identity_index(name);
@@ -237,6 +282,7 @@ int motus_identity_index(motus_context* ctx, const char* name) { return style_in
 
 int motus_get_stats(motus_context* ctx, motus_stats* out) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
   if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_get_stats: out is NULL");
   return guarded(ctx->error, [&] {
     const motus::PipelineStats s = ctx->pipeline->stats();
@@ -245,6 +291,9 @@ int motus_get_stats(motus_context* ctx, motus_stats* out) {
     out->deadline_misses = static_cast<uint64_t>(s.deadline_misses);
     out->poses_out = ctx->poses_out.load();
     out->audio_dropped = static_cast<uint64_t>(s.audio_dropped);
+    out->audio_nonfinite = static_cast<uint64_t>(s.audio_nonfinite);
+    out->audio_clipped = static_cast<uint64_t>(s.audio_clipped);
+    out->poses_dropped = static_cast<uint64_t>(s.poses_dropped);
     return MOTUS_OK;
   });
 }

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -123,17 +124,49 @@ bool has_magic(const std::string& path) {
   return in.gcount() == 4 && std::memcmp(magic, "glTF", 4) == 0;
 }
 
+// A .gltf is JSON: its first non-blank byte is '{'.
+bool looks_like_json(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char c = 0;
+  while (in.get(c))
+    if (!std::isspace(static_cast<unsigned char>(c))) return c == '{';
+  return false;
+}
+
+// What a file that is not an avatar seems to be, for the error message.
+std::string describe_content(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[12] = {};
+  in.read(reinterpret_cast<char*>(b), sizeof b);
+  const std::streamsize n = in.gcount();
+  if (n == 0) return "the file is empty";
+  auto starts = [&](const char* m, size_t k) { return n >= static_cast<std::streamsize>(k) && std::memcmp(b, m, k) == 0; };
+  if (starts("\x89PNG", 4)) return "it is a PNG image";
+  if (starts("\xff\xd8\xff", 3)) return "it is a JPEG image";
+  if (starts("RIFF", 4)) return "it is a RIFF file (WAV audio?)";
+  if (starts("PK\x03\x04", 4)) return "it is a ZIP archive: unpack it first";
+  if (starts("Kaydara FBX", 11)) return "it is an FBX file: export it as VRM or glTF";
+  if (starts("HIERARCHY", 9)) return "it is a BVH motion file, not an avatar";
+  return "it starts with neither the GLB magic 'glTF' nor JSON";
+}
+
 }  // namespace
 
 Avatar load_avatar(const std::string& path) {
   {
+    std::error_code ec;
+    if (std::filesystem::is_directory(path, ec)) throw InputError(path, "is a folder, not an avatar file");
+  }
+  {
     std::ifstream probe(path, std::ios::binary);
     if (!probe) throw InputError(path, "cannot open the avatar file");
   }
+  const bool binary = has_magic(path);
+  if (!binary && !looks_like_json(path))
+    throw InputError(path, "not a VRM / glTF / GLB avatar (" + describe_content(path) + ")");
   tinygltf::TinyGLTF loader;
   tinygltf::Model model;
   std::string err, warn;
-  const bool binary = has_magic(path);
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
   if (!ok) {

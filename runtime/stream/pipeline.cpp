@@ -13,6 +13,7 @@
 #include "runtime/stream/live_idle.h"
 #include "runtime/stream/pose_smoother.h"
 #include "runtime/stream/resample.h"
+#include "runtime/stream/sample_guard.h"
 #include "runtime/stream/scheduler_live.h"
 #include "runtime/stream/scheduler_model.h"
 #include "runtime/stream/scheduler_offline.h"
@@ -42,6 +43,9 @@ struct Pipeline::Impl {
   std::unique_ptr<Resampler> resampler;
   int resampler_rate = 0;
   std::vector<float> resampled;
+  std::vector<float> guarded;  // a cleaned copy of the caller's samples, when they need one
+  // Cleaned offline / before resampling (the live ring counts its own); read by stats().
+  std::atomic<uint64_t> guard_nonfinite{0}, guard_clipped{0};
   int64_t samples = 0;
   int64_t frames_published = 0;
   bool started = false, finished = false;
@@ -143,38 +147,62 @@ void Pipeline::start() {
   if (m.live) m.live->start();
 }
 
-void Pipeline::feed_audio(const float* samples, size_t n, int sample_rate, double capture_time) {
+bool Pipeline::feed_audio(const float* samples, size_t n, int sample_rate, double capture_time) {
   Impl& m = *impl_;
   if (m.finished) throw InputError("audio", "fed after finish()");
   if (!m.started) start();
   if (sample_rate <= 0) throw InputError("audio", "sample rate must be positive");
   const float* data = samples;
   size_t count = n;
+  // Live at 16 kHz the tick thread cleans the samples as it drains the ring (no copy here);
+  // anywhere else they are cleaned before the resampler or the extractor could see them.
+  const bool guard = m.live ? sample_rate != kAudioRate : m.opt.guard_audio;
+  if (guard && !samples_clean(data, count)) {
+    m.guarded.assign(data, data + count);
+    SampleGuardCounts g;
+    guard_samples(m.guarded.data(), count, g);
+    m.guard_nonfinite += g.nonfinite;
+    m.guard_clipped += g.clipped;
+    data = m.guarded.data();
+  }
   if (sample_rate != kAudioRate) {
     if (!m.resampler || m.resampler_rate != sample_rate) {
       m.resampler = std::make_unique<Resampler>(sample_rate, kAudioRate);
       m.resampler_rate = sample_rate;
     }
     m.resampled.clear();
-    m.resampler->process(samples, n, m.resampled, false);
+    m.resampler->process(data, count, m.resampled, false);
     data = m.resampled.data();
     count = m.resampled.size();
   }
   if (capture_time < 0) capture_time = now_seconds() - static_cast<double>(n) / sample_rate;
-  if (m.live) {
-    m.live->push_audio(data, count, capture_time);
-    return;
-  }
+  if (m.live) return m.live->push_audio(data, count, capture_time) == count;
   m.extractor.push(data, count);
   m.samples += static_cast<int64_t>(count);
   m.frames_tmp.clear();
   if (m.extractor.pop(m.frames_tmp) > 0) m.offline->add_features(m.frames_tmp);
+  return true;
 }
 
 void Pipeline::finish() {
   Impl& m = *impl_;
   if (m.finished) return;
   if (!m.started) start();
+  // The resampler holds the last few ms of the speech in its filter: flush them first.
+  if (m.resampler) {
+    const float none = 0.0f;
+    m.resampled.clear();
+    m.resampler->process(&none, 0, m.resampled, true);
+    if (!m.resampled.empty()) {
+      if (m.live) {
+        m.live->push_audio(m.resampled.data(), m.resampled.size(), now_seconds());
+      } else {
+        m.extractor.push(m.resampled.data(), m.resampled.size());
+        m.samples += static_cast<int64_t>(m.resampled.size());
+      }
+    }
+    m.resampler.reset();
+  }
   m.finished = true;
   if (m.live) {
     m.live->finish();
@@ -242,6 +270,8 @@ PipelineStats Pipeline::stats() const {
   s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
   s.smooth_hz = m.smooth_hz;
   s.smooth_lag = m.smooth_lag;
+  s.audio_nonfinite = static_cast<int64_t>(m.guard_nonfinite.load());
+  s.audio_clipped = static_cast<int64_t>(m.guard_clipped.load());
   if (m.live) {
     const LiveCounters c = m.live->counters();
     s.latency = m.live->latency();
@@ -250,6 +280,9 @@ PipelineStats Pipeline::stats() const {
     s.frames = c.frames;
     s.hold_frames = c.hold_frames;
     s.audio_dropped = static_cast<int64_t>(c.audio_dropped);
+    s.audio_nonfinite += static_cast<int64_t>(c.audio_guarded.nonfinite);
+    s.audio_clipped += static_cast<int64_t>(c.audio_guarded.clipped);
+    s.input_capacity = static_cast<int64_t>(m.live->capacity_samples());
     s.model_seconds = c.model_seconds;
     s.playout_delay = c.playout_delay;
   } else if (m.offline) {
@@ -259,6 +292,8 @@ PipelineStats Pipeline::stats() const {
   }
   return s;
 }
+
+std::string Pipeline::error() const { return impl_->live ? impl_->live->error() : std::string(); }
 
 const Model* Pipeline::model() const { return impl_->model.get(); }
 const PipelineOptions& Pipeline::options() const { return impl_->opt; }

@@ -81,9 +81,21 @@ struct PipelineOptions {
   // PipelineStats::smooth_lag). < 0 = the model's default (its smooth_hz; none for a WindowModel
   // without a file), 0 = off.
   double smooth_hz = -1.0;
-  // Poses held for poll_pose(); the oldest is dropped when nobody polls.
+  // Poses held for poll_pose(); the oldest is dropped (and counted) when nobody polls.
   size_t pose_queue = 256;
+  // Offline: what a non-finite sample does. false (the CLI: a file with NaN in it is a bad
+  // file) throws InputError naming the sample; true (the C library) makes it silence and counts
+  // it in PipelineStats::audio_nonfinite, as live mode always does.
+  bool guard_audio = false;
 };
+
+// Sampler steps when the caller gives none: DDIM 25 offline, 6 live. With the shipped model,
+// speed and BeatAlign barely change between 6 and 1000 steps (assets/models/MODEL_CARD.md,
+// "Sampler steps"); 6 is what the live latency budget was measured with. The CLI and the C
+// library both read these.
+constexpr int kDefaultOfflineSteps = 25;
+constexpr int kDefaultLiveSteps = 6;
+inline int default_steps(PipelineMode mode) { return mode == PipelineMode::kLive ? kDefaultLiveSteps : kDefaultOfflineSteps; }
 
 struct PipelineStats {
   LatencySummary latency;      // capture of a moment's speech -> publication of its pose
@@ -92,6 +104,9 @@ struct PipelineStats {
   int64_t frames = 0;          // poses published
   int64_t hold_frames = 0;     // poses published from the miss path (hold / blend-in)
   int64_t audio_dropped = 0;   // samples lost because the input ring was full
+  int64_t audio_nonfinite = 0; // NaN / Inf samples turned into silence (live, or guard_audio)
+  int64_t audio_clipped = 0;   // samples beyond +-kMaxSampleMagnitude, clamped
+  int64_t input_capacity = 0;  // live: samples (16 kHz) the input ring holds
   int64_t poses_dropped = 0;   // poses dropped from the poll queue (nobody polled)
   double model_seconds = 0;    // wall time inside the generator
   double playout_delay = 0;    // live: the delay in use, seconds
@@ -120,7 +135,10 @@ class Pipeline {
   // received the chunk). Live: copies into a lock-free ring and returns (drops and counts
   // when full); safe to call from a real-time thread at 16 kHz. Offline: generates every
   // window the new audio completes, on the caller's thread.
-  void feed_audio(const float* samples, size_t n, int sample_rate = 16000, double capture_time = -1.0);
+  // Returns false when some of the samples were dropped (live: the ring was full, because audio
+  // came faster than real time or the tick thread stalled); they are counted in
+  // PipelineStats::audio_dropped either way.
+  bool feed_audio(const float* samples, size_t n, int sample_rate = 16000, double capture_time = -1.0);
 
   // End of speech. Offline: generates the remaining windows and publishes every pose. Live:
   // publishes the motion up to the end of the speech, then stops the threads.
@@ -153,6 +171,9 @@ class Pipeline {
   int identity_index(const std::string& name_or_index) const;
 
   PipelineStats stats() const;
+  // Live: why the stream stopped early ("" while it runs or after a normal end). A sink or the
+  // tick thread that throws ends the stream instead of the process; this says what happened.
+  std::string error() const;
   // The loaded model (nullptr when built on a caller's WindowModel).
   const Model* model() const;
   const PipelineOptions& options() const;

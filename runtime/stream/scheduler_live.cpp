@@ -84,14 +84,36 @@ void LiveScheduler::start() {
   tick_thread_ = std::thread([this] { tick_main(); });
 }
 
-void LiveScheduler::push_audio(const float* samples, size_t n, double capture_time) {
-  if (input_done_.load(std::memory_order_relaxed) || n == 0) return;
+size_t LiveScheduler::push_audio(const float* samples, size_t n, double capture_time) {
+  if (input_done_.load(std::memory_order_relaxed) || n == 0) return n;
   const size_t k = ring_.try_push(samples, n);
   if (k > 0) {
     const Anchor a{produced_, capture_time};
     anchors_ring_.try_push(&a, 1);
   }
   produced_ += static_cast<int64_t>(k);
+  return k;
+}
+
+std::string LiveScheduler::error() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return error_;
+}
+
+void LiveScheduler::fail(const std::string& message) {
+  // The stream cannot go on: record why, then end it the way a finished stream ends so that
+  // finish(), wait_pose() and the host's polling all return instead of waiting forever.
+  spdlog::error("live: stream stopped: {}", message);
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (error_.empty()) error_ = message;
+    ended_ = true;
+  }
+  done_cv_.notify_all();
+  try {
+    if (on_end_) on_end_();
+  } catch (...) {
+  }
 }
 
 void LiveScheduler::finish() {
@@ -136,6 +158,8 @@ void LiveScheduler::model_main() {
       r.rep = std::move(out[0]);
     } catch (const std::exception& e) {
       spdlog::error("live: window {} failed: {}", job.k, e.what());
+    } catch (...) {
+      spdlog::error("live: window {} failed: unknown exception", job.k);
     }
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::lock_guard<std::mutex> lock(mu_);
@@ -144,38 +168,51 @@ void LiveScheduler::model_main() {
 }
 
 void LiveScheduler::tick_main() {
-  double next = now_seconds();
-  for (;;) {
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      if (stop_ || ended_) break;
+  // Nothing may escape this thread: an exception here would terminate the host process.
+  try {
+    double next = now_seconds();
+    for (;;) {
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (stop_ || ended_) break;
+      }
+      const double now = now_seconds();
+      step(now);
+      next += kTick;
+      if (now - next > kMaxCatchUpTicks * kTick) next = now;
+      sleep_until_seconds(next);
     }
-    const double now = now_seconds();
-    step(now);
-    next += kTick;
-    if (now - next > kMaxCatchUpTicks * kTick) next = now;
-    sleep_until_seconds(next);
+  } catch (const std::exception& e) {
+    fail(e.what());
+  } catch (...) {
+    fail("unknown exception on the motion tick thread");
+  }
+}
+
+void LiveScheduler::drain_ring() {
+  for (;;) {
+    const size_t k = ring_.try_pop(scratch_.data(), scratch_.size());
+    if (k == 0) break;
+    // Live input is never fatal: a NaN from the host becomes silence and is counted.
+    SampleGuardCounts g;
+    if (guard_samples(scratch_.data(), k, g)) {
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      counters_.audio_guarded.nonfinite += g.nonfinite;
+      counters_.audio_guarded.clipped += g.clipped;
+    }
+    extractor_.push(scratch_.data(), k);
+    consumed_ += static_cast<int64_t>(k);
   }
 }
 
 void LiveScheduler::drain_audio() {
   Anchor a;
   while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
-  for (;;) {
-    const size_t k = ring_.try_pop(scratch_.data(), scratch_.size());
-    if (k == 0) break;
-    extractor_.push(scratch_.data(), k);
-    consumed_ += static_cast<int64_t>(k);
-  }
+  drain_ring();
   if (input_done_.load(std::memory_order_acquire) && total_ < 0 && ring_.size() == 0) {
     // The producer stopped before input_done_ was set, so everything it pushed is drained.
     while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
-    for (;;) {
-      const size_t k = ring_.try_pop(scratch_.data(), scratch_.size());
-      if (k == 0) break;
-      extractor_.push(scratch_.data(), k);
-      consumed_ += static_cast<int64_t>(k);
-    }
+    drain_ring();
     extractor_.finish();
     total_ = frame_count(consumed_);
   }

@@ -14,6 +14,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -22,6 +23,7 @@
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/live_idle.h"
 #include "runtime/stream/pose_stream.h"
+#include "runtime/stream/sample_guard.h"
 #include "runtime/stream/scheduler_common.h"
 #include "runtime/stream/scheduler_model.h"
 #include "runtime/stream/window_plan.h"
@@ -41,6 +43,7 @@ struct LiveCounters {
   int64_t windows = 0, misses = 0, frames = 0, hold_frames = 0, skipped_windows = 0;
   double model_seconds = 0, playout_delay = 0;
   uint64_t audio_dropped = 0;
+  SampleGuardCounts audio_guarded;  // non-finite / out-of-range samples (sample_guard.h)
 };
 
 class LiveScheduler {
@@ -51,8 +54,15 @@ class LiveScheduler {
   ~LiveScheduler();
 
   void start();
-  // One producer thread. Never blocks, never waits on the model.
-  void push_audio(const float* samples, size_t n, double capture_time);
+  // One producer thread. Never blocks, never waits on the model. Returns how many of the n
+  // samples were queued: the rest did not fit in the input ring (ring_seconds of audio) and are
+  // counted in LiveCounters::audio_dropped.
+  size_t push_audio(const float* samples, size_t n, double capture_time);
+  // Samples the input ring holds (its capacity, at 16 kHz).
+  size_t capacity_samples() const { return ring_.capacity(); }
+  // The first failure of a scheduler thread (a sink that threw, a bug), "" when none. After a
+  // failure the stream has ended: the queue is closed and finish() returns at once.
+  std::string error() const;
   // End of speech: blocks until every frame up to the end has been published, then stops.
   void finish();
   void set_style(int emotion, int identity) {
@@ -85,8 +95,10 @@ class LiveScheduler {
 
   void tick_main();
   void model_main();
+  void fail(const std::string& message);
   void step(double now);
   void drain_audio();
+  void drain_ring();
   double capture_time(int64_t frame) const;
   void integrate(Result&& r);
   void maybe_launch(double now);
@@ -135,11 +147,12 @@ class LiveScheduler {
   LatencyStats latency_;
 
   // Model thread hand-off.
-  std::mutex mu_;
+  mutable std::mutex mu_;
   std::condition_variable job_cv_, done_cv_;
   std::optional<Job> job_;
   std::optional<Result> result_;
   bool stop_ = false, ended_ = false;
+  std::string error_;  // guarded by mu_
 
   std::atomic<int> emotion_{0}, identity_{0};
   std::atomic<float> guidance_{0};

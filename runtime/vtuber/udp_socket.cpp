@@ -4,6 +4,7 @@
 #include <netdb.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstring>
 
 #include "runtime/error.h"
@@ -24,16 +25,22 @@ UdpSocket::UdpSocket(const std::string& host, int port) {
   fd_ = ::socket(res->ai_family, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
   freeaddrinfo(res);
   if (fd_ < 0) throw RuntimeError(where + ": cannot open UDP socket: " + std::strerror(errno));
+  if (::connect(fd_, reinterpret_cast<const sockaddr*>(&addr_), addr_len_) != 0) {
+    const int e = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(where, std::string("cannot send there: ") + std::strerror(e));
+  }
 }
 
 UdpSocket::~UdpSocket() {
   if (fd_ >= 0) ::close(fd_);
 }
 
-bool UdpSocket::send(const uint8_t* data, size_t size) {
-  const ssize_t n = ::sendto(fd_, data, size, MSG_DONTWAIT | MSG_NOSIGNAL,
-                             reinterpret_cast<const sockaddr*>(&addr_), addr_len_);
-  return n == static_cast<ssize_t>(size);
+UdpSocket::SendResult UdpSocket::send(const uint8_t* data, size_t size) {
+  const ssize_t n = ::send(fd_, data, size, MSG_DONTWAIT | MSG_NOSIGNAL);
+  if (n == static_cast<ssize_t>(size)) return SendResult::kSent;
+  return n < 0 && errno == ECONNREFUSED ? SendResult::kRefused : SendResult::kFailed;
 }
 
 }  // namespace motus::vtuber

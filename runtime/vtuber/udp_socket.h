@@ -1,5 +1,7 @@
-// A non-blocking IPv4/IPv6 UDP sender. A receiver that is absent or goes away only shows up as
-// counted send errors: UDP has no connection to lose, and the socket never blocks the caller.
+// A non-blocking IPv4/IPv6 UDP sender. The socket is connected to its one destination so that
+// the kernel reports an ICMP "port unreachable" (nothing listening there) on a later send; UDP
+// has no acknowledgement otherwise, so silence from a remote host proves nothing. The socket
+// never blocks the caller.
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -17,9 +19,10 @@ class UdpSocket {
   UdpSocket(const UdpSocket&) = delete;
   UdpSocket& operator=(const UdpSocket&) = delete;
 
-  // Sends one datagram without blocking; false if the kernel refused it (no buffer, no route,
-  // ICMP port unreachable reported from an earlier datagram).
-  bool send(const uint8_t* data, size_t size);
+  enum class SendResult { kSent, kRefused, kFailed };
+  // Sends one datagram without blocking. kRefused: an earlier datagram came back "port
+  // unreachable" (nobody listens; this one was not sent); kFailed: no buffer, no route, ...
+  SendResult send(const uint8_t* data, size_t size);
 
  private:
   int fd_ = -1;

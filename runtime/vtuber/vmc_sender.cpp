@@ -50,6 +50,7 @@ VmcStats VmcSender::stats() const {
   s.frames_sent = frames_sent_.load();
   s.datagrams_sent = datagrams_sent_.load();
   s.send_errors = send_errors_.load();
+  s.refused = refused_.load();
   s.dropped = dropped_.load();
   s.skipped = skipped_.load();
   std::lock_guard<std::mutex> lock(latency_mu_);
@@ -74,10 +75,11 @@ void VmcSender::run() {
     queue_.clear();
     lock.unlock();
     for (const auto& d : encode_vmc_frame(frame)) {
-      if (socket_.send(d.data(), d.size()))
-        datagrams_sent_.fetch_add(1, std::memory_order_relaxed);
-      else
-        send_errors_.fetch_add(1, std::memory_order_relaxed);
+      switch (socket_.send(d.data(), d.size())) {
+        case UdpSocket::SendResult::kSent: datagrams_sent_.fetch_add(1, std::memory_order_relaxed); break;
+        case UdpSocket::SendResult::kRefused: refused_.fetch_add(1, std::memory_order_relaxed); break;
+        case UdpSocket::SendResult::kFailed: send_errors_.fetch_add(1, std::memory_order_relaxed); break;
+      }
     }
     if (!std::isnan(frame.capture_time) || !std::isnan(frame.publish_time)) {
       const double sent = now_seconds();

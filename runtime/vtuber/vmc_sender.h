@@ -26,7 +26,8 @@ struct VmcOptions {
 struct VmcStats {
   uint64_t frames_sent = 0;
   uint64_t datagrams_sent = 0;
-  uint64_t send_errors = 0;  // datagrams the kernel refused (receiver gone, buffer full)
+  uint64_t send_errors = 0;  // datagrams the kernel could not send (buffer full, no route)
+  uint64_t refused = 0;      // datagrams not sent because the receiver's port is closed (ICMP)
   uint64_t dropped = 0;      // frames lost because the queue was full
   uint64_t skipped = 0;      // frames superseded by a newer one within one send period
   // Speech captured -> the frame's last datagram handed to the kernel, over frames that carry
@@ -60,7 +61,7 @@ class VmcSender {
   std::condition_variable cv_;
   std::deque<VmcFrame> queue_;
   bool stop_ = false;
-  std::atomic<uint64_t> frames_sent_{0}, datagrams_sent_{0}, send_errors_{0}, dropped_{0}, skipped_{0};
+  std::atomic<uint64_t> frames_sent_{0}, datagrams_sent_{0}, send_errors_{0}, refused_{0}, dropped_{0}, skipped_{0};
   mutable std::mutex latency_mu_;
   LatencyStats latency_, hop_;
   std::thread thread_;
