@@ -209,6 +209,7 @@ int run_live(const LiveArgs& a) {
   p.finish();
   hotkeys.reset();
   if (!capture_error.empty()) throw InputError(source->name(), capture_error);
+  if (const std::string e = p.error(); !e.empty()) throw RuntimeError("the live stream stopped: " + e);
 
   const PipelineStats st = p.stats();
   spdlog::info("live: {} frames, {} windows, latency p50 {:.0f} / p95 {:.0f} / max {:.0f} ms, {} deadline misses",

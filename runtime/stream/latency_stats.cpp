@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "runtime/error.h"
+#include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 
 namespace motus {
@@ -48,6 +49,10 @@ std::string stats_json(const PipelineStats& s) {
   // The output low-pass: the latency above is to publication; the smoothed motion trails its
   // speech by lag_ms more.
   j["smoothing"] = {{"cutoff_hz", s.smooth_hz}, {"lag_ms", s.smooth_lag * 1e3}};
+  // Input that did not reach the model as given: dropped (ring full), non-finite (made
+  // silence), clipped (beyond +-kMaxSampleMagnitude). All zero on a healthy run.
+  j["audio"] = {{"dropped", s.audio_dropped}, {"nonfinite", s.audio_nonfinite}, {"clipped", s.audio_clipped},
+                {"capacity_seconds", static_cast<double>(s.input_capacity) / kAudioRate}};
   return j.dump(2) + "\n";
 }
 

@@ -32,7 +32,8 @@ class LatencyStats {
 
 struct PipelineStats;
 // The `--stats-json` document: {"latency_ms": {"p50", "p95", "max"}, "deadline_misses",
-// "windows", "frames"} (exactly these keys).
+// "windows", "frames", "smoothing": {"cutoff_hz", "lag_ms"}, "audio": {"dropped", "nonfinite",
+// "clipped", "capacity_seconds"}}.
 std::string stats_json(const PipelineStats& stats);
 // Writes stats_json() to `path`; throws InputError when the file cannot be written.
 void write_stats_json(const PipelineStats& stats, const std::string& path);

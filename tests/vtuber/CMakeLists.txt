@@ -15,4 +15,10 @@ if(TARGET motus_shared AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   add_test(NAME plugin.c_api COMMAND test_plugin_c ${CMAKE_SOURCE_DIR}
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(plugin.c_api PROPERTIES LABELS vtuber TIMEOUT 600)
+  add_executable(test_plugin_c_robustness ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_robustness.c)
+  set_target_properties(test_plugin_c_robustness PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
+  target_link_libraries(test_plugin_c_robustness PRIVATE motus_shared m)
+  add_test(NAME plugin.c_robustness COMMAND test_plugin_c_robustness ${CMAKE_SOURCE_DIR}
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(plugin.c_robustness PROPERTIES LABELS vtuber TIMEOUT 600)
 endif()

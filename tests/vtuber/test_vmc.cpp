@@ -120,6 +120,7 @@ TEST(VmcSender, KnownPoseArrivesInUnitySpace) {
     tx.close();
     EXPECT_EQ(tx.stats().frames_sent, 1u);
     EXPECT_EQ(tx.stats().send_errors, 0u);
+    EXPECT_EQ(tx.stats().refused, 0u);  // a receiver listens: nothing comes back unreachable
   }
   ASSERT_EQ(rx.messages.size(), skel.bones.size() + 3);
   std::map<std::string, Received> bones;
@@ -198,7 +199,13 @@ TEST(VmcSender, AbsentReceiverIsHarmless) {
     tx.push(pose_to_vmc(known_pose(), skel, i / 30.0f));
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  // Destruction drains and joins without hanging; the stats account for every frame.
+  tx.close();  // drains and joins without hanging
+  // The closed port answers "unreachable" on loopback, so the sender can say nobody listens
+  // (the CLI warns) instead of reporting a clean run.
+  const VmcStats s = tx.stats();
+  EXPECT_GT(s.frames_sent, 0u);
+  EXPECT_GT(s.refused, 0u);
+  EXPECT_EQ(s.send_errors, 0u);
 }
 
 TEST(VmcSender, FullQueueDropsOldestWithoutBlocking) {
