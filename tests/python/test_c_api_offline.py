@@ -1,0 +1,119 @@
+"""libmotus's offline mode, driven through ctypes as a host application would (include/motus.h's
+structs, the shared library from the build): the whole file fed in one call, then every pose
+polled. It must be the motion `motus render` writes for the same audio, seed and steps (up to the
+BVH's decimal rounding), and in live mode the same buffer fed at once must be reported, not
+silently dropped."""
+import ctypes as C
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from conftest import BUILD, MODEL, ROOT
+
+import subprocess
+
+BONES = 52
+SPEECH = ROOT / "assets/samples/beat2_scott_excerpt.wav"
+
+
+class Params(C.Structure):
+    _fields_ = [("threads", C.c_int), ("sampler_steps", C.c_int), ("guidance", C.c_float), ("emotion", C.c_int),
+                ("identity", C.c_int), ("seed", C.c_uint64), ("space", C.c_int), ("mode", C.c_int)]
+
+
+class Pose(C.Structure):
+    _fields_ = [("time", C.c_double), ("root_position", C.c_float * 3), ("rotations", (C.c_float * 4) * BONES)]
+
+
+class Stats(C.Structure):
+    _fields_ = [("latency_ms", C.c_double), ("median_latency_ms", C.c_double), ("deadline_misses", C.c_uint64),
+                ("poses_out", C.c_uint64), ("audio_dropped", C.c_uint64), ("audio_nonfinite", C.c_uint64),
+                ("audio_clipped", C.c_uint64), ("poses_dropped", C.c_uint64)]
+
+
+@pytest.fixture(scope="module")
+def lib():
+    so = BUILD / "lib" / "libmotus.so"
+    if not so.exists():
+        pytest.fail(f"{so} not built")
+    L = C.CDLL(str(so))
+    L.motus_default_params.restype = Params
+    L.motus_create.argtypes = [C.c_char_p, C.POINTER(Params), C.POINTER(C.c_void_p)]
+    L.motus_feed_audio.argtypes = [C.c_void_p, C.POINTER(C.c_float), C.c_size_t, C.c_int]
+    L.motus_finish.argtypes = [C.c_void_p]
+    L.motus_poll_pose.argtypes = [C.c_void_p, C.c_double, C.POINTER(Pose)]
+    L.motus_get_stats.argtypes = [C.c_void_p, C.POINTER(Stats)]
+    L.motus_destroy.argtypes = [C.c_void_p]
+    L.motus_last_error.argtypes = [C.c_void_p]
+    L.motus_last_error.restype = C.c_char_p
+    return L
+
+
+def create(lib, mode, steps, seed):
+    p = lib.motus_default_params()
+    p.threads, p.sampler_steps, p.seed, p.space, p.mode = 2, steps, seed, 1, mode  # canonical space
+    ctx = C.c_void_p()
+    st = lib.motus_create(str(MODEL).encode(), C.byref(p), C.byref(ctx))
+    assert st == 0, lib.motus_last_error(None)
+    return ctx
+
+
+def test_offline_mode_is_the_motion_render_writes(lib, tmp_path):
+    from motus_train.native import load_native
+    mn = load_native("motion_native")
+    audio, rate = sf.read(str(SPEECH), dtype="float32")
+    audio = np.ascontiguousarray(audio[: rate * 12])  # 12 s: two 300-frame windows and a seam
+    wav = tmp_path / "speech.wav"
+    sf.write(str(wav), audio, rate, subtype="FLOAT")
+
+    ctx = create(lib, 1, 4, 7)
+    ptr = audio.ctypes.data_as(C.POINTER(C.c_float))
+    assert lib.motus_feed_audio(ctx, ptr, audio.size, rate) == 0, lib.motus_last_error(ctx)
+    assert lib.motus_finish(ctx) == 0
+    pose, roots, quats = Pose(), [], []
+    while lib.motus_poll_pose(ctx, -1.0, C.byref(pose)) == 0:
+        roots.append(list(pose.root_position))
+        quats.append(np.ctypeslib.as_array(pose.rotations).copy())
+    stats = Stats()
+    assert lib.motus_get_stats(ctx, C.byref(stats)) == 0
+    lib.motus_destroy(ctx)
+    assert stats.audio_dropped == 0 and stats.poses_dropped == 0
+    assert len(roots) == 12 * 30
+
+    out = tmp_path / "render.bvh"
+    r = subprocess.run([str(BUILD / "bin" / "motus"), "render", "--model", str(MODEL), "--audio", str(wav),
+                        "--out-bvh", str(out), "--steps", "4", "--seed", "7", "--threads", "2"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    # The BVH's text and the reader's retargeting round a pose by up to ~0.04 degrees (the same
+    # data written and read back twice differs that much), so "the same motion" is: within 0.1
+    # degree on every bone of every frame, while another seed differs by degrees.
+    a = mn.read_bvh(str(out))
+    q = np.array(quats, np.float64)
+    assert a["quats"].shape == q.shape
+
+    def angle_deg(x, y):
+        return np.degrees(2 * np.arccos(np.abs(np.sum(x * y, axis=-1)).clip(0, 1)))
+
+    assert angle_deg(a["quats"], q).max() < 0.1
+    assert np.abs(a["root"] - np.array(roots)).max() < 1e-4
+    other = tmp_path / "seed8.bvh"
+    r = subprocess.run([str(BUILD / "bin" / "motus"), "render", "--model", str(MODEL), "--audio", str(wav),
+                        "--out-bvh", str(other), "--steps", "4", "--seed", "8", "--threads", "2"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert angle_deg(mn.read_bvh(str(other))["quats"], q).max() > 1.0
+
+
+def test_live_mode_reports_a_buffer_fed_faster_than_real_time(lib):
+    audio, rate = sf.read(str(SPEECH), dtype="float32")
+    audio = np.ascontiguousarray(np.tile(audio, 2)[: rate * 12])
+    ctx = create(lib, 0, 2, 0)
+    st = lib.motus_feed_audio(ctx, audio.ctypes.data_as(C.POINTER(C.c_float)), audio.size, rate)
+    assert st == -7, st  # MOTUS_ERR_AUDIO_DROPPED
+    assert b"full" in lib.motus_last_error(ctx)
+    stats = Stats()
+    lib.motus_get_stats(ctx, C.byref(stats))
+    assert 3 * rate <= stats.audio_dropped <= 4 * rate  # 12 s into a queue of 8.19 s
+    lib.motus_destroy(ctx)
