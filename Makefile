@@ -7,7 +7,9 @@ CMAKE_PY := $(if $(wildcard $(PY)),-DMOTUS_PYTHON=ON -DPython_EXECUTABLE=$(PY) -
 FUZZ_SECONDS ?= 20
 DEMO_AUDIO ?= assets/samples/beat2_scott_excerpt.wav
 
-.PHONY: all build demo test bench setup setup-runtime build-asan build-fuzz test-cpp test-asan test-python test-fuzz clean
+SOAK_MINUTES ?= 60
+
+.PHONY: all build demo test bench soak setup setup-runtime build-asan build-fuzz test-cpp test-asan test-python test-fuzz clean
 
 all: build
 
@@ -54,6 +56,11 @@ bench: build
 	@build/bin/motus bench features
 	@if build/bin/motus bench --help 2>/dev/null | grep -q model; then build/bin/motus bench model; fi
 	@if build/bin/motus bench --help 2>/dev/null | grep -q render; then build/bin/motus bench render; fi
+
+# Long live run (benchmark, not a test): real speech looped, VMC + 720p offscreen; see README.
+soak: setup
+	@$(MAKE) --no-print-directory build
+	@scripts/soak $(SOAK_MINUTES)
 
 clean:
 	rm -rf build build-asan build-fuzz

@@ -19,6 +19,7 @@
 #include "checks.h"
 #include "cli.h"
 #include "live_offscreen.h"
+#include "live_stats_log.h"
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
@@ -43,7 +44,8 @@ void on_sigint(int) { g_stop.store(true); }
 
 struct LiveArgs {
   std::string audio, mic = "__none__", out_bvh, stats_json, vmc, avatar, hotkeys, format = "s16le";
-  std::string offscreen_size, offscreen_frames;
+  std::string offscreen_size, offscreen_frames, stats_log;
+  double stats_every = 60.0;
   bool realtime = false, window = false;
   int stdin_rate = 0;
   motus::LiveWindowing live;
@@ -80,6 +82,8 @@ int run_live(const LiveArgs& a) {
   // is read: a mistake fails in a second, not after the run.
   cli::check_output_file(a.out_bvh, "--out-bvh");
   cli::check_output_file(a.stats_json, "--stats-json");
+  cli::check_output_file(a.stats_log, "--stats-log");
+  cli::check_range(a.stats_every, 1, 86400, "--stats-every");
   cli::check_output_dir(a.offscreen_frames, "--frames-dir");
   int off_w = 0, off_h = 0;
   if (!a.offscreen_size.empty() || !a.offscreen_frames.empty())
@@ -124,6 +128,11 @@ int run_live(const LiveArgs& a) {
     p.add_sink(offscreen.get());
     spdlog::info("live: rendering offscreen at {}x{}{}", off_w, off_h,
                  a.offscreen_frames.empty() ? "" : " to " + a.offscreen_frames);
+  }
+  std::unique_ptr<cli::LiveStatsLog> stats_log;
+  if (!a.stats_log.empty()) {
+    stats_log = std::make_unique<cli::LiveStatsLog>(a.stats_log, a.stats_every);
+    p.add_sink(stats_log.get());
   }
   std::unique_ptr<render::LiveWindow> win;
   if (a.window) {
@@ -197,6 +206,7 @@ int run_live(const LiveArgs& a) {
         fresh = false;
       }
       win->show(drawn, ls);
+      if (stats_log) stats_log->maybe_write(p, now_seconds());
       for (const auto& k : win->poll_keys()) {
         if (k.kind == render::LiveKey::kQuit) g_stop.store(true);
         if (k.kind == render::LiveKey::kEmotion && k.emotion < static_cast<int>(emotions.size()))
@@ -204,6 +214,11 @@ int run_live(const LiveArgs& a) {
       }
     }
     g_stop.store(true);
+  }
+  // Without a window the main thread only keeps the periodic log until the speech ends.
+  while (stats_log && !capture_done.load()) {
+    stats_log->maybe_write(p, now_seconds());
+    sleep_until_seconds(now_seconds() + 0.25);
   }
   capture.join();
   p.finish();
@@ -233,6 +248,7 @@ int run_live(const LiveArgs& a) {
   }
   if (st.audio_dropped > 0) spdlog::warn("live: {} audio samples dropped (input ring full)", st.audio_dropped);
   if (!a.stats_json.empty()) write_stats_json(st, a.stats_json);
+  if (stats_log) stats_log->write_final(p, now_seconds());
   if (!a.out_bvh.empty()) {
     clip.clip.meta.source = "generated";
     write_bvh(clip.clip, a.out_bvh);
@@ -252,6 +268,9 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
   app.add_option("--format", a->format, "stdin PCM format: s16le or f32le")->capture_default_str();
   app.add_option("--out-bvh", a->out_bvh, "Write the published motion as BVH at the end");
   app.add_option("--stats-json", a->stats_json, "Write latency and deadline misses as JSON at the end");
+  app.add_option("--stats-log", a->stats_log,
+                 "Append one JSON line every --stats-every seconds: that interval's latency, counters, memory");
+  app.add_option("--stats-every", a->stats_every, "Seconds between --stats-log lines")->capture_default_str();
   app.add_flag("--window", a->window, "Show the avatar in a window (keys 1-9,0: emotion; Esc: quit)");
   app.add_option("--avatar", a->avatar, "VRM/glTF avatar: shown by --window, and --vmc sends the motion retargeted onto it");
   app.add_option("--hotkeys", a->hotkeys, "JSON file binding Stream Deck keys / gamepad buttons to emotion, identity, guidance");

@@ -20,3 +20,10 @@ target_link_libraries(motus_shared PRIVATE motus_core motus_motion motus_model m
 # Every symbol must resolve inside the library: a missing one is a build error, not a crash in
 # the host at load time.
 target_link_options(motus_shared PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+
+# The same C boundary as a static library, for programs that drive it from inside the build
+# (the libFuzzer target tests/fuzz/fuzz_capi_calls.cpp, which needs its sanitizer-instrumented
+# objects rather than the installed .so).
+add_library(motus_capi STATIC motus_c.cpp motus_c_errors.cpp)
+target_include_directories(motus_capi PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_link_libraries(motus_capi PUBLIC motus_core motus_motion motus_model motus_stream)
