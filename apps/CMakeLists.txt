@@ -11,3 +11,10 @@ endif()
 if(MOTUS_PYTHON AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/python/CMakeLists.txt)
   add_subdirectory(python)
 endif()
+
+# `cmake --install build --prefix P`: the CLI finds the model in P/share/motus/models
+# (apps/motus/model_path.h), hosts link P/lib/libmotus.so with P/include/motus.h.
+include(GNUInstallDirs)
+install(TARGETS motus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES ${CMAKE_SOURCE_DIR}/assets/models/default.safetensors ${CMAKE_SOURCE_DIR}/assets/models/MODEL_CARD.md
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/motus/models)

@@ -27,3 +27,7 @@ target_link_options(motus_shared PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,A
 add_library(motus_capi STATIC motus_c.cpp motus_c_errors.cpp)
 target_include_directories(motus_capi PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(motus_capi PUBLIC motus_core motus_motion motus_model motus_stream)
+
+include(GNUInstallDirs)
+install(TARGETS motus_shared LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES ${CMAKE_SOURCE_DIR}/include/motus.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

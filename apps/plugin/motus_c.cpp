@@ -2,6 +2,7 @@
 // the Pipeline's C++ types and include/motus.h's plain structs. No logic of its own.
 #include <atomic>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <mutex>
@@ -54,6 +55,14 @@ void write_pose(const motus::TimedPose& tp, motus_space space, motus_pose* out) 
     out->rotations[b][2] = sx * q.z;
     out->rotations[b][3] = q.w;
   }
+}
+
+template <class E>
+int enum_as_int(const E& e) {
+  static_assert(sizeof(E) == sizeof(int));
+  int v;
+  std::memcpy(&v, &e, sizeof v);
+  return v;
 }
 
 // A stream whose library thread failed has ended; every later call says why (motus.h).
@@ -134,10 +143,13 @@ int motus_create(const char* model_path, const motus_params* params, motus_conte
   if (std::isnan(p.guidance) || p.guidance > motus::Pipeline::kMaxGuidance)
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: guidance must be 0..20 (or < 0 for the model's)");
   if (p.threads > 1024) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: threads must be 0..1024");
-  if (p.space != MOTUS_SPACE_UNITY && p.space != MOTUS_SPACE_CANONICAL)
-    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown space");
-  if (p.mode != MOTUS_MODE_LIVE && p.mode != MOTUS_MODE_OFFLINE)
-    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown mode");
+  // A C host may store any int in an enum field; reading a C++ enum outside its values is
+  // undefined, so the fields are checked as the ints they are.
+  const int space = enum_as_int(p.space), mode = enum_as_int(p.mode);
+  if (space != MOTUS_SPACE_UNITY && space != MOTUS_SPACE_CANONICAL)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown space " + std::to_string(space));
+  if (mode != MOTUS_MODE_LIVE && mode != MOTUS_MODE_OFFLINE)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown mode " + std::to_string(mode));
   return guarded(err, [&] {
     auto ctx = std::make_unique<motus_context>();
     ctx->space = p.space;

@@ -4,12 +4,16 @@ polled. It must be the motion `motus render` writes for the same audio, seed and
 BVH's decimal rounding), and in live mode the same buffer fed at once must be reported, not
 silently dropped."""
 import ctypes as C
+import os
+import pathlib
 
 import numpy as np
 import pytest
 import soundfile as sf
 
-from conftest import BUILD, MODEL, ROOT
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+BUILD = pathlib.Path(os.environ.get("MOTUS_BUILD", ROOT / "build"))
+MODEL = pathlib.Path(os.environ.get("MOTUS_TEST_MODEL", ROOT / "assets/models/default.safetensors"))
 
 import subprocess
 

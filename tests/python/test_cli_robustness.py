@@ -8,7 +8,9 @@ import subprocess
 
 import pytest
 
-from conftest import BUILD, ROOT
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+BUILD = pathlib.Path(os.environ.get("MOTUS_BUILD", ROOT / "build"))
+MODEL = pathlib.Path(os.environ.get("MOTUS_TEST_MODEL", ROOT / "assets/models/default.safetensors"))
 
 MOTUS = str(BUILD / "bin" / "motus")
 SPEECH = str(ROOT / "assets/samples/beat2_scott_excerpt.wav")

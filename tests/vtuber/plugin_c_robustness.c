@@ -152,6 +152,9 @@ int main(int argc, char** argv) {
   bad.mode = (motus_mode)7;
   CHECK(motus_create(tiny, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT && ctx == NULL);
   bad = motus_default_params();
+  bad.space = (motus_space)-3;
+  CHECK(motus_create(tiny, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT && ctx == NULL);
+  bad = motus_default_params();
   bad.sampler_steps = 5000;
   CHECK(motus_create(tiny, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(strstr(motus_last_error(NULL), "5000") != NULL);
