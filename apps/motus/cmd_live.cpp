@@ -6,6 +6,9 @@
 // --hotkeys binds Stream Deck keys / gamepad buttons to style changes. --render-offscreen draws
 // every pose headless on its own thread (the real CPU cost of a renderer, for latency runs).
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -161,6 +164,8 @@ int run_live(const LiveArgs& a) {
 
   std::signal(SIGINT, on_sigint);
   std::atomic<bool> capture_done{false};
+  std::mutex done_mu;
+  std::condition_variable done_cv;  // wakes the main thread the moment the speech ends
   std::string capture_error;
   std::thread capture([&] {
     try {
@@ -177,7 +182,11 @@ int run_live(const LiveArgs& a) {
     } catch (const std::exception& e) {
       capture_error = e.what();
     }
-    capture_done.store(true);
+    {
+      std::lock_guard<std::mutex> lock(done_mu);
+      capture_done.store(true);
+    }
+    done_cv.notify_all();
   });
 
   if (win) {
@@ -215,10 +224,13 @@ int run_live(const LiveArgs& a) {
     }
     g_stop.store(true);
   }
-  // Without a window the main thread only keeps the periodic log until the speech ends.
+  // Without a window the main thread only keeps the periodic log until the speech ends, and
+  // must notice the end at once: finish() declares it to the scheduler, and the last window
+  // cannot run before that (a 250 ms poll here cost the last window its deadline in a soak).
   while (stats_log && !capture_done.load()) {
     stats_log->maybe_write(p, now_seconds());
-    sleep_until_seconds(now_seconds() + 0.25);
+    std::unique_lock<std::mutex> lock(done_mu);
+    done_cv.wait_for(lock, std::chrono::milliseconds(250), [&] { return capture_done.load(); });
   }
   capture.join();
   p.finish();
