@@ -29,6 +29,16 @@ foreach(mod core stream motion model render vtuber)
   motus_test_module(${mod})
 endforeach()
 
+# Each kernel path forced with MOTUS_ISA (runtime/model/cpu_features.h), against double-precision
+# references; a path this CPU lacks reports Skipped, by name ("not available on this CPU").
+if(TARGET test_model)
+  foreach(isa generic avx2 avx512)
+    add_test(NAME ops_isa.${isa} COMMAND test_model --gtest_filter=OpsIsa.* WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+    set_tests_properties(ops_isa.${isa} PROPERTIES ENVIRONMENT MOTUS_ISA=${isa} LABELS model TIMEOUT 600
+      SKIP_REGULAR_EXPRESSION "not available on this CPU")
+  endforeach()
+endif()
+
 if(MOTUS_FUZZ AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/CMakeLists.txt)
   add_subdirectory(fuzz)
 endif()

@@ -274,6 +274,7 @@ int run_bench(const Params& p) {
   j["precision"] = precision;
   j["precision_requested"] = p.precision;
   j["cpu_isa"] = motus::ops::cpu_isa_summary();
+  j["kernel_isa"] = motus::ops::kernel_isa_name(motus::ops::kernel_isa());  // the path that ran
   j["steps"] = p.steps;
   j["frames"] = p.frames;
   j["guidance"] = guidance;

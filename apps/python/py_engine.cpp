@@ -136,6 +136,7 @@ PYBIND11_MODULE(motus_engine, m) {
   m.def("supports_precision", &Generator::supports_precision, py::arg("precision"),
         "whether this CPU runs the precision natively (bf16 needs AVX512_BF16)");
   m.def("cpu_isa", &ops::cpu_isa_summary);
+  m.def("kernel_isa", [] { return std::string(ops::kernel_isa_name(ops::kernel_isa())); });
   py::class_<Engine>(m, "Engine")
       .def(py::init<const std::string&, int>(), py::arg("path"), py::arg("threads") = 1)
       .def("forward", &Engine::forward, py::arg("x_t"), py::arg("t"), py::arg("audio"), py::arg("emotion"),

@@ -13,17 +13,47 @@ bool isa_is(const char* name) {
   return v && std::strcmp(v, name) == 0;
 }
 bool forced_generic() { return isa_is("generic"); }
+bool capped_at_avx2() { return isa_is("avx2"); }
 }  // namespace
 
 bool cpu_has_avx512() {
 #if defined(__x86_64__) || defined(__i386__)
-  static const bool ok = !forced_generic() && __builtin_cpu_supports("avx512f") &&
+  static const bool ok = !forced_generic() && !capped_at_avx2() && __builtin_cpu_supports("avx512f") &&
                          __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw") &&
                          __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("fma");
   return ok;
 #else
   return false;
 #endif
+}
+
+bool cpu_has_avx2() {
+#if defined(__x86_64__) || defined(__i386__)
+  static const bool ok = !forced_generic() && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return ok;
+#else
+  return false;
+#endif
+}
+
+KernelIsa kernel_isa() {
+  if (cpu_has_avx512()) return KernelIsa::avx512;
+  if (cpu_has_avx2()) return KernelIsa::avx2;
+  return KernelIsa::generic;
+}
+
+const char* kernel_isa_name(KernelIsa isa) {
+  switch (isa) {
+    case KernelIsa::avx512: return "avx512";
+    case KernelIsa::avx2: return "avx2";
+    default: return "generic";
+  }
+}
+
+std::string requested_isa() {
+  for (const char* n : {"generic", "avx2", "avx512"})
+    if (isa_is(n)) return n;
+  return "";
 }
 
 bool cpu_has_avx512_bf16() {
@@ -38,7 +68,11 @@ bool cpu_has_avx512_bf16() {
 bool amx_allowed() { return !isa_is("avx512"); }
 
 std::string cpu_isa_summary() {
-  if (!cpu_has_avx512()) return forced_generic() ? "generic (MOTUS_ISA=generic)" : "generic (no AVX-512)";
+  if (!cpu_has_avx512()) {
+    if (forced_generic()) return "generic (MOTUS_ISA=generic)";
+    if (cpu_has_avx2()) return capped_at_avx2() ? "avx2 + fma (MOTUS_ISA=avx2)" : "avx2 + fma (no AVX-512)";
+    return "generic (no AVX2 / FMA)";
+  }
   if (!cpu_has_avx512_bf16()) return "avx512 (no avx512_bf16)";
   return amx_allowed() ? "avx512 + avx512_bf16 (+ AMX if the kernel grants it)" : "avx512 + avx512_bf16 (AMX off: MOTUS_ISA=avx512)";
 }

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "runtime/model/cpu_features.h"
+#include "runtime/model/kernels_avx2.h"
 #include "runtime/model/kernels_avx512.h"
 #include "runtime/model/ops.h"
 #include "runtime/model/vec_math.h"
@@ -30,20 +31,25 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void softmax_rows(f
 }  // namespace
 
 long attention_scratch_floats(int Lq, int Lk) {
-  return std::max(static_cast<long>(Lq) * Lk, avx512::attention_head_scratch_floats(Lk, 64));
+  return std::max({static_cast<long>(Lq) * Lk, avx512::attention_head_scratch_floats(Lk, 64),
+                   avx2::attention_head_scratch_floats(Lk, 64)});
 }
 
 void attention(OpContext& ctx, int B, int H, int dh, const float* q, int Lq, int ldq, const float* k, const float* v,
                int Lk, int ldk, int ldv, float* out, int ldo) {
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
-  if (cpu_has_avx512() && dh <= 64) {
+  const KernelIsa isa = kernel_isa();
+  if (isa != KernelIsa::generic && dh <= 64) {
+    const bool wide = isa == KernelIsa::avx512;
     ctx.pool.parallel_for(B * H, [&](int t0, int t1, int worker) {
       Arena& scratch = ctx.scratch[worker];
       const size_t mark = scratch.mark();
-      float* s = scratch.alloc<float>(avx512::attention_head_scratch_floats(Lk, dh));
+      float* s = scratch.alloc<float>(wide ? avx512::attention_head_scratch_floats(Lk, dh)
+                                           : avx2::attention_head_scratch_floats(Lk, dh));
+      auto head = wide ? avx512::attention_head : avx2::attention_head;
       for (int t = t0; t < t1; ++t) {
         const int b = t / H, h = t % H;
-        avx512::attention_head(q + static_cast<long>(b) * Lq * ldq + h * dh, ldq, Lq,
+        head(q + static_cast<long>(b) * Lq * ldq + h * dh, ldq, Lq,
                                k + static_cast<long>(b) * Lk * ldk + h * dh, ldk,
                                v + static_cast<long>(b) * Lk * ldv + h * dh, ldv, Lk, dh, scale,
                                out + static_cast<long>(b) * Lq * ldo + h * dh, ldo, s);

@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include "runtime/model/cpu_features.h"
+#include "runtime/model/kernels_avx2.h"
 #include "runtime/model/kernels_avx512.h"
 #include "runtime/model/ops.h"
 
@@ -34,11 +35,12 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void ln_rows(const 
 
 void layer_norm(OpContext& ctx, const float* x, int rows, int C, const float* g, const float* b, float eps, float* y) {
   const int tiles = (rows + kRowTile - 1) / kRowTile;
-  const bool wide = cpu_has_avx512();
+  const KernelIsa isa = kernel_isa();
   ctx.pool.parallel_for(tiles, [&](int t0, int t1, int) {
-    if (wide) {
+    if (isa != KernelIsa::generic) {
       const int r0 = t0 * kRowTile, r1 = std::min(rows, t1 * kRowTile);
-      avx512::layer_norm_rows(x + static_cast<long>(r0) * C, r1 - r0, C, g, b, eps, y + static_cast<long>(r0) * C);
+      (isa == KernelIsa::avx512 ? avx512::layer_norm_rows : avx2::layer_norm_rows)(
+          x + static_cast<long>(r0) * C, r1 - r0, C, g, b, eps, y + static_cast<long>(r0) * C);
       return;
     }
     ln_rows(x, t0 * kRowTile, std::min(rows, t1 * kRowTile), C, g, b, eps, y);

@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "runtime/error.h"
+#include "runtime/model/kernels_avx2.h"
 #include "runtime/model/kernels_avx512.h"
 
 namespace motus::ops {
@@ -37,7 +38,7 @@ PackedLinear::PackedLinear(std::initializer_list<LinearW> layers) : parts(layers
     if (l.b) std::copy(l.b, l.b + l.out, bias.begin() + col);
     col += l.out;
   }
-  if (!cpu_has_avx512()) return;
+  if (kernel_isa() == KernelIsa::generic) return;
   panels.assign(static_cast<size_t>(P) * in * kPanel, 0.0f);
   col = 0;
   for (const LinearW& l : parts) {
@@ -129,13 +130,17 @@ void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ld
     return;
   }
   const int RB = (M + kRowBlock - 1) / kRowBlock;
+  const bool avx512 = kernel_isa() == KernelIsa::avx512;
   ctx.pool.parallel_for(RB * P, [&](int t0, int t1, int worker) {
     for (int t = t0; t < t1; ++t) {
       const int rb = t / P, pn = t % P, m0 = rb * kRowBlock, rows = std::min(kRowBlock, M - m0);
       const avx512::Epi e = epi(m0, pn);
       if (p == Precision::fp32) {
-        avx512::gemm_f32_rows(x + static_cast<long>(m0) * ldx, ldx, rows, l.panels.data() + static_cast<long>(pn) * l.in * kPanel,
-                              l.in, e);
+        const float* panel = l.panels.data() + static_cast<long>(pn) * l.in * kPanel;
+        if (avx512)
+          avx512::gemm_f32_rows(x + static_cast<long>(m0) * ldx, ldx, rows, panel, l.in, e);
+        else
+          avx2::gemm_f32_rows(x + static_cast<long>(m0) * ldx, ldx, rows, panel, l.in, e);
       } else {
         Arena& s = ctx.scratch[worker];
         const size_t mark = s.mark();

@@ -2,7 +2,8 @@
 // columns in panels of kPanel, each panel stored k-major so the micro-kernel streams it with
 // aligned vector loads. Several layers that read the same input (q|k|v, k|v) become one packed
 // matrix with their outputs side by side, so a projection is one pass over the input.
-// Without AVX-512 (or with MOTUS_ISA=generic) the same calls run on serial OpenBLAS.
+// The same panels feed the AVX2 + FMA kernels on CPUs without AVX-512 (kernels_avx2.h); without
+// either (or with MOTUS_ISA=generic) the same calls run on serial OpenBLAS.
 #pragma once
 #include <cstdint>
 #include <initializer_list>
