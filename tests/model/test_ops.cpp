@@ -7,28 +7,15 @@
 #include <vector>
 
 #include "runtime/model/ops.h"
+#include "ops_test_util.h"
 
 using namespace motus;
 using namespace motus::ops;
 
 namespace {
 
-std::vector<float> randv(size_t n, uint32_t seed, float scale = 1.0f) {
-  std::mt19937 g(seed);
-  std::normal_distribution<float> d(0.0f, scale);
-  std::vector<float> v(n);
-  for (auto& x : v) x = d(g);
-  return v;
-}
-
-struct Ctx {
-  ThreadPool pool;
-  std::vector<Arena> scratch;
-  OpContext ctx{pool, scratch};
-  explicit Ctx(int threads) : pool(threads), scratch(threads) {
-    for (auto& a : scratch) a.reserve(64 << 20);
-  }
-};
+using Ctx = motus::test::OpsCtx;
+using motus::test::randv;
 
 float max_diff(const std::vector<float>& a, const std::vector<double>& b) {
   double m = 0;

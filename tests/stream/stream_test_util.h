@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "runtime/model/model.h"
+#include "runtime/stream/pipeline.h"
 #include "runtime/stream/pose_stream.h"
 #include "runtime/stream/scheduler_model.h"
 
@@ -59,6 +60,17 @@ inline double pose_step_mean(const Pose& a, const Pose& b) {
 inline double percentile(std::vector<double> v, double q) {
   std::sort(v.begin(), v.end());
   return v.empty() ? 0 : v[std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1)))];
+}
+
+// Live mode on the tiny model: hop 8 frames, so a window's first frame waits 12 frames (400 ms)
+// for its speech; the fixed 0.6 s playout delay leaves the tiny model ample time.
+inline PipelineOptions tiny_live_options() {
+  PipelineOptions o;
+  o.mode = PipelineMode::kLive;
+  o.threads = 1;
+  o.sampler.steps = 2;
+  o.live = {24, 12, 4, 4, 0.6};
+  return o;
 }
 
 }  // namespace motus::test

@@ -36,16 +36,8 @@ class SlowModel : public motus::test::WrappedModel {
   int calls_ = 0;
 };
 
-PipelineOptions live_options() {
-  PipelineOptions o;
-  o.mode = PipelineMode::kLive;
-  o.threads = 1;
-  o.sampler.steps = 2;
-  // Hop 8 frames: a window's first frame waits 12 frames (400 ms) for its speech, so a fixed
-  // 0.6 s playout delay leaves the tiny model ample time; the slow model's 0.6 s sleep cannot fit.
-  o.live = {24, 12, 4, 4, 0.6};
-  return o;
-}
+// The slow model's 0.6 s sleep cannot fit in tiny_live_options()'s 0.6 s playout delay.
+PipelineOptions live_options() { return tiny_live_options(); }
 
 // Feeds `audio` paced at real time from a capture thread, as a microphone would.
 void feed_realtime(Pipeline& p, const std::vector<float>& audio) {

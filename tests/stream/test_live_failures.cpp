@@ -25,14 +25,7 @@ struct ThrowingSink : PoseSink {
   }
 };
 
-PipelineOptions live_options() {
-  PipelineOptions o;
-  o.mode = PipelineMode::kLive;
-  o.threads = 1;
-  o.sampler.steps = 2;
-  o.live = {24, 12, 4, 4, 0.6};
-  return o;
-}
+PipelineOptions live_options() { return tiny_live_options(); }
 }  // namespace
 
 TEST(LiveFailures, ThrowingSinkEndsTheStreamWithItsReason) {
