@@ -24,7 +24,6 @@ using motus::capi::guarded;
 struct motus_context {
   std::unique_ptr<motus::Pipeline> pipeline;
   motus_space space = MOTUS_SPACE_UNITY;
-  motus_mode mode = MOTUS_MODE_LIVE;
   ErrorSlot error;
   std::atomic<int> sample_rate{0};
   std::atomic<uint64_t> poses_out{0};
@@ -153,7 +152,6 @@ int motus_create(const char* model_path, const motus_params* params, motus_conte
   return guarded(err, [&] {
     auto ctx = std::make_unique<motus_context>();
     ctx->space = p.space;
-    ctx->mode = p.mode;
     motus::PipelineOptions o;
     o.mode = p.mode == MOTUS_MODE_OFFLINE ? motus::PipelineMode::kOffline : motus::PipelineMode::kLive;
     o.model_path = model_path;
