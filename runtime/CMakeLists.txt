@@ -1,5 +1,6 @@
 # One static library per module; each globs its own folder so modules can grow without
-# editing this file. Dependencies follow the pipeline: core <- motion, model <- stream <- vtuber.
+# editing this file. Dependencies follow the pipeline: core <- motion, model <- stream <- vtuber;
+# complete (masked motion completion) sits beside stream, on model.
 
 function(motus_module name dir)
   file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp ${dir}/*.c)
@@ -32,9 +33,12 @@ target_link_libraries(motus_render PUBLIC motus_core motus_motion
 target_include_directories(motus_render PUBLIC ${OSMESA_INCLUDE_DIRS})
 target_include_directories(motus_render PUBLIC ${OpenCV_INCLUDE_DIRS})
 
+motus_module(motus_complete ${CMAKE_CURRENT_SOURCE_DIR}/complete)
+target_link_libraries(motus_complete PUBLIC motus_core motus_motion motus_model)
+
 motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)
 target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream PkgConfig::HIDAPI lo)
 
 # Everything, for the CLI, the plugin and end-to-end tests.
 add_library(motus_all INTERFACE)
-target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_stream motus_render motus_vtuber)
+target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_complete motus_stream motus_render motus_vtuber)

@@ -33,6 +33,7 @@ struct Engine {
   std::unique_ptr<ThreadPool> pool;
   std::unique_ptr<Graph> graph;
   std::unique_ptr<Generator> gen;
+  std::vector<float> known_part;
   Engine(const std::string& path, int threads)
       : model(Model::load(path)), pool(std::make_unique<ThreadPool>(threads)), graph(std::make_unique<Graph>(*model)) {}
 
@@ -63,9 +64,19 @@ struct Engine {
     if (known.has_value() != known_frame.has_value()) throw py::value_error("known and known_frame go together");
     if (known) {
       expect_shape(*known, {B, T, c.rep_dim}, "known");
-      expect_shape(*known_frame, {B, T}, "known_frame");
       in.known = known->data();
-      in.known_frame = known_frame->data();
+      // (B, T): one flag per frame, spread to every part; (B, T, P): per part.
+      const int P = c.n_parts();
+      if (known_frame->ndim() == 2) {
+        expect_shape(*known_frame, {B, T}, "known_frame");
+        known_part.resize(static_cast<size_t>(B) * T * P);
+        for (long r = 0; r < static_cast<long>(B) * T; ++r)
+          std::fill_n(known_part.begin() + r * P, P, known_frame->data()[r]);
+      } else {
+        expect_shape(*known_frame, {B, T, P}, "known_frame");
+        known_part.assign(known_frame->data(), known_frame->data() + static_cast<long>(B) * T * P);
+      }
+      in.known_part = known_part.data();
     }
     for (int b = 0; b < B; ++b)
       if (in.emotion[b] < 0 || in.emotion[b] >= (int)c.emotions.size() || in.identity[b] < 0 ||
@@ -87,7 +98,8 @@ struct Engine {
   F32 generate(F32 features, I32 emotion, I32 identity, py::array_t<uint64_t> seeds, const std::string& kind,
                int steps, float guidance, std::optional<F32> initial_noise, std::optional<F32> known,
                std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_mask,
-               const std::string& precision, const std::string& uncond) {
+               const std::string& precision, const std::string& uncond,
+               std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_parts, bool speech) {
     const ModelConfig& c = model->config();
     if (features.ndim() != 3) throw py::value_error("features must be (B, T, A)");
     const int B = features.shape(0), T = features.shape(1);
@@ -96,10 +108,12 @@ struct Engine {
     expect_shape(identity, {B}, "identity");
     expect_shape(seeds, {B}, "seeds");
     if (initial_noise) expect_shape(*initial_noise, {B, T, c.rep_dim}, "initial_noise");
-    if (known.has_value() != known_mask.has_value()) throw py::value_error("known and known_mask go together");
+    if (known.has_value() != (known_mask.has_value() || known_parts.has_value()))
+      throw py::value_error("known and known_mask (or known_parts) go together");
     if (known) {
       expect_shape(*known, {B, T, c.rep_dim}, "known");
-      expect_shape(*known_mask, {B, T}, "known_mask");
+      if (known_mask) expect_shape(*known_mask, {B, T}, "known_mask");
+      if (known_parts) expect_shape(*known_parts, {B, T, c.n_parts()}, "known_parts");
     }
     if (!gen) gen = std::make_unique<Generator>(*model, *pool, GeneratorOptions{std::max(B, 1), T});
     std::vector<WindowRequest> reqs(B);
@@ -113,8 +127,10 @@ struct Engine {
       if (initial_noise) r.initial_noise = initial_noise->data() + static_cast<long>(b) * T * c.rep_dim;
       if (known) {
         r.known = known->data() + static_cast<long>(b) * T * c.rep_dim;
-        r.known_mask = known_mask->data() + static_cast<long>(b) * T;
+        if (known_mask) r.known_mask = known_mask->data() + static_cast<long>(b) * T;
+        if (known_parts) r.known_parts = known_parts->data() + static_cast<long>(b) * T * c.n_parts();
       }
+      r.speech = speech;
     }
     SamplerSettings s{kind, steps, guidance, precision, uncond};
     F32 out({B, T, c.rep_dim});
@@ -145,7 +161,8 @@ PYBIND11_MODULE(motus_engine, m) {
       .def("generate", &Engine::generate, py::arg("features"), py::arg("emotion"), py::arg("identity"),
            py::arg("seeds"), py::arg("kind") = "ddim", py::arg("steps") = 50, py::arg("guidance") = 3.0f,
            py::arg("initial_noise") = py::none(), py::arg("known") = py::none(), py::arg("known_mask") = py::none(),
-           py::arg("precision") = "fp32", py::arg("uncond") = "")
+           py::arg("precision") = "fp32", py::arg("uncond") = "", py::arg("known_parts") = py::none(),
+           py::arg("speech") = true)
       .def_property_readonly("threads", [](const Engine& e) { return e.pool->size(); })
       .def_property_readonly("rep_dim", [](const Engine& e) { return e.model->config().rep_dim; })
       .def_property_readonly("audio_dim", [](const Engine& e) { return e.model->config().audio_dim; })

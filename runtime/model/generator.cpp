@@ -98,12 +98,13 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
     if (r.frames < 1 || r.frames > 2 * c.max_frames)
       throw InputError("generator", "window of " + std::to_string(r.frames) + " frames (1.." +
                                         std::to_string(2 * c.max_frames) + " supported)");
-    if (!r.features) throw InputError("generator", "window without speech features");
+    if (r.speech && !r.features) throw InputError("generator", "window without speech features");
     if (r.emotion < 0 || r.emotion >= static_cast<int>(c.emotions.size()))
       throw InputError("generator", "emotion index " + std::to_string(r.emotion) + " out of range");
     if (r.identity < 0 || r.identity >= static_cast<int>(c.identities.size()))
       throw InputError("generator", "identity index " + std::to_string(r.identity) + " out of range");
-    if (!r.known != !r.known_mask) throw InputError("generator", "known and known_mask go together");
+    if (!r.known != !(r.known_mask || r.known_parts))
+      throw InputError("generator", "known and known_mask (or known_parts) go together");
   }
   // Consecutive windows of equal length are denoised as one batch (at most max_batch).
   size_t i = 0;
@@ -137,12 +138,13 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
   float* x0 = arena.alloc<float>(n);
   float* noise = arena.alloc<float>(n);
   float* known = arena.alloc<float>(n);
-  float* kmask = arena.alloc<float>(n);  // per element, 1 where the frame is known
+  float* kmask = arena.alloc<float>(n);  // per element, 1 where that frame's part is known
   float* x_in = arena.alloc<float>(static_cast<size_t>(B2) * T * D);
   float* x0_all = arena.alloc<float>(static_cast<size_t>(B2) * T * D);
   float* audio = arena.alloc<float>(static_cast<size_t>(B2) * T * A);
   float* known_in = arena.alloc<float>(static_cast<size_t>(B2) * T * D);
-  float* kframe = arena.alloc<float>(static_cast<size_t>(B2) * T);
+  const int P = c.n_parts();
+  float* kpart = arena.alloc<float>(static_cast<size_t>(B2) * T * P);
   float* tvec = arena.alloc<float>(B2);
   float* keep = arena.alloc<float>(B2);
   float* present = arena.alloc<float>(B2);
@@ -158,10 +160,14 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
     for (int k = 0; k < (guided ? 2 : 1); ++k) {
       const int bb = b + k * B;
       keep[bb] = k == 0 ? 1.0f : 0.0f;
-      present[bb] = k == 0 || uncond != "speech" ? 1.0f : 0.0f;
+      present[bb] = r.speech && (k == 0 || uncond != "speech") ? 1.0f : 0.0f;
       emo[bb] = r.emotion;
       ident[bb] = r.identity;
       float* au = audio + static_cast<long>(bb) * T * A;
+      if (!r.speech) {
+        std::fill(au, au + static_cast<long>(T) * A, 0.0f);  // replaced by the empty speech token
+        continue;
+      }
       for (int f = 0; f < T; ++f)
         for (int a = 0; a < A; ++a)
           au[f * A + a] = (r.features[static_cast<long>(f) * A + a] - W.audio_mean[a]) / W.audio_std[a];
@@ -171,15 +177,20 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
     else
       gaussian_noise(r.seed, 0, x + off, static_cast<long>(T) * D);
     for (int f = 0; f < T; ++f) {
-      const bool kn = r.known && r.known_mask[f];
-      any_known |= kn;
+      float* kp = kpart + (static_cast<long>(b) * T + f) * P;
+      for (int q = 0; q < P; ++q) {
+        const bool kn = r.known && (r.known_parts ? r.known_parts[static_cast<long>(f) * P + q] != 0 : r.known_mask[f] != 0);
+        kp[q] = kn ? 1.0f : 0.0f;
+        any_known |= kn;
+      }
       for (int j = 0; j < D; ++j) {
         const long e = off + static_cast<long>(f) * D + j;
+        const bool kn = kp[c.column_part[j]] != 0.0f;
         kmask[e] = kn ? 1.0f : 0.0f;
         known[e] = kn ? (r.known[static_cast<long>(f) * D + j] - W.motion_mean[j]) / W.motion_std[j] : 0.0f;
       }
-      for (int k = 0; k < (guided ? 2 : 1); ++k) kframe[static_cast<long>(b + k * B) * T + f] = kn ? 1.0f : 0.0f;
     }
+    if (guided) std::memcpy(kpart + (static_cast<long>(b + B) * T) * P, kpart + static_cast<long>(b) * T * P, sizeof(float) * T * P);
   }
   if (any_known)
     for (int k = 0; k < (guided ? 2 : 1); ++k) std::memcpy(known_in + k * n, known, sizeof(float) * n);
@@ -204,7 +215,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
   in.audio_present = present;
   if (any_known) {
     in.known = known_in;
-    in.known_frame = kframe;
+    in.known_part = kpart;
   }
   const auto& ac = schedule.alphas_cumprod;
   for (int k = 0; k < nts; ++k) {

@@ -15,7 +15,7 @@ class Model;
 class ThreadPool;
 
 struct WindowRequest {
-  const float* features = nullptr;  // frames x 109 speech features (runtime/stream/features.h)
+  const float* features = nullptr;  // frames x 109 speech features (runtime/stream/features.h); may be null when !speech
   int frames = 0;
   int emotion = 0, identity = 0;  // indices into ModelConfig::emotions / identities
   uint64_t seed = 0;              // all noise of this window comes from this seed (see noise.h)
@@ -23,6 +23,13 @@ struct WindowRequest {
   // de-normalised, as motion `encode` gives it) at every step. Both null = free generation.
   const float* known = nullptr;
   const uint8_t* known_mask = nullptr;
+  // Optional, with `known`: frames x n_parts flags (LMM body parts, ModelConfig::part_names
+  // order), 1 where that part of that frame is known. Replaces known_mask (which then may be
+  // null): a frame can keep some parts and regenerate the others (part completion).
+  const uint8_t* known_parts = nullptr;
+  // false: the window has no speech (motion-only completion); the model's learned empty speech
+  // token stands in for the features, which are then not read.
+  bool speech = true;
   // Optional: the initial x_T (frames x rep_dim, normalised space) instead of seeded noise, so
   // tests can start C++ and Python from the same sample.
   const float* initial_noise = nullptr;

@@ -180,15 +180,13 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
     std::memcpy(tok + static_cast<long>(L - 1) * d, zt_m + static_cast<long>(b) * d, sizeof(float) * d);
   }
   if (in.known) {
-    // h += known.weight (known ⊙ Kc) + mask.weight K, K the same for every part of a frame.
+    // h += known.weight (known ⊙ Kc) + mask.weight K, Kc the part flags K spread to columns.
     const size_t km = arena.mark();
     float* kc = arena.alloc<float>(static_cast<size_t>(B) * T * D);
-    float* kp = arena.alloc<float>(static_cast<size_t>(B) * T * P);
-    for (long r = 0; r < static_cast<long>(B) * T; ++r) {
-      const float k = in.known_frame[r];
-      for (int j = 0; j < D; ++j) kc[r * D + j] = in.known[r * D + j] * k;
-      for (int p = 0; p < P; ++p) kp[r * P + p] = k;
-    }
+    const float* kp = in.known_part;
+    const int* col_part = c.column_part.data();
+    for (long r = 0; r < static_cast<long>(B) * T; ++r)
+      for (int j = 0; j < D; ++j) kc[r * D + j] = in.known[r * D + j] * kp[r * P + col_part[j]];
     for (int b = 0; b < B; ++b) {
       float* tok = xm + static_cast<long>(b) * L * d + d;
       linear(ctx, K.motion_known, kc + static_cast<long>(b) * T * D, T, D, tok, d, tok, d, Epilogue::none, p);

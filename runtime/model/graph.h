@@ -20,10 +20,10 @@ struct ForwardInputs {
   const int* identity = nullptr;
   const float* keep = nullptr;  // batch: 1 conditional, 0 the unconditional style
   const float* audio_present = nullptr;  // batch, optional: 0 replaces the speech by audio_empty
-  // Inpainting context, both or neither: known (batch x frames x D, normalised) and a per-frame
-  // known flag (batch x frames, 0/1, the same for every part).
+  // Inpainting context, both or neither: known (batch x frames x D, normalised) and the known
+  // flags per body part (batch x frames x n_parts, 0/1).
   const float* known = nullptr;
-  const float* known_frame = nullptr;
+  const float* known_part = nullptr;
 };
 
 class Graph {

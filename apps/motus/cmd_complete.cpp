@@ -1,0 +1,164 @@
+// `motus complete IN OUT.bvh`: masked motion completion (runtime/complete/completion.h) from the
+// command line: in-betweening (--fill), prediction (--extend), body parts (--parts,
+// --missing-parts auto), each optionally under speech (--audio). Input: anything `motus convert`
+// reads; output: canonical-skeleton BVH at the model's 30 fps.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "checks.h"
+#include "cli.h"
+#include "model_path.h"
+#include "runtime/complete/completion.h"
+#include "runtime/complete/completion_request.h"
+#include "runtime/error.h"
+#include "runtime/model/model.h"
+#include "runtime/motion/bvh.h"
+#include "runtime/motion/capture_import.h"
+#include "runtime/motion/clip_resample.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/pipeline.h"
+#include "runtime/stream/scheduler_model.h"
+#include "runtime/thread_pool.h"
+#include "stream_cli.h"
+
+namespace {
+
+struct CompleteArgs {
+  std::string in, out, audio, up = "y", missing;
+  std::vector<std::string> fill;
+  std::string parts;
+  double extend = 0;
+  motus::cli::StyleArgs style;
+};
+
+std::string parts_list(const motus::PartMask& m) {
+  std::string s;
+  for (int p = 0; p < motus::kPartCount; ++p)
+    if (m[p]) s += (s.empty() ? "" : ",") + std::string(motus::part_name(static_cast<motus::Part>(p)));
+  return s.empty() ? "none" : s;
+}
+
+// Speech features for the output's timeline: frame f of the clip is 1/30 s f of the audio; audio
+// shorter than the clip is padded with silence, longer is cut.
+std::vector<float> timeline_features(const std::string& path, int frames) {
+  std::vector<float> pcm = motus::load_audio_16k(path);
+  for (size_t i = 0; i < pcm.size(); ++i)
+    if (!std::isfinite(pcm[i])) throw motus::InputError(path, "sample " + std::to_string(i) + " is not a finite number");
+  const double audio_s = static_cast<double>(pcm.size()) / motus::kAudioRate;
+  const double clip_s = static_cast<double>(frames) / motus::kFeatureFps;
+  if (audio_s + 0.5 < clip_s)
+    spdlog::info("complete: {} is {:.1f} s, the clip {:.1f} s: the rest is completed under silence", path, audio_s, clip_s);
+  const size_t need = static_cast<size_t>(std::ceil(frames * static_cast<double>(motus::kAudioRate) / motus::kFeatureFps)) + 1;
+  pcm.resize(std::max(pcm.size(), need), 0.0f);
+  std::vector<float> f = motus::extract_features(pcm.data(), pcm.size());
+  f.resize(static_cast<size_t>(frames) * motus::kFeatureDim);
+  return f;
+}
+
+int run_complete(const CompleteArgs& a) {
+  using namespace motus;
+  if (!std::filesystem::exists(a.in)) throw InputError(a.in, "no such file");
+  if (std::filesystem::path(a.out).extension() != ".bvh") throw InputError(a.out, "output must be a .bvh file");
+  cli::check_output_file(a.out, "output");
+  if (!a.audio.empty()) cli::check_input_file(a.audio, "--audio");
+  if (!(a.extend >= 0 && a.extend <= 3600)) cli::check_range(a.extend, 0, 3600, "--extend");
+  if (!a.missing.empty() && a.missing != "auto")
+    throw cli::UsageError("--missing-parts: '" + a.missing + "' is not a mode (auto)");
+  cli::check_style_args(a.style);
+  // Requests are parsed before the input is read, so a typo costs nothing.
+  CompletionRequest req;
+  for (const std::string& s : a.fill) req.fills.push_back(parse_span(s, "--fill"));
+  if (!a.parts.empty()) req.parts = parse_parts(a.parts, "--parts");
+  req.extend_seconds = a.extend;
+  req.auto_missing = a.missing == "auto";
+  if (req.fills.empty() && !req.parts && req.extend_seconds <= 0 && !req.auto_missing)
+    throw cli::UsageError("nothing to do: give --fill, --extend, --parts or --missing-parts auto");
+
+  ConvertOptions copt;
+  copt.up_axis = a.up == "z" ? 2 : 1;
+  const MotionClip source = read_motion_file(a.in, copt);
+  if (source.frames() < 1) throw InputError(a.in, "has no frames");
+  const std::string model_path = cli::resolve_model_path(a.style.model);
+  std::shared_ptr<const Model> model(Model::load(model_path));
+  const MotionClip clip = resample_clip(source, model->config().fps);
+  const CompletionMask mask = build_mask(req, clip, a.in);
+
+  CompletionOptions o;
+  o.sampler.kind = a.style.sampler;
+  o.sampler.steps = a.style.steps > 0 ? a.style.steps : kDefaultOfflineSteps;
+  o.sampler.precision = a.style.precision;
+  o.sampler.uncond = a.style.uncond;
+  // Without speech the model runs as the motion prior it was pretrained as: one pass, no guidance
+  // (both passes would see no speech, and the guidance would only push the style).
+  const float default_guidance = a.audio.empty() ? 1.0f : model->config().guidance;
+  o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : default_guidance;
+  o.emotion = resolve_style_name(model->config().emotions, a.style.emotion, "--emotion");
+  o.identity = resolve_style_name(model->config().identities, a.style.identity, "--identity");
+  o.seed = a.style.seed;
+  o.smooth_hz = a.style.smooth >= 0 ? a.style.smooth : model->config().smooth_hz;
+
+  const int T = static_cast<int>(mask.keep.size());
+  std::vector<float> features;
+  if (!a.audio.empty()) features = timeline_features(a.audio, T);
+  const int threads = a.style.threads > 0 ? a.style.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  ThreadPool pool(threads);
+  CompletionStats st;
+  MotionClip out = complete_motion(*model, pool, clip, mask.keep, features.empty() ? nullptr : features.data(), o, &st);
+  out.meta.source = "generated";
+  out.meta.file = a.in;
+  write_bvh(out, a.out);
+  spdlog::info("complete: {} ({} frames at {:g} fps{}) -> {}: {} frames, {} generated ({}), {} windows, model {:.1f} s",
+               a.in, source.frames(), source.fps, source.fps == clip.fps ? "" : ", resampled to 30", a.out, out.frames(),
+               st.generated, mask.summary, st.windows, st.model_seconds);
+  if (req.auto_missing) spdlog::info("complete: parts the source lacks: {}", parts_list(mask.missing));
+  return 0;
+}
+
+motus::cli::Command complete_cmd("complete", [](CLI::App& app) {
+  auto p = std::make_shared<CompleteArgs>();
+  app.description(
+      "Regenerate part of a motion clip (in-betweening, continuation, missing body parts), optionally under speech; "
+      "writes canonical BVH");
+  app.add_option("input", p->in, "motion file (.bvh on any skeleton, .npz SMPL-X, .npy ZEGGS 9-joint)")->required();
+  app.add_option("output", p->out, "output .bvh (canonical skeleton, 30 fps)")->required();
+  app.add_option("--fill", p->fill,
+                 "FROM-TO: regenerate this span so it joins the frames on both sides; seconds (2.5-4), or frames with "
+                 "an f (75f-120f); repeatable")
+      ->take_all();
+  app.add_option("--extend", p->extend, "Continue the clip this many seconds past its end");
+  app.add_option("--parts", p->parts,
+                 "Regenerate only these body parts (comma list: root, head, spine, left_arm, right_arm, left_leg, "
+                 "right_leg, left_hand, right_hand), inside the --fill spans or, without --fill, over the whole clip");
+  app.add_option("--missing-parts", p->missing, "auto: generate the parts the source did not capture");
+  app.add_option("--audio", p->audio, "Speech for the generated frames, aligned to the clip (t = 0 at its first frame)");
+  app.add_option("--up", p->up, "a BVH input's up axis: y or z (.npz/.npy find theirs)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"y", "z"}));
+  motus::cli::StyleArgs& s = p->style;
+  app.add_option("--model", s.model,
+                 "Model weights (.safetensors); default: $MOTUS_MODEL, else the shipped model next to the executable");
+  app.add_option("--steps", s.steps, "Sampler steps, 1..1000; default: 25");
+  app.add_option("--sampler", s.sampler, "Sampler: ddim or ddpm (respaced); default: ddim")->check(CLI::IsMember({"ddpm", "ddim"}));
+  app.add_option("--guidance", s.guidance,
+                 "Classifier-free guidance weight, 0..20 (default: the model's with --audio, 1 without)");
+  app.add_option("--uncond", s.uncond, "What guidance's unconditional pass drops: style or speech; default: the model's")
+      ->check(CLI::IsMember({"style", "speech"}));
+  app.add_option("--emotion", s.emotion, "Emotion name or index (the model's table)")->capture_default_str();
+  app.add_option("--identity", s.identity, "Speaker identity name or index")->capture_default_str();
+  app.add_option("--seed", s.seed, "Noise seed")->capture_default_str();
+  app.add_option("--threads", s.threads, "Model threads (0 = all cores)")->capture_default_str();
+  app.add_option("--precision", s.precision, "Model arithmetic: fp32 (exact) or bf16 (AVX512_BF16/AMX CPUs)")
+      ->check(CLI::IsMember({"fp32", "bf16"}))
+      ->capture_default_str();
+  app.add_option("--smooth", s.smooth,
+                 "Zero-phase low-pass on the generated frames, cutoff in Hz (0 = off); default: the model's");
+  return [p]() { return run_complete(*p); };
+});
+
+}  // namespace
