@@ -18,8 +18,13 @@ target_compile_definitions(motus_shared PRIVATE MOTUS_BUILD_SHARED)
 target_include_directories(motus_shared PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(motus_shared PRIVATE motus_core motus_motion motus_model motus_stream)
 # Every symbol must resolve inside the library: a missing one is a build error, not a crash in
-# the host at load time.
-target_link_options(motus_shared PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+# the host at load time. (Not under clang's sanitizers: their runtime lives in the executable
+# that loads the library, so its symbols are undefined here by design.)
+if(MOTUS_SANITIZE AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  target_link_options(motus_shared PRIVATE -Wl,--exclude-libs,ALL)
+else()
+  target_link_options(motus_shared PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+endif()
 
 # The same C boundary as a static library, for programs that drive it from inside the build
 # (the libFuzzer target tests/fuzz/fuzz_capi_calls.cpp, which needs its sanitizer-instrumented

@@ -51,34 +51,43 @@ std::vector<int> model_parts(const ModelConfig& c) {
   return out;
 }
 
-// Zero-phase Gaussian low-pass of the generated entries only (`gen` per element): a kept entry
-// never moves and a generated one next to it is averaged with it, so the seam stays continuous.
-void smooth_generated(std::vector<float>& rep, const std::vector<uint8_t>& gen, int T, int D, double hz, double fps) {
+// Zero-phase Gaussian low-pass of the entries window [s, e) just generated, over themselves and
+// the fixed entries around them (frames past the window are not there yet): a fixed entry never
+// moves and a fresh one next to it is averaged with it.
+void smooth_fresh(std::vector<float>& rep, const std::vector<uint8_t>& fixed, const std::vector<int>& column_part, int s,
+                  int e, int T, int D, int P, double hz, double fps) {
   if (hz <= 0) return;
   // A Gaussian's -3 dB point is 0.1325 / sigma (seconds).
   const double sigma = 0.1325 / hz * fps;
   const int r = std::max(1, static_cast<int>(std::ceil(3 * sigma)));
   std::vector<double> w(2 * r + 1);
   for (int i = -r; i <= r; ++i) w[i + r] = std::exp(-0.5 * i * i / (sigma * sigma));
-  const std::vector<float> src = rep;
-  for (int f = 0; f < T; ++f)
+  auto is_fixed = [&](int f, int j) { return fixed[static_cast<size_t>(f) * P + column_part[j]] != 0; };
+  const int lo = std::max(0, s - r), hi = std::min(T, e + r);
+  const std::vector<float> src(rep.begin() + static_cast<size_t>(lo) * D, rep.begin() + static_cast<size_t>(hi) * D);
+  for (int f = s; f < e; ++f)
     for (int j = 0; j < D; ++j) {
-      if (!gen[static_cast<size_t>(f) * D + j]) continue;
-      double s = 0, ws = 0;
+      if (is_fixed(f, j)) continue;
+      double acc = 0, ws = 0;
       for (int i = -r; i <= r; ++i) {
         const int g = f + i;
-        if (g < 0 || g >= T) continue;
-        s += w[i + r] * src[static_cast<size_t>(g) * D + j];
+        if (g < 0 || g >= T || ((g < s || g >= e) && !is_fixed(g, j))) continue;
+        acc += w[i + r] * src[static_cast<size_t>(g - lo) * D + j];
         ws += w[i + r];
       }
-      rep[static_cast<size_t>(f) * D + j] = static_cast<float>(s / ws);
+      rep[static_cast<size_t>(f) * D + j] = static_cast<float>(acc / ws);
     }
+}
+
+double smoothstep(double u) {
+  u = std::clamp(u, 0.0, 1.0);
+  return u * u * (3 - 2 * u);
 }
 
 // A generated root is decoded by integrating generated velocities, so over a gap it starts from
 // wherever the decode had drifted to and ends away from the kept root after the gap. Each gap is
 // re-anchored rigidly (about +Y) at the kept frame before it, and the error left at the kept frame
-// after it is spread linearly over the gap, so the root joins the kept motion at both ends.
+// after it is spread over the gap (smoothstep), so the root joins the kept motion at both ends.
 // `out` holds the decoded clip; frames whose root is kept are set to the input's here.
 void rejoin_root(MotionClip& out, const MotionClip& in, const std::vector<bool>& root_gen) {
   const int T = out.frames();
@@ -111,7 +120,7 @@ void rejoin_root(MotionClip& out, const MotionClip& in, const std::vector<bool>&
         const glm::vec3 dp = pb - in.root_positions[b];
         const float dyaw = std::remainder(heading_yaw(qb) - heading_yaw(in.rot(b, 0)), 2.0f * static_cast<float>(M_PI));
         for (int g = a; g < b; ++g) {
-          const float w = static_cast<float>(g - a + 1) / static_cast<float>(b - a + 1);
+          const float w = static_cast<float>(smoothstep(static_cast<double>(g - a + 1) / (b - a + 1)));
           out.root_positions[g] -= dp * w;
           out.rot(g, 0) = glm::angleAxis(-dyaw * w, up) * out.rot(g, 0);
         }
@@ -120,9 +129,70 @@ void rejoin_root(MotionClip& out, const MotionClip& in, const std::vector<bool>&
       const glm::vec3 dp = dec.root_positions[b] - in.root_positions[b];
       const float dyaw = std::remainder(heading_yaw(dec.rot(b, 0)) - heading_yaw(in.rot(b, 0)), 2.0f * static_cast<float>(M_PI));
       for (int g = a; g < b; ++g) {
-        const float w = static_cast<float>(g - a + 1) / static_cast<float>(b - a + 1);
+        const float w = static_cast<float>(smoothstep(static_cast<double>(g - a + 1) / (b - a + 1)));
         out.root_positions[g] -= dp * w;
         out.rot(g, 0) = glm::angleAxis(-dyaw * w, up) * out.rot(g, 0);
+      }
+    }
+  }
+}
+
+// The sampler keeps the known entries exactly, but the entries it generates next to them start
+// from where the model's own motion is, not where the kept motion is: on the shipped model the
+// first generated frame of a span steps ~15x the clip's frame-to-frame change (measured on the
+// held-out BEAT2 take). Each run of newly generated frames of a column is corrected so that it
+// leaves the fixed frame before it with that frame's position and velocity and arrives at the
+// fixed frame after it the same way (a Hermite-style offset: position error plus velocity error
+// times the distance from the seam); the corrections fade across the run with a smoothstep, over
+// at most kOpenFade frames where only one side is fixed (prediction, a chain of windows).
+constexpr int kOpenFade = 15;
+constexpr double kVelocityReach = 3.0;  // frames
+
+void join_seams(std::vector<float>& rep, const std::vector<uint8_t>& fixed, const std::vector<int>& column_part, int s, int e,
+                int T, int D, int P) {
+  auto is_fixed = [&](int f, int j) { return f >= 0 && f < T && fixed[static_cast<size_t>(f) * P + column_part[j]] != 0; };
+  auto at = [&](int f, int j) -> float& { return rep[static_cast<size_t>(f) * D + j]; };
+  for (int j = 0; j < D; ++j) {
+    int f = s;
+    while (f < e) {
+      if (is_fixed(f, j)) {
+        ++f;
+        continue;
+      }
+      const int a = f;
+      while (f < e && !is_fixed(f, j)) ++f;
+      const int b = f, n = b - a;
+      const bool left = is_fixed(a - 1, j), right = b < e && is_fixed(b, j);
+      // Position and velocity errors against the kept motion on each side. The root's velocity
+      // columns are matched in value only: a slope on a velocity would integrate into drift.
+      const bool rate = j < 3;
+      double dl = 0, dvl = 0, dr = 0, dvr = 0;
+      if (left) {
+        const double v = is_fixed(a - 2, j) ? at(a - 1, j) - at(a - 2, j) : 0.0;
+        dl = at(a, j) - (at(a - 1, j) + v);
+        dvl = rate ? 0.0 : (n > 1 ? at(a + 1, j) - at(a, j) : v) - v;
+      }
+      if (right) {
+        const double v = is_fixed(b + 1, j) ? at(b + 1, j) - at(b, j) : 0.0;
+        dr = at(b - 1, j) - (at(b, j) - v);
+        dvr = rate ? 0.0 : (n > 1 ? at(b - 1, j) - at(b - 2, j) : v) - v;
+      }
+      for (int g = a; g < b; ++g) {
+        double wl = 0, wr = 0;
+        if (left && right) {
+          const double u = static_cast<double>(g - a + 1) / (n + 1);
+          wl = 1 - smoothstep(u);
+          wr = smoothstep(u);
+        } else if (left) {
+          wl = 1 - smoothstep(static_cast<double>(g - a) / std::min(n, kOpenFade));
+        } else if (right) {
+          wr = 1 - smoothstep(static_cast<double>(b - 1 - g) / std::min(n, kOpenFade));
+        }
+        // The velocity terms reach only a few frames (kVelocityReach): enough for the seam, not so
+        // far that a mismatch in the model's speed bends the middle of the span.
+        const double ul = g - a, ur = b - 1 - g;
+        at(g, j) -= static_cast<float>(wl * (dl + dvl * ul * std::exp(-ul / kVelocityReach)) +
+                                       wr * (dr - dvr * ur * std::exp(-ur / kVelocityReach)));
       }
     }
   }
@@ -164,11 +234,6 @@ MotionClip complete_motion(const Model& model, ThreadPool& pool, const MotionCli
     const std::vector<float> in_rep = encode(clip);
     std::copy(in_rep.begin(), in_rep.end(), rep.begin());
   }
-  // Which elements the model writes (for smoothing and the final assembly).
-  std::vector<uint8_t> gen(static_cast<size_t>(T) * D, 0);
-  for (int f = 0; f < T; ++f)
-    for (int j = 0; j < D; ++j) gen[static_cast<size_t>(f) * D + j] = !fixed[static_cast<size_t>(f) * P + c.column_part[j]];
-
   const std::vector<float> silence(static_cast<size_t>(o.window) * A, 0.0f);
   Generator generator(model, pool, GeneratorOptions{1, o.window});
   std::vector<float> out(static_cast<size_t>(o.window) * D);
@@ -201,15 +266,16 @@ MotionClip complete_motion(const Model& model, ThreadPool& pool, const MotionCli
     generator.generate_into(std::span<const WindowRequest>(&r, 1), o.sampler, std::span<float* const>(&dst, 1));
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ++windows;
+    for (int f = s; f < e; ++f)
+      for (int j = 0; j < D; ++j)
+        if (!fixed[static_cast<size_t>(f) * P + c.column_part[j]]) rep[static_cast<size_t>(f) * D + j] = out[static_cast<size_t>(f - s) * D + j];
+    smooth_fresh(rep, fixed, c.column_part, s, e, T, D, P, o.smooth_hz, c.fps);
+    join_seams(rep, fixed, c.column_part, s, e, T, D, P);
     // Everything this window generated is now fixed: the next window continues from it.
     for (int f = s; f < e; ++f)
       for (int q = 0; q < P; ++q) fixed[static_cast<size_t>(f) * P + q] = 1;
-    for (int f = s; f < e; ++f)
-      for (int j = 0; j < D; ++j)
-        if (gen[static_cast<size_t>(f) * D + j]) rep[static_cast<size_t>(f) * D + j] = out[static_cast<size_t>(f - s) * D + j];
     f0 = e;
   }
-  smooth_generated(rep, gen, T, D, o.smooth_hz, c.fps);
 
   MotionClip result = decode(rep, T, clip.fps, root_start(clip));
   result.meta = clip.meta;

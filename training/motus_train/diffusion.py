@@ -76,14 +76,15 @@ def guided(model, audio, emotion, identity, guidance: float, known=None, known_m
     return run
 
 
-def _clamp(x, known, known_cols, schedule, t_index, generator):
+def _clamp(x, known, known_cols, schedule, t_index, generator, noise=None):
     """Inpainting: known entries of x_t are replaced by the known motion noised to the same level."""
     if known is None:
         return x
     if t_index < 0:
         noised = known
     else:
-        noise = torch.randn(known.shape, generator=generator, dtype=known.dtype)
+        if noise is None:
+            noise = torch.randn(known.shape, generator=generator, dtype=known.dtype)
         noised = schedule.q_sample(known, torch.full((known.shape[0],), t_index, dtype=torch.long), noise)
     return known_cols * noised + (1 - known_cols) * x
 
@@ -92,14 +93,17 @@ def _clamp(x, known, known_cols, schedule, t_index, generator):
 def sample(denoise: Denoiser, shape, schedule: Schedule, kind: str = "ddim", steps: int = 25,
            eta: float = 0.0, generator: Optional[torch.Generator] = None,
            known: Optional[torch.Tensor] = None, known_cols: Optional[torch.Tensor] = None,
-           x_T: Optional[torch.Tensor] = None) -> torch.Tensor:
+           x_T: Optional[torch.Tensor] = None,
+           clamp_noise: Optional[Callable[[int], torch.Tensor]] = None) -> torch.Tensor:
     """Runs the reverse process over respaced steps τ_n > ... > τ_1 and returns x0.
 
     ddim: x_prev = sqrt(ab_prev) x0 + sqrt(1 - ab_prev - σ²) eps + σ z, eps = (x_t - sqrt(ab) x0)/sqrt(1-ab),
           σ = eta sqrt((1-ab_prev)/(1-ab) (1 - ab/ab_prev)).
     ddpm: the posterior q(x_prev | x_t, x0) of the respaced chain, fixed-small variance
           β' = 1 - ab/ab_prev, var = β' (1-ab_prev)/(1-ab).
-    ab_prev is 1 after the last step. known_cols (same shape as x, 1 = known) clamps inpainted entries."""
+    ab_prev is 1 after the last step. known_cols (same shape as x, 1 = known) clamps inpainted entries;
+    clamp_noise(i), when given, is the noise that clamps them at step i (the C++ engine draws it
+    from its own seeded streams, so a parity test passes the same numbers in)."""
     ts = respaced_timesteps(schedule.steps, steps if steps > 0 else schedule.steps)[::-1]
     ac = schedule.alphas_cumprod
     x = torch.randn(shape, generator=generator) if x_T is None else x_T.clone()
@@ -107,7 +111,7 @@ def sample(denoise: Denoiser, shape, schedule: Schedule, kind: str = "ddim", ste
     for i, t in enumerate(ts):
         t_prev = ts[i + 1] if i + 1 < len(ts) else -1
         ab, ab_prev = float(ac[t]), (float(ac[t_prev]) if t_prev >= 0 else 1.0)
-        x = _clamp(x, known, known_cols, schedule, t, generator)
+        x = _clamp(x, known, known_cols, schedule, t, generator, None if clamp_noise is None else clamp_noise(i))
         x0 = denoise(x, torch.full((b,), t, dtype=torch.long))
         if t_prev < 0:
             x = x0
