@@ -25,22 +25,23 @@ build: setup-runtime
 demo: build
 	@scripts/demo $(DEMO_AUDIO)
 
+# One sanitizer tree (ASan + UBSan) for the tests and the fuzzers: clang when there is one (the
+# libFuzzer targets need it), else GCC without fuzzers. A tree configured with the other compiler
+# is started afresh.
 build-asan: setup
-	@cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
-	  -DMOTUS_SANITIZE=ON -DMOTUS_PYTHON=OFF -DMOTUS_BENCH=OFF >/dev/null
+	@if command -v clang++ >/dev/null; then cc=clang; san="-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DMOTUS_FUZZ=ON"; \
+	else cc=gcc; san=""; echo "build-asan: clang not found: GCC sanitizers, fuzzers skipped"; fi; \
+	had=gcc; grep -qs "^CMAKE_CXX_COMPILER:.*clang" build-asan/CMakeCache.txt && had=clang; \
+	if [ -f build-asan/CMakeCache.txt ] && [ $$had != $$cc ]; then rm -rf build-asan; fi; \
+	cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" $$san \
+	  -DMOTUS_SANITIZE=ON -DMOTUS_TESTS=ON -DMOTUS_PYTHON=OFF -DMOTUS_BENCH=OFF >/dev/null
 	@cmake --build build-asan -j $(JOBS)
 
-build-fuzz: setup
-	@if command -v clang++ >/dev/null; then \
-	  cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g" \
-	    -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DMOTUS_SANITIZE=ON -DMOTUS_FUZZ=ON \
-	    -DMOTUS_TESTS=ON -DMOTUS_PYTHON=OFF -DMOTUS_BENCH=OFF >/dev/null && \
-	  cmake --build build-fuzz -j $(JOBS) --target fuzzers; \
-	else echo "build-fuzz: clang not found, fuzzers skipped"; fi
+build-fuzz: build-asan
 
 test: setup
 	@$(MAKE) --no-print-directory build
-	@$(MAKE) --no-print-directory test-cpp test-python build-asan test-asan build-fuzz test-fuzz
+	@$(MAKE) --no-print-directory test-cpp test-python build-asan test-asan test-fuzz
 
 test-cpp:
 	@cd build && ctest --output-on-failure -j $(JOBS)
@@ -50,7 +51,7 @@ test-asan:
 test-python:
 	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q $(wildcard tests/python training/tests)
 test-fuzz:
-	@scripts/run-fuzzers build-fuzz $(FUZZ_SECONDS)
+	@scripts/run-fuzzers build-asan $(FUZZ_SECONDS)
 
 bench: build
 	@build/bin/motus bench features

@@ -18,6 +18,11 @@ if(TARGET motus_shared AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   add_executable(test_plugin_c_robustness ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_robustness.c)
   set_target_properties(test_plugin_c_robustness PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
   target_link_libraries(test_plugin_c_robustness PRIVATE motus_shared m)
+  # Under clang's sanitizers the C++ parts of their runtime (which the library's C++ needs) come
+  # only with the C++ driver; the programs stay C.
+  if(MOTUS_SANITIZE AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    set_target_properties(test_plugin_c test_plugin_c_robustness PROPERTIES LINKER_LANGUAGE CXX)
+  endif()
   add_test(NAME plugin.c_robustness COMMAND test_plugin_c_robustness ${CMAKE_SOURCE_DIR}
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(plugin.c_robustness PROPERTIES LABELS vtuber TIMEOUT 600)

@@ -51,7 +51,7 @@ Denoiser = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 def guided(model, audio, emotion, identity, guidance: float, known=None, known_mask=None,
-           uncond: str = "style") -> Denoiser:
+           uncond: str = "style", speech: bool = True) -> Denoiser:
     """x0 = uncond + ω (cond − uncond): cond and ∅ passes batched as one 2B forward.
     uncond "style" (MMoFusion): the ∅ pass drops the style only, never the speech.
     uncond "speech": it drops the speech as well (the model's audio_empty token, trained by LMM's
@@ -62,11 +62,14 @@ def guided(model, audio, emotion, identity, guidance: float, known=None, known_m
 
     def run(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         if guidance == 1.0:
-            return model(x_t, t, audio, emotion, identity, None, known, known_mask)
+            return model(x_t, t, audio, emotion, identity, None, known, known_mask,
+                         audio_present=None if speech else torch.zeros(b).to(x_t))
         keep = torch.cat([torch.ones(b), torch.zeros(b)]).to(x_t)
         present = None
         if uncond == "speech":
             present = torch.cat([torch.ones(b), torch.zeros(b)]).to(x_t)
+        if not speech:
+            present = torch.zeros(2 * b).to(x_t)
         dup = lambda v: None if v is None else torch.cat([v, v])
         out = model(dup(x_t), dup(t), dup(audio), dup(emotion), dup(identity), keep, dup(known), dup(known_mask),
                     audio_present=present)
