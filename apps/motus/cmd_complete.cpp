@@ -129,7 +129,7 @@ motus::cli::Command complete_cmd("complete", [](CLI::App& app) {
   app.add_option("output", p->out, "output .bvh (canonical skeleton, 30 fps)")->required();
   app.add_option("--fill", p->fill,
                  "FROM-TO: regenerate this span so it joins the frames on both sides; seconds (2.5-4), or frames with "
-                 "an f (75f-120f); repeatable")
+                 "an f (75f-120f, at the output's 30 fps); repeatable")
       ->take_all();
   app.add_option("--extend", p->extend, "Continue the clip this many seconds past its end");
   app.add_option("--parts", p->parts,
