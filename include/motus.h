@@ -147,8 +147,8 @@ MOTUS_API int motus_get_guidance(motus_context* ctx, float* out);
 
 /* Changes the low-pass on the output poses from the next pose on: cutoff in Hz, 0 = off, below
  * 15 (the 30 fps Nyquist limit); NaN or out of range is MOTUS_ERR_INVALID_ARGUMENT. The default
- * is the model's (4 Hz for the shipped one, which shakes without it); the filtered motion trails
- * by ~53 ms at 4 Hz. Turn it off when the host smooths the pose itself. motus_get_smoothing reads
+ * is the model's (4 Hz for the shipped one, which shakes without it); it runs ahead over the
+ * window's lookahead frames, so it adds no lag. Turn it off when the host smooths the pose itself. motus_get_smoothing reads
  * the cutoff in use. */
 MOTUS_API int motus_set_smoothing(motus_context* ctx, float cutoff_hz);
 MOTUS_API int motus_get_smoothing(motus_context* ctx, float* out);

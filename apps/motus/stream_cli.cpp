@@ -37,7 +37,7 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
       ->capture_default_str();
   app.add_option("--smooth", a.smooth,
                  "Low-pass on the output motion, cutoff in Hz (0 = off); default: the model's "
-                 "(4 for the shipped model: removes its frame-to-frame shake; live trails by ~53 ms more)");
+                 "(4 for the shipped model: removes its frame-to-frame shake; its lag is taken out)");
 }
 
 void check_style_args(const StyleArgs& a) {

@@ -28,13 +28,11 @@ struct Pipeline::Impl {
   PoseQueue queue;
   IdleMotion idle;
   RootFilter root;
-  // Live: causal (the future is not known yet). Offline: lag taken out (pose_smoother.h).
-  PoseSmoother smoother;
+  // Offline: the low-pass with its lag taken out (pose_smoother.h). Live smooths inside the
+  // scheduler, on the model's track ahead of publication (scheduler_live.h).
   AlignedPoseSmoother aligned;
-  // set_smoothing() hands a new cutoff to the publishing thread (< 0: none pending); the cutoff
-  // and lag in use are mirrored for stats() on other threads.
-  std::atomic<double> smooth_request{-1.0};
-  std::atomic<double> smooth_hz{0.0}, smooth_lag{0.0};
+  // The cutoff in use, mirrored for smoothing() and stats() on other threads.
+  std::atomic<double> smooth_hz{0.0};
   std::unique_ptr<OfflineScheduler> offline;
   std::unique_ptr<LiveScheduler> live;
   // Offline feature extraction happens on the feeding thread.
@@ -60,14 +58,7 @@ struct Pipeline::Impl {
       aligned.push(std::move(tp), [this](TimedPose&& out) { emit(std::move(out)); });
       return;
     }
-    if (const double hz = smooth_request.exchange(-1.0); hz >= 0) use_smoother(PoseSmoother(hz, kFeatureFps));
-    smoother.apply(tp.pose);
     emit(std::move(tp));
-  }
-  void use_smoother(PoseSmoother s) {
-    smoother = s;
-    smooth_hz = offline ? aligned.cutoff_hz() : smoother.cutoff_hz();
-    smooth_lag = offline ? aligned.residual_lag_seconds() : smoother.lag_seconds();
   }
   void emit(TimedPose&& tp) {
     for (PoseSink* s : sinks) s->on_pose(tp);
@@ -104,11 +95,12 @@ struct Pipeline::Impl {
       s.sampler = opt.sampler;
       s.seed = opt.seed;
       s.playout_delay = opt.live.playout_delay;
+      s.smooth_hz = hz;
       live = std::make_unique<LiveScheduler>(
           *wm, s, [this](TimedPose&& tp) { publish(std::move(tp)); }, [this] { end(); });
       live->set_style(emotion, identity);
     }
-    use_smoother(PoseSmoother(hz, kFeatureFps));
+    smooth_hz = hz;
   }
 
   void check_style(int e, int i) const {
@@ -248,13 +240,13 @@ void Pipeline::set_smoothing(double cutoff_hz) {
   Impl& m = *impl_;
   check_smooth_cutoff(cutoff_hz, kFeatureFps, "smoothing");
   if (!m.live) throw InputError("smoothing", "can only change during a live stream (offline: set it in the options)");
-  m.smooth_request = cutoff_hz;
+  m.live->set_smoothing(cutoff_hz);
+  m.smooth_hz = cutoff_hz;
 }
 
 double Pipeline::smoothing() const {
   const Impl& m = *impl_;
-  const double pending = m.smooth_request;
-  return pending >= 0 ? pending : m.smooth_hz.load();
+  return m.smooth_hz.load();
 }
 
 int Pipeline::emotion_index(const std::string& s) const {
@@ -269,7 +261,7 @@ PipelineStats Pipeline::stats() const {
   PipelineStats s;
   s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
   s.smooth_hz = m.smooth_hz;
-  s.smooth_lag = m.smooth_lag;
+  s.smooth_lag = m.live ? m.live->smooth_lag_seconds() : m.aligned.residual_lag_seconds();
   s.audio_nonfinite = static_cast<int64_t>(m.guard_nonfinite.load());
   s.audio_clipped = static_cast<int64_t>(m.guard_clipped.load());
   if (m.live) {

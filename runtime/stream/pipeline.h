@@ -39,11 +39,12 @@ class WindowModel;
 enum class PipelineMode { kOffline, kLive };
 
 struct LiveWindowing {
-  // Defaults are set by the latency goal (p95 <= 500 ms on 2 cores): a window's first new frame
-  // waits (hop + lookahead) frames for its speech, here 6 + 2 = 267 ms, leaving ~170 ms for the
-  // extractor lookahead, one tick and the model (hop = window - context - lookahead = 6).
-  // Frames per window (the model sees this many frames at once).
-  int window = 20;
+  // Defaults are set by the latency goal (p95 <= 300 ms from capture to published pose, smoothing
+  // included, on 2 cores): a window's first new frame waits (hop + lookahead) frames for its
+  // speech, here 2 + 2 = 133 ms, leaving the rest for the extractor's lookahead, the model and
+  // its jitter margin (hop = window - context - lookahead = 2; README "Live latency budget").
+  // Frames per model window (the model sees this many frames at once).
+  int window = 16;
   // Frames at the window's start clamped to the previous output (inpainting context).
   int context = 12;
   // Frames at the window's end generated with the speech but not published: they let the
@@ -76,10 +77,10 @@ struct PipelineOptions {
   // model's own trajectory. Applied to every consumer (sinks and poll_pose alike).
   RootPolicy root = RootPolicy::kPinned;
   double root_time_constant = 3.0;  // seconds: drift slower than this is removed when pinned
-  // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied after
-  // the root policy to every consumer; offline with its lag compensated, live causal (trailing by
-  // PipelineStats::smooth_lag). < 0 = the model's default (its smooth_hz; none for a WindowModel
-  // without a file), 0 = off.
+  // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied to every
+  // consumer with its lag compensated: offline after the root policy, live on the model's track
+  // ahead of publication (the window's lookahead frames; PipelineStats::smooth_lag is what is
+  // left). < 0 = the model's default (its smooth_hz; none for a WindowModel without a file), 0 = off.
   double smooth_hz = -1.0;
   // Poses held for poll_pose(); the oldest is dropped (and counted) when nobody polls.
   size_t pose_queue = 256;
@@ -111,8 +112,9 @@ struct PipelineStats {
   double model_seconds = 0;    // wall time inside the generator
   double playout_delay = 0;    // live: the delay in use, seconds
   double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
-  double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds (offline:
-                               // what the lag compensation leaves, a few ms either way)
+  double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds: what the
+                               // lag compensation leaves (offline and live run the filter ahead;
+                               // -14 ms at 4 Hz, a slight lead)
 };
 
 class Pipeline {

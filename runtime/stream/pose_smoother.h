@@ -7,13 +7,14 @@
 // A second-order Butterworth low-pass (flat pass band, -12 dB/octave) per channel: the root
 // position and each bone's quaternion (kept on the hemisphere of the previous input so a sign
 // flip is not a jump), renormalised after filtering. Causal: its price is a group delay of about
-// sqrt(2) / (2 pi fc), 53 ms at 4 Hz. Live pays it (the motion trails the speech by that much
-// more; the future is not known). Offline (AlignedPoseSmoother) publishes the filtered motion
-// that many frames earlier, rounded, so it lines up with the speech: on held-out BEAT2 the causal
+// sqrt(2) / (2 pi fc), 53 ms at 4 Hz. Offline (AlignedPoseSmoother) publishes the filtered motion
+// that many frames earlier, rounded, so it lines up with the speech; live (LiveScheduler) does the
+// same over the frames its windows generate past their committed ones: on held-out BEAT2 the causal
 // lag alone cost BeatAlign 0.747 -> 0.724, the aligned filter keeps 0.746 (MODEL_CARD.md).
 //
-// Applied once, by the Pipeline, after the root policy, to every published pose; the
-// schedulers keep conditioning the model on its own unfiltered motion.
+// Applied once to every published pose (offline by the Pipeline after the root policy, live by
+// the scheduler before it); the schedulers keep conditioning the model on its own unfiltered
+// motion.
 #pragma once
 #include <array>
 #include <deque>

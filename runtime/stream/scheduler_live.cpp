@@ -15,7 +15,9 @@ namespace motus {
 
 namespace {
 constexpr double kTick = 1.0 / kFeatureFps;
-constexpr int kMaxCatchUpTicks = 5;  // a tick thread that slept too long resynchronises
+// The tick thread's wake-up period: new audio launches a window, a finished window is taken in
+// and a due frame goes out within this much (a 1/30 s grid cost up to a frame at each step).
+constexpr double kPollSeconds = 0.005;
 }  // namespace
 
 LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, Publish publish, End on_end)
@@ -45,8 +47,9 @@ LiveScheduler::~LiveScheduler() {
 }
 
 double LiveScheduler::warm_up() {
-  // One window of silence: measures the model's time per window on this machine (and warms
-  // the engine's scratch) before any speech is waiting on it.
+  // Windows of silence measure the model's time per window on this machine (and warm the
+  // engine's scratch) before any speech is waiting on it. The first run pays for first-touch
+  // page faults; the slowest of the next two is what the delay budgets for.
   const int W = s_.plan.window;
   std::vector<float> f(static_cast<size_t>(W) * kFeatureDim);
   feats_.copy(-W - 1, W, f.data());
@@ -54,9 +57,14 @@ double LiveScheduler::warm_up() {
   r.features = f.data();
   r.frames = W;
   r.seed = s_.seed;
-  const auto t0 = std::chrono::steady_clock::now();
-  model_.generate(std::span<const WindowRequest>(&r, 1), s_.sampler);
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  double slowest = 0;
+  for (int i = 0; i < 3; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    model_.generate(std::span<const WindowRequest>(&r, 1), s_.sampler);
+    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (i > 0) slowest = std::max(slowest, t);
+  }
+  return slowest;
 }
 
 void LiveScheduler::start() {
@@ -65,14 +73,13 @@ void LiveScheduler::start() {
   delay_ = s_.playout_delay;
   if (delay_ <= 0) {
     const double t_model = warm_up();
-    // The first committed frame of a window waits for hop + lookahead frames of speech, the
-    // extractor's lookahead, the model, and up to one tick; 1.5x the model time and three more
-    // ticks absorb jitter from other work on the same cores (rendering, capture, other
-    // processes). 10 minutes of speech with a 1280x720 offscreen renderer on 2 shared cores:
-    // 2 ticks gave 45 misses (load ~8), 3 ticks 10 misses (load ~7), 4 ticks none (load 7 -> 2
-    // during the run), p95 410 / 438 / 468 ms.
+    // A window's first committed frame waits for hop + lookahead frames of speech and the
+    // extractor's lookahead, then for the model, plus up to one poll to launch it and one to take
+    // its result in. 1.5x the model time and two ticks absorb jitter from other work on the same
+    // cores (rendering, capture, other processes); the renderers run at a lower priority than
+    // the model (live_offscreen.cpp), so this margin is for the model's own variation.
     delay_ = (s_.plan.hop() + s_.plan.lookahead) * kTick + static_cast<double>(FeatureExtractor::lookahead_samples()) / kAudioRate +
-             1.5 * t_model + 4 * kTick;
+             2 * kPollSeconds + 1.5 * t_model + 2 * kTick;
     spdlog::debug("live: model {:.0f} ms per {}-frame window, playout delay {:.0f} ms", t_model * 1e3, s_.plan.window,
                   delay_ * 1e3);
   }
@@ -80,6 +87,7 @@ void LiveScheduler::start() {
     std::lock_guard<std::mutex> lock(stats_mu_);
     counters_.playout_delay = delay_;
   }
+  use_smoothing(s_.smooth_hz);
   model_thread_ = std::thread([this] { model_main(); });
   tick_thread_ = std::thread([this] { tick_main(); });
 }
@@ -170,7 +178,6 @@ void LiveScheduler::model_main() {
 void LiveScheduler::tick_main() {
   // Nothing may escape this thread: an exception here would terminate the host process.
   try {
-    double next = now_seconds();
     for (;;) {
       {
         std::lock_guard<std::mutex> lock(mu_);
@@ -178,9 +185,7 @@ void LiveScheduler::tick_main() {
       }
       const double now = now_seconds();
       step(now);
-      next += kTick;
-      if (now - next > kMaxCatchUpTicks * kTick) next = now;
-      sleep_until_seconds(next);
+      sleep_until_seconds(now + kPollSeconds);
     }
   } catch (const std::exception& e) {
     fail(e.what());
@@ -324,8 +329,50 @@ void LiveScheduler::maybe_launch(double now) {
   feats_.drop_before(p.first(next_k_));
 }
 
+void LiveScheduler::use_smoothing(double cutoff_hz) {
+  smoother_ = PoseSmoother(cutoff_hz, kFeatureFps);
+  // Run ahead by the filter's lag, rounded, as far as the lookahead reaches.
+  const int advance = std::min(static_cast<int>(std::lround(smoother_.lag_seconds() * kFeatureFps)), s_.plan.lookahead);
+  smooth_advance_ = advance;
+  smooth_lag_ = smoother_.enabled() ? smoother_.lag_seconds() - advance * kTick : 0.0;
+  smoothed_next_ = -1;  // restart on the next model frame
+}
+
+Pose LiveScheduler::smoothed_model_pose(int64_t f) {
+  const Pose& raw = ideal_[static_cast<size_t>(f - ideal_first_)];
+  if (!smoother_.enabled()) return raw;
+  const int64_t ideal_end = ideal_first_ + static_cast<int64_t>(ideal_.size());
+  // A new stretch of the track (start, or back from the miss path): the filter starts at rest
+  // on it rather than ringing from where it left off.
+  if (smoothed_next_ < 0 || smoothed_next_ > f + 1 + smooth_advance_ || smoothed_next_ < f || smoothed_next_ < ideal_first_) {
+    smoother_.reset();
+    smoothed_next_ = f;
+  }
+  const int64_t target = f + smooth_advance_;
+  // Committed frames feed the filter for good; frames past them (the last window's lookahead,
+  // replaced when the next window lands) only a copy of it.
+  while (smoothed_next_ <= target && smoothed_next_ < ideal_end) {
+    smoothed_out_ = ideal_[static_cast<size_t>(smoothed_next_ - ideal_first_)];
+    smoother_.apply(smoothed_out_);
+    ++smoothed_next_;
+  }
+  if (smoothed_next_ > target) return smoothed_out_;
+  PoseSmoother ahead = smoother_;
+  Pose in = ideal_.back(), out;
+  for (int64_t g = smoothed_next_; g <= target; ++g) {
+    const int64_t j = g - lookahead_first_;
+    // Nothing known that far (no lookahead yet): the last known frame stands in.
+    if (lookahead_first_ == ideal_end && j >= 0 && j < static_cast<int64_t>(lookahead_.size()))
+      in = lookahead_[static_cast<size_t>(j)];
+    out = in;
+    ahead.apply(out);
+  }
+  return out;
+}
+
 void LiveScheduler::publish_due(double now) {
   const LivePlan& p = s_.plan;
+  if (const double hz = smooth_request_.exchange(-1.0); hz >= 0) use_smoothing(hz);
   while ((total_ < 0 || f_pub_ < total_) && now >= capture_time(f_pub_) + delay_) {
     const int64_t f = f_pub_;
     TimedPose tp;
@@ -334,7 +381,7 @@ void LiveScheduler::publish_due(double now) {
     tp.capture_time = capture_time(f);
     const bool have = f >= ideal_first_ && f < ideal_first_ + static_cast<int64_t>(ideal_.size());
     if (have) {
-      const Pose& ideal = ideal_[static_cast<size_t>(f - ideal_first_)];
+      const Pose ideal = smoothed_model_pose(f);
       if (holding_) {
         holding_ = false;
         blend_left_ = s_.blend_back;

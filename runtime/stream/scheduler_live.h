@@ -1,10 +1,14 @@
-// Live scheduling: a 30 Hz motion tick on the motus clock publishes the pose of frame f at
-// capture(f) + playout delay. Windows (LivePlan) run on a model thread as soon as their speech
+// Live scheduling: a motion tick on the motus clock publishes the pose of frame f at
+// capture(f) + playout delay (it wakes every kPollSeconds, so audio, finished windows and due
+// frames are picked up within 5 ms). Windows (LivePlan) run on a model thread as soon as their speech
 // has arrived, each clamped at its start to the motion already committed (inpainting) and
 // cross-faded out of the previous window's lookahead. A window that is not back by the time
 // its first frame is due is a deadline miss: the tick keeps publishing, easing from the last
 // pose toward the idle motion, and blends back into the model's motion when the window lands.
 // Audio comes in through a lock-free ring, so capture never waits on the tick or the model.
+// The output low-pass runs here, on the model's track, ahead of publication: frame f goes out
+// with the filtered pose of frame f + advance, the frames past the committed ones coming from
+// the last window's lookahead, so the filter's lag is taken out as offline does (pose_smoother.h).
 #pragma once
 #include <atomic>
 #include <condition_variable>
@@ -22,6 +26,7 @@
 #include "runtime/stream/features.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/live_idle.h"
+#include "runtime/stream/pose_smoother.h"
 #include "runtime/stream/pose_stream.h"
 #include "runtime/stream/sample_guard.h"
 #include "runtime/stream/scheduler_common.h"
@@ -36,6 +41,7 @@ struct LiveSettings {
   uint64_t seed = 0;
   double playout_delay = 0;  // <= 0: derived from the plan and a warm-up window at start()
   int blend_back = 8;        // frames to blend from the held pose back into the model's motion
+  double smooth_hz = 0;      // output low-pass cutoff (0 = off); set_smoothing() changes it
   size_t ring_seconds = 8;   // audio the input ring holds
 };
 
@@ -72,6 +78,12 @@ class LiveScheduler {
   // Classifier-free guidance weight for windows launched from now on (hotkeys, host apps).
   void set_guidance(float guidance) { guidance_.store(guidance); }
   float guidance() const { return guidance_.load(); }
+  // Output low-pass for frames published from now on (0 = off); the caller checks the range.
+  void set_smoothing(double cutoff_hz) { smooth_request_.store(cutoff_hz); }
+  // Frames the low-pass is run ahead by (<= the plan's lookahead), and the lag it leaves
+  // (the filter's group delay minus the advance; negative = a slight lead).
+  int smooth_advance() const { return smooth_advance_.load(); }
+  double smooth_lag_seconds() const { return smooth_lag_.load(); }
   LiveCounters counters() const;
   LatencySummary latency() const;
 
@@ -105,6 +117,8 @@ class LiveScheduler {
   void publish_due(double now);
   const Pose& reference(int64_t f) const;
   double warm_up();
+  void use_smoothing(double cutoff_hz);
+  Pose smoothed_model_pose(int64_t f);
 
   WindowModel& model_;
   LiveSettings s_;
@@ -145,6 +159,14 @@ class LiveScheduler {
   int64_t last_missed_k_ = -1;
   bool model_busy_ = false;
   LatencyStats latency_;
+  // Output low-pass (tick thread): smoother_ has taken the model's track up to frame
+  // smoothed_next_ - 1 (committed frames only); smoothed_out_ is its output there.
+  PoseSmoother smoother_;
+  int64_t smoothed_next_ = -1;
+  Pose smoothed_out_;
+  std::atomic<double> smooth_request_{-1.0};
+  std::atomic<int> smooth_advance_{0};
+  std::atomic<double> smooth_lag_{0.0};
 
   // Model thread hand-off.
   mutable std::mutex mu_;

@@ -111,7 +111,7 @@ TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
 TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
   PipelineOptions o = live_options();
   o.live.playout_delay = 0;  // derived from a warm-up window
-  o.smooth_hz = 4.0;         // live smooths causally: no frame waits for a look-ahead
+  o.smooth_hz = 4.0;         // run ahead over the window's lookahead: the lag is taken out
   Pipeline p(tiny_model(), o);
   Collect c;
   p.add_sink(&c);
@@ -127,7 +127,10 @@ TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
   EXPECT_GT(st.windows, 0);
   EXPECT_GT(st.playout_delay, 0.0);
   EXPECT_EQ(st.smooth_hz, 4.0);
-  EXPECT_NEAR(st.smooth_lag, PoseSmoother(4.0).lag_seconds(), 1e-12);  // live pays the filter's lag
+  // The filter runs 2 frames ahead (its 53 ms lag, rounded; the plan's lookahead is 4): a lead of
+  // 14 ms is what is left.
+  EXPECT_NEAR(st.smooth_lag, PoseSmoother(4.0).lag_seconds() - 2.0 / 30.0, 1e-12);
+  EXPECT_LT(std::abs(st.smooth_lag), 0.02);
   int model = 0;
   for (const auto& tp : c.poses) {
     model += tp.source == PoseSource::kModel;
@@ -136,6 +139,45 @@ TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
   EXPECT_GT(model, 0);
   TimedPose q;
   EXPECT_TRUE(p.poll_pose(q));  // the poll queue holds the newest poses too
+}
+
+TEST(LiveSched, SmoothingRunsAheadSoTheMotionDoesNotTrail) {
+  // The same stream with and without the 4 Hz low-pass (a fixed playout delay, so the windows,
+  // and the model's motion, are the same; the shipped model, whose motion is slow enough to line
+  // up): the smoothed motion lines up with the raw motion (best shift 0 frames), where a causal
+  // filter would trail it by its ~1.6-frame lag.
+  const auto audio = speech_seconds(3.0);
+  std::vector<std::vector<TimedPose>> runs;
+  for (double hz : {0.0, 4.0}) {
+    PipelineOptions o = live_options();
+    o.smooth_hz = hz;
+    o.root = RootPolicy::kFree;
+    Pipeline p(shipped_model(), o);
+    Collect c;
+    p.add_sink(&c);
+    feed_realtime(p, audio);
+    ASSERT_EQ(p.stats().deadline_misses, 0);
+    runs.push_back(c.poses);
+  }
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  const int n = static_cast<int>(runs[0].size());
+  auto channel = [](const Pose& q, int k) { const glm::quat& r = q.rotations[7 + k % 12]; return (k / 12) ? r.x : r.z; };
+  double best_err = 1e30;
+  int best_shift = 99;
+  for (int shift = -4; shift <= 4; ++shift) {
+    double err = 0;
+    for (int f = 20; f < n - 20; ++f)
+      if (runs[1][f].source == PoseSource::kModel && runs[0][f + shift].source == PoseSource::kModel)
+        for (int k = 0; k < 24; ++k) {
+          const double d = channel(runs[1][f].pose, k) - channel(runs[0][f + shift].pose, k);
+          err += d * d;
+        }
+    if (err < best_err) {
+      best_err = err;
+      best_shift = shift;
+    }
+  }
+  EXPECT_EQ(best_shift, 0);
 }
 
 TEST(LiveSched, SilenceIdlesInsteadOfFreezing) {
