@@ -1,11 +1,44 @@
 #include "runtime/thread_pool.h"
 
 #include <algorithm>
+#include <chrono>
 #include <stdexcept>
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
 
 #include "runtime/error.h"
 
 namespace motus {
+
+namespace {
+
+// How long a thread spins on the pool's state before it blocks. A forward pass is on the order
+// of a hundred parallel_for calls a few microseconds to a millisecond apart; waking a worker
+// through the futex costs tens of microseconds each time (~6 % of a 60-frame forward on 2 cores,
+// perf), so a short spin keeps both threads hot through a pass and costs at most this much CPU
+// once the pass is over.
+constexpr auto kSpin = std::chrono::microseconds(50);
+
+inline void cpu_relax() {
+#if defined(__x86_64__) || defined(__i386__)
+  _mm_pause();
+#endif
+}
+
+// Spins until pred() or kSpin has passed; returns pred().
+template <class Pred>
+bool spin_until(Pred pred) {
+  const auto until = std::chrono::steady_clock::now() + kSpin;
+  for (int i = 0;; ++i) {
+    if (pred()) return true;
+    cpu_relax();
+    if ((i & 63) == 63 && std::chrono::steady_clock::now() >= until) return pred();
+  }
+}
+
+}  // namespace
 
 ThreadPool::ThreadPool(int threads) : threads_(threads) {
   if (threads < 1 || threads > 1024)
@@ -17,7 +50,7 @@ ThreadPool::ThreadPool(int threads) : threads_(threads) {
 ThreadPool::~ThreadPool() {
   {
     std::lock_guard<std::mutex> lock(mu_);
-    stop_ = true;
+    stop_.store(true);
   }
   start_cv_.notify_all();
   for (auto& t : workers_) t.join();
@@ -45,16 +78,18 @@ void ThreadPool::run_range(int worker) {
 void ThreadPool::worker_main(int worker) {
   uint64_t seen = 0;
   for (;;) {
-    {
+    auto ready = [&] { return stop_.load(std::memory_order_acquire) || generation_.load(std::memory_order_acquire) != seen; };
+    if (!spin_until(ready)) {
       std::unique_lock<std::mutex> lock(mu_);
-      start_cv_.wait(lock, [&] { return stop_ || generation_ != seen; });
-      if (stop_) return;
-      seen = generation_;
+      start_cv_.wait(lock, ready);
     }
+    if (stop_.load(std::memory_order_acquire)) return;
+    seen = generation_.load(std::memory_order_acquire);
     run_range(worker);
-    {
+    if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+      // The caller may be blocked (it spun past kSpin): wake it under the lock it waits with.
       std::lock_guard<std::mutex> lock(mu_);
-      if (--pending_ == 0) done_cv_.notify_one();
+      done_cv_.notify_one();
     }
   }
 }
@@ -66,20 +101,25 @@ void ThreadPool::run(int n, Trampoline call, void* fn) {
     return;
   }
   {
+    // Under the lock: a worker between its predicate check and its wait cannot miss the bump.
     std::lock_guard<std::mutex> lock(mu_);
     call_ = call;
     fn_ = fn;
     n_ = n;
     error_ = nullptr;
-    pending_ = threads_ - 1;
-    ++generation_;
+    pending_.store(threads_ - 1, std::memory_order_relaxed);
+    generation_.fetch_add(1, std::memory_order_release);
   }
   start_cv_.notify_all();
   run_range(0);
+  auto done = [&] { return pending_.load(std::memory_order_acquire) == 0; };
   std::exception_ptr err;
-  {
+  if (!spin_until(done)) {
     std::unique_lock<std::mutex> lock(mu_);
-    done_cv_.wait(lock, [&] { return pending_ == 0; });
+    done_cv_.wait(lock, done);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu_);
     fn_ = nullptr;
     err = error_;
     error_ = nullptr;

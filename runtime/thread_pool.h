@@ -12,6 +12,7 @@
 #include <mutex>
 #include <thread>
 #include <type_traits>
+#include <atomic>
 #include <vector>
 
 namespace motus {
@@ -51,9 +52,9 @@ class ThreadPool {
   std::vector<std::thread> workers_;
   std::mutex mu_;
   std::condition_variable start_cv_, done_cv_;
-  uint64_t generation_ = 0;  // bumped once per parallel_for; workers wait for a new value
-  int pending_ = 0;          // workers that have not yet finished the current generation
-  bool stop_ = false;
+  std::atomic<uint64_t> generation_{0};  // bumped once per parallel_for; workers wait for a new value
+  std::atomic<int> pending_{0};          // workers that have not yet finished the current generation
+  std::atomic<bool> stop_{false};
   Trampoline call_ = nullptr;
   void* fn_ = nullptr;
   int n_ = 0;
