@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "runtime/motion/bvh.h"
+#include "runtime/motion/clip_resample.h"
 #include "runtime/render/video.h"
 #include "video_cli.h"
 
@@ -25,7 +26,7 @@ int run(const Params& p) {
   motus::cli::check_range(p.start, 0, 1e7, "--start");
   if (p.duration != -1.0) motus::cli::check_range(p.duration, 0.001, 1e7, "--duration");
   motus::render::VideoOptions opt = motus::cli::video_options(p.video, p.audio);
-  motus::MotionClip clip = motus::render::resample_clip(motus::read_bvh(p.bvh), p.fps);
+  motus::MotionClip clip = motus::resample_clip(motus::read_bvh(p.bvh), p.fps);
   const int first = std::min(clip.frames(), static_cast<int>(p.start * clip.fps + 0.5));
   const int count = p.duration < 0 ? clip.frames() - first
                                    : std::min(clip.frames() - first, static_cast<int>(p.duration * clip.fps + 0.5));

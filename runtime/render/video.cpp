@@ -186,24 +186,6 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
 
 namespace motus::render {
 
-MotionClip resample_clip(const MotionClip& clip, double fps) {
-  if (!(fps > 0) || std::abs(clip.fps - fps) < 1e-6 || clip.frames() < 2) return clip;
-  MotionClip out;
-  out.fps = fps;
-  out.parts = clip.parts;
-  out.meta = clip.meta;
-  const int n = std::max(1, static_cast<int>(std::floor(clip.seconds() * fps + 1e-6)));
-  out.resize(n);
-  for (int f = 0; f < n; ++f) {
-    const double src = f * clip.fps / fps;
-    const int a = std::min(static_cast<int>(src), clip.frames() - 1), b = std::min(a + 1, clip.frames() - 1);
-    const float t = static_cast<float>(src - a);
-    out.root_positions[f] = glm::mix(clip.root_positions[a], clip.root_positions[b], t);
-    for (int j = 0; j < kCanonicalBones; ++j) out.rot(f, j) = glm::slerp(clip.rot(a, j), clip.rot(b, j), t);
-  }
-  return out;
-}
-
 void parse_background(const std::string& text, SceneOptions& scene) {
   if (text == "transparent") {
     scene.transparent = true;

@@ -44,9 +44,6 @@ struct VideoResult {
 // Throws InputError (bad avatar / audio file, unwritable output) or RuntimeError (no GL).
 VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& options);
 
-// The clip at `fps` (slerped rotations, lerped root); the clip itself when it already runs at it.
-MotionClip resample_clip(const MotionClip& clip, double fps);
-
 // Parses a background: "transparent", "#rrggbb" or "r,g,b" in 0..1 (throws InputError).
 void parse_background(const std::string& text, SceneOptions& scene);
 
