@@ -1,10 +1,13 @@
 #include "runtime/render/video.h"
 
 #include <sndfile.h>
+#include <pthread.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -50,6 +53,83 @@ int run_program(const std::vector<std::string>& args) {
   if (waitpid(pid, &status, 0) < 0) return -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
+
+// Whether this ffmpeg has libx264 (Debian's does): one tiny encode, ~0.1 s.
+bool ffmpeg_has_x264(const std::string& ffmpeg) {
+  return run_program({ffmpeg, "-hide_banner", "-loglevel", "quiet", "-f", "lavfi", "-i", "color=s=64x64:d=0.1", "-c:v",
+                      "libx264", "-f", "null", "-"}) == 0;
+}
+
+// An ffmpeg process fed raw RGBA frames on its stdin: it encodes (H.264 where it can) and muxes
+// the speech in one pass, on its own core, while the renderer draws the next frame.
+class FfmpegEncoder {
+ public:
+  explicit FfmpegEncoder(const std::vector<std::string>& args) {
+    int fds[2];
+    if (::pipe(fds) != 0) throw RuntimeError("video: cannot create a pipe to ffmpeg");
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_adddup2(&fa, fds[0], 0);
+    posix_spawn_file_actions_addclose(&fa, fds[1]);
+    std::vector<char*> argv;
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    const int rc = posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    ::close(fds[0]);
+    if (rc != 0) {
+      ::close(fds[1]);
+      throw RuntimeError("video: cannot start " + args[0]);
+    }
+    fd_ = fds[1];
+  }
+  ~FfmpegEncoder() { finish(); }
+  FfmpegEncoder(const FfmpegEncoder&) = delete;
+  FfmpegEncoder& operator=(const FfmpegEncoder&) = delete;
+  // False once ffmpeg has gone away (it said why on stderr). A closed pipe must not kill the
+  // process: SIGPIPE is blocked on this thread for the write and a pending one is consumed.
+  bool write(const uint8_t* data, size_t n) {
+    if (fd_ < 0) return false;
+    sigset_t pipe_set, old;
+    sigemptyset(&pipe_set);
+    sigaddset(&pipe_set, SIGPIPE);
+    pthread_sigmask(SIG_BLOCK, &pipe_set, &old);
+    bool ok = true;
+    while (n > 0) {
+      const ssize_t k = ::write(fd_, data, n);
+      if (k < 0 && errno == EINTR) continue;
+      if (k <= 0) {
+        ok = false;
+        break;
+      }
+      data += k;
+      n -= static_cast<size_t>(k);
+    }
+    if (!ok) {
+      const timespec zero{0, 0};
+      sigtimedwait(&pipe_set, nullptr, &zero);
+    }
+    pthread_sigmask(SIG_SETMASK, &old, nullptr);
+    return ok;
+  }
+  // Closes its input and waits; returns ffmpeg's exit status (-1: it did not exit normally).
+  int finish() {
+    if (fd_ >= 0) {
+      ::close(fd_);
+      fd_ = -1;
+    }
+    if (pid_ <= 0) return status_;
+    int st = 0;
+    status_ = waitpid(pid_, &st, 0) < 0 ? -1 : (WIFEXITED(st) ? WEXITSTATUS(st) : -1);
+    pid_ = -1;
+    return status_;
+  }
+
+ private:
+  pid_t pid_ = -1;
+  int fd_ = -1;
+  int status_ = -1;
+};
 
 // Copies the speech (from `offset_s`, any format libsndfile reads) to a 16-bit PCM WAV.
 void write_wav_copy(const std::string& in_path, double offset_s, const std::string& out_path) {
@@ -103,21 +183,43 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
     fs::create_directories(opt.frames_dir, ec);
     if (ec || !fs::is_directory(opt.frames_dir)) throw InputError(opt.frames_dir, "cannot create the frames directory");
   }
-  const std::string ffmpeg = opt.audio_path.empty() || opt.out_video.empty() ? "" : find_on_path("ffmpeg");
-  const std::string silent_path = ffmpeg.empty() ? opt.out_video : opt.out_video + ".silent.mp4";
+  // MP4 goes through the ffmpeg program when there is one (H.264 and the speech as AAC, in one
+  // pass, encoded on another core); without it, OpenCV writes MPEG-4 Part 2 and the speech goes
+  // beside it as a WAV. AVI is always OpenCV's Motion JPEG.
+  const bool avi = !opt.out_video.empty() && fs::path(opt.out_video).extension() == ".avi";
+  const std::string ffmpeg = opt.out_video.empty() || avi ? "" : find_on_path("ffmpeg");
 
   std::unique_ptr<GlContext> ctx = create_osmesa_context();
   Renderer renderer(*ctx, avatar_or_default(opt.avatar), opt.width, opt.height, opt.scene);
 
+  if (!opt.out_video.empty() && fs::path(opt.out_video).has_parent_path()) {
+    std::error_code ec;
+    fs::create_directories(fs::path(opt.out_video).parent_path(), ec);
+  }
+  std::unique_ptr<FfmpegEncoder> encoder;
   cv::VideoWriter writer;
-  if (!opt.out_video.empty()) {
-    if (fs::path(opt.out_video).has_parent_path()) {
-      std::error_code ec;
-      fs::create_directories(fs::path(opt.out_video).parent_path(), ec);
-    }
-    const bool avi = fs::path(opt.out_video).extension() == ".avi";
+  if (!ffmpeg.empty()) {
+    res.codec = ffmpeg_has_x264(ffmpeg) ? "h264" : "mpeg4";
+    char size[32], fps[32], offset[32];
+    std::snprintf(size, sizeof size, "%dx%d", opt.width, opt.height);
+    std::snprintf(fps, sizeof fps, "%.6f", clip.fps);
+    std::snprintf(offset, sizeof offset, "%.3f", opt.audio_offset_s);
+    std::vector<std::string> args = {ffmpeg, "-y", "-hide_banner", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt",
+                                     "rgba", "-s", size, "-framerate", fps, "-i", "pipe:0"};
+    if (!opt.audio_path.empty())
+      args.insert(args.end(), {"-ss", offset, "-i", opt.audio_path, "-map", "0:v:0", "-map", "1:a:0"});
+    if (res.codec == "h264")
+      args.insert(args.end(), {"-c:v", "libx264", "-preset", "veryfast", "-crf", "20"});
+    else
+      args.insert(args.end(), {"-c:v", "mpeg4", "-q:v", "3"});
+    args.insert(args.end(), {"-pix_fmt", "yuv420p", "-movflags", "+faststart"});
+    if (!opt.audio_path.empty()) args.insert(args.end(), {"-c:a", "aac", "-shortest"});
+    args.push_back(opt.out_video);
+    encoder = std::make_unique<FfmpegEncoder>(args);
+  } else if (!opt.out_video.empty()) {
+    res.codec = avi ? "mjpeg" : "mpeg4";
     const int fourcc = avi ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G') : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
-    if (!writer.open(silent_path, cv::CAP_FFMPEG, fourcc, clip.fps, cv::Size(opt.width, opt.height), true))
+    if (!writer.open(opt.out_video, cv::CAP_FFMPEG, fourcc, clip.fps, cv::Size(opt.width, opt.height), true))
       throw InputError(opt.out_video, "cannot write the video (OpenCV VideoWriter could not open it)");
   }
 
@@ -137,7 +239,7 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
       const std::string p = (fs::path(opt.frames_dir) / name).string();
       if (!cv::imwrite(p, bgra, png_params)) throw InputError(p, "cannot write the PNG frame");
     }
-    if (writer.isOpened()) {
+    if (encoder || writer.isOpened()) {
       if (opt.scene.transparent) {
         // Video has no alpha: composite over the background colour.
         for (int i = 0; i < opt.width * opt.height; ++i) {
@@ -146,8 +248,13 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
           for (int c = 0; c < 3; ++c) p[c] = static_cast<uint8_t>(p[c] * a + 255.0f * bg[c] * (1 - a) + 0.5f);
         }
       }
-      cv::cvtColor(view, bgr, cv::COLOR_RGBA2BGR);
-      writer.write(bgr);
+      if (encoder) {
+        if (!encoder->write(rgba.data(), rgba.size()))
+          throw RuntimeError(opt.out_video + ": ffmpeg stopped taking frames (its message is above)");
+      } else {
+        cv::cvtColor(view, bgr, cv::COLOR_RGBA2BGR);
+        writer.write(bgr);
+      }
     }
     res.frames = f + 1;
     if (opt.progress && !opt.progress(res.frames, clip.frames())) break;
@@ -156,27 +263,15 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
 
   if (!opt.out_video.empty()) {
     res.video_path = opt.out_video;
-    if (!opt.audio_path.empty()) {
-      if (!ffmpeg.empty()) {
-        char offset[32];
-        std::snprintf(offset, sizeof offset, "%.3f", opt.audio_offset_s);
-        const int rc = run_program({ffmpeg, "-y", "-loglevel", "error", "-i", silent_path, "-ss", offset, "-i",
-                                    opt.audio_path, "-map", "0:v:0", "-map", "1:a:0", "-c:v", "copy", "-c:a",
-                                    "aac", "-shortest", opt.out_video});
-        if (rc == 0) {
-          res.audio_muxed = true;
-          fs::remove(silent_path);
-        } else {
-          spdlog::warn("ffmpeg could not mux the speech (exit {}); keeping the silent video", rc);
-          fs::rename(silent_path, opt.out_video);
-        }
-      }
-      if (!res.audio_muxed) {
-        res.wav_path = fs::path(opt.out_video).replace_extension(".wav").string();
-        write_wav_copy(opt.audio_path, opt.audio_offset_s, res.wav_path);
-        spdlog::info("{}: video is silent ({}); speech written beside it to {}", opt.out_video,
-                     ffmpeg.empty() ? "no ffmpeg binary on PATH" : "ffmpeg failed", res.wav_path);
-      }
+    if (encoder) {
+      const int rc = encoder->finish();
+      if (rc != 0) throw RuntimeError(opt.out_video + ": ffmpeg failed (exit " + std::to_string(rc) + ")");
+      res.audio_muxed = !opt.audio_path.empty();
+    } else if (!opt.audio_path.empty()) {
+      res.wav_path = fs::path(opt.out_video).replace_extension(".wav").string();
+      write_wav_copy(opt.audio_path, opt.audio_offset_s, res.wav_path);
+      spdlog::info("{}: video is silent ({}); speech written beside it to {}", opt.out_video,
+                   avi ? "AVI output" : "no ffmpeg program on PATH: scripts/setup runtime installs it", res.wav_path);
     }
   }
   return res;

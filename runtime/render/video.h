@@ -39,6 +39,7 @@ struct VideoResult {
   std::string video_path;  // what was written ("" when none)
   std::string wav_path;    // the speech beside the video when it could not be muxed
   bool audio_muxed = false;
+  std::string codec;       // "h264" (ffmpeg with libx264), "mpeg4", "mjpeg" (.avi); "" = no video
 };
 
 // Throws InputError (bad avatar / audio file, unwritable output) or RuntimeError (no GL).

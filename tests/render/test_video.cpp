@@ -4,7 +4,9 @@
 #include <sndfile.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -85,6 +87,94 @@ TEST(RenderVideo, FramesAndMp4) {
     ASSERT_NE(f, nullptr) << res.wav_path;
     EXPECT_EQ(info.frames, 8000);
     sf_close(f);
+  }
+  fs::remove_all(dir);
+}
+
+namespace {
+// Runs `body` with PATH set to `dir` only (which programs render_clip_to_video finds).
+template <class F>
+void with_path(const fs::path& dir, F body) {
+  const char* old = std::getenv("PATH");
+  const std::string saved = old ? old : "";
+  ::setenv("PATH", dir.c_str(), 1);
+  try {
+    body();
+  } catch (...) {
+    ::setenv("PATH", saved.c_str(), 1);
+    throw;
+  }
+  ::setenv("PATH", saved.c_str(), 1);
+}
+}  // namespace
+
+TEST(RenderVideo, WithFfmpegTheMp4IsH264WithTheSpeechIn) {
+  if (std::system("command -v ffmpeg >/dev/null 2>&1") != 0) GTEST_SKIP() << "no ffmpeg program on PATH";
+  const fs::path dir = fs::temp_directory_path() / ("motus_test_h264_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  VideoOptions o;
+  o.out_video = (dir / "out.mp4").string();
+  o.width = 160;
+  o.height = 96;
+  o.audio_path = write_tone(dir / "speech.wav", 0.5);
+  const VideoResult res = render_clip_to_video(wave_clip(15), o);
+  EXPECT_TRUE(res.audio_muxed);
+  EXPECT_TRUE(res.wav_path.empty());
+  EXPECT_TRUE(res.codec == "h264" || res.codec == "mpeg4") << res.codec;
+  // What the file says, from ffprobe: the video codec, then the audio stream.
+  const std::string probe = "ffprobe -v error -show_entries stream=codec_name -of csv=p=0 '" + o.out_video + "' > '" +
+                            (dir / "probe.txt").string() + "'";
+  ASSERT_EQ(std::system(probe.c_str()), 0);
+  std::ifstream in(dir / "probe.txt");
+  std::string video_codec, audio_codec;
+  std::getline(in, video_codec);
+  std::getline(in, audio_codec);
+  EXPECT_EQ(video_codec, res.codec);
+  EXPECT_EQ(audio_codec, "aac");
+  fs::remove_all(dir);
+}
+
+TEST(RenderVideo, WithoutFfmpegTheSpeechGoesBesideTheVideo) {
+  const fs::path dir = fs::temp_directory_path() / ("motus_test_noffmpeg_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "empty");
+  VideoOptions o;
+  o.out_video = (dir / "out.mp4").string();
+  o.width = 160;
+  o.height = 96;
+  o.audio_path = write_tone(dir / "speech.wav", 0.5);
+  VideoResult res;
+  with_path(dir / "empty", [&] { res = render_clip_to_video(wave_clip(6), o); });
+  EXPECT_FALSE(res.audio_muxed);
+  EXPECT_EQ(res.codec, "mpeg4");
+  EXPECT_TRUE(fs::exists(res.wav_path)) << res.wav_path;
+  cv::VideoCapture cap(o.out_video);
+  EXPECT_TRUE(cap.isOpened());
+  fs::remove_all(dir);
+}
+
+TEST(RenderVideo, AnFfmpegThatDiesIsAnErrorNotACrash) {
+  // A broken ffmpeg (it exits at once): the pipe closes under the writer. That must be an error
+  // naming the video, not SIGPIPE taking the process down.
+  const fs::path dir = fs::temp_directory_path() / ("motus_test_badffmpeg_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "bin");
+  {
+    std::ofstream f(dir / "bin" / "ffmpeg");
+    f << "#!/bin/sh\nexit 3\n";
+  }
+  fs::permissions(dir / "bin" / "ffmpeg", fs::perms::owner_all);
+  VideoOptions o;
+  o.out_video = (dir / "out.mp4").string();
+  o.width = 320;
+  o.height = 240;
+  try {
+    with_path(dir / "bin", [&] { render_clip_to_video(wave_clip(30), o); });
+    ADD_FAILURE() << "no error from a dead ffmpeg";
+  } catch (const RuntimeError& e) {
+    EXPECT_NE(std::string(e.what()).find("ffmpeg"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("out.mp4"), std::string::npos) << e.what();
   }
   fs::remove_all(dir);
 }
