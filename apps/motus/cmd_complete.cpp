@@ -13,6 +13,7 @@
 #include "checks.h"
 #include "cli.h"
 #include "model_path.h"
+#include "progress.h"
 #include "runtime/complete/completion.h"
 #include "runtime/complete/completion_request.h"
 #include "runtime/error.h"
@@ -109,7 +110,10 @@ int run_complete(const CompleteArgs& a) {
   const int threads = a.style.threads > 0 ? a.style.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   ThreadPool pool(threads);
   CompletionStats st;
+  cli::ProgressLine progress("complete: model", T, "frames");
+  o.progress = [&progress](int done, int) { progress.update(done); };
   MotionClip out = complete_motion(*model, pool, clip, mask.keep, features.empty() ? nullptr : features.data(), o, &st);
+  progress.finish();
   out.meta.source = "generated";
   out.meta.file = a.in;
   write_bvh(out, a.out);

@@ -8,6 +8,7 @@
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/clip_resample.h"
 #include "runtime/render/video.h"
+#include "progress.h"
 #include "video_cli.h"
 
 namespace {
@@ -37,12 +38,13 @@ int run(const Params& p) {
     clip = std::move(cut);
   }
   opt.audio_offset_s = p.start;
-  opt.progress = [](int64_t done, int64_t total) {
-    if (done % 30 == 0 || done == total) std::fprintf(stderr, "\rrendered %lld / %lld frames", (long long)done, (long long)total);
-    if (done == total) std::fprintf(stderr, "\n");
+  motus::cli::ProgressLine progress("play: video", clip.frames(), "frames");
+  opt.progress = [&progress](int64_t done, int64_t) {
+    progress.update(static_cast<double>(done));
     return true;
   };
   const auto res = motus::render::render_clip_to_video(clip, opt);
+  progress.finish();
   if (!res.video_path.empty())
     std::printf("%s: %lld frames at %.0f fps%s\n", res.video_path.c_str(), static_cast<long long>(res.frames), clip.fps,
                 res.audio_muxed ? ", speech muxed" : res.wav_path.empty() ? "" : (", speech in " + res.wav_path).c_str());

@@ -21,6 +21,7 @@
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
+#include "progress.h"
 #include "stream_cli.h"
 
 namespace {
@@ -71,8 +72,16 @@ int run_render(const RenderArgs& a) {
     p.add_sink(bvh.get());
   }
   AudioChunk chunk;
-  while (source->read(chunk)) p.feed_audio(chunk.samples.data(), chunk.samples.size(), kAudioRate, chunk.capture_time);
-  p.finish();
+  {
+    cli::ProgressLine progress("render: model", audio_file_seconds(a.audio), "s");
+    double fed = 0;
+    while (source->read(chunk)) {
+      p.feed_audio(chunk.samples.data(), chunk.samples.size(), kAudioRate, chunk.capture_time);
+      fed += static_cast<double>(chunk.samples.size()) / kAudioRate;
+      progress.update(fed);
+    }
+    p.finish();
+  }
   clip.clip.meta.source = "generated";
   clip.clip.meta.file = a.audio;
   const PipelineStats st = p.stats();
@@ -94,7 +103,14 @@ int run_render(const RenderArgs& a) {
     spdlog::info("render: retargeted {} frames onto {} ({} humanoid bones)", clip.clip.frames(), a.video.avatar, skel.size());
   }
   if (want_video) {
-    const render::VideoResult r = render::render_clip_to_video(clip.clip, video);
+    cli::ProgressLine progress("render: video", clip.clip.frames(), "frames");
+    render::VideoOptions vo = video;
+    vo.progress = [&progress](int64_t done, int64_t) {
+      progress.update(static_cast<double>(done));
+      return true;
+    };
+    const render::VideoResult r = render::render_clip_to_video(clip.clip, vo);
+    progress.finish();
     if (!r.video_path.empty())
       std::printf("wrote %s (%lld frames%s)\n", r.video_path.c_str(), static_cast<long long>(r.frames),
                   r.audio_muxed ? ", with speech" : "");

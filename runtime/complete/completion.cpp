@@ -275,6 +275,7 @@ MotionClip complete_motion(const Model& model, ThreadPool& pool, const MotionCli
     for (int f = s; f < e; ++f)
       for (int q = 0; q < P; ++q) fixed[static_cast<size_t>(f) * P + q] = 1;
     f0 = e;
+    if (o.progress) o.progress(e, T);
   }
 
   MotionClip result = decode(rep, T, clip.fps, root_start(clip));

@@ -13,6 +13,7 @@
 // by the window before) as its known context, so every window continues the one before it.
 #pragma once
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "runtime/model/generator.h"
@@ -32,6 +33,8 @@ struct CompletionOptions {
   // Zero-phase low-pass on the generated entries (kept ones never change), Hz; 0 = off. The
   // CLI passes the model's smooth_hz, as `motus render` does.
   double smooth_hz = 0.0;
+  // Called after each window with (frames done, frames in all), for a progress line.
+  std::function<void(int, int)> progress;
 };
 
 struct CompletionStats {

@@ -144,6 +144,14 @@ std::unique_ptr<AudioSource> open_audio_file(const std::string& path, size_t chu
   return wrap(sf, info, path, chunk_samples, nullptr);
 }
 
+double audio_file_seconds(const std::string& path) {
+  SF_INFO info{};
+  SNDFILE* sf = sf_open(path.c_str(), SFM_READ, &info);
+  if (!sf) return 0.0;
+  sf_close(sf);
+  return info.samplerate > 0 && info.frames > 0 ? static_cast<double>(info.frames) / info.samplerate : 0.0;
+}
+
 std::unique_ptr<AudioSource> open_audio_memory(const void* data, size_t size, const std::string& name,
                                                size_t chunk_samples) {
   if (size == 0) throw InputError(name, "empty file (0 bytes)");

@@ -34,6 +34,8 @@ inline constexpr size_t kDefaultChunkSamples = 160;
 // Capture times are the open time plus the sample position (as if captured live from then).
 // Throws InputError(path, problem) for missing, empty, directory, unreadable or corrupt files.
 std::unique_ptr<AudioSource> open_audio_file(const std::string& path, size_t chunk_samples = kDefaultChunkSamples);
+// The file's duration from its header, seconds; 0 when it cannot tell (progress estimates only).
+double audio_file_seconds(const std::string& path);
 
 // The same decoder on an in-memory file (used by the fuzzer and by hosts that hold the bytes).
 // `data` must outlive the source.
