@@ -6,12 +6,15 @@
 namespace motus::cli {
 
 void add_video_options(CLI::App& app, VideoArgs& a) {
-  app.add_option("--out-video", a.out_video, "MP4 (or .avi) of the avatar; speech muxed when ffmpeg exists");
+  app.add_option("--out-video", a.out_video, "MP4 (or .avi) of the avatar: H.264 with the speech when ffmpeg exists");
   app.add_option("--frames-dir", a.frames_dir, "Directory for numbered PNG frames (frame_000000.png ...)");
   app.add_option("--avatar", a.avatar, "VRM 0.x/1.0 or humanoid glTF/GLB avatar (default: built-in)");
   app.add_option("--size", a.size, "Frame size WxH")->capture_default_str();
   app.add_option("--background", a.background, "'transparent' (PNG alpha), '#rrggbb' or 'r,g,b'");
   app.add_option("--msaa", a.msaa, "Multisamples per pixel (1 = off)")->capture_default_str();
+  app.add_option("--camera", a.camera, "Shot: upper (hips to the top of the head) or full (the whole body); it follows the avatar")
+      ->check(CLI::IsMember({"upper", "full"}))
+      ->capture_default_str();
 }
 
 void check_video_outputs(const VideoArgs& a) {
@@ -30,6 +33,7 @@ render::VideoOptions video_options(const VideoArgs& a, const std::string& audio_
   render::parse_size(a.size, v.width, v.height);
   if (!a.background.empty()) render::parse_background(a.background, v.scene);
   v.scene.msaa = a.msaa;
+  v.scene.shot = a.camera == "full" ? render::SceneOptions::Shot::Full : render::SceneOptions::Shot::Upper;
   if (!a.out_video.empty() && (v.width % 2 || v.height % 2))
     throw InputError("--size", "'" + a.size + "': width and height must be even for MP4 video");
   return v;

@@ -9,13 +9,13 @@
 namespace motus::cli {
 
 struct VideoArgs {
-  std::string out_video, frames_dir, avatar, size = "1280x720", background;
+  std::string out_video, frames_dir, avatar, size = "1280x720", background, camera = "upper";
   int msaa = 4;  // the video default
 
   bool wanted() const { return !out_video.empty() || !frames_dir.empty(); }
 };
 
-// --out-video, --frames-dir, --avatar, --size, --background, --msaa.
+// --out-video, --frames-dir, --avatar, --size, --background, --msaa, --camera.
 void add_video_options(CLI::App& app, VideoArgs& a);
 // The output paths, --msaa and the avatar file, checked before any work (checks.h).
 void check_video_outputs(const VideoArgs& a);

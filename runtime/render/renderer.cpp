@@ -3,10 +3,13 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstring>
+#include <utility>
 
 #include <glm/gtc/type_ptr.hpp>
 
 #include "runtime/error.h"
+#include "runtime/motion/skeleton.h"
+#include "runtime/render/avatar_pose.h"
 #include "runtime/render/shaders.h"
 #include "runtime/render/text_quads.h"
 
@@ -63,11 +66,46 @@ struct Renderer::Gpu {
   bool resolved = false;
 };
 
+namespace {
+
+// How far the avatar's mesh reaches above its Head bone and below its lowest foot bone in the
+// rest pose, for the camera (metres, clamped to what a humanoid can mean).
+std::pair<float, float> rest_extent(const Avatar& avatar) {
+  PosedAvatar rest;
+  pose_avatar(avatar, rest_pose(), rest);
+  float top = -1e9f, bottom = 1e9f;
+  for (const AvatarMesh& m : avatar.meshes)
+    for (const AvatarVertex& v : m.vertices) {
+      glm::vec4 p(0.0f);
+      if (m.skin >= 0 && m.skin < static_cast<int>(rest.skin_matrices.size())) {
+        const auto& mats = rest.skin_matrices[m.skin];
+        for (int k = 0; k < 4; ++k)
+          if (v.weights[k] > 0 && v.joints[k] < mats.size()) p += v.weights[k] * (mats[v.joints[k]] * glm::vec4(v.position, 1));
+      } else if (m.node >= 0 && m.node < static_cast<int>(rest.node_world.size())) {
+        p = rest.node_world[m.node] * glm::vec4(v.position, 1);
+      } else {
+        continue;
+      }
+      top = std::max(top, p.y);
+      bottom = std::min(bottom, p.y);
+    }
+  const glm::vec3 head = rest.bone_positions[bone_index("Head")];
+  float feet = head.y;
+  for (const char* b : {"LeftFoot", "RightFoot", "LeftToes", "RightToes"})
+    if (const int i = bone_index(b); i >= 0) feet = std::min(feet, rest.bone_positions[i].y);
+  if (top < bottom) return {0.22f, 0.08f};  // no vertices: the default's proportions
+  return {std::clamp(top - head.y, 0.05f, 1.0f), std::clamp(feet - bottom, 0.0f, 0.5f)};
+}
+
+}  // namespace
+
 Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, const SceneOptions& scene)
     : ctx_(ctx), gl_(ctx.gl()), avatar_(avatar), scene_(scene), width_(width), height_(height),
-      camera_(scene.framing, scene.follow), gpu_(std::make_unique<Gpu>()) {
+      camera_(scene.framing, scene.follow, scene.shot == SceneOptions::Shot::Full), gpu_(std::make_unique<Gpu>()) {
   if (width <= 0 || height <= 0 || width > 8192 || height > 8192)
     throw InputError("render size", std::to_string(width) + "x" + std::to_string(height) + " is out of range");
+  const auto [above_head, below_feet] = rest_extent(avatar_);
+  camera_.set_extent(above_head, below_feet);
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
   g.avatar_prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar");
