@@ -47,6 +47,8 @@ void on_sigint(int) { g_stop.store(true); }
 
 struct LiveArgs {
   std::string audio, mic = "__none__", out_bvh, stats_json, vmc, avatar, hotkeys, format = "s16le";
+  double vmc_rate = 60.0;
+  bool vmc_unbundled = false;
   std::string offscreen_size, offscreen_frames, stats_log;
   double stats_every = 60.0;
   bool realtime = false, window = false;
@@ -94,7 +96,12 @@ int run_live(const LiveArgs& a) {
   LivePlan{a.live.window, a.live.context, a.live.lookahead, a.live.blend}.validate();
   cli::check_range(a.live.playout_delay, 0, 10, "--playout-delay");
   std::optional<vtuber::VmcOptions> vmc_target;
-  if (!a.vmc.empty()) vmc_target = vtuber::parse_vmc_target(a.vmc);
+  if (!a.vmc.empty()) {
+    vmc_target = vtuber::parse_vmc_target(a.vmc);
+    cli::check_range(a.vmc_rate, 1, 240, "--vmc-rate");
+    vmc_target->rate_hz = a.vmc_rate;
+    vmc_target->bundle = !a.vmc_unbundled;
+  }
   std::optional<vtuber::HotkeyConfig> hotkey_cfg;
   if (!a.hotkeys.empty()) hotkey_cfg = vtuber::load_hotkey_config(a.hotkeys);
   // The user's avatar: loaded once, for the window and for retargeting the VMC stream.
@@ -291,6 +298,9 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
       ->default_str("1280x720");
   app.add_option("--frames-dir", a->offscreen_frames, "With --render-offscreen: write the drawn frames as PNGs here");
   app.add_option("--vmc", a->vmc, "Send VMC protocol to HOST:PORT (e.g. 127.0.0.1:39539)");
+  app.add_option("--vmc-rate", a->vmc_rate, "Most VMC frames per second, 1..240 (the motion is 30 Hz; lower merges frames)")
+      ->capture_default_str();
+  app.add_flag("--vmc-unbundled", a->vmc_unbundled, "Send each VMC message as its own datagram (receivers that cannot read OSC bundles)");
   app.add_option("--live-window", a->live.window, "Frames per model window")->capture_default_str();
   app.add_option("--context", a->live.context, "Frames clamped to the previous output")->capture_default_str();
   app.add_option("--lookahead", a->live.lookahead, "Frames of speech heard ahead, not published")->capture_default_str();

@@ -29,12 +29,23 @@ lo_message transform_message(std::string_view name, const glm::vec3& p, const gl
 // Packs messages greedily into bundles under the budget; frees every message it was given.
 class BundlePacker {
  public:
-  explicit BundlePacker(size_t max_datagram) : max_(max_datagram) {}
+  // bundle false: every message is a datagram of its own (receivers that cannot read bundles).
+  BundlePacker(size_t max_datagram, bool bundle) : max_(max_datagram), bundle_(bundle) {}
   ~BundlePacker() {
     for (auto& p : pending_) lo_message_free(p.msg);
   }
 
   void add(std::string path, lo_message m) {
+    if (!bundle_) {
+      std::unique_ptr<std::remove_pointer_t<lo_message>, void (*)(lo_message)> owned(m, lo_message_free);
+      size_t size = lo_message_length(m, path.c_str());
+      if (size > max_) throw std::invalid_argument("VMC message " + path + " does not fit a " + std::to_string(max_) + "-byte datagram");
+      std::vector<uint8_t> buf(size);
+      if (!lo_message_serialise(m, path.c_str(), buf.data(), &size)) throw std::runtime_error("OSC message serialisation failed");
+      buf.resize(size);
+      out_.push_back(std::move(buf));
+      return;
+    }
     const size_t len = lo_message_length(m, path.c_str()) + kElementHeader;
     if (kBundleHeader + len > max_) {
       lo_message_free(m);
@@ -70,6 +81,7 @@ class BundlePacker {
   }
 
   size_t max_;
+  bool bundle_;
   size_t used_ = kBundleHeader;
   std::vector<Pending> pending_;
   std::vector<std::vector<uint8_t>> out_;
@@ -77,8 +89,8 @@ class BundlePacker {
 
 }  // namespace
 
-std::vector<std::vector<uint8_t>> encode_vmc_frame(const VmcFrame& frame, size_t max_datagram) {
-  BundlePacker packer(max_datagram);
+std::vector<std::vector<uint8_t>> encode_vmc_frame(const VmcFrame& frame, size_t max_datagram, bool bundle) {
+  BundlePacker packer(max_datagram, bundle);
   packer.add("/VMC/Ext/Root/Pos", transform_message("root", frame.root_position, frame.root_rotation));
   for (const auto& b : frame.bones)
     packer.add("/VMC/Ext/Bone/Pos", transform_message(b.name, b.position, b.rotation));

@@ -43,9 +43,10 @@ inline glm::vec3 to_unity(const glm::vec3& p) { return {-p.x, p.y, p.z}; }
 inline glm::quat to_unity(const glm::quat& q) { return glm::quat(q.w, q.x, -q.y, -q.z); }
 
 // Encodes `frame` as OSC bundles of at most `max_datagram` bytes each (each a complete
-// datagram). Order: Root/Pos, Bone/Pos..., OK, T — T last so a receiver that applies on T sees
-// the whole frame. Throws std::invalid_argument if one message cannot fit a datagram.
-std::vector<std::vector<uint8_t>> encode_vmc_frame(const VmcFrame& frame,
-                                                   size_t max_datagram = kVmcMaxDatagram);
+// datagram), or with `bundle` false as one bare OSC message per datagram (for receivers that
+// cannot read bundles). Order: Root/Pos, Bone/Pos..., OK, T — T last so a receiver that applies
+// on T sees the whole frame. Throws std::invalid_argument if one message cannot fit a datagram.
+std::vector<std::vector<uint8_t>> encode_vmc_frame(const VmcFrame& frame, size_t max_datagram = kVmcMaxDatagram,
+                                                   bool bundle = true);
 
 }  // namespace motus::vtuber

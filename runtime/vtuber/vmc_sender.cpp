@@ -74,7 +74,7 @@ void VmcSender::run() {
     VmcFrame frame = std::move(queue_.back());
     queue_.clear();
     lock.unlock();
-    for (const auto& d : encode_vmc_frame(frame)) {
+    for (const auto& d : encode_vmc_frame(frame, kVmcMaxDatagram, options_.bundle)) {
       switch (socket_.send(d.data(), d.size())) {
         case UdpSocket::SendResult::kSent: datagrams_sent_.fetch_add(1, std::memory_order_relaxed); break;
         case UdpSocket::SendResult::kRefused: refused_.fetch_add(1, std::memory_order_relaxed); break;

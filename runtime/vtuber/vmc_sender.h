@@ -21,6 +21,7 @@ struct VmcOptions {
   int port = 39539;      // the VMC receiver ("Marionette") default port
   double rate_hz = 60.0; // upper bound on frames per second, 30..60 per the protocol's practice
   size_t queue = 8;      // frames held between the runtime and the sender thread
+  bool bundle = true;    // false: one OSC message per datagram (receivers without bundle support)
 };
 
 struct VmcStats {

@@ -42,7 +42,9 @@ def short_speech(tmp_path):
 
 
 def messages(packet):
-    assert OscBundle.dgram_is_bundle(packet)
+    if not OscBundle.dgram_is_bundle(packet):   # --vmc-unbundled: one bare message per datagram
+        yield OscMessage(packet)
+        return
     stack = [OscBundle(packet)]
     while stack:
         for item in stack.pop():
@@ -55,6 +57,10 @@ def messages(packet):
 def osc_types(packet):
     """The type tags of every message in a bundle, read from the raw bytes (python-osc turns
     float32 and float64 alike into Python floats)."""
+    if not OscBundle.dgram_is_bundle(packet):
+        end = packet.index(b"\0")
+        addr_len = (end + 4) & ~3
+        return [packet[addr_len: packet.index(b"\0", addr_len)].decode()]
     out, off = [], 16
     while off < len(packet):
         (size,) = struct.unpack(">i", packet[off:off + 4])
@@ -67,7 +73,7 @@ def osc_types(packet):
     return out
 
 
-def run_live(tmp_path, extra=()):
+def run_live(tmp_path, extra=(), bundled=True):
     """Runs motus live on 3 s of speech into a loopback receiver; returns (frames, sizes, tags,
     log) where each frame is (time, {bone: (position, rotation)}, root)."""
     assert MOTUS.exists(), f"{MOTUS} is not built"
@@ -90,6 +96,7 @@ def run_live(tmp_path, extra=()):
                     break
                 continue
             sizes.append(len(packet))
+            assert OscBundle.dgram_is_bundle(packet) == bundled, packet[:16]
             tags.update(osc_types(packet))
             for m in messages(packet):
                 assert isinstance(m, OscMessage)
@@ -122,7 +129,7 @@ def run_live(tmp_path, extra=()):
     return frames, sizes, tags, log
 
 
-def check_stream(frames, sizes, tags, log, bone_offsets):
+def check_stream(frames, sizes, tags, log, bone_offsets, rate=60):
     assert max(sizes) <= 1200
     # Root/Pos and Bone/Pos: a string and seven float32; OK: int32; T: float32. No doubles.
     assert tags <= {",sfffffff", ",i", ",f"}, tags
@@ -133,7 +140,9 @@ def check_stream(frames, sizes, tags, log, bone_offsets):
     assert len(sizes) == n_datagrams and len(frames) == n_sent, (len(sizes), len(frames), log)
     # 30 poses per second of speech; the sender merges (never splits) frames that come faster
     # than its 60 Hz cap, so at most that many frames and most of them.
-    assert int(0.5 * 30 * SECONDS) <= len(frames) <= math.ceil(30 * SECONDS)
+    # Below 30 Hz the cap holds over the whole send, which runs a playout delay past the speech.
+    upper = math.ceil(30 * SECONDS) if rate >= 30 else math.ceil(rate * (SECONDS + 0.5))
+    assert int(0.5 * min(30, rate) * SECONDS) <= len(frames) <= upper
     times = [t for t, _, _ in frames]
     assert all(b > a for a, b in zip(times, times[1:])), "one /VMC/Ext/T per frame, increasing"
     assert all(abs(t * 30 - round(t * 30)) < 1e-3 for t in times), "times are frame times"
@@ -146,6 +155,15 @@ def check_stream(frames, sizes, tags, log, bone_offsets):
             if name != "Hips":  # Hips carries its height; the others their rest offsets in Unity space
                 assert np.allclose(p, bone_offsets[name], atol=1e-6), (name, p, bone_offsets[name])
         assert bones["Hips"][0][0] == 0.0 and bones["Hips"][0][2] == 0.0 and bones["Hips"][0][1] > 0
+
+
+def test_unbundled_stream_at_a_lower_rate(tmp_path):
+    # Receivers that cannot read bundles get one bare message per datagram, in the same order
+    # (T last); --vmc-rate caps the frames per second (the 30 Hz motion merges into 15).
+    frames, sizes, tags, log = run_live(tmp_path, ["--vmc-unbundled", "--vmc-rate", "15"], bundled=False)
+    check_stream(frames, sizes, tags, log, {b["name"]: unity(b["offset"]) for b in CANON}, rate=15)
+    assert len(frames) < 0.7 * 30 * SECONDS
+    assert len(sizes) == len(frames) * (len(CANON) + 3)   # root, bones, OK, T: a datagram each
 
 
 def unity(v):

@@ -94,6 +94,22 @@ TEST(VmcPacket, BundlesFitDatagramAndCarryEveryBone) {
   EXPECT_EQ(messages, skel.bones.size() + 3);  // root + bones + OK + T
 }
 
+TEST(VmcPacket, UnbundledIsOneBareMessagePerDatagramInOrder) {
+  const Skeleton& skel = canonical_skeleton();
+  const VmcFrame f = pose_to_vmc(known_pose(), skel, 1.5f);
+  const auto datagrams = encode_vmc_frame(f, kVmcMaxDatagram, false);
+  ASSERT_EQ(datagrams.size(), skel.bones.size() + 3);  // root + bones + OK + T, one each
+  auto address = [](const std::vector<uint8_t>& d) { return std::string(reinterpret_cast<const char*>(d.data())); };
+  for (const auto& d : datagrams) {
+    EXPECT_EQ(d.size() % 4, 0u);
+    EXPECT_EQ(d[0], '/');  // a message, not "#bundle"
+  }
+  EXPECT_EQ(address(datagrams.front()), "/VMC/Ext/Root/Pos");
+  EXPECT_EQ(address(datagrams[1]), "/VMC/Ext/Bone/Pos");
+  EXPECT_EQ(address(datagrams[datagrams.size() - 2]), "/VMC/Ext/OK");
+  EXPECT_EQ(address(datagrams.back()), "/VMC/Ext/T");  // last, so a receiver applying on T has it all
+}
+
 TEST(VmcPacket, MirrorConversionIsAReflection) {
   // Mirroring must preserve the rotation's action on mirrored vectors: M R v == R' M v.
   const glm::quat q = glm::angleAxis(0.9f, glm::normalize(glm::vec3(0.3f, -0.5f, 0.8f)));
