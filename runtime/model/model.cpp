@@ -4,7 +4,10 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "runtime/contract.h"
 #include "runtime/error.h"
+#include "runtime/motion/representation.h"
+#include "runtime/motion/skeleton.h"
 
 namespace motus {
 
@@ -17,6 +20,25 @@ const std::set<std::string> kKnownFields = {
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
     "guidance", "uncond", "smooth_hz", "detail_taps"};
+
+// The train <-> runtime contract (runtime/contract.h): a model trained on other features, another
+// motion representation or another skeleton would run and produce nonsense (or, with a wider
+// audio_dim, read past the feature buffer), so it is refused by name.
+void check_contract(const ModelConfig& c, const std::string& path) {
+  auto refuse = [&](const std::string& field, const std::string& file, const std::string& runtime) {
+    throw InputError(path, "motus.config " + field + " is " + file + ", this runtime needs " + runtime +
+                               " (a model trained for another motus version; retrain or export again)");
+  };
+  if (c.features_version != std::to_string(kFeaturesVersion))
+    refuse("features_version", "'" + c.features_version + "'", "'" + std::to_string(kFeaturesVersion) + "'");
+  if (c.audio_dim != kFeatureDim) refuse("audio_dim", std::to_string(c.audio_dim), std::to_string(kFeatureDim));
+  if (c.fps != kFeatureFps) refuse("fps", std::to_string(c.fps), std::to_string(kFeatureFps));
+  if (c.representation_version != std::to_string(kRepresentationVersion))
+    refuse("representation_version", "'" + c.representation_version + "'", "'" + std::to_string(kRepresentationVersion) + "'");
+  if (c.rep_dim != kRepDim) refuse("rep_dim", std::to_string(c.rep_dim), std::to_string(kRepDim));
+  const std::string skel = std::to_string(canonical_skeleton().version);
+  if (c.skeleton_version != skel) refuse("skeleton_version", "'" + c.skeleton_version + "'", "'" + skel + "'");
+}
 
 ModelConfig parse_config(const std::string& path, const std::string& text) {
   nlohmann::json j;
@@ -119,6 +141,7 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
   if (c.emotions.empty() || c.identities.empty()) throw InputError(path, "motus.config has empty style tables");
   if (!(c.ln_eps > 0) || !(c.rope_base > 1) || !(c.cosine_s >= 0))
     throw InputError(path, "motus.config numeric constants out of range");
+  check_contract(c, path);
   return c;
 }
 

@@ -16,13 +16,14 @@
 #include <string>
 #include <vector>
 
+#include "runtime/contract.h"
 #include "runtime/motion/clip.h"
 
 namespace motus {
 
 constexpr int kRootColumns = 10;
 constexpr int kRepDim = kRootColumns + 6 * (kCanonicalBones - 1);  // 316
-constexpr int kRepVersion = 1;
+constexpr int kRepVersion = kRepresentationVersion;  // runtime/contract.h
 
 struct ColumnRange {
   int begin = 0, end = 0;  // [begin, end)

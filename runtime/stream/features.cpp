@@ -12,8 +12,6 @@
 
 namespace motus {
 
-const int kFeaturesVersion = 1;
-
 using namespace features_detail;
 
 namespace {

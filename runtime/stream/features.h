@@ -8,14 +8,13 @@
 #include <memory>
 #include <vector>
 
+#include "runtime/contract.h"
+
 namespace motus {
 
 inline constexpr int kAudioRate = 16000;
-inline constexpr int kFeatureFps = 30;
-inline constexpr int kFeatureDim = 109;
-// Bumped whenever any feature value changes; exported models record it and the runtime refuses
-// a model trained on another version.
-extern const int kFeaturesVersion;
+// kFeatureFps, kFeatureDim and kFeaturesVersion are part of the model contract
+// (runtime/contract.h): exported models record them and the loader refuses another.
 
 // Layout of one frame (offsets into the 109 values).
 inline constexpr int kMelOffset = 0, kMelBands = 64;

@@ -46,6 +46,15 @@ def identity_stats(cfg: MotusConfig) -> dict[str, np.ndarray]:
 
 def save(path: str | os.PathLike, model: MMoFusion, stats: dict[str, np.ndarray], info: dict | None = None) -> None:
     cfg = model.cfg
+    # The runtime refuses a file whose contract fields differ from its own (runtime/contract.h):
+    # record what this checkout computes, and never write "unknown".
+    if cfg.features_version == "unknown":
+        cfg.features_version = features_version()
+    if cfg.skeleton_version == "unknown":
+        cfg.skeleton_version = skeleton_version()
+    for field in ("features_version", "skeleton_version", "representation_version"):
+        if getattr(cfg, field) == "unknown":
+            raise ValueError(f"{path}: cannot export with {field} unknown (is the motus_features module built?)")
     tensors = {k: v.detach().to(torch.float32).contiguous().clone() for k, v in model.state_dict().items()}
     for k in ("motion_mean", "motion_std", "audio_mean", "audio_std"):
         arr = np.asarray(stats[k], np.float32)
