@@ -315,8 +315,9 @@ void LiveScheduler::maybe_launch(double now) {
   job.mask.assign(W, 0);
   std::fill(job.mask.begin(), job.mask.begin() + C, 1);
   job.req.frames = W;
-  job.req.emotion = emotion_.load();
-  job.req.identity = identity_.load();
+  const uint64_t style = style_.load();
+  job.req.emotion = static_cast<int>(static_cast<uint32_t>(style >> 32));
+  job.req.identity = static_cast<int>(static_cast<uint32_t>(style));
   job.req.seed = window_seed(s_.seed, k);
   job.guidance = guidance_.load();
   {

@@ -72,8 +72,9 @@ class LiveScheduler {
   // End of speech: blocks until every frame up to the end has been published, then stops.
   void finish();
   void set_style(int emotion, int identity) {
-    emotion_.store(emotion);
-    identity_.store(identity);
+    // One word for the pair: a window launched during the change sees the old style or the new
+    // one, never the new emotion with the old identity.
+    style_.store(static_cast<uint64_t>(static_cast<uint32_t>(emotion)) << 32 | static_cast<uint32_t>(identity));
   }
   // Classifier-free guidance weight for windows launched from now on (hotkeys, host apps).
   void set_guidance(float guidance) { guidance_.store(guidance); }
@@ -176,7 +177,7 @@ class LiveScheduler {
   bool stop_ = false, ended_ = false;
   std::string error_;  // guarded by mu_
 
-  std::atomic<int> emotion_{0}, identity_{0};
+  std::atomic<uint64_t> style_{0};  // emotion << 32 | identity
   std::atomic<float> guidance_{0};
   mutable std::mutex stats_mu_;
   LiveCounters counters_;

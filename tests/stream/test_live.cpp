@@ -4,6 +4,7 @@
 // longer than the playout delay, so its windows are late on any machine.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <thread>
 
@@ -34,6 +35,17 @@ class SlowModel : public motus::test::WrappedModel {
   double delay_s_;
   int every_;
   int calls_ = 0;
+};
+
+// Records the style of every window it is asked for.
+class StyleRecorder : public motus::test::WrappedModel {
+ public:
+  using WrappedModel::WrappedModel;
+  std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& s) override {
+    for (const WindowRequest& w : r) styles.emplace_back(w.emotion, w.identity);
+    return inner_->generate(r, s);
+  }
+  std::vector<std::pair<int, int>> styles;  // model thread only; read after finish()
 };
 
 // The slow model's 0.6 s sleep cannot fit in tiny_live_options()'s 0.6 s playout delay.
@@ -178,6 +190,25 @@ TEST(LiveSched, SmoothingRunsAheadSoTheMotionDoesNotTrail) {
     }
   }
   EXPECT_EQ(best_shift, 0);
+}
+
+TEST(LiveSched, StyleChangesLandAsAPair) {
+  // A host flips between two styles as fast as it can while windows launch: every window gets one
+  // of the two pairs, never the new emotion with the old identity.
+  auto rec = std::make_unique<StyleRecorder>(make_generator_model(tiny_model(), 1, 1, 24));
+  StyleRecorder* r = rec.get();
+  ASSERT_GE(r->emotions().size(), 2u);
+  ASSERT_GE(r->identities().size(), 2u);
+  Pipeline p(std::move(rec), live_options());
+  std::atomic<bool> done{false};
+  std::thread flipper([&] {
+    for (int i = 0; !done.load(); ++i) p.set_style(i % 2, i % 2);
+  });
+  feed_realtime(p, speech_seconds(2.0));
+  done = true;
+  flipper.join();
+  ASSERT_GT(r->styles.size(), 3u);
+  for (const auto& [e, i] : r->styles) EXPECT_EQ(e, i) << "torn style: emotion " << e << ", identity " << i;
 }
 
 TEST(LiveSched, SilenceIdlesInsteadOfFreezing) {
