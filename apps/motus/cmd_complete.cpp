@@ -145,21 +145,8 @@ motus::cli::Command complete_cmd("complete", [](CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::IsMember({"y", "z"}));
   motus::cli::StyleArgs& s = p->style;
-  app.add_option("--model", s.model,
-                 "Model weights (.safetensors); default: $MOTUS_MODEL, else the shipped model next to the executable");
-  app.add_option("--steps", s.steps, "Sampler steps, 1..1000; default: 25");
-  app.add_option("--sampler", s.sampler, "Sampler: ddim or ddpm (respaced); default: ddim")->check(CLI::IsMember({"ddpm", "ddim"}));
-  app.add_option("--guidance", s.guidance,
-                 "Classifier-free guidance weight, 0..20 (default: the model's with --audio, 1 without)");
-  app.add_option("--uncond", s.uncond, "What guidance's unconditional pass drops: style or speech; default: the model's")
-      ->check(CLI::IsMember({"style", "speech"}));
-  app.add_option("--emotion", s.emotion, "Emotion name or index (the model's table)")->capture_default_str();
-  app.add_option("--identity", s.identity, "Speaker identity name or index")->capture_default_str();
-  app.add_option("--seed", s.seed, "Noise seed")->capture_default_str();
-  app.add_option("--threads", s.threads, "Model threads (0 = all cores)")->capture_default_str();
-  app.add_option("--precision", s.precision, "Model arithmetic: fp32 (exact) or bf16 (AVX512_BF16/AMX CPUs)")
-      ->check(CLI::IsMember({"fp32", "bf16"}))
-      ->capture_default_str();
+  motus::cli::add_sampler_options(app, s, "Sampler steps, 1..1000; default: 25",
+                                  "Classifier-free guidance weight, 0..20 (default: the model's with --audio, 1 without)");
   app.add_option("--smooth", s.smooth,
                  "Zero-phase low-pass on the generated frames, cutoff in Hz (0 = off); default: the model's");
   return [p]() { return run_complete(*p); };

@@ -13,13 +13,13 @@
 
 namespace motus::cli {
 
-void add_style_options(CLI::App& app, StyleArgs& a) {
+void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, const char* guidance_help) {
   app.add_option("--model", a.model,
                  "Model weights (.safetensors); default: $MOTUS_MODEL, else the shipped model next to the executable");
-  app.add_option("--steps", a.steps, "Sampler steps, 1..1000; default: 25 offline, 6 live (pipeline.h)");
+  app.add_option("--steps", a.steps, steps_help);
   app.add_option("--sampler", a.sampler, "Sampler: ddim or ddpm (respaced); default: ddim")
       ->check(CLI::IsMember({"ddpm", "ddim"}));
-  app.add_option("--guidance", a.guidance, "Classifier-free guidance weight, 0..20 (default: the model's)");
+  app.add_option("--guidance", a.guidance, guidance_help);
   app.add_option("--uncond", a.uncond,
                  "What guidance's unconditional pass drops: style (MMoFusion) or speech (speech and style); "
                  "default: the model's")
@@ -31,6 +31,11 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
   app.add_option("--precision", a.precision, "Model arithmetic: fp32 (exact) or bf16 (AVX512_BF16/AMX CPUs)")
       ->check(CLI::IsMember({"fp32", "bf16"}))
       ->capture_default_str();
+}
+
+void add_style_options(CLI::App& app, StyleArgs& a) {
+  add_sampler_options(app, a, "Sampler steps, 1..1000; default: 25 offline, 6 live (pipeline.h)",
+                      "Classifier-free guidance weight, 0..20 (default: the model's)");
   app.add_option("--root", a.root,
                  "Root motion: pinned (in place, facing the camera; sway kept, drift removed) or free (the model's trajectory)")
       ->check(CLI::IsMember({"pinned", "free"}))

@@ -29,6 +29,11 @@ struct StyleArgs {
   double smooth = -1;
 };
 
+// --model, --steps, --sampler, --guidance, --uncond, --emotion, --identity, --seed, --threads,
+// --precision: what every command that runs the model takes (help texts for the two whose
+// defaults differ by command).
+void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, const char* guidance_help);
+// The sampler options plus --root and --smooth: `render` and `live`.
 void add_style_options(CLI::App& app, StyleArgs& a);
 // Range checks of every option above that needs no model (steps, guidance, threads, smoothing),
 // and the model file itself (found, readable); throws InputError naming the option.
