@@ -56,7 +56,7 @@ test-fuzz:
 bench: build
 	@build/bin/motus bench features
 	@if build/bin/motus bench --help 2>/dev/null | grep -q model; then build/bin/motus bench model; fi
-	@if build/bin/motus bench --help 2>/dev/null | grep -q render; then build/bin/motus bench render; fi
+	@if build/bin/motus bench --help 2>/dev/null | grep -q render; then build/bin/motus bench render $(foreach a,$(wildcard ../shared/data/avatars/*.vrm),--avatar $(a)); fi
 
 # Long live run (benchmark, not a test): real speech looped, VMC + 720p offscreen; see README.
 soak: setup

@@ -1,6 +1,7 @@
 // `motus bench render`: render + readback time per frame at 720p, headless (OSMesa/llvmpipe),
-// for the default avatar (baseline) and the same avatar subdivided to >= 100k triangles, run
-// side by side in one command on one context.
+// for the default avatar (baseline), the same avatar subdivided to >= 100k triangles, the video
+// setting (MSAA) and any avatars given with --avatar, run side by side in one command on one
+// context.
 #include "cli.h"
 
 #include <algorithm>
@@ -8,6 +9,10 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+
+#include <nlohmann/json.hpp>
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -23,7 +28,8 @@ struct Params {
   int frames = 120;
   int msaa = 4;
   size_t heavy_triangles = 100000;
-  std::string avatar;
+  std::vector<std::string> avatars;
+  std::string json_out;
 };
 
 // A moving pose so the camera, skinning and shadow all do their per-frame work.
@@ -82,44 +88,74 @@ Timing measure(motus::render::GlContext& ctx, const motus::render::Avatar& avata
   return t;
 }
 
+struct Row {
+  std::string name;
+  Timing t;
+};
+
 int run(const Params& p) {
   int w = 0, h = 0;
   motus::render::parse_size(p.size, w, h);
   if (p.frames < 1) throw motus::InputError("--frames", "must be at least 1");
   auto ctx = motus::render::create_osmesa_context();
-  const motus::render::Avatar base = motus::render::avatar_or_default(p.avatar);
+  const motus::render::Avatar base = motus::render::make_default_avatar();
+  std::vector<std::pair<std::string, motus::render::Avatar>> given;
+  for (const std::string& path : p.avatars)
+    given.emplace_back(std::filesystem::path(path).filename().string(), motus::render::load_avatar(path));
   const motus::render::Avatar heavy = motus::render::densify_avatar(base, p.heavy_triangles);
-  const Timing a = measure(*ctx, base, w, h, 1, p);
-  const Timing b = measure(*ctx, heavy, w, h, 1, p);
-  const Timing c = measure(*ctx, base, w, h, p.msaa, p);
+  std::vector<Row> rows;
+  rows.push_back({"default, no msaa", measure(*ctx, base, w, h, 1, p)});
+  rows.push_back({"subdivided default, no msaa", measure(*ctx, heavy, w, h, 1, p)});
+  rows.push_back({"default, msaa " + std::to_string(p.msaa) + " (video)", measure(*ctx, base, w, h, p.msaa, p)});
+  for (const auto& [name, av] : given) rows.push_back({name + ", no msaa", measure(*ctx, av, w, h, 1, p)});
+
   const char* threads = std::getenv("LP_NUM_THREADS");
   std::printf("bench render: %dx%d, %d frames each, render + readback (RGBA), one OSMesa context\n", w, h, p.frames);
   std::printf("  GL: %s (%s), LP_NUM_THREADS=%s\n", ctx->gl().renderer.c_str(), ctx->gl().version.c_str(),
               threads ? threads : "default");
-  std::printf("  %-30s %9s %9s %9s %9s %9s\n", "avatar", "triangles", "mean ms", "median", "p95", "cpu ms");
-  const std::string name = p.avatar.empty() ? "default" : "given avatar";
-  std::printf("  %-30s %9zu %9.2f %9.2f %9.2f %9.2f  (baseline)\n", (name + ", no msaa").c_str(), a.triangles, a.mean_ms,
-              a.median_ms, a.p95_ms, a.cpu_ms);
-  std::printf("  %-30s %9zu %9.2f %9.2f %9.2f %9.2f  (%.2fx baseline)\n", ("subdivided " + name + ", no msaa").c_str(),
-              b.triangles, b.mean_ms, b.median_ms, b.p95_ms, b.cpu_ms, b.mean_ms / a.mean_ms);
-  std::printf("  %-30s %9zu %9.2f %9.2f %9.2f %9.2f  (%.2fx baseline; video default)\n",
-              (name + ", msaa " + std::to_string(p.msaa)).c_str(), c.triangles, c.mean_ms, c.median_ms, c.p95_ms,
-              c.cpu_ms, c.mean_ms / a.mean_ms);
+  std::printf("  %-34s %9s %9s %9s %9s %9s\n", "avatar", "triangles", "mean ms", "median", "p95", "cpu ms");
+  const double baseline = rows[0].t.mean_ms;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const Timing& t = rows[i].t;
+    std::printf("  %-34s %9zu %9.2f %9.2f %9.2f %9.2f  ", rows[i].name.c_str(), t.triangles, t.mean_ms, t.median_ms,
+                t.p95_ms, t.cpu_ms);
+    if (i == 0) std::printf("(baseline)\n");
+    else std::printf("(%.2fx baseline)\n", t.mean_ms / baseline);
+  }
   double load[1] = {0};
   getloadavg(load, 1);
-  std::printf("  goal <= 10 ms per frame for the default avatar: %s (load average %.1f on %ld cores)\n",
-              a.mean_ms <= 10.0 ? "met" : "NOT met", load[0], sysconf(_SC_NPROCESSORS_ONLN));
+  std::string met, missed;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (i == 1 || i == 2) continue;  // the goal is for real avatars without MSAA
+    (rows[i].t.mean_ms <= 10.0 ? met : missed) += (rows[i].name.substr(0, rows[i].name.find(',')) + " ");
+  }
+  std::printf("  goal <= 10 ms per 720p frame: met by [ %s], missed by [ %s] (load average %.1f on %ld cores)\n",
+              met.c_str(), missed.c_str(), load[0], sysconf(_SC_NPROCESSORS_ONLN));
+  if (!p.json_out.empty()) {
+    nlohmann::json j;
+    j["size"] = {w, h};
+    j["frames"] = p.frames;
+    j["gl_renderer"] = ctx->gl().renderer;
+    for (const Row& r : rows)
+      j["rows"].push_back({{"name", r.name},       {"triangles", r.t.triangles}, {"mean_ms", r.t.mean_ms},
+                           {"median_ms", r.t.median_ms}, {"p95_ms", r.t.p95_ms},  {"cpu_ms", r.t.cpu_ms},
+                           {"ratio_to_baseline", r.t.mean_ms / baseline}});
+    std::ofstream o(p.json_out);
+    if (!o) throw motus::InputError(p.json_out, "cannot write JSON output");
+    o << j.dump(2) << "\n";
+  }
   return motus::cli::kOk;
 }
 
 motus::cli::BenchSubject bench_render("render", [](CLI::App& app) {
   auto p = std::make_shared<Params>();
-  app.description("Headless render + readback ms per frame: default avatar vs a 100k-triangle avatar");
+  app.description("Headless render + readback ms per frame: the default avatar, a 100k-triangle one, MSAA, and given avatars");
   app.add_option("--size", p->size, "Frame size WxH")->capture_default_str();
   app.add_option("--frames", p->frames, "Timed frames per avatar")->capture_default_str();
   app.add_option("--msaa", p->msaa, "Multisamples for the third row (the video setting)")->capture_default_str();
   app.add_option("--heavy-triangles", p->heavy_triangles, "Triangle count of the heavy avatar")->capture_default_str();
-  app.add_option("--avatar", p->avatar, "Measure this avatar instead of the default");
+  app.add_option("--avatar", p->avatars, "Also measure this avatar (VRM/glTF; repeatable)");
+  app.add_option("--json", p->json_out, "Write the figures as JSON");
   return [p]() { return run(*p); };
 });
 

@@ -55,6 +55,9 @@ const glm::vec4 kLip = srgb(0.75f, 0.42f, 0.40f);
 class Builder {
  public:
   explicit Builder(AvatarMesh& mesh, int segments) : mesh_(mesh), seg_(segments) {}
+  // Segments around each ring from here on: small parts (fingers) need far fewer to look round
+  // at any size they reach on screen, and every triangle costs a software rasterizer time.
+  void set_segments(int segments) { seg_ = segments; }
 
   // A closed tube through `rings`, capped with a pole at each end.
   void tube(const std::vector<Ring>& rings, glm::vec3 start_pole, glm::vec3 end_pole) {
@@ -96,7 +99,7 @@ class Builder {
     u = glm::normalize(u);
     glm::vec3 v = glm::normalize(glm::cross(u, dir));
     std::vector<Ring> rings;
-    const int cap = 4, body = std::max(3, static_cast<int>(len / 0.02f));
+    const int cap = seg_ >= 16 ? 4 : 2, body = std::max(3, static_cast<int>(len / 0.02f));
     auto ring_at = [&](float along, float radius) {
       float t = along / len;
       rings.push_back({a + dir * along, u, v, radius, radius * flat, weight(t), color(t)});
@@ -247,6 +250,7 @@ Avatar make_default_avatar() {
     build.ellipsoid(hc, {0.083f, 0.108f, 0.095f}, I, hw, kSkin, 16);
     build.ellipsoid(hc + glm::vec3(0, 0.03f, -0.012f), {0.089f, 0.092f, 0.097f}, I, hw, kHair, 14);  // hair cap
     build.ellipsoid(hc + glm::vec3(0, -0.01f, -0.035f), {0.086f, 0.10f, 0.075f}, I, hw, kHair, 12);  // back of head
+    build.set_segments(12);  // eyes, brows, ears, nose and mouth are a few pixels across
     for (float sx : {-1.0f, 1.0f}) {
       glm::vec3 eye = hc + glm::vec3(sx * 0.032f, 0.012f, 0.082f);
       build.ellipsoid(eye, {0.017f, 0.012f, 0.01f}, I, hw, kWhite, 8);
@@ -258,6 +262,7 @@ Avatar make_default_avatar() {
     nose_axes[2] = glm::normalize(glm::cross(nose_axes[0], nose_axes[1]));
     build.ellipsoid(hc + glm::vec3(0, -0.018f, 0.095f), {0.014f, 0.026f, 0.016f}, nose_axes, hw, kSkin, 8);
     build.ellipsoid(hc + glm::vec3(0, -0.055f, 0.085f), {0.022f, 0.0055f, 0.008f}, I, hw, kLip, 6);  // mouth
+    build.set_segments(20);
   }
 
   // Arms and hands, mirrored through the skeleton itself.
@@ -285,6 +290,7 @@ Avatar make_default_avatar() {
       const char* name;
       float r;
     };
+    build.set_segments(8);
     for (Finger f : {Finger{"Thumb", 0.0105f}, Finger{"Index", 0.0090f}, Finger{"Middle", 0.0092f},
                      Finger{"Ring", 0.0087f}, Finger{"Little", 0.0078f}}) {
       const std::string base = std::string(f.name);
@@ -300,6 +306,7 @@ Avatar make_default_avatar() {
                       solid(kSkin), {0, 1, 0}, 0.9f);
       }
     }
+    build.set_segments(20);
   }
 
   // Legs and shoes.

@@ -309,7 +309,6 @@ Avatar load_avatar(const std::string& path) {
   av.materials.push_back(AvatarMaterial{});
 
   // Meshes: every node with a mesh; all triangle primitives merged per node.
-  bool skinned = false;
   for (size_t i = 0; i < n; ++i) {
     const tinygltf::Node& node = model.nodes[i];
     if (node.mesh < 0) continue;
@@ -369,7 +368,6 @@ Avatar load_avatar(const std::string& path) {
           }
           for (int k = 0; k < 4; ++k) vx.weights[k] = sum > 0 ? vx.weights[k] / sum : (k == 0 ? 1.0f : 0.0f);
         }
-        skinned = true;
       } else if (mesh.skin >= 0) {
         mesh.skin = -1;  // a skinned node without weights draws rigidly with its node
       }
@@ -402,7 +400,9 @@ Avatar load_avatar(const std::string& path) {
     }
     if (!mesh.indices.empty()) av.meshes.push_back(std::move(mesh));
   }
-  if (!skinned) rd.fail("has no skinned mesh (JOINTS_0 / WEIGHTS_0) to pose");
+  // Rigid avatars (a mesh per bone, as in many VRM 1.0 robots and props) pose through their nodes;
+  // only a file with nothing to draw is refused.
+  if (av.meshes.empty()) rd.fail("has no triangle mesh to draw");
   return av;
 }
 

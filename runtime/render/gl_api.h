@@ -21,7 +21,9 @@ namespace motus::render {
   X(PFNGLBLENDFUNCSEPARATEPROC, BlendFuncSeparate)                                          \
   X(PFNGLDEPTHFUNCPROC, DepthFunc)                                                          \
   X(PFNGLDEPTHMASKPROC, DepthMask)                                                          \
+  X(PFNGLPOLYGONOFFSETPROC, PolygonOffset)                                                  \
   X(PFNGLCULLFACEPROC, CullFace)                                                            \
+  X(PFNGLFRONTFACEPROC, FrontFace)                                                          \
   X(PFNGLFINISHPROC, Finish)                                                                \
   X(PFNGLREADPIXELSPROC, ReadPixels)                                                        \
   X(PFNGLREADBUFFERPROC, ReadBuffer)                                                        \

@@ -1,10 +1,14 @@
 #include "runtime/render/renderer.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstring>
+#include <iterator>
+#include <optional>
 #include <utility>
 
+#include <glm/gtc/constants.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
 #include "runtime/error.h"
@@ -50,15 +54,33 @@ constexpr Blob kBlobs[] = {{"Hips", 0.20f},     {"LeftFoot", 0.07f},  {"RightFoo
 
 }  // namespace
 
+// The avatar program's variants: [textured][alpha mask].
+struct AvatarProgram {
+  GLuint prog = 0;
+  Uniforms u{};
+};
+
+// What a material draws with: a texture to sample, or none when the material has no texture or
+// one of a single colour (folded into the colour: sampling costs a software rasterizer as much as
+// the lighting does, and rigid robots and props are often coloured that way).
+struct MaterialGpu {
+  GLuint texture = 0;  // 0: untextured
+  glm::vec4 color{1.0f};
+};
+
 struct Renderer::Gpu {
-  GLuint avatar_prog = 0, feedback_prog = 0, ground_prog = 0, overlay_prog = 0;
-  Uniforms avatar_u{}, feedback_u{};
+  AvatarProgram avatar[2][2];
+  std::vector<MaterialGpu> materials;
+  GLuint feedback_prog = 0, ground_prog = 0, shadow_prog = 0, overlay_prog = 0;
+  Uniforms feedback_u{};
   std::vector<MeshGpu> meshes;
   std::vector<GLuint> textures;
   GLuint white = 0;
   GLuint joint_buffer = 0, joint_texture = 0;
   std::vector<float> joint_data;
   GLuint ground_vao = 0, ground_vbo = 0;
+  GLsizei ground_vertices = 0;
+  GLuint shadow_vao = 0, shadow_vbo = 0;
   GLuint overlay_vao = 0, overlay_vbo = 0;
   // Offscreen targets: multisampled (when msaa > 1) and the single-sample resolve.
   GLuint ms_fbo = 0, ms_color = 0, ms_depth = 0;
@@ -97,6 +119,25 @@ std::pair<float, float> rest_extent(const Avatar& avatar) {
   return {std::clamp(top - head.y, 0.05f, 1.0f), std::clamp(feet - bottom, 0.0f, 0.5f)};
 }
 
+// The frame is drawn upside down (y flipped in clip space, so the winding of front faces turns
+// clockwise): GL's rows then come out of ReadPixels top-down, as images want them, with no copy.
+// present() flips it back in the blit to the window.
+glm::mat4 flipped(const glm::mat4& m) { return glm::scale(glm::mat4(1.0f), glm::vec3(1.0f, -1.0f, 1.0f)) * m; }
+
+// The texture's colour (linear, as sampling an sRGB texture returns it) when every texel is the
+// same, else nothing.
+std::optional<glm::vec4> constant_color(const AvatarTexture& t) {
+  const size_t n = static_cast<size_t>(t.width) * t.height;
+  if (n == 0 || t.rgba.size() < 4 * n) return std::nullopt;
+  for (size_t i = 1; i < n; ++i)
+    if (std::memcmp(&t.rgba[4 * i], &t.rgba[0], 4) != 0) return std::nullopt;
+  auto linear = [](uint8_t v) {
+    const float c = v / 255.0f;
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+  };
+  return glm::vec4(linear(t.rgba[0]), linear(t.rgba[1]), linear(t.rgba[2]), t.rgba[3] / 255.0f);
+}
+
 }  // namespace
 
 Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, const SceneOptions& scene)
@@ -108,11 +149,17 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
   camera_.set_extent(above_head, below_feet);
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
-  g.avatar_prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar");
+  for (int textured = 0; textured < 2; ++textured)
+    for (int mask = 0; mask < 2; ++mask) {
+      const std::string defines = std::string(textured ? "#define TEXTURED\n" : "") + (mask ? "#define ALPHA_MASK\n" : "");
+      AvatarProgram& a = g.avatar[textured][mask];
+      a.prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar", nullptr, defines);
+      a.u.find(gl, a.prog);
+    }
   g.feedback_prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar feedback", "v_world");
   g.ground_prog = build_program(gl, kGroundVertexShader, kGroundFragmentShader, "ground");
+  g.shadow_prog = build_program(gl, kShadowVertexShader, kShadowFragmentShader, "contact shadow");
   g.overlay_prog = build_program(gl, kOverlayVertexShader, kOverlayFragmentShader, "overlay");
-  g.avatar_u.find(gl, g.avatar_prog);
   g.feedback_u.find(gl, g.feedback_prog);
 
   // Meshes.
@@ -158,7 +205,9 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
     gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
     gl.TexImage2D(GL_TEXTURE_2D, 0, GL_SRGB8_ALPHA8, w, h, 0, GL_RGBA, GL_UNSIGNED_BYTE, rgba);
     gl.GenerateMipmap(GL_TEXTURE_2D);
-    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    // Bilinear within the nearest mip level: trilinear filtering doubles the texture cost of a
+    // frame on a software rasterizer, and an avatar facing the camera rarely shows the seam.
+    gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
     gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
     gl.TexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
@@ -167,6 +216,15 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
   const uint8_t white[4] = {255, 255, 255, 255};
   g.white = upload(1, 1, white);
   for (const AvatarTexture& t : avatar_.textures) g.textures.push_back(upload(t.width, t.height, t.rgba.data()));
+  for (const AvatarMaterial& mat : avatar_.materials) {
+    MaterialGpu mg;
+    mg.color = mat.base_color;
+    if (mat.texture >= 0 && mat.texture < static_cast<int>(avatar_.textures.size())) {
+      if (const auto c = constant_color(avatar_.textures[mat.texture])) mg.color *= *c;
+      else mg.texture = g.textures[mat.texture];
+    }
+    g.materials.push_back(mg);
+  }
 
   // Joint matrices live in a texture buffer.
   g.joint_data.resize(static_cast<size_t>(std::max(joint_base, 1)) * 16);
@@ -177,13 +235,38 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
   gl.BindTexture(GL_TEXTURE_BUFFER, g.joint_texture);
   gl.TexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, g.joint_buffer);
 
-  // Ground: one quad around the avatar, recentred each frame.
-  const float r = 5.0f;  // the shader has faded the floor into the background by 5 m
-  const float quad[] = {-r, -r, r, -r, r, r, -r, -r, r, r, -r, r};
+  // Ground: a disc of rings around the avatar, recentred each frame. The inner 1.5 m is flat
+  // colour; the rings out to 5 m carry the fade (the shader has faded the floor out by then).
+  std::vector<float> disc;
+  {
+    constexpr int kSegments = 48;
+    const float radii[] = {0.0f, 1.5f, 1.9f, 2.3f, 2.7f, 3.1f, 3.5f, 3.9f, 4.3f, 4.7f, 5.0f};
+    auto at = [&](float r, int s) {
+      const float a = glm::two_pi<float>() * s / kSegments;
+      disc.push_back(r * std::cos(a));
+      disc.push_back(r * std::sin(a));
+    };
+    for (size_t i = 0; i + 1 < std::size(radii); ++i)
+      for (int s = 0; s < kSegments; ++s) {
+        at(radii[i], s), at(radii[i + 1], s + 1), at(radii[i + 1], s);
+        if (i > 0) at(radii[i], s), at(radii[i], s + 1), at(radii[i + 1], s + 1);
+      }
+  }
+  g.ground_vertices = static_cast<GLsizei>(disc.size() / 2);
   gl.GenVertexArrays(1, &g.ground_vao);
   gl.BindVertexArray(g.ground_vao);
   gl.GenBuffers(1, &g.ground_vbo);
   gl.BindBuffer(GL_ARRAY_BUFFER, g.ground_vbo);
+  gl.BufferData(GL_ARRAY_BUFFER, disc.size() * sizeof(float), disc.data(), GL_STATIC_DRAW);
+  gl.EnableVertexAttribArray(0);
+  gl.VertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 0, nullptr);
+
+  // Contact shadow: one unit quad, placed per blob by the shader.
+  const float quad[] = {-1, -1, 1, -1, 1, 1, -1, -1, 1, 1, -1, 1};
+  gl.GenVertexArrays(1, &g.shadow_vao);
+  gl.BindVertexArray(g.shadow_vao);
+  gl.GenBuffers(1, &g.shadow_vbo);
+  gl.BindBuffer(GL_ARRAY_BUFFER, g.shadow_vbo);
   gl.BufferData(GL_ARRAY_BUFFER, sizeof quad, quad, GL_STATIC_DRAW);
   gl.EnableVertexAttribArray(0);
   gl.VertexAttribPointer(0, 2, GL_FLOAT, GL_FALSE, 0, nullptr);
@@ -217,9 +300,13 @@ Renderer::~Renderer() {
   gl.DeleteBuffers(1, &g.joint_buffer);
   gl.DeleteVertexArrays(1, &g.ground_vao);
   gl.DeleteBuffers(1, &g.ground_vbo);
+  gl.DeleteVertexArrays(1, &g.shadow_vao);
+  gl.DeleteBuffers(1, &g.shadow_vbo);
   gl.DeleteVertexArrays(1, &g.overlay_vao);
   gl.DeleteBuffers(1, &g.overlay_vbo);
-  for (GLuint p : {g.avatar_prog, g.feedback_prog, g.ground_prog, g.overlay_prog}) gl.DeleteProgram(p);
+  for (auto& row : g.avatar)
+    for (AvatarProgram& a : row) gl.DeleteProgram(a.prog);
+  for (GLuint p : {g.feedback_prog, g.ground_prog, g.shadow_prog, g.overlay_prog}) gl.DeleteProgram(p);
 }
 
 void Renderer::create_targets() {
@@ -306,6 +393,7 @@ void Renderer::draw(const Pose& pose, double dt) {
   gl.Clear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   gl.Enable(GL_DEPTH_TEST);
   gl.DepthFunc(GL_LEQUAL);
+  gl.FrontFace(GL_CW);  // the frame is upside down (see flipped())
   gl.BlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
 
   draw_avatar(false);
@@ -317,39 +405,45 @@ void Renderer::draw(const Pose& pose, double dt) {
 void Renderer::draw_avatar(bool blended) {
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
-  const Uniforms& u = g.avatar_u;
-  gl.UseProgram(g.avatar_prog);
-  const glm::mat4 vp = camera_view_.proj * camera_view_.view;
-  gl.UniformMatrix4fv(u.view_proj, 1, GL_FALSE, glm::value_ptr(vp));
-  gl.Uniform3f(u.eye, camera_view_.eye.x, camera_view_.eye.y, camera_view_.eye.z);
+  const glm::mat4 vp = flipped(camera_view_.proj * camera_view_.view);
   gl.ActiveTexture(GL_TEXTURE1);
   gl.BindTexture(GL_TEXTURE_BUFFER, g.joint_texture);
-  gl.Uniform1i(u.joint_matrices, 1);
-  gl.Uniform1i(u.texture, 0);
   gl.ActiveTexture(GL_TEXTURE0);
   if (blended) {
     gl.Enable(GL_BLEND);
     gl.DepthMask(GL_FALSE);
   }
+  const AvatarProgram* current = nullptr;
   for (size_t i = 0; i < avatar_.meshes.size(); ++i) {
     const AvatarMesh& m = avatar_.meshes[i];
     const MeshGpu& mg = g.meshes[i];
     gl.BindVertexArray(mg.vao);
-    gl.Uniform1i(u.skinned, m.skin >= 0 ? 1 : 0);
-    gl.Uniform1i(u.joint_base, mg.joint_base);
     const glm::mat4 model = m.skin >= 0 ? glm::mat4(1.0f)
                             : m.node >= 0 ? posed_.node_world[m.node]
                                           : glm::mat4_cast(avatar_.orientation);
-    gl.UniformMatrix4fv(u.model, 1, GL_FALSE, glm::value_ptr(model));
     for (const AvatarPrimitive& p : m.primitives) {
       const AvatarMaterial& mat = avatar_.materials[p.material];
       if ((mat.alpha == AvatarMaterial::Alpha::Blend) != blended) continue;
+      const MaterialGpu& mgpu = g.materials[p.material];
+      const AvatarProgram& prog = g.avatar[mgpu.texture != 0][mat.alpha == AvatarMaterial::Alpha::Mask];
+      const Uniforms& u = prog.u;
+      if (&prog != current) {
+        current = &prog;
+        gl.UseProgram(prog.prog);
+        gl.UniformMatrix4fv(u.view_proj, 1, GL_FALSE, glm::value_ptr(vp));
+        gl.Uniform3f(u.eye, camera_view_.eye.x, camera_view_.eye.y, camera_view_.eye.z);
+        gl.Uniform1i(u.joint_matrices, 1);
+        gl.Uniform1i(u.texture, 0);
+      }
+      gl.Uniform1i(u.skinned, m.skin >= 0 ? 1 : 0);
+      gl.Uniform1i(u.joint_base, mg.joint_base);
+      gl.UniformMatrix4fv(u.model, 1, GL_FALSE, glm::value_ptr(model));
       if (mat.double_sided) gl.Disable(GL_CULL_FACE);
       else gl.Enable(GL_CULL_FACE);
-      gl.Uniform4f(u.base_color, mat.base_color.r, mat.base_color.g, mat.base_color.b, mat.base_color.a);
+      gl.Uniform4f(u.base_color, mgpu.color.r, mgpu.color.g, mgpu.color.b, mgpu.color.a);
       gl.Uniform1i(u.alpha_mode, static_cast<int>(mat.alpha));
       gl.Uniform1f(u.alpha_cutoff, mat.alpha_cutoff);
-      gl.BindTexture(GL_TEXTURE_2D, mat.texture >= 0 ? g.textures[mat.texture] : g.white);
+      gl.BindTexture(GL_TEXTURE_2D, mgpu.texture ? mgpu.texture : g.white);
       gl.DrawElements(GL_TRIANGLES, p.index_count, GL_UNSIGNED_INT,
                       reinterpret_cast<void*>(static_cast<size_t>(p.first_index) * sizeof(uint32_t)));
     }
@@ -364,38 +458,49 @@ void Renderer::draw_ground() {
   if (!scene_.ground && !scene_.transparent) return;
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
-  const GLuint p = g.ground_prog;
-  gl.UseProgram(p);
-  const glm::mat4 vp = camera_view_.proj * camera_view_.view;
-  gl.UniformMatrix4fv(gl.GetUniformLocation(p, "u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
+  const glm::mat4 vp = flipped(camera_view_.proj * camera_view_.view);
   const glm::vec3 hips = posed_.bone_positions[0];
-  gl.Uniform2f(gl.GetUniformLocation(p, "u_center"), hips.x, hips.z);
-  const glm::vec4 bg = scene_.background;
-  gl.Uniform4f(gl.GetUniformLocation(p, "u_background"), bg.r, bg.g, bg.b, bg.a);
-  gl.Uniform3f(gl.GetUniformLocation(p, "u_ground_color"), 0.80f, 0.80f, 0.78f);
   const bool show = scene_.ground && !scene_.transparent;
+  if (show) {
+    const GLuint p = g.ground_prog;
+    gl.UseProgram(p);
+    gl.UniformMatrix4fv(gl.GetUniformLocation(p, "u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
+    gl.Uniform2f(gl.GetUniformLocation(p, "u_center"), hips.x, hips.z);
+    const glm::vec4 bg = scene_.background;
+    gl.Uniform4f(gl.GetUniformLocation(p, "u_background"), bg.r, bg.g, bg.b, bg.a);
+    gl.Uniform3f(gl.GetUniformLocation(p, "u_ground_color"), 0.80f, 0.80f, 0.78f);
+    // The floor is drawn after the avatar's opaque parts; no offset is needed because feet
+    // stand on it rather than in it.
+    gl.BindVertexArray(g.ground_vao);
+    gl.DrawArrays(GL_TRIANGLES, 0, g.ground_vertices);
+  }
+
+  // Contact shadow: blobs drawn over the floor (multiplying its colour) or, with no floor, as
+  // black with alpha. Depth-tested so the avatar stays in front, but never written, and pulled
+  // towards the camera so the blobs win against the floor they lie on.
+  const GLuint p = g.shadow_prog;
+  gl.UseProgram(p);
+  gl.UniformMatrix4fv(gl.GetUniformLocation(p, "u_view_proj"), 1, GL_FALSE, glm::value_ptr(vp));
   gl.Uniform1i(gl.GetUniformLocation(p, "u_show_ground"), show ? 1 : 0);
-  float blobs[16 * 4] = {};
-  int n = 0;
+  const GLint blob_loc = gl.GetUniformLocation(p, "u_blob");
+  gl.Enable(GL_BLEND);
+  if (show) gl.BlendFuncSeparate(GL_ZERO, GL_SRC_COLOR, GL_ZERO, GL_ONE);
+  gl.DepthMask(GL_FALSE);
+  gl.Enable(GL_POLYGON_OFFSET_FILL);
+  gl.PolygonOffset(-1.0f, -4.0f);
+  gl.BindVertexArray(g.shadow_vao);
   for (const Blob& b : kBlobs) {
     const int bone = bone_index(b.bone);
     if (bone < 0) continue;
     const glm::vec3 pos = posed_.bone_positions[bone];
     const float lift = b.radius > 0.15f ? std::max(0.0f, pos.y - 0.75f) : pos.y;  // hips: body shadow
-    blobs[4 * n + 0] = pos.x;
-    blobs[4 * n + 1] = lift;
-    blobs[4 * n + 2] = pos.z;
-    blobs[4 * n + 3] = b.radius;
-    ++n;
+    gl.Uniform4f(blob_loc, pos.x, lift, pos.z, b.radius);
+    gl.DrawArrays(GL_TRIANGLES, 0, 6);
   }
-  gl.Uniform1i(gl.GetUniformLocation(p, "u_blob_count"), n);
-  gl.Uniform4fv(gl.GetUniformLocation(p, "u_blobs"), n, blobs);
-  if (!show) gl.Enable(GL_BLEND);
-  // The floor is drawn after opaque parts of the avatar; a small offset is unnecessary because
-  // feet stand on it rather than in it.
-  gl.BindVertexArray(g.ground_vao);
-  gl.DrawArrays(GL_TRIANGLES, 0, 6);
   gl.BindVertexArray(0);
+  gl.Disable(GL_POLYGON_OFFSET_FILL);
+  gl.DepthMask(GL_TRUE);
+  gl.BlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
   gl.Disable(GL_BLEND);
 }
 
@@ -440,17 +545,9 @@ void Renderer::read_rgba(std::vector<uint8_t>& out) {
   gl.BindFramebuffer(GL_READ_FRAMEBUFFER, gpu_->fbo);
   gl.ReadBuffer(GL_COLOR_ATTACHMENT0);
   gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  // GL's rows run bottom-up and the frame is drawn upside down: these rows are top-down.
   gl.ReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, out.data());
   check_gl(gl, "read back");
-  // GL rows run bottom-up; images run top-down.
-  std::vector<uint8_t> tmp(row);
-  for (int y = 0; y < height_ / 2; ++y) {
-    uint8_t* a = out.data() + y * row;
-    uint8_t* b = out.data() + (height_ - 1 - y) * row;
-    std::memcpy(tmp.data(), a, row);
-    std::memcpy(a, b, row);
-    std::memcpy(b, tmp.data(), row);
-  }
 }
 
 void Renderer::present(int fb_width, int fb_height) {
@@ -458,7 +555,8 @@ void Renderer::present(int fb_width, int fb_height) {
   resolve();
   gl.BindFramebuffer(GL_READ_FRAMEBUFFER, gpu_->fbo);
   gl.BindFramebuffer(GL_DRAW_FRAMEBUFFER, 0);
-  gl.BlitFramebuffer(0, 0, width_, height_, 0, 0, fb_width, fb_height, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+  // Flipped back: the frame is drawn upside down.
+  gl.BlitFramebuffer(0, 0, width_, height_, 0, fb_height, fb_width, 0, GL_COLOR_BUFFER_BIT, GL_LINEAR);
   gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
