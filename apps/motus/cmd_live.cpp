@@ -93,7 +93,7 @@ int run_live(const LiveArgs& a) {
   int off_w = 0, off_h = 0;
   if (!a.offscreen_size.empty() || !a.offscreen_frames.empty())
     render::parse_size(a.offscreen_size.empty() ? "1280x720" : a.offscreen_size, off_w, off_h, "--render-offscreen");
-  LivePlan{a.live.window, a.live.context, a.live.lookahead, a.live.blend}.validate();
+  static_cast<const LivePlan&>(a.live).validate();
   cli::check_range(a.live.playout_delay, 0, 10, "--playout-delay");
   std::optional<vtuber::VmcOptions> vmc_target;
   if (!a.vmc.empty()) {

@@ -7,6 +7,7 @@
 
 #include "runtime/motion/clip.h"
 #include "runtime/stream/pipeline.h"
+#include "runtime/stream/render_offline.h"
 
 namespace motus::cli {
 
@@ -51,15 +52,7 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
 // "off", "4 Hz low-pass, 53 ms lag" (live) or "..., lag taken out (14 ms early)" (offline), for the log.
 std::string smoothing_label(const PipelineStats& st);
 
-// Accumulates poses into a 30 fps clip (frame order; gaps cannot occur, the scheduler publishes
-// every frame).
-struct ClipSink : PoseSink {
-  MotionClip clip;
-  void on_pose(const TimedPose& tp) override {
-    const int f = clip.frames();
-    clip.resize(f + 1);
-    clip.set_pose(f, tp.pose);
-  }
-};
+// Accumulates poses into a 30 fps clip (runtime/stream/render_offline.h).
+using ClipSink = motus::ClipSink;
 
 }  // namespace motus::cli

@@ -13,6 +13,8 @@
 #include "runtime/model/model.h"
 #include "runtime/model/noise.h"
 #include "runtime/model/sampler.h"
+#include "runtime/motion/representation.h"
+#include "runtime/stream/render_offline.h"
 #include "runtime/thread_pool.h"
 
 namespace py = pybind11;
@@ -94,6 +96,35 @@ struct Engine {
     return out;
   }
 
+  // The one offline path (runtime/stream/render_offline.h) over mono 16 kHz speech: the motion
+  // `motus render` publishes with these options, as (T, D) representation rows (de-normalised).
+  F32 render(F32 audio, int steps, float guidance, const std::string& sampler, const std::string& uncond, int emotion,
+             int identity, uint64_t seed, double smooth, const std::string& root, const std::string& precision) {
+    if (audio.ndim() != 1) throw py::value_error("audio must be 1-D (mono, 16 kHz)");
+    PipelineOptions o;
+    o.mode = PipelineMode::kOffline;
+    o.threads = static_cast<int>(pool->size());
+    o.sampler.kind = sampler;
+    o.sampler.steps = steps > 0 ? steps : default_steps(PipelineMode::kOffline);
+    o.sampler.guidance = guidance < 0 ? model->config().guidance : guidance;
+    o.sampler.uncond = uncond;
+    o.sampler.precision = precision;
+    o.emotion = emotion;
+    o.identity = identity;
+    o.seed = seed;
+    o.smooth_hz = smooth;
+    o.root = parse_root_policy(root);
+    MotionClip clip;
+    {
+      py::gil_scoped_release nogil;
+      clip = render_offline(model, audio.data(), static_cast<size_t>(audio.shape(0)), o);
+    }
+    const std::vector<float> rep = encode(clip);
+    F32 out({static_cast<py::ssize_t>(clip.frames()), static_cast<py::ssize_t>(kRepDim)});
+    std::copy(rep.begin(), rep.end(), out.mutable_data());
+    return out;
+  }
+
   // Generator::generate over B windows of features (B, T, A) raw; returns (B, T, D) de-normalised.
   F32 generate(F32 features, I32 emotion, I32 identity, py::array_t<uint64_t> seeds, const std::string& kind,
                int steps, float guidance, std::optional<F32> initial_noise, std::optional<F32> known,
@@ -158,6 +189,11 @@ PYBIND11_MODULE(motus_engine, m) {
       .def("forward", &Engine::forward, py::arg("x_t"), py::arg("t"), py::arg("audio"), py::arg("emotion"),
            py::arg("identity"), py::arg("keep"), py::arg("known") = py::none(), py::arg("known_frame") = py::none(),
            py::arg("precision") = "fp32")
+      .def("render", &Engine::render, py::arg("audio"), py::arg("steps") = 0, py::arg("guidance") = -1.0f,
+           py::arg("sampler") = "ddim", py::arg("uncond") = "", py::arg("emotion") = 0, py::arg("identity") = 0,
+           py::arg("seed") = 0, py::arg("smooth") = -1.0, py::arg("root") = "pinned", py::arg("precision") = "fp32",
+           "Mono 16 kHz speech -> (T, D) motion through the offline pipeline, as `motus render` makes it "
+           "(steps 0 = the offline default, guidance < 0 = the model's, smooth < 0 = the model's)")
       .def("generate", &Engine::generate, py::arg("features"), py::arg("emotion"), py::arg("identity"),
            py::arg("seeds"), py::arg("kind") = "ddim", py::arg("steps") = 50, py::arg("guidance") = 3.0f,
            py::arg("initial_noise") = py::none(), py::arg("known") = py::none(), py::arg("known_mask") = py::none(),

@@ -72,7 +72,7 @@ struct Pipeline::Impl {
   }
 
   void setup() {
-    const int max_frames = opt.mode == PipelineMode::kOffline ? opt.offline_window : opt.live.window;
+    const int max_frames = opt.mode == PipelineMode::kOffline ? opt.offline.window : opt.live.window;
     const int max_batch = opt.mode == PipelineMode::kOffline ? opt.offline_batch : 1;
     if (!wm) wm = make_generator_model(model, opt.threads, max_batch, max_frames);
     double hz = opt.smooth_hz;
@@ -83,7 +83,7 @@ struct Pipeline::Impl {
     check_style(emotion, identity);
     if (opt.mode == PipelineMode::kOffline) {
       OfflineSettings s;
-      s.plan = {opt.offline_window, opt.offline_stride, opt.offline_blend};
+      s.plan = opt.offline;
       s.batch = opt.offline_batch;
       s.sampler = opt.sampler;
       s.seed = opt.seed;
@@ -91,7 +91,7 @@ struct Pipeline::Impl {
       offline->set_style(emotion, identity);
     } else {
       LiveSettings s;
-      s.plan = {opt.live.window, opt.live.context, opt.live.lookahead, opt.live.blend};
+      s.plan = opt.live;
       s.sampler = opt.sampler;
       s.seed = opt.seed;
       s.playout_delay = opt.live.playout_delay;

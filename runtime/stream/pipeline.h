@@ -30,6 +30,7 @@
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/pose_stream.h"
 #include "runtime/stream/root_policy.h"
+#include "runtime/stream/window_plan.h"
 
 namespace motus {
 
@@ -38,22 +39,11 @@ class WindowModel;
 
 enum class PipelineMode { kOffline, kLive };
 
-struct LiveWindowing {
-  // Defaults are set by the latency goal (p95 <= 300 ms from capture to published pose, smoothing
-  // included, on 2 cores): a window's first new frame waits (hop + lookahead) frames for its
-  // speech, here 2 + 2 = 133 ms, leaving the rest for the extractor's lookahead, the model and
-  // its jitter margin (hop = window - context - lookahead = 2; README "Live latency budget").
-  // Frames per model window (the model sees this many frames at once).
-  int window = 16;
-  // Frames at the window's start clamped to the previous output (inpainting context).
-  int context = 12;
-  // Frames at the window's end generated with the speech but not published: they let the
-  // model hear a little ahead and are the source of the cross-fade into the next window.
-  int lookahead = 2;
-  // Cross-fade length into each new window's frames (<= lookahead).
-  int blend = 2;
-  // Playout delay: how far the published motion trails capture, seconds. <= 0 = derived from
-  // the window plan and the measured model time at start-up.
+// The live window plan (runtime/stream/window_plan.h holds its one set of defaults) and the
+// playout delay.
+struct LiveWindowing : LivePlan {
+  // How far the published motion trails capture, seconds. <= 0 = derived from the window plan
+  // and the measured model time at start-up.
   double playout_delay = 0.0;
 };
 
@@ -65,10 +55,9 @@ struct PipelineOptions {
   int emotion = 0, identity = 0;  // indices into the model's tables
   uint64_t seed = 0;
 
-  // Offline windowing (MMoFusion's long-sequence sampling).
-  int offline_window = 300;
-  int offline_stride = 270;
-  int offline_blend = 30;
+  // Offline windowing (MMoFusion's long-sequence sampling: 300-frame windows, stride 270,
+  // 30-frame cross-fades; window_plan.h).
+  OfflinePlan offline;
   int offline_batch = 4;  // windows denoised together per generate() call
 
   LiveWindowing live;

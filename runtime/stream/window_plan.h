@@ -30,8 +30,16 @@ struct OfflinePlan {
 // to the motion already committed (window 0: the idle pose), the next `hop()` frames are what
 // the window commits, the last `lookahead` frames hear speech ahead and are only the source of
 // the cross-fade into window k+1. Committed frames of window k: [k*hop, (k+1)*hop).
+//
+// The defaults are the shipped live settings, set by the latency goal (p95 <= 300 ms from capture
+// to published pose, smoothing included, on 2 cores): a window's first new frame waits (hop +
+// lookahead) frames for its speech, here 2 + 2 = 133 ms, leaving the rest for the extractor's
+// lookahead, the model and its jitter margin (README "Live latency budget").
 struct LivePlan {
-  int window = 48, context = 16, lookahead = 8, blend = 8;
+  int window = 16;    // frames the model sees at once
+  int context = 12;   // frames clamped to the previous output (inpainting context)
+  int lookahead = 2;  // frames generated with the speech but not published (next cross-fade)
+  int blend = 2;      // cross-fade frames into each window's own frames (<= lookahead)
 
   int hop() const { return window - context - lookahead; }
   int64_t first(int64_t k) const { return k * hop() - context; }

@@ -67,6 +67,27 @@ def test_motus_eval_prints_model_and_baselines(tmp_path):
     assert [line.split()[0] for line in table] == list(systems)        # printed side by side
 
 
+def test_eval_scores_exactly_what_render_writes(tmp_path):
+    # One offline path: `motus eval --out-bvh` writes the motion it scored, and it is `motus render
+    # --out-bvh` of the same speech with the same options, frame for frame; the Python evaluator
+    # (the binding's Engine.render) scores the same motion to the same figures.
+    wav, ref = excerpt(tmp_path, 12)
+    scored = tmp_path / "scored.bvh"
+    r = run_eval(tmp_path, wav, ref, tmp_path / "cli.json", "--out-bvh", str(scored), "--seed", "3")
+    assert r.returncode == 0, r.stderr[-3000:]
+    rendered = tmp_path / "rendered.bvh"
+    r = subprocess.run([str(MOTUS), "render", "--audio", str(wav), "--out-bvh", str(rendered), "--steps", "10",
+                        "--seed", "3"], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    a, b = scored.read_text(), rendered.read_text()
+    assert a.count("\n") > 300 and a == b
+    r = python_eval(tmp_path, wav, ref, tmp_path / "py.json", "--steps", "10", "--seed", "3")
+    assert r.returncode == 0, r.stderr[-3000:]
+    cli, py = json.loads((tmp_path / "cli.json").read_text()), json.loads((tmp_path / "py.json").read_text())
+    for m in ("speed_ratio", "l1_div", "hand_acc_p99", "beat_align"):
+        assert abs(cli["model"][m] - py["model"][m]) <= 1e-4 * max(1.0, abs(cli["model"][m])), m
+
+
 def test_motus_eval_bad_reference_is_one_line(tmp_path):
     wav, _ = excerpt(tmp_path, 2)
     bad = tmp_path / "bad.npz"

@@ -144,9 +144,9 @@ SeamCheck check_seams(const std::vector<TimedPose>& poses, int blend) {
 // angle 0 = the model's own windows.
 std::vector<TimedPose> shipped_with_disagreeing_windows(const std::string& shipped, int blend, float angle) {
   PipelineOptions o = offline_options();
-  o.offline_blend = blend;
+  o.offline.blend = blend;
   o.root = RootPolicy::kFree;
-  auto inner = make_generator_model(load_model_shared(shipped), o.threads, o.offline_batch, o.offline_window);
+  auto inner = make_generator_model(load_model_shared(shipped), o.threads, o.offline_batch, o.offline.window);
   Pipeline pipe(std::make_unique<DisagreeingWindows>(std::move(inner), angle), o);
   Collect col;
   pipe.add_sink(&col);

@@ -145,9 +145,9 @@ TEST(SchedRootPolicy, PipelineAppliesItToEveryPoseAndFreeMatchesTheScheduler) {
   const auto free = run_pipeline(tiny_model(), audio, RootPolicy::kFree);
 
   const PipelineOptions o = root_options(RootPolicy::kFree);
-  auto wm = make_generator_model(tiny_model(), 1, o.offline_batch, o.offline_window);
+  auto wm = make_generator_model(tiny_model(), 1, o.offline_batch, o.offline.window);
   OfflineSettings s;
-  s.plan = {o.offline_window, o.offline_stride, o.offline_blend};
+  s.plan = o.offline;
   s.batch = o.offline_batch;
   s.sampler = o.sampler;
   s.seed = o.seed;

@@ -4,7 +4,8 @@
   python -m motus_train.eval --model M.safetensors --heldout --json table.json     # held-out paired takes
   python -m motus_train.eval --train-fgd --out assets/models/fgd_autoencoder.safetensors
 
-Systems: `model` (generated here, or read from --generated, e.g. motion the C++ engine produced),
+Systems: `model` (generated here through the runtime's offline path, runtime/stream/render_offline.h,
+so it is what `motus render` publishes; or read from --generated, as `motus eval` passes it),
 `mean_pose` (the training mean, constant), `random_clip` (a random other real paired take),
 `nearest_neighbour` (for each 2 s window of the speech, the training motion whose speech
 features are closest, cross-faded). Metrics (metrics.py, fgd.py): fgd, beat_align, diversity,
@@ -58,8 +59,9 @@ def read_reference(path: str, fmt: str) -> np.ndarray:
         raise EvalError(f"{path}: cannot read as {fmt}: {e}") from e
 
 
-def crossfade(windows: list[np.ndarray], starts: list[int], total: int, overlap: int = 30) -> np.ndarray:
-    """Linear cross-fade of overlapping windows placed at `starts` (the runtime's blending)."""
+def baseline_crossfade(windows: list[np.ndarray], starts: list[int], total: int, overlap: int) -> np.ndarray:
+    """Linear cross-fade of the nearest-neighbour baseline's retrieved windows (only the baseline
+    uses it: the model's motion comes from the runtime's offline path, see generate())."""
     d = windows[0].shape[1]
     out = np.zeros((total, d), np.float64)
     wsum = np.zeros((total, 1))
@@ -76,7 +78,8 @@ def crossfade(windows: list[np.ndarray], starts: list[int], total: int, overlap:
     return (out / np.maximum(wsum, 1e-9)).astype(np.float32)
 
 
-def plan(total: int, window: int, overlap: int = 30) -> list[int]:
+def baseline_plan(total: int, window: int, overlap: int) -> list[int]:
+    """Window starts of the nearest-neighbour baseline's retrieval."""
     if total <= window:
         return [0]
     stride = window - overlap
@@ -86,31 +89,32 @@ def plan(total: int, window: int, overlap: int = 30) -> list[int]:
     return starts
 
 
-def generate(model, stats, feats: np.ndarray, steps=25, guidance=3.0, sampler="ddim", seed=0,
-             emotion=0, identity=0, window=None, uncond=None) -> np.ndarray:
-    """Speech features (T, A) -> de-normalised motion (T, D), all windows denoised as one batch."""
-    from .diffusion import Schedule, guided, sample
-    cfg = model.cfg
-    window = min(window or cfg.max_frames, cfg.max_frames)
-    total = len(feats)
-    starts = plan(total, window)
-    n = min(window, total)
-    a = (feats - stats["audio_mean"]) / stats["audio_std"]
-    batch = torch.as_tensor(np.stack([a[s:s + n] for s in starts]), dtype=torch.float32)
-    b = len(starts)
-    emo = torch.full((b,), emotion, dtype=torch.long)
-    ide = torch.full((b,), identity, dtype=torch.long)
-    sched = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
-    gen = torch.Generator().manual_seed(seed)
-    den = guided(model, batch, emo, ide, guidance, uncond=uncond or cfg.uncond)
-    x0 = sample(den, (b, n, cfg.rep_dim), sched, sampler, steps, generator=gen)
-    x = x0.numpy() * stats["motion_std"] + stats["motion_mean"]
-    return crossfade(list(x), starts, total)
+_ENGINES: dict = {}
+
+
+def engine(model_path: str, threads: int = 2):
+    """The C++ engine on an exported model file (cached per file and thread count)."""
+    key = (str(model_path), threads)
+    if key not in _ENGINES:
+        from .native import load_native
+        _ENGINES[key] = load_native("engine").Engine(str(model_path), threads)
+    return _ENGINES[key]
+
+
+def generate(model_path: str, audio16k: np.ndarray, steps=25, guidance=-1.0, sampler="ddim", seed=0,
+             emotion=0, identity=0, uncond="", smooth_hz=-1.0, threads=2) -> np.ndarray:
+    """Mono 16 kHz speech -> de-normalised motion (T, D): the runtime's one offline path
+    (runtime/stream/render_offline.h through the binding), so the scores are of exactly what
+    `motus render` publishes: its windows, pose-space cross-fades, root policy (pinned), silence
+    gate and output low-pass (smooth_hz < 0: the model's, 0: off)."""
+    eng = engine(model_path, threads)
+    return np.asarray(eng.render(np.ascontiguousarray(audio16k, np.float32), steps, float(guidance), sampler,
+                                 uncond or "", int(emotion), int(identity), int(seed), float(smooth_hz)))
 
 
 def smooth(rep: np.ndarray, cutoff_hz: float) -> np.ndarray:
-    """The runtime's output low-pass (runtime/stream/pose_smoother.h, through the binding, so these
-    figures are what `motus render`/`live` publish); cutoff 0 returns rep unchanged."""
+    """The runtime's output low-pass (runtime/stream/pose_smoother.h, through the binding), for
+    motion made elsewhere (--generated without the runtime's smoothing); cutoff 0 returns rep."""
     if not cutoff_hz:
         return rep
     from .native import load_native
@@ -127,7 +131,7 @@ def nearest_neighbour(feats: np.ndarray, paired: list, stats: dict, seg: int = 6
             bank_a.append(fa[s:s + seg].reshape(-1))
             bank_m.append(c.rep[s:s + seg])
     bank_a = np.stack(bank_a).astype(np.float32)
-    starts = plan(len(feats), seg, seg - hop)
+    starts = baseline_plan(len(feats), seg, seg - hop)
     q = norm(feats)
     wins = []
     for s in starts:
@@ -136,7 +140,7 @@ def nearest_neighbour(feats: np.ndarray, paired: list, stats: dict, seg: int = 6
             piece = np.concatenate([piece, np.repeat(piece[-1:], seg - len(piece), 0)])
         i = int(((bank_a - piece.reshape(-1)) ** 2).sum(1).argmin())
         wins.append(bank_m[i][: min(seg, len(feats) - s)])
-    return crossfade(wins, starts, len(feats), overlap=seg - hop)
+    return baseline_crossfade(wins, starts, len(feats), overlap=seg - hop)
 
 
 def random_clip(total: int, paired: list, rng: np.random.Generator, exclude: str = "") -> np.ndarray:
@@ -157,19 +161,20 @@ def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
 
 
 def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:
-    n = min(len(feats), len(ref_rep)) if gen_rep is None else min(len(feats), len(ref_rep), len(gen_rep))
-    feats, ref_rep = feats[:n], ref_rep[:n]
     if args.gain_db:   # the same speech through a louder or quieter microphone
         feats = apply_gain(feats, args.gain_db)
         audio16k = audio16k * np.float32(10.0 ** (args.gain_db / 20.0))
+    if gen_rep is None:
+        gen_rep = generate(args.model, audio16k, args.steps, args.guidance, args.sampler, args.seed,
+                           args.emotion_id, args.identity_id, args.uncond, args.smooth, args.threads)
+    else:
+        gen_rep = smooth(gen_rep, args.smooth)
+    n = min(len(feats), len(ref_rep), len(gen_rep))
+    feats, ref_rep = feats[:n], ref_rep[:n]
     ref_pos = fgdmod.eval_positions(ref_rep)
     onsets = M.audio_onsets(audio16k)
     onsets = onsets[onsets < n / 30.0]
     rng = np.random.default_rng(args.seed)
-    if gen_rep is None:
-        gen_rep = generate(model, stats, feats, args.steps, args.guidance, args.sampler, args.seed,
-                           args.emotion_id, args.identity_id, uncond=args.uncond)
-    gen_rep = smooth(gen_rep, args.smooth)
     systems = {"model": gen_rep[:n],
                "mean_pose": np.repeat(stats["motion_mean"][None], n, 0),
                "random_clip": random_clip(n, paired, rng, exclude),
@@ -218,7 +223,10 @@ def main(argv=None) -> int:
     ap.add_argument("--audio")
     ap.add_argument("--reference")
     ap.add_argument("--reference-format", choices=FORMATS)
-    ap.add_argument("--generated", help="(T, D) float32 .npy motion representation to score as `model`")
+    ap.add_argument("--generated", help="(T, D) float32 .npy motion representation to score as `model` "
+                                        "(`motus eval` passes the runtime's output and --smooth 0)")
+    ap.add_argument("--generated-smooth", type=float, default=None,
+                    help="the low-pass the --generated motion already had, Hz (recorded in the settings)")
     ap.add_argument("--heldout", action="store_true", help="every held-out paired take of the corpus")
     ap.add_argument("--json")
     ap.add_argument("--corpus", default=str(DEFAULT_CORPUS),
@@ -300,8 +308,9 @@ def main(argv=None) -> int:
                     raise EvalError(f"{args.generated}: expected (T, {cfg.rep_dim}), got {gen.shape}")
             results = evaluate_clip(model, stats, feats, audio, ref, paired, ae, args,
                                     Path(args.reference).stem, gen)
+        smoothed = args.generated_smooth if args.generated and args.generated_smooth is not None else args.smooth
         results["settings"] = {"steps": args.steps, "guidance": args.guidance, "uncond": args.uncond, "sampler": args.sampler,
-                               "smooth_hz": args.smooth, "gain_db": args.gain_db, "seed": args.seed, "generated_by": "engine" if args.generated else "python"}
+                               "smooth_hz": smoothed, "path": "runtime offline pipeline (render_offline)", "gain_db": args.gain_db, "seed": args.seed, "generated_by": "engine" if args.generated else "engine (motus_engine.Engine.render)"}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))
         table = results.get("mean", results)

@@ -4,6 +4,7 @@
   python -m motus_train.steps_table --model assets/models/default.safetensors --json out.json \\
       --steps 1000 50 25 10 --frames 300
 
+Motion comes from the runtime's offline path (eval.generate: what `motus render` publishes).
 Each held-out take is cut to its first --frames frames (one window: a 1000-step DDPM over whole
 takes costs hours on 2 CPU cores); the model is scored against that excerpt of the ground truth
 with the metrics of eval.py. Same seed for every row.
@@ -21,7 +22,7 @@ import torch
 
 from . import fgd as fgdmod
 from . import metrics as M
-from .eval import DEFAULT_CORPUS, DEFAULT_FGD, REPO, generate, load_corpus, smooth
+from .eval import DEFAULT_CORPUS, DEFAULT_FGD, REPO, generate, load_corpus
 
 
 def main(argv=None) -> int:
@@ -58,8 +59,9 @@ def main(argv=None) -> int:
     for c in clips:
         n = min(args.frames, c.frames)
         wav = REPO.parent / "shared" / "data" / f"paired/{c.source}" / (c.name + ".wav")
-        onsets = M.audio_onsets(np.asarray(feat.load_audio(str(wav))))
-        refs.append((c, n, fgdmod.eval_positions(c.rep[:n]), onsets[onsets < n / 30.0]))
+        audio = np.asarray(feat.load_audio(str(wav)), np.float32)
+        onsets = M.audio_onsets(audio)
+        refs.append((c, n, fgdmod.eval_positions(c.rep[:n]), onsets[onsets < n / 30.0], audio[: n * 16000 // 30]))
     rows = []
     hz = model.cfg.smooth_hz if args.smooth is None else args.smooth
     for uncond, w in [(u, w) for u in (args.uncond or [model.cfg.uncond]) for w in (args.guidance or [model.cfg.guidance])]:
@@ -67,9 +69,10 @@ def main(argv=None) -> int:
             for steps in args.steps:
                 per = {}
                 t0 = time.time()
-                for c, n, ref, onsets in refs:
-                    rep = generate(model, stats, c.audio[:n], steps, w, kind, args.seed, 0, c.identity, uncond=uncond)
-                    pos = fgdmod.eval_positions(smooth(rep, hz))
+                for c, n, ref, onsets, audio in refs:
+                    # The runtime's offline path (eval.generate), its low-pass included.
+                    rep = generate(args.model, audio, steps, w, kind, args.seed, 0, c.identity, uncond, hz, args.threads)[:n]
+                    pos = fgdmod.eval_positions(rep)
                     per[c.name] = {"speed_ratio": M.speed_ratio(pos, ref), "hand_acc_p99": M.hand_acc_p99(pos),
                                    "beat_align": M.beat_align(M.motion_beats(pos), onsets),
                                    "fgd": M.frechet(fgdmod.latents(ae, pos), fgdmod.latents(ae, ref))}

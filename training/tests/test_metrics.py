@@ -2,7 +2,7 @@ import numpy as np
 import torch
 
 from motus_train import fgd, metrics as M
-from motus_train.eval import crossfade, plan
+from motus_train.eval import baseline_crossfade, baseline_plan
 
 
 def wavy(t=300, seed=0, hz=1.5):
@@ -46,9 +46,9 @@ def test_l1_div_speed_ratio_and_diversity():
 def test_crossfade_of_equal_windows_is_identity():
     total, window = 700, 300
     x = np.random.default_rng(0).normal(size=(total, 5)).astype(np.float32)
-    starts = plan(total, window)
+    starts = baseline_plan(total, window, 30)
     assert starts[0] == 0 and starts[-1] + window == total
-    out = crossfade([x[s:s + window] for s in starts], starts, total)
+    out = baseline_crossfade([x[s:s + window] for s in starts], starts, total, 30)
     np.testing.assert_allclose(out, x, atol=1e-5)
 
 
