@@ -9,7 +9,7 @@ DEMO_AUDIO ?= assets/samples/beat2_scott_excerpt.wav
 
 SOAK_MINUTES ?= 60
 
-.PHONY: all build demo test bench soak setup setup-runtime build-asan build-fuzz test-cpp test-asan test-python test-fuzz clean
+.PHONY: all build demo test test-quick install bench soak setup setup-runtime build-asan build-fuzz test-cpp test-asan test-python test-fuzz clean
 
 all: build
 
@@ -42,6 +42,18 @@ build-fuzz: build-asan
 test: setup
 	@$(MAKE) --no-print-directory build
 	@$(MAKE) --no-print-directory test-cpp test-python build-asan test-asan test-fuzz
+
+# For iteration, not CI (CI runs `make test`): the release build's C++ tests without the slow
+# ones and the Python tests that stop at the first failure; no sanitizer build, no fuzzing.
+test-quick: setup
+	@$(MAKE) --no-print-directory build
+	@cd build && ctest --output-on-failure -j $(JOBS) -E Slow
+	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q -x $(wildcard tests/python training/tests)
+
+# The CLI, libmotus, motus.h, motus.pc and the shipped model under PREFIX.
+PREFIX ?= /usr/local
+install: build
+	@cmake --install build --prefix $(PREFIX)
 
 test-cpp:
 	@cd build && ctest --output-on-failure -j $(JOBS)

@@ -1,30 +1,46 @@
 /* motus: speech in, body gestures out. The one public C header of libmotus.
  *
- * A context owns one speech stream: the host feeds audio (any sample rate, mono float) from one
- * thread and polls timestamped poses from another; both are safe to call concurrently. Every
- * function returns a motus_status (MOTUS_OK = 0, negative = error); no exception or signal ever
- * crosses this boundary, from the calls or from the library's own threads. After an error,
- * motus_last_error(ctx) says what went wrong in one line; a call that succeeds clears it.
+ * Two objects with named lifetimes:
+ *  - motus_model: the shared, read-only part (the weights file, its config, the weights repacked
+ *    for this CPU's kernels). Load it once; any number of streams use it at the same time, and N
+ *    streams cost one copy of the weights. motus_model_free drops the caller's reference: streams
+ *    still running keep the model alive, and the last one to go frees it.
+ *  - motus_stream: one speech stream. The host feeds audio (any sample rate, mono float) from one
+ *    thread and polls timestamped poses from another; both are safe to call concurrently.
+ * Every function returns a motus_status (MOTUS_OK = 0, negative = error); no exception or signal
+ * ever crosses this boundary, from the calls or from the library's own threads. After an error,
+ * motus_stream_last_error(stream) says what went wrong in one line (motus_last_error(NULL) for a
+ * failed load or create); a call that succeeds clears it. The library's log lines go to stderr
+ * unless the host takes them with motus_log_set.
  *
  * Two modes (motus_params.mode):
- *  - MOTUS_MODE_LIVE (default): a microphone-style stream. motus_feed_audio copies into an input
- *    queue of MOTUS_LIVE_INPUT_SECONDS of audio and returns at once; poses come out at 30 Hz,
- *    a fixed playout delay behind the audio. Feed at most in real time: what does not fit in
- *    the queue is dropped, counted (motus_stats.audio_dropped) and reported by
+ *  - MOTUS_MODE_LIVE (default): a microphone-style stream. motus_stream_create starts the
+ *    stream's threads and runs the warm-up window, so motus_stream_feed_audio only copies into an
+ *    input queue of MOTUS_LIVE_INPUT_SECONDS of audio and returns at once; poses come out at
+ *    30 Hz, a fixed playout delay behind the audio. Feed at most in real time: what does not fit
+ *    in the queue is dropped, counted (motus_stats.audio_dropped) and reported by
  *    MOTUS_ERR_AUDIO_DROPPED from that call. Non-finite samples become silence and are counted.
- *  - MOTUS_MODE_OFFLINE: for files. motus_feed_audio generates the motion the new audio
- *    completes on the calling thread (it blocks while the model runs); after motus_finish every
- *    pose is waiting for motus_poll_pose. The motion is the same as `motus render` gives for the
- *    same audio, style, seed and steps. Poses are kept until polled: poll while feeding to keep
- *    memory flat on long files (about 1 KB a pose, 30 poses a second).
+ *  - MOTUS_MODE_OFFLINE: for files. motus_stream_feed_audio generates the motion the new audio
+ *    completes on the calling thread (it blocks while the model runs); after motus_stream_finish
+ *    every pose is waiting for motus_stream_poll_pose. The motion is the same as `motus render`
+ *    gives for the same audio, style, seed and steps. Poses are kept until polled: poll while
+ *    feeding to keep memory flat on long files (about 1 KB a pose, 30 poses a second).
  * If a library thread fails (it should not: a bug), the stream ends, and the next call returns
- * MOTUS_ERR_RUNTIME with the reason in motus_last_error.
+ * MOTUS_ERR_RUNTIME with the reason in motus_stream_last_error.
  *
  * Poses are on motus's canonical skeleton: MOTUS_BONE_COUNT bones named as Unity HumanBodyBones
  * (motus_bone_name), local rotations relative to a T-pose with identity rest rotations. Choose
  * the space with motus_params.space: MOTUS_SPACE_UNITY gives Unity's left-handed coordinates
  * ready to assign to a humanoid's normalised bones, MOTUS_SPACE_CANONICAL the right-handed ones
  * (Y up, facing +Z, metres).
+ *
+ * Structs the host passes in or out start with `size` (set by motus_default_params, or
+ * `sizeof` by the host for motus_stats / motus_model_info): the library reads and writes only
+ * that many bytes, so a host built against an older header keeps working with a newer library.
+ *
+ * 0.3 renamed the calls after the two objects. The 0.2 names (motus_create, motus_feed_audio,
+ * ..., motus_context) remain as aliases for one release: motus_create loads a model that the
+ * stream owns. docs/plugin.md lists the ABI changes.
  */
 #ifndef MOTUS_H
 #define MOTUS_H
@@ -47,7 +63,7 @@ extern "C" {
 #endif
 
 #define MOTUS_VERSION_MAJOR 0
-#define MOTUS_VERSION_MINOR 2
+#define MOTUS_VERSION_MINOR 3
 #define MOTUS_BONE_COUNT 52
 /* Live mode's input queue holds this much audio (at any input rate). */
 #define MOTUS_LIVE_INPUT_SECONDS 8
@@ -75,13 +91,17 @@ typedef enum motus_space {
   MOTUS_SPACE_CANONICAL = 1   /* right-handed, Y up, facing +Z, metres */
 } motus_space;
 
-typedef struct motus_context motus_context; /* opaque */
+typedef struct motus_model motus_model;   /* opaque: shared, read-only */
+typedef struct motus_stream motus_stream; /* opaque: one speech stream */
+typedef motus_stream motus_context;       /* the 0.2 name */
 
 typedef struct motus_params {
+  size_t size;          /* sizeof(motus_params), set by motus_default_params; since 0.3 */
   int threads;          /* CPU worker threads for the model; 0 = all cores */
-  int sampler_steps;    /* diffusion steps per window, 1..1000; 0 = the runtime's default for the
-                           mode (6 live, 25 offline: what `motus live` / `motus render` use) */
-  float guidance;       /* classifier-free guidance weight, 0..20; < 0 = the model's default */
+  int sampler_steps;    /* diffusion steps per window, 1..1000; 0 = the model file's default for
+                           the mode (motus_model_info; 6 live, 25 offline for the shipped model) */
+  float guidance;       /* classifier-free guidance weight, 0..20; < 0 = the model's default for
+                           the mode */
   int emotion;          /* initial emotion id (see motus_emotion_index) */
   int identity;         /* initial speaker identity id (see motus_identity_index) */
   uint64_t seed;        /* sampler seed; the same audio and seed give the same motion */
@@ -96,6 +116,7 @@ typedef struct motus_pose {
 } motus_pose;
 
 typedef struct motus_stats {
+  size_t size;              /* the host sets sizeof(motus_stats); since 0.3 */
   double latency_ms;        /* speech captured -> its pose published, 95th percentile */
   double median_latency_ms; /* the same, median */
   uint64_t deadline_misses; /* windows finished after their poses were due */
@@ -105,59 +126,115 @@ typedef struct motus_stats {
   uint64_t audio_nonfinite; /* NaN / Inf samples, treated as silence */
   uint64_t audio_clipped;   /* samples beyond +-10000 (full scale is 1), clamped */
   uint64_t poses_dropped;   /* live: poses dropped because nobody polled (256 are kept) */
+  /* since 0.3 */
+  int sampler_steps;        /* the diffusion steps in use (the model's default when 0 was given) */
+  float guidance;           /* the guidance weight in use */
 } motus_stats;
 
-/* Defaults: threads 0, sampler_steps 0, guidance -1, emotion 0, identity 0, seed 0, Unity space,
- * live mode. Start from these, so fields added in later versions get their defaults. */
+typedef struct motus_model_info {
+  size_t size;              /* the host sets sizeof(motus_model_info) */
+  int offline_steps;        /* the file's default steps offline / live (what sampler_steps = 0 means) */
+  int live_steps;
+  float offline_guidance;   /* the file's default guidance weights (what guidance < 0 means) */
+  float live_guidance;
+  float smooth_hz;          /* the output low-pass it starts with, Hz (0 = none) */
+  int emotions;             /* entries in its emotion / identity tables */
+  int identities;
+  int fps;                  /* pose rate (30) */
+} motus_model_info;
+
+typedef enum motus_log_level {
+  MOTUS_LOG_DEBUG = 0,
+  MOTUS_LOG_INFO = 1,
+  MOTUS_LOG_WARN = 2,
+  MOTUS_LOG_ERROR = 3,
+  MOTUS_LOG_OFF = 4
+} motus_log_level;
+
+/* Receives one log line (no trailing newline) from any library thread; it must return quickly
+ * and must not call back into motus. */
+typedef void (*motus_log_fn)(int level, const char* message, void* user);
+
+/* Defaults: size, threads 0, sampler_steps 0, guidance -1, emotion 0, identity 0, seed 0, Unity
+ * space, live mode. Start from these, so fields added in later versions get their defaults. */
 MOTUS_API motus_params motus_default_params(void);
 
 /* A static, never-null description of a status ("invalid argument", ...). */
 MOTUS_API const char* motus_status_str(int status);
 
-/* Loads the model (a .safetensors file exported by motus_train) and, in live mode, starts the
- * stream's threads and runs one warm-up window (so the first feed never waits for the model).
- * On failure *out is NULL and motus_last_error(NULL) holds the reason. */
-MOTUS_API int motus_create(const char* model_path, const motus_params* params, motus_context** out);
+/* Log lines at `min_level` and above go to `fn` (with `user`) instead of stderr; fn NULL restores
+ * stderr; min_level MOTUS_LOG_OFF silences the library. Process-wide; thread-safe. */
+MOTUS_API int motus_log_set(motus_log_fn fn, void* user, int min_level);
 
-/* Stops the threads and frees everything; NULL is a no-op. No other call may be in flight. */
-MOTUS_API void motus_destroy(motus_context* ctx);
+/* ---- model: shared, read-only ---- */
+
+/* Loads a .safetensors file exported by motus_train and packs its weights for this CPU. On
+ * failure *out is NULL and motus_last_error(NULL) holds the reason (the file and the problem). */
+MOTUS_API int motus_model_load(const char* path, motus_model** out);
+/* Drops the caller's reference (streams on it keep it alive); NULL is a no-op. */
+MOTUS_API void motus_model_free(motus_model* model);
+/* The file's defaults and table sizes; info->size must be set. */
+MOTUS_API int motus_model_info_get(const motus_model* model, motus_model_info* info);
+/* Looks up an emotion or identity by name in the model's tables ("neutral", "beat2_scott", or a
+ * number as text); returns the id (>= 0) or a negative motus_status. */
+MOTUS_API int motus_model_emotion_index(const motus_model* model, const char* name);
+MOTUS_API int motus_model_identity_index(const motus_model* model, const char* name);
+
+/* ---- stream: per-stream state ---- */
+
+/* A stream on `model` (which it keeps alive). Live: starts the stream's threads and runs the
+ * warm-up window here, so the first feed never waits for the model. On failure *out is NULL and
+ * motus_last_error(NULL) holds the reason. */
+MOTUS_API int motus_stream_create(motus_model* model, const motus_params* params, motus_stream** out);
+/* Stops the threads and frees the stream; NULL is a no-op. No other call on it may be in flight. */
+MOTUS_API void motus_stream_free(motus_stream* stream);
 
 /* Queues `count` mono samples at `sample_rate` Hz (8000..192000; the rate must stay the same
  * for the whole stream). Live: never waits for the model; MOTUS_ERR_AUDIO_DROPPED when the
  * input queue could not take them all. Offline: generates on this thread. */
-MOTUS_API int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate);
-
+MOTUS_API int motus_stream_feed_audio(motus_stream* stream, const float* samples, size_t count, int sample_rate);
 /* Declares the end of the speech: the remaining audio is turned into poses. */
-MOTUS_API int motus_finish(motus_context* ctx);
-
+MOTUS_API int motus_stream_finish(motus_stream* stream);
 /* Writes the next pose due at or before `now` seconds of stream time into *out and returns
  * MOTUS_OK; returns MOTUS_NOT_READY when none is. Pass now < 0 to take the next pose as soon as
  * it exists, whatever its time. */
-MOTUS_API int motus_poll_pose(motus_context* ctx, double now, motus_pose* out);
+MOTUS_API int motus_stream_poll_pose(motus_stream* stream, double now, motus_pose* out);
 
 /* Changes the style from the next window on (cross-faded like any window seam). Ids out of
  * range are MOTUS_ERR_INVALID_ARGUMENT. */
-MOTUS_API int motus_set_style(motus_context* ctx, int emotion, int identity);
-
+MOTUS_API int motus_stream_set_style(motus_stream* stream, int emotion, int identity);
 /* Changes the classifier-free guidance weight (0..20; larger follows the style and speech more
- * strongly, 1 = no unconditional pass) from the next window on. Out of range or NaN is
- * MOTUS_ERR_INVALID_ARGUMENT. motus_get_guidance reads the weight in use. */
+ * strongly, 1 = no unconditional pass) from the next window on (live). Out of range or NaN is
+ * MOTUS_ERR_INVALID_ARGUMENT. motus_stream_get_guidance reads the weight in use. */
+MOTUS_API int motus_stream_set_guidance(motus_stream* stream, float guidance);
+MOTUS_API int motus_stream_get_guidance(motus_stream* stream, float* out);
+/* Changes the low-pass on the output poses from the next pose on (live): cutoff in Hz, 0 = off,
+ * below 15 (the 30 fps Nyquist limit); NaN or out of range is MOTUS_ERR_INVALID_ARGUMENT. The
+ * default is the model's (4 Hz for the shipped one, which shakes without it); it runs ahead over
+ * the window's lookahead frames, so it adds no lag. Turn it off when the host smooths the pose
+ * itself. motus_stream_get_smoothing reads the cutoff in use. */
+MOTUS_API int motus_stream_set_smoothing(motus_stream* stream, float cutoff_hz);
+MOTUS_API int motus_stream_get_smoothing(motus_stream* stream, float* out);
+/* out->size must be set (sizeof(motus_stats)); 0 is read as the 0.2 layout without `size`. */
+MOTUS_API int motus_stream_get_stats(motus_stream* stream, motus_stats* out);
+/* The last error on this stream; "" when its last call succeeded. Valid until its next call. */
+MOTUS_API const char* motus_stream_last_error(const motus_stream* stream);
+
+/* ---- 0.2 names, kept for one release ---- */
+
+/* motus_model_load + motus_stream_create; the stream owns the model. */
+MOTUS_API int motus_create(const char* model_path, const motus_params* params, motus_context** out);
+MOTUS_API void motus_destroy(motus_context* ctx);                          /* motus_stream_free */
+MOTUS_API int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate);
+MOTUS_API int motus_finish(motus_context* ctx);
+MOTUS_API int motus_poll_pose(motus_context* ctx, double now, motus_pose* out);
+MOTUS_API int motus_set_style(motus_context* ctx, int emotion, int identity);
 MOTUS_API int motus_set_guidance(motus_context* ctx, float guidance);
 MOTUS_API int motus_get_guidance(motus_context* ctx, float* out);
-
-/* Changes the low-pass on the output poses from the next pose on: cutoff in Hz, 0 = off, below
- * 15 (the 30 fps Nyquist limit); NaN or out of range is MOTUS_ERR_INVALID_ARGUMENT. The default
- * is the model's (4 Hz for the shipped one, which shakes without it); it runs ahead over the
- * window's lookahead frames, so it adds no lag. Turn it off when the host smooths the pose itself. motus_get_smoothing reads
- * the cutoff in use. */
 MOTUS_API int motus_set_smoothing(motus_context* ctx, float cutoff_hz);
 MOTUS_API int motus_get_smoothing(motus_context* ctx, float* out);
-
-/* Looks up an emotion or identity by name in the model's tables ("neutral", "beat2_scott", or a
- * number as text); returns the id (>= 0) or a negative motus_status. */
 MOTUS_API int motus_emotion_index(motus_context* ctx, const char* name);
 MOTUS_API int motus_identity_index(motus_context* ctx, const char* name);
-
 MOTUS_API int motus_get_stats(motus_context* ctx, motus_stats* out);
 
 /* Unity HumanBodyBones name of pose bone `bone` (0..MOTUS_BONE_COUNT-1), NULL out of range. */
@@ -165,9 +242,9 @@ MOTUS_API const char* motus_bone_name(int bone);
 /* Parent index of `bone`, -1 for the root (Hips) or out of range. */
 MOTUS_API int motus_bone_parent(int bone);
 
-/* The last error message on this context (or, for ctx NULL, of the last failed motus_create on
- * this thread); "" when the last call succeeded. Valid until the next call on the same
- * context/thread. */
+/* The last error on this stream (as motus_stream_last_error), or for NULL that of the last failed
+ * motus_model_load / motus_stream_create / motus_create on this thread; "" when that call
+ * succeeded. Valid until the next such call. */
 MOTUS_API const char* motus_last_error(const motus_context* ctx);
 
 #ifdef __cplusplus

@@ -35,7 +35,7 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 struct Params {
   std::string model = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
   std::string audio = std::string(MOTUS_SOURCE_DIR) + "/assets/samples/beat2_scott_excerpt.wav";
-  int steps = 50, frames = 300, live_frames = 60, threads = 0, repeats = 10, rounds = 5, pairs = 20;
+  int steps = 0, frames = 300, live_frames = 60, threads = 0, repeats = 10, rounds = 5, pairs = 20;
   float guidance = -1;
   std::string precision = "fp32", json_out;
   bool compare_torch = false;
@@ -211,9 +211,10 @@ std::pair<double, double> joint_angle_diff(const motus::MotionClip& a, const mot
   return {mx, n ? sum / n : 0.0};
 }
 
-int run_bench(const Params& p) {
+int run_bench(const Params& params) {
+  Params p = params;
   const motus::ops::Precision requested = motus::ops::parse_precision(p.precision, "--precision");
-  if (p.frames < 1 || p.live_frames < 31 || p.steps < 1 || p.rounds < 1 || p.pairs < 1)
+  if (p.frames < 1 || p.live_frames < 31 || p.steps < 0 || p.rounds < 1 || p.pairs < 1)
     throw motus::InputError("bench model", "bad --frames/--steps/--rounds/--pairs");
   std::string precision = motus::ops::precision_name(requested);
   if (!motus::Generator::supports_precision(precision)) {
@@ -225,6 +226,7 @@ int run_bench(const Params& p) {
   const int threads = p.threads > 0 ? p.threads : motus::ThreadPool::hardware_threads();
   auto model = motus::Model::load(p.model);
   const auto& c = model->config();
+  if (p.steps == 0) p.steps = c.offline_steps;  // the model's (render's) default
   const float guidance = p.guidance >= 0 ? p.guidance : c.guidance;
   motus::ThreadPool pool(threads);
   const int B2 = guidance != 1.0f ? 2 : 1;
@@ -433,7 +435,7 @@ motus::cli::BenchSubject bench_model("model", [](CLI::App& app) {
   app.description("Denoiser speed: ms per step, real-time factor, GFLOP/s vs OpenBLAS, optional PyTorch comparison");
   auto p = std::make_shared<Params>();
   app.add_option("--model", p->model, "weights file")->capture_default_str();
-  app.add_option("--steps", p->steps, "DDIM steps")->capture_default_str();
+  app.add_option("--steps", p->steps, "DDIM steps (0 = the model's offline default)")->capture_default_str();
   app.add_option("--frames", p->frames, "offline window frames")->capture_default_str();
   app.add_option("--live-frames", p->live_frames, "live window frames (> 30)")->capture_default_str();
   app.add_option("--threads", p->threads, "worker threads (0 = all cores)")->capture_default_str();

@@ -92,7 +92,7 @@ int run_complete(const CompleteArgs& a) {
 
   CompletionOptions o;
   o.sampler.kind = a.style.sampler;
-  o.sampler.steps = a.style.steps > 0 ? a.style.steps : kDefaultOfflineSteps;
+  o.sampler.steps = a.style.steps > 0 ? a.style.steps : model->config().offline_steps;
   o.sampler.precision = a.style.precision;
   o.sampler.uncond = a.style.uncond;
   // Without speech the model runs as the motion prior it was pretrained as: one pass, no guidance

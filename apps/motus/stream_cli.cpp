@@ -34,7 +34,7 @@ void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, co
 }
 
 void add_style_options(CLI::App& app, StyleArgs& a) {
-  add_sampler_options(app, a, "Sampler steps, 1..1000; default: 25 offline, 6 live (pipeline.h)",
+  add_sampler_options(app, a, "Sampler steps, 1..1000; default: the model's (25 offline, 6 live for the shipped model)",
                       "Classifier-free guidance weight, 0..20 (default: the model's)");
   app.add_option("--root", a.root,
                  "Root motion: pinned (in place, facing the camera; sway kept, drift removed) or free (the model's trajectory)")
@@ -67,10 +67,13 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   o.threads = a.threads;
   o.seed = a.seed;
   o.sampler.kind = a.sampler;
-  o.sampler.steps = a.steps > 0 ? a.steps : default_steps(mode);
+  o.sampler.steps = a.steps;  // -1 until the model is loaded below
   apply_pipeline_options(o, a);
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
-  o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().guidance;
+  // Not given: the model file's defaults for this mode (ModelConfig::default_steps/guidance).
+  const bool live = mode == PipelineMode::kLive;
+  o.sampler.steps = a.steps > 0 ? a.steps : model->config().default_steps(live);
+  o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().default_guidance(live);
   o.sampler.uncond = a.uncond;
   return model;
 }

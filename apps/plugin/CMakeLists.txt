@@ -8,11 +8,12 @@ if(NOT motus_pipeline_srcs)
   return()
 endif()
 
-add_library(motus_shared SHARED motus_c.cpp motus_c_errors.cpp)
+add_library(motus_shared SHARED motus_c.cpp motus_c_errors.cpp motus_c_log.cpp)
 set_target_properties(motus_shared PROPERTIES
   OUTPUT_NAME motus
   C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
-  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  # 0.x: every minor version may change the ABI, so the soname carries it (libmotus.so.0.3).
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 target_compile_definitions(motus_shared PRIVATE MOTUS_BUILD_SHARED)
 target_include_directories(motus_shared PUBLIC ${CMAKE_SOURCE_DIR}/include)
@@ -29,10 +30,18 @@ endif()
 # The same C boundary as a static library, for programs that drive it from inside the build
 # (the libFuzzer target tests/fuzz/fuzz_capi_calls.cpp, which needs its sanitizer-instrumented
 # objects rather than the installed .so).
-add_library(motus_capi STATIC motus_c.cpp motus_c_errors.cpp)
+add_library(motus_capi STATIC motus_c.cpp motus_c_errors.cpp motus_c_log.cpp)
 target_include_directories(motus_capi PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(motus_capi PUBLIC motus_core motus_motion motus_model motus_stream)
 
+# `make install` (cmake --install): the library, its header and a pkg-config file, so a host
+# builds with `pkg-config --cflags --libs motus` (the model goes to share/motus/models, apps/).
 include(GNUInstallDirs)
 install(TARGETS motus_shared LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES ${CMAKE_SOURCE_DIR}/include/motus.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# Relocatable: the prefix is found from the .pc file's own place, wherever the tree is installed.
+file(RELATIVE_PATH MOTUS_PC_TO_PREFIX "/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/")
+string(REGEX REPLACE "/$" "" MOTUS_PC_TO_PREFIX "${MOTUS_PC_TO_PREFIX}")
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/motus.pc.in ${CMAKE_CURRENT_BINARY_DIR}/motus.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/motus.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+

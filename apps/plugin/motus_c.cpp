@@ -1,7 +1,11 @@
 // extern "C" edge of libmotus: argument checks, exception capture, and the translation between
-// the Pipeline's C++ types and include/motus.h's plain structs. No logic of its own.
+// the runtime's C++ types and include/motus.h's plain structs. No logic of its own. A
+// motus_model is a shared_ptr to the loaded Model (its packed weights live in it, shared by
+// every stream); a motus_stream holds one more reference and its own Pipeline.
 #include <atomic>
 #include <cmath>
+#include <algorithm>
+#include <cstddef>
 #include <cstring>
 #include <limits>
 #include <memory>
@@ -9,6 +13,7 @@
 #include <string>
 
 #include "apps/plugin/motus_c_errors.h"
+#include "apps/plugin/motus_c_log.h"
 #include "include/motus.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
@@ -21,7 +26,12 @@ static_assert(MOTUS_BONE_COUNT == motus::kCanonicalBones, "motus.h bone count ou
 using motus::capi::ErrorSlot;
 using motus::capi::guarded;
 
-struct motus_context {
+struct motus_model {
+  std::shared_ptr<const motus::Model> model;
+};
+
+struct motus_stream {
+  std::shared_ptr<const motus::Model> model;  // keeps the model alive past motus_model_free
   std::unique_ptr<motus::Pipeline> pipeline;
   motus_space space = MOTUS_SPACE_UNITY;
   ErrorSlot error;
@@ -65,7 +75,7 @@ int enum_as_int(const E& e) {
 }
 
 // A stream whose library thread failed has ended; every later call says why (motus.h).
-int stream_failed(motus_context* ctx) {
+int stream_failed(motus_stream* ctx) {
   const std::string e = ctx->pipeline->error();
   if (e.empty()) return MOTUS_OK;
   return fail(ctx->error, MOTUS_ERR_RUNTIME, "stream stopped: " + e);
@@ -86,7 +96,7 @@ int guarded_argument(ErrorSlot& err, Fn&& fn) noexcept {
 
 // The getters' shared checks: a context, an output pointer, then *out = get().
 template <class Get>
-int get_float(motus_context* ctx, float* out, const char* fn, Get&& get) {
+int get_float(motus_stream* ctx, float* out, const char* fn, Get&& get) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
   if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, std::string(fn) + ": out is NULL");
@@ -102,6 +112,7 @@ extern "C" {
 
 motus_params motus_default_params(void) {
   motus_params p{};
+  p.size = sizeof p;
   p.threads = 0;
   p.sampler_steps = 0;
   p.guidance = -1.0f;
@@ -128,48 +139,123 @@ const char* motus_status_str(int status) {
   }
 }
 
-int motus_create(const char* model_path, const motus_params* params, motus_context** out) {
+int motus_log_set(motus_log_fn fn, void* user, int min_level) {
+  try {
+    return motus::capi::set_log(fn, user, min_level);
+  } catch (...) {
+    return MOTUS_ERR_INTERNAL;
+  }
+}
+
+int motus_model_load(const char* path, motus_model** out) {
   ErrorSlot& err = motus::capi::thread_create_error();
   err.clear();
-  if (!out) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: out is NULL");
+  if (!out) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_model_load: out is NULL");
   *out = nullptr;
-  if (!model_path) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: model_path is NULL");
-  const motus_params p = params ? *params : motus_default_params();
-  if (p.threads < 0) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: threads must be >= 0");
+  if (!path) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_model_load: path is NULL");
+  return guarded(err, [&] {
+    motus::capi::install_log_sink();
+    auto m = std::make_unique<motus_model>();
+    m->model = motus::load_model_shared(path);
+    m->model->graph();  // pack the weights now, not in the first stream's first window
+    *out = m.release();
+    return MOTUS_OK;
+  });
+}
+
+void motus_model_free(motus_model* model) {
+  try {
+    delete model;
+  } catch (...) {
+  }
+}
+
+int motus_model_info_get(const motus_model* model, motus_model_info* info) {
+  ErrorSlot& err = motus::capi::thread_create_error();
+  if (!model || !info) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_model_info_get: NULL argument");
+  if (info->size < sizeof(size_t))
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_model_info_get: info->size is not set (sizeof(motus_model_info))");
+  const motus::ModelConfig& c = model->model->config();
+  motus_model_info v{};
+  v.size = info->size;
+  v.offline_steps = c.offline_steps;
+  v.live_steps = c.live_steps;
+  v.offline_guidance = c.default_guidance(false);
+  v.live_guidance = c.default_guidance(true);
+  v.smooth_hz = c.smooth_hz;
+  v.emotions = static_cast<int>(c.emotions.size());
+  v.identities = static_cast<int>(c.identities.size());
+  v.fps = c.fps;
+  std::memcpy(info, &v, std::min(info->size, sizeof v));
+  return MOTUS_OK;
+}
+
+static int model_style_index(const motus_model* model, const char* name, bool emotion) {
+  ErrorSlot& err = motus::capi::thread_create_error();
+  err.clear();
+  if (!model || !name) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "style lookup: NULL argument");
+  return guarded_argument(err, [&] {
+    const motus::ModelConfig& c = model->model->config();
+    return motus::resolve_style_name(emotion ? c.emotions : c.identities, name, emotion ? "emotion" : "identity");
+  });
+}
+
+int motus_model_emotion_index(const motus_model* model, const char* name) { return model_style_index(model, name, true); }
+int motus_model_identity_index(const motus_model* model, const char* name) { return model_style_index(model, name, false); }
+
+int motus_stream_create(motus_model* model, const motus_params* params, motus_stream** out) {
+  ErrorSlot& err = motus::capi::thread_create_error();
+  err.clear();
+  if (!out) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: out is NULL");
+  *out = nullptr;
+  if (!model) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: model is NULL");
+  motus_params p = motus_default_params();
+  if (params) {
+    // A host built against an older header passes a shorter struct: its fields, then defaults.
+    if (params->size < sizeof(size_t) || params->size > 4096)
+      return fail(err, MOTUS_ERR_INVALID_ARGUMENT,
+                  "motus_stream_create: params->size is " + std::to_string(params->size) +
+                      " (start from motus_default_params())");
+    std::memcpy(&p, params, std::min(params->size, sizeof p));
+    p.size = sizeof p;
+  }
+  if (p.threads < 0) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: threads must be >= 0");
   if (p.sampler_steps < 0 || p.sampler_steps > 1000)
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT,
-                "motus_create: sampler_steps " + std::to_string(p.sampler_steps) + " outside 0..1000 (0 = the default)");
+                "motus_stream_create: sampler_steps " + std::to_string(p.sampler_steps) +
+                    " outside 0..1000 (0 = the model's default)");
   if (std::isnan(p.guidance) || p.guidance > motus::Pipeline::kMaxGuidance)
-    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: guidance must be 0..20 (or < 0 for the model's)");
-  if (p.threads > 1024) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: threads must be 0..1024");
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: guidance must be 0..20 (or < 0 for the model's)");
+  if (p.threads > 1024) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: threads must be 0..1024");
   // A C host may store any int in an enum field; reading a C++ enum outside its values is
   // undefined, so the fields are checked as the ints they are.
   const int space = enum_as_int(p.space), mode = enum_as_int(p.mode);
   if (space != MOTUS_SPACE_UNITY && space != MOTUS_SPACE_CANONICAL)
-    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown space " + std::to_string(space));
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: unknown space " + std::to_string(space));
   if (mode != MOTUS_MODE_LIVE && mode != MOTUS_MODE_OFFLINE)
-    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_create: unknown mode " + std::to_string(mode));
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: unknown mode " + std::to_string(mode));
   return guarded(err, [&] {
-    auto ctx = std::make_unique<motus_context>();
+    motus::capi::install_log_sink();
+    auto ctx = std::make_unique<motus_stream>();
+    ctx->model = model->model;
     ctx->space = p.space;
     motus::PipelineOptions o;
     o.mode = p.mode == MOTUS_MODE_OFFLINE ? motus::PipelineMode::kOffline : motus::PipelineMode::kLive;
-    o.model_path = model_path;
+    o.model_path = ctx->model->path();
     o.threads = p.threads;
-    o.sampler.steps = p.sampler_steps > 0 ? p.sampler_steps : motus::default_steps(o.mode);
+    o.sampler.steps = p.sampler_steps;  // 0: the model file's default for the mode (the Pipeline resolves it)
     o.emotion = p.emotion;
     o.identity = p.identity;
     o.seed = p.seed;
     o.guard_audio = true;  // a host's NaN is silence, never a failed stream
     // Offline poses wait for the host however many there are (feed everything, then poll).
     if (o.mode == motus::PipelineMode::kOffline) o.pose_queue = std::numeric_limits<size_t>::max();
-    auto model = motus::load_model_shared(model_path);
-    // "< 0 = the model's default" (motus.h): the weight the model was trained to sample with.
-    o.sampler.guidance = p.guidance >= 0 ? p.guidance : model->config().guidance;
+    // "< 0 = the model's default" (motus.h): resolved by the Pipeline for the mode.
+    o.sampler.guidance = p.guidance;
     try {
-      ctx->pipeline = std::make_unique<motus::Pipeline>(model, o);
+      ctx->pipeline = std::make_unique<motus::Pipeline>(ctx->model, o);
     } catch (const motus::InputError& e) {
-      // The model file loaded, so what the pipeline refuses is a parameter (a style id).
+      // The model is loaded, so what the pipeline refuses is a parameter (a style id).
       throw std::invalid_argument(e.what());
     }
     // The warm-up window runs here, not in the host's first (real-time) feed.
@@ -179,7 +265,17 @@ int motus_create(const char* model_path, const motus_params* params, motus_conte
   });
 }
 
-void motus_destroy(motus_context* ctx) {
+int motus_create(const char* model_path, const motus_params* params, motus_context** out) {
+  if (!out) return fail(motus::capi::thread_create_error(), MOTUS_ERR_INVALID_ARGUMENT, "motus_create: out is NULL");
+  *out = nullptr;
+  motus_model* model = nullptr;
+  if (const int st = motus_model_load(model_path, &model); st != MOTUS_OK) return st;
+  const int st = motus_stream_create(model, params, out);
+  motus_model_free(model);  // the stream holds its own reference
+  return st;
+}
+
+void motus_stream_free(motus_stream* ctx) {
   // A destructor that throws has nowhere to report: swallow, the memory is released anyway.
   try {
     delete ctx;
@@ -187,17 +283,17 @@ void motus_destroy(motus_context* ctx) {
   }
 }
 
-int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate) {
+int motus_stream_feed_audio(motus_stream* ctx, const float* samples, size_t count, int sample_rate) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
-  if (!samples && count > 0) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_feed_audio: samples is NULL");
+  if (!samples && count > 0) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_feed_audio: samples is NULL");
   if (sample_rate < 8000 || sample_rate > 192000)
     return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
-                "motus_feed_audio: sample rate " + std::to_string(sample_rate) + " outside 8000..192000");
+                "motus_stream_feed_audio: sample rate " + std::to_string(sample_rate) + " outside 8000..192000");
   int expected = 0;
   if (!ctx->sample_rate.compare_exchange_strong(expected, sample_rate) && expected != sample_rate)
     return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
-                "motus_feed_audio: sample rate changed from " + std::to_string(expected) + " to " +
+                "motus_stream_feed_audio: sample rate changed from " + std::to_string(expected) + " to " +
                     std::to_string(sample_rate));
   if (const int st = stream_failed(ctx)) return st;
   if (count == 0) return MOTUS_OK;
@@ -206,13 +302,13 @@ int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int
     if (ctx->pipeline->feed_audio(samples, count, sample_rate)) return static_cast<int>(MOTUS_OK);
     const uint64_t total = static_cast<uint64_t>(ctx->pipeline->stats().audio_dropped);
     return fail(ctx->error, MOTUS_ERR_AUDIO_DROPPED,
-                "motus_feed_audio: the live input queue (" + std::to_string(MOTUS_LIVE_INPUT_SECONDS) +
+                "motus_stream_feed_audio: the live input queue (" + std::to_string(MOTUS_LIVE_INPUT_SECONDS) +
                     " s of audio) is full: " + std::to_string(total - before) + " samples dropped, " +
                     std::to_string(total) + " in all; feed in real time, or use MOTUS_MODE_OFFLINE for files");
   });
 }
 
-int motus_finish(motus_context* ctx) {
+int motus_stream_finish(motus_stream* ctx) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
   if (const int st = stream_failed(ctx)) return st;
@@ -222,11 +318,11 @@ int motus_finish(motus_context* ctx) {
   });
 }
 
-int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) {
+int motus_stream_poll_pose(motus_stream* ctx, double now, motus_pose* out) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
-  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_poll_pose: out is NULL");
-  if (std::isnan(now)) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_poll_pose: now is NaN");
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_poll_pose: out is NULL");
+  if (std::isnan(now)) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_poll_pose: now is NaN");
   return guarded(ctx->error, [&] {
     std::lock_guard<std::mutex> lock(ctx->poll_mu);
     if (!ctx->has_held) ctx->has_held = ctx->pipeline->poll_pose(ctx->held);
@@ -243,7 +339,7 @@ int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) {
   });
 }
 
-int motus_set_style(motus_context* ctx, int emotion, int identity) {
+int motus_stream_set_style(motus_stream* ctx, int emotion, int identity) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
   return guarded_argument(ctx->error, [&] {
@@ -252,7 +348,7 @@ int motus_set_style(motus_context* ctx, int emotion, int identity) {
   });
 }
 
-int motus_set_guidance(motus_context* ctx, float guidance) {
+int motus_stream_set_guidance(motus_stream* ctx, float guidance) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
   return guarded_argument(ctx->error, [&] {
@@ -261,11 +357,11 @@ int motus_set_guidance(motus_context* ctx, float guidance) {
   });
 }
 
-int motus_get_guidance(motus_context* ctx, float* out) {
-  return get_float(ctx, out, "motus_get_guidance", [&] { return ctx->pipeline->guidance(); });
+int motus_stream_get_guidance(motus_stream* ctx, float* out) {
+  return get_float(ctx, out, "motus_stream_get_guidance", [&] { return ctx->pipeline->guidance(); });
 }
 
-int motus_set_smoothing(motus_context* ctx, float cutoff_hz) {
+int motus_stream_set_smoothing(motus_stream* ctx, float cutoff_hz) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
   return guarded_argument(ctx->error, [&] {
@@ -274,11 +370,11 @@ int motus_set_smoothing(motus_context* ctx, float cutoff_hz) {
   });
 }
 
-int motus_get_smoothing(motus_context* ctx, float* out) {
-  return get_float(ctx, out, "motus_get_smoothing", [&] { return ctx->pipeline->smoothing(); });
+int motus_stream_get_smoothing(motus_stream* ctx, float* out) {
+  return get_float(ctx, out, "motus_stream_get_smoothing", [&] { return ctx->pipeline->smoothing(); });
 }
 
-static int style_index(motus_context* ctx, const char* name, bool emotion) {
+static int style_index(motus_stream* ctx, const char* name, bool emotion) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
   if (!name) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "style name is NULL");
@@ -290,20 +386,48 @@ static int style_index(motus_context* ctx, const char* name, bool emotion) {
 int motus_emotion_index(motus_context* ctx, const char* name) { return style_index(ctx, name, true); }
 int motus_identity_index(motus_context* ctx, const char* name) { return style_index(ctx, name, false); }
 
-int motus_get_stats(motus_context* ctx, motus_stats* out) {
+// The 0.2 names.
+void motus_destroy(motus_context* ctx) { motus_stream_free(ctx); }
+int motus_feed_audio(motus_context* c, const float* s, size_t n, int rate) { return motus_stream_feed_audio(c, s, n, rate); }
+int motus_finish(motus_context* ctx) { return motus_stream_finish(ctx); }
+int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) { return motus_stream_poll_pose(ctx, now, out); }
+int motus_set_style(motus_context* ctx, int emotion, int identity) { return motus_stream_set_style(ctx, emotion, identity); }
+int motus_set_guidance(motus_context* ctx, float guidance) { return motus_stream_set_guidance(ctx, guidance); }
+int motus_get_guidance(motus_context* ctx, float* out) { return motus_stream_get_guidance(ctx, out); }
+int motus_set_smoothing(motus_context* ctx, float cutoff_hz) { return motus_stream_set_smoothing(ctx, cutoff_hz); }
+int motus_get_smoothing(motus_context* ctx, float* out) { return motus_stream_get_smoothing(ctx, out); }
+int motus_get_stats(motus_context* ctx, motus_stats* out) { return motus_stream_get_stats(ctx, out); }
+
+int motus_stream_get_stats(motus_stream* ctx, motus_stats* out) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
-  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_get_stats: out is NULL");
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_get_stats: out is NULL");
+  const size_t size = out->size;
+  if (size != 0 && (size < sizeof(size_t) || size > 4096))
+    return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
+                "motus_stream_get_stats: out->size is " + std::to_string(size) + " (set it to sizeof(motus_stats))");
   return guarded(ctx->error, [&] {
     const motus::PipelineStats s = ctx->pipeline->stats();
-    out->latency_ms = s.latency.p95_ms;
-    out->median_latency_ms = s.latency.p50_ms;
-    out->deadline_misses = static_cast<uint64_t>(s.deadline_misses);
-    out->poses_out = ctx->poses_out.load();
-    out->audio_dropped = static_cast<uint64_t>(s.audio_dropped);
-    out->audio_nonfinite = static_cast<uint64_t>(s.audio_nonfinite);
-    out->audio_clipped = static_cast<uint64_t>(s.audio_clipped);
-    out->poses_dropped = static_cast<uint64_t>(s.poses_dropped);
+    motus_stats v{};
+    v.size = sizeof v;
+    v.latency_ms = s.latency.p95_ms;
+    v.median_latency_ms = s.latency.p50_ms;
+    v.deadline_misses = static_cast<uint64_t>(s.deadline_misses);
+    v.poses_out = ctx->poses_out.load();
+    v.audio_dropped = static_cast<uint64_t>(s.audio_dropped);
+    v.audio_nonfinite = static_cast<uint64_t>(s.audio_nonfinite);
+    v.audio_clipped = static_cast<uint64_t>(s.audio_clipped);
+    v.poses_dropped = static_cast<uint64_t>(s.poses_dropped);
+    v.sampler_steps = s.sampler_steps;
+    v.guidance = s.guidance;
+    if (size == 0) {
+      // The 0.2 layout: the same fields without the leading size, up to poses_dropped.
+      const size_t legacy = offsetof(motus_stats, sampler_steps) - sizeof(size_t);
+      std::memcpy(out, reinterpret_cast<const char*>(&v) + sizeof(size_t), legacy);
+    } else {
+      std::memcpy(out, &v, std::min(size, sizeof v));
+      out->size = size;
+    }
     return MOTUS_OK;
   });
 }
@@ -323,6 +447,14 @@ int motus_bone_parent(int bone) {
     return bone >= 0 && bone < s.size() ? s.bones[bone].parent : -1;
   } catch (...) {
     return -1;
+  }
+}
+
+const char* motus_stream_last_error(const motus_stream* stream) {
+  try {
+    return stream ? stream->error.get() : "";
+  } catch (...) {
+    return "";
   }
 }
 

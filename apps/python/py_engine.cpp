@@ -105,8 +105,8 @@ struct Engine {
     o.mode = PipelineMode::kOffline;
     o.threads = static_cast<int>(pool->size());
     o.sampler.kind = sampler;
-    o.sampler.steps = steps > 0 ? steps : default_steps(PipelineMode::kOffline);
-    o.sampler.guidance = guidance < 0 ? model->config().guidance : guidance;
+    o.sampler.steps = steps;        // <= 0: the model's offline default (the Pipeline resolves it)
+    o.sampler.guidance = guidance;  // < 0: the model's
     o.sampler.uncond = uncond;
     o.sampler.precision = precision;
     o.emotion = emotion;

@@ -21,7 +21,7 @@ struct Generator::Impl {
   const Model& model;
   ThreadPool& pool;
   GeneratorOptions opt;
-  Graph graph;
+  Graph& graph;  // the model's shared packed weights
   Schedule schedule;
   Arena arena;
   std::vector<Arena> worker_scratch;
@@ -29,7 +29,7 @@ struct Generator::Impl {
   bool warned_bf16 = false;
 
   Impl(const Model& m, ThreadPool& p, GeneratorOptions o)
-      : model(m), pool(p), opt(o), graph(m), schedule(Schedule::cosine(m.config().diffusion_steps, m.config().cosine_s)) {
+      : model(m), pool(p), opt(o), graph(m.graph()), schedule(Schedule::cosine(m.config().diffusion_steps, m.config().cosine_s)) {
     if (opt.max_batch < 1 || opt.max_frames < 1) throw InputError("generator", "max_batch and max_frames must be >= 1");
     plan();
   }
@@ -71,10 +71,14 @@ std::vector<std::vector<float>> Generator::generate(std::span<const WindowReques
   return out;
 }
 
-void Generator::generate_into(std::span<const WindowRequest> requests, const SamplerSettings& s,
+void Generator::generate_into(std::span<const WindowRequest> requests, const SamplerSettings& settings,
                               std::span<float* const> outputs) {
   Impl& I = *impl_;
   const ModelConfig& c = I.model.config();
+  // "The model's default": steps <= 0 (DDIM; DDPM's <= 0 is its full chain), guidance < 0.
+  SamplerSettings s = settings;
+  if (s.kind == "ddim" && s.steps <= 0) s.steps = c.offline_steps;
+  if (s.guidance < 0) s.guidance = c.guidance;
   if (outputs.size() != requests.size()) throw InputError("generator", "one output buffer per request is needed");
   if (s.kind != "ddim" && s.kind != "ddpm")
     throw InputError("generator", "unknown sampler '" + s.kind + "' (ddim|ddpm)");

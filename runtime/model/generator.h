@@ -37,8 +37,11 @@ struct WindowRequest {
 
 struct SamplerSettings {
   std::string kind = "ddim";  // "ddim" (respaced, deterministic, eta = 0) or "ddpm" (full chain)
-  int steps = 50;             // ddim: respaced step count (1..T); ddpm: ignored (always T)
-  float guidance = 3.0f;      // omega: out = uncond + omega * (cond - uncond); 1 = no uncond pass
+  // ddim: respaced step count (1..T); ddpm: ignored (always T). <= 0: the model's offline default
+  // (ModelConfig::offline_steps; the Pipeline resolves the live one for live streams).
+  int steps = 0;
+  // omega: out = uncond + omega * (cond - uncond); 1 = no uncond pass. < 0: the model's.
+  float guidance = -1.0f;
   // "fp32" (exact, parity with the PyTorch twin) or "bf16" (bf16 weights and activations in the
   // matrix products, fp32 accumulation; needs AVX512_BF16). On a CPU without it bf16 falls
   // back to fp32 with a warning; GeneratorStats::precision says what ran.

@@ -77,7 +77,10 @@ void Graph::prepare(Precision p) {
   if (p == Precision::fp32) return;
   if (!supports(p))
     throw InputError("--precision bf16", "this CPU has no AVX512_BF16 (" + cpu_isa_summary() + "); use fp32");
+  std::lock_guard<std::mutex> lock(prepare_mu_);
+  if (bf16_packed_) return;
   each_linear([](PackedLinear& l) { l.pack_bf16(); });
+  bf16_packed_ = true;
 }
 
 long Graph::worker_scratch_floats(int frames) const {

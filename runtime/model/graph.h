@@ -3,6 +3,7 @@
 // intermediate comes from the caller's arena, sized with scratch_bytes() at init.
 #pragma once
 #include <cstddef>
+#include <mutex>
 
 #include "runtime/arena.h"
 #include "runtime/model/model.h"
@@ -33,7 +34,8 @@ class Graph {
   // Whether this CPU runs `p` (fp32 always; bf16 needs AVX512_BF16).
   static bool supports(ops::Precision p);
   // Packs the weights `p` needs (an allocation: call before the steady state). Throws
-  // InputError if the CPU lacks the instructions.
+  // InputError if the CPU lacks the instructions. Thread-safe and idempotent: streams sharing
+  // this graph may all call it; the packing happens once.
   void prepare(ops::Precision p);
   // Bytes of arena one forward of this shape needs (with inpainting context or without).
   size_t scratch_bytes(int batch, int frames) const;
@@ -63,6 +65,8 @@ class Graph {
   void detail(const ForwardInputs& in, const float* te, float* out, Arena& arena) const;
   const Model& model_;
   Packed pk_;
+  std::mutex prepare_mu_;
+  bool bf16_packed_ = false;
   int max_in_ = 0;
   ops::RotaryTable rot_motion_, rot_audio_;
 };

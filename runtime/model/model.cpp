@@ -1,5 +1,7 @@
 #include "runtime/model/model.h"
 
+#include "runtime/model/graph.h"
+
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -19,7 +21,7 @@ const std::set<std::string> kKnownFields = {
     "representation_version", "max_frames", "d_model", "ffn", "heads", "motion_layers", "audio_width", "audio_ffn",
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
-    "guidance", "uncond", "smooth_hz", "detail_taps"};
+    "guidance", "uncond", "smooth_hz", "detail_taps", "offline_steps", "live_steps", "live_guidance"};
 
 // The train <-> runtime contract (runtime/contract.h): a model trained on other features, another
 // motion representation or another skeleton would run and produce nonsense (or, with a wider
@@ -99,6 +101,18 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
     if (c.uncond != "style" && c.uncond != "speech")
       throw InputError(path, "unsupported uncond '" + c.uncond + "' (style or speech)");
   }
+  // Sampler defaults (absent in files from before they existed: the runtime's old constants).
+  for (auto [field, value] : {std::pair<const char*, int*>{"offline_steps", &c.offline_steps}, {"live_steps", &c.live_steps}})
+    if (j.contains(field)) {
+      get(field, *value);
+      if (*value < 1 || *value > 1000)
+        throw InputError(path, std::string("motus.config '") + field + "' = " + std::to_string(*value) + " is outside 1..1000");
+    }
+  if (j.contains("live_guidance")) {
+    get("live_guidance", c.live_guidance);
+    if (!std::isfinite(c.live_guidance) || c.live_guidance > 20.0f)
+      throw InputError(path, "motus.config 'live_guidance' = " + std::to_string(c.live_guidance) + " is outside 0..20");
+  }
   if (j.contains("smooth_hz")) {  // absent in files from before it existed: no smoothing
     get("smooth_hz", c.smooth_hz);
     if (!std::isfinite(c.smooth_hz) || c.smooth_hz < 0.0f || c.smooth_hz >= c.fps / 2.0)
@@ -146,6 +160,14 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
 }
 
 }  // namespace
+
+Model::Model(SafetensorsFile file) : file_(std::move(file)) {}
+Model::~Model() = default;
+
+Graph& Model::graph() const {
+  std::call_once(graph_once_, [this] { graph_ = std::make_unique<Graph>(*this); });
+  return *graph_;
+}
 
 std::unique_ptr<Model> Model::load(const std::string& path) {
   auto f = SafetensorsFile::open(path);

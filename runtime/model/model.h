@@ -4,6 +4,7 @@
 // and refuses what it does not know.
 #pragma once
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -32,7 +33,14 @@ struct ModelConfig {
   // Guidance's unconditional pass drops the style only ("style", MMoFusion) or the speech as well
   // ("speech": the audio tokens become the learnt audio_empty vector).
   std::string uncond = "style";
-  float guidance = 3.0f;
+  float guidance = 3.0f;  // offline (render) guidance weight
+  // The sampler defaults the file was chosen with ("0 = the model's default" everywhere: the
+  // CLI, the C API, Python). Files from before these existed get the values the runtime used
+  // then: DDIM 25 offline, 6 live, live guidance = guidance.
+  int offline_steps = 25, live_steps = 6;
+  float live_guidance = -1.0f;  // < 0 in the file (or absent): the offline weight
+  int default_steps(bool live) const { return live ? live_steps : offline_steps; }
+  float default_guidance(bool live) const { return live && live_guidance >= 0.0f ? live_guidance : guidance; }
   // The low-pass the runtime applies to this model's published motion by default, Hz; 0 = none
   // (runtime/stream/pose_smoother.h).
   float smooth_hz = 0.0f;
@@ -82,9 +90,18 @@ struct ModelWeights {
   LinearW detail_gain;
 };
 
+class Graph;
+
+// The shared, read-only half of a model: the file (memory-mapped), its config and weights, and
+// the weights repacked for the kernels. Every stream on one Model uses the same packed weights
+// (N streams cost one copy); per-stream state (arenas, the sampler's buffers) lives in each
+// Generator.
 class Model {
  public:
   static std::unique_ptr<Model> load(const std::string& path);
+  ~Model();
+  Model(const Model&) = delete;
+  Model& operator=(const Model&) = delete;
 
   const ModelConfig& config() const { return config_; }
   const ModelWeights& weights() const { return weights_; }
@@ -93,10 +110,16 @@ class Model {
   size_t parameter_count() const { return params_; }
   // Multiply-add x 2 of one denoiser forward over one window of `frames` (matmuls + attention).
   double flops_per_forward(int frames) const;
+  // The packed weights, built on the first call (thread-safe) and shared from then on. A cache
+  // of the immutable weights, hence reachable from a const Model; Graph::prepare() is
+  // thread-safe too.
+  Graph& graph() const;
 
  private:
-  explicit Model(SafetensorsFile file) : file_(std::move(file)) {}
+  explicit Model(SafetensorsFile file);
   SafetensorsFile file_;
+  mutable std::once_flag graph_once_;
+  mutable std::unique_ptr<Graph> graph_;
   ModelConfig config_;
   ModelWeights weights_{};
   size_t params_ = 0;

@@ -75,6 +75,11 @@ struct Pipeline::Impl {
     const int max_frames = opt.mode == PipelineMode::kOffline ? opt.offline.window : opt.live.window;
     const int max_batch = opt.mode == PipelineMode::kOffline ? opt.offline_batch : 1;
     if (!wm) wm = make_generator_model(model, opt.threads, max_batch, max_frames);
+    // "The model's default" (steps <= 0, guidance < 0) resolved here, for every caller: the file's
+    // offline or live settings, or the runtime's constants for a WindowModel without a file.
+    const bool is_live = opt.mode == PipelineMode::kLive;
+    if (opt.sampler.steps <= 0) opt.sampler.steps = model ? model->config().default_steps(is_live) : default_steps(opt.mode);
+    if (opt.sampler.guidance < 0) opt.sampler.guidance = model ? model->config().default_guidance(is_live) : 3.0f;  // MMoFusion's omega
     double hz = opt.smooth_hz;
     if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
     aligned = AlignedPoseSmoother(hz, kFeatureFps);
@@ -261,6 +266,8 @@ PipelineStats Pipeline::stats() const {
   PipelineStats s;
   s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
   s.smooth_hz = m.smooth_hz;
+  s.sampler_steps = m.opt.sampler.steps;
+  s.guidance = m.live ? m.live->guidance() : m.opt.sampler.guidance;
   s.smooth_lag = m.live ? m.live->smooth_lag_seconds() : m.aligned.residual_lag_seconds();
   s.audio_nonfinite = static_cast<int64_t>(m.guard_nonfinite.load());
   s.audio_clipped = static_cast<int64_t>(m.guard_clipped.load());

@@ -51,6 +51,7 @@ struct PipelineOptions {
   PipelineMode mode = PipelineMode::kOffline;
   std::string model_path = "assets/models/default.safetensors";
   int threads = 0;  // model thread pool size; 0 = every hardware thread
+  // steps <= 0 / guidance < 0 (the defaults): the model file's for this mode.
   SamplerSettings sampler;
   int emotion = 0, identity = 0;  // indices into the model's tables
   uint64_t seed = 0;
@@ -79,10 +80,8 @@ struct PipelineOptions {
   bool guard_audio = false;
 };
 
-// Sampler steps when the caller gives none: DDIM 25 offline, 6 live. With the shipped model,
-// speed and BeatAlign barely change between 6 and 1000 steps (assets/models/MODEL_CARD.md,
-// "Sampler steps"); 6 is what the live latency budget was measured with. The CLI and the C
-// library both read these.
+// Sampler steps for a model without a file (a test's WindowModel); a model file carries its own
+// (ModelConfig::offline_steps / live_steps, which default to these for files from before).
 constexpr int kDefaultOfflineSteps = 25;
 constexpr int kDefaultLiveSteps = 6;
 inline int default_steps(PipelineMode mode) { return mode == PipelineMode::kLive ? kDefaultLiveSteps : kDefaultOfflineSteps; }
@@ -101,6 +100,8 @@ struct PipelineStats {
   double model_seconds = 0;    // wall time inside the generator
   double playout_delay = 0;    // live: the delay in use, seconds
   double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
+  int sampler_steps = 0;       // the sampler steps in use (the model's default when none was given)
+  float guidance = 0;          // the guidance weight in use
   double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds: what the
                                // lag compensation leaves (offline and live run the filter ahead;
                                // -14 ms at 4 Hz, a slight lead)

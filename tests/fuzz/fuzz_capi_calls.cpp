@@ -69,8 +69,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (flags & 16) p.emotion = static_cast<int8_t>(in.u8());
   if (flags & 32) p.guidance = in.f32();
   if (flags & 64) p.seed = in.u16();
-  motus_context* ctx = nullptr;
-  if (motus_create(model.c_str(), &p, &ctx) != MOTUS_OK) {
+  // The model loaded once and shared (as a host with several streams would); the stream holds
+  // it, so the fuzzer's reference can go first or last.
+  static motus_model* shared = [] {
+    motus_model* m = nullptr;
+    return motus_model_load(model.c_str(), &m) == MOTUS_OK ? m : nullptr;
+  }();
+  if (!shared) return 0;
+  if (flags & 128) p.size = in.u16();  // sizes a host might pass: too small, an older struct, garbage
+  motus_stream* ctx = nullptr;
+  if (motus_stream_create(shared, &p, &ctx) != MOTUS_OK) {
     (void)motus_last_error(nullptr);
     return 0;
   }
@@ -105,7 +113,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       case 4: (void)motus_set_guidance(ctx, in.f32()); break;
       case 5: (void)motus_set_smoothing(ctx, in.f32()); break;
       case 6: {
-        motus_stats st;
+        motus_stats st{};
+        st.size = in.u8() & 2 ? sizeof st : in.u16();
         (void)motus_get_stats(ctx, in.u8() & 1 ? &st : nullptr);
         float f;
         (void)motus_get_guidance(ctx, in.u8() & 1 ? &f : nullptr);

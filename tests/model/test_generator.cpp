@@ -137,13 +137,26 @@ TEST(Generator, RejectsBadRequests) {
   motus::Generator gen(*model, pool);
   Windows w(1, 20, gen.rep_dim(), false);
   EXPECT_THROW(gen.generate(w.reqs, {"euler", 5, 1.0f}), motus::InputError);
-  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 0, 1.0f}), motus::InputError);
   EXPECT_THROW(gen.generate(w.reqs, {"ddim", 1001, 1.0f}), motus::InputError);
   w.reqs[0].emotion = 99;
   EXPECT_THROW(gen.generate(w.reqs, {"ddim", 5, 1.0f}), motus::InputError);
   w.reqs[0].emotion = 0;
   w.reqs[0].frames = 0;
   EXPECT_THROW(gen.generate(w.reqs, {"ddim", 5, 1.0f}), motus::InputError);
+}
+
+TEST(Generator, ZeroStepsAndNegativeGuidanceAreTheModelsDefaults) {
+  auto model = motus::Model::load(kTiny);
+  const motus::ModelConfig& c = model->config();
+  motus::ThreadPool pool(1);
+  motus::Generator gen(*model, pool);
+  Windows w(1, 20, gen.rep_dim(), false);
+  const auto implicit = gen.generate(w.reqs, {"ddim", 0, -1.0f});
+  const auto explicit_ = gen.generate(w.reqs, {"ddim", c.offline_steps, c.guidance});
+  EXPECT_EQ(implicit, explicit_);
+  // And not some other setting: one step fewer gives other motion.
+  ASSERT_GT(c.offline_steps, 1);
+  EXPECT_NE(implicit, gen.generate(w.reqs, {"ddim", c.offline_steps - 1, c.guidance}));
 }
 
 TEST(Model, RefusesBrokenFiles) {

@@ -22,7 +22,7 @@ SPEECH = ROOT / "assets/samples/beat2_scott_excerpt.wav"
 
 
 class Params(C.Structure):
-    _fields_ = [("threads", C.c_int), ("sampler_steps", C.c_int), ("guidance", C.c_float), ("emotion", C.c_int),
+    _fields_ = [("size", C.c_size_t), ("threads", C.c_int), ("sampler_steps", C.c_int), ("guidance", C.c_float), ("emotion", C.c_int),
                 ("identity", C.c_int), ("seed", C.c_uint64), ("space", C.c_int), ("mode", C.c_int)]
 
 
@@ -31,9 +31,20 @@ class Pose(C.Structure):
 
 
 class Stats(C.Structure):
-    _fields_ = [("latency_ms", C.c_double), ("median_latency_ms", C.c_double), ("deadline_misses", C.c_uint64),
+    _fields_ = [("size", C.c_size_t), ("latency_ms", C.c_double), ("median_latency_ms", C.c_double), ("deadline_misses", C.c_uint64),
                 ("poses_out", C.c_uint64), ("audio_dropped", C.c_uint64), ("audio_nonfinite", C.c_uint64),
-                ("audio_clipped", C.c_uint64), ("poses_dropped", C.c_uint64)]
+                ("audio_clipped", C.c_uint64), ("poses_dropped", C.c_uint64), ("sampler_steps", C.c_int),
+                ("guidance", C.c_float)]
+
+    def __init__(self):
+        super().__init__()
+        self.size = C.sizeof(Stats)
+
+
+class ModelInfo(C.Structure):
+    _fields_ = [("size", C.c_size_t), ("offline_steps", C.c_int), ("live_steps", C.c_int),
+                ("offline_guidance", C.c_float), ("live_guidance", C.c_float), ("smooth_hz", C.c_float),
+                ("emotions", C.c_int), ("identities", C.c_int), ("fps", C.c_int)]
 
 
 @pytest.fixture(scope="module")
@@ -51,6 +62,12 @@ def lib():
     L.motus_destroy.argtypes = [C.c_void_p]
     L.motus_last_error.argtypes = [C.c_void_p]
     L.motus_last_error.restype = C.c_char_p
+    L.motus_model_load.argtypes = [C.c_char_p, C.POINTER(C.c_void_p)]
+    L.motus_model_free.argtypes = [C.c_void_p]
+    L.motus_model_info_get.argtypes = [C.c_void_p, C.POINTER(ModelInfo)]
+    L.motus_stream_create.argtypes = [C.c_void_p, C.POINTER(Params), C.POINTER(C.c_void_p)]
+    L.motus_stream_get_stats.argtypes = [C.c_void_p, C.POINTER(Stats)]
+    L.motus_stream_free.argtypes = [C.c_void_p]
     return L
 
 
@@ -121,3 +138,50 @@ def test_live_mode_reports_a_buffer_fed_faster_than_real_time(lib):
     lib.motus_get_stats(ctx, C.byref(stats))
     assert 3 * rate <= stats.audio_dropped <= 4 * rate  # 12 s into a queue of 8.19 s
     lib.motus_destroy(ctx)
+
+
+def with_config(src, dst, **fields):
+    """A copy of a model file with motus.config fields changed (the header is rewritten; the
+    tensor offsets are relative to the data that follows it, so they stay valid)."""
+    import json
+    raw = pathlib.Path(src).read_bytes()
+    n = int.from_bytes(raw[:8], "little")
+    header = json.loads(raw[8:8 + n])
+    cfg = json.loads(header["__metadata__"]["motus.config"])
+    cfg.update(fields)
+    header["__metadata__"]["motus.config"] = json.dumps(cfg)
+    text = json.dumps(header).encode()
+    text += b" " * (-len(text) % 8)
+    pathlib.Path(dst).write_bytes(len(text).to_bytes(8, "little") + text + raw[8 + n:])
+
+
+def test_zero_steps_and_negative_guidance_are_the_model_files_defaults(lib, tmp_path):
+    # A host that leaves sampler_steps = 0 and guidance < 0 gets what the model file says for the
+    # mode, not a constant of the library (before 0.3 it got 6 / 25 whatever the file said).
+    tiny = ROOT / "tests/data/stream_tiny_random.safetensors"
+    model_path = tmp_path / "custom_defaults.safetensors"
+    with_config(tiny, model_path, offline_steps=4, live_steps=3, guidance=2.5, live_guidance=1.5)
+    model = C.c_void_p()
+    assert lib.motus_model_load(str(model_path).encode(), C.byref(model)) == 0, lib.motus_last_error(None)
+    info = ModelInfo()
+    info.size = C.sizeof(ModelInfo)
+    assert lib.motus_model_info_get(model, C.byref(info)) == 0
+    assert (info.offline_steps, info.live_steps, info.offline_guidance, info.live_guidance) == (4, 3, 2.5, 1.5)
+    seen = {}
+    for mode in (0, 1):  # live, offline
+        p = lib.motus_default_params()
+        assert p.size == C.sizeof(Params) and p.sampler_steps == 0 and p.guidance < 0
+        p.threads, p.mode = 1, mode
+        stream = C.c_void_p()
+        assert lib.motus_stream_create(model, C.byref(p), C.byref(stream)) == 0, lib.motus_last_error(None)
+        stats = Stats()
+        assert lib.motus_stream_get_stats(stream, C.byref(stats)) == 0
+        seen[mode] = (stats.sampler_steps, round(stats.guidance, 3))
+        lib.motus_stream_free(stream)
+    lib.motus_model_free(model)
+    assert seen == {0: (3, 1.5), 1: (4, 2.5)}
+    # A file that says something impossible is refused by name.
+    bad = tmp_path / "bad_steps.safetensors"
+    with_config(tiny, bad, live_steps=0)
+    assert lib.motus_model_load(str(bad).encode(), C.byref(model)) == -2
+    assert b"live_steps" in lib.motus_last_error(None)

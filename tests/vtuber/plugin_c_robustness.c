@@ -74,7 +74,8 @@ static void nan_in_live_speech(const char* model, const float* speech, int rate)
   CHECK(motus_finish(ctx) == MOTUS_OK);
   const long got = drain(ctx, 1000);
   CHECK(got >= 29 && got <= 31);
-  motus_stats st;
+  motus_stats st = {0};
+  st.size = sizeof st;
   CHECK(motus_get_stats(ctx, &st) == MOTUS_OK);
   CHECK(st.audio_nonfinite == 2); /* the NaN and the infinity */
   CHECK(st.audio_clipped == 1);
@@ -96,11 +97,16 @@ static void overflow_is_reported(const char* model, const float* speech, size_t 
   const int st = motus_feed_audio(ctx, s, n, rate);
   CHECK(st == MOTUS_ERR_AUDIO_DROPPED);
   CHECK(strstr(motus_last_error(ctx), "full") != NULL);
-  motus_stats stats;
+  motus_stats stats = {0};
+  stats.size = sizeof stats;
   CHECK(motus_get_stats(ctx, &stats) == MOTUS_OK);
   /* The queue's capacity is a power of two >= 8 s, so between 0 and 2 s are dropped, never 0. */
   CHECK(stats.audio_dropped > 0 && stats.audio_dropped <= (uint64_t)rate * 2);
   /* A successful call clears the message. */
+  motus_stats unsized = stats;
+  unsized.size = 123456; /* not a size this library knows: refused, nothing written */
+  CHECK(motus_get_stats(ctx, &unsized) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(strstr(motus_last_error(ctx), "size") != NULL);
   CHECK(motus_set_guidance(ctx, 2.0f) == MOTUS_OK);
   CHECK(strcmp(motus_last_error(ctx), "") == 0);
   CHECK(motus_set_guidance(ctx, -3.0f) == MOTUS_ERR_INVALID_ARGUMENT);
@@ -127,7 +133,8 @@ static void offline_takes_everything(const char* model, const float* speech, siz
   const double seconds = (double)n / rate;
   const long got = drain(ctx, 1000000);
   CHECK(got >= (long)(seconds * 30) - 1 && got <= (long)(seconds * 30) + 1);
-  motus_stats st;
+  motus_stats st = {0};
+  st.size = sizeof st;
   CHECK(motus_get_stats(ctx, &st) == MOTUS_OK);
   CHECK(st.audio_dropped == 0 && st.poses_dropped == 0 && st.audio_nonfinite == 1);
   CHECK(motus_set_smoothing(ctx, 2.0f) == MOTUS_ERR_INVALID_ARGUMENT); /* offline: set at create */

@@ -87,6 +87,11 @@ class MotusConfig:
     uncond: str = "style"                # guidance's ∅ pass drops: "style" (MMoFusion) or "speech" (and style)
     # The runtime's default low-pass on this model's output, Hz (runtime/stream/pose_smoother.h); 0 = none.
     smooth_hz: float = 0.0
+    # Sampler defaults the runtime reads as "the model's" (CLI, C API, Python): DDIM steps offline
+    # and live, and the live guidance weight (< 0: the same as `guidance`).
+    offline_steps: int = 25
+    live_steps: int = 6
+    live_guidance: float = -1.0
     # Detail path taps (0 = none): x0 = y + g(t) ⊙ (dwconv(x_t) − y), a per-column temporal filter of
     # the noisy input mixed in by gains from the time embedding, so detail need not pass the trunk.
     detail_taps: int = 0
@@ -110,6 +115,10 @@ class MotusConfig:
             raise ValueError("rotary positions need even widths")
         if self.uncond not in ("style", "speech"):
             raise ValueError(f"uncond must be 'style' or 'speech', got {self.uncond!r}")
+        if not (1 <= self.offline_steps <= 1000 and 1 <= self.live_steps <= 1000):
+            raise ValueError(f"offline_steps / live_steps must be in 1..1000, got {self.offline_steps} / {self.live_steps}")
+        if not self.live_guidance <= 20.0:
+            raise ValueError(f"live_guidance must be <= 20, got {self.live_guidance}")
         if not 0.0 <= self.smooth_hz < self.fps / 2:
             raise ValueError(f"smooth_hz must be in [0, {self.fps / 2}), got {self.smooth_hz}")
         if self.detail_taps and (self.detail_taps < 3 or self.detail_taps > 31 or self.detail_taps % 2 == 0):

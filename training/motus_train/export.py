@@ -101,6 +101,9 @@ def main(argv=None) -> int:
     ap.add_argument("--guidance", type=float, help="default guidance ω written into the config")
     ap.add_argument("--uncond", choices=["style", "speech"], help="default guidance ∅ pass written into the config")
     ap.add_argument("--smooth-hz", type=float, help="default output low-pass (Hz, 0 = none) written into the config")
+    ap.add_argument("--offline-steps", type=int, help="default offline DDIM steps written into the config")
+    ap.add_argument("--live-steps", type=int, help="default live DDIM steps written into the config")
+    ap.add_argument("--live-guidance", type=float, help="default live guidance ω written into the config (< 0: --guidance's)")
     args = ap.parse_args(argv)
     if args.random:
         torch.manual_seed(args.seed)
@@ -121,6 +124,9 @@ def main(argv=None) -> int:
             cfg.uncond = args.uncond
         if args.smooth_hz is not None:
             cfg.smooth_hz = args.smooth_hz
+        for field in ("offline_steps", "live_steps", "live_guidance"):
+            if getattr(args, field) is not None:
+                setattr(cfg, field, getattr(args, field))
         try:
             cfg.validate()
         except ValueError as e:
