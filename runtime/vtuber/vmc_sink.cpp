@@ -1,6 +1,12 @@
 #include "runtime/vtuber/vmc_sink.h"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
 #include <charconv>
+#include <exception>
+
+#include <spdlog/spdlog.h>
 
 #include "runtime/error.h"
 #include "runtime/vtuber/vmc_pose.h"
@@ -10,15 +16,52 @@ namespace motus::vtuber {
 VmcSink::VmcSink(const VmcOptions& options) : sender_(options) {}
 
 VmcSink::VmcSink(const VmcOptions& options, RetargetSkeleton avatar, RetargetOptions retarget)
-    : retargeter_(std::make_unique<Retargeter>(std::move(avatar), retarget)), sender_(options) {}
+    : retargeter_(std::make_unique<Retargeter>(std::move(avatar), retarget)), sender_(options) {
+  solver_ = std::thread([this] { solve_loop(); });
+}
+
+VmcSink::~VmcSink() { close(); }
 
 void VmcSink::on_pose(const TimedPose& pose) {
-  const float t = static_cast<float>(pose.time);
-  VmcFrame f = retargeter_ ? retargeted_to_vmc(retargeter_->solve(pose.pose), retargeter_->avatar(), t)
-                           : pose_to_vmc(pose.pose, canonical_skeleton(), t);
+  if (retargeter_) {
+    solve_queue_.push(pose);
+    return;
+  }
+  VmcFrame f = pose_to_vmc(pose.pose, canonical_skeleton(), static_cast<float>(pose.time));
   f.capture_time = pose.capture_time;
   f.publish_time = pose.publish_time;
   sender_.push(std::move(f));
+}
+
+// One thread, in frame order: the solver warm-starts from the previous frame's solution.
+void VmcSink::solve_loop() {
+  // Below the motion tick and the model: woken by each pose, it must not take the core from them.
+  setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 5);
+  TimedPose pose;
+  while (!solve_queue_.closed()) {
+    if (!solve_queue_.pop_wait(pose, 0.1)) continue;
+    try {
+      VmcFrame f = retargeted_to_vmc(retargeter_->solve(pose.pose), retargeter_->avatar(), static_cast<float>(pose.time));
+      f.capture_time = pose.capture_time;
+      f.publish_time = pose.publish_time;
+      sender_.push(std::move(f));
+    } catch (const std::exception& e) {
+      // A pose the solver cannot take is skipped, not the end of the stream (the next one may be fine).
+      spdlog::warn("vmc: retargeting failed for one pose: {}", e.what());
+    }
+  }
+}
+
+void VmcSink::close() {
+  solve_queue_.close();
+  if (solver_.joinable()) solver_.join();
+  sender_.close();
+}
+
+VmcStats VmcSink::stats() const {
+  VmcStats s = sender_.stats();
+  s.dropped += solve_queue_.dropped();  // poses the solver never got to
+  return s;
 }
 
 std::unique_ptr<VmcSink> make_vmc_sink(const std::string& host, int port, double rate_hz) {

@@ -2,11 +2,12 @@
 // on_pose() runs on the scheduler thread and only converts and queues; the network work is on
 // the sender's own thread (vmc_sender.h). Given the user's avatar (`motus live --avatar A.vrm`),
 // each pose is first retargeted onto its rest pose and proportions with the Ceres solver (about
-// a millisecond per frame on one core, well inside the 33 ms tick) and sent as that avatar's
-// bones.
+// a millisecond per frame on one core) and sent as that avatar's bones; the solve runs on the
+// sink's own thread behind a small queue, so the motion tick never waits on it.
 #pragma once
 #include <memory>
 #include <string>
+#include <thread>
 
 #include "runtime/motion/retarget_solver.h"
 #include "runtime/stream/pose_stream.h"
@@ -19,18 +20,25 @@ class VmcSink : public PoseSink {
   explicit VmcSink(const VmcOptions& options);
   // Retargets onto `avatar` (throws InputError when the solver cannot use it).
   VmcSink(const VmcOptions& options, RetargetSkeleton avatar, RetargetOptions retarget = {});
+  ~VmcSink() override;
+  // Never blocks on the solver: with an avatar, the pose goes into the solver's queue (the
+  // oldest dropped and counted when it falls behind) and the retargeting runs on the sink's own
+  // thread, not the caller's motion tick.
   void on_pose(const TimedPose& pose) override;
-  // Sends what is queued and stops (stats() are final after this).
-  void close() { sender_.close(); }
+  // Solves and sends what is queued and stops (stats() are final after this). Idempotent.
+  void close();
   bool retargeting() const { return retargeter_ != nullptr; }
-  VmcStats stats() const { return sender_.stats(); }
+  VmcStats stats() const;
   const VmcOptions& options() const { return sender_.options(); }
 
  private:
+  void solve_loop();
   // Declared before the sender: queued frames name the avatar's bones until the sender's
   // destructor has flushed them.
   std::unique_ptr<Retargeter> retargeter_;
   VmcSender sender_;
+  PoseQueue solve_queue_{8};  // ~130 ms at 60 poses/s: a solver that stalls longer drops the oldest
+  std::thread solver_;
 };
 
 // Default 127.0.0.1:39539 at 60 Hz. Throws InputError on a bad host, port or rate.

@@ -146,9 +146,11 @@ static void on_log(int level, const char* message, void* user) {
   atomic_fetch_add(&log_lines, 1);
 }
 
+/* This thread's CPU time: what a call costs the host's thread itself, whatever the scheduler
+ * does with the library's threads meanwhile. */
 static double now_s(void) {
   struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
@@ -204,7 +206,7 @@ static void lifetimes(const char* path, const float* samples, size_t n, int rate
   nanosleep(&ts, NULL); /* a few windows on b, so its buffers are touched */
   const long rss2 = rss_bytes();
   CHECK(rss1 - rss0 > 0 && rss2 - rss1 < (rss1 - rss0) / 2);
-  printf("plugin C test: first feed %.1f us vs warm median %.1f us (%.1fx); RSS model + stream %.1f MB, "
+  printf("plugin C test: first feed %.1f us vs warm median %.1f us of this thread's CPU (%.1fx); RSS model + stream %.1f MB, "
          "second stream +%.1f MB\n", first * 1e6, median * 1e6, first / median, (rss1 - rss0) / 1e6, (rss2 - rss1) / 1e6);
   motus_model_free(model); /* both streams still run on it */
   CHECK(motus_stream_finish(b) == MOTUS_OK);

@@ -4,6 +4,10 @@
 // motion is what both consumers get: the renderer's posing (pose_avatar) and the VMC stream
 // (decoded by liblo on loopback).
 #include <gtest/gtest.h>
+
+#include <time.h>
+
+#include <algorithm>
 #include <lo/lo.h>
 #include <tiny_gltf.h>
 
@@ -317,4 +321,43 @@ TEST(VrmRetarget, VmcSinkSendsTheAvatarsBonesSolved) {
     const glm::quat q = sol.local_rotations[i];
     EXPECT_GT(std::abs(glm::dot(got.rot, glm::quat(q.w, q.x, -q.y, -q.z))), 1.0f - 1e-6f) << b.name;
   }
+}
+
+// The Ceres solve runs on the sink's thread: the motion tick's on_pose() only queues the pose.
+// The calling thread's own CPU time for on_pose() against that of a solve on the same thread (no
+// wall-clock threshold, and the scheduler running the solver first does not count): before, each
+// on_pose() cost a whole solve.
+TEST(VrmRetarget, VmcSinkSolvesOffTheCallersThread) {
+  const Loaded& l = loaded();
+  BoneReceiver rx;
+  ASSERT_NE(rx.server, nullptr);
+  vtuber::VmcOptions o;
+  o.port = lo_server_get_port(rx.server);
+  vtuber::VmcSink sink(o, l.skel);
+  Retargeter direct(l.skel);
+  auto thread_cpu = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+  };
+  std::vector<double> push_s, solve_s;
+  for (int k = 0; k < 6; ++k) {
+    TimedPose tp;
+    tp.frame = k;
+    tp.time = k / 30.0;
+    tp.pose = gesture(k);
+    double t0 = thread_cpu();
+    (void)direct.solve(tp.pose);
+    solve_s.push_back(thread_cpu() - t0);
+    t0 = thread_cpu();
+    sink.on_pose(tp);
+    push_s.push_back(thread_cpu() - t0);
+    rx.pump_until_frames(k + 1);  // one at a time, so the queue never drops
+  }
+  sink.close();
+  EXPECT_EQ(rx.frames, 6);
+  EXPECT_EQ(sink.stats().dropped, 0u);
+  std::sort(push_s.begin(), push_s.end());
+  std::sort(solve_s.begin(), solve_s.end());
+  EXPECT_LT(push_s[3], 0.2 * solve_s[3]) << "on_pose " << push_s[3] * 1e6 << " us vs solve " << solve_s[3] * 1e6 << " us";
 }
