@@ -65,6 +65,9 @@ extern "C" {
 #define MOTUS_VERSION_MAJOR 0
 #define MOTUS_VERSION_MINOR 3
 #define MOTUS_BONE_COUNT 52
+/* Expression weights with each pose: the VRM presets A, I, U, E, O (lip sync), Blink, Joy, Angry,
+ * Sorrow, Fun (motus_expression_name); since 0.3. */
+#define MOTUS_EXPRESSION_COUNT 10
 /* Live mode's input queue holds this much audio (at any input rate). */
 #define MOTUS_LIVE_INPUT_SECONDS 8
 
@@ -113,6 +116,10 @@ typedef struct motus_pose {
   double time;                              /* seconds of stream time (audio fed so far) */
   float root_position[3];                   /* Hips position, metres */
   float rotations[MOTUS_BONE_COUNT][4];     /* local rotations, quaternion x, y, z, w */
+  /* since 0.3: 0..1 each. The mouth follows the newest speech (live: it does not wait for the
+   * body's playout delay, so it is in time with the voice the host plays), blinking runs on its
+   * own, the emotion preset follows motus_stream_set_style. */
+  float expressions[MOTUS_EXPRESSION_COUNT];
 } motus_pose;
 
 typedef struct motus_stats {
@@ -241,6 +248,10 @@ MOTUS_API int motus_get_stats(motus_context* ctx, motus_stats* out);
 MOTUS_API const char* motus_bone_name(int bone);
 /* Parent index of `bone`, -1 for the root (Hips) or out of range. */
 MOTUS_API int motus_bone_parent(int bone);
+/* VRM 0.x preset name of expression `i` ("A", ..., "Blink", "Joy", ...), NULL out of range;
+ * motus_expression_name_vrm1 gives the VRM 1.0 name ("aa", ..., "blink", "happy", ...). */
+MOTUS_API const char* motus_expression_name(int i);
+MOTUS_API const char* motus_expression_name_vrm1(int i);
 
 /* The last error on this stream (as motus_stream_last_error), or for NULL that of the last failed
  * motus_model_load / motus_stream_create / motus_create on this thread; "" when that call

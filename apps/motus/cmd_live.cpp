@@ -49,6 +49,7 @@ struct LiveArgs {
   std::string audio, mic = "__none__", out_bvh, stats_json, vmc, avatar, hotkeys, format = "s16le";
   double vmc_rate = 60.0;
   bool vmc_unbundled = false;
+  std::string vmc_blend = "vrm0";
   std::string offscreen_size, offscreen_frames, stats_log;
   double stats_every = 60.0;
   bool realtime = false, window = false;
@@ -101,6 +102,9 @@ int run_live(const LiveArgs& a) {
     cli::check_range(a.vmc_rate, 1, 240, "--vmc-rate");
     vmc_target->rate_hz = a.vmc_rate;
     vmc_target->bundle = !a.vmc_unbundled;
+    vmc_target->blend_names = a.vmc_blend == "vrm1" ? vtuber::VmcOptions::BlendNames::kVrm1
+                              : a.vmc_blend == "off" ? vtuber::VmcOptions::BlendNames::kOff
+                                                     : vtuber::VmcOptions::BlendNames::kVrm0;
   }
   std::optional<vtuber::HotkeyConfig> hotkey_cfg;
   if (!a.hotkeys.empty()) hotkey_cfg = vtuber::load_hotkey_config(a.hotkeys);
@@ -299,6 +303,11 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
   app.add_option("--frames-dir", a->offscreen_frames, "With --render-offscreen: write the drawn frames as PNGs here");
   app.add_option("--vmc", a->vmc, "Send VMC protocol to HOST:PORT (e.g. 127.0.0.1:39539)");
   app.add_option("--vmc-rate", a->vmc_rate, "Most VMC frames per second, 1..240 (the motion is 30 Hz; lower merges frames)")
+      ->capture_default_str();
+  app.add_option("--vmc-blend", a->vmc_blend,
+                 "Expressions over VMC (/VMC/Ext/Blend/Val + Apply: lip sync, blink, emotion): vrm0 names "
+                 "(A, I, U, E, O, Blink, Joy, ...), vrm1 names (aa, ih, ..., happy) or off")
+      ->check(CLI::IsMember({"vrm0", "vrm1", "off"}))
       ->capture_default_str();
   app.add_flag("--vmc-unbundled", a->vmc_unbundled, "Send each VMC message as its own datagram (receivers that cannot read OSC bundles)");
   app.add_option("--live-window", a->live.window, "Frames per model window")->capture_default_str();

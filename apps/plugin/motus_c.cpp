@@ -22,6 +22,7 @@
 #include "runtime/stream/scheduler_model.h"
 
 static_assert(MOTUS_BONE_COUNT == motus::kCanonicalBones, "motus.h bone count out of date");
+static_assert(MOTUS_EXPRESSION_COUNT == motus::kFacePresets, "motus.h expression count out of date");
 
 using motus::capi::ErrorSlot;
 using motus::capi::guarded;
@@ -64,6 +65,7 @@ void write_pose(const motus::TimedPose& tp, motus_space space, motus_pose* out) 
     out->rotations[b][2] = sx * q.z;
     out->rotations[b][3] = q.w;
   }
+  for (int i = 0; i < MOTUS_EXPRESSION_COUNT; ++i) out->expressions[i] = tp.face.w[static_cast<size_t>(i)];
 }
 
 template <class E>
@@ -448,6 +450,13 @@ int motus_bone_parent(int bone) {
   } catch (...) {
     return -1;
   }
+}
+
+const char* motus_expression_name(int i) {
+  return i >= 0 && i < MOTUS_EXPRESSION_COUNT ? motus::kFacePresetNames[static_cast<size_t>(i)] : nullptr;
+}
+const char* motus_expression_name_vrm1(int i) {
+  return i >= 0 && i < MOTUS_EXPRESSION_COUNT ? motus::kFacePresetNamesVrm1[static_cast<size_t>(i)] : nullptr;
 }
 
 const char* motus_stream_last_error(const motus_stream* stream) {

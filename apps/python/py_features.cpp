@@ -3,6 +3,7 @@
 #include "runtime/error.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
+#include "runtime/stream/lipsync.h"
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -83,4 +84,18 @@ PYBIND11_MODULE(motus_features, m) {
                                     [](py::object) { return motus::FeatureExtractor::lookahead_samples(); });
 
   m.def("frame_count", [](int64_t n) { return motus::frame_count(n); }, py::arg("num_samples"));
+
+  m.def(
+      "lipsync",
+      [](py::array_t<float, py::array::c_style | py::array::forcecast> samples) {
+        if (samples.ndim() != 1) throw motus::InputError("samples", "expected a 1-D float32 array of 16 kHz mono audio");
+        const size_t n = static_cast<size_t>(samples.shape(0));
+        const int64_t frames = motus::frame_count(static_cast<int64_t>(n));
+        std::vector<motus::Vowels> t = motus::lipsync_track(samples.data(), n, frames);
+        py::array_t<float> out({static_cast<py::ssize_t>(frames), static_cast<py::ssize_t>(5)});
+        for (int64_t f = 0; f < frames; ++f)
+          for (int v = 0; v < 5; ++v) out.mutable_at(f, v) = t[static_cast<size_t>(f)][static_cast<size_t>(v)];
+        return out;
+      },
+      py::arg("samples"), "The runtime's lip sync of a whole 16 kHz signal: (T, 5) weights of A, I, U, E, O per 30 fps frame");
 }

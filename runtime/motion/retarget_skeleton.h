@@ -1,4 +1,4 @@
-// The avatar side of retargeting, as plain data so any loader (RENDER's VRM loader, a test, a
+// The avatar side of retargeting, as plain data so any loader (the VRM loader, a test, a
 // host app) can fill it without GL: bone names (Unity HumanBodyBones, as VRM humanoid bones map
 // to), parents, and the rest pose as local transforms. The rest may be any pose (T or A);
 // local rotations need not be identity.

@@ -1,5 +1,5 @@
 // A GLFW window that shows the avatar following live poses, with a small stats overlay
-// (latency, misses, fps). STREAM's `motus live --window` owns the loop: it calls
+// (latency, misses, fps). `motus live --window` owns the loop: it calls
 // `show(pose, stats)` once per frame and reads the keys the user pressed from `poll_keys()`.
 // Everything here must be called from the thread that created the window.
 #pragma once

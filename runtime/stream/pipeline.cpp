@@ -9,7 +9,9 @@
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "runtime/stream/face_animator.h"
 #include "runtime/stream/features.h"
+#include "runtime/stream/lipsync.h"
 #include "runtime/stream/live_idle.h"
 #include "runtime/stream/pose_smoother.h"
 #include "runtime/stream/resample.h"
@@ -35,6 +37,12 @@ struct Pipeline::Impl {
   std::atomic<double> smooth_hz{0.0};
   std::unique_ptr<OfflineScheduler> offline;
   std::unique_ptr<LiveScheduler> live;
+  // The face: live, the mouth from the newest speech the tick thread drained (lips must not wait
+  // for the body's windows); offline, from each frame's own time. Both on the publishing thread.
+  LipSync live_lips;
+  LipTrack offline_lips;
+  FaceAnimator face_anim{opt.seed};
+  std::atomic<int> face_emotion{0};  // set_style runs on the caller's thread, the face on the tick's
   // Offline feature extraction happens on the feeding thread.
   FeatureExtractor extractor;
   std::vector<float> frames_tmp;
@@ -61,6 +69,12 @@ struct Pipeline::Impl {
     emit(std::move(tp));
   }
   void emit(TimedPose&& tp) {
+    Vowels mouth{};
+    if (live) mouth = live_lips.update();
+    else offline_lips.get(tp.frame, mouth);
+    const int e = face_emotion.load(std::memory_order_relaxed);
+    const auto& names = wm->emotions();
+    tp.face = face_anim.face(tp.time, mouth, e >= 0 && e < static_cast<int>(names.size()) ? names[e] : std::string());
     for (PoseSink* s : sinks) s->on_pose(tp);
     ++frames_published;
     queue.push(std::move(tp));
@@ -86,6 +100,7 @@ struct Pipeline::Impl {
     emotion = opt.emotion;
     identity = opt.identity;
     check_style(emotion, identity);
+    face_emotion = emotion;
     if (opt.mode == PipelineMode::kOffline) {
       OfflineSettings s;
       s.plan = opt.offline;
@@ -101,6 +116,7 @@ struct Pipeline::Impl {
       s.seed = opt.seed;
       s.playout_delay = opt.live.playout_delay;
       s.smooth_hz = hz;
+      s.on_audio = [this](const float* pcm, size_t n) { live_lips.push(pcm, n); };
       live = std::make_unique<LiveScheduler>(
           *wm, s, [this](TimedPose&& tp) { publish(std::move(tp)); }, [this] { end(); });
       live->set_style(emotion, identity);
@@ -175,6 +191,7 @@ bool Pipeline::feed_audio(const float* samples, size_t n, int sample_rate, doubl
   if (capture_time < 0) capture_time = now_seconds() - static_cast<double>(n) / sample_rate;
   if (m.live) return m.live->push_audio(data, count, capture_time) == count;
   m.extractor.push(data, count);
+  m.offline_lips.push(data, count);
   m.samples += static_cast<int64_t>(count);
   m.frames_tmp.clear();
   if (m.extractor.pop(m.frames_tmp) > 0) m.offline->add_features(m.frames_tmp);
@@ -195,6 +212,7 @@ void Pipeline::finish() {
         m.live->push_audio(m.resampled.data(), m.resampled.size(), now_seconds());
       } else {
         m.extractor.push(m.resampled.data(), m.resampled.size());
+        m.offline_lips.push(m.resampled.data(), m.resampled.size());
         m.samples += static_cast<int64_t>(m.resampled.size());
       }
     }
@@ -206,6 +224,7 @@ void Pipeline::finish() {
     return;
   }
   m.extractor.finish();
+  m.offline_lips.finish();
   m.frames_tmp.clear();
   if (m.extractor.pop(m.frames_tmp) > 0) m.offline->add_features(m.frames_tmp);
   m.offline->finish(frame_count(m.samples));
@@ -221,6 +240,7 @@ void Pipeline::set_style(int emotion, int identity) {
   m.check_style(emotion, identity);
   m.emotion = emotion;
   m.identity = identity;
+  m.face_emotion = emotion;
   if (m.live) m.live->set_style(emotion, identity);
   if (m.offline) m.offline->set_style(emotion, identity);
 }

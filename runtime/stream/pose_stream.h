@@ -11,6 +11,7 @@
 #include <mutex>
 
 #include "runtime/motion/clip.h"
+#include "runtime/stream/face_weights.h"
 
 namespace motus {
 
@@ -29,6 +30,9 @@ struct TimedPose {
   double publish_time = 0;    // motus clock: when the scheduler published it (offline: = capture_time)
   PoseSource source = PoseSource::kModel;
   Pose pose;
+  // The face published with this pose (the Pipeline fills it: lip sync from the newest speech
+  // live, from the frame's own time offline; blinking; the emotion preset).
+  FaceWeights face;
 };
 
 // A consumer called on the scheduler's thread for every published pose, in frame order.

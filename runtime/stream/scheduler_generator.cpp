@@ -1,4 +1,4 @@
-// The scheduler's WindowModel on ENGINE's Generator: the real model on its own thread pool.
+// The scheduler's WindowModel on the engine's Generator: the real model on its own thread pool.
 #include <algorithm>
 #include <cstdlib>
 

@@ -205,6 +205,7 @@ void LiveScheduler::drain_ring() {
       counters_.audio_guarded.nonfinite += g.nonfinite;
       counters_.audio_guarded.clipped += g.clipped;
     }
+    if (s_.on_audio) s_.on_audio(scratch_.data(), k);
     extractor_.push(scratch_.data(), k);
     consumed_ += static_cast<int64_t>(k);
   }

@@ -43,6 +43,9 @@ struct LiveSettings {
   int blend_back = 8;        // frames to blend from the held pose back into the model's motion
   double smooth_hz = 0;      // output low-pass cutoff (0 = off); set_smoothing() changes it
   size_t ring_seconds = 8;   // audio the input ring holds
+  // Called on the tick thread with each chunk of cleaned 16 kHz input as it leaves the ring
+  // (before the feature extractor): the lip sync's short path, which must not wait for windows.
+  std::function<void(const float*, size_t)> on_audio;
 };
 
 struct LiveCounters {

@@ -1,5 +1,5 @@
 // What the scheduler needs from the model: a batch of windows in, de-normalised motion
-// representation out. The real one wraps ENGINE's Generator (make_generator_model); tests wrap
+// representation out. The real one wraps the engine's Generator (make_generator_model); tests wrap
 // that one again (e.g. with a delay) to exercise the deadline path on the real engine.
 #pragma once
 #include <memory>
@@ -25,7 +25,7 @@ class WindowModel {
   virtual const std::vector<std::string>& identities() const = 0;
 };
 
-// The real engine: ENGINE's Generator on `model` with its own thread pool of `threads`
+// The real engine: the Generator on `model` with its own thread pool of `threads`
 // workers (0 = every hardware thread). Scratch is planned for `max_batch` x `max_frames`.
 std::unique_ptr<WindowModel> make_generator_model(std::shared_ptr<const Model> model, int threads, int max_batch,
                                                   int max_frames);

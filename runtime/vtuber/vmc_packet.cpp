@@ -94,6 +94,13 @@ std::vector<std::vector<uint8_t>> encode_vmc_frame(const VmcFrame& frame, size_t
   packer.add("/VMC/Ext/Root/Pos", transform_message("root", frame.root_position, frame.root_rotation));
   for (const auto& b : frame.bones)
     packer.add("/VMC/Ext/Bone/Pos", transform_message(b.name, b.position, b.rotation));
+  for (const auto& [name, value] : frame.blends) {
+    lo_message m = lo_message_new();
+    lo_message_add_string(m, std::string(name).c_str());
+    lo_message_add_float(m, value);
+    packer.add("/VMC/Ext/Blend/Val", m);
+  }
+  if (!frame.blends.empty()) packer.add("/VMC/Ext/Blend/Apply", lo_message_new());
   lo_message ok = lo_message_new();
   lo_message_add_int32(ok, frame.loaded);
   packer.add("/VMC/Ext/OK", ok);

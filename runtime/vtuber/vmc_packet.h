@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <limits>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <glm/gtc/quaternion.hpp>
@@ -29,6 +30,9 @@ struct VmcFrame {
   std::vector<VmcBone> bones;
   float time = 0.0f;  // seconds, sent as /VMC/Ext/T
   int32_t loaded = 1;  // /VMC/Ext/OK: 1 = avatar loaded and tracking
+  // Expressions, sent as one /VMC/Ext/Blend/Val each and then one /VMC/Ext/Blend/Apply (none:
+  // no Blend messages at all). Names must outlive the frame (static preset tables).
+  std::vector<std::pair<std::string_view, float>> blends;
   // Not sent: motus clock times the frame's speech was captured and its pose published (NaN =
   // unknown; the clock's origin is arbitrary, so any finite value is a time), so the sender can
   // measure capture -> datagram latency and its own hop.
@@ -44,8 +48,8 @@ inline glm::quat to_unity(const glm::quat& q) { return glm::quat(q.w, q.x, -q.y,
 
 // Encodes `frame` as OSC bundles of at most `max_datagram` bytes each (each a complete
 // datagram), or with `bundle` false as one bare OSC message per datagram (for receivers that
-// cannot read bundles). Order: Root/Pos, Bone/Pos..., OK, T — T last so a receiver that applies
-// on T sees the whole frame. Throws std::invalid_argument if one message cannot fit a datagram.
+// cannot read bundles). Order: Root/Pos, Bone/Pos..., Blend/Val..., Blend/Apply, OK, T — T last
+// so a receiver that applies on T sees the whole frame. Throws std::invalid_argument if one message cannot fit a datagram.
 std::vector<std::vector<uint8_t>> encode_vmc_frame(const VmcFrame& frame, size_t max_datagram = kVmcMaxDatagram,
                                                    bool bundle = true);
 

@@ -22,6 +22,9 @@ struct VmcOptions {
   double rate_hz = 60.0; // upper bound on frames per second, 30..60 per the protocol's practice
   size_t queue = 8;      // frames held between the runtime and the sender thread
   bool bundle = true;    // false: one OSC message per datagram (receivers without bundle support)
+  // Expression names for /VMC/Ext/Blend/Val: VRM 0.x presets (A, I, U, E, O, Blink, Joy, ...:
+  // what VSeeFace, VNyan, Warudo read), VRM 1.0 names (aa, ih, ..., happy), or none sent.
+  enum class BlendNames { kVrm0, kVrm1, kOff } blend_names = BlendNames::kVrm0;
 };
 
 struct VmcStats {

@@ -30,7 +30,16 @@ void VmcSink::on_pose(const TimedPose& pose) {
   VmcFrame f = pose_to_vmc(pose.pose, canonical_skeleton(), static_cast<float>(pose.time));
   f.capture_time = pose.capture_time;
   f.publish_time = pose.publish_time;
+  add_face(f, pose.face);
   sender_.push(std::move(f));
+}
+
+void VmcSink::add_face(VmcFrame& f, const FaceWeights& face) const {
+  const VmcOptions::BlendNames names = sender_.options().blend_names;
+  if (!face.valid || names == VmcOptions::BlendNames::kOff) return;
+  const auto& table = names == VmcOptions::BlendNames::kVrm1 ? kFacePresetNamesVrm1 : kFacePresetNames;
+  f.blends.reserve(kFacePresets);
+  for (int i = 0; i < kFacePresets; ++i) f.blends.emplace_back(table[static_cast<size_t>(i)], face.w[static_cast<size_t>(i)]);
 }
 
 // One thread, in frame order: the solver warm-starts from the previous frame's solution.
@@ -44,6 +53,7 @@ void VmcSink::solve_loop() {
       VmcFrame f = retargeted_to_vmc(retargeter_->solve(pose.pose), retargeter_->avatar(), static_cast<float>(pose.time));
       f.capture_time = pose.capture_time;
       f.publish_time = pose.publish_time;
+      add_face(f, pose.face);
       sender_.push(std::move(f));
     } catch (const std::exception& e) {
       // A pose the solver cannot take is skipped, not the end of the stream (the next one may be fine).

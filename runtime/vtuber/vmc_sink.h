@@ -33,6 +33,7 @@ class VmcSink : public PoseSink {
 
  private:
   void solve_loop();
+  void add_face(VmcFrame& f, const FaceWeights& face) const;
   // Declared before the sender: queued frames name the avatar's bones until the sender's
   // destructor has flushed them.
   std::unique_ptr<Retargeter> retargeter_;

@@ -15,7 +15,7 @@ sys.path.insert(0, str(REPO / "training"))
 from motus_train.audio_gain import apply_gain  # noqa: E402
 from motus_train.native import load_native  # noqa: E402
 
-BUILD = Path(os.environ.get("MOTUS_BUILD", "/work/main/build"))
+BUILD = Path(os.environ.get("MOTUS_BUILD", Path(__file__).resolve().parents[2] / "build"))
 SAMPLE = REPO / "assets" / "samples" / "beat2_scott_excerpt.wav"
 
 

@@ -27,7 +27,7 @@ class Params(C.Structure):
 
 
 class Pose(C.Structure):
-    _fields_ = [("time", C.c_double), ("root_position", C.c_float * 3), ("rotations", (C.c_float * 4) * BONES)]
+    _fields_ = [("time", C.c_double), ("root_position", C.c_float * 3), ("rotations", (C.c_float * 4) * BONES), ("expressions", C.c_float * 10)]
 
 
 class Stats(C.Structure):

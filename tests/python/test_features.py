@@ -22,7 +22,7 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "training"))
 from motus_train.native import load_native  # noqa: E402
 
-BUILD = Path(os.environ.get("MOTUS_BUILD", "/work/main/build"))
+BUILD = Path(os.environ.get("MOTUS_BUILD", Path(__file__).resolve().parents[2] / "build"))
 SPEECH = REPO.parent / "shared" / "data" / "paired" / "beat2" / "2_scott_0_1_1.wav"  # float32 WAV, 64 s
 SAMPLE = REPO / "assets" / "samples" / "beat2_scott_excerpt.wav"
 

@@ -1,6 +1,6 @@
 """Python importers (BEAT2 SMPL-X .npz, ZEGGS 9-joint .npy), slerp resampling, LMM random
 downsampling, FK retargeting checks on real files, and `python -m motus_train.data build` on a
-tiny source tree. Real files come from /work/shared/data (never copied into the repo)."""
+tiny source tree. Real files come from ../shared/data beside the repo (never copied into it)."""
 import json
 import os
 import subprocess
@@ -16,7 +16,7 @@ sys.path.insert(0, str(REPO / "training"))
 from motus_train import importers, representation as rep, skeleton as sk  # noqa: E402
 from motus_train.bvh import native, read_bvh  # noqa: E402
 
-SHARED = Path(os.environ.get("MOTUS_SHARED_DATA", "/work/shared/data"))
+SHARED = Path(os.environ.get("MOTUS_SHARED_DATA", Path(__file__).resolve().parents[3] / "shared" / "data"))
 BEAT2 = SHARED / "paired" / "beat2" / "2_scott_0_2_2.npz"
 ZEGGS_NPY = SHARED / "paired" / "zeggs" / "001_Neutral_0_x_1_0.npy"
 ZEGGS_MIRROR = SHARED / "paired" / "zeggs" / "001_Neutral_0_mirror_x_1_0.npy"

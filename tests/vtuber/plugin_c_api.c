@@ -94,6 +94,7 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   pthread_t th;
   CHECK(pthread_create(&th, NULL, feed, &fd) == 0);
   long got = 0, restyled = 0;
+  float max_mouth = 0; /* the speech opens the mouth somewhere in 4 s */
   double last_time = -1;
   motus_pose pose;
   /* Poll while the feeder runs, then drain; 0.5 s without a pose after the end means no more.
@@ -110,6 +111,10 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
         CHECK(fabsf(sqrtf(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]) - 1.0f) < 1e-4f);
       }
       CHECK(isfinite(pose.root_position[0]) && isfinite(pose.root_position[1]) && isfinite(pose.root_position[2]));
+      float mouth = 0;
+      for (int e = 0; e < MOTUS_EXPRESSION_COUNT; ++e) CHECK(pose.expressions[e] >= 0.0f && pose.expressions[e] <= 1.0f);
+      for (int e = 0; e < 5; ++e) mouth += pose.expressions[e];
+      if (mouth > max_mouth) max_mouth = mouth;
       /* Style, guidance and smoothing changes mid-stream, from the polling thread. */
       if (got == 30) restyled = motus_stream_set_style(ctx, motus_emotion_index(ctx, "1") >= 0 ? 1 : 0, 0) == MOTUS_OK &&
                                 motus_stream_set_guidance(ctx, 1.5f) == MOTUS_OK && motus_stream_set_smoothing(ctx, 0.0f) == MOTUS_OK;
@@ -123,6 +128,9 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   pthread_join(th, NULL);
   CHECK(fd.status == MOTUS_OK);
   CHECK(restyled == 1);
+  CHECK(max_mouth > 0.3f);
+  CHECK(strcmp(motus_expression_name(0), "A") == 0 && strcmp(motus_expression_name(5), "Blink") == 0);
+  CHECK(strcmp(motus_expression_name_vrm1(6), "happy") == 0 && motus_expression_name(MOTUS_EXPRESSION_COUNT) == NULL);
   CHECK(motus_stream_get_smoothing(ctx, &hz) == MOTUS_OK && hz == 0.0f);
   CHECK(motus_stream_poll_pose(ctx, -1.0, &pose) == MOTUS_NOT_READY);
   CHECK(motus_stream_get_stats(ctx, &stats) == MOTUS_OK);

@@ -1,6 +1,6 @@
 // Retargeting onto a user's VRM: the test writes a VRM 1.0 file with tinygltf (an A-pose rest,
 // a longer spine, long upper arms, short forearms, no toes, under a non-humanoid "Armature"
-// node), loads it with RENDER's loader, converts it for the solver and checks that the solved
+// node), loads it with the renderer's loader, converts it for the solver and checks that the solved
 // motion is what both consumers get: the renderer's posing (pose_avatar) and the VMC stream
 // (decoded by liblo on loopback).
 #include <gtest/gtest.h>

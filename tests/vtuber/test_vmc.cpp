@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "runtime/motion/skeleton.h"
+#include "runtime/stream/face_weights.h"
 #include "runtime/vtuber/vmc_packet.h"
 #include "runtime/vtuber/vmc_pose.h"
 #include "runtime/vtuber/vmc_sender.h"
@@ -108,6 +109,34 @@ TEST(VmcPacket, UnbundledIsOneBareMessagePerDatagramInOrder) {
   EXPECT_EQ(address(datagrams[1]), "/VMC/Ext/Bone/Pos");
   EXPECT_EQ(address(datagrams[datagrams.size() - 2]), "/VMC/Ext/OK");
   EXPECT_EQ(address(datagrams.back()), "/VMC/Ext/T");  // last, so a receiver applying on T has it all
+}
+
+TEST(VmcPacket, ExpressionsGoAsBlendValThenOneApplyBeforeOkAndT) {
+  const Skeleton& skel = canonical_skeleton();
+  VmcFrame f = pose_to_vmc(known_pose(), skel, 1.5f);
+  for (int i = 0; i < kFacePresets; ++i) f.blends.emplace_back(kFacePresetNames[static_cast<size_t>(i)], 0.1f * i);
+  const auto datagrams = encode_vmc_frame(f, kVmcMaxDatagram, false);
+  ASSERT_EQ(datagrams.size(), skel.bones.size() + 3 + kFacePresets + 1);
+  auto address = [](const std::vector<uint8_t>& d) { return std::string(reinterpret_cast<const char*>(d.data())); };
+  const size_t first = 1 + skel.bones.size();
+  for (int i = 0; i < kFacePresets; ++i) {
+    const auto& d = datagrams[first + static_cast<size_t>(i)];
+    ASSERT_EQ(address(d), "/VMC/Ext/Blend/Val");
+    lo_message m = lo_message_deserialise(const_cast<uint8_t*>(d.data()), d.size(), nullptr);
+    ASSERT_NE(m, nullptr);
+    ASSERT_STREQ(lo_message_get_types(m), "sf");
+    lo_arg** argv = lo_message_get_argv(m);
+    EXPECT_STREQ(&argv[0]->s, kFacePresetNames[static_cast<size_t>(i)]);
+    EXPECT_FLOAT_EQ(argv[1]->f, 0.1f * i);
+    lo_message_free(m);
+  }
+  EXPECT_EQ(address(datagrams[first + kFacePresets]), "/VMC/Ext/Blend/Apply");
+  EXPECT_EQ(address(datagrams[datagrams.size() - 2]), "/VMC/Ext/OK");
+  EXPECT_EQ(address(datagrams.back()), "/VMC/Ext/T");
+  // Bundled, the same messages still fit the datagram budget; a frame without a face sends none.
+  for (const auto& d : encode_vmc_frame(f)) EXPECT_LE(d.size(), kVmcMaxDatagram);
+  f.blends.clear();
+  EXPECT_EQ(encode_vmc_frame(f, kVmcMaxDatagram, false).size(), skel.bones.size() + 3);
 }
 
 TEST(VmcPacket, MirrorConversionIsAReflection) {

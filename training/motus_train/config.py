@@ -22,9 +22,9 @@ DEFAULT_IDENTITIES = ["beat2_scott", "zeggs_actress", "bandai", "cmu_131"]
 
 
 def _rep_defaults() -> tuple[int, list[int], str]:
-    """Rep dim and per-column part ids from MOTION's representation (motus_train.representation)."""
+    """Rep dim and per-column part ids from the motion representation (motus_train.representation)."""
     try:
-        from . import representation as rep  # owned by MOTION
+        from . import representation as rep  
     except ImportError:  # not importable: placeholder width, even split into parts
         dim = 300
         return dim, [i * len(PART_NAMES) // dim for i in range(dim)], "placeholder"
@@ -38,7 +38,7 @@ def _rep_defaults() -> tuple[int, list[int], str]:
 @dataclass
 class MotusConfig:
     # --- data interfaces -------------------------------------------------------------------
-    rep_dim: int = 0                     # motion representation width D (MOTION's kRepDim)
+    rep_dim: int = 0                     # motion representation width D (runtime/motion/representation.h kRepDim)
     column_part: list[int] = field(default_factory=list)  # part id of each rep column (len D)
     part_names: list[str] = field(default_factory=lambda: list(PART_NAMES))
     audio_dim: int = 109                 # runtime speech features per frame (features.h kFeatureDim)

@@ -1,4 +1,4 @@
-"""The training corpus: clips from MOTION's data build (training/DATA.md), labelled with
+"""The training corpus: clips from the motion data build (training/DATA.md), labelled with
 identity and emotion ids, split into train/validation by file."""
 from __future__ import annotations
 

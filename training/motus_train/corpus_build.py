@@ -1,4 +1,4 @@
-"""Build the training corpus cache with MOTION's readers and AUDIO's features.
+"""Build the training corpus cache with the motion readers and the speech features.
 
   python -m motus_train.corpus_build --src ../shared/data --out training/runs/cache
   python -m motus_train.corpus_build --src /data/beat_v2.0.0 --src /data/ZeroEGGS/data/original --out cache
@@ -137,7 +137,7 @@ def build(src, out: Path, log=print, bandai_limit: int = 0, val_files=VAL_FILES,
 
 
 def from_shards(shards: Path, out: Path, log=print) -> Corpus:
-    """The corpus from MOTION's data build (`python -m motus_train.data build`, training/DATA.md):
+    """The corpus from the motion data build (`python -m motus_train.data build`, training/DATA.md):
     its retargeted 30 fps representation, relabelled with this package's identity/emotion tables
     and split (VAL_FILES and every 20th Bandai file held out); speech features for the paired clips."""
     t0 = time.time()
@@ -181,7 +181,7 @@ def main(argv=None) -> int:
     ap.add_argument("--src", action="append", help="data root (repeatable; default ../shared/data)")
     ap.add_argument("--out", default="training/runs/cache")
     ap.add_argument("--bandai-limit", type=int, default=0, help="first N Bandai files only (smoke runs)")
-    ap.add_argument("--shards", help="read MOTION's data build (manifest.json + shards/) instead of the raw files")
+    ap.add_argument("--shards", help="read the motion data build (manifest.json + shards/) instead of the raw files")
     args = ap.parse_args(argv)
     if args.shards:
         from_shards(Path(args.shards), Path(args.out))

@@ -1,0 +1,65 @@
+// Lip sync from the speech signal: the five VRM vowel shapes (A, I, U, E, O) with weights that
+// follow the voice. Openness comes from the level against an adaptive noise floor and peak (so
+// the microphone's gain does not matter), the vowel from the first two formants (LPC, order 18,
+// on 30 ms windows), softly assigned to the nearest vowel prototypes in log-frequency. It runs
+// on the audio itself, not on the body's model windows: live, each published pose carries the
+// mouth for the newest 30 ms of speech (the listener hears the voice now, so the lips must not
+// trail it by the body's playout delay); offline, the window is centred on each frame's time.
+#pragma once
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "runtime/stream/face_weights.h"
+
+namespace motus {
+
+using Vowels = std::array<float, 5>;  // A, I, U, E, O
+
+class LipSync {
+ public:
+  static constexpr int kWindow = 480;  // 30 ms at 16 kHz
+
+  // Live: mono 16 kHz samples in order, any chunk size (keeps the newest window).
+  void push(const float* pcm, size_t n);
+  // Live: the mouth for the newest window, smoothed over the samples since the last call.
+  Vowels update();
+
+  // One analysis step over `window` (kWindow samples), `step_samples` after the previous one.
+  Vowels step(const float* window, double step_samples);
+
+ private:
+  std::array<float, kWindow> ring_{};
+  size_t pos_ = 0;
+  int64_t pushed_ = 0, analysed_at_ = 0;
+  float floor_db_ = -70.0f, peak_db_ = -25.0f;
+  Vowels shape_{0.2f, 0.2f, 0.2f, 0.2f, 0.2f};  // the last vowel distribution heard
+  Vowels out_{};
+};
+
+// Offline, as the samples arrive: frame f's window is centred on its time f / 30 s, so the
+// mouth lines up with the speech in a video. Holds one window of samples and the frames not yet
+// taken, whatever the length of the speech.
+class LipTrack {
+ public:
+  void push(const float* pcm, size_t n);
+  void finish() { done_ = true; }  // windows past the end of the speech are padded with silence
+  // Frame f's mouth (f non-decreasing between calls); false while its window is incomplete.
+  bool get(int64_t f, Vowels& out);
+
+ private:
+  std::vector<float> buf_;  // samples from buf_first_ on
+  int64_t buf_first_ = 0, total_ = 0, next_ = 0;
+  bool done_ = false;
+  Vowels last_{};
+  LipSync ls_;
+};
+
+// The whole speech at once: the mouth at each of `frames` 30 fps frames (LipTrack).
+std::vector<Vowels> lipsync_track(const float* pcm16k, size_t n, int64_t frames);
+
+// First two formants (Hz) of a window, or false when none are found (silence, noise).
+bool formants(const float* window, int n, float& f1, float& f2);
+
+}  // namespace motus
