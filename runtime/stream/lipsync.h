@@ -33,7 +33,7 @@ class LipSync {
   std::array<float, kWindow> ring_{};
   size_t pos_ = 0;
   int64_t pushed_ = 0, analysed_at_ = 0;
-  float floor_db_ = -70.0f, peak_db_ = -25.0f;
+  float floor_db_ = -70.0f, peak_db_ = -45.0f;  // the first speech sets the peak
   Vowels shape_{0.2f, 0.2f, 0.2f, 0.2f, 0.2f};  // the last vowel distribution heard
   Vowels out_{};
 };
