@@ -73,6 +73,10 @@ def osc_types(packet):
     return out
 
 
+FACE = ("A", "I", "U", "E", "O", "Blink", "Joy", "Angry", "Sorrow", "Fun")
+FACES = []  # the faces of the frames run_live received, in order (the last run's at the end)
+
+
 def run_live(tmp_path, extra=(), bundled=True):
     """Runs motus live on 3 s of speech into a loopback receiver; returns (frames, sizes, tags,
     log) where each frame is (time, {bone: (position, rotation)}, root)."""
@@ -87,6 +91,7 @@ def run_live(tmp_path, extra=(), bundled=True):
            "--model", str(model()), "--threads", "2", *extra]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     frames, sizes, tags, bones, root = [], [], set(), {}, None
+    blends, applied = {}, False
     try:
         while True:
             try:
@@ -110,12 +115,22 @@ def run_live(tmp_path, extra=(), bundled=True):
                     else:
                         assert name == "root"
                         root = np.array(vals)
+                elif m.address == "/VMC/Ext/Blend/Val":
+                    name, value = m.params
+                    assert not applied and isinstance(name, str) and 0.0 <= value <= 1.0, m.params
+                    blends[name] = value
+                elif m.address == "/VMC/Ext/Blend/Apply":
+                    assert m.params == [] and not applied
+                    applied = True
                 elif m.address == "/VMC/Ext/OK":
                     assert m.params == [1]
                 elif m.address == "/VMC/Ext/T":
                     assert len(m.params) == 1 and isinstance(m.params[0], float)
+                    # Every frame carries the face: the ten VRM 0.x presets, then one Apply.
+                    assert applied and set(blends) == set(FACE), blends
                     frames.append((m.params[0], bones, root))
-                    bones, root = {}, None
+                    FACES.append(dict(blends))
+                    bones, root, blends, applied = {}, None, {}, False
                 else:
                     raise AssertionError(f"unexpected address {m.address}")
         log = proc.stdout.read()
@@ -131,8 +146,12 @@ def run_live(tmp_path, extra=(), bundled=True):
 
 def check_stream(frames, sizes, tags, log, bone_offsets, rate=60):
     assert max(sizes) <= 1200
-    # Root/Pos and Bone/Pos: a string and seven float32; OK: int32; T: float32. No doubles.
-    assert tags <= {",sfffffff", ",i", ",f"}, tags
+    # Root/Pos and Bone/Pos: a string and seven float32; Blend/Val: a string and a float32;
+    # Blend/Apply: nothing; OK: int32; T: float32. No doubles.
+    assert tags <= {",sfffffff", ",sf", ",", ",i", ",f"}, tags
+    # The speech opens the mouth on some frame (lip sync, docs/vtuber.md "Expressions").
+    faces = FACES[-len(frames):]
+    assert max(sum(f[v] for v in "AIUEO") for f in faces) > 0.3
     sent = re.search(r"VMC (\d+) frames in (\d+) datagrams \((\d+) send errors", log)
     assert sent, log
     n_sent, n_datagrams, errors = map(int, sent.groups())
@@ -163,7 +182,7 @@ def test_unbundled_stream_at_a_lower_rate(tmp_path):
     frames, sizes, tags, log = run_live(tmp_path, ["--vmc-unbundled", "--vmc-rate", "15"], bundled=False)
     check_stream(frames, sizes, tags, log, {b["name"]: unity(b["offset"]) for b in CANON}, rate=15)
     assert len(frames) < 0.7 * 30 * SECONDS
-    assert len(sizes) == len(frames) * (len(CANON) + 3)   # root, bones, OK, T: a datagram each
+    assert len(sizes) == len(frames) * (len(CANON) + 3 + len(FACE) + 1)   # root, bones, blends, Apply, OK, T: a datagram each
 
 
 def unity(v):
