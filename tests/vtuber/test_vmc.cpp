@@ -125,9 +125,12 @@ TEST(VmcPacket, ExpressionsGoAsBlendValThenOneApplyBeforeOkAndT) {
     lo_message m = lo_message_deserialise(const_cast<uint8_t*>(d.data()), d.size(), nullptr);
     ASSERT_NE(m, nullptr);
     ASSERT_STREQ(lo_message_get_types(m), "sf");
+    // liblo's argument pointers point into the message (4-byte aligned): read them as bytes.
     lo_arg** argv = lo_message_get_argv(m);
-    EXPECT_STREQ(&argv[0]->s, kFacePresetNames[static_cast<size_t>(i)]);
-    EXPECT_FLOAT_EQ(argv[1]->f, 0.1f * i);
+    EXPECT_STREQ(reinterpret_cast<const char*>(argv[0]), kFacePresetNames[static_cast<size_t>(i)]);
+    float value = 0;
+    std::memcpy(&value, reinterpret_cast<const void*>(argv[1]), sizeof value);
+    EXPECT_FLOAT_EQ(value, 0.1f * i);
     lo_message_free(m);
   }
   EXPECT_EQ(address(datagrams[first + kFacePresets]), "/VMC/Ext/Blend/Apply");
