@@ -40,6 +40,11 @@ struct Pipeline::Impl {
   // The face: live, the mouth from the newest speech the tick thread drained (lips must not wait
   // for the body's windows); offline, from each frame's own time. Both on the publishing thread.
   LipSync live_lips;
+  double lips_capture = 0;  // live: capture time of the newest sample the mouth has heard
+  bool lips_fresh = false;  // audio arrived since the last pose (after the speech ends, none does)
+  // Live: capture of the speech the mouth shows (the middle of its window) -> its pose published.
+  mutable std::mutex mouth_mu;
+  LatencyStats mouth_latency;
   LipTrack offline_lips;
   FaceAnimator face_anim{opt.seed};
   std::atomic<int> face_emotion{0};  // set_style runs on the caller's thread, the face on the tick's
@@ -70,7 +75,15 @@ struct Pipeline::Impl {
   }
   void emit(TimedPose&& tp) {
     Vowels mouth{};
-    if (live) mouth = live_lips.update();
+    if (live) {
+      mouth = live_lips.update();
+      if (lips_fresh) {
+        const double window_centre = 0.5 * LipSync::kWindow / kAudioRate;
+        std::lock_guard<std::mutex> lock(mouth_mu);
+        mouth_latency.add(now_seconds() - (lips_capture - window_centre));
+        lips_fresh = false;
+      }
+    }
     else offline_lips.get(tp.frame, mouth);
     const int e = face_emotion.load(std::memory_order_relaxed);
     const auto& names = wm->emotions();
@@ -116,7 +129,11 @@ struct Pipeline::Impl {
       s.seed = opt.seed;
       s.playout_delay = opt.live.playout_delay;
       s.smooth_hz = hz;
-      s.on_audio = [this](const float* pcm, size_t n) { live_lips.push(pcm, n); };
+      s.on_audio = [this](const float* pcm, size_t n, double capture_end) {
+        live_lips.push(pcm, n);
+        lips_capture = capture_end;
+        lips_fresh = true;
+      };
       live = std::make_unique<LiveScheduler>(
           *wm, s, [this](TimedPose&& tp) { publish(std::move(tp)); }, [this] { end(); });
       live->set_style(emotion, identity);
@@ -287,6 +304,10 @@ PipelineStats Pipeline::stats() const {
   s.poses_dropped = static_cast<int64_t>(m.queue.dropped());
   s.smooth_hz = m.smooth_hz;
   s.sampler_steps = m.opt.sampler.steps;
+  {
+    std::lock_guard<std::mutex> lock(m.mouth_mu);
+    s.mouth_latency = m.mouth_latency.summary();
+  }
   s.guidance = m.live ? m.live->guidance() : m.opt.sampler.guidance;
   s.smooth_lag = m.live ? m.live->smooth_lag_seconds() : m.aligned.residual_lag_seconds();
   s.audio_nonfinite = static_cast<int64_t>(m.guard_nonfinite.load());

@@ -88,6 +88,9 @@ inline int default_steps(PipelineMode mode) { return mode == PipelineMode::kLive
 
 struct PipelineStats {
   LatencySummary latency;      // capture of a moment's speech -> publication of its pose
+  // Live: capture of the speech the mouth shows -> publication (lip sync's own short path, which
+  // does not wait for the body's playout delay), over the poses published while speech arrived.
+  LatencySummary mouth_latency;
   int64_t deadline_misses = 0; // live: windows that were not ready when their first frame was due
   int64_t windows = 0;         // windows generated
   int64_t frames = 0;          // poses published

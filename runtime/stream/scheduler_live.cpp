@@ -205,7 +205,7 @@ void LiveScheduler::drain_ring() {
       counters_.audio_guarded.nonfinite += g.nonfinite;
       counters_.audio_guarded.clipped += g.clipped;
     }
-    if (s_.on_audio) s_.on_audio(scratch_.data(), k);
+    if (s_.on_audio) s_.on_audio(scratch_.data(), k, sample_time(consumed_ + static_cast<int64_t>(k) - 1));
     extractor_.push(scratch_.data(), k);
     consumed_ += static_cast<int64_t>(k);
   }
@@ -228,6 +228,17 @@ void LiveScheduler::drain_audio() {
     energy_.append(frames_tmp_);
   }
   if (total_ >= 0 && !feats_.finished()) feats_.finish();
+}
+
+double LiveScheduler::sample_time(int64_t s) const {
+  if (anchors_.empty()) return now_seconds();
+  const Anchor* best = &anchors_.front();
+  for (auto it = anchors_.rbegin(); it != anchors_.rend(); ++it)
+    if (it->sample <= s) {
+      best = &*it;
+      break;
+    }
+  return best->time + static_cast<double>(s - best->sample) / kAudioRate;
 }
 
 double LiveScheduler::capture_time(int64_t frame) const {

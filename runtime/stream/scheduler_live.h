@@ -44,8 +44,9 @@ struct LiveSettings {
   double smooth_hz = 0;      // output low-pass cutoff (0 = off); set_smoothing() changes it
   size_t ring_seconds = 8;   // audio the input ring holds
   // Called on the tick thread with each chunk of cleaned 16 kHz input as it leaves the ring
-  // (before the feature extractor): the lip sync's short path, which must not wait for windows.
-  std::function<void(const float*, size_t)> on_audio;
+  // (before the feature extractor), with the motus-clock capture time of its last sample: the
+  // lip sync's short path, which must not wait for windows.
+  std::function<void(const float*, size_t, double)> on_audio;
 };
 
 struct LiveCounters {
@@ -116,6 +117,8 @@ class LiveScheduler {
   void drain_audio();
   void drain_ring();
   double capture_time(int64_t frame) const;
+  // Motus-clock capture time of input sample `s` (from the feeder's anchors).
+  double sample_time(int64_t s) const;
   void integrate(Result&& r);
   void maybe_launch(double now);
   void publish_due(double now);

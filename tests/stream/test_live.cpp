@@ -151,6 +151,17 @@ TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
   EXPECT_GT(model, 0);
   TimedPose q;
   EXPECT_TRUE(p.poll_pose(q));  // the poll queue holds the newest poses too
+  // The mouth takes its own short path: every pose carries one, the speech opens it, and it is
+  // far fresher than the body, which trails by the playout delay (a ratio within one run).
+  float most = 0;
+  for (const auto& tp : c.poses) {
+    EXPECT_TRUE(tp.face.valid);
+    most = std::max(most, tp.face.mouth_open());
+  }
+  EXPECT_GT(most, 0.3f);
+  EXPECT_GT(st.mouth_latency.samples, st.latency.samples / 2);
+  EXPECT_LT(st.mouth_latency.p95_ms, 0.25 * st.latency.p50_ms)
+      << "mouth " << st.mouth_latency.p95_ms << " ms vs body " << st.latency.p50_ms << " ms";
 }
 
 TEST(LiveSched, SmoothingRunsAheadSoTheMotionDoesNotTrail) {
