@@ -39,7 +39,12 @@ void OffscreenLiveRender::run() {
     auto ctx = render::create_osmesa_context();
     ctx->make_current();
     const render::Avatar avatar = render::avatar_or_default(avatar_);
-    render::Renderer r(*ctx, avatar, width_, height_, render::video_scene());
+    // No multisampling live: on llvmpipe MSAA 4 makes a 720p frame cost 26 ms instead of 7, and
+    // with the renderer drawing nearly every frame that took enough of two cores to make the model
+    // miss deadlines (README, "Live latency budget"). Offline video keeps MSAA.
+    render::SceneOptions scene = render::video_scene();
+    scene.msaa = 1;
+    render::Renderer r(*ctx, avatar, width_, height_, scene);
     std::vector<uint8_t> rgba;
     TimedPose tp, newer;
     double last_time = -1;
