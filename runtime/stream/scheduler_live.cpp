@@ -232,6 +232,7 @@ void LiveScheduler::drain_audio() {
 
 double LiveScheduler::sample_time(int64_t s) const {
   if (anchors_.empty()) return now_seconds();
+  // Latest anchor at or before s (anchors are in sample order).
   const Anchor* best = &anchors_.front();
   for (auto it = anchors_.rbegin(); it != anchors_.rend(); ++it)
     if (it->sample <= s) {
@@ -242,15 +243,7 @@ double LiveScheduler::sample_time(int64_t s) const {
 }
 
 double LiveScheduler::capture_time(int64_t frame) const {
-  const int64_t s = frame_center(std::max<int64_t>(frame, 0));
-  // Latest anchor at or before s (anchors are in sample order).
-  const Anchor* best = &anchors_.front();
-  for (auto it = anchors_.rbegin(); it != anchors_.rend(); ++it)
-    if (it->sample <= s) {
-      best = &*it;
-      break;
-    }
-  return best->time + static_cast<double>(s - best->sample) / kAudioRate + (frame < 0 ? frame * kTick : 0.0);
+  return sample_time(frame_center(std::max<int64_t>(frame, 0))) + (frame < 0 ? frame * kTick : 0.0);
 }
 
 const Pose& LiveScheduler::reference(int64_t f) const {
