@@ -53,6 +53,7 @@ struct LiveArgs {
   std::string offscreen_size, offscreen_frames, stats_log;
   double stats_every = 60.0;
   bool realtime = false, window = false;
+  std::string window_size;
   int stdin_rate = 0;
   motus::LiveWindowing live;
   motus::cli::StyleArgs style;
@@ -152,6 +153,7 @@ int run_live(const LiveArgs& a) {
   if (a.window) {
     render::LiveWindowOptions wo;
     wo.avatar = a.avatar;
+    if (!a.window_size.empty()) render::parse_size(a.window_size, wo.width, wo.height, "--window-size");
     win = std::make_unique<render::LiveWindow>(wo);
   }
   std::unique_ptr<vtuber::HotkeyReader> hotkeys;
@@ -207,6 +209,7 @@ int run_live(const LiveArgs& a) {
     TimedPose tp;
     bool have = false, fresh = true;
     Pose drawn;  // what the window shows: the newest pose, retargeted once when an avatar is given
+    FaceWeights face;
     while (!capture_done.load() && !win->should_close() && !g_stop.load()) {
       TimedPose next;
       if (p.wait_pose(next, 1.0 / 60)) {
@@ -223,9 +226,10 @@ int run_live(const LiveArgs& a) {
       if (fresh) {
         const Pose& shown = have ? tp.pose : p.idle_pose();
         drawn = window_retarget ? render::canonical_pose_for(avatar_skel, window_retarget->solve(shown)) : shown;
+        face = have ? tp.face : FaceWeights{};
         fresh = false;
       }
-      win->show(drawn, ls);
+      win->show(drawn, ls, face);
       if (stats_log) stats_log->maybe_write(p, now_seconds());
       for (const auto& k : win->poll_keys()) {
         if (k.kind == render::LiveKey::kQuit) g_stop.store(true);
@@ -295,6 +299,7 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
                  "Append one JSON line every --stats-every seconds: that interval's latency, counters, memory");
   app.add_option("--stats-every", a->stats_every, "Seconds between --stats-log lines")->capture_default_str();
   app.add_flag("--window", a->window, "Show the avatar in a window (keys 1-9,0: emotion; Esc: quit)");
+  app.add_option("--window-size", a->window_size, "The window's size, WxH (default 960x540)");
   app.add_option("--avatar", a->avatar, "VRM/glTF avatar: shown by --window, and --vmc sends the motion retargeted onto it");
   app.add_option("--hotkeys", a->hotkeys, "JSON file binding Stream Deck keys / gamepad buttons to emotion, identity, guidance");
   app.add_option("--render-offscreen", a->offscreen_size, "Also draw every pose headless (OSMesa) at WxH, e.g. 1280x720")

@@ -105,6 +105,7 @@ int run_render(const RenderArgs& a) {
   if (want_video) {
     cli::ProgressLine progress("render: video", clip.clip.frames(), "frames");
     render::VideoOptions vo = video;
+    vo.faces = clip.faces;
     vo.progress = [&progress](int64_t done, int64_t) {
       progress.update(static_cast<double>(done));
       return true;

@@ -52,7 +52,7 @@ void OffscreenLiveRender::run() {
       if (tp.pose.rotations.empty()) continue;  // timed out before the first pose
       if (queue_.pop_latest(newer)) tp = std::move(newer);
       const auto t0 = std::chrono::steady_clock::now();
-      r.draw(tp.pose, last_time < 0 ? 0.0 : tp.time - last_time);
+      r.draw(tp.pose, last_time < 0 ? 0.0 : tp.time - last_time, tp.face);
       r.read_rgba(rgba);
       draw_.add(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       last_time = tp.time;

@@ -1,6 +1,6 @@
 // An avatar as the renderer sees it: a glTF-like node tree, skins, meshes with up to four joint
-// weights per vertex, materials with base colour (and texture), plus the humanoid map from
-// canonical bones to nodes. The built-in default avatar and loaded VRM / glTF files both end
+// weights per vertex and morph targets, materials with base colour (and texture), the humanoid
+// map from canonical bones to nodes, and the face expressions bound to morph targets. The built-in default avatar and loaded VRM / glTF files both end
 // up here, and one posing path (avatar_pose.h) drives them all.
 #pragma once
 #include <array>
@@ -14,6 +14,7 @@
 #include <glm/vec3.hpp>
 #include <glm/vec4.hpp>
 
+#include "runtime/motion/face_weights.h"
 #include "runtime/motion/skeleton.h"
 
 namespace motus::render {
@@ -35,9 +36,23 @@ struct AvatarTexture {
 struct AvatarMaterial {
   glm::vec4 base_color{1.0f};  // sRGB-encoded factor
   int texture = -1;            // index into Avatar::textures
+  // MToon's shade: the colour (and texture) the lit colour falls to away from the light, with a
+  // hard-edged toon step rather than a smooth falloff. shade_texture -1 = the base texture.
+  bool toon = false;
+  glm::vec3 shade_color{0.0f};  // sRGB-encoded factor
+  int shade_texture = -1;
+  float shade_shift = 0.0f;     // moves the step: negative lights more of the surface
+  float shade_toony = 0.9f;     // 1 = a hard step, 0 = a smooth ramp
   enum class Alpha { Opaque, Mask, Blend } alpha = Alpha::Opaque;
   float alpha_cutoff = 0.5f;
   bool double_sided = false;
+};
+
+// One glTF morph target of a mesh, sparse: the vertices it moves and their deltas.
+struct AvatarMorph {
+  std::vector<uint32_t> vertices;
+  std::vector<glm::vec3> position;  // per entry of `vertices`
+  std::vector<glm::vec3> normal;
 };
 
 struct AvatarPrimitive {
@@ -49,8 +64,23 @@ struct AvatarMesh {
   std::vector<AvatarVertex> vertices;  // in the mesh node's space at bind time
   std::vector<uint32_t> indices;       // triangles
   std::vector<AvatarPrimitive> primitives;
+  std::vector<AvatarMorph> morphs;
   int skin = -1;  // index into Avatar::skins; -1 = rigid, follows `node`
   int node = -1;
+};
+
+// A face preset as the avatar defines it (VRM 0.x blend shape group, VRM 1.0 expression): morph
+// target weights it sets at full strength, and how it overrides blinking and the mouth.
+struct AvatarExpression {
+  struct Bind {
+    int mesh = 0;   // index into Avatar::meshes
+    int morph = 0;  // index into that mesh's morphs
+    float weight = 1.0f;
+  };
+  enum class Override { None, Block, Blend };
+  std::vector<Bind> binds;
+  bool binary = false;  // VRM isBinary: the weight snaps to 0 or 1 at 0.5
+  Override blink = Override::None, mouth = Override::None;
 };
 
 struct AvatarNode {
@@ -78,14 +108,16 @@ struct Avatar {
   // Turns the file's space into motus space (Y up, facing +Z): identity for VRM 1.0,
   // 180 degrees about Y for VRM 0.x (which faces -Z).
   glm::quat orientation{1, 0, 0, 0};
+  std::array<AvatarExpression, kFacePresets> expressions;  // indexed by FacePreset
 
   Avatar() { humanoid.fill(-1); }
   size_t triangle_count() const;
+  bool has_face() const;  // any expression binds a morph target
 };
 
 // The project's own avatar, generated in code (licence clean): a stylised humanoid bound to
 // the canonical skeleton, with five-fingered hands and a face (eyes, nose, hair) that shows
-// where the head points.
+// where the head points, whose mouth, eyelids and brows the face presets move.
 Avatar make_default_avatar();
 
 // Adds a subdivided copy of every triangle until the avatar has at least `min_triangles`

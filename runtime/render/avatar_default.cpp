@@ -51,6 +51,7 @@ const glm::vec4 kHair = srgb(0.28f, 0.17f, 0.10f);
 const glm::vec4 kEye = srgb(0.08f, 0.08f, 0.10f);
 const glm::vec4 kWhite = srgb(0.97f, 0.97f, 0.97f);
 const glm::vec4 kLip = srgb(0.75f, 0.42f, 0.40f);
+const glm::vec4 kMouth = srgb(0.30f, 0.08f, 0.09f);
 
 class Builder {
  public:
@@ -172,6 +173,98 @@ std::function<glm::vec4(float)> solid(glm::vec4 c) {
   return [c](float) { return c; };
 }
 
+// The parts of the face that move: lips with the mouth's dark inside, eyelids and brows, drawn
+// at one shape. Every shape builds the same vertices in the same order, so the difference of two
+// builds is a morph target.
+struct FaceShape {
+  glm::vec3 lips{0.022f, 0.0055f, 0.008f};  // the lips' semi-axes
+  glm::vec2 inside{0.017f, 0.0003f};        // the dark opening's half width and height
+  float jaw = 0.0f;                         // how far the mouth's centre drops (m)
+  float lids = 0.0f;                        // 0 open, 1 closed
+  float brow_lift = 0.0f;                   // m, up positive
+  float brow_tilt = 0.0f;                   // radians, positive = inner ends down (a frown)
+};
+
+void build_face(AvatarMesh& mesh, const FaceShape& f, glm::vec3 hc, int head) {
+  Builder build(mesh, 12);
+  const glm::mat3 I(1.0f);
+  auto hw = [&](glm::vec3) { return rigid(head); };
+  const glm::vec3 mouth = hc + glm::vec3(0, -0.055f - f.jaw, 0.085f);
+  build.ellipsoid(mouth, f.lips, I, hw, kLip, 6);
+  // The opening sits just proud of the lips' front, inside their outline.
+  const float depth = 0.006f;
+  build.ellipsoid(mouth + glm::vec3(0, 0, f.lips.z - 0.5f * depth), {f.inside.x, f.inside.y, depth}, I, hw, kMouth, 6);
+  for (float sx : {-1.0f, 1.0f}) {
+    const glm::vec3 eye = hc + glm::vec3(sx * 0.032f, 0.012f, 0.082f);
+    // The upper lid: a thin fold above the eye that slides down over it.
+    const float ry = glm::mix(0.0015f, 0.0135f, f.lids);
+    build.ellipsoid(eye + glm::vec3(0, glm::mix(0.0125f, 0.0f, f.lids), 0.001f), {0.0185f, ry, 0.0135f}, I, hw, kSkin, 8);
+    const float a = sx * f.brow_tilt;
+    const glm::mat3 tilt(glm::vec3(std::cos(a), std::sin(a), 0), glm::vec3(-std::sin(a), std::cos(a), 0), glm::vec3(0, 0, 1));
+    build.ellipsoid(eye + glm::vec3(0, 0.024f + f.brow_lift, 0.004f), {0.019f, 0.004f, 0.006f}, tilt, hw, kHair, 6);
+  }
+}
+
+// The default avatar's face mesh, its morph targets and the presets bound to them.
+void add_face(Avatar& av, glm::vec3 hc, int head) {
+  AvatarMesh face;
+  face.skin = 0;
+  build_face(face, FaceShape{}, hc, head);
+  face.primitives.push_back({0, static_cast<uint32_t>(face.indices.size()), 0});
+  auto target = [&](const FaceShape& shape) {
+    AvatarMesh other;
+    build_face(other, shape, hc, head);
+    AvatarMorph t;
+    for (size_t v = 0; v < face.vertices.size(); ++v) {
+      const glm::vec3 d = other.vertices[v].position - face.vertices[v].position;
+      const glm::vec3 n = other.vertices[v].normal - face.vertices[v].normal;
+      if (glm::length(d) < 1e-7f && glm::length(n) < 1e-6f) continue;
+      t.vertices.push_back(static_cast<uint32_t>(v));
+      t.position.push_back(d);
+      t.normal.push_back(n);
+    }
+    face.morphs.push_back(std::move(t));
+    return static_cast<int>(face.morphs.size()) - 1;
+  };
+  auto vowel = [&](glm::vec3 lips, glm::vec2 inside, float jaw) {
+    FaceShape s;
+    s.lips = lips, s.inside = inside, s.jaw = jaw;
+    return target(s);
+  };
+  const int a = vowel({0.021f, 0.016f, 0.008f}, {0.016f, 0.0125f}, 0.006f);
+  const int i = vowel({0.027f, 0.008f, 0.008f}, {0.022f, 0.003f}, 0.001f);
+  const int u = vowel({0.013f, 0.009f, 0.012f}, {0.007f, 0.005f}, 0.001f);
+  const int e = vowel({0.025f, 0.011f, 0.008f}, {0.019f, 0.007f}, 0.003f);
+  const int o = vowel({0.016f, 0.014f, 0.010f}, {0.011f, 0.010f}, 0.004f);
+  FaceShape s;
+  s.lids = 1.0f;
+  const int closed = target(s);
+  s = {};
+  s.brow_lift = -0.004f, s.brow_tilt = 0.35f;
+  const int frown = target(s);
+  s = {};
+  s.brow_lift = 0.003f, s.brow_tilt = -0.35f;
+  const int worry = target(s);
+  s = {};
+  s.brow_lift = 0.006f;
+  const int raised = target(s);
+  const int mesh = static_cast<int>(av.meshes.size());
+  av.meshes.push_back(std::move(face));
+  auto bind = [&](FacePreset p, std::initializer_list<std::pair<int, float>> binds) {
+    for (const auto& [morph, w] : binds) av.expressions[static_cast<int>(p)].binds.push_back({mesh, morph, w});
+  };
+  bind(FacePreset::A, {{a, 1.0f}});
+  bind(FacePreset::I, {{i, 1.0f}});
+  bind(FacePreset::U, {{u, 1.0f}});
+  bind(FacePreset::E, {{e, 1.0f}});
+  bind(FacePreset::O, {{o, 1.0f}});
+  bind(FacePreset::Blink, {{closed, 1.0f}});
+  bind(FacePreset::Joy, {{i, 0.5f}, {raised, 0.6f}, {closed, 0.3f}});
+  bind(FacePreset::Angry, {{frown, 1.0f}, {closed, 0.15f}});
+  bind(FacePreset::Sorrow, {{worry, 1.0f}, {closed, 0.25f}});
+  bind(FacePreset::Fun, {{i, 0.3f}, {raised, 0.3f}});
+}
+
 }  // namespace
 
 size_t Avatar::triangle_count() const {
@@ -208,6 +301,7 @@ Avatar make_default_avatar() {
   auto B = [&](const char* name) { return skel.find(name); };
   auto tip = [&](int b) { return P[b] + skel.bones[b].tip.value_or(glm::vec3(0.0f)); };
   const glm::mat3 I(1.0f);
+  glm::vec3 face_center(0.0f);
 
   // Torso: elliptical rings lofted up the spine; weights are hat functions centred on each
   // spine segment so bending the spine creases nowhere.
@@ -255,14 +349,13 @@ Avatar make_default_avatar() {
       glm::vec3 eye = hc + glm::vec3(sx * 0.032f, 0.012f, 0.082f);
       build.ellipsoid(eye, {0.017f, 0.012f, 0.01f}, I, hw, kWhite, 8);
       build.ellipsoid(eye + glm::vec3(0, 0, 0.008f), {0.009f, 0.009f, 0.005f}, I, hw, kEye, 8);
-      build.ellipsoid(eye + glm::vec3(0, 0.024f, 0.004f), {0.019f, 0.004f, 0.006f}, I, hw, kHair, 6);  // brow
       build.ellipsoid(hc + glm::vec3(sx * 0.084f, 0.0f, 0.0f), {0.012f, 0.026f, 0.018f}, I, hw, kSkin, 8);  // ear
     }
     glm::mat3 nose_axes(glm::vec3(1, 0, 0), glm::normalize(glm::vec3(0, 0.6f, 1.0f)), glm::vec3(0, 0, 1));
     nose_axes[2] = glm::normalize(glm::cross(nose_axes[0], nose_axes[1]));
     build.ellipsoid(hc + glm::vec3(0, -0.018f, 0.095f), {0.014f, 0.026f, 0.016f}, nose_axes, hw, kSkin, 8);
-    build.ellipsoid(hc + glm::vec3(0, -0.055f, 0.085f), {0.022f, 0.0055f, 0.008f}, I, hw, kLip, 6);  // mouth
     build.set_segments(20);
+    face_center = hc;
   }
 
   // Arms and hands, mirrored through the skeleton itself.
@@ -329,6 +422,7 @@ Avatar make_default_avatar() {
 
   mesh.primitives.push_back({0, static_cast<uint32_t>(mesh.indices.size()), 0});
   av.meshes.push_back(std::move(mesh));
+  add_face(av, face_center, B("Head"));
   return av;
 }
 
@@ -336,6 +430,7 @@ Avatar densify_avatar(const Avatar& avatar, size_t min_triangles) {
   Avatar out = avatar;
   while (out.triangle_count() < min_triangles) {
     for (auto& m : out.meshes) {
+      if (!m.morphs.empty()) continue;  // midpoints would not follow the targets
       std::vector<uint32_t> idx;
       idx.reserve(m.indices.size() * 4);
       for (auto& p : m.primitives) {

@@ -70,6 +70,7 @@ class Reader {
       }
       out[i * comps + c] = v;
     });
+    if (a.sparse.isSparse) apply_sparse(a, comps, out);
     return out;
   }
 
@@ -97,6 +98,36 @@ class Reader {
     if (index < 0 || index >= static_cast<int>(m_.accessors.size())) fail("accessor " + std::to_string(index) + " does not exist");
     return m_.accessors[index];
   }
+  // A sparse accessor (how exporters store most morph targets): the listed elements replace the
+  // dense (or zero) ones.
+  void apply_sparse(const tinygltf::Accessor& a, int comps, std::vector<float>& out) const {
+    const auto& sp = a.sparse;
+    if (sp.count <= 0) return;
+    if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT) fail("sparse accessors must hold floats");
+    auto span = [&](int view_index, size_t offset, size_t bytes) -> const unsigned char* {
+      if (view_index < 0 || view_index >= static_cast<int>(m_.bufferViews.size())) fail("sparse accessor names a missing buffer view");
+      const tinygltf::BufferView& view = m_.bufferViews[view_index];
+      if (view.buffer < 0 || view.buffer >= static_cast<int>(m_.buffers.size())) fail("buffer view names a missing buffer");
+      const tinygltf::Buffer& buf = m_.buffers[view.buffer];
+      if (offset + bytes > view.byteLength || view.byteOffset + offset + bytes > buf.data.size())
+        fail("sparse accessor reads past the end of its buffer");
+      return buf.data.data() + view.byteOffset + offset;
+    };
+    const size_t n = static_cast<size_t>(sp.count);
+    const int isize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(sp.indices.componentType));
+    if (isize != 1 && isize != 2 && isize != 4) fail("sparse indices have an unknown type");
+    const unsigned char* idx = span(sp.indices.bufferView, sp.indices.byteOffset, n * isize);
+    const unsigned char* val = span(sp.values.bufferView, sp.values.byteOffset, n * comps * 4);
+    for (size_t i = 0; i < n; ++i) {
+      uint32_t e = 0;
+      if (isize == 1) e = idx[i];
+      else if (isize == 2) { uint16_t u; std::memcpy(&u, idx + 2 * i, 2); e = u; }
+      else std::memcpy(&e, idx + 4 * i, 4);
+      if (e >= a.count) fail("sparse accessor index " + std::to_string(e) + " is past its " + std::to_string(a.count) + " elements");
+      std::memcpy(&out[static_cast<size_t>(e) * comps], val + i * comps * 4, static_cast<size_t>(comps) * 4);
+    }
+  }
+
   void each(const tinygltf::Accessor& a, const std::function<void(size_t, int, const unsigned char*)>& f) const {
     if (a.bufferView < 0) return;  // all zeros (sparse-only accessors are not supported: left zero)
     const tinygltf::BufferView& view = m_.bufferViews.at(a.bufferView);
@@ -148,6 +179,100 @@ std::string describe_content(const std::string& path) {
   if (starts("Kaydara FBX", 11)) return "it is an FBX file: export it as VRM or glTF";
   if (starts("HIERARCHY", 9)) return "it is a BVH motion file, not an avatar";
   return "it starts with neither the GLB magic 'glTF' nor JSON";
+}
+
+struct TargetName {
+  int mesh, morph;
+  std::string name;
+};
+
+// The preset a VRM 0.x presetName / VRM 1.0 expression key / plain morph target name stands for;
+// -1 = none. Per-eye blinks come back as kBlinkLeft / kBlinkRight.
+constexpr int kBlinkLeft = 100, kBlinkRight = 101;
+int preset_for(const std::string& name) {
+  const std::string k = lower(name);
+  for (int p = 0; p < kFacePresets; ++p)
+    if (k == lower(kFacePresetNames[p]) || k == lower(kFacePresetNamesVrm1[p])) return p;
+  if (k == "blink_l" || k == "blinkleft" || k == "eyeblinkleft") return kBlinkLeft;
+  if (k == "blink_r" || k == "blinkright" || k == "eyeblinkright") return kBlinkRight;
+  if (k == "jawopen") return static_cast<int>(FacePreset::A);
+  return -1;
+}
+
+AvatarExpression::Override parse_override(const tinygltf::Value& v) {
+  if (!v.IsString()) return AvatarExpression::Override::None;
+  const std::string s = v.Get<std::string>();
+  return s == "block" ? AvatarExpression::Override::Block
+         : s == "blend" ? AvatarExpression::Override::Blend
+                        : AvatarExpression::Override::None;
+}
+
+double number(const tinygltf::Value& v, double fallback) { return v.IsNumber() || v.IsInt() ? v.GetNumberAsDouble() : fallback; }
+
+// The face presets from the VRM extension (VRM 0.x blend shape groups bind glTF meshes with
+// weights 0..100; VRM 1.0 expressions bind nodes with weights 0..1), or for a plain glTF from
+// morph targets named as the presets. Binds to targets that do not exist are dropped.
+void read_expressions(const tinygltf::Model& model, const std::vector<int>& mesh_of_node,
+                      const std::map<int, std::vector<int>>& meshes_of_gltf_mesh,
+                      const std::vector<TargetName>& target_names, Avatar& av) {
+  AvatarExpression left, right;
+  auto slot = [&](int preset) -> AvatarExpression* {
+    if (preset == kBlinkLeft) return &left;
+    if (preset == kBlinkRight) return &right;
+    return preset >= 0 ? &av.expressions[preset] : nullptr;
+  };
+  auto bind = [&](AvatarExpression& e, int mesh, int morph, float weight) {
+    if (mesh < 0 || mesh >= static_cast<int>(av.meshes.size()) || morph < 0 ||
+        morph >= static_cast<int>(av.meshes[mesh].morphs.size()) || weight <= 0)
+      return;
+    e.binds.push_back({mesh, morph, std::min(weight, 1.0f)});
+  };
+  if (auto it = model.extensions.find("VRMC_vrm"); it != model.extensions.end()) {
+    const tinygltf::Value& preset = it->second.Get("expressions").Get("preset");
+    if (preset.IsObject())
+      for (const std::string& key : preset.Keys()) {
+        AvatarExpression* e = slot(preset_for(key));
+        const tinygltf::Value& x = preset.Get(key);
+        if (!e || !x.IsObject()) continue;
+        e->binary = x.Get("isBinary").IsBool() && x.Get("isBinary").Get<bool>();
+        e->blink = parse_override(x.Get("overrideBlink"));
+        e->mouth = parse_override(x.Get("overrideMouth"));
+        const tinygltf::Value& binds = x.Get("morphTargetBinds");
+        for (size_t b = 0; binds.IsArray() && b < binds.ArrayLen(); ++b) {
+          const tinygltf::Value& m = binds.Get(static_cast<int>(b));
+          const int node = static_cast<int>(number(m.Get("node"), -1));
+          if (node < 0 || node >= static_cast<int>(mesh_of_node.size())) continue;
+          bind(*e, mesh_of_node[node], static_cast<int>(number(m.Get("index"), -1)), static_cast<float>(number(m.Get("weight"), 1.0)));
+        }
+      }
+  } else if (auto it0 = model.extensions.find("VRM"); it0 != model.extensions.end()) {
+    const tinygltf::Value& groups = it0->second.Get("blendShapeMaster").Get("blendShapeGroups");
+    for (size_t g = 0; groups.IsArray() && g < groups.ArrayLen(); ++g) {
+      const tinygltf::Value& x = groups.Get(static_cast<int>(g));
+      int p = x.Get("presetName").IsString() ? preset_for(x.Get("presetName").Get<std::string>()) : -1;
+      if (p < 0 && x.Get("name").IsString()) p = preset_for(x.Get("name").Get<std::string>());
+      AvatarExpression* e = slot(p);
+      if (!e || !e->binds.empty()) continue;  // the first group of a preset wins
+      e->binary = x.Get("isBinary").IsBool() && x.Get("isBinary").Get<bool>();
+      const tinygltf::Value& binds = x.Get("binds");
+      for (size_t b = 0; binds.IsArray() && b < binds.ArrayLen(); ++b) {
+        const tinygltf::Value& m = binds.Get(static_cast<int>(b));
+        const auto found = meshes_of_gltf_mesh.find(static_cast<int>(number(m.Get("mesh"), -1)));
+        if (found == meshes_of_gltf_mesh.end()) continue;
+        for (int mesh : found->second)
+          bind(*e, mesh, static_cast<int>(number(m.Get("index"), -1)), static_cast<float>(number(m.Get("weight"), 100.0) / 100.0));
+      }
+    }
+  } else {
+    for (const TargetName& t : target_names)
+      if (AvatarExpression* e = slot(preset_for(t.name))) bind(*e, t.mesh, t.morph, 1.0f);
+  }
+  // An avatar that only blinks each eye on its own blinks both for Blink.
+  AvatarExpression& blink = av.expressions[static_cast<int>(FacePreset::Blink)];
+  if (blink.binds.empty()) {
+    for (const AvatarExpression* e : {&left, &right}) blink.binds.insert(blink.binds.end(), e->binds.begin(), e->binds.end());
+    blink.binary = left.binary || right.binary;
+  }
 }
 
 }  // namespace
@@ -309,6 +434,9 @@ Avatar load_avatar(const std::string& path) {
   av.materials.push_back(AvatarMaterial{});
 
   // Meshes: every node with a mesh; all triangle primitives merged per node.
+  std::vector<int> mesh_of_node(n, -1);
+  std::map<int, std::vector<int>> meshes_of_gltf_mesh;
+  std::vector<TargetName> target_names;
   for (size_t i = 0; i < n; ++i) {
     const tinygltf::Node& node = model.nodes[i];
     if (node.mesh < 0) continue;
@@ -395,14 +523,45 @@ Avatar load_avatar(const std::string& path) {
           mesh.vertices[v].normal = l > 0 ? mesh.vertices[v].normal / l : glm::vec3(0, 1, 0);
         }
       }
+      // Morph targets (glTF requires the same count on every primitive of a mesh), kept sparse.
+      for (size_t k = 0; k < prim.targets.size(); ++k) {
+        if (mesh.morphs.size() <= k) mesh.morphs.resize(k + 1);
+        AvatarMorph& t = mesh.morphs[k];
+        std::vector<float> dp, dn;
+        if (auto it = prim.targets[k].find("POSITION"); it != prim.targets[k].end()) {
+          dp = rd.floats(it->second, c);
+          if (c != 3 || dp.size() != pos.size()) rd.fail("morph target " + std::to_string(k) + " POSITION must be VEC3 per vertex");
+        }
+        if (auto it = prim.targets[k].find("NORMAL"); it != prim.targets[k].end()) {
+          dn = rd.floats(it->second, c);
+          if (c != 3 || dn.size() != pos.size()) dn.clear();
+        }
+        for (size_t v = 0; v < count; ++v) {
+          const glm::vec3 d = dp.empty() ? glm::vec3(0) : glm::make_vec3(&dp[v * 3]);
+          const glm::vec3 dnv = dn.empty() ? glm::vec3(0) : glm::make_vec3(&dn[v * 3]);
+          if (d == glm::vec3(0) && dnv == glm::vec3(0)) continue;
+          t.vertices.push_back(static_cast<uint32_t>(base + v));
+          t.position.push_back(d);
+          t.normal.push_back(dnv);
+        }
+      }
       const int mat = prim.material >= 0 && prim.material < default_material ? prim.material : default_material;
       mesh.primitives.push_back({first, static_cast<uint32_t>(mesh.indices.size()) - first, mat});
     }
-    if (!mesh.indices.empty()) av.meshes.push_back(std::move(mesh));
+    if (!mesh.indices.empty()) {
+      mesh_of_node[i] = static_cast<int>(av.meshes.size());
+      meshes_of_gltf_mesh[node.mesh].push_back(static_cast<int>(av.meshes.size()));
+      if (const auto& names = model.meshes[node.mesh].extras.Get("targetNames"); names.IsArray())
+        for (size_t k = 0; k < names.ArrayLen() && k < mesh.morphs.size(); ++k)
+          if (names.Get(static_cast<int>(k)).IsString())
+            target_names.push_back({static_cast<int>(av.meshes.size()), static_cast<int>(k), names.Get(static_cast<int>(k)).Get<std::string>()});
+      av.meshes.push_back(std::move(mesh));
+    }
   }
   // Rigid avatars (a mesh per bone, as in many VRM 1.0 robots and props) pose through their nodes;
   // only a file with nothing to draw is refused.
   if (av.meshes.empty()) rd.fail("has no triangle mesh to draw");
+  read_expressions(model, mesh_of_node, meshes_of_gltf_mesh, target_names, av);
   return av;
 }
 

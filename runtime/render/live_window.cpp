@@ -3,8 +3,10 @@
 #define GLFW_INCLUDE_NONE
 #include <GLFW/glfw3.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 
 #include "runtime/motion/clip.h"
 #include "runtime/render/glfw_context.h"
@@ -26,7 +28,7 @@ struct LiveWindow::Impl {
 LiveWindow::LiveWindow(const LiveWindowOptions& options) : impl_(std::make_unique<Impl>(options)) {}
 LiveWindow::~LiveWindow() = default;
 
-void LiveWindow::show(const Pose& pose, const LiveStats& stats) {
+void LiveWindow::show(const Pose& pose, const LiveStats& stats, const FaceWeights& face) {
   Impl& s = *impl_;
   s.ctx.make_current();
   const auto now = std::chrono::steady_clock::now();
@@ -38,12 +40,20 @@ void LiveWindow::show(const Pose& pose, const LiveStats& stats) {
   int fw = 0, fh = 0;
   s.ctx.framebuffer_size(fw, fh);
   if (fw > 0 && fh > 0) s.renderer.resize(fw, fh);
-  s.renderer.draw(pose, std::min(dt, 0.1));
+  s.renderer.draw(pose, std::min(dt, 0.1), face);
   char line[256];
-  std::snprintf(line, sizeof line, "latency %.0f ms   misses %lld   fps %.1f   emotion %s   [1-9,0] emotion  [Esc] quit",
+  std::snprintf(line, sizeof line, "latency %.0f ms   misses %lld   fps %.1f   emotion %s",
                 stats.latency_ms, static_cast<long long>(stats.misses), stats.fps > 0 ? stats.fps : s.own_fps,
                 stats.emotion.empty() ? "-" : stats.emotion.c_str());
-  s.renderer.draw_text(line, 14, 12, 1.6f, glm::vec4(1.0f));
+  // Along the bottom edge, over the floor: the camera frames the head at the top. Sized to the
+  // window (the font is about 6 px a character and 12 px a line at scale 1); the key help only
+  // where it fits.
+  const int w = s.renderer.width(), h = s.renderer.height();
+  const char* help = "   [1-9,0] emotion  [Esc] quit";
+  if (6.0f * static_cast<float>(std::strlen(line) + std::strlen(help)) <= w - 28.0f)
+    std::strncat(line, help, sizeof line - std::strlen(line) - 1);
+  const float scale = std::clamp((w - 28.0f) / (6.0f * static_cast<float>(std::strlen(line))), 0.8f, 1.6f);
+  s.renderer.draw_text(line, 14, static_cast<float>(h) - 14 - 12 * scale, scale, glm::vec4(1.0f));
   if (fw > 0 && fh > 0) s.renderer.present(fw, fh);
   s.ctx.swap();
   s.ctx.poll();

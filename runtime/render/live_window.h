@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "runtime/motion/face_weights.h"
 #include "runtime/render/render_options.h"
 
 namespace motus {
@@ -45,8 +46,9 @@ class LiveWindow {
   LiveWindow(const LiveWindow&) = delete;
   LiveWindow& operator=(const LiveWindow&) = delete;
 
-  // Draws `pose` with the overlay and presents it; processes window events.
-  void show(const Pose& pose, const LiveStats& stats);
+  // Draws `pose` and `face` with the overlay (along the bottom, clear of the face) and presents
+  // it; processes window events.
+  void show(const Pose& pose, const LiveStats& stats, const FaceWeights& face = {});
   // Keys pressed since the last call (digits 1-9,0 -> emotion 0-9; Esc/Q -> quit).
   std::vector<LiveKey> poll_keys();
   bool should_close() const;

@@ -13,6 +13,7 @@
 
 #include "runtime/error.h"
 #include "runtime/motion/skeleton.h"
+#include "runtime/render/avatar_face.h"
 #include "runtime/render/avatar_pose.h"
 #include "runtime/render/shaders.h"
 #include "runtime/render/text_quads.h"
@@ -78,6 +79,10 @@ struct Renderer::Gpu {
   GLuint white = 0;
   GLuint joint_buffer = 0, joint_texture = 0;
   std::vector<float> joint_data;
+  // The morph target weights each mesh's vertex buffer holds now (empty: the bind-time vertices).
+  bool has_face = false;
+  std::vector<std::vector<float>> uploaded_morphs, wanted_morphs;
+  std::vector<AvatarVertex> morphed;
   GLuint ground_vao = 0, ground_vbo = 0;
   GLsizei ground_vertices = 0;
   GLuint shadow_vao = 0, shadow_vbo = 0;
@@ -162,7 +167,8 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
   g.overlay_prog = build_program(gl, kOverlayVertexShader, kOverlayFragmentShader, "overlay");
   g.feedback_u.find(gl, g.feedback_prog);
 
-  // Meshes.
+  // Meshes (the vertex buffers of meshes with morph targets are rewritten as the face moves).
+  g.has_face = avatar_.has_face();
   int joint_base = 0;
   std::vector<int> skin_base(avatar_.skins.size());
   for (size_t s = 0; s < avatar_.skins.size(); ++s) {
@@ -177,7 +183,8 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
     gl.BindVertexArray(mg.vao);
     gl.GenBuffers(1, &mg.vbo);
     gl.BindBuffer(GL_ARRAY_BUFFER, mg.vbo);
-    gl.BufferData(GL_ARRAY_BUFFER, m.vertices.size() * sizeof(AvatarVertex), m.vertices.data(), GL_STATIC_DRAW);
+    gl.BufferData(GL_ARRAY_BUFFER, m.vertices.size() * sizeof(AvatarVertex), m.vertices.data(),
+                  g.has_face && !m.morphs.empty() ? GL_DYNAMIC_DRAW : GL_STATIC_DRAW);
     gl.GenBuffers(1, &mg.ebo);
     gl.BindBuffer(GL_ELEMENT_ARRAY_BUFFER, mg.ebo);
     gl.BufferData(GL_ELEMENT_ARRAY_BUFFER, m.indices.size() * sizeof(uint32_t), m.indices.data(), GL_STATIC_DRAW);
@@ -376,7 +383,25 @@ void Renderer::upload_joints() {
   gl_.BufferSubData(GL_TEXTURE_BUFFER, 0, k * sizeof(float), g.joint_data.data());
 }
 
-void Renderer::draw(const Pose& pose, double dt) {
+void Renderer::upload_face(const FaceWeights& face) {
+  Gpu& g = *gpu_;
+  if (!g.has_face) return;
+  face_morph_weights(avatar_, face, g.wanted_morphs);
+  g.uploaded_morphs.resize(avatar_.meshes.size());
+  for (size_t i = 0; i < avatar_.meshes.size(); ++i) {
+    const AvatarMesh& m = avatar_.meshes[i];
+    if (m.morphs.empty()) continue;
+    std::vector<float>& had = g.uploaded_morphs[i];
+    if (had.empty()) had.assign(m.morphs.size(), 0.0f);  // the buffer starts at bind time
+    if (had == g.wanted_morphs[i]) continue;
+    apply_morphs(m, g.wanted_morphs[i], g.morphed);
+    gl_.BindBuffer(GL_ARRAY_BUFFER, g.meshes[i].vbo);
+    gl_.BufferSubData(GL_ARRAY_BUFFER, 0, g.morphed.size() * sizeof(AvatarVertex), g.morphed.data());
+    had = g.wanted_morphs[i];
+  }
+}
+
+void Renderer::draw(const Pose& pose, double dt, const FaceWeights& face) {
   if (pose.rotations.size() != static_cast<size_t>(kCanonicalBones))
     throw InputError("pose", "has " + std::to_string(pose.rotations.size()) + " rotations, expected " +
                                  std::to_string(kCanonicalBones));
@@ -385,6 +410,7 @@ void Renderer::draw(const Pose& pose, double dt) {
   pose_avatar(avatar_, pose, posed_);
   camera_view_ = camera_.update(posed_.bone_positions, dt, static_cast<float>(width_) / height_);
   upload_joints();
+  upload_face(face);
 
   gl.BindFramebuffer(GL_FRAMEBUFFER, g.ms_fbo ? g.ms_fbo : g.fbo);
   gl.Viewport(0, 0, width_, height_);
@@ -560,11 +586,12 @@ void Renderer::present(int fb_width, int fb_height) {
   gl.BindFramebuffer(GL_FRAMEBUFFER, 0);
 }
 
-std::vector<glm::vec3> Renderer::gpu_skinned_positions(const Pose& pose, int mesh) {
+std::vector<glm::vec3> Renderer::gpu_skinned_positions(const Pose& pose, int mesh, const FaceWeights& face) {
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
   pose_avatar(avatar_, pose, posed_);
   upload_joints();
+  upload_face(face);
   const AvatarMesh& m = avatar_.meshes.at(mesh);
   const MeshGpu& mg = g.meshes[mesh];
   GLuint out_buf;

@@ -28,9 +28,10 @@ class Renderer {
   int width() const { return width_; }
   int height() const { return height_; }
 
-  // Poses the avatar and draws the scene. `dt` (seconds since the previous frame) smooths the
-  // camera; dt <= 0 re-frames immediately.
-  void draw(const Pose& pose, double dt);
+  // Poses the avatar, sets its face (the presets' morph targets; an invalid `face` = neutral) and
+  // draws the scene. `dt` (seconds since the previous frame) smooths the camera; dt <= 0
+  // re-frames immediately.
+  void draw(const Pose& pose, double dt, const FaceWeights& face = {});
   // Draws text (after draw(), before read/present) at pixel (x, y) from the top-left.
   void draw_text(const std::string& text, float x, float y, float scale, const glm::vec4& color);
   // The drawn frame as RGBA, rows top-down (resolves multisampling first).
@@ -38,9 +39,9 @@ class Renderer {
   // Copies the frame to the context's default framebuffer (a window) of the given size.
   void present(int framebuffer_width, int framebuffer_height);
 
-  // The GPU's skinned positions of one mesh's vertices for `pose` (transform feedback of the
-  // real vertex shader), for tests.
-  std::vector<glm::vec3> gpu_skinned_positions(const Pose& pose, int mesh);
+  // The GPU's skinned positions of one mesh's vertices for `pose` and `face` (transform feedback
+  // of the real vertex shader), for tests.
+  std::vector<glm::vec3> gpu_skinned_positions(const Pose& pose, int mesh, const FaceWeights& face = {});
 
   const PosedAvatar& posed() const { return posed_; }
   const CameraView& camera() const { return camera_view_; }
@@ -51,6 +52,7 @@ class Renderer {
   void create_targets();
   void destroy_targets();
   void upload_joints();
+  void upload_face(const FaceWeights& face);
   void draw_avatar(bool blended);
   void draw_ground();
   void resolve();

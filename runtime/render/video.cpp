@@ -229,7 +229,8 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
   const double dt = 1.0 / clip.fps;
   const glm::vec4 bg = opt.scene.background;
   for (int f = 0; f < clip.frames(); ++f) {
-    renderer.draw(clip.pose(f), f == 0 ? 0.0 : dt);
+    renderer.draw(clip.pose(f), f == 0 ? 0.0 : dt,
+                  static_cast<size_t>(f) < opt.faces.size() ? opt.faces[f] : FaceWeights{});
     renderer.read_rgba(rgba);
     cv::Mat view(opt.height, opt.width, CV_8UC4, rgba.data());
     if (!opt.frames_dir.empty()) {

@@ -5,8 +5,10 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <span>
 #include <string>
 
+#include "runtime/motion/face_weights.h"
 #include "runtime/render/render_options.h"
 
 namespace motus {
@@ -27,6 +29,7 @@ struct VideoOptions {
   std::string avatar;      // .vrm / .glb / .gltf; empty = the built-in default avatar
   int width = 1280;
   int height = 720;
+  std::span<const FaceWeights> faces;  // the face per frame (lip sync, blinks); empty = neutral
   std::string audio_path;  // speech to mux into the video; empty = silent video
   double audio_offset_s = 0.0;  // audio time of the clip's frame 0
   SceneOptions scene = video_scene();  // background, ground, camera framing (4x MSAA)

@@ -6,7 +6,7 @@
 #include <random>
 #include <string>
 
-#include "runtime/stream/face_weights.h"
+#include "runtime/motion/face_weights.h"
 #include "runtime/stream/lipsync.h"
 
 namespace motus {

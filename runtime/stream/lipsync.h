@@ -11,7 +11,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "runtime/stream/face_weights.h"
+#include "runtime/motion/face_weights.h"
 
 namespace motus {
 

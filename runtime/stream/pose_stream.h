@@ -11,7 +11,7 @@
 #include <mutex>
 
 #include "runtime/motion/clip.h"
-#include "runtime/stream/face_weights.h"
+#include "runtime/motion/face_weights.h"
 
 namespace motus {
 

@@ -8,6 +8,7 @@ void ClipSink::on_pose(const TimedPose& tp) {
   const int f = clip.frames();
   clip.resize(f + 1);
   clip.set_pose(f, tp.pose);
+  faces.push_back(tp.face);
 }
 
 MotionClip render_offline(std::shared_ptr<const Model> model, const float* pcm16k, size_t n,

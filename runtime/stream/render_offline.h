@@ -7,6 +7,7 @@
 #pragma once
 #include <cstddef>
 #include <memory>
+#include <vector>
 
 #include "runtime/motion/clip.h"
 #include "runtime/stream/pipeline.h"
@@ -16,9 +17,10 @@ namespace motus {
 
 class Model;
 
-// Collects every published pose into a clip (30 fps, canonical skeleton).
+// Collects every published pose into a clip (30 fps, canonical skeleton), and its face.
 struct ClipSink : PoseSink {
   MotionClip clip;
+  std::vector<FaceWeights> faces;  // one per frame of `clip`
   void on_pose(const TimedPose& tp) override;
 };
 

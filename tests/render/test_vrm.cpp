@@ -29,7 +29,12 @@ using motus::test::add_accessor;
 
 // version 1: VRMC_vrm, faces +Z. version 0: VRM, faces -Z (x and z mirrored). 0 bones = plain
 // glTF with meaningless node names.
-std::string write_avatar(int version, const std::string& name, bool humanoid_names = true) {
+// With `face`, the mesh gets two morph targets that move the Head box up (a sparse accessor, as
+// exporters store them) and to the side (dense), and the VRM extension binds presets to them:
+// VRM 1.0 aa -> 0, blink (binary) -> 1 and a happy that blocks the mouth; VRM 0.x A -> 0 at 100
+// and only per-eye blinks, Blink_L and Blink_R -> 1 at 50 each.
+constexpr float kMorphLift = 0.05f, kMorphSide = 0.03f;
+std::string write_avatar(int version, const std::string& name, bool humanoid_names = true, bool face = false) {
   const Skeleton& skel = canonical_skeleton();
   const float flip = version == 0 ? -1.0f : 1.0f;
   tinygltf::Model m;
@@ -80,6 +85,35 @@ std::string write_avatar(int version, const std::string& name, bool humanoid_nam
   prim.indices = add_accessor(m, idx, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
   prim.material = 0;
   prim.mode = TINYGLTF_MODE_TRIANGLES;
+  if (face) {
+    const int head = bone_index("Head");
+    std::vector<uint16_t> which;
+    std::vector<float> lift, side(pos.size(), 0.0f);
+    for (int k = 0; k < 8; ++k) {
+      which.push_back(static_cast<uint16_t>(head * 8 + k));
+      lift.insert(lift.end(), {0.0f, kMorphLift, 0.0f});
+      side[(head * 8 + k) * 3] = kMorphSide;
+    }
+    const int idx_acc = add_accessor(m, which, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_SCALAR);
+    const int val_acc = add_accessor(m, lift, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3);
+    tinygltf::Accessor sparse;
+    sparse.bufferView = -1;
+    sparse.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    sparse.type = TINYGLTF_TYPE_VEC3;
+    sparse.count = pos.size() / 3;
+    sparse.minValues = {0, 0, 0};
+    sparse.maxValues = {0, kMorphLift, 0};
+    sparse.sparse.isSparse = true;
+    sparse.sparse.count = 8;
+    sparse.sparse.indices.bufferView = m.accessors[idx_acc].bufferView;
+    sparse.sparse.indices.byteOffset = 0;
+    sparse.sparse.indices.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+    sparse.sparse.values.bufferView = m.accessors[val_acc].bufferView;
+    sparse.sparse.values.byteOffset = 0;
+    m.accessors.push_back(sparse);
+    prim.targets.push_back({{"POSITION", static_cast<int>(m.accessors.size() - 1)}});
+    prim.targets.push_back({{"POSITION", add_accessor(m, side, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3)}});
+  }
   skin.inverseBindMatrices = add_accessor(m, ibm, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, 0);
   m.skins.push_back(skin);
   tinygltf::Mesh mesh;
@@ -125,8 +159,21 @@ std::string write_avatar(int version, const std::string& name, bool humanoid_nam
         bones[key] = tinygltf::Value(tinygltf::Value::Object{{"node", tinygltf::Value(b)}});
       }
       tinygltf::Value::Object humanoid{{"humanBones", tinygltf::Value(bones)}};
-      m.extensions["VRMC_vrm"] = tinygltf::Value(tinygltf::Value::Object{
-          {"specVersion", tinygltf::Value(std::string("1.0"))}, {"humanoid", tinygltf::Value(humanoid)}});
+      tinygltf::Value::Object vrm{{"specVersion", tinygltf::Value(std::string("1.0"))}, {"humanoid", tinygltf::Value(humanoid)}};
+      if (face) {
+        const int body_node = static_cast<int>(m.nodes.size() - 1);
+        auto bind = [&](int index) {
+          return tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(tinygltf::Value::Object{
+              {"node", tinygltf::Value(body_node)}, {"index", tinygltf::Value(index)}, {"weight", tinygltf::Value(1.0)}})});
+        };
+        tinygltf::Value::Object preset;
+        preset["aa"] = tinygltf::Value(tinygltf::Value::Object{{"morphTargetBinds", bind(0)}});
+        preset["blink"] = tinygltf::Value(tinygltf::Value::Object{{"morphTargetBinds", bind(1)}, {"isBinary", tinygltf::Value(true)}});
+        preset["happy"] = tinygltf::Value(tinygltf::Value::Object{{"overrideMouth", tinygltf::Value(std::string("block"))},
+                                                                  {"overrideBlink", tinygltf::Value(std::string("blend"))}});
+        vrm["expressions"] = tinygltf::Value(tinygltf::Value::Object{{"preset", tinygltf::Value(preset)}});
+      }
+      m.extensions["VRMC_vrm"] = tinygltf::Value(vrm);
       m.extensionsUsed.push_back("VRMC_vrm");
     } else {
       tinygltf::Value::Array bones;
@@ -135,8 +182,18 @@ std::string write_avatar(int version, const std::string& name, bool humanoid_nam
         key[0] = static_cast<char>(std::tolower(key[0]));
         bones.push_back(tinygltf::Value(tinygltf::Value::Object{{"bone", tinygltf::Value(key)}, {"node", tinygltf::Value(b)}}));
       }
-      m.extensions["VRM"] = tinygltf::Value(tinygltf::Value::Object{
-          {"humanoid", tinygltf::Value(tinygltf::Value::Object{{"humanBones", tinygltf::Value(bones)}})}});
+      tinygltf::Value::Object vrm{{"humanoid", tinygltf::Value(tinygltf::Value::Object{{"humanBones", tinygltf::Value(bones)}})}};
+      if (face) {
+        auto group = [&](const std::string& preset, int index, double weight) {
+          return tinygltf::Value(tinygltf::Value::Object{
+              {"name", tinygltf::Value(preset)}, {"presetName", tinygltf::Value(preset)},
+              {"binds", tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(tinygltf::Value::Object{
+                            {"mesh", tinygltf::Value(0)}, {"index", tinygltf::Value(index)}, {"weight", tinygltf::Value(weight)}})})}});
+        };
+        vrm["blendShapeMaster"] = tinygltf::Value(tinygltf::Value::Object{{"blendShapeGroups", tinygltf::Value(tinygltf::Value::Array{
+            group("a", 0, 100.0), group("blink_l", 1, 50.0), group("blink_r", 1, 50.0)})}});
+      }
+      m.extensions["VRM"] = tinygltf::Value(vrm);
       m.extensionsUsed.push_back("VRM");
     }
   }
@@ -206,4 +263,70 @@ TEST(RenderVrm, BrokenFilesFailWithTheFileName) {
   std::ofstream(junk) << "glTF but not really";
   EXPECT_THROW(load_avatar(junk), InputError);
   EXPECT_THROW(load_avatar(tmp_path("missing.vrm")), InputError);
+}
+
+TEST(RenderVrm, MorphTargetsAndExpressionsLoadForBothVersions) {
+  for (int version : {0, 1}) {
+    SCOPED_TRACE("VRM " + std::to_string(version));
+    const Avatar av = load_avatar(write_avatar(version, "face" + std::to_string(version) + ".vrm", true, true));
+    ASSERT_EQ(av.meshes.size(), 1u);
+    const AvatarMesh& mesh = av.meshes[0];
+    ASSERT_EQ(mesh.morphs.size(), 2u);
+    // The sparse target moves exactly the Head box's eight vertices, up.
+    const int head = bone_index("Head");
+    ASSERT_EQ(mesh.morphs[0].vertices.size(), 8u);
+    for (size_t i = 0; i < 8; ++i) {
+      EXPECT_EQ(mesh.morphs[0].vertices[i], static_cast<uint32_t>(head * 8 + i));
+      EXPECT_NEAR(mesh.morphs[0].position[i].y, kMorphLift, 1e-6f);
+    }
+    ASSERT_EQ(mesh.morphs[1].vertices.size(), 8u);
+    EXPECT_NEAR(mesh.morphs[1].position[0].x, kMorphSide, 1e-6f);
+    EXPECT_TRUE(av.has_face());
+    const AvatarExpression& a = av.expressions[static_cast<int>(FacePreset::A)];
+    ASSERT_EQ(a.binds.size(), 1u);
+    EXPECT_EQ(a.binds[0].morph, 0);
+    EXPECT_FLOAT_EQ(a.binds[0].weight, 1.0f);
+    const AvatarExpression& blink = av.expressions[static_cast<int>(FacePreset::Blink)];
+    if (version == 1) {
+      ASSERT_EQ(blink.binds.size(), 1u);
+      EXPECT_TRUE(blink.binary);
+      EXPECT_EQ(av.expressions[static_cast<int>(FacePreset::Joy)].mouth, AvatarExpression::Override::Block);
+      EXPECT_EQ(av.expressions[static_cast<int>(FacePreset::Joy)].blink, AvatarExpression::Override::Blend);
+    } else {
+      // Only Blink_L / Blink_R: both eyes together make Blink (weights 100 -> 1 scale).
+      ASSERT_EQ(blink.binds.size(), 2u);
+      EXPECT_FLOAT_EQ(blink.binds[0].weight + blink.binds[1].weight, 1.0f);
+    }
+  }
+}
+
+TEST(RenderVrm, TheGpuDrawsTheMorphedFace) {
+  const Avatar av = load_avatar(write_avatar(1, "face_gpu.vrm", true, true));
+  Renderer r(rtest::osmesa(), av, 160, 90);
+  const int v = bone_index("Head") * 8;
+  const std::vector<glm::vec3> rest = r.gpu_skinned_positions(rest_pose(), 0);
+  FaceWeights face;
+  face.valid = true;
+  face[FacePreset::A] = 0.5f;
+  std::vector<glm::vec3> open = r.gpu_skinned_positions(rest_pose(), 0, face);
+  EXPECT_NEAR(open[v].y - rest[v].y, 0.5f * kMorphLift, 1e-5f) << "A at 0.5 lifts the Head box half way";
+  EXPECT_NEAR(open[0].y, rest[0].y, 1e-6f) << "a vertex no target moves stays";
+  // Blink is binary on this avatar: 0.4 shows nothing, 0.6 all of it.
+  face[FacePreset::A] = 0;
+  face[FacePreset::Blink] = 0.4f;
+  EXPECT_NEAR(r.gpu_skinned_positions(rest_pose(), 0, face)[v].x, rest[v].x, 1e-6f);
+  face[FacePreset::Blink] = 0.6f;
+  EXPECT_NEAR(r.gpu_skinned_positions(rest_pose(), 0, face)[v].x - rest[v].x, kMorphSide, 1e-5f);
+  // Happy blocks the mouth and blends the blink: A shows nothing, and the (snapped) blink is
+  // scaled by 1 - happy.
+  face[FacePreset::A] = 1.0f;
+  face[FacePreset::Blink] = 1.0f;
+  face[FacePreset::Joy] = 0.5f;
+  open = r.gpu_skinned_positions(rest_pose(), 0, face);
+  EXPECT_NEAR(open[v].y, rest[v].y, 1e-6f) << "happy blocks the mouth";
+  EXPECT_NEAR(open[v].x - rest[v].x, 0.5f * kMorphSide, 1e-5f) << "happy at 0.5 blends the blink to half";
+  // A neutral face puts the bind-time vertices back.
+  open = r.gpu_skinned_positions(rest_pose(), 0, FaceWeights{});
+  EXPECT_NEAR(open[v].x, rest[v].x, 1e-6f);
+  EXPECT_NEAR(open[v].y, rest[v].y, 1e-6f);
 }

@@ -58,13 +58,14 @@ TEST(RenderWindow, GlfwDrawsAFrameWithOverlay) {
   const auto px = win.read_rgba(w, h);
   ASSERT_EQ(w, 320);
   ASSERT_EQ(h, 180);
-  // The shirt (saturated blue) in the middle, white overlay text in the top-left band.
+  // The shirt (saturated blue) in the middle, white overlay text in the bottom band, clear of the
+  // head the camera frames at the top.
   int shirt = 0, text = 0;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const uint8_t* c = &px[(static_cast<size_t>(y) * w + x) * 4];
       if (c[2] > c[0] + 60) ++shirt;
-      if (y < 30 && c[0] > 240 && c[1] > 240 && c[2] > 240) ++text;
+      if (y > h - 30 && c[0] > 240 && c[1] > 240 && c[2] > 240) ++text;
     }
   EXPECT_GT(shirt, 500);
   EXPECT_GT(text, 30);

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "runtime/motion/skeleton.h"
-#include "runtime/stream/face_weights.h"
+#include "runtime/motion/face_weights.h"
 #include "runtime/vtuber/vmc_packet.h"
 #include "runtime/vtuber/vmc_pose.h"
 #include "runtime/vtuber/vmc_sender.h"
