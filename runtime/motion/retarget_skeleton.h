@@ -21,6 +21,10 @@ struct RetargetBone {
 
 struct RetargetSkeleton {
   std::vector<RetargetBone> bones;
+  // The turn from the avatar file's own axes to motus space (Y up, facing +Z) that the root's rest
+  // rotation includes: 180 degrees about Y for VRM 0.x, identity for VRM 1.0. A receiver loads
+  // the file in its own axes, so the VMC stream takes it back out (vmc_pose.h).
+  glm::quat orientation{1, 0, 0, 0};
   int find(std::string_view name) const;  // -1 when absent
   int size() const { return static_cast<int>(bones.size()); }
 };

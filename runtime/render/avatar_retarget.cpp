@@ -54,6 +54,7 @@ RetargetSkeleton retarget_skeleton(const Avatar& avatar) {
   if (avatar.humanoid[0] < 0) throw InputError(avatar.name.empty() ? "avatar" : avatar.name, "has no Hips bone to retarget onto");
   const std::vector<Rigid> world = rest_world(avatar);
   RetargetSkeleton skel;
+  skel.orientation = avatar.orientation;
   std::vector<int> index_of(canon.size(), -1);  // canonical bone -> retarget bone
   std::vector<int> node_of;                     // retarget bone -> avatar node
   for (int b = 0; b < canon.size(); ++b) {

@@ -1,5 +1,6 @@
 #include "runtime/vtuber/vmc_pose.h"
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
@@ -34,8 +35,26 @@ VmcFrame pose_to_vmc(const Pose& pose, const Skeleton& skel, float time) {
 }
 
 VmcFrame retargeted_to_vmc(const RetargetPose& pose, const RetargetSkeleton& avatar, float time) {
-  return to_vmc(avatar.bones, pose.local_rotations, pose.root_position, time, "retargeted pose",
-                [](const RetargetBone& b) { return b.rest_translation; });
+  VmcFrame f = to_vmc(avatar.bones, pose.local_rotations, pose.root_position, time, "retargeted pose",
+                      [](const RetargetBone& b) { return b.rest_translation; });
+  // The solve is in motus space, where a VRM 0.x avatar stands turned 180 degrees from its file.
+  // Below the root every local value is in the file's own bone frames, and a receiver (UniVRM)
+  // maps the file's axes to Unity's as (the file's turn into motus space, then Unity's X mirror):
+  // so the local values go through that same map, and the root's world rotation loses the turn.
+  const glm::quat o = glm::normalize(avatar.orientation);
+  if (std::abs(std::abs(o.w) - 1.0f) < 1e-7f) return f;  // VRM 1.0: the file's axes are motus space
+  const glm::quat inv = glm::inverse(o);
+  for (size_t i = 0; i < f.bones.size(); ++i) {
+    const RetargetBone& b = avatar.bones[i];
+    const glm::quat q = glm::normalize(pose.local_rotations[i]);
+    if (b.parent < 0) {
+      f.bones[i].rotation = to_unity(glm::normalize(q * inv));
+    } else {
+      f.bones[i].position = to_unity(o * b.rest_translation);
+      f.bones[i].rotation = to_unity(glm::normalize(o * q * inv));
+    }
+  }
+  return f;
 }
 
 }  // namespace motus::vtuber

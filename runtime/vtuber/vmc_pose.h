@@ -17,7 +17,9 @@ VmcFrame pose_to_vmc(const Pose& pose, const Skeleton& skel, float time);
 // A frame retargeted onto the user's avatar (retarget_solver.h): the same layout, but only the
 // bones the avatar has, each with the avatar's own rest offset and its solved local rotation
 // (which replaces the avatar's rest rotation: what a receiver showing that avatar applies to
-// its bone transforms). `avatar` must outlive the frame. Throws std::invalid_argument on a
+// its bone transforms), in Unity's axes as the receiver loaded that avatar (VRM 0.x files face
+// -Z: their offsets and rotations are turned back, so the Hips face the receiver's forward and
+// left stays left, as in the plain stream). `avatar` must outlive the frame. Throws std::invalid_argument on a
 // rotation count that does not match.
 VmcFrame retargeted_to_vmc(const RetargetPose& pose, const RetargetSkeleton& avatar, float time);
 

@@ -17,6 +17,7 @@
 #include <map>
 #include <set>
 
+#include <glm/gtc/constants.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "runtime/error.h"
@@ -25,6 +26,7 @@
 #include "runtime/motion/skeleton.h"
 #include "runtime/render/avatar_pose.h"
 #include "runtime/render/avatar_retarget.h"
+#include "runtime/vtuber/vmc_pose.h"
 #include "runtime/vtuber/vmc_sink.h"
 #include "tests/support/gltf_accessor.h"
 
@@ -53,9 +55,12 @@ struct WrittenAvatar {
 };
 
 // Node 0 is "Armature" (non-humanoid, offset 10 cm back); the bones follow in canonical order.
-WrittenAvatar write_a_pose_vrm() {
+// Version 0 writes the same avatar as VRM 0.x does: facing -Z (every offset and rotation turned
+// 180 degrees about Y), with the VRM 0.x humanoid table; `world` is then in the file's axes.
+WrittenAvatar write_a_pose_vrm(int version = 1) {
   const Skeleton& skel = canonical_skeleton();
-  const glm::vec3 armature(0.0f, 0.0f, -0.1f);
+  const glm::quat turn = version == 0 ? glm::angleAxis(glm::pi<float>(), glm::vec3(0, 1, 0)) : glm::quat(1, 0, 0, 0);
+  const glm::vec3 armature = turn * glm::vec3(0.0f, 0.0f, -0.1f);
   tinygltf::Model m;
   m.asset.version = "2.0";
   m.buffers.resize(1);
@@ -71,12 +76,13 @@ WrittenAvatar write_a_pose_vrm() {
     if (!in_avatar(bone.name)) continue;
     tinygltf::Node n;
     n.name = "J_Bip_" + bone.name;
-    const glm::vec3 off = b == 0 ? glm::vec3(0, 1.05f, 0) : bone.offset * proportion(bone.name);
+    const glm::vec3 off = turn * (b == 0 ? glm::vec3(0, 1.05f, 0) : bone.offset * proportion(bone.name));
     n.translation = {off.x, off.y, off.z};
     glm::quat r(1, 0, 0, 0);
     if (bone.name == "LeftUpperArm") r = glm::angleAxis(glm::radians(-kAPose), glm::vec3(0, 0, 1));
     if (bone.name == "RightUpperArm") r = glm::angleAxis(glm::radians(kAPose), glm::vec3(0, 0, 1));
-    if (r.w != 1.0f) n.rotation = {r.x, r.y, r.z, r.w};
+    r = glm::normalize(turn * r * glm::inverse(turn));
+    if (std::abs(r.w) < 1.0f - 1e-7f) n.rotation = {r.x, r.y, r.z, r.w};
     const glm::mat4 local = glm::translate(glm::mat4(1.0f), off) * glm::mat4_cast(r);
     world[b] = (b == 0 ? glm::translate(glm::mat4(1.0f), armature) : world[bone.parent]) * local;
     out.world[bone.name] = glm::vec3(world[b][3]);
@@ -131,25 +137,38 @@ WrittenAvatar write_a_pose_vrm() {
   m.scenes.push_back(scene);
   m.defaultScene = 0;
 
-  tinygltf::Value::Object bones;
-  for (int b = 0; b < skel.size(); ++b) {
-    if (node_of[b] < 0) continue;
-    std::string key = skel.bones[b].name;
-    key[0] = static_cast<char>(std::tolower(key[0]));
-    for (std::string side : {"left", "right"}) {  // VRM 1.0 thumbs are one joint further in
-      if (key == side + "ThumbProximal") key = side + "ThumbMetacarpal";
-      else if (key == side + "ThumbIntermediate") key = side + "ThumbProximal";
+  if (version == 1) {
+    tinygltf::Value::Object bones;
+    for (int b = 0; b < skel.size(); ++b) {
+      if (node_of[b] < 0) continue;
+      std::string key = skel.bones[b].name;
+      key[0] = static_cast<char>(std::tolower(key[0]));
+      for (std::string side : {"left", "right"}) {  // VRM 1.0 thumbs are one joint further in
+        if (key == side + "ThumbProximal") key = side + "ThumbMetacarpal";
+        else if (key == side + "ThumbIntermediate") key = side + "ThumbProximal";
+      }
+      bones[key] = tinygltf::Value(tinygltf::Value::Object{{"node", tinygltf::Value(node_of[b])}});
     }
-    bones[key] = tinygltf::Value(tinygltf::Value::Object{{"node", tinygltf::Value(node_of[b])}});
+    m.extensions["VRMC_vrm"] = tinygltf::Value(tinygltf::Value::Object{
+        {"specVersion", tinygltf::Value(std::string("1.0"))},
+        {"humanoid", tinygltf::Value(tinygltf::Value::Object{{"humanBones", tinygltf::Value(bones)}})}});
+    m.extensionsUsed.push_back("VRMC_vrm");
+  } else {
+    tinygltf::Value::Array bones;
+    for (int b = 0; b < skel.size(); ++b) {
+      if (node_of[b] < 0) continue;
+      std::string key = skel.bones[b].name;
+      key[0] = static_cast<char>(std::tolower(key[0]));
+      bones.push_back(tinygltf::Value(tinygltf::Value::Object{{"bone", tinygltf::Value(key)}, {"node", tinygltf::Value(node_of[b])}}));
+    }
+    m.extensions["VRM"] = tinygltf::Value(tinygltf::Value::Object{
+        {"humanoid", tinygltf::Value(tinygltf::Value::Object{{"humanBones", tinygltf::Value(bones)}})}});
+    m.extensionsUsed.push_back("VRM");
   }
-  m.extensions["VRMC_vrm"] = tinygltf::Value(tinygltf::Value::Object{
-      {"specVersion", tinygltf::Value(std::string("1.0"))},
-      {"humanoid", tinygltf::Value(tinygltf::Value::Object{{"humanBones", tinygltf::Value(bones)}})}});
-  m.extensionsUsed.push_back("VRMC_vrm");
 
   const fs::path dir = fs::temp_directory_path() / ("motus_test_retarget_" + std::to_string(::getpid()));
   fs::create_directories(dir);
-  out.path = (dir / "a_pose.vrm").string();
+  out.path = (dir / ("a_pose" + std::to_string(version) + ".vrm")).string();
   tinygltf::TinyGLTF writer;
   EXPECT_TRUE(writer.WriteGltfSceneToFile(&m, out.path, true, true, true, true)) << out.path;
   return out;
@@ -182,15 +201,41 @@ struct Loaded {
   RetargetSkeleton skel;
 };
 
-const Loaded& loaded() {
-  static const Loaded l = [] {
+const Loaded& loaded(int version = 1) {
+  static const Loaded l1 = [] {
     Loaded x;
-    x.file = write_a_pose_vrm();
+    x.file = write_a_pose_vrm(1);
     x.avatar = render::load_avatar(x.file.path);
     x.skel = render::retarget_skeleton(x.avatar);
     return x;
   }();
-  return l;
+  static const Loaded l0 = [] {
+    Loaded x;
+    x.file = write_a_pose_vrm(0);
+    x.avatar = render::load_avatar(x.file.path);
+    x.skel = render::retarget_skeleton(x.avatar);
+    return x;
+  }();
+  return version == 0 ? l0 : l1;
+}
+
+// Forward kinematics of a VMC frame in Unity's axes, as a receiver poses the bones it gets: world
+// transforms by name (the Hips at Root/Pos + their local position).
+std::map<std::string, std::pair<glm::vec3, glm::quat>> unity_world(const vtuber::VmcFrame& f,
+                                                                  const std::vector<int>& parent) {
+  std::map<std::string, std::pair<glm::vec3, glm::quat>> w;
+  std::vector<std::pair<glm::vec3, glm::quat>> at(f.bones.size());
+  for (size_t i = 0; i < f.bones.size(); ++i) {
+    const auto& b = f.bones[i];
+    if (parent[i] < 0) {
+      at[i] = {f.root_position + b.position, b.rotation};
+    } else {
+      const auto& p = at[parent[i]];
+      at[i] = {p.first + p.second * b.position, glm::normalize(p.second * b.rotation)};
+    }
+    w[std::string(b.name)] = at[i];
+  }
+  return w;
 }
 
 }  // namespace
@@ -360,4 +405,61 @@ TEST(VrmRetarget, VmcSinkSolvesOffTheCallersThread) {
   std::sort(push_s.begin(), push_s.end());
   std::sort(solve_s.begin(), solve_s.end());
   EXPECT_LT(push_s[3], 0.2 * solve_s[3]) << "on_pose " << push_s[3] * 1e6 << " us vs solve " << solve_s[3] * 1e6 << " us";
+}
+
+// What a receiver shows for the retargeted stream agrees with the plain stream for both VRM
+// versions, in Unity's axes: the Hips turn the same way (a VRM 0.x file faces -Z, and sending its
+// turn along showed the avatar from behind), left stays left and every limb points where the
+// plain stream's does (the A-pose avatar's proportions differ, so directions, not positions).
+TEST(VrmRetarget, RetargetedStreamFacesAndSidesAsThePlainStream) {
+  const Skeleton& canon = canonical_skeleton();
+  std::vector<int> canon_parent;
+  for (const Bone& b : canon.bones) canon_parent.push_back(b.parent);
+  for (int version : {0, 1}) {
+    SCOPED_TRACE("VRM " + std::to_string(version));
+    const Loaded& l = loaded(version);
+    ASSERT_EQ(l.avatar.kind, version == 0 ? "vrm0" : "vrm1");
+    std::vector<int> parent;
+    for (const RetargetBone& b : l.skel.bones) parent.push_back(b.parent);
+    Retargeter rt(l.skel);
+    for (int t : {0, 12, 40}) {
+      const Pose p = gesture(t);
+      const auto plain = unity_world(vtuber::pose_to_vmc(p, canon, 0.0f), canon_parent);
+      const auto tgt = unity_world(vtuber::retargeted_to_vmc(rt.solve(p), l.skel, 0.0f), parent);
+      const glm::quat hp = plain.at("Hips").second, ht = tgt.at("Hips").second;
+      EXPECT_GT(std::abs(glm::dot(hp, ht)), std::cos(glm::radians(2.0f) / 2)) << "frame " << t << ": the Hips turn differently";
+      // Forward (+Z) stays forward and the character's left (Unity -X) stays left.
+      EXPECT_GT((ht * glm::vec3(0, 0, 1)).z, 0.9f);
+      const glm::vec3 hips = tgt.at("Hips").first, hips_plain = plain.at("Hips").first;
+      for (const char* bone : {"LeftHand", "RightHand", "LeftLowerArm", "RightLowerArm", "Head", "LeftFoot", "RightFoot"}) {
+        const glm::vec3 a = glm::normalize(plain.at(bone).first - hips_plain), b = glm::normalize(tgt.at(bone).first - hips);
+        EXPECT_GT(glm::dot(a, b), std::cos(glm::radians(12.0f))) << "frame " << t << ": " << bone << " points elsewhere";
+      }
+      EXPECT_LT(tgt.at("LeftUpperArm").first.x - hips.x, 0.0f) << "the left arm is on the receiver's left (-X)";
+      EXPECT_GT(tgt.at("RightUpperArm").first.x - hips.x, 0.0f);
+    }
+  }
+}
+
+// The same on the shared VRM 0.x avatar (a chibi: other proportions, so looser directions).
+TEST(VrmRetarget, SharedVrm0AvatarStreamsFacingForward) {
+  const std::string path = std::string(MOTUS_SOURCE_DIR) + "/../shared/data/avatars/Godette_vrm_v4.vrm";
+  if (!fs::exists(path)) GTEST_SKIP() << "no " << path;
+  const render::Avatar av = render::load_avatar(path);
+  const RetargetSkeleton skel = render::retarget_skeleton(av);
+  const Skeleton& canon = canonical_skeleton();
+  std::vector<int> canon_parent, parent;
+  for (const Bone& b : canon.bones) canon_parent.push_back(b.parent);
+  for (const RetargetBone& b : skel.bones) parent.push_back(b.parent);
+  Retargeter rt(skel);
+  const Pose p = gesture(20);
+  const auto plain = unity_world(vtuber::pose_to_vmc(p, canon, 0.0f), canon_parent);
+  const auto tgt = unity_world(vtuber::retargeted_to_vmc(rt.solve(p), skel, 0.0f), parent);
+  EXPECT_GT(std::abs(glm::dot(plain.at("Hips").second, tgt.at("Hips").second)), std::cos(glm::radians(3.0f) / 2));
+  const glm::vec3 hips = tgt.at("Hips").first, hips_plain = plain.at("Hips").first;
+  for (const char* bone : {"LeftHand", "RightHand", "Head", "LeftFoot", "RightFoot"}) {
+    const glm::vec3 a = glm::normalize(plain.at(bone).first - hips_plain), b = glm::normalize(tgt.at(bone).first - hips);
+    EXPECT_GT(glm::dot(a, b), std::cos(glm::radians(25.0f))) << bone;
+  }
+  EXPECT_LT(tgt.at("LeftHand").first.x - hips.x, 0.0f);
 }
