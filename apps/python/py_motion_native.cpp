@@ -152,7 +152,7 @@ PYBIND11_MODULE(motus_motion_native, m) {
       "check_bvh",
       [](const std::string& path) {
         BvhData b = load_bvh(path);
-        BoneMap map = auto_map_bones(b.skeleton, path);
+        BoneMap map = auto_map_bones(b.skeleton, path, 1, 1, &b.motion);
         MotionClip c = to_canonical(b.skeleton, b.motion, map, {}, path);
         DirectionCheck d = check_directions(b.skeleton, b.motion, map, c, {});
         py::dict out;
@@ -208,7 +208,7 @@ PYBIND11_MODULE(motus_motion_native, m) {
             map[c] = j;
           }
         } else {
-          map = auto_map_bones(sk, source);
+          map = auto_map_bones(sk, source, up_axis);
         }
         ConvertOptions opt;
         opt.up_axis = up_axis;

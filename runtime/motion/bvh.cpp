@@ -218,7 +218,7 @@ BvhData load_bvh(const std::string& path) {
 }
 
 MotionClip bvh_to_canonical(const BvhData& bvh, const std::string& source, const ConvertOptions& opt) {
-  BoneMap map = auto_map_bones(bvh.skeleton, source);
+  BoneMap map = auto_map_bones(bvh.skeleton, source, opt.up_axis, opt.up_sign, &bvh.motion);
   ConvertOptions o = opt;
   bool canonical = bvh.skeleton.size() == kCanonicalBones;
   for (int j = 0; canonical && j < kCanonicalBones; ++j) canonical = bvh.skeleton.names[j] == canonical_skeleton().bones[j].name;

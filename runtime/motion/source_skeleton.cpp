@@ -10,6 +10,7 @@
 
 #include "runtime/error.h"
 #include "runtime/motion/fk.h"
+#include "runtime/motion/skeleton_structure.h"
 
 namespace motus {
 namespace {
@@ -391,7 +392,8 @@ void align_twists(MotionClip& clip, const Plan& plan) {
 
 }  // namespace
 
-BoneMap auto_map_bones(const SourceSkeleton& s, const std::string& source) {
+BoneMap auto_map_bones(const SourceSkeleton& s, const std::string& source, int up_axis, int up_sign,
+                       const SourceMotion* motion) {
   BoneMap map;
   map.fill(-1);
   std::vector<NameParts> n(s.size());
@@ -475,14 +477,26 @@ BoneMap auto_map_bones(const SourceSkeleton& s, const std::string& source) {
       map[bone_index("UpperChest")] = spine.back();
     }
   }
-  std::vector<std::string> missing;
-  for (const char* r : {"Hips", "Spine", "Head", "LeftUpperArm", "LeftLowerArm", "LeftHand", "RightUpperArm",
-                        "RightLowerArm", "RightHand"})
-    if (map[bone_index(r)] < 0) missing.push_back(r);
-  if (!missing.empty()) {
+  static const char* const kRequired[] = {"Hips", "Spine", "Head", "LeftUpperArm", "LeftLowerArm", "LeftHand",
+                                          "RightUpperArm", "RightLowerArm", "RightHand"};
+  auto missing = [&] {
     std::string list;
-    for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
-    throw InputError(source, "cannot map the skeleton to the canonical humanoid: no joint found for " + list);
+    for (const char* r : kRequired)
+      if (map[bone_index(r)] < 0) list += (list.empty() ? "" : ", ") + std::string(r);
+    return list;
+  };
+  if (!missing().empty()) {
+    // The names do not cover the rig: the hierarchy and rest pose fill what they left out (a
+    // joint the names mapped keeps its bone).
+    const BoneMap shape = map_bones_by_structure(s, motion, up_axis, up_sign);
+    std::vector<bool> used(s.size(), false);
+    for (int j : map)
+      if (j >= 0) used[j] = true;
+    for (int c = 0; c < kCanonicalBones; ++c)
+      if (map[c] < 0 && shape[c] >= 0 && !used[shape[c]]) map[c] = shape[c], used[shape[c]] = true;
+    if (const std::string list = missing(); !list.empty())
+      throw InputError(source, "cannot map the skeleton to the canonical humanoid, by joint names or by the shape of "
+                               "its hierarchy: no joint found for " + list);
   }
   for (int c = 1; c < kCanonicalBones; ++c)
     if (map[c] >= 0 && !is_ancestor(s, map[0], map[c])) map[c] = -1;  // outside the Hips' hierarchy

@@ -35,9 +35,12 @@ using BoneMap = std::array<int, kCanonicalBones>;
 
 // Maps source joints to canonical bones by name conventions (Mixamo "mixamorig:", Reallusion
 // "CC_Base_", "b_"/"joint_" prefixes, Left/Right/L/R/_l/_r sides, SMPL and CMU names) and by the
-// hierarchy (spine joints between Hips and Neck). Throws InputError naming `source` and listing
-// the unmapped required bones (Hips, Spine, Head, both UpperArm/LowerArm/Hand).
-BoneMap auto_map_bones(const SourceSkeleton& skel, const std::string& source);
+// hierarchy (spine joints between Hips and Neck); where the names leave a required bone out, by
+// the skeleton's shape (skeleton_structure.h: its rest, or `motion`'s first frame; `up_axis` /
+// `up_sign` as in ConvertOptions). Throws InputError naming `source` and listing the required
+// bones (Hips, Spine, Head, both UpperArm/LowerArm/Hand) neither way found.
+BoneMap auto_map_bones(const SourceSkeleton& skel, const std::string& source, int up_axis = 1, int up_sign = 1,
+                       const SourceMotion* motion = nullptr);
 
 struct ConvertOptions {
   // Which source axis is up (0 = X, 1 = Y, 2 = Z; sign by `up_sign`). BVH is Y-up by convention.
