@@ -37,10 +37,10 @@ struct AvatarMaterial {
   glm::vec4 base_color{1.0f};  // sRGB-encoded factor
   int texture = -1;            // index into Avatar::textures
   // MToon's shade: the colour (and texture) the lit colour falls to away from the light, with a
-  // hard-edged toon step rather than a smooth falloff. shade_texture -1 = the base texture.
+  // hard-edged toon step rather than a smooth falloff.
   bool toon = false;
-  glm::vec3 shade_color{0.0f};  // sRGB-encoded factor
-  int shade_texture = -1;
+  glm::vec3 shade_color{0.0f};  // linear
+  int shade_texture = -1;       // index into Avatar::textures; -1 = the shade colour alone
   float shade_shift = 0.0f;     // moves the step: negative lights more of the surface
   float shade_toony = 0.9f;     // 1 = a hard step, 0 = a smooth ramp
   enum class Alpha { Opaque, Mask, Blend } alpha = Alpha::Opaque;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -181,6 +182,62 @@ std::string describe_content(const std::string& path) {
   return "it starts with neither the GLB magic 'glTF' nor JSON";
 }
 
+double number(const tinygltf::Value& v, double fallback) { return v.IsNumber() || v.IsInt() ? v.GetNumberAsDouble() : fallback; }
+
+// The image a glTF texture index shows, as an index into Avatar::textures (one per image); -1 if none.
+int texture_image(const tinygltf::Model& model, int tex) {
+  if (tex < 0 || tex >= static_cast<int>(model.textures.size())) return -1;
+  const int src = model.textures[tex].source;
+  return src >= 0 && src < static_cast<int>(model.images.size()) ? src : -1;
+}
+
+float srgb_to_linear(double c) {
+  return static_cast<float>(c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4));
+}
+
+// MToon's shade colour, texture and toon step: VRM 1.0's VRMC_materials_mtoon on the material,
+// or VRM 0.x's materialProperties entry of the same name (its colours are sRGB, and its step,
+// smoothstep(shift, shift + 1 - toony) of N.L, is rewritten as VRM 1.0's
+// linearstep(-1 + toony, 1 - toony) of N.L + shift).
+void read_mtoon(const tinygltf::Model& model, int index, AvatarMaterial& am) {
+  const tinygltf::Material& mat = model.materials[index];
+  if (auto it = mat.extensions.find("VRMC_materials_mtoon"); it != mat.extensions.end() && it->second.IsObject()) {
+    const tinygltf::Value& x = it->second;
+    am.toon = true;
+    const tinygltf::Value& c = x.Get("shadeColorFactor");
+    if (c.IsArray() && c.ArrayLen() >= 3)
+      am.shade_color = {number(c.Get(0), 0), number(c.Get(1), 0), number(c.Get(2), 0)};
+    am.shade_texture = texture_image(model, static_cast<int>(number(x.Get("shadeMultiplyTexture").Get("index"), -1)));
+    am.shade_shift = static_cast<float>(number(x.Get("shadingShiftFactor"), 0.0));
+    am.shade_toony = static_cast<float>(std::clamp(number(x.Get("shadingToonyFactor"), 0.9), 0.0, 1.0));
+    return;
+  }
+  auto vrm = model.extensions.find("VRM");
+  if (vrm == model.extensions.end()) return;
+  const tinygltf::Value& props = vrm->second.Get("materialProperties");
+  if (!props.IsArray()) return;
+  const tinygltf::Value* entry = nullptr;
+  for (size_t i = 0; i < props.ArrayLen(); ++i) {
+    const tinygltf::Value& e = props.Get(static_cast<int>(i));
+    if (e.Get("name").IsString() && e.Get("name").Get<std::string>() == mat.name) {
+      entry = &e;
+      break;
+    }
+  }
+  if (!entry && index < static_cast<int>(props.ArrayLen())) entry = &props.Get(index);
+  if (!entry || !entry->Get("shader").IsString() || entry->Get("shader").Get<std::string>() != "VRM/MToon") return;
+  am.toon = true;
+  const tinygltf::Value& c = entry->Get("vectorProperties").Get("_ShadeColor");
+  if (c.IsArray() && c.ArrayLen() >= 3)
+    am.shade_color = {srgb_to_linear(number(c.Get(0), 0)), srgb_to_linear(number(c.Get(1), 0)), srgb_to_linear(number(c.Get(2), 0))};
+  const tinygltf::Value& tex = entry->Get("textureProperties").Get("_ShadeTexture");
+  am.shade_texture = texture_image(model, static_cast<int>(number(tex, -1)));
+  const tinygltf::Value& f = entry->Get("floatProperties");
+  const double toony = std::clamp(number(f.Get("_ShadeToony"), 0.9), 0.0, 1.0), shift = number(f.Get("_ShadeShift"), 0.0);
+  am.shade_toony = static_cast<float>((1.0 + toony) / 2.0);
+  am.shade_shift = static_cast<float>((toony - 1.0) / 2.0 - shift);
+}
+
 struct TargetName {
   int mesh, morph;
   std::string name;
@@ -207,7 +264,6 @@ AvatarExpression::Override parse_override(const tinygltf::Value& v) {
                         : AvatarExpression::Override::None;
 }
 
-double number(const tinygltf::Value& v, double fallback) { return v.IsNumber() || v.IsInt() ? v.GetNumberAsDouble() : fallback; }
 
 // The face presets from the VRM extension (VRM 0.x blend shape groups bind glTF meshes with
 // weights 0..100; VRM 1.0 expressions bind nodes with weights 0..1), or for a plain glTF from
@@ -428,6 +484,7 @@ Avatar load_avatar(const std::string& path) {
                                          : AvatarMaterial::Alpha::Opaque;
     am.alpha_cutoff = static_cast<float>(mat.alphaCutoff);
     am.double_sided = mat.doubleSided;
+    read_mtoon(model, static_cast<int>(av.materials.size()), am);
     av.materials.push_back(am);
   }
   const int default_material = static_cast<int>(av.materials.size());

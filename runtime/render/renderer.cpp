@@ -29,7 +29,8 @@ struct MeshGpu {
 };
 
 struct Uniforms {
-  GLint joint_matrices, joint_base, skinned, model, view_proj, texture, base_color, alpha_mode, alpha_cutoff, eye;
+  GLint joint_matrices, joint_base, skinned, model, view_proj, texture, base_color, alpha_mode, alpha_cutoff, eye,
+      shade_color, shade_textured, shading;
   void find(const GlApi& gl, GLuint p) {
     joint_matrices = gl.GetUniformLocation(p, "u_joint_matrices");
     joint_base = gl.GetUniformLocation(p, "u_joint_base");
@@ -41,6 +42,9 @@ struct Uniforms {
     alpha_mode = gl.GetUniformLocation(p, "u_alpha_mode");
     alpha_cutoff = gl.GetUniformLocation(p, "u_alpha_cutoff");
     eye = gl.GetUniformLocation(p, "u_eye");
+    shade_color = gl.GetUniformLocation(p, "u_shade_color");
+    shade_textured = gl.GetUniformLocation(p, "u_shade_textured");
+    shading = gl.GetUniformLocation(p, "u_shading");
   }
 };
 
@@ -55,7 +59,7 @@ constexpr Blob kBlobs[] = {{"Hips", 0.20f},     {"LeftFoot", 0.07f},  {"RightFoo
 
 }  // namespace
 
-// The avatar program's variants: [textured][alpha mask].
+// The avatar program's variants: [textured][alpha mask][MToon].
 struct AvatarProgram {
   GLuint prog = 0;
   Uniforms u{};
@@ -67,10 +71,12 @@ struct AvatarProgram {
 struct MaterialGpu {
   GLuint texture = 0;  // 0: untextured
   glm::vec4 color{1.0f};
+  glm::vec3 shade{0.0f};  // MToon's shade colour (texture folded in when it is a single colour)
+  bool shade_textured = false;
 };
 
 struct Renderer::Gpu {
-  AvatarProgram avatar[2][2];
+  AvatarProgram avatar[2][2][2];
   std::vector<MaterialGpu> materials;
   GLuint feedback_prog = 0, ground_prog = 0, shadow_prog = 0, overlay_prog = 0;
   Uniforms feedback_u{};
@@ -154,13 +160,17 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
   camera_.set_extent(above_head, below_feet);
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
+  bool any_toon = false;
+  for (const AvatarMaterial& m : avatar_.materials) any_toon |= m.toon;
   for (int textured = 0; textured < 2; ++textured)
-    for (int mask = 0; mask < 2; ++mask) {
-      const std::string defines = std::string(textured ? "#define TEXTURED\n" : "") + (mask ? "#define ALPHA_MASK\n" : "");
-      AvatarProgram& a = g.avatar[textured][mask];
-      a.prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar", nullptr, defines);
-      a.u.find(gl, a.prog);
-    }
+    for (int mask = 0; mask < 2; ++mask)
+      for (int toon = 0; toon < (any_toon ? 2 : 1); ++toon) {
+        const std::string defines = std::string(textured ? "#define TEXTURED\n" : "") + (mask ? "#define ALPHA_MASK\n" : "") +
+                                    (toon ? "#define TOON\n" : "");
+        AvatarProgram& a = g.avatar[textured][mask][toon];
+        a.prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar", nullptr, defines);
+        a.u.find(gl, a.prog);
+      }
   g.feedback_prog = build_program(gl, kAvatarVertexShader, kAvatarFragmentShader, "avatar feedback", "v_world");
   g.ground_prog = build_program(gl, kGroundVertexShader, kGroundFragmentShader, "ground");
   g.shadow_prog = build_program(gl, kShadowVertexShader, kShadowFragmentShader, "contact shadow");
@@ -226,9 +236,18 @@ Renderer::Renderer(GlContext& ctx, const Avatar& avatar, int width, int height, 
   for (const AvatarMaterial& mat : avatar_.materials) {
     MaterialGpu mg;
     mg.color = mat.base_color;
+    mg.shade = mat.shade_color;
+    // The shade is multiplied by its own texture; one that is the base texture (as MToon files
+    // usually set it) reuses the base sample, and any other is drawn as the base texture.
+    const bool shade_tex = mat.toon && mat.shade_texture >= 0 && mat.shade_texture < static_cast<int>(avatar_.textures.size());
     if (mat.texture >= 0 && mat.texture < static_cast<int>(avatar_.textures.size())) {
-      if (const auto c = constant_color(avatar_.textures[mat.texture])) mg.color *= *c;
-      else mg.texture = g.textures[mat.texture];
+      if (const auto c = constant_color(avatar_.textures[mat.texture])) {
+        mg.color *= *c;
+        if (shade_tex) mg.shade *= glm::vec3(*c);
+      } else {
+        mg.texture = g.textures[mat.texture];
+        mg.shade_textured = shade_tex;
+      }
     }
     g.materials.push_back(mg);
   }
@@ -311,8 +330,10 @@ Renderer::~Renderer() {
   gl.DeleteBuffers(1, &g.shadow_vbo);
   gl.DeleteVertexArrays(1, &g.overlay_vao);
   gl.DeleteBuffers(1, &g.overlay_vbo);
-  for (auto& row : g.avatar)
-    for (AvatarProgram& a : row) gl.DeleteProgram(a.prog);
+  for (auto& plane : g.avatar)
+    for (auto& row : plane)
+      for (AvatarProgram& a : row)
+        if (a.prog) gl.DeleteProgram(a.prog);
   for (GLuint p : {g.feedback_prog, g.ground_prog, g.shadow_prog, g.overlay_prog}) gl.DeleteProgram(p);
 }
 
@@ -451,7 +472,7 @@ void Renderer::draw_avatar(bool blended) {
       const AvatarMaterial& mat = avatar_.materials[p.material];
       if ((mat.alpha == AvatarMaterial::Alpha::Blend) != blended) continue;
       const MaterialGpu& mgpu = g.materials[p.material];
-      const AvatarProgram& prog = g.avatar[mgpu.texture != 0][mat.alpha == AvatarMaterial::Alpha::Mask];
+      const AvatarProgram& prog = g.avatar[mgpu.texture != 0][mat.alpha == AvatarMaterial::Alpha::Mask][mat.toon ? 1 : 0];
       const Uniforms& u = prog.u;
       if (&prog != current) {
         current = &prog;
@@ -467,6 +488,11 @@ void Renderer::draw_avatar(bool blended) {
       if (mat.double_sided) gl.Disable(GL_CULL_FACE);
       else gl.Enable(GL_CULL_FACE);
       gl.Uniform4f(u.base_color, mgpu.color.r, mgpu.color.g, mgpu.color.b, mgpu.color.a);
+      if (mat.toon) {
+        gl.Uniform3f(u.shade_color, mgpu.shade.r, mgpu.shade.g, mgpu.shade.b);
+        gl.Uniform1i(u.shade_textured, mgpu.shade_textured ? 1 : 0);
+        gl.Uniform2f(u.shading, mat.shade_shift, mat.shade_toony);
+      }
       gl.Uniform1i(u.alpha_mode, static_cast<int>(mat.alpha));
       gl.Uniform1f(u.alpha_cutoff, mat.alpha_cutoff);
       gl.BindTexture(GL_TEXTURE_2D, mgpu.texture ? mgpu.texture : g.white);

@@ -59,11 +59,15 @@ uniform vec4 u_base_color;
 uniform int u_alpha_mode;   // 0 opaque, 1 mask, 2 blend
 uniform float u_alpha_cutoff;
 uniform vec3 u_eye;
+uniform vec3 u_shade_color;   // TOON: linear
+uniform int u_shade_textured; // TOON: the shade colour is multiplied by the texture too
+uniform vec2 u_shading;       // TOON: MToon's shift and toony factors
 out vec4 frag;
 void main() {
   vec4 base = u_base_color * v_color;
 #ifdef TEXTURED
-  base *= texture(u_texture, v_uv);
+  vec4 tex = texture(u_texture, v_uv);
+  base *= tex;
 #endif
 #ifdef ALPHA_MASK
   if (base.a < u_alpha_cutoff) discard;
@@ -72,6 +76,18 @@ void main() {
   vec3 view = normalize(u_eye - v_world);
   if (!gl_FrontFacing) n = -n;
   vec3 key = normalize(vec3(-0.45, 0.75, 0.55));  // constants: folded by the compiler
+#ifdef TOON
+  // MToon: the lit colour where the key light falls, the shade colour away from it, with the
+  // step's position (shift) and hardness (toony) from the material; a little sky light and rim.
+  vec3 shade = u_shade_color * v_color.rgb;
+#ifdef TEXTURED
+  if (u_shade_textured != 0) shade *= tex.rgb;
+#endif
+  float lo = -1.0 + u_shading.y, hi = 1.0 - u_shading.y;
+  float t = clamp((dot(n, key) + u_shading.x - lo) / max(hi - lo, 1e-4), 0.0, 1.0);
+  float edge = 1.0 - max(dot(n, view), 0.0);
+  vec3 color = mix(shade, base.rgb, t) * (0.88 + 0.12 * (0.5 + 0.5 * n.y)) + edge * edge * edge * vec3(0.10, 0.11, 0.13);
+#else
   vec3 fill = normalize(vec3(0.6, 0.3, 0.5));
   vec3 rim = normalize(vec3(0.2, 0.5, -0.9));
   float hemi = 0.5 + 0.5 * n.y;
@@ -88,6 +104,7 @@ void main() {
   vec3 light = ambient + kd * vec3(1.0, 0.96, 0.90) * 0.95 + fd * vec3(0.55, 0.62, 0.75) * 0.30;
   vec3 color = base.rgb * light + vec3(spec) + rd * vec3(0.35, 0.38, 0.45);
   color = color / (1.0 + 0.15 * color);  // gentle shoulder instead of clipping
+#endif
   // c^(1/2.2) from two square roots (a fit within half an 8-bit step over 0..1).
   vec3 c = clamp(color, 0.0, 1.0);
   vec3 r = sqrt(c);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
 
+#include <array>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -34,7 +35,9 @@ using motus::test::add_accessor;
 // VRM 1.0 aa -> 0, blink (binary) -> 1 and a happy that blocks the mouth; VRM 0.x A -> 0 at 100
 // and only per-eye blinks, Blink_L and Blink_R -> 1 at 50 each.
 constexpr float kMorphLift = 0.05f, kMorphSide = 0.03f;
-std::string write_avatar(int version, const std::string& name, bool humanoid_names = true, bool face = false) {
+// With `toon` (VRM 1.0), the material is MToon with a pure blue shade and a hard step.
+std::string write_avatar(int version, const std::string& name, bool humanoid_names = true, bool face = false,
+                         bool toon = false) {
   const Skeleton& skel = canonical_skeleton();
   const float flip = version == 0 ? -1.0f : 1.0f;
   tinygltf::Model m;
@@ -139,6 +142,12 @@ std::string write_avatar(int version, const std::string& name, bool humanoid_nam
   m.textures.push_back(tex);
   tinygltf::Material mat;
   mat.pbrMetallicRoughness.baseColorTexture.index = 0;
+  if (toon)
+    mat.extensions["VRMC_materials_mtoon"] = tinygltf::Value(tinygltf::Value::Object{
+        {"specVersion", tinygltf::Value(std::string("1.0"))},
+        {"shadeColorFactor", tinygltf::Value(tinygltf::Value::Array{tinygltf::Value(0.0), tinygltf::Value(0.0), tinygltf::Value(1.0)})},
+        {"shadingToonyFactor", tinygltf::Value(0.95)},
+        {"shadingShiftFactor", tinygltf::Value(0.0)}});
   m.materials.push_back(mat);
   tinygltf::Scene scene;
   scene.nodes = {0, static_cast<int>(m.nodes.size() - 1)};
@@ -329,4 +338,49 @@ TEST(RenderVrm, TheGpuDrawsTheMorphedFace) {
   open = r.gpu_skinned_positions(rest_pose(), 0, FaceWeights{});
   EXPECT_NEAR(open[v].x, rest[v].x, 1e-6f);
   EXPECT_NEAR(open[v].y, rest[v].y, 1e-6f);
+}
+
+// MToon: lit where the key light falls (the red base texture), the shade colour elsewhere (blue),
+// and little in between (a hard step); without MToon the same avatar has no blue at all.
+TEST(RenderVrm, MToonShadesWithItsShadeColour) {
+  const Avatar toon = load_avatar(write_avatar(1, "toon.vrm", true, false, true));
+  ASSERT_TRUE(toon.materials[0].toon);
+  EXPECT_FLOAT_EQ(toon.materials[0].shade_color.b, 1.0f);
+  EXPECT_FLOAT_EQ(toon.materials[0].shade_toony, 0.95f);
+  auto count = [](const Avatar& av) {
+    Renderer r(rtest::osmesa(), av, 320, 180);
+    r.draw(rtest::pose_with("LeftUpperArm", {0, 0, 1}, -60, rest_pose()), 0);
+    std::vector<uint8_t> px;
+    r.read_rgba(px);
+    int red = 0, blue = 0, between = 0;
+    for (size_t i = 0; i < px.size(); i += 4) {
+      const int R = px[i], G = px[i + 1], B = px[i + 2];
+      if (R > 150 && B < 60 && G < 60) ++red;
+      else if (B > 150 && R < 60 && G < 60) ++blue;
+      else if (R > 60 && B > 60 && G < 40) ++between;
+    }
+    return std::array<int, 3>{red, blue, between};
+  };
+  const auto t = count(toon);
+  EXPECT_GT(t[0], 100) << "lit faces show the base colour";
+  EXPECT_GT(t[1], 30) << "faces turned from the light show the shade colour";
+  EXPECT_LT(t[2], t[0] + t[1]) << "the toon step is hard: few pixels mix the two";
+  const auto plain = count(load_avatar(write_avatar(1, "plain.vrm")));
+  EXPECT_EQ(plain[1], 0);
+}
+
+TEST(RenderVrm, SharedVrm0AvatarIsMToon) {
+  const std::string path = std::string(MOTUS_SOURCE_DIR) + "/../shared/data/avatars/Godette_vrm_v4.vrm";
+  if (!fs::exists(path)) GTEST_SKIP() << "no " << path;
+  const Avatar av = load_avatar(path);
+  int toon = 0;
+  for (const AvatarMaterial& m : av.materials) toon += m.toon;
+  EXPECT_GE(toon, 2);
+  // Face: _ShadeColor (0.827, 0.736, 0.85) sRGB, _ShadeToony 0.8, _ShadeShift -0.45.
+  const AvatarMaterial& face = av.materials[0];
+  ASSERT_TRUE(face.toon);
+  EXPECT_NEAR(face.shade_color.r, 0.650f, 0.01f);
+  EXPECT_NEAR(face.shade_toony, 0.9f, 1e-5f);
+  EXPECT_NEAR(face.shade_shift, 0.35f, 1e-5f);
+  EXPECT_EQ(face.shade_texture, face.texture) << "its shade texture is the main texture";
 }
