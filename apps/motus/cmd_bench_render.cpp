@@ -54,6 +54,18 @@ double cpu_seconds() {
   return ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
 }
 
+// A talking, blinking face: every frame moves the mouth, so meshes with morph targets are
+// re-uploaded each frame as they are while someone speaks.
+motus::FaceWeights talking(int f) {
+  motus::FaceWeights w;
+  w.valid = true;
+  const float open = 0.5f + 0.5f * std::sin(f * 0.9f);
+  w[motus::FacePreset::A] = open * (f % 3 == 0 ? 1.0f : 0.4f);
+  w[motus::FacePreset::O] = open * (f % 3 == 1 ? 0.8f : 0.0f);
+  w[motus::FacePreset::Blink] = f % 90 < 5 ? 1.0f : 0.0f;
+  return w;
+}
+
 struct Timing {
   double mean_ms, median_ms, p95_ms;
   double cpu_ms;  // process CPU time per frame (all llvmpipe threads): less skewed by busy neighbours
@@ -67,14 +79,14 @@ Timing measure(motus::render::GlContext& ctx, const motus::render::Avatar& avata
   motus::render::Renderer r(ctx, avatar, w, h, scene);
   std::vector<uint8_t> px;
   for (int f = 0; f < 5; ++f) {  // warm-up: shader compilation, first allocation
-    r.draw(gesture(f), 1.0 / 30);
+    r.draw(gesture(f), 1.0 / 30, talking(f));
     r.read_rgba(px);
   }
   std::vector<double> ms;
   const double cpu0 = cpu_seconds();
   for (int f = 0; f < p.frames; ++f) {
     const auto t0 = std::chrono::steady_clock::now();
-    r.draw(gesture(f), 1.0 / 30);
+    r.draw(gesture(f), 1.0 / 30, talking(f));
     r.read_rgba(px);
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
