@@ -19,7 +19,7 @@ struct Canon {
   double arm_ratio, leg_ratio;  // upper arm / forearm, thigh / shin
   double arm_span, leg_span;    // upper arm + forearm and thigh + shin, over the body's height
   double arm_start, leg_start;  // UpperChest -> UpperArm and Hips -> UpperLeg, over the height
-  double head_at, neck_at;      // heights above the chest joint, over chest -> top of the head
+  double neck_at;               // height above the chest joint, over chest -> top of the head
   Canon() {
     const Skeleton& k = canonical_skeleton();
     std::vector<glm::dvec3> p(k.size());
@@ -38,7 +38,6 @@ struct Canon {
     arm_start = d("UpperChest", "LeftUpperArm") / tall;
     leg_start = d("Hips", "LeftUpperLeg") / tall;
     const double chest = at("UpperChest").y;
-    head_at = (at("Head").y - chest) / (top - chest);
     neck_at = (at("Neck").y - chest) / (top - chest);
   }
 };
@@ -259,11 +258,23 @@ BoneMap map_shape(const Shape& sh, int up_axis) {
           best = i;
       return best;
     };
-    // A chain that ends at its last joint (no End Site beyond it, as Bandai's rigs) ends at the head.
-    const bool ends_at_joint = glm::length(sh.end[top] - sh.world[top]) < 0.01 * tall;
-    const size_t head_i = span > 0 && !ends_at_joint ? nearest(canon.head_at, 0, neck.size()) : neck.size() - 1;
+    // The head: where the chain branches (eyes, jaw); else its last joint, unless that is a
+    // marker at the crown, hung a longer span above the joint before it than the neck's.
+    size_t head_i = neck.size() - 1;
+    for (size_t i = 0; i + 1 < neck.size(); ++i)
+      if (sh.children[neck[i]].size() >= 2) {
+        head_i = i;
+        break;
+      }
+    const bool ends_at_joint = glm::length(sh.end[top] - sh.world[top]) < 0.01 * tall;  // Bandai: no End Site offset
+    if (head_i == neck.size() - 1 && neck.size() >= 3 && !ends_at_joint) {
+      const size_t k = neck.size() - 1;
+      const double last = glm::length(sh.world[neck[k]] - sh.world[neck[k - 1]]);
+      const double before = glm::length(sh.world[neck[k - 1]] - sh.world[neck[k - 2]]);
+      if (last > 1.2 * before) head_i = k - 1;
+    }
     map[bone_index("Head")] = neck[head_i];
-    if (head_i > 0) map[bone_index("Neck")] = neck[nearest(canon.neck_at, 0, head_i)];
+    if (head_i > 0 && span > 0) map[bone_index("Neck")] = neck[nearest(canon.neck_at, 0, head_i)];
   }
 
   // Arms: shoulder (what is left before the upper arm), upper arm and forearm by proportion,

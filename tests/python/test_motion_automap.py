@@ -1,7 +1,7 @@
 """Automatic bone mapping for skeletons never seen before: small BVH files written here with
 Mixamo, Reallusion CC, UE-style _l/_r and SMPL joint names map onto the canonical humanoid,
-convert (C++ importer and `motus convert`) with bone directions matching the source by FK; an
-unmappable one fails with one line listing the missing bones."""
+convert (C++ importer and `motus convert`) with bone directions matching the source by FK; unknown
+names map by the skeleton's shape; an unmappable one fails with one line listing the missing bones."""
 import os
 import subprocess
 import sys
@@ -177,17 +177,30 @@ def test_unseen_skeleton_maps_and_converts(conv, tmp_path):
         assert read_bvh(out).frames == 12
 
 
-def test_unmappable_skeleton_lists_the_missing_bones(tmp_path):
+def test_unknown_names_map_by_the_skeletons_shape(tmp_path):
+    # Names no convention knows: the hierarchy and the rest pose still identify the bones.
     rename = {"head": "Skull", "l_arm": "Wing_A", "r_forearm": "Wing_B"}
     path = tmp_path / "creature.bvh"
     write_bvh(path, BODY, lambda k: rename.get(k, mixamo(k)))
+    r = native().check_bvh(str(path))
+    assert r["map"]["Head"] == "Skull" and r["map"]["LeftUpperArm"] == "Wing_A" and r["map"]["RightLowerArm"] == "Wing_B"
+    assert r["max_degrees"] < 5.0, (r["worst_bone"], r["max_degrees"])
+
+
+def test_unmappable_skeleton_lists_the_missing_bones(tmp_path):
+    # No arms and an unknown head name: neither the names nor the shape find a humanoid's upper body.
+    armless = [j for j in BODY if not any(j[0].startswith(p) for p in ("l_shoulder", "l_arm", "l_forearm", "l_hand",
+                                                                       "r_shoulder", "r_arm", "r_forearm", "r_hand"))]
+    path = tmp_path / "creature.bvh"
+    write_bvh(path, armless, lambda k: {"head": "Skull"}.get(k, mixamo(k)))
     with pytest.raises(ValueError) as e:
         native().check_bvh(str(path))
     msg = str(e.value)
     assert "creature.bvh" in msg and "\n" not in msg
     missing = msg.split("no joint found for")[1]
     # the spine joints are found on the path from the hips to the head, so no head, no spine
-    assert {b.strip() for b in missing.split(",")} == {"Spine", "Head", "LeftUpperArm", "RightLowerArm"}, msg
+    assert {b.strip() for b in missing.split(",")} == {"Spine", "Head", "LeftUpperArm", "LeftLowerArm", "LeftHand",
+                                                       "RightUpperArm", "RightLowerArm", "RightHand"}, msg
     motus = Path(os.environ.get("MOTUS_BUILD", REPO / "build")) / "bin" / "motus"
     if motus.exists():
         p = subprocess.run([str(motus), "convert", str(path), str(tmp_path / "x.bvh")], capture_output=True, text=True)
