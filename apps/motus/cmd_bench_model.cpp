@@ -184,7 +184,7 @@ Timing time_config(const motus::Model& model, motus::ThreadPool& pool, int frame
   req.features = feats.data();
   req.frames = frames;
   req.seed = 7;
-  motus::SamplerSettings s{"ddim", std::min(2, steps), guidance, precision};
+  motus::SamplerSettings s{motus::Sampler::Ddim, std::min(2, steps), guidance, motus::ops::parse_precision(precision, "--precision")};
   gen.generate(std::span(&req, 1), s);  // warm-up: page in weights, fill caches
   const auto f0 = gen.stats().forward_seconds;
   const auto g0 = gen.stats().gflop;
@@ -321,9 +321,9 @@ int run_bench(const Params& params) {
     req.features = feats.data();
     req.frames = T;
     req.seed = 11;
-    motus::SamplerSettings s{"ddim", p.steps, guidance, "fp32"};
+    motus::SamplerSettings s{motus::Sampler::Ddim, p.steps, guidance, motus::ops::Precision::fp32};
     const auto rep32 = gen.generate(std::span(&req, 1), s);
-    s.precision = "bf16";
+    s.precision = motus::ops::Precision::bf16;
     const auto rep16 = gen.generate(std::span(&req, 1), s);
     const auto clip32 = motus::decode(rep32[0], T, fps), clip16 = motus::decode(rep16[0], T, fps);
     const auto [mx, mean] = joint_angle_diff(clip32, clip16);

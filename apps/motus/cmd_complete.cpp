@@ -91,10 +91,10 @@ int run_complete(const CompleteArgs& a) {
   const CompletionMask mask = build_mask(req, clip, a.in);
 
   CompletionOptions o;
-  o.sampler.kind = a.style.sampler;
+  o.sampler.kind = parse_sampler(a.style.sampler, "--sampler");
   o.sampler.steps = a.style.steps > 0 ? a.style.steps : model->config().offline_steps;
-  o.sampler.precision = a.style.precision;
-  o.sampler.uncond = a.style.uncond;
+  o.sampler.precision = ops::parse_precision(a.style.precision, "--precision");
+  o.sampler.uncond = parse_uncond(a.style.uncond, "--uncond");
   // Without speech the model runs as the motion prior it was pretrained as: one pass, no guidance
   // (both passes would see no speech, and the guidance would only push the style).
   const float default_guidance = a.audio.empty() ? 1.0f : model->config().guidance;

@@ -120,12 +120,12 @@ int run(Params p) {
   auto abs = [](const std::string& s) { return fs::absolute(s).string(); };
   char guidance[32];
   std::snprintf(guidance, sizeof guidance, "%g", o.sampler.guidance);
-  const std::string uncond = o.sampler.uncond.empty() ? cfg.uncond : o.sampler.uncond;
+  const std::string uncond = motus::uncond_name(o.sampler.uncond == motus::Uncond::Model ? cfg.uncond : o.sampler.uncond);
   std::vector<std::string> args = {"-m", "motus_train.eval", "--model", abs(o.model_path), "--audio", abs(p.audio),
                                    "--reference", abs(p.reference), "--reference-format", p.format,
                                    "--json", abs(p.json), "--generated", tmp.string(), "--steps",
                                    std::to_string(o.sampler.steps), "--guidance", guidance, "--sampler",
-                                   o.sampler.kind, "--emotion", cfg.emotions.at(o.emotion), "--identity",
+                                   motus::sampler_name(o.sampler.kind), "--emotion", cfg.emotions.at(o.emotion), "--identity",
                                    cfg.identities.at(o.identity), "--seed", std::to_string(o.seed),
                                    "--uncond", uncond,
                                    // Already smoothed (and its lag taken out) by the pipeline, as
@@ -133,7 +133,7 @@ int run(Params p) {
                                    "--smooth", "0", "--generated-smooth", std::to_string(st.smooth_hz)};
   if (!p.corpus.empty()) args.insert(args.end(), {"--corpus", abs(p.corpus)});
   std::printf("eval: %d frames from the offline pipeline (%lld windows, %s %d steps, guidance %s, smoothing %s)\n",
-              clip.frames(), static_cast<long long>(st.windows), o.sampler.kind.c_str(), o.sampler.steps, guidance,
+              clip.frames(), static_cast<long long>(st.windows), motus::sampler_name(o.sampler.kind), o.sampler.steps, guidance,
               motus::cli::smoothing_label(st).c_str());
   const int rc = run_python(python, root, args);
   std::error_code ec;

@@ -57,7 +57,7 @@ void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
   o.root = parse_root_policy(a.root);
   if (!(a.smooth < 0)) check_smooth_cutoff(a.smooth, kFeatureFps, "--smooth");
   o.smooth_hz = a.smooth;  // < 0: the model's
-  o.sampler.precision = a.precision;
+  o.sampler.precision = ops::parse_precision(a.precision, "--precision");
 }
 
 std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode) {
@@ -66,7 +66,7 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   o.model_path = resolve_model_path(a.model);
   o.threads = a.threads;
   o.seed = a.seed;
-  o.sampler.kind = a.sampler;
+  o.sampler.kind = parse_sampler(a.sampler, "--sampler");
   o.sampler.steps = a.steps;  // -1 until the model is loaded below
   apply_pipeline_options(o, a);
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
@@ -74,7 +74,7 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   const bool live = mode == PipelineMode::kLive;
   o.sampler.steps = a.steps > 0 ? a.steps : model->config().default_steps(live);
   o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().default_guidance(live);
-  o.sampler.uncond = a.uncond;
+  o.sampler.uncond = parse_uncond(a.uncond, "--uncond");
   return model;
 }
 

@@ -104,11 +104,11 @@ struct Engine {
     PipelineOptions o;
     o.mode = PipelineMode::kOffline;
     o.threads = static_cast<int>(pool->size());
-    o.sampler.kind = sampler;
+    o.sampler.kind = parse_sampler(sampler, "sampler");
     o.sampler.steps = steps;        // <= 0: the model's offline default (the Pipeline resolves it)
     o.sampler.guidance = guidance;  // < 0: the model's
-    o.sampler.uncond = uncond;
-    o.sampler.precision = precision;
+    o.sampler.uncond = parse_uncond(uncond, "uncond");
+    o.sampler.precision = ops::parse_precision(precision, "precision");
     o.emotion = emotion;
     o.identity = identity;
     o.seed = seed;
@@ -163,7 +163,7 @@ struct Engine {
       }
       r.speech = speech;
     }
-    SamplerSettings s{kind, steps, guidance, precision, uncond};
+    SamplerSettings s{parse_sampler(kind, "kind"), steps, guidance, ops::parse_precision(precision, "precision"), parse_uncond(uncond, "uncond")};
     F32 out({B, T, c.rep_dim});
     std::vector<float*> outs(B);
     for (int b = 0; b < B; ++b) outs[b] = out.mutable_data() + static_cast<long>(b) * T * c.rep_dim;

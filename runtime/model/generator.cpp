@@ -77,19 +77,15 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
   const ModelConfig& c = I.model.config();
   // "The model's default": steps <= 0 (DDIM; DDPM's <= 0 is its full chain), guidance < 0.
   SamplerSettings s = settings;
-  if (s.kind == "ddim" && s.steps <= 0) s.steps = c.offline_steps;
+  if (s.kind == Sampler::Ddim && s.steps <= 0) s.steps = c.offline_steps;
   if (s.guidance < 0) s.guidance = c.guidance;
   if (outputs.size() != requests.size()) throw InputError("generator", "one output buffer per request is needed");
-  if (s.kind != "ddim" && s.kind != "ddpm")
-    throw InputError("generator", "unknown sampler '" + s.kind + "' (ddim|ddpm)");
-  if (s.kind == "ddim" && (s.steps < 1 || s.steps > c.diffusion_steps))
+  if (s.kind == Sampler::Ddim && (s.steps < 1 || s.steps > c.diffusion_steps))
     throw InputError("generator", "ddim steps must be in 1.." + std::to_string(c.diffusion_steps));
-  if (s.kind == "ddpm" && s.steps > c.diffusion_steps)
+  if (s.kind == Sampler::Ddpm && s.steps > c.diffusion_steps)
     throw InputError("generator", "ddpm steps must be at most " + std::to_string(c.diffusion_steps));
   if (!std::isfinite(s.guidance)) throw InputError("generator", "guidance must be finite");
-  if (!s.uncond.empty() && s.uncond != "style" && s.uncond != "speech")
-    throw InputError("generator", "unknown uncond '" + s.uncond + "' (style|speech)");
-  ops::Precision prec = ops::parse_precision(s.precision, "generator");
+  ops::Precision prec = s.precision;
   if (prec == ops::Precision::bf16 && !Graph::supports(prec)) {
     if (!I.warned_bf16)
       spdlog::warn("precision bf16 needs AVX512_BF16, which this CPU lacks ({}): running fp32", ops::cpu_isa_summary());
@@ -152,7 +148,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
   float* tvec = arena.alloc<float>(B2);
   float* keep = arena.alloc<float>(B2);
   float* present = arena.alloc<float>(B2);
-  const std::string& uncond = s.uncond.empty() ? c.uncond : s.uncond;
+  const Uncond uncond = s.uncond == Uncond::Model ? c.uncond : s.uncond;
   int* emo = arena.alloc<int>(B2);
   int* ident = arena.alloc<int>(B2);
   int* ts = arena.alloc<int>(c.diffusion_steps);
@@ -164,7 +160,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
     for (int k = 0; k < (guided ? 2 : 1); ++k) {
       const int bb = b + k * B;
       keep[bb] = k == 0 ? 1.0f : 0.0f;
-      present[bb] = r.speech && (k == 0 || uncond != "speech") ? 1.0f : 0.0f;
+      present[bb] = r.speech && (k == 0 || uncond != Uncond::Speech) ? 1.0f : 0.0f;
       emo[bb] = r.emotion;
       ident[bb] = r.identity;
       float* au = audio + static_cast<long>(bb) * T * A;
@@ -202,7 +198,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
   // Steps, largest first (respaced; ddpm with steps <= 0 or N is the full chain).
   int nts = 0;
   {
-    const int want = (s.kind == "ddpm" && s.steps <= 0) ? c.diffusion_steps : s.steps;
+    const int want = (s.kind == Sampler::Ddpm && s.steps <= 0) ? c.diffusion_steps : s.steps;
     nts = respaced_timesteps_into(c.diffusion_steps, want, ts);
     std::reverse(ts, ts + nts);
   }
@@ -252,7 +248,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
       std::memcpy(x, x0, sizeof(float) * n);
       break;
     }
-    if (s.kind == "ddim") {
+    if (s.kind == Sampler::Ddim) {
       ddim_step(x, x0, n, ab, abp, x);
     } else {
       for (int b = 0; b < B; ++b) gaussian_noise(req[b].seed, 1 + 2 * k, noise + static_cast<long>(b) * T * D, static_cast<long>(T) * D);

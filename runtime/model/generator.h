@@ -9,6 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "runtime/model/cpu_features.h"
+#include "runtime/model/sampler_options.h"
+
 namespace motus {
 
 class Model;
@@ -36,18 +39,17 @@ struct WindowRequest {
 };
 
 struct SamplerSettings {
-  std::string kind = "ddim";  // "ddim" (respaced, deterministic, eta = 0) or "ddpm" (full chain)
+  Sampler kind = Sampler::Ddim;
   // ddim: respaced step count (1..T); ddpm: ignored (always T). <= 0: the model's offline default
   // (ModelConfig::offline_steps; the Pipeline resolves the live one for live streams).
   int steps = 0;
   // omega: out = uncond + omega * (cond - uncond); 1 = no uncond pass. < 0: the model's.
   float guidance = -1.0f;
-  // "fp32" (exact, parity with the PyTorch twin) or "bf16" (bf16 weights and activations in the
+  // fp32 (exact, parity with the PyTorch twin) or bf16 (bf16 weights and activations in the
   // matrix products, fp32 accumulation; needs AVX512_BF16). On a CPU without it bf16 falls
   // back to fp32 with a warning; GeneratorStats::precision says what ran.
-  std::string precision = "fp32";
-  // Guidance's unconditional pass: "" = the model's (ModelConfig::uncond), "style" or "speech".
-  std::string uncond = {};  // (an initialiser, so partial brace-inits of the settings do not warn)
+  ops::Precision precision = ops::Precision::fp32;
+  Uncond uncond = Uncond::Model;  // guidance's unconditional pass; Model = ModelConfig::uncond
 };
 
 struct GeneratorOptions {

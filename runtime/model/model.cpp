@@ -97,9 +97,10 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
     throw InputError(path, "unsupported prediction '" + prediction + "' (x0 or v)");
   c.predicts_v = prediction == "v";
   if (j.contains("uncond")) {  // absent in files from before it existed: MMoFusion's style-only pass
-    get("uncond", c.uncond);
-    if (c.uncond != "style" && c.uncond != "speech")
-      throw InputError(path, "unsupported uncond '" + c.uncond + "' (style or speech)");
+    std::string u;
+    get("uncond", u);
+    if (u != "style" && u != "speech") throw InputError(path, "unsupported uncond '" + u + "' (style or speech)");
+    c.uncond = parse_uncond(u, path);
   }
   // Sampler defaults (absent in files from before they existed: the runtime's old constants).
   for (auto [field, value] : {std::pair<const char*, int*>{"offline_steps", &c.offline_steps}, {"live_steps", &c.live_steps}})

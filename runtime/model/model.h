@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "runtime/model/safetensors.h"
+#include "runtime/model/sampler_options.h"
 
 namespace motus {
 
@@ -30,9 +31,9 @@ struct ModelConfig {
   // What the network outputs: x0 (MMoFusion), or v = sqrt(ab)·eps - sqrt(1-ab)·x0, from which the
   // sampler recovers x0 = sqrt(ab)·x_t - sqrt(1-ab)·v (training/EXPORT.md).
   bool predicts_v = false;
-  // Guidance's unconditional pass drops the style only ("style", MMoFusion) or the speech as well
-  // ("speech": the audio tokens become the learnt audio_empty vector).
-  std::string uncond = "style";
+  // Guidance's unconditional pass drops the style only (Style, MMoFusion) or the speech as well
+  // (Speech: the audio tokens become the learnt audio_empty vector). Never Model.
+  Uncond uncond = Uncond::Style;
   float guidance = 3.0f;  // offline (render) guidance weight
   // The sampler defaults the file was chosen with ("0 = the model's default" everywhere: the
   // CLI, the C API, Python). Files from before these existed get the values the runtime used

@@ -50,6 +50,14 @@ const char* const kRequired[] = {"Hips", "Spine", "Head", "LeftUpperArm", "LeftL
                                  "RightUpperArm", "RightLowerArm", "RightHand", "LeftUpperLeg",
                                  "LeftLowerLeg", "LeftFoot", "RightUpperLeg", "RightLowerLeg", "RightFoot"};
 
+// A member of a JSON object, or a null value when `v` is not an object or lacks it (tinygltf's
+// own Get asserts on a non-object, and extensions are whatever the file says).
+const tinygltf::Value& at(const tinygltf::Value& v, const char* key) {
+  static const tinygltf::Value null;
+  if (!v.IsObject() || !v.Has(key)) return null;
+  return v.Get(key);
+}
+
 class Reader {
  public:
   Reader(const tinygltf::Model& m, const std::string& path) : m_(m), path_(path) {}
@@ -204,36 +212,36 @@ void read_mtoon(const tinygltf::Model& model, int index, AvatarMaterial& am) {
   if (auto it = mat.extensions.find("VRMC_materials_mtoon"); it != mat.extensions.end() && it->second.IsObject()) {
     const tinygltf::Value& x = it->second;
     am.toon = true;
-    const tinygltf::Value& c = x.Get("shadeColorFactor");
+    const tinygltf::Value& c = at(x, "shadeColorFactor");
     if (c.IsArray() && c.ArrayLen() >= 3)
       am.shade_color = {number(c.Get(0), 0), number(c.Get(1), 0), number(c.Get(2), 0)};
-    am.shade_texture = texture_image(model, static_cast<int>(number(x.Get("shadeMultiplyTexture").Get("index"), -1)));
-    am.shade_shift = static_cast<float>(number(x.Get("shadingShiftFactor"), 0.0));
-    am.shade_toony = static_cast<float>(std::clamp(number(x.Get("shadingToonyFactor"), 0.9), 0.0, 1.0));
+    am.shade_texture = texture_image(model, static_cast<int>(number(at(at(x, "shadeMultiplyTexture"), "index"), -1)));
+    am.shade_shift = static_cast<float>(number(at(x, "shadingShiftFactor"), 0.0));
+    am.shade_toony = static_cast<float>(std::clamp(number(at(x, "shadingToonyFactor"), 0.9), 0.0, 1.0));
     return;
   }
   auto vrm = model.extensions.find("VRM");
   if (vrm == model.extensions.end()) return;
-  const tinygltf::Value& props = vrm->second.Get("materialProperties");
+  const tinygltf::Value& props = at(vrm->second, "materialProperties");
   if (!props.IsArray()) return;
   const tinygltf::Value* entry = nullptr;
   for (size_t i = 0; i < props.ArrayLen(); ++i) {
     const tinygltf::Value& e = props.Get(static_cast<int>(i));
-    if (e.Get("name").IsString() && e.Get("name").Get<std::string>() == mat.name) {
+    if (at(e, "name").IsString() && at(e, "name").Get<std::string>() == mat.name) {
       entry = &e;
       break;
     }
   }
   if (!entry && index < static_cast<int>(props.ArrayLen())) entry = &props.Get(index);
-  if (!entry || !entry->Get("shader").IsString() || entry->Get("shader").Get<std::string>() != "VRM/MToon") return;
+  if (!entry || !at(*entry, "shader").IsString() || at(*entry, "shader").Get<std::string>() != "VRM/MToon") return;
   am.toon = true;
-  const tinygltf::Value& c = entry->Get("vectorProperties").Get("_ShadeColor");
+  const tinygltf::Value& c = at(at(*entry, "vectorProperties"), "_ShadeColor");
   if (c.IsArray() && c.ArrayLen() >= 3)
     am.shade_color = {srgb_to_linear(number(c.Get(0), 0)), srgb_to_linear(number(c.Get(1), 0)), srgb_to_linear(number(c.Get(2), 0))};
-  const tinygltf::Value& tex = entry->Get("textureProperties").Get("_ShadeTexture");
+  const tinygltf::Value& tex = at(at(*entry, "textureProperties"), "_ShadeTexture");
   am.shade_texture = texture_image(model, static_cast<int>(number(tex, -1)));
-  const tinygltf::Value& f = entry->Get("floatProperties");
-  const double toony = std::clamp(number(f.Get("_ShadeToony"), 0.9), 0.0, 1.0), shift = number(f.Get("_ShadeShift"), 0.0);
+  const tinygltf::Value& f = at(*entry, "floatProperties");
+  const double toony = std::clamp(number(at(f, "_ShadeToony"), 0.9), 0.0, 1.0), shift = number(at(f, "_ShadeShift"), 0.0);
   am.shade_toony = static_cast<float>((1.0 + toony) / 2.0);
   am.shade_shift = static_cast<float>((toony - 1.0) / 2.0 - shift);
 }
@@ -284,39 +292,39 @@ void read_expressions(const tinygltf::Model& model, const std::vector<int>& mesh
     e.binds.push_back({mesh, morph, std::min(weight, 1.0f)});
   };
   if (auto it = model.extensions.find("VRMC_vrm"); it != model.extensions.end()) {
-    const tinygltf::Value& preset = it->second.Get("expressions").Get("preset");
+    const tinygltf::Value& preset = at(at(it->second, "expressions"), "preset");
     if (preset.IsObject())
       for (const std::string& key : preset.Keys()) {
         AvatarExpression* e = slot(preset_for(key));
         const tinygltf::Value& x = preset.Get(key);
         if (!e || !x.IsObject()) continue;
-        e->binary = x.Get("isBinary").IsBool() && x.Get("isBinary").Get<bool>();
-        e->blink = parse_override(x.Get("overrideBlink"));
-        e->mouth = parse_override(x.Get("overrideMouth"));
-        const tinygltf::Value& binds = x.Get("morphTargetBinds");
+        e->binary = at(x, "isBinary").IsBool() && at(x, "isBinary").Get<bool>();
+        e->blink = parse_override(at(x, "overrideBlink"));
+        e->mouth = parse_override(at(x, "overrideMouth"));
+        const tinygltf::Value& binds = at(x, "morphTargetBinds");
         for (size_t b = 0; binds.IsArray() && b < binds.ArrayLen(); ++b) {
           const tinygltf::Value& m = binds.Get(static_cast<int>(b));
-          const int node = static_cast<int>(number(m.Get("node"), -1));
+          const int node = static_cast<int>(number(at(m, "node"), -1));
           if (node < 0 || node >= static_cast<int>(mesh_of_node.size())) continue;
-          bind(*e, mesh_of_node[node], static_cast<int>(number(m.Get("index"), -1)), static_cast<float>(number(m.Get("weight"), 1.0)));
+          bind(*e, mesh_of_node[node], static_cast<int>(number(at(m, "index"), -1)), static_cast<float>(number(at(m, "weight"), 1.0)));
         }
       }
   } else if (auto it0 = model.extensions.find("VRM"); it0 != model.extensions.end()) {
-    const tinygltf::Value& groups = it0->second.Get("blendShapeMaster").Get("blendShapeGroups");
+    const tinygltf::Value& groups = at(at(it0->second, "blendShapeMaster"), "blendShapeGroups");
     for (size_t g = 0; groups.IsArray() && g < groups.ArrayLen(); ++g) {
       const tinygltf::Value& x = groups.Get(static_cast<int>(g));
-      int p = x.Get("presetName").IsString() ? preset_for(x.Get("presetName").Get<std::string>()) : -1;
-      if (p < 0 && x.Get("name").IsString()) p = preset_for(x.Get("name").Get<std::string>());
+      int p = at(x, "presetName").IsString() ? preset_for(at(x, "presetName").Get<std::string>()) : -1;
+      if (p < 0 && at(x, "name").IsString()) p = preset_for(at(x, "name").Get<std::string>());
       AvatarExpression* e = slot(p);
       if (!e || !e->binds.empty()) continue;  // the first group of a preset wins
-      e->binary = x.Get("isBinary").IsBool() && x.Get("isBinary").Get<bool>();
-      const tinygltf::Value& binds = x.Get("binds");
+      e->binary = at(x, "isBinary").IsBool() && at(x, "isBinary").Get<bool>();
+      const tinygltf::Value& binds = at(x, "binds");
       for (size_t b = 0; binds.IsArray() && b < binds.ArrayLen(); ++b) {
         const tinygltf::Value& m = binds.Get(static_cast<int>(b));
-        const auto found = meshes_of_gltf_mesh.find(static_cast<int>(number(m.Get("mesh"), -1)));
+        const auto found = meshes_of_gltf_mesh.find(static_cast<int>(number(at(m, "mesh"), -1)));
         if (found == meshes_of_gltf_mesh.end()) continue;
         for (int mesh : found->second)
-          bind(*e, mesh, static_cast<int>(number(m.Get("index"), -1)), static_cast<float>(number(m.Get("weight"), 100.0) / 100.0));
+          bind(*e, mesh, static_cast<int>(number(at(m, "index"), -1)), static_cast<float>(number(at(m, "weight"), 100.0) / 100.0));
       }
     }
   } else {
@@ -402,21 +410,21 @@ Avatar load_avatar(const std::string& path) {
   };
   if (auto it = model.extensions.find("VRMC_vrm"); it != model.extensions.end()) {
     av.kind = "vrm1";
-    const tinygltf::Value& bones = it->second.Get("humanoid").Get("humanBones");
+    const tinygltf::Value& bones = at(at(it->second, "humanoid"), "humanBones");
     if (!bones.IsObject()) rd.fail("VRMC_vrm has no humanoid.humanBones");
     for (int b = 0; b < skel.size(); ++b) {
       const tinygltf::Value& entry = bones.Get(vrm1_key(skel.bones[b].name));
-      if (entry.IsObject() && entry.Get("node").IsInt()) set_bone(b, entry.Get("node").GetNumberAsInt());
+      if (entry.IsObject() && at(entry, "node").IsInt()) set_bone(b, at(entry, "node").GetNumberAsInt());
     }
   } else if (auto it0 = model.extensions.find("VRM"); it0 != model.extensions.end()) {
     av.kind = "vrm0";
     av.orientation = glm::angleAxis(glm::pi<float>(), glm::vec3(0, 1, 0));
-    const tinygltf::Value& bones = it0->second.Get("humanoid").Get("humanBones");
+    const tinygltf::Value& bones = at(at(it0->second, "humanoid"), "humanBones");
     if (!bones.IsArray()) rd.fail("VRM extension has no humanoid.humanBones");
     std::map<std::string, int> by_name;
     for (size_t i = 0; i < bones.ArrayLen(); ++i) {
       const tinygltf::Value& e = bones.Get(static_cast<int>(i));
-      if (e.Get("bone").IsString() && e.Get("node").IsInt()) by_name[e.Get("bone").Get<std::string>()] = e.Get("node").GetNumberAsInt();
+      if (at(e, "bone").IsString() && at(e, "node").IsInt()) by_name[at(e, "bone").Get<std::string>()] = at(e, "node").GetNumberAsInt();
     }
     for (int b = 0; b < skel.size(); ++b)
       if (auto f = by_name.find(vrm0_key(skel.bones[b].name)); f != by_name.end()) set_bone(b, f->second);
@@ -608,7 +616,7 @@ Avatar load_avatar(const std::string& path) {
     if (!mesh.indices.empty()) {
       mesh_of_node[i] = static_cast<int>(av.meshes.size());
       meshes_of_gltf_mesh[node.mesh].push_back(static_cast<int>(av.meshes.size()));
-      if (const auto& names = model.meshes[node.mesh].extras.Get("targetNames"); names.IsArray())
+      if (const auto& names = at(model.meshes[node.mesh].extras, "targetNames"); names.IsArray())
         for (size_t k = 0; k < names.ArrayLen() && k < mesh.morphs.size(); ++k)
           if (names.Get(static_cast<int>(k)).IsString())
             target_names.push_back({static_cast<int>(av.meshes.size()), static_cast<int>(k), names.Get(static_cast<int>(k)).Get<std::string>()});

@@ -86,17 +86,17 @@ SteadyState steady_state(const motus::SamplerSettings& s) {
 }
 
 TEST(Generator, SteadyStateDoesNotAllocate) {
-  for (const char* kind : {"ddim", "ddpm"}) {
+  for (motus::Sampler kind : {motus::Sampler::Ddim, motus::Sampler::Ddpm}) {
     const SteadyState r = steady_state({kind, 12, 3.0f});
-    EXPECT_EQ(r.allocs, 0) << kind;
-    EXPECT_GT(r.forwards, 0) << kind;
+    EXPECT_EQ(r.allocs, 0) << motus::sampler_name(kind);
+    EXPECT_GT(r.forwards, 0) << motus::sampler_name(kind);
   }
 }
 
 // The bf16 path packs its weights on first use (the warm-up), then is as allocation-free.
 TEST(Generator, SteadyStateDoesNotAllocateBf16) {
   if (!motus::Generator::supports_precision("bf16")) GTEST_SKIP() << "this CPU has no AVX512_BF16";
-  const SteadyState r = steady_state({"ddim", 8, 3.0f, "bf16"});
+  const SteadyState r = steady_state({motus::Sampler::Ddim, 8, 3.0f, motus::ops::Precision::bf16});
   EXPECT_EQ(r.allocs, 0);
   EXPECT_EQ(r.precision, "bf16");
 }
@@ -108,7 +108,7 @@ TEST(Generator, ThreadCountDoesNotChangeOutput) {
     motus::ThreadPool pool(threads);
     motus::Generator gen(*model, pool);
     Windows w(2, 35, gen.rep_dim(), false);
-    results.push_back(gen.generate(w.reqs, {"ddim", 6, 2.5f}));
+    results.push_back(gen.generate(w.reqs, {motus::Sampler::Ddim, 6, 2.5f}));
   }
   EXPECT_EQ(results[0], results[1]);
   EXPECT_EQ(results[0], results[2]);
@@ -121,7 +121,7 @@ TEST(Generator, KnownFramesAreKeptExactly) {
   motus::Generator gen(*model, pool);
   const int D = gen.rep_dim(), T = 30;
   Windows w(1, T, D, true);
-  auto out = gen.generate(w.reqs, {"ddim", 5, 3.0f});
+  auto out = gen.generate(w.reqs, {motus::Sampler::Ddim, 5, 3.0f});
   for (int f = 0; f < T; ++f)
     for (int j = 0; j < D; ++j) {
       if (w.mask[0][f]) {
@@ -136,13 +136,14 @@ TEST(Generator, RejectsBadRequests) {
   motus::ThreadPool pool(1);
   motus::Generator gen(*model, pool);
   Windows w(1, 20, gen.rep_dim(), false);
-  EXPECT_THROW(gen.generate(w.reqs, {"euler", 5, 1.0f}), motus::InputError);
-  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 1001, 1.0f}), motus::InputError);
+  EXPECT_THROW(motus::parse_sampler("euler"), motus::InputError);
+  EXPECT_THROW(motus::parse_uncond("audio"), motus::InputError);
+  EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 1001, 1.0f}), motus::InputError);
   w.reqs[0].emotion = 99;
-  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 5, 1.0f}), motus::InputError);
+  EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 5, 1.0f}), motus::InputError);
   w.reqs[0].emotion = 0;
   w.reqs[0].frames = 0;
-  EXPECT_THROW(gen.generate(w.reqs, {"ddim", 5, 1.0f}), motus::InputError);
+  EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 5, 1.0f}), motus::InputError);
 }
 
 TEST(Generator, ZeroStepsAndNegativeGuidanceAreTheModelsDefaults) {
@@ -151,12 +152,12 @@ TEST(Generator, ZeroStepsAndNegativeGuidanceAreTheModelsDefaults) {
   motus::ThreadPool pool(1);
   motus::Generator gen(*model, pool);
   Windows w(1, 20, gen.rep_dim(), false);
-  const auto implicit = gen.generate(w.reqs, {"ddim", 0, -1.0f});
-  const auto explicit_ = gen.generate(w.reqs, {"ddim", c.offline_steps, c.guidance});
+  const auto implicit = gen.generate(w.reqs, {motus::Sampler::Ddim, 0, -1.0f});
+  const auto explicit_ = gen.generate(w.reqs, {motus::Sampler::Ddim, c.offline_steps, c.guidance});
   EXPECT_EQ(implicit, explicit_);
   // And not some other setting: one step fewer gives other motion.
   ASSERT_GT(c.offline_steps, 1);
-  EXPECT_NE(implicit, gen.generate(w.reqs, {"ddim", c.offline_steps - 1, c.guidance}));
+  EXPECT_NE(implicit, gen.generate(w.reqs, {motus::Sampler::Ddim, c.offline_steps - 1, c.guidance}));
 }
 
 TEST(Model, RefusesBrokenFiles) {

@@ -95,10 +95,10 @@ TEST(Bf16, GeneratorReportsThePrecisionThatRan) {
   r.features = feats.data();
   r.frames = 40;
   r.seed = 3;
-  const auto a = gen.generate(std::span(&r, 1), {"ddim", 4, 3.0f, "bf16"});
+  const auto a = gen.generate(std::span(&r, 1), {motus::Sampler::Ddim, 4, 3.0f, motus::ops::Precision::bf16});
   EXPECT_EQ(gen.stats().precision, "bf16");
-  const auto b = gen.generate(std::span(&r, 1), {"ddim", 4, 3.0f, "fp32"});
+  const auto b = gen.generate(std::span(&r, 1), {motus::Sampler::Ddim, 4, 3.0f, motus::ops::Precision::fp32});
   EXPECT_EQ(gen.stats().precision, "fp32");
   EXPECT_NE(a, b);
-  EXPECT_THROW(gen.generate(std::span(&r, 1), {"ddim", 4, 3.0f, "fp16"}), motus::InputError);
+  EXPECT_THROW(motus::ops::parse_precision("fp16"), motus::InputError);
 }
