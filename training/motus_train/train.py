@@ -370,6 +370,10 @@ def main(argv=None) -> int:
         logf.write(json.dumps(rec) + "\n")
         save()
     if world > 1:
+        # Leave together: a rank that tears gloo down while rank 0 is still validating and saving
+        # can abort in gloo's threads ("terminate called without an active exception", seen in CI
+        # when a wall-clock stop came before the first step).
+        torch.distributed.barrier()
         torch.distributed.destroy_process_group()
     return 0
 
