@@ -6,6 +6,7 @@
 // need the FGD autoencoder and the training corpus, which live on the training side. A missing
 // .venv is reported as one line, exit 3.
 #include "checks.h"
+#include "progress.h"
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
@@ -106,7 +107,11 @@ int run(Params p) {
     while (source->read(chunk)) pcm.insert(pcm.end(), chunk.samples.begin(), chunk.samples.end());
   }
   motus::PipelineStats st;
-  const motus::MotionClip clip = motus::render_offline(model, pcm.data(), pcm.size(), o, &st);
+  motus::MotionClip clip;
+  {
+    motus::cli::ProgressLine progress("eval: model", static_cast<double>(pcm.size()) / motus::kAudioRate, "s");
+    clip = motus::render_offline(model, pcm.data(), pcm.size(), o, &st, [&](double s) { progress.update(s); });
+  }
   if (clip.frames() < 2) throw motus::InputError(p.audio, "too short to evaluate");
   if (!p.out_bvh.empty()) motus::write_bvh(clip, p.out_bvh);
 

@@ -1,5 +1,7 @@
 #include "runtime/stream/render_offline.h"
 
+#include <algorithm>
+
 #include "runtime/stream/features.h"
 
 namespace motus {
@@ -12,7 +14,8 @@ void ClipSink::on_pose(const TimedPose& tp) {
 }
 
 MotionClip render_offline(std::shared_ptr<const Model> model, const float* pcm16k, size_t n,
-                          const PipelineOptions& options, PipelineStats* stats) {
+                          const PipelineOptions& options, PipelineStats* stats,
+                          const std::function<void(double)>& progress) {
   PipelineOptions o = options;
   o.mode = PipelineMode::kOffline;
   Pipeline p(std::move(model), o);
@@ -20,7 +23,13 @@ MotionClip render_offline(std::shared_ptr<const Model> model, const float* pcm16
   ClipSink sink;
   sink.clip.fps = kFeatureFps;
   p.add_sink(&sink);
-  if (n > 0) p.feed_audio(pcm16k, n, kAudioRate, 0.0);
+  // Fed a second at a time (the poses do not depend on the chunking) so progress can be told.
+  for (size_t at = 0; at < n;) {
+    const size_t k = std::min<size_t>(kAudioRate, n - at);
+    p.feed_audio(pcm16k + at, k, kAudioRate, static_cast<double>(at) / kAudioRate);
+    at += k;
+    if (progress) progress(static_cast<double>(at) / kAudioRate);
+  }
   p.finish();
   if (stats) *stats = p.stats();
   return std::move(sink.clip);

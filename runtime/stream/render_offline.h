@@ -6,6 +6,7 @@
 // scores) call this, so every quality figure is of the motion render publishes.
 #pragma once
 #include <cstddef>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -25,8 +26,10 @@ struct ClipSink : PoseSink {
 };
 
 // Mono 16 kHz samples -> the motion `motus render` makes of them with these options (mode is
-// forced to offline). Throws InputError for bad samples or options, like the Pipeline.
+// forced to offline). `progress`, when set, hears the seconds of speech fed so far. Throws
+// InputError for bad samples or options, like the Pipeline.
 MotionClip render_offline(std::shared_ptr<const Model> model, const float* pcm16k, size_t n,
-                          const PipelineOptions& options, PipelineStats* stats = nullptr);
+                          const PipelineOptions& options, PipelineStats* stats = nullptr,
+                          const std::function<void(double)>& progress = {});
 
 }  // namespace motus
