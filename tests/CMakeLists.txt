@@ -19,7 +19,9 @@ function(motus_test_module mod)
     return()
   endif()
   add_executable(test_${mod} ${srcs})
-  target_link_libraries(test_${mod} PRIVATE motus_all GTest::gtest GTest::gtest_main)
+  # Only the module under test (its own dependencies come with it): a test that reaches into a
+  # module its module does not build on fails to link, so the layering is enforced here.
+  target_link_libraries(test_${mod} PRIVATE motus_${mod} GTest::gtest GTest::gtest_main)
   target_compile_definitions(test_${mod} PRIVATE MOTUS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
   gtest_discover_tests(test_${mod} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 120
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} PROPERTIES LABELS ${mod} TIMEOUT 600)

@@ -2,7 +2,8 @@
 # the C program that drives libmotus through include/motus.h only.
 file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(test_vtuber ${srcs})
-target_link_libraries(test_vtuber PRIVATE motus_all GTest::gtest GTest::gtest_main)
+# vtuber, and render for the VRM avatars retargeting is tested through.
+target_link_libraries(test_vtuber PRIVATE motus_vtuber motus_render GTest::gtest GTest::gtest_main)
 target_compile_definitions(test_vtuber PRIVATE MOTUS_TEST_DATA="${CMAKE_SOURCE_DIR}/tests/data"
   MOTUS_VTUBER_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(test_vtuber DISCOVERY_MODE PRE_TEST
