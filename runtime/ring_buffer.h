@@ -22,7 +22,9 @@ class SpscRing {
     while (cap < min_capacity) cap <<= 1;
     cap_ = cap;
     mask_ = cap - 1;
-    data_ = std::make_unique<T[]>(cap);
+    // Not value-initialised: the pages stay untouched (outside the resident set) until used, so a
+    // ring sized for the worst case costs memory only as far as audio actually fills it.
+    data_ = std::make_unique_for_overwrite<T[]>(cap);
   }
 
   size_t capacity() const { return cap_; }

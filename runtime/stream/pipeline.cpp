@@ -182,12 +182,14 @@ bool Pipeline::feed_audio(const float* samples, size_t n, int sample_rate, doubl
   if (m.finished) throw InputError("audio", "fed after finish()");
   if (!m.started) start();
   if (sample_rate <= 0) throw InputError("audio", "sample rate must be positive");
+  if (capture_time < 0) capture_time = now_seconds() - static_cast<double>(n) / sample_rate;
+  // Live, the samples go into the scheduler's ring as they are, at any rate: the tick thread
+  // cleans and resamples them, so the host's (audio callback's) thread does no more than a copy.
+  if (m.live) return m.live->push_audio(samples, n, capture_time, sample_rate) == n;
   const float* data = samples;
   size_t count = n;
-  // Live at 16 kHz the tick thread cleans the samples as it drains the ring (no copy here);
-  // anywhere else they are cleaned before the resampler or the extractor could see them.
-  const bool guard = m.live ? sample_rate != kAudioRate : m.opt.guard_audio;
-  if (guard && !samples_clean(data, count)) {
+  // Offline they are cleaned before the resampler or the extractor could see them.
+  if (m.opt.guard_audio && !samples_clean(data, count)) {
     m.guarded.assign(data, data + count);
     SampleGuardCounts g;
     guard_samples(m.guarded.data(), count, g);
@@ -205,8 +207,6 @@ bool Pipeline::feed_audio(const float* samples, size_t n, int sample_rate, doubl
     data = m.resampled.data();
     count = m.resampled.size();
   }
-  if (capture_time < 0) capture_time = now_seconds() - static_cast<double>(n) / sample_rate;
-  if (m.live) return m.live->push_audio(data, count, capture_time) == count;
   m.extractor.push(data, count);
   m.offline_lips.push(data, count);
   m.samples += static_cast<int64_t>(count);
@@ -219,19 +219,16 @@ void Pipeline::finish() {
   Impl& m = *impl_;
   if (m.finished) return;
   if (!m.started) start();
-  // The resampler holds the last few ms of the speech in its filter: flush them first.
+  // The resampler holds the last few ms of the speech in its filter: flush them first (live,
+  // the scheduler flushes its own when it sees the end).
   if (m.resampler) {
     const float none = 0.0f;
     m.resampled.clear();
     m.resampler->process(&none, 0, m.resampled, true);
     if (!m.resampled.empty()) {
-      if (m.live) {
-        m.live->push_audio(m.resampled.data(), m.resampled.size(), now_seconds());
-      } else {
-        m.extractor.push(m.resampled.data(), m.resampled.size());
-        m.offline_lips.push(m.resampled.data(), m.resampled.size());
-        m.samples += static_cast<int64_t>(m.resampled.size());
-      }
+      m.extractor.push(m.resampled.data(), m.resampled.size());
+      m.offline_lips.push(m.resampled.data(), m.resampled.size());
+      m.samples += static_cast<int64_t>(m.resampled.size());
     }
     m.resampler.reset();
   }

@@ -26,13 +26,17 @@ LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, P
       publish_(std::move(publish)),
       on_end_(std::move(on_end)),
       ring_(settings.ring_seconds * kAudioRate),
-      anchors_ring_(4096) {
+      anchors_ring_(4096),
+      raw_ring_(settings.ring_seconds * 48000),
+      raw_chunks_(4096) {
   s_.plan.validate();
   guidance_.store(s_.sampler.guidance);
   if (model_.rep_dim() != kRepDim)
     throw InputError("model", "motion representation has " + std::to_string(model_.rep_dim()) +
                                   " columns, this runtime expects " + std::to_string(kRepDim));
   scratch_.resize(4096);
+  raw_scratch_.resize(4096);
+  resampled_.reserve(4 * 4096 + 1024);  // 4096 raw samples at >= 4 kHz, and the filter's tail
 }
 
 LiveScheduler::~LiveScheduler() {
@@ -92,8 +96,27 @@ void LiveScheduler::start() {
   tick_thread_ = std::thread([this] { tick_main(); });
 }
 
-size_t LiveScheduler::push_audio(const float* samples, size_t n, double capture_time) {
+size_t LiveScheduler::push_audio(const float* samples, size_t n, double capture_time, int sample_rate) {
+  if (sample_rate != kAudioRate && (sample_rate < Resampler::kMinRate || sample_rate > Resampler::kMaxRate))
+    throw InputError("audio", "sample rate " + std::to_string(sample_rate) + " Hz is outside " +
+                                  std::to_string(static_cast<int>(Resampler::kMinRate)) + ".." +
+                                  std::to_string(static_cast<int>(Resampler::kMaxRate)));
   if (input_done_.load(std::memory_order_relaxed) || n == 0) return n;
+  if (sample_rate != kAudioRate) raw_mode_ = true;
+  if (raw_mode_) {
+    // Samples first, then the record that tells the tick thread they are there; a push that
+    // finds no room for its record keeps nothing (the record ring holds 4096 pushes).
+    if (raw_chunks_.size() >= raw_chunks_.capacity()) {
+      raw_dropped_.fetch_add(n, std::memory_order_relaxed);
+      return 0;
+    }
+    const size_t k = raw_ring_.try_push(samples, std::min<size_t>(n, UINT32_MAX));
+    if (k > 0) {
+      const RawChunk c{sample_rate, static_cast<uint32_t>(k), capture_time};
+      raw_chunks_.try_push(&c, 1);
+    }
+    return k;
+  }
   const size_t k = ring_.try_push(samples, n);
   if (k > 0) {
     const Anchor a{produced_, capture_time};
@@ -134,7 +157,7 @@ void LiveScheduler::finish() {
 LiveCounters LiveScheduler::counters() const {
   std::lock_guard<std::mutex> lock(stats_mu_);
   LiveCounters c = counters_;
-  c.audio_dropped = const_cast<SpscRing<float>&>(ring_).dropped();
+  c.audio_dropped = ring_.dropped() + raw_ring_.dropped() + raw_dropped_.load(std::memory_order_relaxed);
   return c;
 }
 
@@ -194,28 +217,77 @@ void LiveScheduler::tick_main() {
   }
 }
 
+// 16 kHz samples leaving the capture side: cleaned (live input is never fatal: a NaN from the
+// host becomes silence and is counted), heard by the lip sync, then the features.
+void LiveScheduler::consume(float* samples, size_t k) {
+  SampleGuardCounts g;
+  if (guard_samples(samples, k, g)) {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    counters_.audio_guarded.nonfinite += g.nonfinite;
+    counters_.audio_guarded.clipped += g.clipped;
+  }
+  if (s_.on_audio) s_.on_audio(samples, k, sample_time(consumed_ + static_cast<int64_t>(k) - 1));
+  extractor_.push(samples, k);
+  consumed_ += static_cast<int64_t>(k);
+}
+
 void LiveScheduler::drain_ring() {
   for (;;) {
     const size_t k = ring_.try_pop(scratch_.data(), scratch_.size());
     if (k == 0) break;
-    // Live input is never fatal: a NaN from the host becomes silence and is counted.
-    SampleGuardCounts g;
-    if (guard_samples(scratch_.data(), k, g)) {
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      counters_.audio_guarded.nonfinite += g.nonfinite;
-      counters_.audio_guarded.clipped += g.clipped;
+    consume(scratch_.data(), k);
+  }
+}
+
+// The host's own-rate input, resampled here rather than on the host's thread. Each push's
+// capture time anchors the first 16 kHz sample made from it. `done`: the host has finished, so
+// once everything it pushed is taken, the filter's tail is flushed.
+void LiveScheduler::drain_raw(bool done) {
+  RawChunk c;
+  while (raw_chunks_.try_pop(&c, 1) == 1) {
+    if (!resampler_ || resampler_rate_ != c.rate) {
+      if (resampler_) {  // a new rate: the old filter's tail belongs before it
+        resampled_.clear();
+        const float none = 0.0f;
+        resampler_->process(&none, 0, resampled_, true);
+        if (!resampled_.empty()) consume(resampled_.data(), resampled_.size());
+      }
+      resampler_ = std::make_unique<Resampler>(c.rate, kAudioRate);
+      resampler_rate_ = c.rate;
     }
-    if (s_.on_audio) s_.on_audio(scratch_.data(), k, sample_time(consumed_ + static_cast<int64_t>(k) - 1));
-    extractor_.push(scratch_.data(), k);
-    consumed_ += static_cast<int64_t>(k);
+    anchors_.push_back({consumed_, c.time});
+    for (size_t left = c.count; left > 0;) {
+      const size_t k = raw_ring_.try_pop(raw_scratch_.data(), std::min(left, raw_scratch_.size()));
+      if (k == 0) break;  // cannot happen: the samples were pushed before their record
+      left -= k;
+      SampleGuardCounts g;  // before the filter, which would spread a NaN over its length
+      if (guard_samples(raw_scratch_.data(), k, g)) {
+        std::lock_guard<std::mutex> lock(stats_mu_);
+        counters_.audio_guarded.nonfinite += g.nonfinite;
+        counters_.audio_guarded.clipped += g.clipped;
+      }
+      resampled_.clear();
+      resampler_->process(raw_scratch_.data(), k, resampled_, false);
+      if (!resampled_.empty()) consume(resampled_.data(), resampled_.size());
+    }
+  }
+  if (done && resampler_ && !raw_flushed_ && raw_chunks_.size() == 0) {
+    raw_flushed_ = true;
+    resampled_.clear();
+    const float none = 0.0f;
+    resampler_->process(&none, 0, resampled_, true);
+    if (!resampled_.empty()) consume(resampled_.data(), resampled_.size());
   }
 }
 
 void LiveScheduler::drain_audio() {
+  // Read before draining: when the host has finished, everything it pushed is in the rings now.
+  const bool done = input_done_.load(std::memory_order_acquire);
   Anchor a;
   while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
   drain_ring();
-  if (input_done_.load(std::memory_order_acquire) && total_ < 0 && ring_.size() == 0) {
+  drain_raw(done);
+  if (done && total_ < 0 && ring_.size() == 0 && raw_chunks_.size() == 0) {
     // The producer stopped before input_done_ was set, so everything it pushed is drained.
     while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
     drain_ring();

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "runtime/ring_buffer.h"
+#include "runtime/stream/resample.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/live_idle.h"
@@ -64,10 +65,13 @@ class LiveScheduler {
   ~LiveScheduler();
 
   void start();
-  // One producer thread. Never blocks, never waits on the model. Returns how many of the n
-  // samples were queued: the rest did not fit in the input ring (ring_seconds of audio) and are
-  // counted in LiveCounters::audio_dropped.
-  size_t push_audio(const float* samples, size_t n, double capture_time);
+  // One producer thread. Never blocks, never allocates, never waits on the model. Returns how
+  // many of the n samples were queued: the rest did not fit in the input ring (ring_seconds of
+  // audio; at other rates, ring_seconds at 48 kHz) and are counted in LiveCounters::audio_dropped.
+  // Audio at another rate than 16 kHz is queued as it comes and resampled on the tick thread
+  // (from the first such push on, every push goes that way, so the order is kept). Throws
+  // InputError for a rate outside Resampler's range.
+  size_t push_audio(const float* samples, size_t n, double capture_time, int sample_rate = kAudioRate);
   // Samples the input ring holds (its capacity, at 16 kHz).
   size_t capacity_samples() const { return ring_.capacity(); }
   // The first failure of a scheduler thread (a sink that threw, a bug), "" when none. After a
@@ -116,6 +120,8 @@ class LiveScheduler {
   void step(double now);
   void drain_audio();
   void drain_ring();
+  void drain_raw(bool done);
+  void consume(float* samples, size_t k);
   double capture_time(int64_t frame) const;
   // Motus-clock capture time of input sample `s` (from the feeder's anchors).
   double sample_time(int64_t s) const;
@@ -139,6 +145,17 @@ class LiveScheduler {
   SpscRing<Anchor> anchors_ring_;
   int64_t produced_ = 0;  // samples accepted into the ring (producer only)
   std::atomic<bool> input_done_{false};
+  // Audio at the host's own rate (after its first push at a rate other than 16 kHz): samples,
+  // and per push its rate, length and capture time, for the tick thread to resample.
+  struct RawChunk {
+    int rate;
+    uint32_t count;
+    double time;
+  };
+  SpscRing<float> raw_ring_;
+  SpscRing<RawChunk> raw_chunks_;
+  bool raw_mode_ = false;  // producer only
+  std::atomic<uint64_t> raw_dropped_{0};
 
   // Tick-thread state.
   FeatureExtractor extractor_;
@@ -146,6 +163,10 @@ class LiveScheduler {
   EnergyTrack energy_;
   SilenceGate gate_;
   std::vector<float> scratch_, frames_tmp_;
+  std::unique_ptr<Resampler> resampler_;  // tick thread: the raw input's converter
+  int resampler_rate_ = 0;
+  std::vector<float> raw_scratch_, resampled_;
+  bool raw_flushed_ = false;
   std::deque<Anchor> anchors_;
   int64_t consumed_ = 0;   // samples taken from the ring
   int64_t total_ = -1;     // frames in the stream once the input is done

@@ -4,15 +4,21 @@
 // longer than the playout delay, so its windows are late on any machine.
 #include <gtest/gtest.h>
 
+#include <time.h>
+
+#include <algorithm>
 #include <atomic>
+#include <cstdio>
 #include <chrono>
 #include <thread>
 
 #include "runtime/clock.h"
+#include "runtime/error.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/pose_smoother.h"
+#include "runtime/stream/resample.h"
 #include "stream_test_util.h"
 #include "tests/support/wrapped_model.h"
 
@@ -239,4 +245,61 @@ TEST(LiveSched, SilenceIdlesInsteadOfFreezing) {
   }
   EXPECT_EQ(idle, 30);
   EXPECT_GT(moved, 0.0);
+}
+
+// A host at 48 kHz: its thread only copies into the ring, the tick thread resamples. Measured as
+// the feeding thread's CPU time per push against resampling the same push on that thread (a
+// ratio, no wall-clock threshold); the stream still gets every frame and a moving mouth.
+TEST(LiveSched, HostRateAudioIsResampledOnTheTickThread) {
+  const auto audio16 = speech_seconds(3.0);
+  std::vector<float> audio48;
+  {
+    Resampler up(kAudioRate, 48000);
+    up.process(audio16.data(), audio16.size(), audio48, true);
+  }
+  Pipeline p(tiny_model(), live_options());
+  Collect c;
+  p.add_sink(&c);
+  auto thread_cpu = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+  };
+  Resampler here(48000, kAudioRate);
+  std::vector<float> sink_out;
+  sink_out.reserve(4096);
+  std::vector<double> feed_s, resample_s;
+  const size_t chunk = 960;  // 20 ms
+  const double t0 = now_seconds();
+  for (size_t i = 0; i < audio48.size(); i += chunk) {
+    const size_t n = std::min(chunk, audio48.size() - i);
+    const double t = t0 + static_cast<double>(i) / 48000;
+    sleep_until_seconds(t + static_cast<double>(n) / 48000);
+    double a = thread_cpu();
+    EXPECT_TRUE(p.feed_audio(audio48.data() + i, n, 48000, t));
+    feed_s.push_back(thread_cpu() - a);
+    sink_out.clear();
+    a = thread_cpu();
+    here.process(audio48.data() + i, n, sink_out, false);
+    resample_s.push_back(thread_cpu() - a);
+  }
+  p.finish();
+  EXPECT_NEAR(static_cast<double>(c.poses.size()), static_cast<double>(frame_count(audio16.size())), 1.0);
+  EXPECT_EQ(p.stats().audio_dropped, 0);
+  float most = 0;
+  for (const auto& tp : c.poses) most = std::max(most, tp.face.mouth_open());
+  EXPECT_GT(most, 0.3f) << "the lip sync hears the resampled speech";
+  std::sort(feed_s.begin(), feed_s.end());
+  std::sort(resample_s.begin(), resample_s.end());
+  const double feed = feed_s[feed_s.size() / 2], resample = resample_s[resample_s.size() / 2];
+  EXPECT_LT(feed, 0.3 * resample) << "feed " << feed * 1e6 << " us vs resampling " << resample * 1e6 << " us";
+  std::printf("48 kHz push: %.1f us on the host's thread, resampling it there would be %.1f us\n", feed * 1e6,
+              resample * 1e6);
+}
+
+TEST(LiveSched, ARateTheResamplerCannotTakeIsRefused) {
+  Pipeline p(tiny_model(), live_options());
+  const std::vector<float> x(100, 0.0f);
+  EXPECT_THROW(p.feed_audio(x.data(), x.size(), 500, -1.0), InputError);
+  p.finish();
 }
