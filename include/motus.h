@@ -197,8 +197,9 @@ MOTUS_API int motus_stream_create(motus_model* model, const motus_params* params
 MOTUS_API void motus_stream_free(motus_stream* stream);
 
 /* Queues `count` mono samples at `sample_rate` Hz (8000..192000; the rate must stay the same
- * for the whole stream). Live: never waits for the model; MOTUS_ERR_AUDIO_DROPPED when the
- * input queue could not take them all. Offline: generates on this thread. */
+ * for the whole stream). Live: only copies (other rates than 16 kHz are resampled on the
+ * stream's thread), never waits for the model; MOTUS_ERR_AUDIO_DROPPED when the input queue
+ * could not take them all. Offline: generates on this thread. */
 MOTUS_API int motus_stream_feed_audio(motus_stream* stream, const float* samples, size_t count, int sample_rate);
 /* Declares the end of the speech: the remaining audio is turned into poses. */
 MOTUS_API int motus_stream_finish(motus_stream* stream);
