@@ -1,13 +1,20 @@
 // `motus play X.bvh --out-video Y.mp4`: renders any BVH (retargeted onto the canonical skeleton)
-// on the default avatar or a VRM, headless, to an MP4 and/or numbered PNG frames.
+// on the default avatar or a VRM, headless, to an MP4 and/or numbered PNG frames, with a face
+// that blinks and, given the speech, talks.
 #include "checks.h"
 #include "cli.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/clip_resample.h"
 #include "runtime/render/video.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/face_animator.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/lipsync.h"
 #include "progress.h"
 #include "video_cli.h"
 
@@ -38,6 +45,25 @@ int run(const Params& p) {
     clip = std::move(cut);
   }
   opt.audio_offset_s = p.start;
+  // The face: blinks always, and with --audio the lips follow the speech (the runtime's lip sync
+  // over the same stretch of audio the video carries).
+  std::vector<motus::Vowels> lips;
+  if (!p.audio.empty()) {
+    std::vector<float> pcm;
+    auto source = motus::open_audio_file(p.audio, motus::kAudioRate);
+    motus::AudioChunk chunk;
+    while (source->read(chunk)) pcm.insert(pcm.end(), chunk.samples.begin(), chunk.samples.end());
+    const size_t skip = std::min(pcm.size(), static_cast<size_t>(p.start * motus::kAudioRate));
+    lips = motus::lipsync_track(pcm.data() + skip, pcm.size() - skip, motus::frame_count(static_cast<int64_t>(pcm.size() - skip)));
+  }
+  std::vector<motus::FaceWeights> faces(static_cast<size_t>(clip.frames()));
+  motus::FaceAnimator face;
+  for (int f = 0; f < clip.frames(); ++f) {
+    const double t = f / clip.fps;
+    const size_t k = static_cast<size_t>(t * motus::kFeatureFps + 0.5);
+    faces[f] = face.face(t, k < lips.size() ? lips[k] : motus::Vowels{}, "");
+  }
+  opt.faces = faces;
   motus::cli::ProgressLine progress("play: video", clip.frames(), "frames");
   opt.progress = [&progress](int64_t done, int64_t) {
     progress.update(static_cast<double>(done));
