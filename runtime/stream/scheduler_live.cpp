@@ -365,12 +365,9 @@ void LiveScheduler::maybe_launch(double now) {
   const LivePlan& p = s_.plan;
   // Windows whose every frame has already gone out (on the miss path) are not worth running.
   while (p.commit_end(next_k_) <= f_pub_) {
-    if (last_missed_k_ < next_k_) {
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      ++counters_.misses;
-      last_missed_k_ = next_k_;
-    }
+    const bool missed = recovery_.skipped(next_k_);
     std::lock_guard<std::mutex> lock(stats_mu_);
+    counters_.misses += missed;
     ++counters_.skipped_windows;
     ++next_k_;
   }
@@ -458,37 +455,13 @@ void LiveScheduler::publish_due(double now) {
     tp.time = static_cast<double>(f) * kTick;
     tp.capture_time = capture_time(f);
     const bool have = f >= ideal_first_ && f < ideal_first_ + static_cast<int64_t>(ideal_.size());
-    if (have) {
-      const Pose ideal = smoothed_model_pose(f);
-      if (holding_) {
-        holding_ = false;
-        blend_left_ = s_.blend_back;
-      }
-      if (blend_left_ > 0) {
-        const Pose held = hold_toward_idle(hold_from_, idle_, f, f - hold_start_);
-        const double w = smoothstep01(static_cast<double>(s_.blend_back - blend_left_ + 1) / s_.blend_back);
-        tp.pose = blend_poses(held, ideal, w);
-        tp.source = PoseSource::kBlendIn;
-        --blend_left_;
-      } else {
-        tp.pose = ideal;
-        tp.source = PoseSource::kModel;
-      }
-    } else {
-      if (!holding_) {
-        holding_ = true;
-        hold_start_ = f;
-        hold_from_ = have_published_ ? last_published_ : idle_.at(f);
-        if (blend_left_ > 0) blend_left_ = 0;
-      }
-      const int64_t k = f / p.hop();
-      if (k != last_missed_k_) {
-        last_missed_k_ = k;
-        std::lock_guard<std::mutex> lock(stats_mu_);
-        ++counters_.misses;
-      }
-      tp.pose = hold_toward_idle(hold_from_, idle_, f, f - hold_start_);
-      tp.source = PoseSource::kHold;
+    const Pose ideal = have ? smoothed_model_pose(f) : Pose{};
+    bool missed = false;
+    tp.pose = recovery_.next(f, have ? &ideal : nullptr, have_published_ ? &last_published_ : nullptr, idle_,
+                             f / p.hop(), tp.source, missed);
+    if (missed) {
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      ++counters_.misses;
     }
     history_.push_back(tp.pose);  // context and holds continue the motion before the gate
     const double idle_w = gate_.next(energy_.take(f));

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "runtime/ring_buffer.h"
+#include "runtime/stream/miss_recovery.h"
 #include "runtime/stream/resample.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/latency_stats.h"
@@ -178,13 +179,9 @@ class LiveScheduler {
   int64_t lookahead_first_ = 0;
   std::deque<Pose> history_;  // recently published poses, frames [history_first_, f_pub_)
   int64_t history_first_ = 0;
-  bool holding_ = false;
-  int64_t hold_start_ = 0;
-  Pose hold_from_;
+  MissRecovery recovery_{s_.blend_back};  // hold / blend-back / miss counting (miss_recovery.h)
   Pose last_published_;
   bool have_published_ = false;
-  int blend_left_ = 0;
-  int64_t last_missed_k_ = -1;
   bool model_busy_ = false;
   LatencyStats latency_;
   // Output low-pass (tick thread): smoother_ has taken the model's track up to frame
