@@ -33,9 +33,6 @@ void layer_norm(OpContext& ctx, const float* x, int rows, int C, const float* g,
 // Exact GELU (erf form, PyTorch's default) in place; tanh approximation if `tanh_approx`.
 void gelu(OpContext& ctx, float* x, long n, bool tanh_approx = false);
 
-// y += x, elementwise.
-void add_inplace(OpContext& ctx, float* y, const float* x, long n);
-
 // Multi-head attention for a batch of B sequences: q is B x Lq x (H*dh) with row stride ldq,
 // k / v are B x Lk x (H*dh) with strides ldk / ldv; out is B x Lq x (H*dh), stride ldo.
 // softmax(q k^T / sqrt(dh)) v per head; no mask (every token attends to every token).

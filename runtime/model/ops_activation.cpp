@@ -21,10 +21,6 @@ __attribute__((target_clones("avx512f", "avx2", "default"))) void gelu_tanh(floa
   }
 }
 
-__attribute__((target_clones("avx512f", "avx2", "default"))) void add_chunk(float* y, const float* x, long n) {
-  for (long i = 0; i < n; ++i) y[i] += x[i];
-}
-
 template <class F>
 void chunked(OpContext& ctx, long n, F&& f) {
   const int tiles = static_cast<int>((n + kChunk - 1) / kChunk);
@@ -37,10 +33,6 @@ void chunked(OpContext& ctx, long n, F&& f) {
 
 void gelu(OpContext& ctx, float* x, long n, bool tanh_approx) {
   chunked(ctx, n, [&](long b, long len) { tanh_approx ? gelu_tanh(x + b, len) : gelu_erf(x + b, len); });
-}
-
-void add_inplace(OpContext& ctx, float* y, const float* x, long n) {
-  chunked(ctx, n, [&](long b, long len) { add_chunk(y + b, x + b, len); });
 }
 
 }  // namespace motus::ops

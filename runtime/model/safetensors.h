@@ -48,7 +48,6 @@ class SafetensorsFile {
   const TensorView& get(const std::string& name) const;
   // F32 tensor with exactly this shape, else InputError naming the tensor and what differs.
   const float* f32(const std::string& name, const std::vector<int64_t>& shape) const;
-  size_t mapped_bytes() const { return size_; }
 
  private:
   SafetensorsFile() = default;

@@ -1,7 +1,5 @@
 #include "runtime/motion/skeleton.h"
 
-#include <fstream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -108,14 +106,6 @@ Skeleton parse_skeleton_json(std::string_view text, const std::string& source) {
   }
   if (s.bones.empty()) throw InputError(source, "no bones");
   return s;
-}
-
-Skeleton load_skeleton(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "cannot open");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_skeleton_json(ss.str(), path);
 }
 
 std::string_view canonical_skeleton_json() {

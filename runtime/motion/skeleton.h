@@ -53,7 +53,6 @@ int bone_index(std::string_view name);           // canonical bone index, -1 whe
 
 // Parses a skeleton document (the canonical.json schema); throws InputError naming `source`.
 Skeleton parse_skeleton_json(std::string_view text, const std::string& source);
-Skeleton load_skeleton(const std::string& path);
 // The embedded canonical.json text (what canonical_skeleton() parsed).
 std::string_view canonical_skeleton_json();
 

@@ -16,7 +16,6 @@ RootPolicy parse_root_policy(const std::string& text, const std::string& what) {
   throw InputError(what, "'" + text + "' is not a root policy (pinned or free)");
 }
 
-const char* root_policy_name(RootPolicy p) { return p == RootPolicy::kPinned ? "pinned" : "free"; }
 
 RootFilter::RootFilter(RootPolicy policy, double fps, double time_constant)
     : policy_(policy), alpha_(1.0 - std::exp(-1.0 / (fps * time_constant))) {

@@ -25,7 +25,6 @@ enum class RootPolicy { kPinned, kFree };
 
 // "pinned" / "free"; throws InputError naming `what` otherwise.
 RootPolicy parse_root_policy(const std::string& text, const std::string& what = "--root");
-const char* root_policy_name(RootPolicy p);
 
 class RootFilter {
  public:

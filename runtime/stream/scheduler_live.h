@@ -92,7 +92,6 @@ class LiveScheduler {
   void set_smoothing(double cutoff_hz) { smooth_request_.store(cutoff_hz); }
   // Frames the low-pass is run ahead by (<= the plan's lookahead), and the lag it leaves
   // (the filter's group delay minus the advance; negative = a slight lead).
-  int smooth_advance() const { return smooth_advance_.load(); }
   double smooth_lag_seconds() const { return smooth_lag_.load(); }
   LiveCounters counters() const;
   LatencySummary latency() const;
