@@ -129,36 +129,39 @@ size_t Graph::scratch_bytes(int B, int T) const {
   return s + 1024;
 }
 
-void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext& ctx, Precision p) const {
-  const Packed& K = pk_;
-  // The projections in and out of the motion representation stay fp32 in every precision: x_t
-  // in and x0 out are what the sampler integrates, and they are a small share of the work
-  // (measured: halves the bf16-vs-fp32 joint angle difference of sampled motion).
-  const Precision io_p = Precision::fp32;
+// The network as named stages (MMoFusion's fused denoiser): style and time tokens, the motion
+// and audio branches (each its own encoder), the shared cross-attention stage, and the output
+// stage. Every buffer comes from the caller's arena, in this order; forward() rewinds it.
+struct Graph::Shape {
+  int B, T, L, d, a, D;
+};
+
+void Graph::style_tokens(const ForwardInputs& in, const Shape& s, Arena& arena, OpContext& ctx, float*& zs_m,
+                         float*& zs_a) const {
+  // Style matrix m[i*Ee + j] = id[i] * emo[j] * keep, and its two tokens.
   const ModelConfig& c = model_.config();
   const ModelWeights& W = model_.weights();
-  const int B = in.batch, T = in.frames, L = T + 2, d = c.d_model, a = c.audio_width, D = c.rep_dim;
-  const int S = c.style_dim(), Ee = c.emotion_dim, Ei = c.identity_dim, P = c.n_parts();
-  if (T < 1 || L > rot_motion_.max_len) throw InputError("", "window of " + std::to_string(T) + " frames is too long");
-  const size_t mark = arena.mark();
-
-  // Style matrix m[i*Ee + j] = id[i] * emo[j] * keep, and its two tokens.
-  float* m = arena.alloc<float>(static_cast<size_t>(B) * S);
-  for (int b = 0; b < B; ++b) {
+  const int S = c.style_dim(), Ee = c.emotion_dim, Ei = c.identity_dim;
+  float* m = arena.alloc<float>(static_cast<size_t>(s.B) * S);
+  for (int b = 0; b < s.B; ++b) {
     const float* id = W.identity_emb + static_cast<long>(in.identity[b]) * Ei;
     const float* em = W.emotion_emb + static_cast<long>(in.emotion[b]) * Ee;
     for (int i = 0; i < Ei; ++i)
       for (int j = 0; j < Ee; ++j) m[static_cast<long>(b) * S + i * Ee + j] = id[i] * em[j] * in.keep[b];
   }
-  float* zs_m = arena.alloc<float>(static_cast<size_t>(B) * d);
-  float* zs_a = arena.alloc<float>(static_cast<size_t>(B) * a);
-  lin(ctx, K.style_to_motion, m, B, zs_m);
-  lin(ctx, K.style_to_audio, m, B, zs_a);
+  zs_m = arena.alloc<float>(static_cast<size_t>(s.B) * s.d);
+  zs_a = arena.alloc<float>(static_cast<size_t>(s.B) * s.a);
+  lin(ctx, pk_.style_to_motion, m, s.B, zs_m);
+  lin(ctx, pk_.style_to_audio, m, s.B, zs_a);
+}
 
+void Graph::time_tokens(const ForwardInputs& in, const Shape& s, Arena& arena, OpContext& ctx, float*& zt_m,
+                        float*& zt_a) const {
   // Time token: mlp.2(silu(mlp.0(pe(t)))), pe interleaved sin/cos.
+  const int B = s.B, d = s.d;
   float* pe = arena.alloc<float>(static_cast<size_t>(B) * d);
-  float* zt_m = arena.alloc<float>(static_cast<size_t>(B) * d);
-  float* zt_a = arena.alloc<float>(static_cast<size_t>(B) * a);
+  zt_m = arena.alloc<float>(static_cast<size_t>(B) * d);
+  zt_a = arena.alloc<float>(static_cast<size_t>(B) * s.a);
   for (int b = 0; b < B; ++b)
     for (int i = 0; i < d / 2; ++i) {
       // float32 steps as in the twin: w = exp(2i * (-ln(10000)/d)), angle = t * w.
@@ -167,18 +170,23 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
       pe[static_cast<long>(b) * d + 2 * i] = std::sin(ang);
       pe[static_cast<long>(b) * d + 2 * i + 1] = std::cos(ang);
     }
-  lin(ctx, K.time_mlp0, pe, B, zt_m);
+  lin(ctx, pk_.time_mlp0, pe, B, zt_m);
   for (long i = 0; i < static_cast<long>(B) * d; ++i) zt_m[i] = zt_m[i] / (1.0f + std::exp(-zt_m[i]));
   std::memcpy(pe, zt_m, sizeof(float) * B * d);
-  lin(ctx, K.time_mlp2, pe, B, zt_m);
-  lin(ctx, K.time_to_audio, zt_m, B, zt_a);
+  lin(ctx, pk_.time_mlp2, pe, B, zt_m);
+  lin(ctx, pk_.time_to_audio, zt_m, B, zt_a);
+}
 
-  // Motion branch tokens [zs_m, h_0..h_{T-1}, zt_m].
+float* Graph::motion_branch(const ForwardInputs& in, const Shape& s, const float* zs_m, const float* zt_m, Arena& arena,
+                            OpContext& ctx, Precision p, Precision io_p) const {
+  // Tokens [zs_m, h_0..h_{T-1}, zt_m], through the motion encoder.
+  const ModelConfig& c = model_.config();
+  const int B = s.B, T = s.T, L = s.L, d = s.d, D = s.D, P = c.n_parts();
   float* xm = arena.alloc<float>(static_cast<size_t>(B) * L * d);
   for (int b = 0; b < B; ++b) {
     float* tok = xm + static_cast<long>(b) * L * d;
     const float* xt = in.x_t + static_cast<long>(b) * T * D;
-    linear(ctx, K.motion_x, xt, T, D, tok + d, d, nullptr, 0, Epilogue::none, io_p);
+    linear(ctx, pk_.motion_x, xt, T, D, tok + d, d, nullptr, 0, Epilogue::none, io_p);
     std::memcpy(tok, zs_m + static_cast<long>(b) * d, sizeof(float) * d);
     std::memcpy(tok + static_cast<long>(L - 1) * d, zt_m + static_cast<long>(b) * d, sizeof(float) * d);
   }
@@ -192,33 +200,46 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
       for (int j = 0; j < D; ++j) kc[r * D + j] = in.known[r * D + j] * kp[r * P + col_part[j]];
     for (int b = 0; b < B; ++b) {
       float* tok = xm + static_cast<long>(b) * L * d + d;
-      linear(ctx, K.motion_known, kc + static_cast<long>(b) * T * D, T, D, tok, d, tok, d, Epilogue::none, p);
-      linear(ctx, K.motion_mask, kp + static_cast<long>(b) * T * P, T, P, tok, d, tok, d);
+      linear(ctx, pk_.motion_known, kc + static_cast<long>(b) * T * D, T, D, tok, d, tok, d, Epilogue::none, p);
+      linear(ctx, pk_.motion_mask, kp + static_cast<long>(b) * T * P, T, P, tok, d, tok, d);
     }
     arena.rewind(km);
   }
   rotary(ctx, rot_motion_, xm, B, L, d);
-  encoder(K.motion_enc, xm, B, L, d, c.heads, arena, ctx, p);
+  encoder(pk_.motion_enc, xm, B, L, d, c.heads, arena, ctx, p);
+  return xm;
+}
 
-  // Audio branch tokens [zs_a, audio_in(s), zt_a] at width a, then up to width d.
+float* Graph::audio_branch(const ForwardInputs& in, const Shape& s, const float* zs_a, const float* zt_a, Arena& arena,
+                           OpContext& ctx, Precision p) const {
+  // Tokens [zs_a, audio_in(s), zt_a] at width a, through the audio encoder, then up to width d.
+  const ModelConfig& c = model_.config();
+  const ModelWeights& W = model_.weights();
+  const int B = s.B, T = s.T, L = s.L, a = s.a;
   float* xa_small = arena.alloc<float>(static_cast<size_t>(B) * L * a);
   for (int b = 0; b < B; ++b) {
     float* tok = xa_small + static_cast<long>(b) * L * a;
     if (in.audio_present && in.audio_present[b] == 0.0f) {
       for (int f = 0; f < T; ++f) std::memcpy(tok + static_cast<long>(1 + f) * a, W.audio_empty, sizeof(float) * a);
     } else {
-      linear(ctx, K.audio_in, in.audio + static_cast<long>(b) * T * c.audio_dim, T, c.audio_dim, tok + a, a, nullptr,
+      linear(ctx, pk_.audio_in, in.audio + static_cast<long>(b) * T * c.audio_dim, T, c.audio_dim, tok + a, a, nullptr,
              0, Epilogue::none, p);
     }
     std::memcpy(tok, zs_a + static_cast<long>(b) * a, sizeof(float) * a);
     std::memcpy(tok + static_cast<long>(L - 1) * a, zt_a + static_cast<long>(b) * a, sizeof(float) * a);
   }
   rotary(ctx, rot_audio_, xa_small, B, L, a);
-  encoder(K.audio_enc, xa_small, B, L, a, c.audio_heads, arena, ctx, p);
-  float* xa = arena.alloc<float>(static_cast<size_t>(B) * L * d);
-  lin(ctx, K.audio_to_motion, xa_small, B * L, xa, p);
+  encoder(pk_.audio_enc, xa_small, B, L, a, c.audio_heads, arena, ctx, p);
+  float* xa = arena.alloc<float>(static_cast<size_t>(B) * L * s.d);
+  lin(ctx, pk_.audio_to_motion, xa_small, B * L, xa, p);
+  return xa;
+}
 
+float* Graph::fuse(const Shape& s, float* xm, const float* xa, Arena& arena, OpContext& ctx, Precision p) const {
   // Shared stage: Fz = MHA(ln_q(X), ln_kv(S)); Fz += ff2(gelu(ff1(ln_ff(Fz)))).
+  const ModelConfig& c = model_.config();
+  const ModelWeights& W = model_.weights();
+  const int B = s.B, L = s.L, d = s.d;
   const long nL = static_cast<long>(B) * L;
   float* lq = arena.alloc<float>(nL * d);
   float* lkv = arena.alloc<float>(nL * d);
@@ -231,18 +252,24 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
     float* q = arena.alloc<float>(nL * d);
     float* kv = arena.alloc<float>(nL * 2 * d);
     float* att = lq;  // ln_q(X) is dead once q is projected
-    lin(ctx, K.fuse_q, lq, nL, q, p);
-    lin(ctx, K.fuse_kv, lkv, nL, kv, p);
+    lin(ctx, pk_.fuse_q, lq, nL, q, p);
+    lin(ctx, pk_.fuse_kv, lkv, nL, kv, p);
     attention(ctx, B, c.heads, d / c.heads, q, L, d, kv, kv + d, L, 2 * d, 2 * d, att, d);
-    lin(ctx, K.fuse_o, att, nL, fz, p);
+    lin(ctx, pk_.fuse_o, att, nL, fz, p);
     arena.rewind(am);
   }
   layer_norm(ctx, fz, nL, d, W.fuse_ln_ff.g, W.fuse_ln_ff.b, c.ln_eps, lq);
-  lin(ctx, K.fuse_ff1, lq, nL, hid, p, nullptr, Epilogue::gelu);
-  lin(ctx, K.fuse_ff2, hid, nL, fz, p, fz);
+  lin(ctx, pk_.fuse_ff1, lq, nL, hid, p, nullptr, Epilogue::gelu);
+  lin(ctx, pk_.fuse_ff2, hid, nL, fz, p, fz);
+  return fz;
+}
 
-  // Output stage tokens [S0+S_{T+1}, X0+X_{T+1}, F0+F_{T+1}, concat([X, S, F] frames)].
-  const int L3 = T + 3;
+void Graph::output_stage(const Shape& s, const float* xm, const float* xa, const float* fz, float* out, Arena& arena,
+                         OpContext& ctx, Precision p, Precision io_p) const {
+  // Tokens [S0+S_{T+1}, X0+X_{T+1}, F0+F_{T+1}, concat([X, S, F] frames)], through the output
+  // encoder, then the frames' tokens out to the representation.
+  const ModelConfig& c = model_.config();
+  const int B = s.B, T = s.T, L = s.L, d = s.d, D = s.D, L3 = T + 3;
   float* cat = arena.alloc<float>(static_cast<size_t>(B) * T * 3 * d);
   float* y = arena.alloc<float>(static_cast<size_t>(B) * L3 * d);
   for (int b = 0; b < B; ++b) {
@@ -261,12 +288,30 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
       std::memcpy(row + d, Sa + static_cast<long>(i + 1) * d, sizeof(float) * d);
       std::memcpy(row + 2 * d, F + static_cast<long>(i + 1) * d, sizeof(float) * d);
     }
-    linear(ctx, K.concat, cat + static_cast<long>(b) * T * 3 * d, T, 3 * d, yb + 3 * d, d, nullptr, 0, Epilogue::none, p);
+    linear(ctx, pk_.concat, cat + static_cast<long>(b) * T * 3 * d, T, 3 * d, yb + 3 * d, d, nullptr, 0, Epilogue::none, p);
   }
-  encoder(K.out_enc, y, B, L3, d, c.heads, arena, ctx, p);
+  encoder(pk_.out_enc, y, B, L3, d, c.heads, arena, ctx, p);
   for (int b = 0; b < B; ++b)
-    linear(ctx, K.out, y + (static_cast<long>(b) * L3 + 3) * d, T, d, out + static_cast<long>(b) * T * D, D, nullptr, 0,
+    linear(ctx, pk_.out, y + (static_cast<long>(b) * L3 + 3) * d, T, d, out + static_cast<long>(b) * T * D, D, nullptr, 0,
            Epilogue::none, io_p);
+}
+
+void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext& ctx, Precision p) const {
+  // The projections in and out of the motion representation stay fp32 in every precision: x_t
+  // in and x0 out are what the sampler integrates, and they are a small share of the work
+  // (measured: halves the bf16-vs-fp32 joint angle difference of sampled motion).
+  const Precision io_p = Precision::fp32;
+  const ModelConfig& c = model_.config();
+  const Shape s{in.batch, in.frames, in.frames + 2, c.d_model, c.audio_width, c.rep_dim};
+  if (s.T < 1 || s.L > rot_motion_.max_len) throw InputError("", "window of " + std::to_string(s.T) + " frames is too long");
+  const size_t mark = arena.mark();
+  float *zs_m, *zs_a, *zt_m, *zt_a;
+  style_tokens(in, s, arena, ctx, zs_m, zs_a);
+  time_tokens(in, s, arena, ctx, zt_m, zt_a);
+  float* xm = motion_branch(in, s, zs_m, zt_m, arena, ctx, p, io_p);
+  const float* xa = audio_branch(in, s, zs_a, zt_a, arena, ctx, p);
+  const float* fz = fuse(s, xm, xa, arena, ctx, p);
+  output_stage(s, xm, xa, fz, out, arena, ctx, p, io_p);
   if (c.detail_taps) detail(in, zt_m, out, arena);
   arena.rewind(mark);
 }

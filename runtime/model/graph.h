@@ -63,6 +63,19 @@ class Graph {
   template <class F>
   void each_linear(F&& f);
   void detail(const ForwardInputs& in, const float* te, float* out, Arena& arena) const;
+  // forward()'s stages, in order (graph.cpp).
+  struct Shape;
+  void style_tokens(const ForwardInputs& in, const Shape& s, Arena& arena, ops::OpContext& ctx, float*& zs_m,
+                    float*& zs_a) const;
+  void time_tokens(const ForwardInputs& in, const Shape& s, Arena& arena, ops::OpContext& ctx, float*& zt_m,
+                   float*& zt_a) const;
+  float* motion_branch(const ForwardInputs& in, const Shape& s, const float* zs_m, const float* zt_m, Arena& arena,
+                       ops::OpContext& ctx, ops::Precision p, ops::Precision io_p) const;
+  float* audio_branch(const ForwardInputs& in, const Shape& s, const float* zs_a, const float* zt_a, Arena& arena,
+                      ops::OpContext& ctx, ops::Precision p) const;
+  float* fuse(const Shape& s, float* xm, const float* xa, Arena& arena, ops::OpContext& ctx, ops::Precision p) const;
+  void output_stage(const Shape& s, const float* xm, const float* xa, const float* fz, float* out, Arena& arena,
+                    ops::OpContext& ctx, ops::Precision p, ops::Precision io_p) const;
   const Model& model_;
   Packed pk_;
   std::mutex prepare_mu_;
