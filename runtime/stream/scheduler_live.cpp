@@ -219,13 +219,17 @@ void LiveScheduler::tick_main() {
 
 // 16 kHz samples leaving the capture side: cleaned (live input is never fatal: a NaN from the
 // host becomes silence and is counted), heard by the lip sync, then the features.
-void LiveScheduler::consume(float* samples, size_t k) {
+void LiveScheduler::guard(float* samples, size_t k) {
   SampleGuardCounts g;
   if (guard_samples(samples, k, g)) {
     std::lock_guard<std::mutex> lock(stats_mu_);
     counters_.audio_guarded.nonfinite += g.nonfinite;
     counters_.audio_guarded.clipped += g.clipped;
   }
+}
+
+void LiveScheduler::consume(float* samples, size_t k) {
+  guard(samples, k);
   if (s_.on_audio) s_.on_audio(samples, k, sample_time(consumed_ + static_cast<int64_t>(k) - 1));
   extractor_.push(samples, k);
   consumed_ += static_cast<int64_t>(k);
@@ -260,12 +264,7 @@ void LiveScheduler::drain_raw(bool done) {
       const size_t k = raw_ring_.try_pop(raw_scratch_.data(), std::min(left, raw_scratch_.size()));
       if (k == 0) break;  // cannot happen: the samples were pushed before their record
       left -= k;
-      SampleGuardCounts g;  // before the filter, which would spread a NaN over its length
-      if (guard_samples(raw_scratch_.data(), k, g)) {
-        std::lock_guard<std::mutex> lock(stats_mu_);
-        counters_.audio_guarded.nonfinite += g.nonfinite;
-        counters_.audio_guarded.clipped += g.clipped;
-      }
+      guard(raw_scratch_.data(), k);  // before the filter, which would spread a NaN over its length
       resampled_.clear();
       resampler_->process(raw_scratch_.data(), k, resampled_, false);
       if (!resampled_.empty()) consume(resampled_.data(), resampled_.size());

@@ -121,6 +121,7 @@ class LiveScheduler {
   void drain_audio();
   void drain_ring();
   void drain_raw(bool done);
+  void guard(float* samples, size_t k);  // cleans in place, counts what it cleaned
   void consume(float* samples, size_t k);
   double capture_time(int64_t frame) const;
   // Motus-clock capture time of input sample `s` (from the feeder's anchors).

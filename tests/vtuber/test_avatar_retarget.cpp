@@ -201,21 +201,16 @@ struct Loaded {
   RetargetSkeleton skel;
 };
 
+Loaded load_written(int version) {
+  Loaded x;
+  x.file = write_a_pose_vrm(version);
+  x.avatar = render::load_avatar(x.file.path);
+  x.skel = render::retarget_skeleton(x.avatar);
+  return x;
+}
+
 const Loaded& loaded(int version = 1) {
-  static const Loaded l1 = [] {
-    Loaded x;
-    x.file = write_a_pose_vrm(1);
-    x.avatar = render::load_avatar(x.file.path);
-    x.skel = render::retarget_skeleton(x.avatar);
-    return x;
-  }();
-  static const Loaded l0 = [] {
-    Loaded x;
-    x.file = write_a_pose_vrm(0);
-    x.avatar = render::load_avatar(x.file.path);
-    x.skel = render::retarget_skeleton(x.avatar);
-    return x;
-  }();
+  static const Loaded l1 = load_written(1), l0 = load_written(0);
   return version == 0 ? l0 : l1;
 }
 
