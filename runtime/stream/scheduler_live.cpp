@@ -25,18 +25,13 @@ LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, P
       s_(settings),
       publish_(std::move(publish)),
       on_end_(std::move(on_end)),
-      ring_(settings.ring_seconds * kAudioRate),
-      anchors_ring_(4096),
-      raw_ring_(settings.ring_seconds * 48000),
-      raw_chunks_(4096) {
+      capture_(settings.ring_seconds),
+      worker_(model) {
   s_.plan.validate();
   guidance_.store(s_.sampler.guidance);
   if (model_.rep_dim() != kRepDim)
     throw InputError("model", "motion representation has " + std::to_string(model_.rep_dim()) +
                                   " columns, this runtime expects " + std::to_string(kRepDim));
-  scratch_.resize(4096);
-  raw_scratch_.resize(4096);
-  resampled_.reserve(4 * 4096 + 1024);  // 4096 raw samples at >= 4 kHz, and the filter's tail
 }
 
 LiveScheduler::~LiveScheduler() {
@@ -44,10 +39,8 @@ LiveScheduler::~LiveScheduler() {
     std::lock_guard<std::mutex> lock(mu_);
     stop_ = true;
   }
-  job_cv_.notify_all();
   done_cv_.notify_all();
   if (tick_thread_.joinable()) tick_thread_.join();
-  if (model_thread_.joinable()) model_thread_.join();
 }
 
 double LiveScheduler::warm_up() {
@@ -92,38 +85,8 @@ void LiveScheduler::start() {
     counters_.playout_delay = delay_;
   }
   use_smoothing(s_.smooth_hz);
-  model_thread_ = std::thread([this] { model_main(); });
+  worker_.start();
   tick_thread_ = std::thread([this] { tick_main(); });
-}
-
-size_t LiveScheduler::push_audio(const float* samples, size_t n, double capture_time, int sample_rate) {
-  if (sample_rate != kAudioRate && (sample_rate < Resampler::kMinRate || sample_rate > Resampler::kMaxRate))
-    throw InputError("audio", "sample rate " + std::to_string(sample_rate) + " Hz is outside " +
-                                  std::to_string(static_cast<int>(Resampler::kMinRate)) + ".." +
-                                  std::to_string(static_cast<int>(Resampler::kMaxRate)));
-  if (input_done_.load(std::memory_order_relaxed) || n == 0) return n;
-  if (sample_rate != kAudioRate) raw_mode_ = true;
-  if (raw_mode_) {
-    // Samples first, then the record that tells the tick thread they are there; a push that
-    // finds no room for its record keeps nothing (the record ring holds 4096 pushes).
-    if (raw_chunks_.size() >= raw_chunks_.capacity()) {
-      raw_dropped_.fetch_add(n, std::memory_order_relaxed);
-      return 0;
-    }
-    const size_t k = raw_ring_.try_push(samples, std::min<size_t>(n, UINT32_MAX));
-    if (k > 0) {
-      const RawChunk c{sample_rate, static_cast<uint32_t>(k), capture_time};
-      raw_chunks_.try_push(&c, 1);
-    }
-    return k;
-  }
-  const size_t k = ring_.try_push(samples, n);
-  if (k > 0) {
-    const Anchor a{produced_, capture_time};
-    anchors_ring_.try_push(&a, 1);
-  }
-  produced_ += static_cast<int64_t>(k);
-  return k;
 }
 
 std::string LiveScheduler::error() const {
@@ -148,7 +111,7 @@ void LiveScheduler::fail(const std::string& message) {
 }
 
 void LiveScheduler::finish() {
-  input_done_.store(true, std::memory_order_release);
+  capture_.finish();
   if (!started_) return;
   std::unique_lock<std::mutex> lock(mu_);
   done_cv_.wait(lock, [&] { return ended_ || stop_; });
@@ -157,45 +120,14 @@ void LiveScheduler::finish() {
 LiveCounters LiveScheduler::counters() const {
   std::lock_guard<std::mutex> lock(stats_mu_);
   LiveCounters c = counters_;
-  c.audio_dropped = ring_.dropped() + raw_ring_.dropped() + raw_dropped_.load(std::memory_order_relaxed);
+  c.audio_dropped = capture_.dropped();
+  c.audio_guarded = capture_.guarded();
   return c;
 }
 
 LatencySummary LiveScheduler::latency() const {
   std::lock_guard<std::mutex> lock(stats_mu_);
   return latency_.summary();
-}
-
-void LiveScheduler::model_main() {
-  for (;;) {
-    Job job;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      job_cv_.wait(lock, [&] { return stop_ || job_.has_value(); });
-      if (stop_) return;
-      job = std::move(*job_);
-      job_.reset();
-    }
-    job.req.features = job.features.data();
-    job.req.known = job.known.data();
-    job.req.known_mask = job.mask.data();
-    Result r;
-    r.k = job.k;
-    const auto t0 = std::chrono::steady_clock::now();
-    SamplerSettings sampler = s_.sampler;
-    sampler.guidance = job.guidance;
-    try {
-      auto out = model_.generate(std::span<const WindowRequest>(&job.req, 1), sampler);
-      r.rep = std::move(out[0]);
-    } catch (const std::exception& e) {
-      spdlog::error("live: window {} failed: {}", job.k, e.what());
-    } catch (...) {
-      spdlog::error("live: window {} failed: unknown exception", job.k);
-    }
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::lock_guard<std::mutex> lock(mu_);
-    result_ = std::move(r);
-  }
 }
 
 void LiveScheduler::tick_main() {
@@ -217,81 +149,15 @@ void LiveScheduler::tick_main() {
   }
 }
 
-// 16 kHz samples leaving the capture side: cleaned (live input is never fatal: a NaN from the
-// host becomes silence and is counted), heard by the lip sync, then the features.
-void LiveScheduler::guard(float* samples, size_t k) {
-  SampleGuardCounts g;
-  if (guard_samples(samples, k, g)) {
-    std::lock_guard<std::mutex> lock(stats_mu_);
-    counters_.audio_guarded.nonfinite += g.nonfinite;
-    counters_.audio_guarded.clipped += g.clipped;
-  }
-}
-
-void LiveScheduler::consume(float* samples, size_t k) {
-  guard(samples, k);
-  if (s_.on_audio) s_.on_audio(samples, k, sample_time(consumed_ + static_cast<int64_t>(k) - 1));
-  extractor_.push(samples, k);
-  consumed_ += static_cast<int64_t>(k);
-}
-
-void LiveScheduler::drain_ring() {
-  for (;;) {
-    const size_t k = ring_.try_pop(scratch_.data(), scratch_.size());
-    if (k == 0) break;
-    consume(scratch_.data(), k);
-  }
-}
-
-// The host's own-rate input, resampled here rather than on the host's thread. Each push's
-// capture time anchors the first 16 kHz sample made from it. `done`: the host has finished, so
-// once everything it pushed is taken, the filter's tail is flushed.
-void LiveScheduler::drain_raw(bool done) {
-  RawChunk c;
-  while (raw_chunks_.try_pop(&c, 1) == 1) {
-    if (!resampler_ || resampler_rate_ != c.rate) {
-      if (resampler_) {  // a new rate: the old filter's tail belongs before it
-        resampled_.clear();
-        const float none = 0.0f;
-        resampler_->process(&none, 0, resampled_, true);
-        if (!resampled_.empty()) consume(resampled_.data(), resampled_.size());
-      }
-      resampler_ = std::make_unique<Resampler>(c.rate, kAudioRate);
-      resampler_rate_ = c.rate;
-    }
-    anchors_.push_back({consumed_, c.time});
-    for (size_t left = c.count; left > 0;) {
-      const size_t k = raw_ring_.try_pop(raw_scratch_.data(), std::min(left, raw_scratch_.size()));
-      if (k == 0) break;  // cannot happen: the samples were pushed before their record
-      left -= k;
-      guard(raw_scratch_.data(), k);  // before the filter, which would spread a NaN over its length
-      resampled_.clear();
-      resampler_->process(raw_scratch_.data(), k, resampled_, false);
-      if (!resampled_.empty()) consume(resampled_.data(), resampled_.size());
-    }
-  }
-  if (done && resampler_ && !raw_flushed_ && raw_chunks_.size() == 0) {
-    raw_flushed_ = true;
-    resampled_.clear();
-    const float none = 0.0f;
-    resampler_->process(&none, 0, resampled_, true);
-    if (!resampled_.empty()) consume(resampled_.data(), resampled_.size());
-  }
-}
-
 void LiveScheduler::drain_audio() {
-  // Read before draining: when the host has finished, everything it pushed is in the rings now.
-  const bool done = input_done_.load(std::memory_order_acquire);
-  Anchor a;
-  while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
-  drain_ring();
-  drain_raw(done);
-  if (done && total_ < 0 && ring_.size() == 0 && raw_chunks_.size() == 0) {
-    // The producer stopped before input_done_ was set, so everything it pushed is drained.
-    while (anchors_ring_.try_pop(&a, 1) == 1) anchors_.push_back(a);
-    drain_ring();
+  // Cleaned 16 kHz samples: heard by the lip sync first (its short path), then the features.
+  const bool complete = capture_.drain([this](float* pcm, size_t n, double capture_end) {
+    if (s_.on_audio) s_.on_audio(pcm, n, capture_end);
+    extractor_.push(pcm, n);
+  });
+  if (complete) {
     extractor_.finish();
-    total_ = frame_count(consumed_);
+    total_ = frame_count(capture_.consumed());
   }
   frames_tmp_.clear();
   if (extractor_.pop(frames_tmp_) > 0) {
@@ -301,20 +167,8 @@ void LiveScheduler::drain_audio() {
   if (total_ >= 0 && !feats_.finished()) feats_.finish();
 }
 
-double LiveScheduler::sample_time(int64_t s) const {
-  if (anchors_.empty()) return now_seconds();
-  // Latest anchor at or before s (anchors are in sample order).
-  const Anchor* best = &anchors_.front();
-  for (auto it = anchors_.rbegin(); it != anchors_.rend(); ++it)
-    if (it->sample <= s) {
-      best = &*it;
-      break;
-    }
-  return best->time + static_cast<double>(s - best->sample) / kAudioRate;
-}
-
 double LiveScheduler::capture_time(int64_t frame) const {
-  return sample_time(frame_center(std::max<int64_t>(frame, 0))) + (frame < 0 ? frame * kTick : 0.0);
+  return capture_.sample_time(frame_center(std::max<int64_t>(frame, 0))) + (frame < 0 ? frame * kTick : 0.0);
 }
 
 const Pose& LiveScheduler::reference(int64_t f) const {
@@ -326,7 +180,7 @@ const Pose& LiveScheduler::reference(int64_t f) const {
   return idle_.base();
 }
 
-void LiveScheduler::integrate(Result&& r) {
+void LiveScheduler::integrate(ModelWorker::Result&& r) {
   const LivePlan& p = s_.plan;
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
@@ -374,7 +228,7 @@ void LiveScheduler::maybe_launch(double now) {
   if (total_ >= 0 && p.commit_begin(k) >= total_) return;
   if (!feats_.finished() && feats_.available() < p.needed_end(k)) return;
 
-  Job job;
+  ModelWorker::Job job;
   job.k = k;
   const int W = p.window, C = p.context;
   const int64_t first = p.first(k);
@@ -392,12 +246,9 @@ void LiveScheduler::maybe_launch(double now) {
   job.req.emotion = static_cast<int>(static_cast<uint32_t>(style >> 32));
   job.req.identity = static_cast<int>(static_cast<uint32_t>(style));
   job.req.seed = window_seed(s_.seed, k);
-  job.guidance = guidance_.load();
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    job_ = std::move(job);
-  }
-  job_cv_.notify_one();
+  job.sampler = s_.sampler;
+  job.sampler.guidance = guidance_.load();
+  worker_.submit(std::move(job));
   model_busy_ = true;
   ++next_k_;
   feats_.drop_before(p.first(next_k_));
@@ -494,7 +345,7 @@ void LiveScheduler::publish_due(double now) {
 
 void LiveScheduler::step(double now) {
   drain_audio();
-  if (anchors_.empty()) {
+  if (!capture_.started()) {
     if (total_ >= 0) {  // the input ended before any speech arrived
       std::lock_guard<std::mutex> lock(mu_);
       ended_ = true;
@@ -503,23 +354,14 @@ void LiveScheduler::step(double now) {
     }
     return;
   }
-  std::optional<Result> r;
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    if (result_) {
-      r = std::move(result_);
-      result_.reset();
-    }
-  }
-  if (r) {
+  if (std::optional<ModelWorker::Result> r = worker_.take()) {
     model_busy_ = false;
     integrate(std::move(*r));
   }
   maybe_launch(now);
   publish_due(now);
   // Anchors older than the next frame to publish are no longer needed.
-  const int64_t s = frame_center(f_pub_);
-  while (anchors_.size() > 1 && anchors_[1].sample <= s) anchors_.pop_front();
+  capture_.forget_before(frame_center(f_pub_));
   if (total_ >= 0 && f_pub_ >= total_) {
     if (on_end_) on_end_();
     std::lock_guard<std::mutex> lock(mu_);

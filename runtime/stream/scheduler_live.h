@@ -5,7 +5,11 @@
 // cross-faded out of the previous window's lookahead. A window that is not back by the time
 // its first frame is due is a deadline miss: the tick keeps publishing, easing from the last
 // pose toward the idle motion, and blends back into the model's motion when the window lands.
-// Audio comes in through a lock-free ring, so capture never waits on the tick or the model.
+// Its parts: LiveCapture (live_capture.h) takes the host's audio through lock-free rings, so
+// capture never waits on the tick or the model; ModelWorker (model_worker.h) runs the windows;
+// MissRecovery (miss_recovery.h) decides what a frame shows when its window is late. This class
+// is the tick that joins them: features, the window plan, the committed motion track, smoothing
+// and publication.
 // The output low-pass runs here, on the model's track, ahead of publication: frame f goes out
 // with the filtered pose of frame f + advance, the frames past the committed ones coming from
 // the last window's lookahead, so the filter's lag is taken out as offline does (pose_smoother.h).
@@ -22,15 +26,14 @@
 #include <thread>
 #include <vector>
 
-#include "runtime/ring_buffer.h"
-#include "runtime/stream/miss_recovery.h"
-#include "runtime/stream/resample.h"
 #include "runtime/stream/features.h"
+#include "runtime/stream/live_capture.h"
+#include "runtime/stream/miss_recovery.h"
+#include "runtime/stream/model_worker.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/live_idle.h"
 #include "runtime/stream/pose_smoother.h"
 #include "runtime/stream/pose_stream.h"
-#include "runtime/stream/sample_guard.h"
 #include "runtime/stream/scheduler_common.h"
 #include "runtime/stream/scheduler_model.h"
 #include "runtime/stream/window_plan.h"
@@ -72,9 +75,11 @@ class LiveScheduler {
   // Audio at another rate than 16 kHz is queued as it comes and resampled on the tick thread
   // (from the first such push on, every push goes that way, so the order is kept). Throws
   // InputError for a rate outside Resampler's range.
-  size_t push_audio(const float* samples, size_t n, double capture_time, int sample_rate = kAudioRate);
+  size_t push_audio(const float* samples, size_t n, double capture_time, int sample_rate = kAudioRate) {
+    return capture_.push(samples, n, capture_time, sample_rate);
+  }
   // Samples the input ring holds (its capacity, at 16 kHz).
-  size_t capacity_samples() const { return ring_.capacity(); }
+  size_t capacity_samples() const { return capture_.capacity_samples(); }
   // The first failure of a scheduler thread (a sink that threw, a bug), "" when none. After a
   // failure the stream has ended: the queue is closed and finish() returns at once.
   std::string error() const;
@@ -97,36 +102,12 @@ class LiveScheduler {
   LatencySummary latency() const;
 
  private:
-  struct Anchor {
-    int64_t sample;
-    double time;
-  };
-  struct Job {
-    int64_t k = 0;
-    std::vector<float> features, known;
-    std::vector<uint8_t> mask;
-    WindowRequest req;
-    float guidance = 0;
-  };
-  struct Result {
-    int64_t k = 0;
-    std::vector<float> rep;
-    double seconds = 0;
-  };
-
   void tick_main();
-  void model_main();
   void fail(const std::string& message);
   void step(double now);
   void drain_audio();
-  void drain_ring();
-  void drain_raw(bool done);
-  void guard(float* samples, size_t k);  // cleans in place, counts what it cleaned
-  void consume(float* samples, size_t k);
   double capture_time(int64_t frame) const;
-  // Motus-clock capture time of input sample `s` (from the feeder's anchors).
-  double sample_time(int64_t s) const;
-  void integrate(Result&& r);
+  void integrate(ModelWorker::Result&& r);
   void maybe_launch(double now);
   void publish_due(double now);
   const Pose& reference(int64_t f) const;
@@ -141,35 +122,15 @@ class LiveScheduler {
   IdleMotion idle_;
   double delay_ = 0;
 
-  // Capture side.
-  SpscRing<float> ring_;
-  SpscRing<Anchor> anchors_ring_;
-  int64_t produced_ = 0;  // samples accepted into the ring (producer only)
-  std::atomic<bool> input_done_{false};
-  // Audio at the host's own rate (after its first push at a rate other than 16 kHz): samples,
-  // and per push its rate, length and capture time, for the tick thread to resample.
-  struct RawChunk {
-    int rate;
-    uint32_t count;
-    double time;
-  };
-  SpscRing<float> raw_ring_;
-  SpscRing<RawChunk> raw_chunks_;
-  bool raw_mode_ = false;  // producer only
-  std::atomic<uint64_t> raw_dropped_{0};
+  LiveCapture capture_;
+  ModelWorker worker_;
 
   // Tick-thread state.
   FeatureExtractor extractor_;
   FeatureTrack feats_;
   EnergyTrack energy_;
   SilenceGate gate_;
-  std::vector<float> scratch_, frames_tmp_;
-  std::unique_ptr<Resampler> resampler_;  // tick thread: the raw input's converter
-  int resampler_rate_ = 0;
-  std::vector<float> raw_scratch_, resampled_;
-  bool raw_flushed_ = false;
-  std::deque<Anchor> anchors_;
-  int64_t consumed_ = 0;   // samples taken from the ring
+  std::vector<float> frames_tmp_;
   int64_t total_ = -1;     // frames in the stream once the input is done
   int64_t next_k_ = 0;     // next window to launch
   int64_t f_pub_ = 0;      // next frame to publish
@@ -193,11 +154,9 @@ class LiveScheduler {
   std::atomic<int> smooth_advance_{0};
   std::atomic<double> smooth_lag_{0.0};
 
-  // Model thread hand-off.
+  // The end of the stream, and why it ended early.
   mutable std::mutex mu_;
-  std::condition_variable job_cv_, done_cv_;
-  std::optional<Job> job_;
-  std::optional<Result> result_;
+  std::condition_variable done_cv_;
   bool stop_ = false, ended_ = false;
   std::string error_;  // guarded by mu_
 
@@ -205,7 +164,7 @@ class LiveScheduler {
   std::atomic<float> guidance_{0};
   mutable std::mutex stats_mu_;
   LiveCounters counters_;
-  std::thread tick_thread_, model_thread_;
+  std::thread tick_thread_;
   bool started_ = false;
 };
 
