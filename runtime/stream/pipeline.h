@@ -18,97 +18,21 @@
 // model's inpainting mask, generated on a model thread; a motion tick publishes one pose every
 // 1/30 s at a fixed playout delay behind capture. A window that misses its deadline does not
 // stop the motion: the pose eases toward an idle pose and blends back when the window arrives.
+//
+// Each mode is its own pipeline (pipeline_offline.h, pipeline_live.h) and both publish through
+// one PosePublisher (pose_publisher.h: root policy -> smoother -> face -> sinks -> poll queue);
+// this class resolves the defaults, checks what callers pass, and forwards.
 #pragma once
-#include <atomic>
-#include <cstddef>
-#include <cstdint>
 #include <memory>
 #include <string>
-#include <vector>
 
-#include "runtime/model/generator.h"
-#include "runtime/stream/latency_stats.h"
+#include "runtime/stream/pipeline_options.h"
 #include "runtime/stream/pose_stream.h"
-#include "runtime/stream/root_policy.h"
-#include "runtime/stream/window_plan.h"
 
 namespace motus {
 
 class Model;
 class WindowModel;
-
-enum class PipelineMode { kOffline, kLive };
-
-// The live window plan (runtime/stream/window_plan.h holds its one set of defaults) and the
-// playout delay.
-struct LiveWindowing : LivePlan {
-  // How far the published motion trails capture, seconds. <= 0 = derived from the window plan
-  // and the measured model time at start-up.
-  double playout_delay = 0.0;
-};
-
-struct PipelineOptions {
-  PipelineMode mode = PipelineMode::kOffline;
-  std::string model_path = "assets/models/default.safetensors";
-  int threads = 0;  // model thread pool size; 0 = every hardware thread
-  // steps <= 0 / guidance < 0 (the defaults): the model file's for this mode.
-  SamplerSettings sampler;
-  int emotion = 0, identity = 0;  // indices into the model's tables
-  uint64_t seed = 0;
-
-  // Offline windowing (MMoFusion's long-sequence sampling: 300-frame windows, stride 270,
-  // 30-frame cross-fades; window_plan.h).
-  OfflinePlan offline;
-  int offline_batch = 4;  // windows denoised together per generate() call
-
-  LiveWindowing live;
-  // Root heading / XZ position of the published poses (runtime/stream/root_policy.h): pinned
-  // keeps the avatar in place facing the camera (sway kept, drift removed); free is the
-  // model's own trajectory. Applied to every consumer (sinks and poll_pose alike).
-  RootPolicy root = RootPolicy::kPinned;
-  double root_time_constant = 3.0;  // seconds: drift slower than this is removed when pinned
-  // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied to every
-  // consumer with its lag compensated: offline after the root policy, live on the model's track
-  // ahead of publication (the window's lookahead frames; PipelineStats::smooth_lag is what is
-  // left). < 0 = the model's default (its smooth_hz; none for a WindowModel without a file), 0 = off.
-  double smooth_hz = -1.0;
-  // Poses held for poll_pose(); the oldest is dropped (and counted) when nobody polls.
-  size_t pose_queue = 256;
-  // Offline: what a non-finite sample does. false (the CLI: a file with NaN in it is a bad
-  // file) throws InputError naming the sample; true (the C library) makes it silence and counts
-  // it in PipelineStats::audio_nonfinite, as live mode always does.
-  bool guard_audio = false;
-};
-
-// Sampler steps for a model without a file (a test's WindowModel); a model file carries its own
-// (ModelConfig::offline_steps / live_steps, which default to these for files from before).
-constexpr int kDefaultOfflineSteps = 25;
-constexpr int kDefaultLiveSteps = 6;
-inline int default_steps(PipelineMode mode) { return mode == PipelineMode::kLive ? kDefaultLiveSteps : kDefaultOfflineSteps; }
-
-struct PipelineStats {
-  LatencySummary latency;      // capture of a moment's speech -> publication of its pose
-  // Live: capture of the speech the mouth shows -> publication (lip sync's own short path, which
-  // does not wait for the body's playout delay), over the poses published while speech arrived.
-  LatencySummary mouth_latency;
-  int64_t deadline_misses = 0; // live: windows that were not ready when their first frame was due
-  int64_t windows = 0;         // windows generated
-  int64_t frames = 0;          // poses published
-  int64_t hold_frames = 0;     // poses published from the miss path (hold / blend-in)
-  int64_t audio_dropped = 0;   // samples lost because the input ring was full
-  int64_t audio_nonfinite = 0; // NaN / Inf samples turned into silence (live, or guard_audio)
-  int64_t audio_clipped = 0;   // samples beyond +-kMaxSampleMagnitude, clamped
-  int64_t input_capacity = 0;  // live: samples (16 kHz) the input ring holds
-  int64_t poses_dropped = 0;   // poses dropped from the poll queue (nobody polled)
-  double model_seconds = 0;    // wall time inside the generator
-  double playout_delay = 0;    // live: the delay in use, seconds
-  double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
-  int sampler_steps = 0;       // the sampler steps in use (the model's default when none was given)
-  float guidance = 0;          // the guidance weight in use
-  double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds: what the
-                               // lag compensation leaves (offline and live run the filter ahead;
-                               // -14 ms at 4 Hz, a slight lead)
-};
 
 class Pipeline {
  public:

@@ -1,0 +1,77 @@
+#include "runtime/stream/pipeline_live.h"
+
+#include "runtime/clock.h"
+#include "runtime/stream/features.h"
+
+namespace motus {
+
+namespace {
+PublisherSettings publisher_settings(const PipelineOptions& o) {
+  PublisherSettings p;
+  p.root = o.root;
+  p.root_time_constant = o.root_time_constant;
+  p.smooth_hz = 0;  // the scheduler smooths ahead of publication, on the model's track
+  p.queue = o.pose_queue;
+  p.seed = o.seed;
+  return p;
+}
+}  // namespace
+
+LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz)
+    : ModePipeline(publisher_settings(opt), model.emotions(), [this](const TimedPose&) { return mouth(); }),
+      smooth_hz_(smooth_hz),
+      sched_(
+          model,
+          [&] {
+            LiveSettings s;
+            s.plan = opt.live;
+            s.sampler = opt.sampler;
+            s.seed = opt.seed;
+            s.playout_delay = opt.live.playout_delay;
+            s.smooth_hz = smooth_hz;
+            s.on_audio = [this](const float* pcm, size_t n, double capture_end) {
+              lips_.push(pcm, n);
+              lips_capture_ = capture_end;
+              lips_fresh_ = true;
+            };
+            return s;
+          }(),
+          [this](TimedPose&& tp) { pub_.publish(std::move(tp)); }, [this] { pub_.end(); }) {
+  sched_.set_style(opt.emotion, opt.identity);
+  pub_.set_emotion(opt.emotion);
+}
+
+Vowels LivePipeline::mouth() {
+  const Vowels v = lips_.update();
+  if (lips_fresh_) {
+    // Capture of the middle of the lip sync's window -> this pose going out.
+    const double window_centre = 0.5 * LipSync::kWindow / kAudioRate;
+    std::lock_guard<std::mutex> lock(mouth_mu_);
+    mouth_latency_.add(now_seconds() - (lips_capture_ - window_centre));
+    lips_fresh_ = false;
+  }
+  return v;
+}
+
+void LivePipeline::stats(PipelineStats& s) const {
+  {
+    std::lock_guard<std::mutex> lock(mouth_mu_);
+    s.mouth_latency = mouth_latency_.summary();
+  }
+  s.guidance = sched_.guidance();
+  s.smooth_lag = sched_.smooth_lag_seconds();
+  const LiveCounters c = sched_.counters();
+  s.latency = sched_.latency();
+  s.deadline_misses = c.misses;
+  s.windows = c.windows;
+  s.frames = c.frames;
+  s.hold_frames = c.hold_frames;
+  s.audio_dropped = static_cast<int64_t>(c.audio_dropped);
+  s.audio_nonfinite = static_cast<int64_t>(c.audio_guarded.nonfinite);
+  s.audio_clipped = static_cast<int64_t>(c.audio_guarded.clipped);
+  s.input_capacity = static_cast<int64_t>(sched_.capacity_samples());
+  s.model_seconds = c.model_seconds;
+  s.playout_delay = c.playout_delay;
+}
+
+}  // namespace motus

@@ -1,0 +1,53 @@
+// The live pipeline: the host's audio goes straight into the live scheduler's capture rings
+// (scheduler_live.h), whose motion tick publishes a pose every 1/30 s through the publisher. The
+// mouth does not wait for the body's windows: it follows the newest speech the tick drained, and
+// its own capture-to-publication latency is measured.
+#pragma once
+#include <atomic>
+#include <mutex>
+
+#include "runtime/stream/latency_stats.h"
+#include "runtime/stream/lipsync.h"
+#include "runtime/stream/pipeline_mode.h"
+#include "runtime/stream/scheduler_live.h"
+
+namespace motus {
+
+class LivePipeline final : public ModePipeline {
+ public:
+  // `opt` with its defaults resolved; `smooth_hz` the cutoff in use (run inside the scheduler).
+  LivePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz);
+
+  void start() override { sched_.start(); }  // warms the model up and starts the threads
+  bool feed(const float* samples, size_t n, int rate, double capture_time) override {
+    return sched_.push_audio(samples, n, capture_time, rate) == n;
+  }
+  void finish() override { sched_.finish(); }
+  void set_style(int emotion, int identity) override {
+    sched_.set_style(emotion, identity);
+    pub_.set_emotion(emotion);
+  }
+  void set_guidance(float g) override { sched_.set_guidance(g); }
+  void set_smoothing(double hz) override {
+    sched_.set_smoothing(hz);
+    smooth_hz_ = hz;
+  }
+  float guidance() const override { return sched_.guidance(); }
+  double smoothing() const override { return smooth_hz_.load(); }
+  void stats(PipelineStats& s) const override;
+  std::string error() const override { return sched_.error(); }
+
+ private:
+  Vowels mouth();
+
+  // Tick thread: the mouth's short path.
+  LipSync lips_;
+  double lips_capture_ = 0;  // capture time of the newest sample the mouth has heard
+  bool lips_fresh_ = false;  // audio arrived since the last pose (after the speech ends, none does)
+  mutable std::mutex mouth_mu_;
+  LatencyStats mouth_latency_;
+  std::atomic<double> smooth_hz_;
+  LiveScheduler sched_;
+};
+
+}  // namespace motus

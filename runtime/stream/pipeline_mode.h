@@ -1,0 +1,51 @@
+// The part of a Pipeline that differs by mode, behind one interface: OfflinePipeline
+// (pipeline_offline.h) and LivePipeline (pipeline_live.h). Both own a PosePublisher, so every
+// pose leaves through the same root policy, smoother, face and sinks. The Pipeline facade
+// (pipeline.h) resolves the defaults and checks its callers' values before they get here.
+#pragma once
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "runtime/error.h"
+#include "runtime/stream/pipeline_options.h"
+#include "runtime/stream/pose_publisher.h"
+
+namespace motus {
+
+class ModePipeline {
+ public:
+  virtual ~ModePipeline() = default;
+  ModePipeline(const ModePipeline&) = delete;
+  ModePipeline& operator=(const ModePipeline&) = delete;
+
+  virtual void start() {}
+  // Samples at `rate` (> 0) captured at `capture_time` (motus clock); see Pipeline::feed_audio.
+  virtual bool feed(const float* samples, size_t n, int rate, double capture_time) = 0;
+  virtual void finish() = 0;
+  // Checked by the caller against the model's tables.
+  virtual void set_style(int emotion, int identity) = 0;
+  // Checked by the caller; only live streams can change these once running.
+  virtual void set_guidance(float) {
+    throw InputError("guidance", "can only change during a live stream (offline: set it in the options)");
+  }
+  virtual void set_smoothing(double) {
+    throw InputError("smoothing", "can only change during a live stream (offline: set it in the options)");
+  }
+  virtual float guidance() const = 0;
+  virtual double smoothing() const = 0;
+  // Fills the fields this mode knows.
+  virtual void stats(PipelineStats& s) const = 0;
+  virtual std::string error() const { return {}; }
+
+  PosePublisher& publisher() { return pub_; }
+  const PosePublisher& publisher() const { return pub_; }
+
+ protected:
+  ModePipeline(const PublisherSettings& s, std::vector<std::string> emotions, PosePublisher::Mouth mouth)
+      : pub_(s, std::move(emotions), std::move(mouth)) {}
+
+  PosePublisher pub_;
+};
+
+}  // namespace motus

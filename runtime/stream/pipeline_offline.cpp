@@ -1,0 +1,109 @@
+#include "runtime/stream/pipeline_offline.h"
+
+#include "runtime/stream/sample_guard.h"
+#include "runtime/stream/scheduler_model.h"
+
+namespace motus {
+
+namespace {
+PublisherSettings publisher_settings(const PipelineOptions& o, double smooth_hz) {
+  PublisherSettings p;
+  p.root = o.root;
+  p.root_time_constant = o.root_time_constant;
+  p.smooth_hz = smooth_hz;
+  p.queue = o.pose_queue;
+  p.seed = o.seed;
+  return p;
+}
+
+OfflineSettings scheduler_settings(const PipelineOptions& o) {
+  OfflineSettings s;
+  s.plan = o.offline;
+  s.batch = o.offline_batch;
+  s.sampler = o.sampler;
+  s.seed = o.seed;
+  return s;
+}
+}  // namespace
+
+OfflinePipeline::OfflinePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz)
+    : ModePipeline(publisher_settings(opt, smooth_hz), model.emotions(),
+                   [this](const TimedPose& tp) {
+                     Vowels v{};
+                     lips_.get(tp.frame, v);  // each frame's mouth from its own stretch of speech
+                     return v;
+                   }),
+      guard_audio_(opt.guard_audio),
+      guidance_(opt.sampler.guidance),
+      smooth_hz_(smooth_hz),
+      sched_(model, scheduler_settings(opt), [this](TimedPose&& tp) { pub_.publish(std::move(tp)); }) {
+  sched_.set_style(opt.emotion, opt.identity);
+  pub_.set_emotion(opt.emotion);
+}
+
+void OfflinePipeline::take_features() {
+  frames_tmp_.clear();
+  if (extractor_.pop(frames_tmp_) > 0) sched_.add_features(frames_tmp_);
+}
+
+bool OfflinePipeline::feed(const float* samples, size_t n, int rate, double) {
+  const float* data = samples;
+  size_t count = n;
+  // Cleaned before the resampler or the extractor could see them (guard_audio); otherwise the
+  // extractor refuses a bad sample by name.
+  if (guard_audio_ && !samples_clean(data, count)) {
+    guarded_.assign(data, data + count);
+    SampleGuardCounts g;
+    guard_samples(guarded_.data(), count, g);
+    nonfinite_ += g.nonfinite;
+    clipped_ += g.clipped;
+    data = guarded_.data();
+  }
+  if (rate != kAudioRate) {
+    if (!resampler_ || resampler_rate_ != rate) {
+      resampler_ = std::make_unique<Resampler>(rate, kAudioRate);
+      resampler_rate_ = rate;
+    }
+    resampled_.clear();
+    resampler_->process(data, count, resampled_, false);
+    data = resampled_.data();
+    count = resampled_.size();
+  }
+  extractor_.push(data, count);
+  lips_.push(data, count);
+  samples_ += static_cast<int64_t>(count);
+  take_features();
+  return true;
+}
+
+void OfflinePipeline::finish() {
+  // The resampler holds the last few ms of the speech in its filter.
+  if (resampler_) {
+    const float none = 0.0f;
+    resampled_.clear();
+    resampler_->process(&none, 0, resampled_, true);
+    if (!resampled_.empty()) {
+      extractor_.push(resampled_.data(), resampled_.size());
+      lips_.push(resampled_.data(), resampled_.size());
+      samples_ += static_cast<int64_t>(resampled_.size());
+    }
+    resampler_.reset();
+  }
+  extractor_.finish();
+  lips_.finish();
+  take_features();
+  sched_.finish(frame_count(samples_));
+  pub_.end();
+}
+
+void OfflinePipeline::stats(PipelineStats& s) const {
+  s.guidance = guidance_;
+  s.smooth_lag = pub_.residual_lag_seconds();
+  s.audio_nonfinite = static_cast<int64_t>(nonfinite_.load());
+  s.audio_clipped = static_cast<int64_t>(clipped_.load());
+  s.windows = sched_.windows();
+  s.frames = sched_.frames_published();
+  s.model_seconds = sched_.model_seconds();
+}
+
+}  // namespace motus
