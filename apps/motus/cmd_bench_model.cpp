@@ -19,6 +19,7 @@
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/model/cpu_features.h"
+#include "runtime/model/forward_plan.h"
 #include "runtime/model/generator.h"
 #include "runtime/model/graph.h"
 #include "runtime/model/model.h"
@@ -47,33 +48,11 @@ double peak_rss_mb() {
   return ru.ru_maxrss / 1024.0;
 }
 
-struct Shape {
-  int M, K, N, count;
-};
+using Shape = motus::MatmulShape;
 
-// The matrix products of one guided step (batch 2B) of the forward, as the graph issues them.
-std::vector<Shape> forward_shapes(const motus::ModelConfig& c, int B2, int T) {
-  const int L = T + 2, L3 = T + 3, d = c.d_model, a = c.audio_width;
-  std::vector<Shape> s;
-  auto enc = [&](int layers, int M, int w, int f) {
-    if (!layers) return;
-    s.push_back({M, w, w, 4 * layers});
-    s.push_back({M, w, f, layers});
-    s.push_back({M, f, w, layers});
-  };
-  s.push_back({T, c.rep_dim, d, B2});
-  enc(c.motion_layers, B2 * L, d, c.ffn);
-  s.push_back({T, c.audio_dim, a, B2});
-  enc(c.audio_layers, B2 * L, a, c.audio_ffn);
-  s.push_back({B2 * L, a, d, 1});
-  s.push_back({B2 * L, d, d, 4});
-  s.push_back({B2 * L, d, c.ffn, 1});
-  s.push_back({B2 * L, c.ffn, d, 1});
-  s.push_back({T, 3 * d, d, B2});
-  enc(c.out_layers, B2 * L3, d, c.ffn);
-  s.push_back({T, d, c.rep_dim, B2});
-  return s;
-}
+// The matrix products of one guided step (batch 2B) of the forward, as the graph issues them
+// (runtime/model/forward_plan.h).
+std::vector<Shape> forward_shapes(const motus::ModelConfig& c, int B2, int T) { return motus::plan_forward(c, B2, T).matmuls; }
 
 // OpenBLAS on those shapes with every worker running its own full sgemm at once: the rate the
 // library itself reaches on this machine and thread count, the ceiling the engine is held to.

@@ -1,13 +1,13 @@
 #include "runtime/model/model.h"
 
-#include "runtime/model/graph.h"
-
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
 
 #include "runtime/contract.h"
 #include "runtime/error.h"
+#include "runtime/model/forward_plan.h"
+#include "runtime/model/graph.h"
 #include "runtime/motion/representation.h"
 #include "runtime/motion/skeleton.h"
 
@@ -258,20 +258,6 @@ std::unique_ptr<Model> Model::load(const std::string& path) {
   return m;
 }
 
-double Model::flops_per_forward(int frames) const {
-  const ModelConfig& c = config_;
-  const double n = frames + 2, d = c.d_model, a = c.audio_width, D = c.rep_dim;
-  auto layer = [](double w, double ffn, double len, double kv) {
-    return 2 * (len * w * w * 2 + kv * w * w * 2 + len * w * ffn * 2 + 2 * len * kv * w);
-  };
-  double f = 2.0 * frames * d * D;
-  f += c.motion_layers * layer(d, c.ffn, n, n);
-  f += 2.0 * frames * a * c.audio_dim + c.audio_layers * layer(a, c.audio_ffn, n, n) + 2 * n * a * d;
-  f += layer(d, c.ffn, n, n);
-  f += 2.0 * frames * 3 * d * d;
-  f += c.out_layers * layer(d, c.ffn, frames + 3, frames + 3);
-  f += 2.0 * frames * d * D;
-  return f;
-}
+double Model::flops_per_forward(int frames) const { return plan_forward(config_, 1, frames).flops(); }
 
 }  // namespace motus

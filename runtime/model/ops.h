@@ -10,9 +10,20 @@
 
 namespace motus::ops {
 
+// A heavy op as it ran, for checking a forward against its plan (forward_plan.h): a packed
+// matrix product y[M,N] = x[M,K] W[N,K]^T, or an attention over B x H heads.
+struct OpRecord {
+  bool attention = false;
+  int M = 0, K = 0, N = 0;
+  int B = 0, H = 0, dh = 0, Lq = 0, Lk = 0;
+};
+
 struct OpContext {
   ThreadPool& pool;
   std::vector<Arena>& scratch;  // one per worker, each at least attention_scratch_floats()
+  // When set, the packed linears and the attentions append what they run (on the calling
+  // thread, before the work is split). Off in the steady state: it allocates.
+  std::vector<OpRecord>* trace = nullptr;
 };
 
 // Makes BLAS single-threaded: motus drives the threads. Needed even though CMake links the serial

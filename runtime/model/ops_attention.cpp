@@ -37,6 +37,12 @@ long attention_scratch_floats(int Lq, int Lk) {
 
 void attention(OpContext& ctx, int B, int H, int dh, const float* q, int Lq, int ldq, const float* k, const float* v,
                int Lk, int ldk, int ldv, float* out, int ldo) {
+  if (ctx.trace) {
+    OpRecord rec;
+    rec.attention = true;
+    rec.B = B, rec.H = H, rec.dh = dh, rec.Lq = Lq, rec.Lk = Lk;
+    ctx.trace->push_back(rec);
+  }
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
   const KernelIsa isa = kernel_isa();
   if (isa != KernelIsa::generic && dh <= 64) {

@@ -74,6 +74,11 @@ long linear_scratch_floats(int max_in) {
 void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ldx, float* y, int ldy, const float* r,
             int ldr, Epilogue ep, Precision p) {
   if (M <= 0) return;
+  if (ctx.trace) {
+    OpRecord rec;
+    rec.M = M, rec.K = l.in, rec.N = l.out;
+    ctx.trace->push_back(rec);
+  }
   if (p == Precision::bf16 && l.panels_bf16.empty())
     throw RuntimeError("linear: bf16 requested but the weights are not packed for it (CPU without AVX512_BF16?)");
   if (l.panels.empty()) {
