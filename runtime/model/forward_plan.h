@@ -39,4 +39,7 @@ struct ForwardPlan {
 // noise next to the rest and which the FLOP figures have always left out.
 ForwardPlan plan_forward(const ModelConfig& c, int batch, int frames, bool inpainting = false, bool heavy_only = true);
 
+// The same plan's FLOPs without building it (no allocation: the generator asks per call).
+double forward_flops(const ModelConfig& c, int batch, int frames, bool inpainting = false, bool heavy_only = true);
+
 }  // namespace motus

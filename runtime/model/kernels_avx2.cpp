@@ -209,31 +209,52 @@ MOTUS_AVX2 float softmax_row(float* s, int Lk) {
 
 // out[r][c0, c0+16) = (P row r . V[:, c0, c0+16)) * inv[r] for 6 score rows (stride Lp); n =
 // head columns left from c0; rows >= `rows` are computed on valid scratch but not stored.
+// `Full` (n >= 16, every head width the models use) is its own instantiation: with the tail
+// masks live in the loop, the 12 accumulators no longer fit the 16 ymm registers and the
+// compiler spilled them to the stack on every key (measured: the hottest lines of attention).
+template <bool Full>
 MOTUS_AVX2 void pv_tile(const float* s, long Lp, const float* v, long ldv, int Lk, int c0, int n, const float* inv,
                         float* out, long ldo, int rows) {
   __m256 acc[6][2];
 #pragma GCC unroll 6
   for (int r = 0; r < 6; ++r) acc[r][0] = acc[r][1] = _mm256_setzero_ps();
-  const __m256i m0 = tail_mask(n), m1 = tail_mask(n - 8);
-  const bool full = n >= 16;
   const float* vc = v + c0;
-  for (int k = 0; k < Lk; ++k, vc += ldv) {
-    const __m256 b0 = full ? _mm256_loadu_ps(vc) : _mm256_maskload_ps(vc, m0);
-    const __m256 b1 = full ? _mm256_loadu_ps(vc + 8) : _mm256_maskload_ps(vc + 8, m1);
+  if constexpr (Full) {
+    for (int k = 0; k < Lk; ++k, vc += ldv) {
+      const __m256 b0 = _mm256_loadu_ps(vc), b1 = _mm256_loadu_ps(vc + 8);
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) {
+        const __m256 a = _mm256_broadcast_ss(s + r * Lp + k);
+        acc[r][0] = _mm256_fmadd_ps(a, b0, acc[r][0]);
+        acc[r][1] = _mm256_fmadd_ps(a, b1, acc[r][1]);
+      }
+    }
+    // Unrolled with constant indices: a loop to `rows` would index acc at run time and keep the
+    // whole array in memory (stored back on every key).
 #pragma GCC unroll 6
     for (int r = 0; r < 6; ++r) {
-      const __m256 a = _mm256_broadcast_ss(s + r * Lp + k);
-      acc[r][0] = _mm256_fmadd_ps(a, b0, acc[r][0]);
-      acc[r][1] = _mm256_fmadd_ps(a, b1, acc[r][1]);
-    }
-  }
-  for (int r = 0; r < rows; ++r) {
-    const __m256 sc = _mm256_set1_ps(inv[r]);
-    float* o = out + r * ldo + c0;
-    if (full) {
+      if (r >= rows) break;
+      const __m256 sc = _mm256_set1_ps(inv[r]);
+      float* o = out + r * ldo + c0;
       _mm256_storeu_ps(o, _mm256_mul_ps(acc[r][0], sc));
       _mm256_storeu_ps(o + 8, _mm256_mul_ps(acc[r][1], sc));
-    } else {
+    }
+  } else {
+    const __m256i m0 = tail_mask(n), m1 = tail_mask(n - 8);
+    for (int k = 0; k < Lk; ++k, vc += ldv) {
+      const __m256 b0 = _mm256_maskload_ps(vc, m0), b1 = _mm256_maskload_ps(vc + 8, m1);
+#pragma GCC unroll 6
+      for (int r = 0; r < 6; ++r) {
+        const __m256 a = _mm256_broadcast_ss(s + r * Lp + k);
+        acc[r][0] = _mm256_fmadd_ps(a, b0, acc[r][0]);
+        acc[r][1] = _mm256_fmadd_ps(a, b1, acc[r][1]);
+      }
+    }
+#pragma GCC unroll 6
+    for (int r = 0; r < 6; ++r) {
+      if (r >= rows) break;
+      const __m256 sc = _mm256_set1_ps(inv[r]);
+      float* o = out + r * ldo + c0;
       _mm256_maskstore_ps(o, m0, _mm256_mul_ps(acc[r][0], sc));
       _mm256_maskstore_ps(o + 8, m1, _mm256_mul_ps(acc[r][1], sc));
     }
@@ -259,7 +280,8 @@ MOTUS_AVX2 void attention_head(const float* q, long ldq, int Lq, const float* k,
     for (int r = 0; r < 6; ++r) qr[r] = q + (i0 + std::min(r, rows - 1)) * ldq;  // tail rows repeat the last
     scores6(qr, kt, Lp, dh, scale2, s);
     for (int r = 0; r < 6; ++r) inv[r] = softmax_row(s + static_cast<long>(r) * Lp, Lk);
-    for (int c0 = 0; c0 < dh; c0 += 16) pv_tile(s, Lp, v, ldv, Lk, c0, dh - c0, inv, out + i0 * ldo, ldo, rows);
+    for (int c0 = 0; c0 < dh; c0 += 16)
+      (dh - c0 >= 16 ? pv_tile<true> : pv_tile<false>)(s, Lp, v, ldv, Lk, c0, dh - c0, inv, out + i0 * ldo, ldo, rows);
   }
 }
 

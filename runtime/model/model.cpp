@@ -258,6 +258,6 @@ std::unique_ptr<Model> Model::load(const std::string& path) {
   return m;
 }
 
-double Model::flops_per_forward(int frames) const { return plan_forward(config_, 1, frames).flops(); }
+double Model::flops_per_forward(int frames) const { return forward_flops(config_, 1, frames); }
 
 }  // namespace motus

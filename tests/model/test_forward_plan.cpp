@@ -81,6 +81,8 @@ TEST(ForwardPlan, GraphIssuesExactlyThePlannedOps) {
       EXPECT_LT(heavy.matmuls.size(), motus::plan_forward(model->config(), B, T, false, false).matmuls.size());
       // The FLOPs the generator reports per window are the heavy plan's.
       EXPECT_DOUBLE_EQ(model->flops_per_forward(T) * B, heavy.flops());
+      EXPECT_DOUBLE_EQ(motus::forward_flops(model->config(), B, T, true, false),
+                       motus::plan_forward(model->config(), B, T, true, false).flops());
       EXPECT_NEAR(heavy.flops(), traced_flops(ran), 0.01 * traced_flops(ran));
     }
   }
