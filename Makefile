@@ -65,10 +65,13 @@ test-python:
 test-fuzz:
 	@scripts/run-fuzzers build-asan $(FUZZ_SECONDS)
 
-bench: build
+# Every figure as a ratio against a baseline run beside it: features vs real time, the model vs
+# OpenBLAS on its own shapes and vs the PyTorch twin, rendering vs the default avatar.
+bench: setup
+	@$(MAKE) --no-print-directory build
 	@build/bin/motus bench features
-	@if build/bin/motus bench --help 2>/dev/null | grep -q model; then build/bin/motus bench model; fi
-	@if build/bin/motus bench --help 2>/dev/null | grep -q render; then build/bin/motus bench render $(foreach a,$(wildcard ../shared/data/avatars/*.vrm),--avatar $(a)); fi
+	@build/bin/motus bench model --compare-torch
+	@build/bin/motus bench render $(foreach a,$(wildcard ../shared/data/avatars/*.vrm),--avatar $(a))
 
 # Long live run (benchmark, not a test): real speech looped, VMC + 720p offscreen; see README.
 soak: setup

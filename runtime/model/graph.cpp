@@ -122,6 +122,7 @@ size_t Graph::scratch_bytes(int B, int T) const {
   s += f(B * L * d) + f(B * L * c.ffn);                     // fused, fuse FFN
   s += f(B * T * 3 * d) + f(B * L3 * d);                    // concat input, output tokens
   s += f(B * T * D) + f(B * T * c.n_parts());               // known read-in
+  s += Arena::round_up(B * sizeof(int)) * 2;                // the audio branch's unique sequences
   // The deepest nested scope: an encoder (tmp + hidden) plus its attention.
   const size_t enc_d = f(B * L3 * d) + f(B * L3 * std::max(c.ffn, 1)) + mha_floats(B, L3, L3, d);
   const size_t enc_a = f(B * L * a) + f(B * L * c.audio_ffn) + mha_floats(B, L, L, a);
@@ -215,10 +216,34 @@ float* Graph::audio_branch(const ForwardInputs& in, const Shape& s, const float*
   // Tokens [zs_a, audio_in(s), zt_a] at width a, through the audio encoder, then up to width d.
   const ModelConfig& c = model_.config();
   const ModelWeights& W = model_.weights();
-  const int B = s.B, T = s.T, L = s.L, a = s.a;
-  float* xa_small = arena.alloc<float>(static_cast<size_t>(B) * L * a);
+  const int B = s.B, T = s.T, L = s.L, a = s.a, d = s.d;
+  // Sequences with no speech and no style (guidance's unconditional half when it drops the
+  // speech) at the same step have the same tokens: the branch runs once for each such group and
+  // the result is copied (every op is row-independent, so the copy is bit-identical). Offline
+  // batches of 4 guided windows run 5 audio sequences instead of 8.
+  int* slot = arena.alloc<int>(static_cast<size_t>(B));  // b's row in the unique set
+  int* first = arena.alloc<int>(static_cast<size_t>(B));  // the unique set's sequences
+  int U = 0;
   for (int b = 0; b < B; ++b) {
-    float* tok = xa_small + static_cast<long>(b) * L * a;
+    const bool blank = in.audio_present && in.audio_present[b] == 0.0f && in.keep[b] == 0.0f;
+    slot[b] = -1;
+    if (blank)
+      for (int u = 0; u < U; ++u) {
+        const int f = first[u];
+        if (in.audio_present[f] == 0.0f && in.keep[f] == 0.0f && in.t[f] == in.t[b]) {
+          slot[b] = u;
+          break;
+        }
+      }
+    if (slot[b] < 0) {
+      slot[b] = U;
+      first[U++] = b;
+    }
+  }
+  float* xa_small = arena.alloc<float>(static_cast<size_t>(B) * L * a);
+  for (int u = 0; u < U; ++u) {
+    const int b = first[u];
+    float* tok = xa_small + static_cast<long>(u) * L * a;
     if (in.audio_present && in.audio_present[b] == 0.0f) {
       for (int f = 0; f < T; ++f) std::memcpy(tok + static_cast<long>(1 + f) * a, W.audio_empty, sizeof(float) * a);
     } else {
@@ -228,10 +253,15 @@ float* Graph::audio_branch(const ForwardInputs& in, const Shape& s, const float*
     std::memcpy(tok, zs_a + static_cast<long>(b) * a, sizeof(float) * a);
     std::memcpy(tok + static_cast<long>(L - 1) * a, zt_a + static_cast<long>(b) * a, sizeof(float) * a);
   }
-  rotary(ctx, rot_audio_, xa_small, B, L, a);
-  encoder(pk_.audio_enc, xa_small, B, L, a, c.audio_heads, arena, ctx, p);
-  float* xa = arena.alloc<float>(static_cast<size_t>(B) * L * s.d);
-  lin(ctx, pk_.audio_to_motion, xa_small, B * L, xa, p);
+  rotary(ctx, rot_audio_, xa_small, U, L, a);
+  encoder(pk_.audio_enc, xa_small, U, L, a, c.audio_heads, arena, ctx, p);
+  float* xa = arena.alloc<float>(static_cast<size_t>(B) * L * d);
+  lin(ctx, pk_.audio_to_motion, xa_small, U * L, xa, p);
+  // Spread the unique rows out, last first: slot[b] <= b, and every reader of row u comes at or
+  // after u's first sequence, so no row is overwritten before it has been copied.
+  const size_t row = sizeof(float) * static_cast<size_t>(L) * d;
+  for (int b = B - 1; b >= 0; --b)
+    if (slot[b] != b) std::memcpy(xa + static_cast<long>(b) * L * d, xa + static_cast<long>(slot[b]) * L * d, row);
   return xa;
 }
 

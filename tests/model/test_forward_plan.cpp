@@ -95,3 +95,58 @@ TEST(ForwardPlan, InpaintingAddsTheKnownContextProducts) {
   EXPECT_EQ(ran, planned(motus::plan_forward(c, 2, 41, true, false)));
   EXPECT_NE(ran, planned(motus::plan_forward(c, 2, 41, false, false)));
 }
+
+// Guidance's unconditional half with the speech dropped: sequences with no speech and no style
+// at the same step run the audio branch once (the audio attentions, dh = audio width / heads,
+// see one batch per distinct group), and the forward's output is unchanged by the sharing.
+TEST(ForwardPlan, BlankAudioSequencesShareOneAudioBranch) {
+  const auto model = motus::Model::load(kShipped);
+  const auto& c = model->config();
+  motus::Graph graph(*model);
+  const int B = 8, T = 45;
+  std::mt19937 g(5);
+  std::normal_distribution<float> nd;
+  std::vector<float> x(static_cast<size_t>(B) * T * c.rep_dim), a(static_cast<size_t>(B) * T * c.audio_dim);
+  for (auto& v : x) v = nd(g);
+  for (auto& v : a) v = nd(g);
+  std::vector<float> keep = {1, 1, 1, 1, 0, 0, 0, 0}, present = keep;
+  std::vector<int> emo = {0, 1, 2, 3, 0, 1, 2, 3}, id(B, 0);
+  motus::ThreadPool pool(2);
+  motus::Arena arena(graph.scratch_bytes(B, T));
+  std::vector<motus::Arena> scratch(pool.size());
+  for (auto& s : scratch) s.reserve(sizeof(float) * graph.worker_scratch_floats(T));
+  auto run = [&](const std::vector<float>& t, int& audio_batch) {
+    std::vector<motus::ops::OpRecord> trace;
+    motus::ops::OpContext ctx{pool, scratch, &trace};
+    motus::ForwardInputs in;
+    in.batch = B, in.frames = T, in.x_t = x.data(), in.t = t.data(), in.audio = a.data();
+    in.emotion = emo.data(), in.identity = id.data(), in.keep = keep.data(), in.audio_present = present.data();
+    std::vector<float> out(x.size());
+    graph.forward(in, out.data(), arena, ctx);
+    audio_batch = 0;
+    for (const auto& r : trace)
+      if (r.attention && r.dh == c.audio_width / c.audio_heads) audio_batch = r.B;
+    return out;
+  };
+  int shared = 0, split = 0;
+  const auto out_shared = run(std::vector<float>(B, 600.0f), shared);
+  EXPECT_EQ(shared, 5);  // 4 with speech + 1 for the 4 blank ones
+  std::vector<float> t2(B, 600.0f);
+  t2[7] = 300.0f;  // another step: its own run
+  run(t2, split);
+  EXPECT_EQ(split, 6);
+  // Each window forwarded on its own gives the same numbers as the shared batch.
+  for (int b = 0; b < B; b += 3) {
+    motus::Arena one_arena(graph.scratch_bytes(1, T));
+    motus::ops::OpContext ctx{pool, scratch};
+    motus::ForwardInputs in;
+    const float t1 = 600.0f;
+    in.batch = 1, in.frames = T, in.x_t = x.data() + static_cast<long>(b) * T * c.rep_dim, in.t = &t1;
+    in.audio = a.data() + static_cast<long>(b) * T * c.audio_dim;
+    in.emotion = &emo[b], in.identity = &id[b], in.keep = &keep[b], in.audio_present = &present[b];
+    std::vector<float> out(static_cast<size_t>(T) * c.rep_dim);
+    graph.forward(in, out.data(), one_arena, ctx);
+    EXPECT_TRUE(std::equal(out.begin(), out.end(), out_shared.begin() + static_cast<long>(b) * T * c.rep_dim))
+        << "sequence " << b;
+  }
+}

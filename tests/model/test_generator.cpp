@@ -169,3 +169,23 @@ TEST(Model, RefusesBrokenFiles) {
     EXPECT_NE(std::string(e.what()).find("test_generator.cpp"), std::string::npos);
   }
 }
+
+// Windows generated together equal the same windows generated one at a time, bit for bit, with
+// either unconditional pass (with the speech dropped, the batch shares one audio branch run for
+// its unconditional half: graph.cpp).
+TEST(Generator, BatchedWindowsEqualOneAtATime) {
+  auto model = motus::Model::load(kTiny);
+  motus::ThreadPool pool(2);
+  for (motus::Uncond u : {motus::Uncond::Speech, motus::Uncond::Style}) {
+    SCOPED_TRACE(motus::uncond_name(u));
+    motus::SamplerSettings s{motus::Sampler::Ddim, 5, 2.5f};
+    s.uncond = u;
+    motus::Generator gen(*model, pool);
+    Windows w(4, 40, gen.rep_dim(), false);
+    const auto together = gen.generate(w.reqs, s);
+    for (int i = 0; i < 4; ++i) {
+      const auto alone = gen.generate(std::span<const motus::WindowRequest>(&w.reqs[i], 1), s);
+      EXPECT_EQ(alone[0], together[i]) << "window " << i;
+    }
+  }
+}
