@@ -48,7 +48,8 @@ def test_motus_eval_prints_model_and_baselines(tmp_path):
     res = json.loads(out.read_text())
     systems = ("model", "mean_pose", "random_clip", "nearest_neighbour")
     for s in systems:
-        assert set(res[s]) == {"fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99"}
+        assert set(res[s]) == {"fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99", "acc_ratio",
+                               "jerk_ratio", "speed_hellinger"}
         assert all(np.isfinite(v) for v in res[s].values())
     assert res["settings"]["generated_by"] == "engine"
     # scored as render/live publish it: through the model's output low-pass
@@ -59,6 +60,9 @@ def test_motus_eval_prints_model_and_baselines(tmp_path):
     unsmoothed = json.loads(raw.read_text())
     assert unsmoothed["settings"]["smooth_hz"] == 0
     assert res["model"]["hand_acc_p99"] < 0.7 * unsmoothed["model"]["hand_acc_p99"]   # the shake it removes
+    assert res["model"]["jerk_ratio"] < unsmoothed["model"]["jerk_ratio"]             # the proxies see it too
+    assert 0 <= res["model"]["speed_hellinger"] <= 1 and res["mean_pose"]["speed_hellinger"] > 0.9
+    assert res["reference"]["mean_jerk"] > 0
     assert res["mean_pose"] == unsmoothed["mean_pose"]                                # baselines untouched
     assert res["mean_pose"]["speed_ratio"] == 0 and res["mean_pose"]["beat_align"] == 0
     assert res["model"]["speed_ratio"] > 0 and res["model"]["l1_div"] > 0
@@ -84,7 +88,7 @@ def test_eval_scores_exactly_what_render_writes(tmp_path):
     r = python_eval(tmp_path, wav, ref, tmp_path / "py.json", "--steps", "10", "--seed", "3")
     assert r.returncode == 0, r.stderr[-3000:]
     cli, py = json.loads((tmp_path / "cli.json").read_text()), json.loads((tmp_path / "py.json").read_text())
-    for m in ("speed_ratio", "l1_div", "hand_acc_p99", "beat_align"):
+    for m in ("speed_ratio", "l1_div", "hand_acc_p99", "beat_align", "jerk_ratio", "speed_hellinger"):
         assert abs(cli["model"][m] - py["model"][m]) <= 1e-4 * max(1.0, abs(cli["model"][m])), m
 
 

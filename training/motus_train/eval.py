@@ -33,7 +33,8 @@ DEFAULT_CORPUS = REPO / "training" / "runs" / "cache3"   # corpus_build --shards
 DEFAULT_SRC = REPO.parent / "shared" / "data"
 FORMATS = ("zeggs9", "bvh", "beat2")
 SYSTEMS = ("model", "mean_pose", "random_clip", "nearest_neighbour")
-COLUMNS = ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99")
+COLUMNS = ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99", "acc_ratio", "jerk_ratio",
+           "speed_hellinger")
 
 
 class EvalError(Exception):
@@ -157,7 +158,11 @@ def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
     return {"fgd": M.frechet(z_gen, z_ref) if len(z_gen) > 1 and len(z_ref) > 1 else float("nan"),
             "beat_align": M.beat_align(M.motion_beats(pos), onsets),
             "diversity": M.diversity(z_gen), "l1_div": M.l1_diversity(pos), "speed_ratio": M.speed_ratio(pos, ref_pos),
-            "hand_acc_p99": M.hand_acc_p99(pos)}
+            "hand_acc_p99": M.hand_acc_p99(pos),
+            # GENEA-style human-likeness proxies, against the capture
+            "acc_ratio": M.mean_acceleration(pos) / max(M.mean_acceleration(ref_pos), 1e-9),
+            "jerk_ratio": M.mean_jerk(pos) / max(M.mean_jerk(ref_pos), 1e-9),
+            "speed_hellinger": M.speed_hellinger(pos, ref_pos)}
 
 
 def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:
@@ -183,7 +188,8 @@ def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, excl
     z_ref = fgdmod.latents(ae, ref_pos)
     out["reference"] = {"beat_align": M.beat_align(M.motion_beats(ref_pos), onsets),
                         "diversity": M.diversity(z_ref), "l1_div": M.l1_diversity(ref_pos),
-                        "hand_acc_p99": M.hand_acc_p99(ref_pos), "frames": n}
+                        "hand_acc_p99": M.hand_acc_p99(ref_pos), "mean_acceleration": M.mean_acceleration(ref_pos),
+                        "mean_jerk": M.mean_jerk(ref_pos), "frames": n}
     return out
 
 

@@ -6,6 +6,10 @@
 - L1 diversity: mean absolute deviation of every joint position from its mean over the clip (m).
 - Speed ratio: mean joint speed of a motion over that of the ground truth.
 - Hand acceleration p99: the 99th percentile of the hands' acceleration (m/s²), the shake measure.
+- Human-likeness proxies of the GENEA challenge (Kucherenko et al.): mean acceleration (m/s²) and
+  mean jerk (m/s³) over every joint, reported as ratios to the capture's (1 = as smooth and as
+  lively as the real motion; jerk far above 1 is shake), and the Hellinger distance between the
+  generated and the captured per-joint speed histograms (0 = the same distribution, 1 = disjoint).
 - FGD / Diversity: in the latent space of the motion autoencoder (fgd.py); `frechet` here.
 """
 from __future__ import annotations
@@ -65,6 +69,40 @@ def hand_acc_p99(pos: np.ndarray, fps: float = 30.0, hands=(6, 10)) -> float:
         return 0.0
     a = np.diff(pos[:, list(hands)], 2, axis=0) * fps * fps
     return float(np.percentile(np.linalg.norm(a, axis=-1), 99))
+
+
+def mean_acceleration(pos: np.ndarray, fps: float = 30.0) -> float:
+    """Mean magnitude of every joint's acceleration (m/s²), second differences at `fps`."""
+    if len(pos) < 3:
+        return 0.0
+    return float(np.linalg.norm(np.diff(pos, 2, axis=0), axis=-1).mean() * fps ** 2)
+
+
+def mean_jerk(pos: np.ndarray, fps: float = 30.0) -> float:
+    """Mean magnitude of every joint's jerk (m/s³), third differences at `fps`."""
+    if len(pos) < 4:
+        return 0.0
+    return float(np.linalg.norm(np.diff(pos, 3, axis=0), axis=-1).mean() * fps ** 3)
+
+
+def speed_hellinger(pos: np.ndarray, ref: np.ndarray, fps: float = 30.0, bins: int = 32) -> float:
+    """Hellinger distance between the joint-speed histograms of `pos` and `ref`, per joint on bins
+    spanning the capture's speeds (the top bin takes everything faster), averaged over joints."""
+    if len(pos) < 2 or len(ref) < 2:
+        return 1.0
+    v = np.linalg.norm(np.diff(pos, axis=0), axis=-1) * fps   # (T-1, J)
+    r = np.linalg.norm(np.diff(ref, axis=0), axis=-1) * fps
+    out = []
+    for j in range(r.shape[1]):
+        top = max(float(np.percentile(r[:, j], 99.5)), 1e-6)
+        edges = np.linspace(0.0, top, bins)
+        hp = np.bincount(np.searchsorted(edges, v[:, j], side="right") - 1, minlength=bins)[:bins].astype(float)
+        hr = np.bincount(np.searchsorted(edges, r[:, j], side="right") - 1, minlength=bins)[:bins].astype(float)
+        hp /= hp.sum()
+        hr /= hr.sum()
+        bc = np.sqrt(hp * hr).sum()   # Bhattacharyya coefficient
+        out.append(np.sqrt(max(0.0, 1.0 - bc)))
+    return float(np.mean(out))
 
 
 def frechet(a: np.ndarray, b: np.ndarray) -> float:

@@ -65,3 +65,29 @@ def test_hand_acc_p99_is_the_analytic_acceleration():
     shaky = pos.copy()
     shaky[::2, 6, 2] += 0.01  # 1 cm frame-to-frame shake: 2 cm * 900 = 18 m/s² per frame
     assert M.hand_acc_p99(shaky) > 10 * want / 8
+
+
+def test_acceleration_and_jerk_are_the_analytic_ones():
+    # Every joint on a circle of radius r at f Hz: |a| = r w^2, |j| = r w^3 (w = 2 pi f).
+    t = np.arange(900) / 30.0
+    pos = np.zeros((900, 11, 3))
+    r, f = 0.1, 0.5
+    w = 2 * np.pi * f
+    pos[..., 0] = (r * np.cos(w * t))[:, None]
+    pos[..., 1] = (r * np.sin(w * t))[:, None]
+    assert abs(M.mean_acceleration(pos) - r * w ** 2) < 0.01 * r * w ** 2
+    assert abs(M.mean_jerk(pos) - r * w ** 3) < 0.02 * r * w ** 3
+    assert M.mean_jerk(np.zeros((50, 11, 3))) == 0.0
+    shaky = pos + np.random.default_rng(1).normal(0, 0.002, pos.shape)  # 2 mm of jitter
+    assert M.mean_jerk(shaky) > 5 * M.mean_jerk(pos)
+
+
+def test_speed_hellinger_separates_speed_distributions():
+    rng = np.random.default_rng(0)
+    ref = np.cumsum(rng.normal(0, 0.01, (600, 11, 3)), axis=0)
+    same = np.cumsum(rng.normal(0, 0.01, (600, 11, 3)), axis=0)   # another draw, same speeds
+    slow = np.cumsum(rng.normal(0, 0.004, (600, 11, 3)), axis=0)
+    assert M.speed_hellinger(ref, ref) < 1e-6
+    h_same, h_slow = M.speed_hellinger(same, ref), M.speed_hellinger(slow, ref)
+    assert h_same < 0.15 < h_slow <= 1.0
+    assert M.speed_hellinger(np.zeros_like(ref), ref) > 0.9   # a statue: all mass in the lowest bin
