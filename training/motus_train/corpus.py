@@ -36,6 +36,31 @@ class Corpus:
         return out
 
 
+def split_tails(c: Corpus, frac: float) -> Corpus:
+    """Every paired take, in train or validation, split in time: its first (1 - frac) trains and
+    its last `frac` is held out, as clip `<take>@tail` (meta: take, tail_start = its first frame).
+    So every speaker and style is in training and each has held-out speech. Motion-only clips keep
+    their split."""
+    import dataclasses
+    if not 0.0 < frac < 1.0:
+        raise ValueError(f"tail fraction {frac}: expected 0 < frac < 1")
+    train, val = [], []
+    for split, clips in (("train", c.train), ("val", c.val)):
+        for clip in clips:
+            if clip.audio is None:
+                (train if split == "train" else val).append(clip)
+                continue
+            cut = int(round(clip.frames * (1.0 - frac)))
+            if cut < 30 or clip.frames - cut < 30:   # too short to split into two usable windows
+                (train if split == "train" else val).append(clip)
+                continue
+            train.append(dataclasses.replace(clip, rep=clip.rep[:cut], audio=clip.audio[:cut],
+                                             meta={**clip.meta, "take": clip.name, "head_frames": cut}))
+            val.append(dataclasses.replace(clip, name=clip.name + "@tail", rep=clip.rep[cut:], audio=clip.audio[cut:],
+                                           meta={**clip.meta, "take": clip.name, "tail_start": cut}))
+    return dataclasses.replace(c, train=train, val=val)
+
+
 def synthetic(n_clips: int = 6, frames: int = 200, rep_dim: int = 316, audio_dim: int = 109,
               seed: int = 0, with_audio: bool = True) -> Corpus:
     """Smooth random clips whose motion follows their 'speech' (tests and smoke runs only)."""

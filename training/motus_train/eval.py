@@ -234,6 +234,9 @@ def main(argv=None) -> int:
     ap.add_argument("--generated-smooth", type=float, default=None,
                     help="the low-pass the --generated motion already had, Hz (recorded in the settings)")
     ap.add_argument("--heldout", action="store_true", help="every held-out paired take of the corpus")
+    ap.add_argument("--val-tail", type=float, default=0.0, metavar="FRAC",
+                    help="with --heldout: the last FRAC of every paired take is the held-out speech (as "
+                         "`train --val-tail`); the baselines draw on the rest")
     ap.add_argument("--json")
     ap.add_argument("--corpus", default=str(DEFAULT_CORPUS),
                     help="corpus cache for the baselines (built from --data-src's paired takes when missing)")
@@ -283,6 +286,9 @@ def main(argv=None) -> int:
             raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
         args.emotion_id = cfg.emotions.index(args.emotion)
         corpus = load_corpus(args.corpus, args.data_src)
+        if args.val_tail:
+            from .corpus import split_tails
+            corpus = split_tails(corpus, args.val_tail)
         paired = [c for c in corpus.train if c.audio is not None]
         if not paired:
             raise EvalError(f"{args.corpus}: no paired training takes for the baselines")
@@ -290,9 +296,12 @@ def main(argv=None) -> int:
         feat = load_native("features")
         results = {}
         if args.heldout:
-            for c in [c for c in corpus.val if c.audio is not None]:
+            for c in [c for c in corpus.val if c.audio is not None and "_mirror" not in c.name]:
                 wav = {"beat2": "paired/beat2", "zeggs": "paired/zeggs"}[c.source]
-                audio = np.asarray(feat.load_audio(str(Path(args.data_src) / wav / (c.name + ".wav"))))
+                take = c.meta.get("take", c.name)
+                audio = np.asarray(feat.load_audio(str(Path(args.data_src) / wav / (take + ".wav"))))
+                if "tail_start" in c.meta:   # the held-out end of the take: its speech from there on
+                    audio = audio[int(round(c.meta["tail_start"] * 16000 / 30.0)):]
                 args.identity_id = c.identity if args.identity is None else cfg.identities.index(args.identity)
                 results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name)
             keys = [k for k in results]
@@ -320,9 +329,10 @@ def main(argv=None) -> int:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))
         table = results.get("mean", results)
-        print(f"{'system':<18}" + "".join(f"{m:>14}" for m in COLUMNS))
+        width = {m: max(14, len(m) + 2) for m in COLUMNS}
+        print(f"{'system':<18}" + "".join(f"{m:>{width[m]}}" for m in COLUMNS))
         for s in SYSTEMS:
-            print(f"{s:<18}" + "".join(f"{table[s][m]:>14.4f}" for m in COLUMNS))
+            print(f"{s:<18}" + "".join(f"{table[s][m]:>{width[m]}.4f}" for m in COLUMNS))
         return 0
     except EvalError as e:
         print(f"error: {e}", file=sys.stderr)

@@ -79,6 +79,19 @@ def x0_to_v_init(m) -> None:
         m.out.bias.neg_()
 
 
+def load_init(path: str) -> dict:
+    """A checkpoint to start from: a training checkpoint (.pt), or an exported model
+    (.safetensors: the weights, config and statistics a new machine has from the repo; the
+    optimiser starts fresh)."""
+    if str(path).endswith(".safetensors"):
+        from .export import load
+        model, stats, info = load(path)
+        sd = model.state_dict()
+        return {"config": model.cfg.to_dict(), "stats": {k: np.asarray(v) for k, v in stats.items()},
+                "model": sd, "ema": sd, "phase": info.get("phase", "finetune"), "info": info}
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
 def add_mirrored(clips: list) -> list:
     """Each paired take that has no mirrored twin in the corpus gains one (ZEGGS ships its own
     `_mirror_` takes; BEAT2 does not): twice the paired speech for the price of a reflection."""
@@ -177,6 +190,12 @@ def main(argv=None) -> int:
     ap.add_argument("--gain-aug", type=float, default=0.0, metavar="DB",
                     help="finetune: play each paired window's speech at a random gain within +-DB "
                          "(0 = off), so the model does not read the microphone level as a cue")
+    ap.add_argument("--tempo-aug", type=float, default=0.0, metavar="FRAC",
+                    help="finetune: each paired window is a span (1 +- FRAC) times as long, speech "
+                         "features and motion stretched together to the window (0 = off; e.g. 0.1)")
+    ap.add_argument("--val-tail", type=float, default=0.0, metavar="FRAC",
+                    help="hold out the last FRAC of every paired take (e.g. 0.2) and train on the rest, "
+                         "instead of holding out whole takes (0 = by take, as the data build split it)")
     ap.add_argument("--mirror-paired", action="store_true",
                     help="add a mirrored copy of every paired take that has none (augmentation)")
     ap.add_argument("--prediction", choices=["x0", "v"],
@@ -195,6 +214,10 @@ def main(argv=None) -> int:
 
     if not 0.0 <= args.gain_aug <= 30.0:
         ap.error(f"--gain-aug {args.gain_aug}: expected 0 (off) to 30 dB")
+    if not 0.0 <= args.tempo_aug <= 0.3:
+        ap.error(f"--tempo-aug {args.tempo_aug}: expected 0 (off) to 0.3")
+    if not 0.0 <= args.val_tail < 0.5:
+        ap.error(f"--val-tail {args.val_tail}: expected 0 (off) to below 0.5")
     ckpt = None
     if args.resume:
         ckpt = torch.load(args.resume, map_location="cpu", weights_only=False)
@@ -204,9 +227,11 @@ def main(argv=None) -> int:
             ap.error("--phase and --out are needed unless --resume is given")
         phase, out = args.phase, args.out
         if args.init:
-            ckpt = torch.load(args.init, map_location="cpu", weights_only=False)
+            ckpt = load_init(args.init)
 
     data = corpus.load(args.data)
+    if args.val_tail:
+        data = corpus.split_tails(data, args.val_tail)
     switch_to_v = add_detail = False
     if ckpt is not None:
         cfg = MotusConfig.from_dict(ckpt["config"])
@@ -297,7 +322,7 @@ def main(argv=None) -> int:
         speech = WindowSampler(paired, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
                                tokens_per_batch=args.tokens, speech=True, style_dropout=cfg.style_dropout,
                                masks=MaskSettings(known_p=0.4), seed=args.seed * 1000 + 7 + rank + step,
-                               speech_dropout=args.speech_dropout, gain_db=args.gain_aug)
+                               speech_dropout=args.speech_dropout, gain_db=args.gain_aug, tempo=args.tempo_aug)
     val = [c for c in data.val if (c.audio is not None) == (phase == "finetune")] or data.val
     vs = WindowSampler(val, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
                        tokens_per_batch=args.tokens, speech=phase == "finetune", style_dropout=0.0,
@@ -317,7 +342,8 @@ def main(argv=None) -> int:
         if rank != 0:
             return
         info = {"phase": phase, "step": step, "train_seconds": elapsed0 + time.time() - t0,
-                "threads": args.threads, "data": data.summary(), "device": str(device), "world": world}
+                "threads": args.threads, "data": data.summary(), "device": str(device), "world": world,
+                "val_tail": args.val_tail, "tempo_aug": args.tempo_aug, "gain_aug": args.gain_aug}
         tmp = Path(out).with_suffix(".tmp")
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}

@@ -94,15 +94,35 @@ def downsample(rep: np.ndarray, start: int, length: int, k: int) -> np.ndarray:
     return out
 
 
+def stretch(x: np.ndarray, start: int, n_src: int, n_out: int, rate_columns=()) -> np.ndarray:
+    """Frames [start, start + n_src) resampled to n_out frames by linear interpolation: the span
+    played n_src / n_out times faster. Rate columns (per-frame displacements) scale by that factor,
+    so the distance travelled over the span is kept."""
+    if n_src == n_out:
+        return x[start:start + n_out].copy()
+    pos = start + np.arange(n_out) * (n_src / n_out)   # the same factor the rates get
+    i0 = np.minimum(np.floor(pos).astype(np.int64), start + n_src - 1)
+    i1 = np.minimum(i0 + 1, start + n_src - 1)
+    w = (pos - i0)[:, None].astype(np.float32)
+    out = (x[i0] * (1 - w) + x[i1] * w).astype(x.dtype)
+    if len(rate_columns):
+        out[:, list(rate_columns)] *= n_src / n_out
+    return out
+
+
 class WindowSampler:
     def __init__(self, clips: list[Clip], stats: dict, column_part, n_parts: int = N_PARTS,
                  min_frames: int = 30, max_frames: int = 300, tokens_per_batch: int = 2400,
                  masks: MaskSettings | None = None, speech: bool = False, style_dropout: float = 0.1,
-                 seed: int = 0, speech_dropout: float = 0.0, gain_db: float = 0.0):
+                 seed: int = 0, speech_dropout: float = 0.0, gain_db: float = 0.0, tempo: float = 0.0):
         """speech_dropout: share of paired windows whose speech AND style are both dropped, the
         unconditional pass of guidance with uncond "speech" (LMM's prior batches drop the speech
         but keep the style). gain_db: each paired window's speech is played at a gain drawn
-        uniformly from +-gain_db (audio_gain.py), so the input level stops being a cue."""
+        uniformly from +-gain_db (audio_gain.py), so the input level stops being a cue. tempo: each
+        paired window is a span (1 +- tempo) times its length played in its length, the speech
+        features and the motion stretched together (`stretch`), so the model sees the same speaker
+        talk faster and slower with gestures that keep up (interpolating the feature frames stands
+        in for a pitch-preserving time stretch of the audio)."""
         self.clips = [c for c in clips if c.frames >= min_frames]
         if not self.clips:
             raise ValueError(f"no clip has {min_frames} frames")
@@ -116,6 +136,7 @@ class WindowSampler:
         self.style_dropout = style_dropout
         self.speech_dropout = speech_dropout
         self.gain_db = gain_db
+        self.tempo = tempo
         self.rng = np.random.default_rng(seed)
         self.lengths = np.array([c.frames for c in self.clips])
 
@@ -142,8 +163,15 @@ class WindowSampler:
             if clip.frames < t * k:
                 k = 1
             t_eff = min(t, clip.frames)
-            start = int(r.integers(0, clip.frames - t_eff * k + 1))
-            rep = downsample(clip.rep, start, t_eff, k)
+            n_src = t_eff
+            if self.speech and self.tempo > 0 and clip.audio is not None and k == 1:
+                n_src = int(round(t_eff * r.uniform(1.0 - self.tempo, 1.0 + self.tempo)))
+                n_src = min(max(n_src, 2), clip.frames)
+            start = int(r.integers(0, clip.frames - max(t_eff * k, n_src) + 1))
+            if n_src != t_eff:
+                rep = stretch(clip.rep, start, n_src, t_eff, VELOCITY_COLUMNS)
+            else:
+                rep = downsample(clip.rep, start, t_eff, k)
             if t_eff < t:  # only when no clip is long enough: repeat the last frame (weight 0)
                 rep = np.concatenate([rep, np.repeat(rep[-1:], t - t_eff, 0)])
             x0 = (rep - self.stats["motion_mean"]) / self.stats["motion_std"]
@@ -177,7 +205,7 @@ class WindowSampler:
             drop_both = has_audio and self.speech_dropout > 0 and r.random() < self.speech_dropout
             has_audio = has_audio and not drop_both
             if has_audio:
-                a = clip.audio[start:start + t_eff]
+                a = stretch(clip.audio, start, n_src, t_eff)
                 if len(a) < t:
                     a = np.concatenate([a, np.repeat(a[-1:], t - len(a), 0)])
                 if self.gain_db > 0:

@@ -1,3 +1,4 @@
+import json
 import numpy as np
 import torch
 
@@ -276,3 +277,80 @@ def test_gain_augmentation_shifts_each_window_by_one_level():
         assert abs(shift) <= 9.0
         shifts.append(shift)
     assert np.ptp(shifts) > 3.0   # the level is drawn per window, not fixed
+
+
+def test_split_tails_holds_out_the_end_of_every_paired_take():
+    c = corpus.synthetic(n_clips=5, frames=200)
+    c.train.append(corpus.synthetic(n_clips=1, frames=150, with_audio=False, seed=3).val[0])  # motion only
+    s = corpus.split_tails(c, 0.2)
+    takes = [x for x in c.train + c.val if x.audio is not None]
+    tails = {x.meta["take"]: x for x in s.val if x.name.endswith("@tail")}
+    heads = {x.meta["take"]: x for x in s.train if "head_frames" in x.meta}
+    assert set(tails) == set(heads) == {t.name for t in takes}   # held-out takes train too now
+    for t in takes:
+        h, tl = heads[t.name], tails[t.name]
+        assert h.frames == 160 and tl.frames == 40 and tl.meta["tail_start"] == 160
+        np.testing.assert_array_equal(np.concatenate([h.rep, tl.rep]), t.rep)
+        np.testing.assert_array_equal(np.concatenate([h.audio, tl.audio]), t.audio)
+    assert sum(x.audio is None for x in s.train) == 1 and all(x.audio is not None for x in s.val)
+
+
+def test_tempo_augmentation_stretches_speech_and_motion_together():
+    cfg = tiny_config()
+    frames = 400
+    ramp = np.arange(frames, dtype=np.float32)[:, None]
+    rep = np.zeros((frames, cfg.rep_dim), np.float32)
+    rep[:, 5:6] = ramp / 100          # a position-like column: the frame index
+    rep[:, 0] = 0.5                   # a rate column (yaw rate per frame)
+    audio = np.zeros((frames, cfg.audio_dim), np.float32)
+    audio[:, :1] = ramp / 100
+    clip = corpus.Clip("ramp", "synthetic", rep, np.ones(10, bool), 0, 0, audio=audio)
+    stats = {"motion_mean": np.zeros(cfg.rep_dim, np.float32), "motion_std": np.ones(cfg.rep_dim, np.float32),
+             "audio_mean": np.zeros(cfg.audio_dim, np.float32), "audio_std": np.ones(cfg.audio_dim, np.float32)}
+    ws = WindowSampler([clip], stats, np.asarray(cfg.column_part), speech=True, style_dropout=0.0, min_frames=60,
+                       max_frames=60, masks=MaskSettings(known_p=0), tempo=0.1, seed=4)
+    b = ws.batch(batch_size=24)
+    speeds = []
+    for x0, a in zip(b["x0"], b["audio"]):
+        m_slope = np.polyfit(np.arange(60), x0[:, 5] * 100, 1)[0]
+        a_slope = np.polyfit(np.arange(60), a[:, 0] * 100, 1)[0]
+        assert abs(m_slope - a_slope) < 1e-3              # the speech keeps pace with the motion
+        assert 0.9 - 1e-3 < m_slope < 1.1 + 1e-3            # within the +-10 % stretch
+        assert np.allclose(x0[:, 0], 0.5 * m_slope, atol=1e-3)   # rates scale with the tempo
+        speeds.append(m_slope)
+    assert np.ptp(speeds) > 0.08                            # a tempo drawn per window
+    plain = WindowSampler([clip], stats, np.asarray(cfg.column_part), speech=True, style_dropout=0.0, min_frames=60,
+                          max_frames=60, masks=MaskSettings(known_p=0), seed=4).batch(batch_size=4)
+    assert np.allclose(np.diff(plain["x0"][:, :, 5] * 100, axis=1), 1.0, atol=1e-4)
+
+
+def test_training_starts_from_an_exported_model(tmp_path):
+    # A new machine has only the repo: the shipped .safetensors must be enough to go on training
+    # (weights, config and statistics; a fresh optimiser), with the in-take split and tempo.
+    import pickle
+    from motus_train import export, train
+    data = tmp_path / "data"
+    data.mkdir()
+    with open(data / "corpus.pkl", "wb") as f:
+        pickle.dump(corpus.synthetic(frames=300), f)
+    first = tmp_path / "a.pt"
+    common = ["--size", "tiny", "--data", str(data), "--tokens", "240", "--max-frames", "60", "--warmup", "2",
+              "--eval-every", "5", "--device", "cpu", "--val-tail", "0.2", "--tempo-aug", "0.1"]
+    assert train.main(["--phase", "finetune", "--out", str(first), "--steps", "3", "--log-file",
+                       str(tmp_path / "a.jsonl"), *common]) == 0
+    # validated on the held-out tails (60 frames of each take)
+    assert json.loads((tmp_path / "a.jsonl").read_text().splitlines()[-1])["final_val"]["loss"] > 0
+    exported = tmp_path / "a.safetensors"
+    assert export.main(["--checkpoint", str(first), "--out", str(exported)]) == 0
+    second = tmp_path / "b.pt"
+    assert train.main(["--phase", "finetune", "--init", str(exported), "--out", str(second), "--steps", "2",
+                       "--keep-stats", "--log-file", str(tmp_path / "b.jsonl"), *common]) == 0
+    a, b = torch.load(first, weights_only=False), torch.load(second, weights_only=False)
+    same = lambda cfg: {k: v for k, v in cfg.items() if not k.endswith("_version")}   # the exporter stamps these
+    assert b["step"] == 2 and same(b["config"]) == same(a["config"]) and b["info"]["val_tail"] == 0.2
+    np.testing.assert_array_equal(b["stats"]["motion_mean"], a["stats"]["motion_mean"])
+    moved = [k for k in a["ema"] if not torch.equal(a["ema"][k], b["ema"][k])]
+    assert moved   # trained on from the exported weights ...
+    model, _, _ = export.load(exported)
+    start = {k: v for k, v in model.state_dict().items()}
+    assert all(torch.allclose(start[k], b["model"][k], atol=0.05) for k in start)   # ... not from scratch
