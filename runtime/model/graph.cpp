@@ -116,7 +116,7 @@ size_t Graph::scratch_bytes(int B, int T) const {
   auto f = [](size_t n) { return Arena::round_up(n * sizeof(float)); };
   size_t s = 0;
   s += f(B * c.style_dim()) + f(B * d) * 3 + f(B * a) * 2;  // style matrix, tokens, time
-  if (c.detail_taps) s += f(c.rep_dim);                       // detail gains
+  if (c.detail_taps) s += f(c.rep_dim) * 2 + f(c.rep_dim * c.detail_taps);  // detail gains, sums, taps
   s += f(B * L * d) * 2 + f(B * L * a);                     // xm, xa (width d), audio branch
   s += f(B * L * d) * 2;                                    // ln_q, ln_kv
   s += f(B * L * d) + f(B * L * c.ffn);                     // fused, fuse FFN
@@ -349,28 +349,37 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
 void Graph::detail(const ForwardInputs& in, const float* te, float* out, Arena& arena) const {
   // out += g ⊙ (conv(x_t) − out), g = detail_gain(te) per window; the conv runs along time per
   // column with replicated edges (PyTorch's padding_mode "replicate"). O(B T D taps): a rounding
-  // error next to the trunk, so plain loops.
+  // error next to the trunk, so plain loops (along columns, which the compiler vectorises).
   const ModelConfig& c = model_.config();
   const ModelWeights& W = model_.weights();
   const int B = in.batch, T = in.frames, D = c.rep_dim, d = c.d_model, k = c.detail_taps, h = k / 2;
   float* g = arena.alloc<float>(static_cast<size_t>(D));
+  float* acc = arena.alloc<float>(static_cast<size_t>(D));
+  // Taps transposed to [q][j], so the inner loops run along contiguous columns and vectorise;
+  // each element still sums its taps from the bias in tap order, as the twin does.
+  float* wt = arena.alloc<float>(static_cast<size_t>(D) * k);
+  for (int j = 0; j < D; ++j)
+    for (int q = 0; q < k; ++q) wt[static_cast<long>(q) * D + j] = W.detail_w[j * k + q];
   for (int b = 0; b < B; ++b) {
     const float* tb = te + static_cast<long>(b) * d;
     for (int j = 0; j < D; ++j) {
       const float* wr = W.detail_gain.w + static_cast<long>(j) * d;
-      float acc = W.detail_gain.b[j];
-      for (int i = 0; i < d; ++i) acc += wr[i] * tb[i];
-      g[j] = acc;
+      float a = W.detail_gain.b[j];
+      for (int i = 0; i < d; ++i) a += wr[i] * tb[i];
+      g[j] = a;
     }
     const float* xt = in.x_t + static_cast<long>(b) * T * D;
     float* ob = out + static_cast<long>(b) * T * D;
-    for (int f = 0; f < T; ++f)
-      for (int j = 0; j < D; ++j) {
-        float s = W.detail_b[j];
-        for (int q = 0; q < k; ++q) s += W.detail_w[j * k + q] * xt[static_cast<long>(std::clamp(f + q - h, 0, T - 1)) * D + j];
-        float& o = ob[static_cast<long>(f) * D + j];
-        o += g[j] * (s - o);
+    for (int f = 0; f < T; ++f) {
+      std::memcpy(acc, W.detail_b, sizeof(float) * D);
+      for (int q = 0; q < k; ++q) {
+        const float* xr = xt + static_cast<long>(std::clamp(f + q - h, 0, T - 1)) * D;
+        const float* wq = wt + static_cast<long>(q) * D;
+        for (int j = 0; j < D; ++j) acc[j] += wq[j] * xr[j];
       }
+      float* o = ob + static_cast<long>(f) * D;
+      for (int j = 0; j < D; ++j) o[j] += g[j] * (acc[j] - o[j]);
+    }
   }
 }
 
