@@ -207,6 +207,18 @@ MOTUS_AVX2 float softmax_row(float* s, int Lk) {
   return 1.0f / hsum(sum);
 }
 
+// Loads and stores of 8 columns: plain when the tile is full width, masked at a head's tail.
+template <bool Full>
+MOTUS_AVX2 inline __m256 load8(const float* p, __m256i m) {
+  if constexpr (Full) return _mm256_loadu_ps(p);
+  else return _mm256_maskload_ps(p, m);
+}
+template <bool Full>
+MOTUS_AVX2 inline void store8(float* p, __m256i m, __m256 v) {
+  if constexpr (Full) _mm256_storeu_ps(p, v);
+  else _mm256_maskstore_ps(p, m, v);
+}
+
 // out[r][c0, c0+16) = (P row r . V[:, c0, c0+16)) * inv[r] for 6 score rows (stride Lp); n =
 // head columns left from c0; rows >= `rows` are computed on valid scratch but not stored.
 // `Full` (n >= 16, every head width the models use) is its own instantiation: with the tail
@@ -218,46 +230,26 @@ MOTUS_AVX2 void pv_tile(const float* s, long Lp, const float* v, long ldv, int L
   __m256 acc[6][2];
 #pragma GCC unroll 6
   for (int r = 0; r < 6; ++r) acc[r][0] = acc[r][1] = _mm256_setzero_ps();
+  const __m256i m0 = tail_mask(std::min(n, 8)), m1 = tail_mask(std::clamp(n - 8, 0, 8));
   const float* vc = v + c0;
-  if constexpr (Full) {
-    for (int k = 0; k < Lk; ++k, vc += ldv) {
-      const __m256 b0 = _mm256_loadu_ps(vc), b1 = _mm256_loadu_ps(vc + 8);
-#pragma GCC unroll 6
-      for (int r = 0; r < 6; ++r) {
-        const __m256 a = _mm256_broadcast_ss(s + r * Lp + k);
-        acc[r][0] = _mm256_fmadd_ps(a, b0, acc[r][0]);
-        acc[r][1] = _mm256_fmadd_ps(a, b1, acc[r][1]);
-      }
-    }
-    // Unrolled with constant indices: a loop to `rows` would index acc at run time and keep the
-    // whole array in memory (stored back on every key).
+  for (int k = 0; k < Lk; ++k, vc += ldv) {
+    const __m256 b0 = load8<Full>(vc, m0), b1 = load8<Full>(vc + 8, m1);
 #pragma GCC unroll 6
     for (int r = 0; r < 6; ++r) {
-      if (r >= rows) break;
-      const __m256 sc = _mm256_set1_ps(inv[r]);
-      float* o = out + r * ldo + c0;
-      _mm256_storeu_ps(o, _mm256_mul_ps(acc[r][0], sc));
-      _mm256_storeu_ps(o + 8, _mm256_mul_ps(acc[r][1], sc));
+      const __m256 a = _mm256_broadcast_ss(s + r * Lp + k);
+      acc[r][0] = _mm256_fmadd_ps(a, b0, acc[r][0]);
+      acc[r][1] = _mm256_fmadd_ps(a, b1, acc[r][1]);
     }
-  } else {
-    const __m256i m0 = tail_mask(n), m1 = tail_mask(n - 8);
-    for (int k = 0; k < Lk; ++k, vc += ldv) {
-      const __m256 b0 = _mm256_maskload_ps(vc, m0), b1 = _mm256_maskload_ps(vc + 8, m1);
+  }
+  // Unrolled with constant indices: a loop to `rows` would index acc at run time and keep the
+  // whole array in memory (stored back on every key).
 #pragma GCC unroll 6
-      for (int r = 0; r < 6; ++r) {
-        const __m256 a = _mm256_broadcast_ss(s + r * Lp + k);
-        acc[r][0] = _mm256_fmadd_ps(a, b0, acc[r][0]);
-        acc[r][1] = _mm256_fmadd_ps(a, b1, acc[r][1]);
-      }
-    }
-#pragma GCC unroll 6
-    for (int r = 0; r < 6; ++r) {
-      if (r >= rows) break;
-      const __m256 sc = _mm256_set1_ps(inv[r]);
-      float* o = out + r * ldo + c0;
-      _mm256_maskstore_ps(o, m0, _mm256_mul_ps(acc[r][0], sc));
-      _mm256_maskstore_ps(o + 8, m1, _mm256_mul_ps(acc[r][1], sc));
-    }
+  for (int r = 0; r < 6; ++r) {
+    if (r >= rows) break;
+    const __m256 sc = _mm256_set1_ps(inv[r]);
+    float* o = out + r * ldo + c0;
+    store8<Full>(o, m0, _mm256_mul_ps(acc[r][0], sc));
+    store8<Full>(o + 8, m1, _mm256_mul_ps(acc[r][1], sc));
   }
 }
 

@@ -2,16 +2,12 @@
 scratch, exports a model with the shipped model's sampler defaults, and a second call resumes its
 checkpoint instead of starting over."""
 import json
-import pickle
 
-from motus_train import corpus, export, gpu_run
+from motus_train import export, gpu_run
 
 
-def test_gpu_run_trains_exports_and_resumes(tmp_path):
-    data = tmp_path / "data"
-    data.mkdir()
-    with open(data / "corpus.pkl", "wb") as f:
-        pickle.dump(corpus.synthetic(frames=300), f)
+def test_gpu_run_trains_exports_and_resumes(tmp_path, synthetic_data):
+    data = synthetic_data
     out = tmp_path / "run"
     args = ["--out", str(out), "--data", str(data), "--size", "tiny", "--from-scratch", "--device", "cpu",
             "--threads", "1", "--tokens", "240", "--max-frames", "60", "--minutes", "5", "--max-steps", "3",

@@ -324,15 +324,11 @@ def test_tempo_augmentation_stretches_speech_and_motion_together():
     assert np.allclose(np.diff(plain["x0"][:, :, 5] * 100, axis=1), 1.0, atol=1e-4)
 
 
-def test_training_starts_from_an_exported_model(tmp_path):
+def test_training_starts_from_an_exported_model(tmp_path, synthetic_data):
     # A new machine has only the repo: the shipped .safetensors must be enough to go on training
     # (weights, config and statistics; a fresh optimiser), with the in-take split and tempo.
-    import pickle
     from motus_train import export, train
-    data = tmp_path / "data"
-    data.mkdir()
-    with open(data / "corpus.pkl", "wb") as f:
-        pickle.dump(corpus.synthetic(frames=300), f)
+    data = synthetic_data
     first = tmp_path / "a.pt"
     common = ["--size", "tiny", "--data", str(data), "--tokens", "240", "--max-frames", "60", "--warmup", "2",
               "--eval-every", "5", "--device", "cpu", "--val-tail", "0.2", "--tempo-aug", "0.1"]
