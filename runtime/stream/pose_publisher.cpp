@@ -22,7 +22,6 @@ void PosePublisher::emit(TimedPose&& tp) {
   const int e = emotion_.load(std::memory_order_relaxed);
   tp.face = face_.face(tp.time, mouth, e >= 0 && e < static_cast<int>(emotions_.size()) ? emotions_[e] : std::string());
   for (PoseSink* s : sinks_) s->on_pose(tp);
-  ++published_;
   queue_.push(std::move(tp));
 }
 

@@ -43,7 +43,6 @@ class PosePublisher {
 
   PoseQueue& queue() { return queue_; }
   const PoseQueue& queue() const { return queue_; }
-  int64_t published() const { return published_; }
   // The lag the offline low-pass leaves after its advance, seconds (0 without one).
   double residual_lag_seconds() const { return aligned_.residual_lag_seconds(); }
 
@@ -58,7 +57,6 @@ class PosePublisher {
   std::vector<std::string> emotions_;
   Mouth mouth_;
   std::atomic<int> emotion_{0};
-  int64_t published_ = 0;
 };
 
 }  // namespace motus
