@@ -5,20 +5,9 @@
 
 namespace motus {
 
-namespace {
-PublisherSettings publisher_settings(const PipelineOptions& o) {
-  PublisherSettings p;
-  p.root = o.root;
-  p.root_time_constant = o.root_time_constant;
-  p.smooth_hz = 0;  // the scheduler smooths ahead of publication, on the model's track
-  p.queue = o.pose_queue;
-  p.seed = o.seed;
-  return p;
-}
-}  // namespace
-
 LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz)
-    : ModePipeline(publisher_settings(opt), model.emotions(), [this](const TimedPose&) { return mouth(); }),
+    // No low-pass in the publisher: the scheduler smooths ahead of publication, on the model's track.
+    : ModePipeline(publisher_settings(opt, 0.0), model.emotions(), [this](const TimedPose&) { return mouth(); }),
       smooth_hz_(smooth_hz),
       sched_(
           model,

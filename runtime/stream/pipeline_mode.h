@@ -44,6 +44,17 @@ class ModePipeline {
  protected:
   ModePipeline(const PublisherSettings& s, std::vector<std::string> emotions, PosePublisher::Mouth mouth)
       : pub_(s, std::move(emotions), std::move(mouth)) {}
+  // The publisher's settings from the options; `smooth_hz` the low-pass it runs (live: 0, the
+  // scheduler smooths ahead of publication).
+  static PublisherSettings publisher_settings(const PipelineOptions& o, double smooth_hz) {
+    PublisherSettings p;
+    p.root = o.root;
+    p.root_time_constant = o.root_time_constant;
+    p.smooth_hz = smooth_hz;
+    p.queue = o.pose_queue;
+    p.seed = o.seed;
+    return p;
+  }
 
   PosePublisher pub_;
 };

@@ -6,16 +6,6 @@
 namespace motus {
 
 namespace {
-PublisherSettings publisher_settings(const PipelineOptions& o, double smooth_hz) {
-  PublisherSettings p;
-  p.root = o.root;
-  p.root_time_constant = o.root_time_constant;
-  p.smooth_hz = smooth_hz;
-  p.queue = o.pose_queue;
-  p.seed = o.seed;
-  return p;
-}
-
 OfflineSettings scheduler_settings(const PipelineOptions& o) {
   OfflineSettings s;
   s.plan = o.offline;
