@@ -113,6 +113,40 @@ def generate(model_path: str, audio16k: np.ndarray, steps=25, guidance=-1.0, sam
                                  uncond or "", int(emotion), int(identity), int(seed), float(smooth_hz)))
 
 
+def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -> tuple[np.ndarray, dict]:
+    """Mono 16 kHz speech -> the motion `motus live` publishes when the speech is captured in real
+    time (its windows, steps, guidance, playout and causal smoothing: the live defaults of the
+    file unless --steps / --guidance say otherwise), read back from its BVH, and its --stats-json.
+    Takes as long as the speech."""
+    import subprocess
+    import tempfile
+    import soundfile as sf
+    if not Path(motus_bin).exists():
+        raise EvalError(f"{motus_bin}: no motus binary (build it: make, or pass --motus-bin)")
+    with tempfile.TemporaryDirectory() as d:
+        wav, bvh, st = Path(d) / "speech.wav", Path(d) / "live.bvh", Path(d) / "stats.json"
+        sf.write(str(wav), np.asarray(audio16k, np.float32), 16000, subtype="FLOAT")
+        cmd = [motus_bin, "live", "--audio", str(wav), "--realtime", "--out-bvh", str(bvh), "--stats-json", str(st),
+               "--model", str(model_path), "--seed", str(args.seed), "--emotion", str(args.emotion_id),
+               "--identity", str(args.identity_id), "--threads", str(args.threads)]
+        for flag, value in (("--steps", args.live_steps), ("--guidance", args.live_guidance)):
+            if value is not None:
+                cmd += [flag, str(value)]
+        run = subprocess.run(cmd, capture_output=True, text=True)
+        if run.returncode != 0:
+            raise EvalError(f"motus live failed (rc {run.returncode}): {run.stderr.strip()[-300:]}")
+        return read_reference(str(bvh), "bvh"), json.loads(st.read_text())
+
+
+def live_run(args, audio16k: np.ndarray) -> tuple[np.ndarray | None, dict | None]:
+    """With --live: (motion, stats) of `motus live` on this speech, already smoothed as live
+    publishes it (so evaluate_clip must not filter it again); otherwise (None, None)."""
+    if not args.live:
+        return None, None
+    rep, stats = generate_live(args.motus_bin, args.model, audio16k, args)
+    return rep, {k: stats[k] for k in ("latency_ms", "deadline_misses", "windows", "smoothing") if k in stats}
+
+
 def smooth(rep: np.ndarray, cutoff_hz: float) -> np.ndarray:
     """The runtime's output low-pass (runtime/stream/pose_smoother.h, through the binding), for
     motion made elsewhere (--generated without the runtime's smoothing); cutoff 0 returns rep."""
@@ -234,6 +268,12 @@ def main(argv=None) -> int:
     ap.add_argument("--generated-smooth", type=float, default=None,
                     help="the low-pass the --generated motion already had, Hz (recorded in the settings)")
     ap.add_argument("--heldout", action="store_true", help="every held-out paired take of the corpus")
+    ap.add_argument("--live", action="store_true",
+                    help="score what `motus live --realtime` publishes (real time: as long as the speech) instead "
+                         "of the offline render; its latency and deadline misses go into the JSON")
+    ap.add_argument("--live-steps", type=int, default=None, help="with --live: sampler steps (default: the model's live steps)")
+    ap.add_argument("--live-guidance", type=float, default=None, help="with --live: guidance (default: the model's live guidance)")
+    ap.add_argument("--motus-bin", default=str(REPO / "build" / "bin" / "motus"), help="with --live: the motus executable")
     ap.add_argument("--val-tail", type=float, default=0.0, metavar="FRAC",
                     help="with --heldout: the last FRAC of every paired take is the held-out speech (as "
                          "`train --val-tail`); the baselines draw on the rest")
@@ -280,6 +320,11 @@ def main(argv=None) -> int:
         args.smooth = cfg.smooth_hz if args.smooth is None else args.smooth
         if not 0.0 <= args.smooth < 15.0:
             raise EvalError(f"--smooth {args.smooth}: outside [0, 15) Hz")
+        if args.live:
+            if args.generated or args.gain_db:
+                raise EvalError("--live generates its own motion from the speech as recorded: "
+                                "not with --generated or --gain-db")
+            args.smooth = 0.0   # live publishes it smoothed already (causally)
         if not abs(args.gain_db) <= 30.0:
             raise EvalError(f"--gain-db {args.gain_db}: outside [-30, 30] dB")
         if args.emotion not in cfg.emotions:
@@ -303,7 +348,10 @@ def main(argv=None) -> int:
                 if "tail_start" in c.meta:   # the held-out end of the take: its speech from there on
                     audio = audio[int(round(c.meta["tail_start"] * 16000 / 30.0)):]
                 args.identity_id = c.identity if args.identity is None else cfg.identities.index(args.identity)
-                results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name)
+                gen, live = live_run(args, audio)
+                results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name, gen)
+                if live is not None:
+                    results[c.name]["live"] = live
             keys = [k for k in results]
             results["mean"] = {s: {m: float(np.mean([results[k][s][m] for k in keys]))
                                    for m in results[keys[0]][s]} for s in SYSTEMS}
@@ -316,16 +364,25 @@ def main(argv=None) -> int:
             feats = np.asarray(feat.extract(audio), np.float32)
             ref = read_reference(args.reference, args.reference_format)
             args.identity_id = cfg.identities.index(args.identity) if args.identity else 0
-            gen = None
+            gen, live = live_run(args, audio)
             if args.generated:
                 gen = np.load(args.generated).astype(np.float32)
                 if gen.ndim != 2 or gen.shape[1] != cfg.rep_dim:
                     raise EvalError(f"{args.generated}: expected (T, {cfg.rep_dim}), got {gen.shape}")
             results = evaluate_clip(model, stats, feats, audio, ref, paired, ae, args,
                                     Path(args.reference).stem, gen)
+            if live is not None:
+                results["live"] = live
         smoothed = args.generated_smooth if args.generated and args.generated_smooth is not None else args.smooth
         results["settings"] = {"steps": args.steps, "guidance": args.guidance, "uncond": args.uncond, "sampler": args.sampler,
                                "smooth_hz": smoothed, "path": "runtime offline pipeline (render_offline)", "gain_db": args.gain_db, "seed": args.seed, "generated_by": "engine" if args.generated else "engine (motus_engine.Engine.render)"}
+        if args.live:
+            results["settings"].update({
+                "path": "motus live --realtime (runtime/stream/pipeline_live.h)", "generated_by": "motus live",
+                "steps": args.live_steps if args.live_steps is not None else cfg.live_steps,
+                "guidance": args.live_guidance if args.live_guidance is not None else
+                (cfg.live_guidance if cfg.live_guidance >= 0 else cfg.guidance), "smooth_hz": cfg.smooth_hz,
+                "smoothing": "causal (live cannot take its lag out)"})
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))
         table = results.get("mean", results)

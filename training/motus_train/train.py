@@ -17,6 +17,7 @@ import math
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -41,8 +42,33 @@ def to_torch(batch: dict, device="cpu") -> dict:
     return {k: torch.from_numpy(v).to(device) for k, v in batch.items()}
 
 
+@dataclass
+class Distill:
+    """Guidance distillation (Meng et al., CVPR 2023, stage one): the student learns, in one pass,
+    the teacher's guided x0 = ∅ + ω (cond − ∅), so the runtime can sample at ω = 1 and skip the
+    unconditional half of every step. The ∅ pass is built as the runtime builds it (style dropped;
+    with uncond "speech" the speech as well). Where a window's own conditioning already drops
+    both, cond equals ∅ and the target is the teacher's plain output, so the student's ∅ pass
+    stays the teacher's and further guidance on top of it still means what it did."""
+    teacher: torch.nn.Module
+    guidance: float
+    uncond: str
+
+    @torch.no_grad()
+    def target(self, x_t, t, b: dict) -> torch.Tensor:
+        n = x_t.shape[0]
+        keep = torch.cat([b["keep"], torch.zeros_like(b["keep"])])
+        drop = torch.zeros_like(b["audio_present"]) if self.uncond == "speech" else b["audio_present"]
+        dup = lambda v: torch.cat([v, v])
+        out = self.teacher(dup(x_t), dup(t), dup(b["audio"]), dup(b["emotion"]), dup(b["identity"]), keep,
+                           known=dup(b["x0"]), known_mask=dup(b["known_mask"]), visible=dup(b["visible"]),
+                           audio_present=torch.cat([b["audio_present"], drop]))
+        cond, empty = out[:n], out[n:]
+        return empty + self.guidance * (cond - empty)
+
+
 def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,
-              w_vel: float = 0.1, w_acc: float = 0.01, pos_loss=None):
+              w_vel: float = 0.1, w_acc: float = 0.01, pos_loss=None, distill: Distill | None = None):
     x0 = b["x0"]
     n = x0.shape[0]
     t = torch.randint(0, schedule.steps, (n,), generator=gen).to(x0.device)
@@ -50,20 +76,22 @@ def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = 
     x_t = schedule.q_sample(x0, t, noise)
     pred = model(x_t, t, b["audio"], b["emotion"], b["identity"], b["keep"], known=x0,
                  known_mask=b["known_mask"], visible=b["visible"], audio_present=b["audio_present"])
-    loss, parts = diffusion_loss(pred, x0, b["weight"], w_vel, w_acc)
+    target = x0 if distill is None else distill.target(x_t, t, b)
+    loss, parts = diffusion_loss(pred, target, b["weight"], w_vel, w_acc)
     if pos_loss is not None:
-        extra, more = pos_loss(pred, x0, b["weight"])
+        extra, more = pos_loss(pred, target, b["weight"])
         loss, parts = loss + extra, {**parts, **more}
     return loss, parts
 
 
 @torch.no_grad()
-def validate(model, schedule, batches) -> dict:
+def validate(model, schedule, batches, distill: Distill | None = None) -> dict:
+    """Held-out loss against the capture, or, when distilling, against the teacher's guided x0."""
     model.eval()
     gen = torch.Generator().manual_seed(1234)
     tot = {"loss": 0.0, "huber": 0.0}
     for b in batches:
-        loss, parts = step_loss(model, schedule, b, gen)
+        loss, parts = step_loss(model, schedule, b, gen, distill=distill)
         tot["loss"] += float(loss) / len(batches)
         tot["huber"] += parts["huber"] / len(batches)
     model.train()
@@ -204,6 +232,11 @@ def main(argv=None) -> int:
     ap.add_argument("--detail-taps", type=int, default=None,
                     help="add the detail path (odd taps, e.g. 5; config detail_taps): with --init it starts as a "
                          "no-op on the checkpoint's weights (default: the checkpoint's, else none)")
+    ap.add_argument("--distill", metavar="TEACHER",
+                    help="guidance distillation: train toward this model's guided x0 (.pt or .safetensors; "
+                         "its statistics are kept), so the result samples at guidance 1 with one pass per step")
+    ap.add_argument("--distill-guidance", type=float, default=None,
+                    help="the teacher's ω to distil (default: the teacher file's offline guidance)")
     ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                     help="auto: CUDA when present (one GPU per torchrun process), else CPU")
     args = ap.parse_args(argv)
@@ -271,6 +304,39 @@ def main(argv=None) -> int:
         fresh = compute_stats([c for c in data.train if c.audio is not None], cfg.rep_dim,
                               np.asarray(cfg.column_part), cfg.audio_dim)
         stats["audio_mean"], stats["audio_std"] = fresh["audio_mean"], fresh["audio_std"]
+
+    distill = None
+    spec = dict(ckpt.get("info", {}).get("distill", {})) if args.resume and ckpt is not None else {}
+    if args.distill:
+        spec = {"teacher": args.distill}
+    if args.distill_guidance is not None:
+        spec["guidance"] = args.distill_guidance
+    if spec:
+        if phase != "finetune":
+            ap.error("--distill distils a speech-driven model: it needs --phase finetune")
+        try:
+            tck = load_init(spec["teacher"])
+        except (OSError, RuntimeError, ValueError) as e:
+            ap.error(f"--distill {spec['teacher']}: cannot read the teacher ({e})")
+        tcfg = MotusConfig.from_dict(tck["config"])
+        if (tcfg.rep_dim, tcfg.audio_dim) != (cfg.rep_dim, cfg.audio_dim):
+            ap.error(f"--distill {spec['teacher']}: teacher's rep/audio widths {tcfg.rep_dim}/{tcfg.audio_dim} "
+                     f"differ from the student's {cfg.rep_dim}/{cfg.audio_dim}")
+        spec.setdefault("guidance", tcfg.guidance)
+        spec["uncond"] = tcfg.uncond
+        if not 1.0 < spec["guidance"] <= 20.0:
+            ap.error(f"--distill-guidance {spec['guidance']}: expected above 1 (1 needs no distilling) up to 20")
+        teacher = MMoFusion(tcfg)
+        teacher.load_state_dict(tck.get("ema", tck["model"]))
+        teacher.eval().to(device)
+        for p_ in teacher.parameters():
+            p_.requires_grad_(False)
+        distill = Distill(teacher, float(spec["guidance"]), spec["uncond"])
+        # The targets are in the teacher's normalised units, and the student runs unguided.
+        stats = tck["stats"]
+        cfg.guidance, cfg.live_guidance, cfg.uncond = 1.0, -1.0, tcfg.uncond
+        if rank == 0:
+            print(f"distilling {spec['teacher']} at guidance {spec['guidance']} (uncond {spec['uncond']})", flush=True)
 
     try:
         cfg.validate()
@@ -344,6 +410,8 @@ def main(argv=None) -> int:
         info = {"phase": phase, "step": step, "train_seconds": elapsed0 + time.time() - t0,
                 "threads": args.threads, "data": data.summary(), "device": str(device), "world": world,
                 "val_tail": args.val_tail, "tempo_aug": args.tempo_aug, "gain_aug": args.gain_aug}
+        if spec:
+            info["distill"] = spec
         tmp = Path(out).with_suffix(".tmp")
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}
@@ -365,7 +433,8 @@ def main(argv=None) -> int:
             g["lr"] = lr_at(step, args.lr, args.warmup, args.total_steps)
         use_speech = speech is not None and mix.random() >= args.prior_mix
         b = to_torch((speech if use_speech else prior).batch(), device)
-        loss, parts = step_loss(ddp_model, schedule, b, w_vel=args.w_vel, w_acc=args.w_acc, pos_loss=pos_loss)
+        loss, parts = step_loss(ddp_model, schedule, b, w_vel=args.w_vel, w_acc=args.w_acc, pos_loss=pos_loss,
+                                distill=distill)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         gnorm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0))
@@ -381,7 +450,7 @@ def main(argv=None) -> int:
                    "frames": int(b["x0"].shape[1]), "batch": int(b["x0"].shape[0]), "speech": bool(use_speech),
                    "sec": round(time.time() - t0, 1)}
             if step % args.eval_every == 0:
-                rec["val"] = validate(ema, schedule, val_batches)
+                rec["val"] = validate(ema, schedule, val_batches, distill)
                 print(json.dumps(rec), flush=True)
             logf.write(json.dumps(rec) + "\n")
             logf.flush()
@@ -389,7 +458,7 @@ def main(argv=None) -> int:
                 save()
     spread = replica_spread(model, device, world)
     if rank == 0:
-        final = validate(ema, schedule, val_batches)
+        final = validate(ema, schedule, val_batches, distill)
         rec = {"step": step, "final_val": final, "sec": round(time.time() - t0, 1), "world": world,
                "replica_spread": spread}
         print(json.dumps(rec), flush=True)

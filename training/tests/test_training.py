@@ -1,5 +1,6 @@
 import json
 import numpy as np
+import pytest
 import torch
 
 from motus_train import corpus
@@ -350,3 +351,65 @@ def test_training_starts_from_an_exported_model(tmp_path, synthetic_data):
     model, _, _ = export.load(exported)
     start = {k: v for k, v in model.state_dict().items()}
     assert all(torch.allclose(start[k], b["model"][k], atol=0.05) for k in start)   # ... not from scratch
+
+
+def test_distill_target_is_the_samplers_guided_x0():
+    # The student learns what the runtime's sampler computes at ω: the ∅ pass built as guided()
+    # builds it, for both uncond modes; a window whose own conditioning drops speech and style
+    # gets the teacher's plain output (so the student's ∅ pass stays the teacher's).
+    from motus_train.diffusion import guided
+    from motus_train.train import Distill
+    torch.manual_seed(0)
+    cfg = tiny_config()
+    c = corpus.synthetic(n_clips=2, frames=60)
+    stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
+    ws = WindowSampler(c.train, stats, cfg.column_part, speech=True, style_dropout=0.0, seed=0,
+                       masks=MaskSettings(known_p=0.0, part_mask_p=0, time_mask_p=0))
+    b = to_torch(ws.batch(frames=40, batch_size=4))
+    b["known_mask"] = torch.zeros_like(b["known_mask"])
+    b["visible"] = torch.ones_like(b["visible"])
+    teacher = MMoFusion(cfg).eval()
+    x_t, t = torch.randn(b["x0"].shape), torch.tensor([900, 500, 100, 10])
+    for uncond in ("style", "speech"):
+        got = Distill(teacher, 3.5, uncond).target(x_t, t, b)
+        want = guided(teacher, b["audio"], b["emotion"], b["identity"], 3.5, known=b["x0"],
+                      known_mask=b["known_mask"], uncond=uncond)(x_t, t)
+        torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-5)
+        plain = teacher(x_t, t, b["audio"], b["emotion"], b["identity"])
+        assert (got - plain).abs().max() > 1e-3   # guidance changed it
+    dropped = dict(b, keep=torch.zeros(4), audio_present=torch.zeros(4))
+    got = Distill(teacher, 3.5, "speech").target(x_t, t, dropped)
+    torch.testing.assert_close(got, teacher(x_t, t, b["audio"], b["emotion"], b["identity"], torch.zeros(4),
+                                            b["x0"], b["known_mask"], b["visible"], torch.zeros(4)))
+
+
+def test_guidance_distillation_moves_the_student_toward_the_guided_teacher(tmp_path, synthetic_data):
+    from motus_train import export, train
+    data = synthetic_data
+    common = ["--size", "tiny", "--data", str(data), "--tokens", "240", "--max-frames", "60", "--warmup", "2",
+              "--device", "cpu", "--lr", "3e-3", "--ema", "0.5"]
+    first = tmp_path / "teacher.pt"
+    assert train.main(["--phase", "finetune", "--out", str(first), "--steps", "4", "--eval-every", "100",
+                       "--log-file", str(tmp_path / "t.jsonl"), *common]) == 0
+    teacher = tmp_path / "teacher.safetensors"
+    assert export.main(["--checkpoint", str(first), "--out", str(teacher), "--guidance", "4",
+                        "--uncond", "speech"]) == 0
+    student = tmp_path / "student.pt"
+    log = tmp_path / "s.jsonl"
+    assert train.main(["--phase", "finetune", "--init", str(teacher), "--distill", str(teacher), "--out",
+                       str(student), "--steps", "24", "--eval-every", "4", "--log-file", str(log), *common]) == 0
+    recs = [json.loads(line) for line in log.read_text().splitlines()]
+    vals = [r["val"]["loss"] for r in recs if "val" in r]
+    assert vals[-1] < 0.7 * vals[0], vals   # the held-out gap to the guided teacher closes
+    ck = torch.load(student, weights_only=False)
+    assert ck["config"]["guidance"] == 1.0 and ck["config"]["uncond"] == "speech"
+    assert ck["info"]["distill"] == {"teacher": str(teacher), "guidance": 4.0, "uncond": "speech"}
+    t_model, t_stats, _ = export.load(teacher)
+    np.testing.assert_array_equal(ck["stats"]["motion_mean"], t_stats["motion_mean"])   # the teacher's units
+    # --resume keeps distilling without being told again
+    assert train.main(["--resume", str(student), "--data", str(data), "--device", "cpu", "--steps", "2",
+                       "--eval-every", "100", "--log-file", str(log)]) == 0
+    assert torch.load(student, weights_only=False)["info"]["distill"]["guidance"] == 4.0
+    with pytest.raises(SystemExit):   # ω 1 has nothing to distil: refused, not silently run
+        train.main(["--phase", "finetune", "--init", str(teacher), "--distill", str(teacher),
+                    "--distill-guidance", "1", "--out", str(tmp_path / "x.pt"), "--steps", "1", *common])
