@@ -129,7 +129,8 @@ def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -
         cmd = [motus_bin, "live", "--audio", str(wav), "--realtime", "--out-bvh", str(bvh), "--stats-json", str(st),
                "--model", str(model_path), "--seed", str(args.seed), "--emotion", str(args.emotion_id),
                "--identity", str(args.identity_id), "--threads", str(args.threads)]
-        for flag, value in (("--steps", args.live_steps), ("--guidance", args.live_guidance)):
+        for flag, value in (("--steps", args.live_steps), ("--guidance", args.live_guidance),
+                            ("--live-window", args.live_window), ("--context", args.live_context)):
             if value is not None:
                 cmd += [flag, str(value)]
         run = subprocess.run(cmd, capture_output=True, text=True)
@@ -273,6 +274,8 @@ def main(argv=None) -> int:
                          "of the offline render; its latency and deadline misses go into the JSON")
     ap.add_argument("--live-steps", type=int, default=None, help="with --live: sampler steps (default: the model's live steps)")
     ap.add_argument("--live-guidance", type=float, default=None, help="with --live: guidance (default: the model's live guidance)")
+    ap.add_argument("--live-window", type=int, default=None, help="with --live: frames per live window (default: live's)")
+    ap.add_argument("--live-context", type=int, default=None, help="with --live: frames clamped to the previous output (default: live's)")
     ap.add_argument("--motus-bin", default=str(REPO / "build" / "bin" / "motus"), help="with --live: the motus executable")
     ap.add_argument("--val-tail", type=float, default=0.0, metavar="FRAC",
                     help="with --heldout: the last FRAC of every paired take is the held-out speech (as "
@@ -380,6 +383,7 @@ def main(argv=None) -> int:
             results["settings"].update({
                 "path": "motus live --realtime (runtime/stream/pipeline_live.h)", "generated_by": "motus live",
                 "steps": args.live_steps if args.live_steps is not None else cfg.live_steps,
+                "live_window": args.live_window, "live_context": args.live_context,
                 "guidance": args.live_guidance if args.live_guidance is not None else
                 (cfg.live_guidance if cfg.live_guidance >= 0 else cfg.guidance), "smooth_hz": cfg.smooth_hz,
                 "smoothing": "causal (live cannot take its lag out)"})
