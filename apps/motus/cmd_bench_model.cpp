@@ -150,7 +150,7 @@ struct Timing {
   double ms_per_step, ms_per_forward, gflops;
 };
 
-// ms per guided denoising step from a full DDIM run of one window, and the forward alone.
+// ms per denoising step (guided unless guidance is 1) from a full DDIM run of one window, and the forward alone.
 Timing time_config(const motus::Model& model, motus::ThreadPool& pool, int frames, int steps, float guidance,
                    const std::string& precision) {
   const auto& c = model.config();
@@ -383,9 +383,10 @@ int run_bench(const Params& params) {
       for (size_t i = 0; i < out.size(); ++i) md = std::max(md, static_cast<double>(std::fabs(out[i] - ref[i])));
       fs::remove_all(dir);
       const double ms_torch = tj["ms_per_forward"].get<double>();
-      std::printf("vs PyTorch eager fp32 T=%d (%d threads, batch %d = one guided step): engine %s %.2f ms, torch %.2f ms, "
+      std::printf("vs PyTorch eager fp32 T=%d (%d threads, batch %d = one %s step): engine %s %.2f ms, torch %.2f ms, "
                   "speedup %.2fx, max abs diff %.2e\n",
-                  frames, threads, B2, precision.c_str(), ms_engine, ms_torch, ms_torch / ms_engine, md);
+                  frames, threads, B2, B2 == 2 ? "guided" : "unguided", precision.c_str(), ms_engine, ms_torch,
+                  ms_torch / ms_engine, md);
       nlohmann::json cmp = {{"frames", frames},       {"ms_engine", ms_engine}, {"ms_torch", ms_torch},
                             {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md},
                             {"ms_torch_median", tj.value("ms_median", ms_torch)},

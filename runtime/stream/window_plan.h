@@ -36,8 +36,10 @@ struct OfflinePlan {
 // lookahead) frames for its speech, here 2 + 2 = 133 ms, leaving the rest for the extractor's
 // lookahead, the model and its jitter margin (README "Live latency budget").
 struct LivePlan {
-  int window = 16;    // frames the model sees at once
-  int context = 12;   // frames clamped to the previous output (inpainting context)
+  // 32 frames: the model trains on windows of 30 to 300 frames. At 16 its live motion came out
+  // jittery and at 1.5x the speed of the same speech rendered offline (model card, "Live").
+  int window = 32;    // frames the model sees at once
+  int context = 28;   // frames clamped to the previous output (inpainting context)
   int lookahead = 2;  // frames generated with the speech but not published (next cross-fade)
   int blend = 2;      // cross-fade frames into each window's own frames (<= lookahead)
 
