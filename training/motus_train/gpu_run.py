@@ -87,6 +87,14 @@ def main(argv=None) -> int:
         from safetensors import safe_open
         with safe_open(args.defaults_from, framework="np") as f:
             shipped = json.loads((f.metadata() or {}).get("motus.config", "{}"))
+            shipped_info = json.loads((f.metadata() or {}).get("motus.info", "{}"))
+        # A guidance-distilled file samples at ω 1 because its weights hold the guidance. Plain
+        # training moves them back toward the conditional model, which needs its teacher's ω.
+        distilled = shipped_info.get("distill")
+        if distilled and "--distill" not in extra:
+            shipped["guidance"] = distilled["guidance"]
+            print(f"gpu_run: {args.defaults_from} was guidance-distilled and this run does not distil: "
+                  f"exporting with its teacher's guidance {distilled['guidance']}", flush=True)
         for key, flag in (("guidance", "--guidance"), ("uncond", "--uncond"), ("smooth_hz", "--smooth-hz"),
                           ("offline_steps", "--offline-steps"), ("live_steps", "--live-steps"),
                           ("live_guidance", "--live-guidance")):

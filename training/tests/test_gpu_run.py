@@ -16,8 +16,10 @@ def test_gpu_run_trains_exports_and_resumes(tmp_path, synthetic_data):
     assert (out / "pre.pt").exists() and (out / "ckpt.pt").exists()
     model, _, info = export.load(out / "model.safetensors")
     assert model.cfg.d_model == 32                       # the tiny configuration
-    shipped, _, _ = export.load(gpu_run.SHIPPED)
-    assert model.cfg.guidance == shipped.cfg.guidance and model.cfg.live_steps == shipped.cfg.live_steps
+    shipped, _, shipped_info = export.load(gpu_run.SHIPPED)
+    # plain training from a guidance-distilled file gives a model that needs its teacher's ω again
+    want = shipped_info["distill"]["guidance"] if "distill" in shipped_info else shipped.cfg.guidance
+    assert model.cfg.guidance == want and model.cfg.live_steps == shipped.cfg.live_steps
     assert info["val_tail"] == 0.2 and info["tempo_aug"] == 0.1 and "gpu_run" in info["recipe"]
     steps = [json.loads(line)["step"] for line in (out / "ckpt.jsonl").read_text().splitlines() if "loss" in line]
     assert max(steps) == 3
