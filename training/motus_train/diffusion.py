@@ -51,28 +51,33 @@ Denoiser = Callable[[torch.Tensor, torch.Tensor], torch.Tensor]
 
 
 def guided(model, audio, emotion, identity, guidance: float, known=None, known_mask=None,
-           uncond: str = "style", speech: bool = True) -> Denoiser:
+           uncond: str = "style", speech: bool = True, visible=None, style_keep=None,
+           audio_present=None) -> Denoiser:
     """x0 = uncond + ω (cond − uncond): cond and ∅ passes batched as one 2B forward.
     uncond "style" (MMoFusion): the ∅ pass drops the style only, never the speech.
     uncond "speech": it drops the speech as well (the model's audio_empty token, trained by LMM's
-    speech-dropped batches), so ω scales the speech-driven motion itself; EXPORT.md has the figures."""
+    speech-dropped batches), so ω scales the speech-driven motion itself; EXPORT.md has the figures.
+    style_keep / audio_present (B,) are the cond pass's own flags (default: all kept), as a
+    training batch carries them (train.Distill); visible (B,T,P) goes to both passes."""
     if uncond not in ("style", "speech"):
         raise ValueError(f"uncond must be 'style' or 'speech', got {uncond!r}")
     b = audio.shape[0]
 
     def run(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        if guidance == 1.0:
-            return model(x_t, t, audio, emotion, identity, None, known, known_mask,
-                         audio_present=None if speech else torch.zeros(b).to(x_t))
-        keep = torch.cat([torch.ones(b), torch.zeros(b)]).to(x_t)
-        present = None
-        if uncond == "speech":
-            present = torch.cat([torch.ones(b), torch.zeros(b)]).to(x_t)
+        present = audio_present
         if not speech:
-            present = torch.zeros(2 * b).to(x_t)
+            present = torch.zeros(b).to(x_t)
+        if guidance == 1.0:
+            return model(x_t, t, audio, emotion, identity, style_keep, known, known_mask, visible=visible,
+                         audio_present=present)
+        keep = torch.cat([torch.ones(b).to(x_t) if style_keep is None else style_keep, torch.zeros(b).to(x_t)])
+        if uncond == "speech":
+            present = torch.cat([torch.ones(b).to(x_t) if present is None else present, torch.zeros(b).to(x_t)])
+        elif present is not None:
+            present = torch.cat([present, present])
         dup = lambda v: None if v is None else torch.cat([v, v])
         out = model(dup(x_t), dup(t), dup(audio), dup(emotion), dup(identity), keep, dup(known), dup(known_mask),
-                    audio_present=present)
+                    visible=dup(visible), audio_present=present)
         cond, uncond_out = out[:b], out[b:]
         return uncond_out + guidance * (cond - uncond_out)
 

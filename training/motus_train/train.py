@@ -25,7 +25,7 @@ import torch
 
 from . import corpus
 from .config import MotusConfig, default_config, paper_config, tiny_config
-from .diffusion import Schedule
+from .diffusion import Schedule, guided
 from .losses import PositionLoss, diffusion_loss
 from .model import MMoFusion, count_params
 from .windows import MaskSettings, WindowSampler, compute_stats
@@ -56,15 +56,9 @@ class Distill:
 
     @torch.no_grad()
     def target(self, x_t, t, b: dict) -> torch.Tensor:
-        n = x_t.shape[0]
-        keep = torch.cat([b["keep"], torch.zeros_like(b["keep"])])
-        drop = torch.zeros_like(b["audio_present"]) if self.uncond == "speech" else b["audio_present"]
-        dup = lambda v: torch.cat([v, v])
-        out = self.teacher(dup(x_t), dup(t), dup(b["audio"]), dup(b["emotion"]), dup(b["identity"]), keep,
-                           known=dup(b["x0"]), known_mask=dup(b["known_mask"]), visible=dup(b["visible"]),
-                           audio_present=torch.cat([b["audio_present"], drop]))
-        cond, empty = out[:n], out[n:]
-        return empty + self.guidance * (cond - empty)
+        return guided(self.teacher, b["audio"], b["emotion"], b["identity"], self.guidance, known=b["x0"],
+                      known_mask=b["known_mask"], uncond=self.uncond, visible=b["visible"],
+                      style_keep=b["keep"], audio_present=b["audio_present"])(x_t, t)
 
 
 def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,

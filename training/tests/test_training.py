@@ -353,34 +353,35 @@ def test_training_starts_from_an_exported_model(tmp_path, synthetic_data):
     assert all(torch.allclose(start[k], b["model"][k], atol=0.05) for k in start)   # ... not from scratch
 
 
-def test_distill_target_is_the_samplers_guided_x0():
-    # The student learns what the runtime's sampler computes at ω: the ∅ pass built as guided()
-    # builds it, for both uncond modes; a window whose own conditioning drops speech and style
-    # gets the teacher's plain output (so the student's ∅ pass stays the teacher's).
-    from motus_train.diffusion import guided
+def test_distill_target_is_the_guided_x0_of_two_explicit_passes():
+    # The student learns what the runtime's sampler computes at ω: ∅ + ω (cond − ∅), the ∅ pass
+    # with the style dropped (and, for uncond "speech", the speech), each window's cond pass with
+    # its own flags; a window whose own conditioning drops speech and style gets the teacher's
+    # plain output (so the student's ∅ pass stays the teacher's).
     from motus_train.train import Distill
     torch.manual_seed(0)
     cfg = tiny_config()
     c = corpus.synthetic(n_clips=2, frames=60)
     stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
     ws = WindowSampler(c.train, stats, cfg.column_part, speech=True, style_dropout=0.0, seed=0,
-                       masks=MaskSettings(known_p=0.0, part_mask_p=0, time_mask_p=0))
+                       masks=MaskSettings(known_p=0.5, part_mask_p=0.5, time_mask_p=0))
     b = to_torch(ws.batch(frames=40, batch_size=4))
-    b["known_mask"] = torch.zeros_like(b["known_mask"])
-    b["visible"] = torch.ones_like(b["visible"])
+    b["keep"], b["audio_present"] = torch.tensor([1.0, 1.0, 0.0, 1.0]), torch.tensor([1.0, 0.0, 1.0, 1.0])
     teacher = MMoFusion(cfg).eval()
     x_t, t = torch.randn(b["x0"].shape), torch.tensor([900, 500, 100, 10])
-    for uncond in ("style", "speech"):
-        got = Distill(teacher, 3.5, uncond).target(x_t, t, b)
-        want = guided(teacher, b["audio"], b["emotion"], b["identity"], 3.5, known=b["x0"],
-                      known_mask=b["known_mask"], uncond=uncond)(x_t, t)
-        torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-5)
-        plain = teacher(x_t, t, b["audio"], b["emotion"], b["identity"])
-        assert (got - plain).abs().max() > 1e-3   # guidance changed it
-    dropped = dict(b, keep=torch.zeros(4), audio_present=torch.zeros(4))
-    got = Distill(teacher, 3.5, "speech").target(x_t, t, dropped)
-    torch.testing.assert_close(got, teacher(x_t, t, b["audio"], b["emotion"], b["identity"], torch.zeros(4),
-                                            b["x0"], b["known_mask"], b["visible"], torch.zeros(4)))
+    run = lambda keep, present: teacher(x_t, t, b["audio"], b["emotion"], b["identity"], keep, b["x0"],
+                                        b["known_mask"], b["visible"], present)
+    with torch.no_grad():
+        cond = run(b["keep"], b["audio_present"])
+        for uncond, present in (("style", b["audio_present"]), ("speech", torch.zeros(4))):
+            empty = run(torch.zeros(4), present)
+            got = Distill(teacher, 3.5, uncond).target(x_t, t, b)
+            torch.testing.assert_close(got, empty + 3.5 * (cond - empty), rtol=1e-4, atol=1e-5)
+            assert (got - cond).abs().max() > 1e-3   # guidance changed it
+        dropped = dict(b, keep=torch.zeros(4), audio_present=torch.zeros(4))
+        plain = teacher(x_t, t, b["audio"], b["emotion"], b["identity"], torch.zeros(4), b["x0"], b["known_mask"],
+                        b["visible"], torch.zeros(4))
+        torch.testing.assert_close(Distill(teacher, 3.5, "speech").target(x_t, t, dropped), plain)
 
 
 def test_guidance_distillation_moves_the_student_toward_the_guided_teacher(tmp_path, synthetic_data):
