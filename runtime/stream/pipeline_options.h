@@ -42,7 +42,10 @@ struct PipelineOptions {
   // keeps the avatar in place facing the camera (sway kept, drift removed); free is the
   // model's own trajectory. Applied to every consumer (sinks and poll_pose alike).
   RootPolicy root = RootPolicy::kPinned;
-  double root_time_constant = 3.0;  // seconds: drift slower than this is removed when pinned
+  // Seconds: drift slower than this is removed when pinned. 2 s, not 3: the one-pass model's
+  // root strays further (pinned, 83 s of speech: peak 0.28 m at 3 s against ft11's 0.23 m;
+  // 0.20 m at 2 s), and gesture sway is mostly shorter than 2 s.
+  double root_time_constant = 2.0;
   // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied to every
   // consumer with its lag compensated: offline after the root policy, live on the model's track
   // ahead of publication (the window's lookahead frames; PipelineStats::smooth_lag is what is

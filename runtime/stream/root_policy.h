@@ -28,7 +28,7 @@ RootPolicy parse_root_policy(const std::string& text, const std::string& what = 
 
 class RootFilter {
  public:
-  explicit RootFilter(RootPolicy policy = RootPolicy::kPinned, double fps = 30.0, double time_constant = 3.0);
+  explicit RootFilter(RootPolicy policy = RootPolicy::kPinned, double fps = 30.0, double time_constant = 2.0);
   // Filters the next pose of the stream in place (poses must come in frame order).
   void apply(Pose& pose);
   void reset() { started_ = false; }

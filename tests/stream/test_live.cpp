@@ -117,10 +117,11 @@ TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
   ASSERT_GT(edge_n, 0);
   ASSERT_GT(model_max, 0.0);
   // Entering, riding and leaving the miss path moves no faster than the model's own motion.
-  // The blend back in catches up over `blend` frames, so its fastest frame may exceed the model's
-  // own fastest somewhat; a jump (the gap closed in one frame) would be several times it.
+  // The blend back in catches up over `blend_back` (8) frames, so its fastest frame may exceed
+  // the model's own fastest (the one-pass model moves more evenly than its guided teacher: 1.52x
+  // here); a jump (the gap closed in one frame) would be about 8 times the catch-up.
   EXPECT_LE(edge_sum / edge_n, model_sum / model_n);
-  EXPECT_LE(edge_max, 1.5 * model_max);
+  EXPECT_LE(edge_max, 2.0 * model_max);
   // Latency is measured on every frame and is at least the playout delay.
   EXPECT_EQ(st.latency.samples, st.frames);
   EXPECT_GE(st.latency.p50_ms, 600.0);
