@@ -73,14 +73,19 @@ def test_sampler_style_dropout_and_masks():
     assert ws_legless.batch(frames=40, batch_size=4)["weight"][:, :, legs].sum() == 0
 
 
-def test_tiny_overfit_loss_falls():
+def tiny_speech_batch(frames: int, batch_size: int, **masks):
+    """(tiny config, a seeded batch of paired windows from a synthetic corpus)."""
     torch.manual_seed(0)
     cfg = tiny_config()
     c = corpus.synthetic(n_clips=2, frames=60)
     stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
     ws = WindowSampler(c.train, stats, cfg.column_part, speech=True, style_dropout=0.0, seed=0,
-                       masks=MaskSettings(known_p=0.0, part_mask_p=0, time_mask_p=0))
-    batch = to_torch(ws.batch(frames=48, batch_size=8))
+                       masks=MaskSettings(time_mask_p=0, **masks))
+    return cfg, to_torch(ws.batch(frames=frames, batch_size=batch_size))
+
+
+def test_tiny_overfit_loss_falls():
+    cfg, batch = tiny_speech_batch(48, 8, known_p=0.0, part_mask_p=0)
     m = MMoFusion(cfg)
     opt = torch.optim.Adam(m.parameters(), lr=3e-3)
     s = Schedule.cosine(cfg.diffusion_steps)
@@ -359,13 +364,7 @@ def test_distill_target_is_the_guided_x0_of_two_explicit_passes():
     # its own flags; a window whose own conditioning drops speech and style gets the teacher's
     # plain output (so the student's ∅ pass stays the teacher's).
     from motus_train.train import Distill
-    torch.manual_seed(0)
-    cfg = tiny_config()
-    c = corpus.synthetic(n_clips=2, frames=60)
-    stats = compute_stats(c.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
-    ws = WindowSampler(c.train, stats, cfg.column_part, speech=True, style_dropout=0.0, seed=0,
-                       masks=MaskSettings(known_p=0.5, part_mask_p=0.5, time_mask_p=0))
-    b = to_torch(ws.batch(frames=40, batch_size=4))
+    cfg, b = tiny_speech_batch(40, 4, known_p=0.5, part_mask_p=0.5)
     b["keep"], b["audio_present"] = torch.tensor([1.0, 1.0, 0.0, 1.0]), torch.tensor([1.0, 0.0, 1.0, 1.0])
     teacher = MMoFusion(cfg).eval()
     x_t, t = torch.randn(b["x0"].shape), torch.tensor([900, 500, 100, 10])
