@@ -116,7 +116,8 @@ def generate(model_path: str, audio16k: np.ndarray, steps=25, guidance=-1.0, sam
 def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -> tuple[np.ndarray, dict]:
     """Mono 16 kHz speech -> the motion `motus live` publishes when the speech is captured in real
     time (its windows, steps, guidance, playout and causal smoothing: the live defaults of the
-    file unless --steps / --guidance say otherwise), read back from its BVH, and its --stats-json.
+    file unless --live-steps / --live-guidance / --live-window / --live-context say otherwise), read
+    back from its BVH, and its --stats-json.
     Takes as long as the speech."""
     import subprocess
     import tempfile
@@ -327,7 +328,7 @@ def main(argv=None) -> int:
             if args.generated or args.gain_db:
                 raise EvalError("--live generates its own motion from the speech as recorded: "
                                 "not with --generated or --gain-db")
-            args.smooth = 0.0   # live publishes it smoothed already (causally)
+            args.smooth = 0.0   # live publishes it smoothed already
         if not abs(args.gain_db) <= 30.0:
             raise EvalError(f"--gain-db {args.gain_db}: outside [-30, 30] dB")
         if args.emotion not in cfg.emotions:
@@ -386,7 +387,7 @@ def main(argv=None) -> int:
                 "live_window": args.live_window, "live_context": args.live_context,
                 "guidance": args.live_guidance if args.live_guidance is not None else
                 (cfg.live_guidance if cfg.live_guidance >= 0 else cfg.guidance), "smooth_hz": cfg.smooth_hz,
-                "smoothing": "causal (live cannot take its lag out)"})
+                "smoothing": "live's own (run ahead over its lookahead, not offline's lag-free filter)"})
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))
         table = results.get("mean", results)
