@@ -17,7 +17,8 @@
  *  - MOTUS_MODE_LIVE (default): a microphone-style stream. motus_stream_create starts the
  *    stream's threads and runs the warm-up window, so motus_stream_feed_audio only copies into an
  *    input queue of MOTUS_LIVE_INPUT_SECONDS of audio and returns at once; poses come out at
- *    30 Hz, a fixed playout delay behind the audio. Feed at most in real time: what does not fit
+ *    30 Hz, a playout delay behind the audio (measured at create, raised if the model's windows
+ *    land late, eased back when they stop). Feed at most in real time: what does not fit
  *    in the queue is dropped, counted (motus_stats.audio_dropped) and reported by
  *    MOTUS_ERR_AUDIO_DROPPED from that call. Non-finite samples become silence and are counted.
  *  - MOTUS_MODE_OFFLINE: for files. motus_stream_feed_audio generates the motion the new audio

@@ -170,7 +170,7 @@ int run_live(const LiveArgs& a) {
     });
     spdlog::info("live: {} hotkey bindings from {} (devices are picked up when plugged in)", n, a.hotkeys);
   }
-  p.start();  // warm-up window: the playout delay is fixed before speech arrives
+  p.start();  // warm-up windows: the playout delay's floor is measured before speech arrives
   spdlog::info("live: {} -> window {} frames (context {}, lookahead {}), playout delay {:.0f} ms, smoothing {}",
                source->name(), o.live.window, o.live.context, o.live.lookahead, p.stats().playout_delay * 1e3,
                cli::smoothing_label(p.stats()));
@@ -256,6 +256,9 @@ int run_live(const LiveArgs& a) {
   const PipelineStats st = p.stats();
   spdlog::info("live: {} frames, {} windows, latency p50 {:.0f} / p95 {:.0f} / max {:.0f} ms, {} deadline misses",
                st.frames, st.windows, st.latency.p50_ms, st.latency.p95_ms, st.latency.max_ms, st.deadline_misses);
+  spdlog::info("live: model {:.0f} ms per window (p95 {:.0f}, max {:.0f}), closest to a deadline {:.0f} ms, playout delay {:.0f} -> {:.0f} ms (max {:.0f})",
+               st.window_ms.p50_ms, st.window_ms.p95_ms, st.window_ms.max_ms, st.window_slack_min * 1e3,
+               st.playout_initial * 1e3, st.playout_delay * 1e3, st.playout_max * 1e3);
   if (vmc) {
     vmc->close();
     const vtuber::VmcStats vs = vmc->stats();
@@ -319,7 +322,7 @@ motus::cli::Command live_cmd("live", [](CLI::App& app) {
   app.add_option("--context", a->live.context, "Frames clamped to the previous output")->capture_default_str();
   app.add_option("--lookahead", a->live.lookahead, "Frames of speech heard ahead, not published")->capture_default_str();
   app.add_option("--blend", a->live.blend, "Cross-fade frames into each window (<= lookahead)")->capture_default_str();
-  app.add_option("--playout-delay", a->live.playout_delay, "Seconds the motion trails capture (0 = measured)");
+  app.add_option("--playout-delay", a->live.playout_delay, "Seconds the motion trails capture (0 = measured at start, raised when the model is late)");
   motus::cli::add_style_options(app, a->style);
   return [a]() { return run_live(*a); };
 });

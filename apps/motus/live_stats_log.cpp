@@ -56,6 +56,7 @@ void LiveStatsLog::write_line(const Pipeline& p, double now) {
   j["frames"] = st.frames;
   j["deadline_misses"] = st.deadline_misses;
   j["hold_frames"] = st.hold_frames;
+  j["playout_ms"] = st.playout_delay * 1e3;
   j["audio_dropped"] = st.audio_dropped;
   j["rss_mb"] = resident_mb();
   const std::string line = j.dump() + "\n";

@@ -47,6 +47,13 @@ std::string stats_json(const PipelineStats& s) {
   j["deadline_misses"] = s.deadline_misses;
   j["windows"] = s.windows;
   j["frames"] = s.frames;
+  if (s.playout_initial > 0) {
+    // Live: the body's delay behind capture (it starts at the warm-up's floor and grows when
+    // windows land late), the model's time per window and the closest a window came to its deadline.
+    j["playout_ms"] = {{"initial", s.playout_initial * 1e3}, {"max", s.playout_max * 1e3}, {"final", s.playout_delay * 1e3}};
+    j["window_ms"] = {{"p50", s.window_ms.p50_ms}, {"p95", s.window_ms.p95_ms}, {"max", s.window_ms.max_ms}};
+    j["window_slack_min_ms"] = s.window_slack_min * 1e3;
+  }
   // The output low-pass: the latency above is to publication; the smoothed motion trails its
   // speech by lag_ms more.
   j["smoothing"] = {{"cutoff_hz", s.smooth_hz}, {"lag_ms", s.smooth_lag * 1e3}};

@@ -16,7 +16,8 @@
 //
 // Live (PipelineMode::kLive): short windows, each continuing the previous output through the
 // model's inpainting mask, generated on a model thread; a motion tick publishes one pose every
-// 1/30 s at a fixed playout delay behind capture. A window that misses its deadline does not
+// 1/30 s at a playout delay behind capture (measured at start, raised when windows land late:
+// playout_delay.h). A window that misses its deadline does not
 // stop the motion: the pose eases toward an idle pose and blends back when the window arrives.
 //
 // Each mode is its own pipeline (pipeline_offline.h, pipeline_live.h) and both publish through

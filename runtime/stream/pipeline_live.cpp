@@ -61,6 +61,10 @@ void LivePipeline::stats(PipelineStats& s) const {
   s.input_capacity = static_cast<int64_t>(sched_.capacity_samples());
   s.model_seconds = c.model_seconds;
   s.playout_delay = c.playout_delay;
+  s.playout_initial = c.playout_initial;
+  s.playout_max = c.playout_max;
+  s.window_slack_min = c.windows > 0 ? c.min_slack : 0.0;
+  s.window_ms = sched_.window_times();
 }
 
 }  // namespace motus

@@ -81,6 +81,10 @@ struct PipelineStats {
   int64_t poses_dropped = 0;   // poses dropped from the poll queue (nobody polled)
   double model_seconds = 0;    // wall time inside the generator
   double playout_delay = 0;    // live: the delay in use, seconds
+  double playout_initial = 0;  // live: where it started (the warm-up's floor, or --playout-delay)
+  double playout_max = 0;      // live: the most it grew to (playout_delay.h)
+  double window_slack_min = 0; // live: least time a window landed before its first frame was due
+  LatencySummary window_ms;    // live: the model's time per window
   double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
   int sampler_steps = 0;       // the sampler steps in use (the model's default when none was given)
   float guidance = 0;          // the guidance weight in use

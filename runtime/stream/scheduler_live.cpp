@@ -46,7 +46,9 @@ LiveScheduler::~LiveScheduler() {
 double LiveScheduler::warm_up() {
   // Windows of silence measure the model's time per window on this machine (and warm the
   // engine's scratch) before any speech is waiting on it. The first run pays for first-touch
-  // page faults; the slowest of the next two is what the delay budgets for.
+  // page faults; the median of the rest is the estimate, so that one window slowed by a
+  // neighbour starting up (a renderer compiling shaders, say) does not inflate the delay for the
+  // whole stream: the playout delay adapts to what the stream's windows actually take.
   const int W = s_.plan.window;
   std::vector<float> f(static_cast<size_t>(W) * kFeatureDim);
   feats_.copy(-W - 1, W, f.data());
@@ -54,35 +56,40 @@ double LiveScheduler::warm_up() {
   r.features = f.data();
   r.frames = W;
   r.seed = s_.seed;
-  double slowest = 0;
-  for (int i = 0; i < 3; ++i) {
+  constexpr int kRuns = 6;
+  std::vector<double> t;
+  for (int i = 0; i < kRuns; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     model_.generate(std::span<const WindowRequest>(&r, 1), s_.sampler);
-    const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (i > 0) slowest = std::max(slowest, t);
+    if (i > 0) t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
-  return slowest;
+  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  return t[t.size() / 2];
 }
 
 void LiveScheduler::start() {
   if (started_) return;
   started_ = true;
-  delay_ = s_.playout_delay;
-  if (delay_ <= 0) {
+  double delay = s_.playout_delay;
+  const bool measured = delay <= 0;
+  if (measured) {
     const double t_model = warm_up();
     // A window's first committed frame waits for hop + lookahead frames of speech and the
     // extractor's lookahead, then for the model, plus up to one poll to launch it and one to take
     // its result in. 1.5x the model time and two ticks absorb jitter from other work on the same
     // cores (rendering, capture, other processes); the renderers run at a lower priority than
-    // the model (live_offscreen.cpp), so this margin is for the model's own variation.
-    delay_ = (s_.plan.hop() + s_.plan.lookahead) * kTick + static_cast<double>(FeatureExtractor::lookahead_samples()) / kAudioRate +
+    // the model (live_offscreen.cpp), so this margin is for the model's own variation. It is the
+    // floor: a stream whose windows take longer raises the delay from there (playout_delay.h).
+    delay = (s_.plan.hop() + s_.plan.lookahead) * kTick + static_cast<double>(FeatureExtractor::lookahead_samples()) / kAudioRate +
              2 * kPollSeconds + 1.5 * t_model + 2 * kTick;
     spdlog::debug("live: model {:.0f} ms per {}-frame window, playout delay {:.0f} ms", t_model * 1e3, s_.plan.window,
-                  delay_ * 1e3);
+                  delay * 1e3);
   }
+  playout_.reset(delay, measured);
+  delay_ = delay;
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
-    counters_.playout_delay = delay_;
+    counters_.playout_delay = counters_.playout_initial = counters_.playout_max = delay;
   }
   use_smoothing(s_.smooth_hz);
   worker_.start();
@@ -128,6 +135,11 @@ LiveCounters LiveScheduler::counters() const {
 LatencySummary LiveScheduler::latency() const {
   std::lock_guard<std::mutex> lock(stats_mu_);
   return latency_.summary();
+}
+
+LatencySummary LiveScheduler::window_times() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  return window_ms_.summary();
 }
 
 void LiveScheduler::tick_main() {
@@ -334,6 +346,12 @@ void LiveScheduler::publish_due(double now) {
     }
     publish_(std::move(tp));
     ++f_pub_;
+    delay_ = playout_.next_frame(now);
+  }
+  if (playout_.current() != counters_.playout_delay) {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    counters_.playout_delay = playout_.current();
+    counters_.playout_max = playout_.max_used();
   }
   // The ideal track is needed from the next window's context on, and for what is unpublished.
   const int64_t keep = std::min(f_pub_, p.first(next_k_));
@@ -356,6 +374,12 @@ void LiveScheduler::step(double now) {
   }
   if (std::optional<ModelWorker::Result> r = worker_.take()) {
     model_busy_ = false;
+    if (!r->rep.empty()) {
+      playout_.on_window(capture_time(s_.plan.commit_begin(r->k)), now_seconds());
+      std::lock_guard<std::mutex> lock(stats_mu_);
+      window_ms_.add(r->seconds);
+      counters_.min_slack = playout_.min_slack();
+    }
     integrate(std::move(*r));
   }
   maybe_launch(now);

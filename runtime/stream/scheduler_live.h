@@ -32,6 +32,7 @@
 #include "runtime/stream/model_worker.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/live_idle.h"
+#include "runtime/stream/playout_delay.h"
 #include "runtime/stream/pose_smoother.h"
 #include "runtime/stream/pose_stream.h"
 #include "runtime/stream/scheduler_common.h"
@@ -56,7 +57,10 @@ struct LiveSettings {
 
 struct LiveCounters {
   int64_t windows = 0, misses = 0, frames = 0, hold_frames = 0, skipped_windows = 0;
-  double model_seconds = 0, playout_delay = 0;
+  double model_seconds = 0;
+  // The delay in use now, where it started (the warm-up's floor, or the user's fixed delay), the
+  // most it reached, and the least slack a window landed with (negative: it was late).
+  double playout_delay = 0, playout_initial = 0, playout_max = 0, min_slack = 0;
   uint64_t audio_dropped = 0;
   SampleGuardCounts audio_guarded;  // non-finite / out-of-range samples (sample_guard.h)
 };
@@ -100,6 +104,8 @@ class LiveScheduler {
   double smooth_lag_seconds() const { return smooth_lag_.load(); }
   LiveCounters counters() const;
   LatencySummary latency() const;
+  // The model's time per window (worker wall time), as milliseconds.
+  LatencySummary window_times() const;
 
  private:
   void tick_main();
@@ -120,7 +126,8 @@ class LiveScheduler {
   Publish publish_;
   End on_end_;
   IdleMotion idle_;
-  double delay_ = 0;
+  double delay_ = 0;  // playout_.current(), read by publish_due() (tick thread)
+  PlayoutDelay playout_;
 
   LiveCapture capture_;
   ModelWorker worker_;
@@ -145,6 +152,7 @@ class LiveScheduler {
   bool have_published_ = false;
   bool model_busy_ = false;
   LatencyStats latency_;
+  LatencyStats window_ms_;  // guarded by stats_mu_
   // Output low-pass (tick thread): smoother_ has taken the model's track up to frame
   // smoothed_next_ - 1 (committed frames only); smoothed_out_ is its output there.
   PoseSmoother smoother_;

@@ -43,6 +43,24 @@ class SlowModel : public motus::test::WrappedModel {
   int calls_ = 0;
 };
 
+// The real generator, every call after the first `from` (the warm-up's included) slowed by
+// `delay_s`: a machine that got busy mid-stream.
+class SlowerFrom : public motus::test::WrappedModel {
+ public:
+  SlowerFrom(std::unique_ptr<WindowModel> inner, double delay_s, int from)
+      : WrappedModel(std::move(inner)), delay_s_(delay_s), from_(from) {}
+  std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& s) override {
+    auto out = inner_->generate(r, s);
+    if (++calls_ > from_) std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
+    return out;
+  }
+
+ private:
+  double delay_s_;
+  int from_;
+  int calls_ = 0;
+};
+
 // Records the style of every window it is asked for.
 class StyleRecorder : public motus::test::WrappedModel {
  public:
@@ -125,6 +143,39 @@ TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
   // Latency is measured on every frame and is at least the playout delay.
   EXPECT_EQ(st.latency.samples, st.frames);
   EXPECT_GE(st.latency.p50_ms, 600.0);
+}
+
+TEST(LiveSched, AMeasuredDelayGrowsWhenTheModelSlowsSoTheMissesStop) {
+  // From its 4th window on, every window takes 0.2 s longer than the warm-up measured (far past
+  // the floor's margin, on any machine): the first such windows are late, then the delay grows
+  // by what they needed and the rest of the stream plays without a miss, every frame in order.
+  PipelineOptions o = live_options();
+  o.live.playout_delay = 0;
+  Pipeline p(std::make_unique<SlowerFrom>(make_generator_model(tiny_model(), 1, 1, 24), 0.2, 6 + 3), o);
+  Collect c;
+  p.add_sink(&c);
+  const auto audio = speech_seconds(9.0);
+  feed_realtime(p, audio);
+  ASSERT_EQ(static_cast<int64_t>(c.poses.size()), frame_count(audio.size()));
+  for (size_t f = 0; f < c.poses.size(); ++f) ASSERT_EQ(c.poses[f].frame, static_cast<int64_t>(f));
+  const PipelineStats st = p.stats();
+  EXPECT_GE(st.deadline_misses, 1);
+  EXPECT_LT(st.window_slack_min, 0.0);
+  EXPECT_GE(st.window_ms.p50_ms, 200.0);
+  // The floor held two ticks of margin past the model, and the grown delay keeps a one-tick
+  // guard: it grows by the 0.2 s less about a tick.
+  const double grown = st.playout_initial + 0.2 - 2.0 / 30;
+  EXPECT_GE(st.playout_max, grown);
+  EXPECT_DOUBLE_EQ(st.playout_delay, st.playout_max);  // no quiet stretch to ease back in
+  int late_holds = 0, early_holds = 0;
+  for (const TimedPose& tp : c.poses) {
+    const bool held = tp.source == PoseSource::kHold || tp.source == PoseSource::kBlendIn;
+    (tp.frame >= 6 * 30 ? late_holds : early_holds) += held;
+  }
+  EXPECT_GT(early_holds, 0);
+  EXPECT_EQ(late_holds, 0);
+  // The delay the last frames were published at is the grown one.
+  EXPECT_GE(c.poses.back().publish_time - c.poses.back().capture_time, grown);
 }
 
 TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
