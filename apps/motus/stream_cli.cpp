@@ -27,7 +27,7 @@ void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, co
   app.add_option("--emotion", a.emotion, "Emotion name or index (the model's table)")->capture_default_str();
   app.add_option("--identity", a.identity, "Speaker identity name or index")->capture_default_str();
   app.add_option("--seed", a.seed, "Noise seed")->capture_default_str();
-  app.add_option("--threads", a.threads, "Model threads (0 = all cores)")->capture_default_str();
+  app.add_option("--threads", a.threads, "Model threads (0 = all cores for render, one for live)")->capture_default_str();
   app.add_option("--precision", a.precision, "Model arithmetic: fp32 (exact) or bf16 (AVX512_BF16/AMX CPUs)")
       ->check(CLI::IsMember({"fp32", "bf16"}))
       ->capture_default_str();

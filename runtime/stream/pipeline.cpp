@@ -28,7 +28,8 @@ struct Pipeline::Impl {
     const bool is_live = opt.mode == PipelineMode::kLive;
     const int max_frames = is_live ? opt.live.window : opt.offline.window;
     const int max_batch = is_live ? 1 : opt.offline_batch;
-    if (!wm) wm = make_generator_model(model, opt.threads, max_batch, max_frames);
+    const int threads = opt.threads > 0 ? opt.threads : is_live ? kLiveDefaultThreads : 0;
+    if (!wm) wm = make_generator_model(model, threads, max_batch, max_frames);
     // "The model's default" (steps <= 0, guidance < 0) resolved here, for every caller: the file's
     // offline or live settings, or the runtime's constants for a WindowModel without a file.
     if (opt.sampler.steps <= 0) opt.sampler.steps = model ? model->config().default_steps(is_live) : default_steps(opt.mode);

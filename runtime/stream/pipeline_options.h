@@ -23,10 +23,16 @@ struct LiveWindowing : LivePlan {
   double playout_delay = 0.0;
 };
 
+inline constexpr int kLiveDefaultThreads = 1;  // PipelineOptions::threads says why
+
 struct PipelineOptions {
   PipelineMode mode = PipelineMode::kOffline;
   std::string model_path = "assets/models/default.safetensors";
-  int threads = 0;  // model thread pool size; 0 = every hardware thread
+  // Model thread pool size; 0 = the mode's default: every hardware thread offline, one live. A
+  // live window (32 frames) is too small to split: on 2 cores, 2 threads take the same 10 ms per
+  // window as one when idle, but in a stream each op then waits for whichever thread the tick,
+  // audio or render thread displaced, and windows took p95 50 ms against one thread's 20.
+  int threads = 0;
   // steps <= 0 / guidance < 0 (the defaults): the model file's for this mode.
   SamplerSettings sampler;
   int emotion = 0, identity = 0;  // indices into the model's tables
@@ -42,10 +48,8 @@ struct PipelineOptions {
   // keeps the avatar in place facing the camera (sway kept, drift removed); free is the
   // model's own trajectory. Applied to every consumer (sinks and poll_pose alike).
   RootPolicy root = RootPolicy::kPinned;
-  // Seconds: drift slower than this is removed when pinned. 2 s, not 3: the one-pass model's
-  // root strays further (pinned, 83 s of speech: peak 0.28 m at 3 s against ft11's 0.23 m;
-  // 0.20 m at 2 s), and gesture sway is mostly shorter than 2 s.
-  double root_time_constant = 2.0;
+  // Seconds: drift slower than this is removed when pinned (root_policy.h says why 2 s).
+  double root_time_constant = kPinnedRootSeconds;
   // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied to every
   // consumer with its lag compensated: offline after the root policy, live on the model's track
   // ahead of publication (the window's lookahead frames; PipelineStats::smooth_lag is what is

@@ -20,7 +20,7 @@ namespace motus {
 
 struct PublisherSettings {
   RootPolicy root = RootPolicy::kPinned;
-  double root_time_constant = 2.0;  // seconds
+  double root_time_constant = kPinnedRootSeconds;
   double smooth_hz = 0;             // the aligned low-pass run here (0 = none)
   size_t queue = 256;               // poses held for polling
   uint64_t seed = 0;                // the blinks' randomness

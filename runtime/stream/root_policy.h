@@ -23,12 +23,17 @@ namespace motus {
 
 enum class RootPolicy { kPinned, kFree };
 
+// Seconds: drift slower than this is removed when pinned. 2 s, not 3: the one-pass model's
+// root strays further (pinned, 83 s of speech: peak 0.28 m at 3 s against ft11's 0.23 m;
+// 0.20 m at 2 s), and gesture sway is mostly shorter than 2 s.
+inline constexpr double kPinnedRootSeconds = 2.0;
+
 // "pinned" / "free"; throws InputError naming `what` otherwise.
 RootPolicy parse_root_policy(const std::string& text, const std::string& what = "--root");
 
 class RootFilter {
  public:
-  explicit RootFilter(RootPolicy policy = RootPolicy::kPinned, double fps = 30.0, double time_constant = 2.0);
+  explicit RootFilter(RootPolicy policy = RootPolicy::kPinned, double fps = 30.0, double time_constant = kPinnedRootSeconds);
   // Filters the next pose of the stream in place (poses must come in frame order).
   void apply(Pose& pose);
   void reset() { started_ = false; }

@@ -63,7 +63,8 @@ double LiveScheduler::warm_up() {
     model_.generate(std::span<const WindowRequest>(&r, 1), s_.sampler);
     if (i > 0) t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  std::sort(t.begin(), t.end());
+  spdlog::debug("live: warm-up windows {:.1f} .. {:.1f} ms", t.front() * 1e3, t.back() * 1e3);
   return t[t.size() / 2];
 }
 
