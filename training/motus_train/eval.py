@@ -129,7 +129,7 @@ def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -
         sf.write(str(wav), np.asarray(audio16k, np.float32), 16000, subtype="FLOAT")
         cmd = [motus_bin, "live", "--audio", str(wav), "--realtime", "--out-bvh", str(bvh), "--stats-json", str(st),
                "--model", str(model_path), "--seed", str(args.seed), "--emotion", str(args.emotion_id),
-               "--identity", str(args.identity_id), "--threads", str(args.threads)]
+               "--identity", str(args.identity_id)]  # live's own model threads (one), not --threads
         for flag, value in (("--steps", args.live_steps), ("--guidance", args.live_guidance),
                             ("--live-window", args.live_window), ("--context", args.live_context)):
             if value is not None:
