@@ -87,7 +87,7 @@ void LiveScheduler::start() {
                   delay * 1e3);
   }
   playout_.reset(delay, measured);
-  delay_ = delay;
+  reported_delay_ = delay;
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     counters_.playout_delay = counters_.playout_initial = counters_.playout_max = delay;
@@ -311,7 +311,7 @@ Pose LiveScheduler::smoothed_model_pose(int64_t f) {
 void LiveScheduler::publish_due(double now) {
   const LivePlan& p = s_.plan;
   if (const double hz = smooth_request_.exchange(-1.0); hz >= 0) use_smoothing(hz);
-  while ((total_ < 0 || f_pub_ < total_) && now >= capture_time(f_pub_) + delay_) {
+  while ((total_ < 0 || f_pub_ < total_) && now >= capture_time(f_pub_) + playout_.current()) {
     const int64_t f = f_pub_;
     TimedPose tp;
     tp.frame = f;
@@ -347,11 +347,12 @@ void LiveScheduler::publish_due(double now) {
     }
     publish_(std::move(tp));
     ++f_pub_;
-    delay_ = playout_.next_frame(now);
+    playout_.next_frame(now);  // the delay for the next frame
   }
-  if (playout_.current() != counters_.playout_delay) {
+  if (playout_.current() != reported_delay_) {
+    reported_delay_ = playout_.current();
     std::lock_guard<std::mutex> lock(stats_mu_);
-    counters_.playout_delay = playout_.current();
+    counters_.playout_delay = reported_delay_;
     counters_.playout_max = playout_.max_used();
   }
   // The ideal track is needed from the next window's context on, and for what is unpublished.

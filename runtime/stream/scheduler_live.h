@@ -126,8 +126,8 @@ class LiveScheduler {
   Publish publish_;
   End on_end_;
   IdleMotion idle_;
-  double delay_ = 0;  // playout_.current(), read by publish_due() (tick thread)
-  PlayoutDelay playout_;
+  PlayoutDelay playout_;        // tick thread (and start())
+  double reported_delay_ = -1;  // the delay last copied into counters_
 
   LiveCapture capture_;
   ModelWorker worker_;
