@@ -31,13 +31,19 @@ class PositionLoss:
     forearm deviation, which the sources disagree on) frame by frame; each frame's 6D columns were
     close to one capture or the other, but the wrist jumped by decimetres between frames. Positions
     see those jumps; the rotation columns do not. A joint counts only where its whole chain to the
-    Hips is captured (per-column loss weights)."""
+    Hips is captured (per-column loss weights).
 
-    def __init__(self, mean, std, w_pos: float, w_pvel: float):
+    `w_speed_cap`: a hinge on every joint's speed beyond the fastest that joint moves in the
+    window's capture. Why: the guided model's hands make a few strokes twice as fast as the
+    speaker ever moves (held-out BEAT2: raw peak 4.6 m/s against the capture's 2.18), and these
+    few frames set the hand-acceleration p99. A distillation target is the teacher's output, which
+    has the same strokes, so the ceiling comes from the capture (`capture`), not the target."""
+
+    def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0):
         from . import representation as R, skeleton as sk
         self.mean = torch.as_tensor(mean, dtype=torch.float32)
         self.std = torch.as_tensor(std, dtype=torch.float32)
-        self.w_pos, self.w_pvel = w_pos, w_pvel
+        self.w_pos, self.w_pvel, self.w_speed_cap = w_pos, w_pvel, w_speed_cap
         self.first_col = torch.as_tensor(R.ROT6D_COLUMN, dtype=torch.long)
         self.parents = [int(p) for p in sk.canonical().parents]
 
@@ -49,15 +55,31 @@ class PositionLoss:
             out[j] = own[..., j] if p < 0 else own[..., j] * out[p]
         return torch.stack(out, -1)
 
-    def __call__(self, pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor):
+    def positions(self, x: torch.Tensor) -> torch.Tensor:
+        """(B,T,D) normalised representation -> (B,T,J,3) joint positions relative to the Hips, dm."""
         from .representation import torch_local_positions
-        mean, std = self.mean.to(pred.device), self.std.to(pred.device)
-        pp = torch_local_positions(pred * std + mean)
-        pt = torch_local_positions(target * std + mean)
-        pp, pt = (pp - pp[..., :1, :]) * 10.0, (pt - pt[..., :1, :]) * 10.0
-        w = self.chain_weight(weight)[..., None].expand_as(pp)
+        p = torch_local_positions(x * self.std.to(x.device) + self.mean.to(x.device))
+        return (p - p[..., :1, :]) * 10.0
+
+    def __call__(self, pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor,
+                 capture: torch.Tensor | None = None):
+        pp, pt = self.positions(pred), self.positions(target)
+        wj = self.chain_weight(weight)
+        w = wj[..., None].expand_as(pp)
         pos = _masked_mean((pp - pt).abs(), w)
-        dv = (pp[:, 1:] - pp[:, :-1]) - (pt[:, 1:] - pt[:, :-1])
+        vp = pp[:, 1:] - pp[:, :-1]
+        dv = vp - (pt[:, 1:] - pt[:, :-1])
         pvel = _masked_mean(dv.abs(), w[:, 1:] * w[:, :-1])
         total = self.w_pos * pos + self.w_pvel * pvel
-        return total, {"pos": float(pos.detach()), "pvel": float(pvel.detach())}
+        parts = {"pos": float(pos.detach()), "pvel": float(pvel.detach())}
+        if self.w_speed_cap > 0:
+            pc = pt if capture is None else self.positions(capture)
+            wv = wj[:, 1:] * wj[:, :-1]                                   # (B,T-1,J)
+            speed = lambda v: (v.square().sum(-1) + 1e-8).sqrt()          # no NaN gradient at rest
+            with torch.no_grad():
+                cap = (speed(pc[:, 1:] - pc[:, :-1]) * wv).amax(dim=1, keepdim=True)  # (B,1,J)
+            over = torch.relu(speed(vp) - cap)
+            excess = _masked_mean(over, wv)
+            total = total + self.w_speed_cap * excess
+            parts["speed_excess"] = float(excess.detach())
+        return total, parts

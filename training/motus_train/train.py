@@ -73,7 +73,7 @@ def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = 
     target = x0 if distill is None else distill.target(x_t, t, b)
     loss, parts = diffusion_loss(pred, target, b["weight"], w_vel, w_acc)
     if pos_loss is not None:
-        extra, more = pos_loss(pred, target, b["weight"])
+        extra, more = pos_loss(pred, target, b["weight"], capture=x0)
         loss, parts = loss + extra, {**parts, **more}
     return loss, parts
 
@@ -197,6 +197,8 @@ def main(argv=None) -> int:
     ap.add_argument("--w-pos", type=float, default=0.0,
                     help="forward-kinematics joint position loss weight (decimetres, L1; 0 = off, as MMoFusion)")
     ap.add_argument("--w-pvel", type=float, default=0.0, help="joint position velocity loss weight")
+    ap.add_argument("--w-speed-cap", type=float, default=0.0,
+                    help="weight of a hinge on joint speeds beyond the fastest the window's capture moves (losses.py)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -414,8 +416,8 @@ def main(argv=None) -> int:
         os.replace(tmp, out)
 
     pos_loss = None
-    if args.w_pos > 0 or args.w_pvel > 0:
-        pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel)
+    if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0:
+        pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap)
     t0 = time.time()
     model.train()
     run_steps = 0

@@ -146,6 +146,38 @@ def test_position_loss_sees_a_one_frame_arm_jump():
     assert ps["pvel"] > 0 and ps["pvel"] > ps["pos"]   # a jump costs twice, once in and once out
 
 
+def test_speed_cap_costs_only_what_moves_faster_than_the_capture_and_slows_it():
+    from motus_train import representation as R, skeleton as sk
+    from motus_train.losses import PositionLoss
+    mean, std = _tpose_stats()
+    pl = PositionLoss(mean, std, 0.0, 0.0, w_speed_cap=1.0)
+    col = R.ROT6D_COLUMN[sk.canonical().index("LeftUpperArm")] + 1
+    ramp = torch.linspace(0, 4.0, 12)
+    capture = torch.zeros(1, 12, R.REP_DIM)
+    capture[0, :, col] = ramp                      # the capture swings the arm at a steady rate
+    w = torch.ones_like(capture)
+    slower, faster = capture.clone(), capture.clone()
+    slower[0, :, col] = 0.5 * ramp
+    faster[0, :, col] = 0.0
+    faster[0, 6:, col] = 4.0 * torch.linspace(0, 1, 6)   # the same swing in half the frames
+    target = torch.zeros_like(capture)             # the ceiling comes from the capture, not the target
+    assert pl(slower, target, w, capture=capture)[1]["speed_excess"] == 0
+    assert pl(capture, target, w, capture=capture)[1]["speed_excess"] < 1e-4
+    pred = faster.clone().requires_grad_(True)
+    loss, parts = pl(pred, target, w, capture=capture)
+    assert parts["speed_excess"] > 1e-3
+    loss.backward()
+    assert torch.isfinite(pred.grad).all()
+    # A step down the swing column's gradient slows the fast swing: the excess shrinks. (Along
+    # the other bones' columns the hinge sits on its kink, where every joint still in the capture
+    # stays at its ceiling of zero.)
+    with torch.no_grad():
+        step = torch.zeros_like(pred)
+        step[0, :, col] = pred.grad[0, :, col] / pred.grad[0, :, col].abs().max()
+        stepped = pred - 0.5 * step
+    assert pl(stepped, target, w, capture=capture)[1]["speed_excess"] < parts["speed_excess"]
+
+
 def test_position_loss_skips_joints_whose_chain_is_missing():
     from motus_train import representation as R, skeleton as sk
     from motus_train.losses import PositionLoss
