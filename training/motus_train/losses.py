@@ -39,11 +39,13 @@ class PositionLoss:
     few frames set the hand-acceleration p99. A distillation target is the teacher's output, which
     has the same strokes, so the ceiling comes from the capture (`capture`), not the target."""
 
-    def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0):
+    def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0,
+                 speed_cap_margin: float = 1.0):
         from . import representation as R, skeleton as sk
         self.mean = torch.as_tensor(mean, dtype=torch.float32)
         self.std = torch.as_tensor(std, dtype=torch.float32)
         self.w_pos, self.w_pvel, self.w_speed_cap = w_pos, w_pvel, w_speed_cap
+        self.speed_cap_margin = speed_cap_margin   # the ceiling is this many times the capture's fastest
         self.first_col = torch.as_tensor(R.ROT6D_COLUMN, dtype=torch.long)
         self.parents = [int(p) for p in sk.canonical().parents]
 
@@ -77,7 +79,7 @@ class PositionLoss:
             wv = wj[:, 1:] * wj[:, :-1]                                   # (B,T-1,J)
             speed = lambda v: (v.square().sum(-1) + 1e-8).sqrt()          # no NaN gradient at rest
             with torch.no_grad():
-                cap = (speed(pc[:, 1:] - pc[:, :-1]) * wv).amax(dim=1, keepdim=True)  # (B,1,J)
+                cap = self.speed_cap_margin * (speed(pc[:, 1:] - pc[:, :-1]) * wv).amax(dim=1, keepdim=True)  # (B,1,J)
             over = torch.relu(speed(vp) - cap)
             excess = _masked_mean(over, wv)
             total = total + self.w_speed_cap * excess

@@ -199,6 +199,8 @@ def main(argv=None) -> int:
     ap.add_argument("--w-pvel", type=float, default=0.0, help="joint position velocity loss weight")
     ap.add_argument("--w-speed-cap", type=float, default=0.0,
                     help="weight of a hinge on joint speeds beyond the fastest the window's capture moves (losses.py)")
+    ap.add_argument("--speed-cap-margin", type=float, default=1.0,
+                    help="with --w-speed-cap: the ceiling is this many times the window capture's fastest")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -417,7 +419,8 @@ def main(argv=None) -> int:
 
     pos_loss = None
     if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0:
-        pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap)
+        pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap,
+                                args.speed_cap_margin)
     t0 = time.time()
     model.train()
     run_steps = 0

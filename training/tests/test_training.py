@@ -176,6 +176,9 @@ def test_speed_cap_costs_only_what_moves_faster_than_the_capture_and_slows_it():
         step[0, :, col] = pred.grad[0, :, col] / pred.grad[0, :, col].abs().max()
         stepped = pred - 0.5 * step
     assert pl(stepped, target, w, capture=capture)[1]["speed_excess"] < parts["speed_excess"]
+    # With a margin of 2.5 the same swing is within the ceiling.
+    loose = PositionLoss(mean, std, 0.0, 0.0, w_speed_cap=1.0, speed_cap_margin=2.5)
+    assert loose(faster, target, w, capture=capture)[1]["speed_excess"] < 1e-4
 
 
 def test_position_loss_skips_joints_whose_chain_is_missing():
