@@ -26,38 +26,21 @@ using namespace motus;
 using namespace motus::test;
 
 namespace {
-// The real generator, with every `every`-th window delayed by `delay_s`.
+// The real generator, with every `every`-th call after the first `from` (the warm-up's included)
+// delayed by `delay_s`: every = 1 is a machine that got busy mid-stream.
 class SlowModel : public motus::test::WrappedModel {
  public:
-  SlowModel(std::unique_ptr<WindowModel> inner, double delay_s, int every)
-      : WrappedModel(std::move(inner)), delay_s_(delay_s), every_(every) {}
+  SlowModel(std::unique_ptr<WindowModel> inner, double delay_s, int every, int from = 0)
+      : WrappedModel(std::move(inner)), delay_s_(delay_s), every_(every), from_(from) {}
   std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& s) override {
     auto out = inner_->generate(r, s);
-    if (++calls_ % every_ == 0) std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
+    if (++calls_ > from_ && (calls_ - from_) % every_ == 0) std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
     return out;
   }
 
  private:
   double delay_s_;
-  int every_;
-  int calls_ = 0;
-};
-
-// The real generator, every call after the first `from` (the warm-up's included) slowed by
-// `delay_s`: a machine that got busy mid-stream.
-class SlowerFrom : public motus::test::WrappedModel {
- public:
-  SlowerFrom(std::unique_ptr<WindowModel> inner, double delay_s, int from)
-      : WrappedModel(std::move(inner)), delay_s_(delay_s), from_(from) {}
-  std::vector<std::vector<float>> generate(std::span<const WindowRequest> r, const SamplerSettings& s) override {
-    auto out = inner_->generate(r, s);
-    if (++calls_ > from_) std::this_thread::sleep_for(std::chrono::duration<double>(delay_s_));
-    return out;
-  }
-
- private:
-  double delay_s_;
-  int from_;
+  int every_, from_;
   int calls_ = 0;
 };
 
@@ -151,7 +134,7 @@ TEST(LiveSched, AMeasuredDelayGrowsWhenTheModelSlowsSoTheMissesStop) {
   // by what they needed and the rest of the stream plays without a miss, every frame in order.
   PipelineOptions o = live_options();
   o.live.playout_delay = 0;
-  Pipeline p(std::make_unique<SlowerFrom>(make_generator_model(tiny_model(), 1, 1, 24), 0.2, 6 + 3), o);
+  Pipeline p(std::make_unique<SlowModel>(make_generator_model(tiny_model(), 1, 1, 24), 0.2, 1, 6 + 3), o);
   Collect c;
   p.add_sink(&c);
   const auto audio = speech_seconds(9.0);

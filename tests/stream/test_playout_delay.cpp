@@ -27,14 +27,19 @@ double play(PlayoutDelay& d, double& t, double seconds) {
   return delay;
 }
 
+// `n` windows, one every two frames, each needing `need` (capture to arrival).
+void windows_needing(PlayoutDelay& d, double& t, double need, int n) {
+  for (int i = 0; i < n; ++i) {
+    d.on_window(t - need, t);
+    play(d, t, 2 * kTick);
+  }
+}
+
 TEST(PlayoutDelay, WindowsWithinTheFloorLeaveItAlone) {
   PlayoutDelay d(settings());
   d.reset(0.25, true);
   double t = 10;
-  for (int i = 0; i < 100; ++i) {
-    d.on_window(t - 0.15, t);  // needed 0.15 + guard < 0.25
-    play(d, t, 2 * kTick);
-  }
+  windows_needing(d, t, 0.15, 100);  // needed 0.15 + guard < 0.25
   EXPECT_DOUBLE_EQ(d.current(), 0.25);
   EXPECT_DOUBLE_EQ(d.max_used(), 0.25);
   EXPECT_NEAR(d.min_slack(), 0.10, 1e-9);
@@ -56,10 +61,7 @@ TEST(PlayoutDelay, ALateWindowRaisesItGraduallyAndItEasesBackAfterTheMemory) {
   EXPECT_NEAR(play(d, t, 3.0), 0.35, 1e-9);
   EXPECT_NEAR(d.max_used(), 0.35, 1e-9);
   // A quiet stretch longer than the memory: back down to the floor, never below it.
-  for (int i = 0; i < 300; ++i) {
-    d.on_window(t - 0.1, t);
-    play(d, t, 2 * kTick);
-  }
+  windows_needing(d, t, 0.1, 300);
   EXPECT_DOUBLE_EQ(d.current(), 0.25);
   EXPECT_NEAR(d.max_used(), 0.35, 1e-9);
 }
