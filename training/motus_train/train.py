@@ -25,7 +25,7 @@ import torch
 
 from . import corpus
 from .config import MotusConfig, default_config, paper_config, tiny_config
-from .diffusion import Schedule, guided
+from .diffusion import Schedule, guided, respaced_timesteps
 from .losses import PositionLoss, diffusion_loss
 from .model import MMoFusion, count_params
 from .windows import MaskSettings, WindowSampler, compute_stats
@@ -54,6 +54,9 @@ class Distill:
     guidance: float
     uncond: str
 
+    def sample_t(self, n: int, gen: torch.Generator | None, steps: int) -> torch.Tensor:
+        return torch.randint(0, steps, (n,), generator=gen)
+
     @torch.no_grad()
     def target(self, x_t, t, b: dict) -> torch.Tensor:
         return guided(self.teacher, b["audio"], b["emotion"], b["identity"], self.guidance, known=b["x0"],
@@ -61,11 +64,65 @@ class Distill:
                       style_keep=b["keep"], audio_present=b["audio_present"])(x_t, t)
 
 
+@dataclass
+class StepDistill(Distill):
+    """Progressive distillation of the sampler (Salimans & Ho, ICLR 2022). The student samples DDIM
+    on an N-step grid, respaced as the runtime respaces (respaced_timesteps), and learns at each grid
+    step τ the x0 whose one DDIM step to the next grid step τ' lands where two of the teacher's
+    land (τ → the midpoint → τ', each pass the teacher's guided x0 as in Distill). N forwards then
+    do what 2N did; each round halves again (8 → 4 → 2 → 1). Known frames are clamped at the
+    midpoint as the runtime clamps them at every step. Training states come from forward-noised
+    capture at the grid's steps, as in the paper: no sampling chains are run."""
+    steps: int = 4
+    alphas_cumprod: np.ndarray | None = None
+    col_part: np.ndarray | None = None
+
+    def __post_init__(self):
+        self.grid = torch.tensor(respaced_timesteps(len(self.alphas_cumprod), self.steps))
+        self.ac = torch.as_tensor(self.alphas_cumprod, dtype=torch.float64)
+
+    def sample_t(self, n: int, gen: torch.Generator | None, steps: int) -> torch.Tensor:
+        return self.grid[torch.randint(0, len(self.grid), (n,), generator=gen)]
+
+    def _ab(self, t: torch.Tensor) -> torch.Tensor:
+        # ᾱ at t in float64 (the coefficients near t = 0 divide by 1 − ᾱ), 1 where t < 0 (after the last step)
+        return torch.where(t >= 0, self.ac[t.clamp(min=0)], torch.ones((), dtype=torch.float64))
+
+    @staticmethod
+    def _bcast(c: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+        return c.to(like).view(-1, *([1] * (like.dim() - 1)))
+
+    def ddim(self, x, x0, ab, ab_next):
+        """DDIM (η = 0) from level ab to ab_next: x' = c_x x + c_0 x0."""
+        c_x = ((1 - ab_next) / (1 - ab)).sqrt()
+        return self._bcast(c_x, x) * x + self._bcast(ab_next.sqrt() - c_x * ab.sqrt(), x) * x0
+
+    @torch.no_grad()
+    def target(self, x_t, t, b: dict) -> torch.Tensor:
+        tc = t.cpu()
+        i = torch.searchsorted(self.grid, tc)
+        nxt = torch.where(i > 0, self.grid[(i - 1).clamp(min=0)], torch.full_like(tc, -1))
+        mid = torch.div(tc + nxt.clamp(min=0), 2, rounding_mode="floor")
+        ab, ab_mid, ab_next = self._ab(tc), self._ab(mid), self._ab(nxt)
+        x_mid = self.ddim(x_t, super().target(x_t, t, b), ab, ab_mid)
+        if self.col_part is not None:
+            cols = b["known_mask"][..., torch.as_tensor(self.col_part, device=x_t.device)]
+            fresh = (self._bcast(ab_mid.sqrt(), x_t) * b["x0"]
+                     + self._bcast((1 - ab_mid).sqrt(), x_t) * torch.randn_like(x_t))
+            x_mid = cols * fresh + (1 - cols) * x_mid
+        x_next = self.ddim(x_mid, super().target(x_mid, mid.to(t.device), b), ab_mid, ab_next)
+        # the x0 whose one DDIM step takes x_t to x_next: x_next = c_x x_t + c_0 x0
+        c_x = ((1 - ab_next) / (1 - ab)).sqrt()
+        c_0 = ab_next.sqrt() - c_x * ab.sqrt()
+        return (x_next - self._bcast(c_x, x_t) * x_t) / self._bcast(c_0, x_t)
+
+
 def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,
               w_vel: float = 0.1, w_acc: float = 0.01, pos_loss=None, distill: Distill | None = None):
     x0 = b["x0"]
     n = x0.shape[0]
-    t = torch.randint(0, schedule.steps, (n,), generator=gen).to(x0.device)
+    t = (torch.randint(0, schedule.steps, (n,), generator=gen) if distill is None
+         else distill.sample_t(n, gen, schedule.steps)).to(x0.device)
     noise = torch.randn(x0.shape, generator=gen).to(x0.device)
     x_t = schedule.q_sample(x0, t, noise)
     pred = model(x_t, t, b["audio"], b["emotion"], b["identity"], b["keep"], known=x0,
@@ -232,9 +289,14 @@ def main(argv=None) -> int:
                          "no-op on the checkpoint's weights (default: the checkpoint's, else none)")
     ap.add_argument("--distill", metavar="TEACHER",
                     help="guidance distillation: train toward this model's guided x0 (.pt or .safetensors; "
-                         "its statistics are kept), so the result samples at guidance 1 with one pass per step")
+                         "its statistics are kept), so the result samples at guidance 1 with one pass per step; "
+                         "with --step-distill, toward its two-step DDIM result")
     ap.add_argument("--distill-guidance", type=float, default=None,
                     help="the teacher's ω to distil (default: the teacher file's offline guidance)")
+    ap.add_argument("--step-distill", type=int, default=None, metavar="N",
+                    help="with --distill: progressive distillation of the sampler; the student learns to do in N DDIM "
+                         "steps what the teacher does in 2N (its guided passes, ω 1 allowed); the checkpoint's "
+                         "offline and live steps become N")
     ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                     help="auto: CUDA when present (one GPU per torchrun process), else CPU")
     args = ap.parse_args(argv)
@@ -309,6 +371,12 @@ def main(argv=None) -> int:
         spec = {"teacher": args.distill}
     if args.distill_guidance is not None:
         spec["guidance"] = args.distill_guidance
+    if args.step_distill is not None:
+        if not spec:
+            ap.error("--step-distill needs --distill TEACHER (the model whose 2N steps the student learns)")
+        if not 1 <= args.step_distill <= 500:
+            ap.error(f"--step-distill {args.step_distill}: expected 1 to 500 student steps")
+        spec["steps"] = args.step_distill
     if spec:
         if phase != "finetune":
             ap.error("--distill distils a speech-driven model: it needs --phase finetune")
@@ -322,19 +390,29 @@ def main(argv=None) -> int:
                      f"differ from the student's {cfg.rep_dim}/{cfg.audio_dim}")
         spec.setdefault("guidance", tcfg.guidance)
         spec["uncond"] = tcfg.uncond
-        if not 1.0 < spec["guidance"] <= 20.0:
+        if "steps" in spec and not 1.0 <= spec["guidance"] <= 20.0:
+            ap.error(f"--distill-guidance {spec['guidance']}: expected 1 to 20")
+        if "steps" not in spec and not 1.0 < spec["guidance"] <= 20.0:
             ap.error(f"--distill-guidance {spec['guidance']}: expected above 1 (1 needs no distilling) up to 20")
         teacher = MMoFusion(tcfg)
         teacher.load_state_dict(tck.get("ema", tck["model"]))
         teacher.eval().to(device)
         for p_ in teacher.parameters():
             p_.requires_grad_(False)
-        distill = Distill(teacher, float(spec["guidance"]), spec["uncond"])
+        if "steps" in spec:
+            distill = StepDistill(teacher, float(spec["guidance"]), spec["uncond"], steps=int(spec["steps"]),
+                                  alphas_cumprod=Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s).alphas_cumprod,
+                                  col_part=np.asarray(cfg.column_part))
+            cfg.offline_steps = cfg.live_steps = int(spec["steps"])   # the student is trained on that grid only
+        else:
+            distill = Distill(teacher, float(spec["guidance"]), spec["uncond"])
         # The targets are in the teacher's normalised units, and the student runs unguided.
         stats = tck["stats"]
         cfg.guidance, cfg.live_guidance, cfg.uncond = 1.0, -1.0, tcfg.uncond
         if rank == 0:
-            print(f"distilling {spec['teacher']} at guidance {spec['guidance']} (uncond {spec['uncond']})", flush=True)
+            what = f"{2 * spec['steps']} steps into {spec['steps']}, " if "steps" in spec else ""
+            print(f"distilling {spec['teacher']}: {what}guidance {spec['guidance']} (uncond {spec['uncond']})",
+                  flush=True)
 
     try:
         cfg.validate()

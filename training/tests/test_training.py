@@ -448,3 +448,68 @@ def test_guidance_distillation_moves_the_student_toward_the_guided_teacher(tmp_p
     with pytest.raises(SystemExit):   # ω 1 has nothing to distil: refused, not silently run
         train.main(["--phase", "finetune", "--init", str(teacher), "--distill", str(teacher),
                     "--distill-guidance", "1", "--out", str(tmp_path / "x.pt"), "--steps", "1", *common])
+
+
+def test_step_distilled_sampler_at_n_steps_retraces_the_teachers_two_steps_per_student_step():
+    # A student that predicted the StepDistill target exactly, sampled by the runtime's Python twin
+    # (diffusion.sample, respaced DDIM), must land where the teacher's chain of two DDIM steps per
+    # student step lands (τ → the midpoint → the next grid step), for several grid sizes.
+    import math
+    from motus_train.diffusion import respaced_timesteps, sample
+    from motus_train.train import StepDistill
+    cfg, b = tiny_speech_batch(40, 3, known_p=0.0, part_mask_p=0.5)
+    teacher = MMoFusion(cfg).eval()
+    sched = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
+    ac = sched.alphas_cumprod
+    run = lambda x, t: teacher(x, t if torch.is_tensor(t) else torch.full((3,), t), b["audio"], b["emotion"], b["identity"], b["keep"], b["x0"],
+                               b["known_mask"], b["visible"], b["audio_present"])
+    x_T = torch.randn(b["x0"].shape, generator=torch.Generator().manual_seed(3))
+    for n in (1, 2, 4):
+        sd = StepDistill(teacher, 1.0, "speech", steps=n, alphas_cumprod=ac, col_part=np.asarray(cfg.column_part))
+        with torch.no_grad():
+            student = sample(lambda x, t: sd.target(x, t, b), x_T.shape, sched, "ddim", n, x_T=x_T)
+            x, ts = x_T.clone(), respaced_timesteps(cfg.diffusion_steps, n)[::-1]
+            for i, t in enumerate(ts):
+                nxt = ts[i + 1] if i + 1 < len(ts) else -1
+                mid = (t + max(nxt, 0)) // 2
+                for a, c in ((t, mid), (mid, nxt)):
+                    ab, ab_c = ac[a], (ac[c] if c >= 0 else 1.0)
+                    x0 = run(x, a)
+                    x = math.sqrt(ab_c) * x0 + math.sqrt(1 - ab_c) * (x - math.sqrt(ab) * x0) / math.sqrt(1 - ab)
+        torch.testing.assert_close(student, x, rtol=1e-3, atol=1e-3)
+        with torch.no_grad():   # and it is not what one teacher step per grid step gives
+            one = sample(run, x_T.shape, sched, "ddim", n, x_T=x_T)
+        assert (one - x).abs().max() > 1e-2, n
+
+
+def test_step_distillation_moves_a_one_step_student_toward_the_teachers_two_steps(tmp_path, synthetic_data):
+    from motus_train import export, train
+    data = synthetic_data
+    common = ["--size", "tiny", "--data", str(data), "--tokens", "240", "--max-frames", "60", "--warmup", "2",
+              "--device", "cpu", "--lr", "3e-3", "--ema", "0.5"]
+    first = tmp_path / "teacher.pt"
+    assert train.main(["--phase", "finetune", "--out", str(first), "--steps", "4", "--eval-every", "100",
+                       "--log-file", str(tmp_path / "t.jsonl"), *common]) == 0
+    teacher = tmp_path / "teacher.safetensors"
+    assert export.main(["--checkpoint", str(first), "--out", str(teacher), "--guidance", "1",
+                        "--uncond", "speech"]) == 0
+    student, log = tmp_path / "student.pt", tmp_path / "s.jsonl"
+    assert train.main(["--phase", "finetune", "--init", str(teacher), "--distill", str(teacher), "--step-distill",
+                       "1", "--out", str(student), "--steps", "24", "--eval-every", "4", "--log-file", str(log),
+                       *common]) == 0
+    vals = [json.loads(line)["val"]["loss"] for line in log.read_text().splitlines() if '"val"' in line]
+    assert vals[-1] < 0.7 * vals[0], vals   # the gap to the teacher's two steps closes
+    ck = torch.load(student, weights_only=False)
+    assert ck["config"]["offline_steps"] == ck["config"]["live_steps"] == 1   # the grid it was trained on
+    assert ck["info"]["distill"] == {"teacher": str(teacher), "guidance": 1.0, "uncond": "speech", "steps": 1}
+    out = tmp_path / "student.safetensors"   # the exported file carries its step counts to the runtime
+    assert export.main(["--checkpoint", str(student), "--out", str(out)]) == 0
+    model, _, _ = export.load(out)
+    assert (model.cfg.offline_steps, model.cfg.live_steps) == (1, 1)
+    assert train.main(["--resume", str(student), "--data", str(data), "--device", "cpu", "--steps", "2",
+                       "--eval-every", "100", "--log-file", str(log)]) == 0
+    assert torch.load(student, weights_only=False)["info"]["distill"]["steps"] == 1   # kept on --resume
+    for bad in (["--step-distill", "2"], ["--distill", str(teacher), "--step-distill", "0"]):
+        with pytest.raises(SystemExit):   # no teacher, or no steps: refused, not silently run
+            train.main(["--phase", "finetune", "--init", str(teacher), *bad, "--out", str(tmp_path / "x.pt"),
+                        "--steps", "1", *common])
