@@ -3,6 +3,7 @@ fixed wall time, then export a model the runtime loads.
 
   python -m motus_train.gpu_run --out runs/gpu --minutes 11                  # go on from the shipped model
   python -m motus_train.gpu_run --out runs/gpu --minutes 11 --size paper --from-scratch   # 384 wide
+  python -m motus_train.gpu_run --out runs/sd4 --minutes 11 --distill M --step-distill 4     # 8 steps into 4
 
 Each call picks up where the last one stopped: <out>/ckpt.pt is resumed when it is there (weights,
 optimiser, step); else <out>/pre.pt (a finished prior) is fine-tuned; else the run starts from the
@@ -95,10 +96,14 @@ def main(argv=None) -> int:
             shipped["guidance"] = distilled["guidance"]
             print(f"gpu_run: {args.defaults_from} was guidance-distilled and this run does not distil: "
                   f"exporting with its teacher's guidance {distilled['guidance']}", flush=True)
+        # A step-distilled student samples only on the grid it learnt: its checkpoint's step counts stay.
+        import torch
+        own = torch.load(ckpt, map_location="cpu", weights_only=False).get("info", {}).get("distill", {})
+        keep = {"offline_steps", "live_steps"} if "steps" in own else set()
         for key, flag in (("guidance", "--guidance"), ("uncond", "--uncond"), ("smooth_hz", "--smooth-hz"),
                           ("offline_steps", "--offline-steps"), ("live_steps", "--live-steps"),
                           ("live_guidance", "--live-guidance")):
-            if key in shipped:
+            if key in shipped and key not in keep:
                 defaults += [flag, str(shipped[key])]
     info = out / "recipe.json"
     info.write_text(json.dumps({"recipe": "python -m motus_train.gpu_run " + " ".join(argv or sys.argv[1:]),

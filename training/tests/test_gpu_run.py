@@ -26,3 +26,22 @@ def test_gpu_run_trains_exports_and_resumes(tmp_path, synthetic_data):
     assert gpu_run.main(args) == 0                       # again: resumes ckpt.pt
     steps = [json.loads(line)["step"] for line in (out / "ckpt.jsonl").read_text().splitlines() if "loss" in line]
     assert max(steps) > 3
+
+
+def test_gpu_run_keeps_a_step_distilled_students_own_step_counts(tmp_path, synthetic_data):
+    # The shipped model's sampler defaults go into the export, except the step counts of a student
+    # that learnt its own grid (train --step-distill): exporting 25 / 6 would sample it off that grid.
+    from motus_train import train
+    teacher_ck, teacher = tmp_path / "t.pt", tmp_path / "t.safetensors"
+    tiny = ["--size", "tiny", "--data", str(synthetic_data), "--device", "cpu", "--tokens", "240", "--max-frames", "60"]
+    assert train.main(["--phase", "finetune", "--out", str(teacher_ck), "--steps", "1", "--eval-every", "100",
+                       "--log-file", str(tmp_path / "t.jsonl"), *tiny]) == 0
+    assert export.main(["--checkpoint", str(teacher_ck), "--out", str(teacher), "--guidance", "1"]) == 0
+    out = tmp_path / "sd"
+    assert gpu_run.main(["--out", str(out), "--init", str(teacher), "--distill", str(teacher), "--step-distill", "2",
+                         "--threads", "1", "--minutes", "5", "--max-steps", "2", "--eval-every", "100",
+                         *[a for a in tiny if a != "tiny" and a != "--size"]]) == 0
+    model, _, _ = export.load(out / "model.safetensors")
+    shipped, _, _ = export.load(gpu_run.SHIPPED)
+    assert (model.cfg.offline_steps, model.cfg.live_steps) == (2, 2) != (shipped.cfg.offline_steps, shipped.cfg.live_steps)
+    assert model.cfg.smooth_hz == shipped.cfg.smooth_hz   # the other defaults still come from the shipped file
