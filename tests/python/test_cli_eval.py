@@ -113,13 +113,31 @@ def test_motus_eval_bad_smoothing_cutoff_is_one_line(tmp_path):
     assert len(errors) == 1 and "--smooth" in errors[0] and "Hz" in errors[0], r.stderr
 
 
-def python_eval(tmp_path, wav, ref, out, *extra):
+def python_eval(tmp_path, wav, ref, out, *extra, steps="4"):
     import sys
     env = dict(os.environ, MOTUS_BUILD=str(BUILD), PYTHONPATH=str(ROOT / "training"))
     return subprocess.run([sys.executable, "-m", "motus_train.eval", "--model", str(ROOT / "assets/models/default.safetensors"),
                            "--audio", str(wav), "--reference", str(ref), "--reference-format", "beat2",
-                           "--json", str(out), "--steps", "4", "--threads", "1", "--corpus", str(tmp_path / "corpus"), *extra],
+                           "--json", str(out), *(["--steps", steps] if steps else []), "--threads", "1",
+                           "--corpus", str(tmp_path / "corpus"), *extra],
                           capture_output=True, text=True, timeout=600, cwd=ROOT / "training", env=env)
+
+
+def shipped_offline_steps():
+    header = (ROOT / "assets/models/default.safetensors").open("rb")
+    n = int.from_bytes(header.read(8), "little")
+    return json.loads(json.loads(header.read(n))["__metadata__"]["motus.config"])["offline_steps"]
+
+
+def test_python_eval_samples_at_the_models_own_steps_unless_told(tmp_path):
+    # As `motus render` does: a model distilled to few steps is scored at its own count, not at 25.
+    wav, ref = excerpt(tmp_path, 3)
+    r = python_eval(tmp_path, wav, ref, tmp_path / "d.json", steps=None)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert json.loads((tmp_path / "d.json").read_text())["settings"]["steps"] == shipped_offline_steps()
+    r = python_eval(tmp_path, wav, ref, tmp_path / "bad.json", steps="0")
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error")]
+    assert r.returncode == 1 and len(errors) == 1 and "--steps 0" in errors[0], r.stderr
 
 
 def test_eval_gain_plays_the_speech_louder_or_quieter(tmp_path):

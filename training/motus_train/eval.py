@@ -289,7 +289,8 @@ def main(argv=None) -> int:
     ap.add_argument("--train-fgd", action="store_true")
     ap.add_argument("--fgd-steps", type=int, default=1500)
     ap.add_argument("--out")
-    ap.add_argument("--steps", type=int, default=25)
+    ap.add_argument("--steps", type=int, default=None,
+                    help="offline sampler steps (default: the model's, as `motus render` uses them)")
     ap.add_argument("--guidance", type=float, default=None)
     ap.add_argument("--uncond", choices=["style", "speech"], default=None, help="guidance ∅ pass (default: the model's)")
     ap.add_argument("--sampler", choices=["ddim", "ddpm"], default="ddim")
@@ -334,6 +335,10 @@ def main(argv=None) -> int:
         if args.emotion not in cfg.emotions:
             raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
         args.emotion_id = cfg.emotions.index(args.emotion)
+        if args.steps is None:
+            args.steps = cfg.offline_steps
+        elif not 1 <= args.steps <= cfg.diffusion_steps:
+            raise EvalError(f"--steps {args.steps}: outside 1..{cfg.diffusion_steps}")
         corpus = load_corpus(args.corpus, args.data_src)
         if args.val_tail:
             from .corpus import split_tails
