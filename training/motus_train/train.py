@@ -70,10 +70,13 @@ class StepDistill(Distill):
     on an N-step grid, respaced as the runtime respaces (respaced_timesteps), and learns at each grid
     step τ the x0 whose one DDIM step to the next grid step τ' lands where two of the teacher's
     land (τ → the midpoint → τ', each pass the teacher's guided x0 as in Distill). N forwards then
-    do what 2N did; each round halves again (8 → 4 → 2 → 1). Known frames are clamped at the
-    midpoint as the runtime clamps them at every step. Training states come from forward-noised
+    do what 2N did; each round halves again (8 → 4 → 2 → 1). `substeps` K > 2 has the teacher take
+    K steps per student step (N forwards doing what KN did, in one round, at K teacher passes per
+    training step). Known frames are clamped between the teacher's steps as the runtime clamps
+    them at every step. Training states come from forward-noised
     capture at the grid's steps, as in the paper: no sampling chains are run."""
     steps: int = 4
+    substeps: int = 2   # teacher steps per student step: 2 in the paper; more reaches a finer teacher in one round
     alphas_cumprod: np.ndarray | None = None
     col_part: np.ndarray | None = None
 
@@ -102,19 +105,23 @@ class StepDistill(Distill):
         tc = t.cpu()
         i = torch.searchsorted(self.grid, tc)
         nxt = torch.where(i > 0, self.grid[(i - 1).clamp(min=0)], torch.full_like(tc, -1))
-        mid = torch.div(tc + nxt.clamp(min=0), 2, rounding_mode="floor")
-        ab, ab_mid, ab_next = self._ab(tc), self._ab(mid), self._ab(nxt)
-        x_mid = self.ddim(x_t, super().target(x_t, t, b), ab, ab_mid)
-        if self.col_part is not None:
-            cols = b["known_mask"][..., torch.as_tensor(self.col_part, device=x_t.device)]
-            fresh = (self._bcast(ab_mid.sqrt(), x_t) * b["x0"]
-                     + self._bcast((1 - ab_mid).sqrt(), x_t) * torch.randn_like(x_t))
-            x_mid = cols * fresh + (1 - cols) * x_mid
-        x_next = self.ddim(x_mid, super().target(x_mid, mid.to(t.device), b), ab_mid, ab_next)
-        # the x0 whose one DDIM step takes x_t to x_next: x_next = c_x x_t + c_0 x0
+        k = self.substeps
+        x, at = x_t, tc
+        for j in range(1, k + 1):   # the teacher's k DDIM steps from τ to τ', evenly spread
+            to = nxt if j == k else torch.div((k - j) * tc + j * nxt.clamp(min=0), k, rounding_mode="floor")
+            ab, ab_to = self._ab(at), self._ab(to)
+            x = self.ddim(x, super().target(x, at.to(t.device), b), ab, ab_to)
+            if j < k and self.col_part is not None:   # known frames, as the runtime clamps them each step
+                cols = b["known_mask"][..., torch.as_tensor(self.col_part, device=x_t.device)]
+                fresh = (self._bcast(ab_to.sqrt(), x_t) * b["x0"]
+                         + self._bcast((1 - ab_to).sqrt(), x_t) * torch.randn_like(x_t))
+                x = cols * fresh + (1 - cols) * x
+            at = to
+        # the x0 whose one DDIM step takes x_t to the teacher's x at τ': x = c_x x_t + c_0 x0
+        ab, ab_next = self._ab(tc), self._ab(nxt)
         c_x = ((1 - ab_next) / (1 - ab)).sqrt()
         c_0 = ab_next.sqrt() - c_x * ab.sqrt()
-        return (x_next - self._bcast(c_x, x_t) * x_t) / self._bcast(c_0, x_t)
+        return (x - self._bcast(c_x, x_t) * x_t) / self._bcast(c_0, x_t)
 
 
 def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,
@@ -297,6 +304,9 @@ def main(argv=None) -> int:
                     help="with --distill: progressive distillation of the sampler; the student learns to do in N DDIM "
                          "steps what the teacher does in 2N (its guided passes, ω 1 allowed); the checkpoint's "
                          "offline and live steps become N")
+    ap.add_argument("--step-distill-substeps", type=int, default=2, metavar="K",
+                    help="with --step-distill: teacher DDIM steps per student step (2, as the paper; K = KN-step "
+                         "teacher in one round, at K teacher passes per training step)")
     ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                     help="auto: CUDA when present (one GPU per torchrun process), else CPU")
     args = ap.parse_args(argv)
@@ -376,7 +386,9 @@ def main(argv=None) -> int:
             ap.error("--step-distill needs --distill TEACHER (the model whose 2N steps the student learns)")
         if not 1 <= args.step_distill <= 500:
             ap.error(f"--step-distill {args.step_distill}: expected 1 to 500 student steps")
-        spec["steps"] = args.step_distill
+        if not 2 <= args.step_distill_substeps <= 16:
+            ap.error(f"--step-distill-substeps {args.step_distill_substeps}: expected 2 to 16")
+        spec["steps"], spec["substeps"] = args.step_distill, args.step_distill_substeps
     if spec:
         if phase != "finetune":
             ap.error("--distill distils a speech-driven model: it needs --phase finetune")
@@ -401,6 +413,7 @@ def main(argv=None) -> int:
             p_.requires_grad_(False)
         if "steps" in spec:
             distill = StepDistill(teacher, float(spec["guidance"]), spec["uncond"], steps=int(spec["steps"]),
+                                  substeps=int(spec.get("substeps", 2)),
                                   alphas_cumprod=Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s).alphas_cumprod,
                                   col_part=np.asarray(cfg.column_part))
             cfg.offline_steps = cfg.live_steps = int(spec["steps"])   # the student is trained on that grid only
@@ -410,7 +423,8 @@ def main(argv=None) -> int:
         stats = tck["stats"]
         cfg.guidance, cfg.live_guidance, cfg.uncond = 1.0, -1.0, tcfg.uncond
         if rank == 0:
-            what = f"{2 * spec['steps']} steps into {spec['steps']}, " if "steps" in spec else ""
+            what = (f"{spec.get('substeps', 2) * spec['steps']} steps into {spec['steps']}, " if "steps" in spec
+                    else "")
             print(f"distilling {spec['teacher']}: {what}guidance {spec['guidance']} (uncond {spec['uncond']})",
                   flush=True)
 

@@ -450,10 +450,10 @@ def test_guidance_distillation_moves_the_student_toward_the_guided_teacher(tmp_p
                     "--distill-guidance", "1", "--out", str(tmp_path / "x.pt"), "--steps", "1", *common])
 
 
-def test_step_distilled_sampler_at_n_steps_retraces_the_teachers_two_steps_per_student_step():
+def test_step_distilled_sampler_at_n_steps_retraces_the_teachers_k_steps_per_student_step():
     # A student that predicted the StepDistill target exactly, sampled by the runtime's Python twin
-    # (diffusion.sample, respaced DDIM), must land where the teacher's chain of two DDIM steps per
-    # student step lands (τ → the midpoint → the next grid step), for several grid sizes.
+    # (diffusion.sample, respaced DDIM), must land where the teacher's chain of k DDIM steps per
+    # student step lands (k = 2: τ → the midpoint → the next grid step), for several grid sizes.
     import math
     from motus_train.diffusion import respaced_timesteps, sample
     from motus_train.train import StepDistill
@@ -464,22 +464,23 @@ def test_step_distilled_sampler_at_n_steps_retraces_the_teachers_two_steps_per_s
     run = lambda x, t: teacher(x, t if torch.is_tensor(t) else torch.full((3,), t), b["audio"], b["emotion"], b["identity"], b["keep"], b["x0"],
                                b["known_mask"], b["visible"], b["audio_present"])
     x_T = torch.randn(b["x0"].shape, generator=torch.Generator().manual_seed(3))
-    for n in (1, 2, 4):
-        sd = StepDistill(teacher, 1.0, "speech", steps=n, alphas_cumprod=ac, col_part=np.asarray(cfg.column_part))
+    for n, k in ((1, 2), (2, 2), (4, 2), (3, 5)):
+        sd = StepDistill(teacher, 1.0, "speech", steps=n, substeps=k, alphas_cumprod=ac,
+                         col_part=np.asarray(cfg.column_part))
         with torch.no_grad():
             student = sample(lambda x, t: sd.target(x, t, b), x_T.shape, sched, "ddim", n, x_T=x_T)
             x, ts = x_T.clone(), respaced_timesteps(cfg.diffusion_steps, n)[::-1]
             for i, t in enumerate(ts):
                 nxt = ts[i + 1] if i + 1 < len(ts) else -1
-                mid = (t + max(nxt, 0)) // 2
-                for a, c in ((t, mid), (mid, nxt)):
+                points = [t] + [((k - j) * t + j * max(nxt, 0)) // k for j in range(1, k)] + [nxt]
+                for a, c in zip(points, points[1:]):
                     ab, ab_c = ac[a], (ac[c] if c >= 0 else 1.0)
                     x0 = run(x, a)
                     x = math.sqrt(ab_c) * x0 + math.sqrt(1 - ab_c) * (x - math.sqrt(ab) * x0) / math.sqrt(1 - ab)
         torch.testing.assert_close(student, x, rtol=1e-3, atol=1e-3)
         with torch.no_grad():   # and it is not what one teacher step per grid step gives
             one = sample(run, x_T.shape, sched, "ddim", n, x_T=x_T)
-        assert (one - x).abs().max() > 1e-2, n
+        assert (one - x).abs().max() > 1e-2, (n, k)
 
 
 def test_step_distillation_moves_a_one_step_student_toward_the_teachers_two_steps(tmp_path, synthetic_data):
@@ -501,7 +502,8 @@ def test_step_distillation_moves_a_one_step_student_toward_the_teachers_two_step
     assert vals[-1] < 0.7 * vals[0], vals   # the gap to the teacher's two steps closes
     ck = torch.load(student, weights_only=False)
     assert ck["config"]["offline_steps"] == ck["config"]["live_steps"] == 1   # the grid it was trained on
-    assert ck["info"]["distill"] == {"teacher": str(teacher), "guidance": 1.0, "uncond": "speech", "steps": 1}
+    assert ck["info"]["distill"] == {"teacher": str(teacher), "guidance": 1.0, "uncond": "speech", "steps": 1,
+                                     "substeps": 2}
     out = tmp_path / "student.safetensors"   # the exported file carries its step counts to the runtime
     assert export.main(["--checkpoint", str(student), "--out", str(out)]) == 0
     model, _, _ = export.load(out)
@@ -509,7 +511,8 @@ def test_step_distillation_moves_a_one_step_student_toward_the_teachers_two_step
     assert train.main(["--resume", str(student), "--data", str(data), "--device", "cpu", "--steps", "2",
                        "--eval-every", "100", "--log-file", str(log)]) == 0
     assert torch.load(student, weights_only=False)["info"]["distill"]["steps"] == 1   # kept on --resume
-    for bad in (["--step-distill", "2"], ["--distill", str(teacher), "--step-distill", "0"]):
+    for bad in (["--step-distill", "2"], ["--distill", str(teacher), "--step-distill", "0"],
+                ["--distill", str(teacher), "--step-distill", "2", "--step-distill-substeps", "1"]):
         with pytest.raises(SystemExit):   # no teacher, or no steps: refused, not silently run
             train.main(["--phase", "finetune", "--init", str(teacher), *bad, "--out", str(tmp_path / "x.pt"),
                         "--steps", "1", *common])
