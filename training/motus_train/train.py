@@ -73,8 +73,8 @@ class StepDistill(Distill):
     do what 2N did; each round halves again (8 → 4 → 2 → 1). `substeps` K > 2 has the teacher take
     K steps per student step (N forwards doing what KN did, in one round, at K teacher passes per
     training step). Known frames are clamped between the teacher's steps as the runtime clamps
-    them at every step. Training states come from forward-noised
-    capture at the grid's steps, as in the paper: no sampling chains are run."""
+    them at every step. Training states come from forward-noised capture at the grid's steps, as
+    in the paper: no sampling chains are run."""
     steps: int = 4
     substeps: int = 2   # teacher steps per student step: 2 in the paper; more reaches a finer teacher in one round
     alphas_cumprod: np.ndarray | None = None
@@ -297,13 +297,13 @@ def main(argv=None) -> int:
     ap.add_argument("--distill", metavar="TEACHER",
                     help="guidance distillation: train toward this model's guided x0 (.pt or .safetensors; "
                          "its statistics are kept), so the result samples at guidance 1 with one pass per step; "
-                         "with --step-distill, toward its two-step DDIM result")
+                         "with --step-distill, toward its multi-step DDIM result")
     ap.add_argument("--distill-guidance", type=float, default=None,
                     help="the teacher's ω to distil (default: the teacher file's offline guidance)")
     ap.add_argument("--step-distill", type=int, default=None, metavar="N",
                     help="with --distill: progressive distillation of the sampler; the student learns to do in N DDIM "
-                         "steps what the teacher does in 2N (its guided passes, ω 1 allowed); the checkpoint's "
-                         "offline and live steps become N")
+                         "steps what the teacher does in 2N (K N with --step-distill-substeps; its guided passes, "
+                         "ω 1 allowed); the checkpoint's offline and live steps become N")
     ap.add_argument("--step-distill-substeps", type=int, default=2, metavar="K",
                     help="with --step-distill: teacher DDIM steps per student step (2, as the paper; K = KN-step "
                          "teacher in one round, at K teacher passes per training step)")
@@ -383,7 +383,7 @@ def main(argv=None) -> int:
         spec["guidance"] = args.distill_guidance
     if args.step_distill is not None:
         if not spec:
-            ap.error("--step-distill needs --distill TEACHER (the model whose 2N steps the student learns)")
+            ap.error("--step-distill needs --distill TEACHER (the model whose K x N steps the student learns)")
         if not 1 <= args.step_distill <= 500:
             ap.error(f"--step-distill {args.step_distill}: expected 1 to 500 student steps")
         if not 2 <= args.step_distill_substeps <= 16:
