@@ -106,13 +106,14 @@ class StepDistill(Distill):
         i = torch.searchsorted(self.grid, tc)
         nxt = torch.where(i > 0, self.grid[(i - 1).clamp(min=0)], torch.full_like(tc, -1))
         k = self.substeps
+        cols = (None if self.col_part is None else    # known entries, as the runtime clamps them each step
+                b["known_mask"][..., torch.as_tensor(self.col_part, device=x_t.device)])
         x, at = x_t, tc
         for j in range(1, k + 1):   # the teacher's k DDIM steps from τ to τ', evenly spread
             to = nxt if j == k else torch.div((k - j) * tc + j * nxt.clamp(min=0), k, rounding_mode="floor")
             ab, ab_to = self._ab(at), self._ab(to)
             x = self.ddim(x, super().target(x, at.to(t.device), b), ab, ab_to)
-            if j < k and self.col_part is not None:   # known frames, as the runtime clamps them each step
-                cols = b["known_mask"][..., torch.as_tensor(self.col_part, device=x_t.device)]
+            if j < k and cols is not None:
                 fresh = (self._bcast(ab_to.sqrt(), x_t) * b["x0"]
                          + self._bcast((1 - ab_to).sqrt(), x_t) * torch.randn_like(x_t))
                 x = cols * fresh + (1 - cols) * x

@@ -418,17 +418,25 @@ def test_distill_target_is_the_guided_x0_of_two_explicit_passes():
         torch.testing.assert_close(Distill(teacher, 3.5, "speech").target(x_t, t, dropped), plain)
 
 
-def test_guidance_distillation_moves_the_student_toward_the_guided_teacher(tmp_path, synthetic_data):
+def tiny_teacher(tmp_path, data, guidance: str):
+    """(a tiny model briefly fine-tuned and exported at `guidance` with uncond speech, the train
+    flags it used): the teacher of the distillation tests."""
     from motus_train import export, train
-    data = synthetic_data
     common = ["--size", "tiny", "--data", str(data), "--tokens", "240", "--max-frames", "60", "--warmup", "2",
               "--device", "cpu", "--lr", "3e-3", "--ema", "0.5"]
     first = tmp_path / "teacher.pt"
     assert train.main(["--phase", "finetune", "--out", str(first), "--steps", "4", "--eval-every", "100",
                        "--log-file", str(tmp_path / "t.jsonl"), *common]) == 0
     teacher = tmp_path / "teacher.safetensors"
-    assert export.main(["--checkpoint", str(first), "--out", str(teacher), "--guidance", "4",
+    assert export.main(["--checkpoint", str(first), "--out", str(teacher), "--guidance", guidance,
                         "--uncond", "speech"]) == 0
+    return teacher, common
+
+
+def test_guidance_distillation_moves_the_student_toward_the_guided_teacher(tmp_path, synthetic_data):
+    from motus_train import export, train
+    data = synthetic_data
+    teacher, common = tiny_teacher(tmp_path, data, "4")
     student = tmp_path / "student.pt"
     log = tmp_path / "s.jsonl"
     assert train.main(["--phase", "finetune", "--init", str(teacher), "--distill", str(teacher), "--out",
@@ -486,14 +494,7 @@ def test_step_distilled_sampler_at_n_steps_retraces_the_teachers_k_steps_per_stu
 def test_step_distillation_moves_a_one_step_student_toward_the_teachers_two_steps(tmp_path, synthetic_data):
     from motus_train import export, train
     data = synthetic_data
-    common = ["--size", "tiny", "--data", str(data), "--tokens", "240", "--max-frames", "60", "--warmup", "2",
-              "--device", "cpu", "--lr", "3e-3", "--ema", "0.5"]
-    first = tmp_path / "teacher.pt"
-    assert train.main(["--phase", "finetune", "--out", str(first), "--steps", "4", "--eval-every", "100",
-                       "--log-file", str(tmp_path / "t.jsonl"), *common]) == 0
-    teacher = tmp_path / "teacher.safetensors"
-    assert export.main(["--checkpoint", str(first), "--out", str(teacher), "--guidance", "1",
-                        "--uncond", "speech"]) == 0
+    teacher, common = tiny_teacher(tmp_path, data, "1")
     student, log = tmp_path / "student.pt", tmp_path / "s.jsonl"
     assert train.main(["--phase", "finetune", "--init", str(teacher), "--distill", str(teacher), "--step-distill",
                        "1", "--out", str(student), "--steps", "24", "--eval-every", "4", "--log-file", str(log),
