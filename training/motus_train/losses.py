@@ -37,10 +37,17 @@ class PositionLoss:
     window's capture. Why: the guided model's hands make a few strokes twice as fast as the
     speaker ever moves (held-out BEAT2: raw peak 4.6 m/s against the capture's 2.18), and these
     few frames set the hand-acceleration p99. A distillation target is the teacher's output, which
-    has the same strokes, so the ceiling comes from the capture (`capture`), not the target."""
+    has the same strokes, so the ceiling comes from the capture (`capture`), not the target.
+
+    `identity_cap` (n_identities, J), dm per frame: a ceiling per speaker instead, each joint's
+    speed quantile over all of that speaker's training capture (`identity_speed_ceilings`). The
+    window's own fastest still counts where it is higher (2x/3x-downsampled windows move faster
+    per frame). Why: the per-window ceiling also holds a stroke placed where the capture happened
+    to rest to the capture's rest, which calmed all motion; a speaker-wide one only clips strokes
+    faster than that speaker ever moves."""
 
     def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0,
-                 speed_cap_margin: float = 1.0):
+                 speed_cap_margin: float = 1.0, identity_cap: torch.Tensor | None = None):
         from . import representation as R, skeleton as sk
         self.mean = torch.as_tensor(mean, dtype=torch.float32)
         self.std = torch.as_tensor(std, dtype=torch.float32)
@@ -48,6 +55,7 @@ class PositionLoss:
         self.speed_cap_margin = speed_cap_margin   # the ceiling is this many times the capture's fastest
         self.first_col = torch.as_tensor(R.ROT6D_COLUMN, dtype=torch.long)
         self.parents = [int(p) for p in sk.canonical().parents]
+        self.identity_cap = None if identity_cap is None else torch.as_tensor(identity_cap, dtype=torch.float32)
 
     def chain_weight(self, weight: torch.Tensor) -> torch.Tensor:
         """(B,T,D) column weights -> (B,T,J): 1 where the joint and all its ancestors are captured."""
@@ -64,7 +72,7 @@ class PositionLoss:
         return (p - p[..., :1, :]) * 10.0
 
     def __call__(self, pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor,
-                 capture: torch.Tensor | None = None):
+                 capture: torch.Tensor | None = None, identity: torch.Tensor | None = None):
         pp, pt = self.positions(pred), self.positions(target)
         wj = self.chain_weight(weight)
         w = wj[..., None].expand_as(pp)
@@ -79,9 +87,36 @@ class PositionLoss:
             wv = wj[:, 1:] * wj[:, :-1]                                   # (B,T-1,J)
             speed = lambda v: (v.square().sum(-1) + 1e-8).sqrt()          # no NaN gradient at rest
             with torch.no_grad():
-                cap = self.speed_cap_margin * (speed(pc[:, 1:] - pc[:, :-1]) * wv).amax(dim=1, keepdim=True)  # (B,1,J)
+                cap = (speed(pc[:, 1:] - pc[:, :-1]) * wv).amax(dim=1, keepdim=True)  # (B,1,J)
+                if self.identity_cap is not None and identity is not None:
+                    cap = torch.maximum(cap, self.identity_cap.to(cap.device)[identity.long()][:, None])
+                cap = self.speed_cap_margin * cap
             over = torch.relu(speed(vp) - cap)
             excess = _masked_mean(over, wv)
             total = total + self.w_speed_cap * excess
             parts["speed_excess"] = float(excess.detach())
         return total, parts
+
+
+def identity_speed_ceilings(clips, n_identities: int, quantile: float = 0.999) -> torch.Tensor:
+    """(n_identities, J) each joint's speed `quantile` over every frame of each identity's clips
+    (un-normalised reps; dm per frame, Hips-relative, as PositionLoss measures). An identity with
+    no clips gets +inf: no ceiling beyond its windows' own."""
+    from .representation import torch_local_positions
+    per: dict[int, list[torch.Tensor]] = {}
+    with torch.no_grad():
+        for c in clips:
+            if c.frames < 2:
+                continue
+            p = torch_local_positions(torch.as_tensor(c.rep, dtype=torch.float32))
+            p = (p - p[..., :1, :]) * 10.0
+            per.setdefault(int(c.identity), []).append((p[1:] - p[:-1]).norm(dim=-1))   # (T-1, J)
+    j = next(iter(per.values()))[0].shape[-1] if per else 1
+    out = torch.full((n_identities, j), float("inf"))
+    for i, vs in per.items():
+        if 0 <= i < n_identities:
+            v = torch.cat(vs)
+            if v.shape[0] > 200_000:   # torch.quantile's input limit; a strided subsample keeps the tail's shape
+                v = v[:: (v.shape[0] + 199_999) // 200_000]
+            out[i] = torch.quantile(v, quantile, dim=0)
+    return out

@@ -26,7 +26,8 @@ import torch
 from . import corpus
 from .config import MotusConfig, default_config, paper_config, tiny_config
 from .diffusion import Schedule, guided, respaced_timesteps
-from .losses import PositionLoss, diffusion_loss
+from . import skeleton as sk
+from .losses import PositionLoss, diffusion_loss, identity_speed_ceilings
 from .model import MMoFusion, count_params
 from .windows import MaskSettings, WindowSampler, compute_stats
 
@@ -138,7 +139,7 @@ def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = 
     target = x0 if distill is None else distill.target(x_t, t, b)
     loss, parts = diffusion_loss(pred, target, b["weight"], w_vel, w_acc)
     if pos_loss is not None:
-        extra, more = pos_loss(pred, target, b["weight"], capture=x0)
+        extra, more = pos_loss(pred, target, b["weight"], capture=x0, identity=b["identity"])
         loss, parts = loss + extra, {**parts, **more}
     return loss, parts
 
@@ -266,6 +267,9 @@ def main(argv=None) -> int:
                     help="weight of a hinge on joint speeds beyond the fastest the window's capture moves (losses.py)")
     ap.add_argument("--speed-cap-margin", type=float, default=1.0,
                     help="with --w-speed-cap: the ceiling is this many times the window capture's fastest")
+    ap.add_argument("--speed-cap-scope", choices=("window", "identity"), default="window",
+                    help="with --w-speed-cap: 'identity' raises each window's ceiling to its speaker's p99.9 joint "
+                         "speed over all of that speaker's training capture")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -512,8 +516,16 @@ def main(argv=None) -> int:
 
     pos_loss = None
     if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0:
+        id_cap = None
+        if args.w_speed_cap > 0 and args.speed_cap_scope == "identity":
+            id_cap = identity_speed_ceilings(data.train, len(data.identities))
+            if rank == 0:
+                hands = [sk.canonical().index(n) for n in ("LeftHand", "RightHand")]
+                print("speed ceilings (hands, m/s): " + ", ".join(
+                    f"{name} {3.0 * float(id_cap[i, hands].max()):.2f}" for i, name in enumerate(data.identities)
+                    if torch.isfinite(id_cap[i]).all()), flush=True)
         pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap,
-                                args.speed_cap_margin)
+                                args.speed_cap_margin, identity_cap=id_cap)
     t0 = time.time()
     model.train()
     run_steps = 0

@@ -181,6 +181,33 @@ def test_speed_cap_costs_only_what_moves_faster_than_the_capture_and_slows_it():
     assert loose(faster, target, w, capture=capture)[1]["speed_excess"] < 1e-4
 
 
+def test_identity_speed_ceiling_lets_a_speaker_move_as_fast_as_they_ever_do_and_no_faster():
+    from motus_train import representation as R, skeleton as sk
+    from motus_train.losses import PositionLoss, identity_speed_ceilings
+    from motus_train.windows import Clip
+    mean, std = _tpose_stats()
+    col = R.ROT6D_COLUMN[sk.canonical().index("LeftUpperArm")] + 1
+    swing = torch.zeros(1, 12, R.REP_DIM)
+    swing[0, 6:, col] = 4.0 * torch.linspace(0, 1, 6)           # a fast swing in the last six frames
+    un = lambda x: (x[0] * torch.as_tensor(std) + torch.as_tensor(mean)).numpy()
+    lively = Clip("a", "beat2", un(swing), np.ones(sk.N_PARTS, bool), identity=0, emotion=0)
+    calm = Clip("b", "zeggs", un(0.25 * swing), np.ones(sk.N_PARTS, bool), identity=1, emotion=0)
+    caps = identity_speed_ceilings([lively, calm], 3, quantile=1.0)
+    hand = sk.canonical().index("LeftHand")
+    assert caps.shape == (3, len(sk.canonical().parents))
+    assert caps[0, hand] > 3.5 * caps[1, hand] > 0                # speeds scale with the swing
+    assert torch.isinf(caps[2]).all()                            # no capture, no ceiling of its own
+    rest = torch.zeros_like(swing)                               # this window's capture does not move
+    w, target = torch.ones_like(swing), torch.zeros_like(swing)
+    per_window = PositionLoss(mean, std, 0.0, 0.0, w_speed_cap=1.0)
+    per_speaker = PositionLoss(mean, std, 0.0, 0.0, w_speed_cap=1.0, identity_cap=caps)
+    excess = lambda pl, who: pl(swing, target, w, capture=rest, identity=torch.tensor([who]))[1]["speed_excess"]
+    assert excess(per_window, 0) > 1e-3                          # held to the window's rest
+    assert excess(per_speaker, 0) < 1e-4                         # as fast as this speaker ever moved
+    assert excess(per_speaker, 1) > 1e-3                         # four times the calm speaker's fastest
+    assert excess(per_speaker, 2) < 1e-4                         # the ceiling is inf, and the capture rests
+
+
 def test_position_loss_skips_joints_whose_chain_is_missing():
     from motus_train import representation as R, skeleton as sk
     from motus_train.losses import PositionLoss
