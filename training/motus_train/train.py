@@ -268,8 +268,10 @@ def main(argv=None) -> int:
     ap.add_argument("--speed-cap-margin", type=float, default=1.0,
                     help="with --w-speed-cap: the ceiling is this many times the window capture's fastest")
     ap.add_argument("--speed-cap-scope", choices=("window", "identity"), default="window",
-                    help="with --w-speed-cap: 'identity' raises each window's ceiling to its speaker's p99.9 joint "
-                         "speed over all of that speaker's training capture")
+                    help="with --w-speed-cap: 'identity' raises each window's ceiling to its speaker's joint-speed "
+                         "quantile (--speed-cap-quantile) over all of that speaker's training capture")
+    ap.add_argument("--speed-cap-quantile", type=float, default=0.999,
+                    help="with --speed-cap-scope identity: the quantile of the speaker's joint speeds (0.5 to 1)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -518,7 +520,9 @@ def main(argv=None) -> int:
     if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0:
         id_cap = None
         if args.w_speed_cap > 0 and args.speed_cap_scope == "identity":
-            id_cap = identity_speed_ceilings(data.train, len(data.identities))
+            if not 0.5 <= args.speed_cap_quantile <= 1.0:
+                ap.error(f"--speed-cap-quantile {args.speed_cap_quantile}: expected 0.5 to 1")
+            id_cap = identity_speed_ceilings(data.train, len(data.identities), args.speed_cap_quantile)
             if rank == 0:
                 hands = [sk.canonical().index(n) for n in ("LeftHand", "RightHand")]
                 print("speed ceilings (hands, m/s): " + ", ".join(
