@@ -26,7 +26,8 @@ SHIPPED = REPO / "assets" / "models" / "default.safetensors"
 
 # The fine-tuning recipe of the shipped model (train.py flags), plus the in-take split and tempo.
 RECIPE = ["--gain-aug", "12", "--speech-dropout", "0.1", "--mirror-paired", "--w-vel", "1.0", "--w-acc", "0.1",
-          "--w-pos", "0.5", "--w-pvel", "2.0", "--val-tail", "0.2", "--tempo-aug", "0.1"]
+          "--w-pos", "0.5", "--w-pvel", "2.0", "--w-speed-cap", "10", "--speed-cap-scope", "identity",
+          "--speed-cap-quantile", "0.99", "--val-tail", "0.2", "--tempo-aug", "0.1"]
 
 
 def main(argv=None) -> int:
@@ -91,11 +92,17 @@ def main(argv=None) -> int:
             shipped_info = json.loads((f.metadata() or {}).get("motus.info", "{}"))
         # A guidance-distilled file samples at ω 1 because its weights hold the guidance. Plain
         # training moves them back toward the conditional model, which needs its teacher's ω.
+        # A student of a student records the product of the chain as total_guidance (ω against the
+        # first teacher's conditional pass). The live weight is relative to the file's ω 1: it scales too.
         distilled = shipped_info.get("distill")
         if distilled and "--distill" not in extra:
-            shipped["guidance"] = distilled["guidance"]
+            total = float(distilled.get("total_guidance", distilled["guidance"]))
+            shipped["guidance"] = total
+            if float(shipped.get("live_guidance", -1.0)) >= 0:
+                shipped["live_guidance"] = round(float(shipped["live_guidance"]) * total, 4)
             print(f"gpu_run: {args.defaults_from} was guidance-distilled and this run does not distil: "
-                  f"exporting with its teacher's guidance {distilled['guidance']}", flush=True)
+                  f"exporting with its teachers' guidance {total} (live {shipped.get('live_guidance', total)})",
+                  flush=True)
         # A step-distilled student samples only on the grid it learnt: its checkpoint's step counts stay.
         import torch
         own = torch.load(ckpt, map_location="cpu", weights_only=False).get("info", {}).get("distill", {})

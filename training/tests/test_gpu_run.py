@@ -18,8 +18,12 @@ def test_gpu_run_trains_exports_and_resumes(tmp_path, synthetic_data):
     assert model.cfg.d_model == 32                       # the tiny configuration
     shipped, _, shipped_info = export.load(gpu_run.SHIPPED)
     # plain training from a guidance-distilled file gives a model that needs its teacher's ω again
-    want = shipped_info["distill"]["guidance"] if "distill" in shipped_info else shipped.cfg.guidance
+    d = shipped_info.get("distill", {})
+    total = d.get("total_guidance", d.get("guidance", 1.0))
+    want = total if d else shipped.cfg.guidance
     assert model.cfg.guidance == want and model.cfg.live_steps == shipped.cfg.live_steps
+    if shipped.cfg.live_guidance >= 0:   # the live weight was relative to the distilled file's ω 1
+        assert abs(model.cfg.live_guidance - shipped.cfg.live_guidance * total) < 1e-3
     assert info["val_tail"] == 0.2 and info["tempo_aug"] == 0.1 and "gpu_run" in info["recipe"]
     steps = [json.loads(line)["step"] for line in (out / "ckpt.jsonl").read_text().splitlines() if "loss" in line]
     assert max(steps) == 3
