@@ -79,9 +79,14 @@ std::vector<float> speech_seconds(double s) {
 }  // namespace
 
 TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
-  // Jumps are judged against real motion, so this runs the trained shipped model.
+  // Jumps are judged against real motion, so this runs the trained shipped model, at its own live
+  // steps and guidance: behind the SlowModel wrapper the pipeline sees no file and would fall
+  // back to the runtime's ω 3, which on a guidance-distilled model is motion no user gets.
   auto inner = make_generator_model(shipped_model(), 1, 1, 24);
-  Pipeline p(std::make_unique<SlowModel>(std::move(inner), 0.6, 3), live_options());
+  PipelineOptions o = live_options();
+  o.sampler.steps = shipped_model()->config().default_steps(true);
+  o.sampler.guidance = shipped_model()->config().default_guidance(true);
+  Pipeline p(std::make_unique<SlowModel>(std::move(inner), 0.6, 3), o);
   Collect c;
   p.add_sink(&c);
   const auto audio = speech_seconds(5.0);
@@ -119,8 +124,8 @@ TEST(LiveSched, SlowModelMissesAreHeldWithoutStallsOrJumps) {
   ASSERT_GT(model_max, 0.0);
   // Entering, riding and leaving the miss path moves no faster than the model's own motion.
   // The blend back in catches up over `blend_back` (8) frames, so its fastest frame may exceed
-  // the model's own fastest (the one-pass model moves more evenly than its guided teacher: 1.52x
-  // here); a jump (the gap closed in one frame) would be about 8 times the catch-up.
+  // the model's own fastest (0.64x here with gd3 at its live settings; 1.52x and 2.2x with gd2 and
+  // gd3 at 2 steps and ω 3); a jump (the gap closed in one frame) would be about 8 times the catch-up.
   EXPECT_LE(edge_sum / edge_n, model_sum / model_n);
   EXPECT_LE(edge_max, 2.0 * model_max);
   // Latency is measured on every frame and is at least the playout delay.

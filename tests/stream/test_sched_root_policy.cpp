@@ -173,10 +173,22 @@ TEST(SchedRootPolicy, PipelineAppliesItToEveryPoseAndFreeMatchesTheScheduler) {
 
 TEST(SchedRootPolicy, ShippedModelFacesTheCameraAfterAMinuteOfSpeech) {
   // Random weights turn the heading by noise every frame, so the bound is only meaningful on
-  // the trained model (which integrates a small yaw-rate bias into a slow turn when free).
+  // the trained model (which integrates a small yaw-rate bias into a slow turn when free). It
+  // runs at the file's own sampler defaults, as `motus render` does: 2 steps at ω 2 on top of a
+  // guidance-distilled model is a setting no user gets, and it sways the hips further (gd3: 0.49 m
+  // there, 0.19 m at its defaults).
   const std::string shipped = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
   if (!std::filesystem::exists(shipped)) GTEST_SKIP() << "needs the trained model " << shipped;
-  const auto pinned = run_pipeline(load_model_shared(shipped), sixty_seconds_of_speech(), RootPolicy::kPinned);
+  PipelineOptions o = root_options(RootPolicy::kPinned);
+  o.sampler.steps = 0;        // the model's offline steps
+  o.sampler.guidance = -1.0f; // and its guidance
+  Pipeline p(load_model_shared(shipped), o);
+  Collect c;
+  p.add_sink(&c);
+  const auto audio = sixty_seconds_of_speech();
+  p.feed_audio(audio.data(), audio.size(), kAudioRate, 0);
+  p.finish();
+  const std::vector<TimedPose>& pinned = c.poses;
   ASSERT_EQ(pinned.size(), 1800u);
   double max_yaw = 0, max_xz = 0;
   for (const auto& tp : pinned) {
