@@ -127,8 +127,9 @@ PipelineOptions root_options(RootPolicy policy) {
   return o;
 }
 
-std::vector<TimedPose> run_pipeline(std::shared_ptr<const Model> model, const std::vector<float>& audio, RootPolicy policy) {
-  Pipeline p(std::move(model), root_options(policy));
+std::vector<TimedPose> run_pipeline(std::shared_ptr<const Model> model, const std::vector<float>& audio,
+                                    const PipelineOptions& o) {
+  Pipeline p(std::move(model), o);
   Collect c;
   p.add_sink(&c);
   p.feed_audio(audio.data(), audio.size(), kAudioRate, 0);
@@ -141,8 +142,8 @@ TEST(SchedRootPolicy, PipelineAppliesItToEveryPoseAndFreeMatchesTheScheduler) {
   // Free reproduces what the scheduler generates (run here directly, without the pipeline);
   // pinned differs from it only in the root.
   const auto audio = sixty_seconds_of_speech();
-  const auto pinned = run_pipeline(tiny_model(), audio, RootPolicy::kPinned);
-  const auto free = run_pipeline(tiny_model(), audio, RootPolicy::kFree);
+  const auto pinned = run_pipeline(tiny_model(), audio, root_options(RootPolicy::kPinned));
+  const auto free = run_pipeline(tiny_model(), audio, root_options(RootPolicy::kFree));
 
   const PipelineOptions o = root_options(RootPolicy::kFree);
   auto wm = make_generator_model(tiny_model(), 1, o.offline_batch, o.offline.window);
@@ -182,13 +183,7 @@ TEST(SchedRootPolicy, ShippedModelFacesTheCameraAfterAMinuteOfSpeech) {
   PipelineOptions o = root_options(RootPolicy::kPinned);
   o.sampler.steps = 0;        // the model's offline steps
   o.sampler.guidance = -1.0f; // and its guidance
-  Pipeline p(load_model_shared(shipped), o);
-  Collect c;
-  p.add_sink(&c);
-  const auto audio = sixty_seconds_of_speech();
-  p.feed_audio(audio.data(), audio.size(), kAudioRate, 0);
-  p.finish();
-  const std::vector<TimedPose>& pinned = c.poses;
+  const auto pinned = run_pipeline(load_model_shared(shipped), sixty_seconds_of_speech(), o);
   ASSERT_EQ(pinned.size(), 1800u);
   double max_yaw = 0, max_xz = 0;
   for (const auto& tp : pinned) {

@@ -317,6 +317,8 @@ def main(argv=None) -> int:
     ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                     help="auto: CUDA when present (one GPU per torchrun process), else CPU")
     args = ap.parse_args(argv)
+    if not 0.5 <= args.speed_cap_quantile <= 1.0:
+        ap.error(f"--speed-cap-quantile {args.speed_cap_quantile}: expected 0.5 to 1")
     device = pick_device(args.device)
     rank, world = ddp_setup(device)
     torch.set_num_threads(args.threads)
@@ -509,6 +511,9 @@ def main(argv=None) -> int:
                 "val_tail": args.val_tail, "tempo_aug": args.tempo_aug, "gain_aug": args.gain_aug}
         if spec:
             info["distill"] = spec
+        if args.w_speed_cap > 0:
+            info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
+                                 "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}
         tmp = Path(out).with_suffix(".tmp")
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}
@@ -520,8 +525,6 @@ def main(argv=None) -> int:
     if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0:
         id_cap = None
         if args.w_speed_cap > 0 and args.speed_cap_scope == "identity":
-            if not 0.5 <= args.speed_cap_quantile <= 1.0:
-                ap.error(f"--speed-cap-quantile {args.speed_cap_quantile}: expected 0.5 to 1")
             id_cap = identity_speed_ceilings(data.train, len(data.identities), args.speed_cap_quantile)
             if rank == 0:
                 hands = [sk.canonical().index(n) for n in ("LeftHand", "RightHand")]
