@@ -2,6 +2,7 @@
 // cmd_*.cpp and calls the runtime's public API.
 #include "checks.h"
 #include "cli.h"
+#include "progress.h"
 #include "runtime/error.h"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -52,7 +53,11 @@ size_t edit_distance(std::string_view a, std::string_view b) {
 int command_index(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string_view s = argv[i];
-    if (s == "-v" || s == "--verbose") continue;
+    if (s == "-v" || s == "--verbose" || s.rfind("--progress=", 0) == 0) continue;
+    if (s == "--progress") {
+      ++i;  // its value
+      continue;
+    }
     return i;
   }
   return -1;
@@ -66,6 +71,11 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   bool verbose = false;
   app.add_flag("-v,--verbose", verbose, "Log debug detail");
+  std::string progress = "auto";
+  app.add_option("--progress", progress,
+                 "Progress lines on stderr for long work: auto (after the first 2 s), always, never")
+      ->check(CLI::IsMember({"auto", "always", "never"}))
+      ->capture_default_str();
 
   app.set_version_flag("--version", version_string());
   app.footer("Run `motus help COMMAND` or `motus COMMAND --help` for a command's options.");
@@ -125,6 +135,9 @@ int main(int argc, char** argv) {
   spdlog::set_default_logger(spdlog::stderr_color_mt("motus"));
   spdlog::set_level(verbose ? spdlog::level::debug : spdlog::level::info);
   spdlog::set_pattern("%^%l%$: %v");
+  set_progress_mode(progress == "always" ? ProgressMode::kAlways
+                    : progress == "never" ? ProgressMode::kNever
+                                          : ProgressMode::kAuto);
   for (auto& [sub, run] : runners) {
     if (!sub->parsed()) continue;
     try {

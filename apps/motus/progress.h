@@ -7,6 +7,12 @@
 
 namespace motus::cli {
 
+// The global `--progress` option. kAuto: quiet for the first seconds, as above. kAlways: a line
+// from the first update (scripts and tests that want the lines whatever the machine's speed).
+// kNever: no progress lines at all (logs kept for diffing).
+enum class ProgressMode { kAuto, kAlways, kNever };
+void set_progress_mode(ProgressMode m);
+
 class ProgressLine {
  public:
   // `what`: "render: model"; `unit`: what done/total count ("s", "frames").
