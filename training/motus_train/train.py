@@ -276,7 +276,8 @@ def main(argv=None) -> int:
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
     # --log-file, not --log: torchrun would take "--log" for an abbreviation of its own --log-dir
-    ap.add_argument("--log-file", "--log", dest="log", help="JSON-lines log (default: training/runs/<out stem>.jsonl)")
+    ap.add_argument("--log-file", "--log", dest="log", help="JSON-lines log (default: beside the checkpoint, <out> with .jsonl; runs with the same "
+                         "checkpoint name in different folders keep their own logs)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--speech-dropout", type=float, default=0.0,
                     help="finetune: share of paired windows with speech and style both dropped (for uncond speech)")
@@ -495,7 +496,7 @@ def main(argv=None) -> int:
     val_batches = [to_torch(vs.batch(frames=f), device) for f in (45, 120, 300) if f <= max(c.frames for c in val)]
 
     schedule = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
-    log_path = Path(args.log or Path(__file__).resolve().parents[1] / "runs" / (Path(out).stem + ".jsonl"))
+    log_path = Path(args.log or Path(out).with_suffix(".jsonl"))
     if rank == 0:
         log_path.parent.mkdir(parents=True, exist_ok=True)
         print(f"{phase}: {count_params(model)} params, {len(data.train)} train clips "

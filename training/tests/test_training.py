@@ -453,7 +453,10 @@ def tiny_teacher(tmp_path, data, guidance: str):
               "--device", "cpu", "--lr", "3e-3", "--ema", "0.5"]
     first = tmp_path / "teacher.pt"
     assert train.main(["--phase", "finetune", "--out", str(first), "--steps", "4", "--eval-every", "100",
-                       "--log-file", str(tmp_path / "t.jsonl"), *common]) == 0
+                       *common]) == 0
+    # without --log-file the log goes beside the checkpoint, not into a folder shared by every run
+    assert [json.loads(ln)["step"] for ln in (tmp_path / "teacher.jsonl").read_text().splitlines()
+            if '"loss"' in ln][-1] == 4
     teacher = tmp_path / "teacher.safetensors"
     assert export.main(["--checkpoint", str(first), "--out", str(teacher), "--guidance", guidance,
                         "--uncond", "speech"]) == 0
