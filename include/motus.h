@@ -103,7 +103,7 @@ typedef struct motus_params {
   size_t size;          /* sizeof(motus_params), set by motus_default_params; since 0.3 */
   int threads;          /* CPU worker threads for the model; 0 = all cores offline, one live */
   int sampler_steps;    /* diffusion steps per window, 1..1000; 0 = the model file's default for
-                           the mode (motus_model_info; 6 live, 25 offline for the shipped model) */
+                           the mode (motus_model_info; 8 live, 8 offline for the shipped model) */
   float guidance;       /* classifier-free guidance weight, 0..20; < 0 = the model's default for
                            the mode */
   int emotion;          /* initial emotion id (see motus_emotion_index) */

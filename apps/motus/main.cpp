@@ -78,6 +78,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
 
   app.set_version_flag("--version", version_string());
+  // `motus render ... -v` and `motus live ... --progress never` as well as before the subcommand.
+  app.fallthrough();
   app.footer("Run `motus help COMMAND` or `motus COMMAND --help` for a command's options.");
 
   auto& cmds = registry();

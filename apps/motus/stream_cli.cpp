@@ -34,7 +34,7 @@ void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, co
 }
 
 void add_style_options(CLI::App& app, StyleArgs& a) {
-  add_sampler_options(app, a, "Sampler steps, 1..1000; default: the model's (25 offline, 6 live for the shipped model)",
+  add_sampler_options(app, a, "Sampler steps, 1..1000; default: the model's (8 offline, 8 live for the shipped model)",
                       "Classifier-free guidance weight, 0..20 (default: the model's)");
   app.add_option("--root", a.root,
                  "Root motion: pinned (in place, facing the camera; sway kept, drift removed) or free (the model's trajectory)")

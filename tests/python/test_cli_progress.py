@@ -33,8 +33,9 @@ def test_a_long_render_reports_progress_with_an_estimate(tmp_path):
 
 @pytest.mark.skipif(not LONG.exists(), reason="../shared/data not present")
 def test_progress_never_keeps_a_long_render_quiet(tmp_path):
-    r = subprocess.run([str(MOTUS), "--progress=never", "render", "--audio", str(LONG),
-                        "--out-bvh", str(tmp_path / "x.bvh")], capture_output=True, text=True, timeout=600)
+    # a global option goes before the subcommand or after its own options alike
+    r = subprocess.run([str(MOTUS), "render", "--audio", str(LONG), "--out-bvh", str(tmp_path / "x.bvh"),
+                        "--progress=never"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert "% (" not in r.stderr
     assert re.search(r"render: \d+ frames \(83\.\d s\)", r.stderr), r.stderr  # the summary still comes

@@ -103,6 +103,12 @@ def main(argv=None) -> int:
             print(f"gpu_run: {args.defaults_from} was guidance-distilled and this run does not distil: "
                   f"exporting with its teachers' guidance {total} (live {shipped.get('live_guidance', total)})",
                   flush=True)
+            # A step-distilled file's step counts are its own grid; plain training leaves that grid, and
+            # the result samples like its teacher again (fewer steps than the teacher's lose speed).
+            if "steps" in distilled and "teacher_steps" in distilled:
+                shipped["offline_steps"], shipped["live_steps"] = (int(n) for n in distilled["teacher_steps"])
+                print(f"gpu_run: and step-distilled: exporting with its teacher's DDIM "
+                      f"{shipped['offline_steps']} offline, {shipped['live_steps']} live", flush=True)
         # A step-distilled student samples only on the grid it learnt: its checkpoint's step counts stay.
         import torch
         own = torch.load(ckpt, map_location="cpu", weights_only=False).get("info", {}).get("distill", {})

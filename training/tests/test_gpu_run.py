@@ -21,7 +21,10 @@ def test_gpu_run_trains_exports_and_resumes(tmp_path, synthetic_data):
     d = shipped_info.get("distill", {})
     total = d.get("total_guidance", d.get("guidance", 1.0))
     want = total if d else shipped.cfg.guidance
-    assert model.cfg.guidance == want and model.cfg.live_steps == shipped.cfg.live_steps
+    # ... and, from a step-distilled file, its teacher's step counts: plain training leaves the student's grid
+    want_steps = tuple(d["teacher_steps"]) if "steps" in d and "teacher_steps" in d else \
+        (shipped.cfg.offline_steps, shipped.cfg.live_steps)
+    assert model.cfg.guidance == want and (model.cfg.offline_steps, model.cfg.live_steps) == want_steps
     if shipped.cfg.live_guidance >= 0:   # the live weight was relative to the distilled file's ω 1
         assert abs(model.cfg.live_guidance - shipped.cfg.live_guidance * total) < 1e-3
     assert info["val_tail"] == 0.2 and info["tempo_aug"] == 0.1 and "gpu_run" in info["recipe"]
