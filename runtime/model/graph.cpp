@@ -43,7 +43,8 @@ void Graph::each_linear(F&& f) {
 
 Graph::Graph(const Model& model)
     : model_(model),
-      rot_motion_(model.config().max_frames * 2 + 2, model.config().d_model, model.config().rope_base),
+      rot_motion_(model.config().max_frames * 2 + 2, model.config().d_model, model.config().rope_base,
+                  model.config().motion_rope_period),
       rot_audio_(model.config().max_frames * 2 + 2, model.config().audio_width, model.config().rope_base) {
   init_blas();
   const ModelWeights& W = model.weights();

@@ -21,7 +21,8 @@ const std::set<std::string> kKnownFields = {
     "representation_version", "max_frames", "d_model", "ffn", "heads", "motion_layers", "audio_width", "audio_ffn",
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
-    "guidance", "uncond", "smooth_hz", "detail_taps", "offline_steps", "live_steps", "live_guidance"};
+    "guidance", "uncond", "smooth_hz", "detail_taps", "offline_steps", "live_steps", "live_guidance",
+    "motion_rope_period"};
 
 // The train <-> runtime contract (runtime/contract.h): a model trained on other features, another
 // motion representation or another skeleton would run and produce nonsense (or, with a wider
@@ -126,6 +127,13 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
       throw InputError(path, "motus.config 'detail_taps' = " + std::to_string(c.detail_taps) +
                                  " is not 0 or an odd number in 3..31");
     if (c.detail_taps && c.predicts_v) throw InputError(path, "motus.config: detail_taps needs prediction x0");
+  }
+  if (j.contains("motion_rope_period")) {  // absent in files from before it existed: the plain rotary
+    get("motion_rope_period", c.motion_rope_period);
+    if (c.motion_rope_period < 0 || c.motion_rope_period % 2 ||
+        (c.motion_rope_period && c.d_model % c.motion_rope_period))
+      throw InputError(path, "motus.config 'motion_rope_period' = " + std::to_string(c.motion_rope_period) +
+                                 " is not 0 or an even divisor of d_model");
   }
   auto positive = [&](const char* name, int v, int max) {
     if (v <= 0 || v > max)

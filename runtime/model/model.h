@@ -26,6 +26,7 @@ struct ModelConfig {
   std::vector<std::string> emotions, identities;
   int emotion_dim = 0, identity_dim = 0;
   float ln_eps = 1e-5f, rope_base = 10000.0f;
+  int motion_rope_period = 0;  // motion-branch rotary period (0 = d_model); see ops::RotaryTable
   int diffusion_steps = 1000;
   double cosine_s = 0.008;
   // What the network outputs: x0 (MMoFusion), or v = sqrt(ab)·eps - sqrt(1-ab)·x0, from which the

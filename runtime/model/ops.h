@@ -52,12 +52,13 @@ void attention(OpContext& ctx, int B, int H, int dh, const float* q, int Lq, int
 long attention_scratch_floats(int Lq, int Lk);
 
 // Rotary position embedding, angles tabulated once per model: for position p and pair
-// i < C/2, theta = p * base^(-2i/C), computed in float32 as the PyTorch twin does.
+// i < C/2, theta = p * base^(-2(i mod P/2)/P), computed in float32 as the PyTorch twin does.
+// P = period (0: C, the plain rotary); a widened model repeats its narrow parent's frequencies.
 struct RotaryTable {
   int max_len = 0, C = 0;
   std::vector<float> cos, sin;  // max_len x C/2
   RotaryTable() = default;
-  RotaryTable(int max_len, int C, float base);
+  RotaryTable(int max_len, int C, float base, int period = 0);
 };
 // In place on x (B x L x C, row stride ld), token p rotated by angle row p: pairs (x[2i], x[2i+1])
 // if `interleaved` (the model's layout), else (x[i], x[i + C/2]).

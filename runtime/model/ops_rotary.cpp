@@ -5,12 +5,13 @@
 
 namespace motus::ops {
 
-RotaryTable::RotaryTable(int max_len_, int C_, float base) : max_len(max_len_), C(C_) {
+RotaryTable::RotaryTable(int max_len_, int C_, float base, int period) : max_len(max_len_), C(C_) {
   const int half = C / 2;
+  const int P = period > 0 ? period : C;
   cos.resize(static_cast<size_t>(max_len) * half);
   sin.resize(cos.size());
   for (int i = 0; i < half; ++i) {
-    const float inv = std::pow(base, -static_cast<float>(2 * i) / static_cast<float>(C));
+    const float inv = std::pow(base, -static_cast<float>((2 * i) % P) / static_cast<float>(P));
     for (int p = 0; p < max_len; ++p) {
       const float ang = static_cast<float>(p) * inv;
       cos[static_cast<size_t>(p) * half + i] = std::cos(ang);

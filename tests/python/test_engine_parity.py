@@ -64,6 +64,17 @@ def tiny_detail_file(tmp_path_factory) -> Path:
     return _export(tmp_path_factory.mktemp("engine_tiny_detail"), tiny_config(detail_taps=5), 8)
 
 
+@pytest.fixture(scope="module")
+def widened_file(tmp_path_factory) -> Path:
+    """A tiny detail model widened 3x (motus_train.widen): 12 heads, rotary period of the narrow width."""
+    from motus_train.widen import widen
+    narrow_path = _export(tmp_path_factory.mktemp("engine_widened"), tiny_config(detail_taps=5), 9)
+    narrow, stats, _ = load(narrow_path)
+    path = narrow_path.with_name("widened.safetensors")
+    save(path, widen(narrow, 3, jitter=0.05, seed=2), stats, {"kind": "widened"})
+    return path
+
+
 def _forward_pair(path: Path, frames: int, batch: int = 2, with_known: bool = False, threads: int = 2):
     model, _, _ = load(path)
     cfg = model.cfg
@@ -103,6 +114,13 @@ def test_forward_with_inpainting_context_matches_torch(default_file):
 def test_tiny_model_forward(tiny_file):
     out, ref = _forward_pair(tiny_file, 30, batch=3, with_known=True, threads=3)
     assert np.abs(out - ref).max() <= 1e-4
+
+
+def test_widened_model_forward(widened_file):
+    # jittered, so the copies differ and a wrong head split or rotary period would show
+    out, ref = _forward_pair(widened_file, 45, batch=2, with_known=True)
+    assert load(widened_file)[0].cfg.motion_rope_period == tiny_config().d_model
+    assert np.abs(out - ref).max() <= 1e-4, np.abs(out - ref).max()
 
 
 @pytest.mark.skipif(not SHIPPED.exists(), reason="assets/models/default.safetensors not shipped yet")

@@ -72,3 +72,12 @@ def test_a_file_from_another_contract_is_refused_by_name(good, tmp_path, field, 
     r = subprocess.run([str(MOTUS), "render", "--audio", str(ROOT / "assets/samples/beat2_scott_excerpt.wav"),
                         "--out-bvh", str(tmp_path / "x.bvh"), "--model", str(bad)], capture_output=True, text=True)
     assert r.returncode == 1 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+@pytest.mark.parametrize("period", [12, 3, -2])
+def test_a_rotary_period_that_does_not_divide_the_width_is_refused(good, tmp_path, period):
+    bad = _with(good, tmp_path / "period.safetensors", motion_rope_period=period)
+    with pytest.raises(ValueError) as e:
+        eng_mod.Engine(str(bad), 1)
+    msg = str(e.value)
+    assert "motion_rope_period" in msg and "period.safetensors" in msg and "\n" not in msg, msg

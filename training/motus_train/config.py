@@ -74,6 +74,10 @@ class MotusConfig:
     dropout: float = 0.1
     ln_eps: float = 1e-5
     rope_base: float = 10000.0
+    # Rotary frequencies of the motion branch repeat every this many features (0 = d_model, the
+    # plain rotary). A model widened by copying its features (motus_train.widen) keeps the narrow
+    # model's period, so every copy is rotated exactly as the original was.
+    motion_rope_period: int = 0
 
     # --- diffusion --------------------------------------------------------------------------
     diffusion_steps: int = 1000
@@ -113,6 +117,8 @@ class MotusConfig:
             raise ValueError("widths must divide by head counts")
         if self.d_model % 2 or self.audio_width % 2:
             raise ValueError("rotary positions need even widths")
+        if self.motion_rope_period and (self.motion_rope_period % 2 or self.d_model % self.motion_rope_period):
+            raise ValueError(f"motion_rope_period must be 0 or an even divisor of d_model, got {self.motion_rope_period}")
         if self.uncond not in ("style", "speech"):
             raise ValueError(f"uncond must be 'style' or 'speech', got {self.uncond!r}")
         if not (1 <= self.offline_steps <= 1000 and 1 <= self.live_steps <= 1000):

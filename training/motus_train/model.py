@@ -15,10 +15,12 @@ import torch.nn.functional as F
 from .config import MotusConfig
 
 
-def rotary(x: torch.Tensor, base: float) -> torch.Tensor:
-    """Rotate feature pairs (2i, 2i+1) of token p by p * base^(-2i/d): positions on the features."""
+def rotary(x: torch.Tensor, base: float, period: int = 0) -> torch.Tensor:
+    """Rotate feature pairs (2i, 2i+1) of token p by p * base^(-2i/P): positions on the features.
+    P = period (0: the width d); with P < d the frequencies repeat every P features."""
     _, length, dim = x.shape
-    inv = base ** (-torch.arange(0, dim, 2, dtype=torch.float32, device=x.device) / dim)
+    p = period or dim
+    inv = base ** (-(torch.arange(0, dim, 2, dtype=torch.float32, device=x.device) % p) / p)
     ang = torch.arange(length, dtype=torch.float32, device=x.device)[:, None] * inv[None, :]
     cos, sin = ang.cos().to(x.dtype), ang.sin().to(x.dtype)
     xe, xo = x[..., 0::2], x[..., 1::2]
@@ -202,7 +204,7 @@ class MMoFusion(nn.Module):
             h = h + mi.known(known * self.parts_to_cols(known_mask)) + mi.mask(known_mask)
 
         xm = torch.cat([self.style.to_motion(m_s)[:, None], h, te[:, None]], 1)
-        xm = self.motion_enc(rotary(xm, cfg.rope_base))
+        xm = self.motion_enc(rotary(xm, cfg.rope_base, cfg.motion_rope_period))
 
         ha = self.audio_in(audio)
         if audio_present is not None:
