@@ -194,7 +194,9 @@ std::unique_ptr<Model> Model::load(const std::string& path) {
   std::set<std::string> used;
   auto T = [&](const std::string& name, std::vector<int64_t> shape) {
     used.insert(name);
-    const float* p = st.f32(name, shape);
+    const float* p = st.has(name) && st.get(name).dtype == DType::F16
+                         ? m->f16_copies_.emplace_back(st.f16_as_f32(name, shape)).data()
+                         : st.f32(name, shape);
     m->params_ += st.get(name).numel();
     return p;
   };

@@ -1,8 +1,10 @@
 // The immutable MMoFusion weights and hyperparameters, loaded from one safetensors file
-// (layout and semantics: training/EXPORT.md). Tensors stay in the read-only mapping (no copy);
+// (layout and semantics: training/EXPORT.md). F32 tensors stay in the read-only mapping (no copy;
+// F16-stored ones are widened once to float32);
 // loading checks the format version, every config field and every tensor's dtype and shape,
 // and refuses what it does not know.
 #pragma once
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -123,6 +125,7 @@ class Model {
   mutable std::once_flag graph_once_;
   mutable std::unique_ptr<Graph> graph_;
   ModelConfig config_;
+  std::deque<std::vector<float>> f16_copies_;  // F16-stored tensors in float32; ModelWeights points in here
   ModelWeights weights_{};
   size_t params_ = 0;
 };

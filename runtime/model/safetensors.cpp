@@ -193,4 +193,46 @@ const float* SafetensorsFile::f32(const std::string& name, const std::vector<int
   return reinterpret_cast<const float*>(t.data);
 }
 
+namespace {
+
+// IEEE 754 binary16 -> binary32, exact for every value (subnormals, infinities, NaN included).
+float half_to_float(uint16_t h) {
+  const uint32_t sign = static_cast<uint32_t>(h & 0x8000u) << 16;
+  uint32_t exp = (h >> 10) & 0x1fu, mant = h & 0x3ffu, bits;
+  if (exp == 0x1f) {
+    bits = sign | 0x7f800000u | (mant << 13);
+  } else if (exp != 0) {
+    bits = sign | ((exp + 112u) << 23) | (mant << 13);
+  } else if (mant == 0) {
+    bits = sign;
+  } else {  // subnormal: normalise
+    exp = 113;
+    while (!(mant & 0x400u)) {
+      mant <<= 1;
+      --exp;
+    }
+    bits = sign | (exp << 23) | ((mant & 0x3ffu) << 13);
+  }
+  float f;
+  std::memcpy(&f, &bits, sizeof f);
+  return f;
+}
+
+}  // namespace
+
+std::vector<float> SafetensorsFile::f16_as_f32(const std::string& name, const std::vector<int64_t>& shape) const {
+  const TensorView& t = get(name);
+  if (t.dtype != DType::F16)
+    throw InputError(path_, "tensor '" + name + "' is " + dtype_name(t.dtype) + ", expected F16");
+  if (t.shape != shape)
+    throw InputError(path_, "tensor '" + name + "' has shape " + shape_str(t.shape) + ", expected " + shape_str(shape));
+  std::vector<float> out(static_cast<size_t>(t.numel()));
+  for (size_t i = 0; i < out.size(); ++i) {
+    uint16_t h;
+    std::memcpy(&h, t.data + 2 * i, sizeof h);  // no alignment assumed
+    out[i] = half_to_float(h);
+  }
+  return out;
+}
+
 }  // namespace motus

@@ -48,6 +48,9 @@ class SafetensorsFile {
   const TensorView& get(const std::string& name) const;
   // F32 tensor with exactly this shape, else InputError naming the tensor and what differs.
   const float* f32(const std::string& name, const std::vector<int64_t>& shape) const;
+  // An F16 tensor with exactly this shape, widened to float32 (half-precision storage keeps large
+  // models' files small); InputError as f32() if it is missing, another dtype or another shape.
+  std::vector<float> f16_as_f32(const std::string& name, const std::vector<int64_t>& shape) const;
 
  private:
   SafetensorsFile() = default;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -59,6 +60,30 @@ TEST(Safetensors, ReadsTensorsAndMetadata) {
   EXPECT_EQ(f.f32("b", {1})[0], 5.0f);
   EXPECT_THROW(f.f32("a", {4}), motus::InputError);
   EXPECT_THROW(f.get("zzz"), motus::InputError);
+}
+
+TEST(Safetensors, WidensHalfPrecisionTensorsExactly) {
+  // 1, -2, 65504 (largest half), 2^-24 (smallest subnormal), 3 * 2^-24 (subnormal), -0, +inf, 0.1 (rounded)
+  const std::vector<uint16_t> h = {0x3c00, 0xc000, 0x7bff, 0x0001, 0x0003, 0x8000, 0x7c00, 0x2e66};
+  std::vector<uint8_t> data(h.size() * 2 + 1);  // one byte in: the data is deliberately misaligned
+  std::memcpy(data.data() + 1, h.data(), h.size() * 2);
+  const std::string header = R"({"pad":{"dtype":"U8","shape":[1],"data_offsets":[0,1]},)"
+                             R"("h":{"dtype":"F16","shape":[2,4],"data_offsets":[1,17]}})";
+  std::string bytes = make_file(header, data);
+  auto f = parse(bytes);
+  const std::vector<float> v = f.f16_as_f32("h", {2, 4});
+  ASSERT_EQ(v.size(), 8u);
+  EXPECT_EQ(v[0], 1.0f);
+  EXPECT_EQ(v[1], -2.0f);
+  EXPECT_EQ(v[2], 65504.0f);
+  EXPECT_EQ(v[3], std::ldexp(1.0f, -24));
+  EXPECT_EQ(v[4], 3 * std::ldexp(1.0f, -24));
+  EXPECT_TRUE(v[5] == 0.0f && std::signbit(v[5]));
+  EXPECT_TRUE(std::isinf(v[6]) && v[6] > 0);
+  EXPECT_NEAR(v[7], 0.1f, 1e-4f);
+  EXPECT_THROW(f.f16_as_f32("h", {8}), motus::InputError);   // other shape
+  EXPECT_THROW(f.f16_as_f32("pad", {1}), motus::InputError);  // other dtype
+  EXPECT_THROW(f.f32("h", {2, 4}), motus::InputError);        // F16 is not F32
 }
 
 TEST(Safetensors, MapsARealFile) {

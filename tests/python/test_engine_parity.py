@@ -116,6 +116,18 @@ def test_tiny_model_forward(tiny_file):
     assert np.abs(out - ref).max() <= 1e-4
 
 
+def test_half_precision_storage(tmp_path, widened_file):
+    # export --half: the weights stored as F16 (half the bytes), read back by both sides as float32
+    model, stats, _ = load(widened_file)
+    half = tmp_path / "half.safetensors"
+    save(half, model, stats, {"kind": "half"}, half=True)
+    assert half.stat().st_size < 0.6 * widened_file.stat().st_size
+    out, ref = _forward_pair(half, 30, with_known=True)
+    assert np.abs(out - ref).max() <= 1e-4, np.abs(out - ref).max()
+    full, _ = _forward_pair(widened_file, 30, with_known=True)
+    assert 0 < np.abs(out - full).max() < 0.05 * np.abs(full).max()   # rounded, not a different network
+
+
 def test_widened_model_forward(widened_file):
     # jittered, so the copies differ and a wrong head split or rotary period would show
     out, ref = _forward_pair(widened_file, 45, batch=2, with_known=True)

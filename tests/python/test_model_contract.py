@@ -81,3 +81,18 @@ def test_a_rotary_period_that_does_not_divide_the_width_is_refused(good, tmp_pat
         eng_mod.Engine(str(bad), 1)
     msg = str(e.value)
     assert "motion_rope_period" in msg and "period.safetensors" in msg and "\n" not in msg, msg
+
+
+def test_weights_in_an_unsupported_dtype_are_refused_by_name(good, tmp_path):
+    from safetensors import safe_open
+    from safetensors.torch import save_file
+    with safe_open(str(good), framework="pt") as f:
+        meta = dict(f.metadata())
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    tensors["out.weight"] = tensors["out.weight"].to(torch.float64)
+    bad = tmp_path / "f64.safetensors"
+    save_file(tensors, str(bad), metadata=meta)
+    with pytest.raises(ValueError) as e:
+        eng_mod.Engine(str(bad), 1)
+    msg = str(e.value)
+    assert "out.weight" in msg and "F64" in msg and "f64.safetensors" in msg and "\n" not in msg, msg

@@ -44,7 +44,11 @@ def identity_stats(cfg: MotusConfig) -> dict[str, np.ndarray]:
             "audio_mean": np.zeros(cfg.audio_dim, np.float32), "audio_std": np.ones(cfg.audio_dim, np.float32)}
 
 
-def save(path: str | os.PathLike, model: MMoFusion, stats: dict[str, np.ndarray], info: dict | None = None) -> None:
+def save(path: str | os.PathLike, model: MMoFusion, stats: dict[str, np.ndarray], info: dict | None = None,
+         half: bool = False) -> None:
+    """half: store the network's weights as float16 (half the file; the runtime widens them to
+    float32 on load). The normalisation statistics and the noise schedule stay float32: the
+    schedule's alphas_cumprod falls to ~1e-5, where float16 has little precision left."""
     cfg = model.cfg
     # The runtime refuses a file whose contract fields differ from its own (runtime/contract.h):
     # record what this checkout computes, and never write "unknown".
@@ -55,7 +59,8 @@ def save(path: str | os.PathLike, model: MMoFusion, stats: dict[str, np.ndarray]
     for field in ("features_version", "skeleton_version", "representation_version"):
         if getattr(cfg, field) == "unknown":
             raise ValueError(f"{path}: cannot export with {field} unknown (is the motus_features module built?)")
-    tensors = {k: v.detach().to(torch.float32).contiguous().clone() for k, v in model.state_dict().items()}
+    dtype = torch.float16 if half else torch.float32
+    tensors = {k: v.detach().to(dtype).contiguous().clone() for k, v in model.state_dict().items()}
     for k in ("motion_mean", "motion_std", "audio_mean", "audio_std"):
         arr = np.asarray(stats[k], np.float32)
         want = cfg.rep_dim if k.startswith("motion") else cfg.audio_dim
@@ -80,7 +85,7 @@ def load(path: str | os.PathLike) -> tuple[MMoFusion, dict[str, np.ndarray], dic
         if version != str(EXPORT_FORMAT_VERSION):
             raise ValueError(f"{path}: export format version {version!r}, this code reads {EXPORT_FORMAT_VERSION}")
         cfg = MotusConfig.from_dict(json.loads(meta["motus.config"]))
-        tensors = {k: f.get_tensor(k) for k in f.keys()}
+        tensors = {k: f.get_tensor(k).to(torch.float32) for k in f.keys()}   # F16 storage -> float32
     stats = {k[5:]: tensors.pop(k).numpy() for k in list(tensors) if k.startswith("norm.")}
     tensors.pop("schedule.alphas_cumprod")
     model = MMoFusion(cfg)
@@ -97,6 +102,8 @@ def main(argv=None) -> int:
     ap.add_argument("--size", choices=["default", "paper", "tiny"], default="default", help="with --random")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--half", action="store_true",
+                    help="store the weights as float16 (for files that would pass ~25 MB; statistics stay float32)")
     ap.add_argument("--info-json", help="JSON object merged into motus.info (provenance of earlier phases)")
     ap.add_argument("--guidance", type=float, help="default guidance ω written into the config")
     ap.add_argument("--uncond", choices=["style", "speech"], help="default guidance ∅ pass written into the config")
@@ -110,7 +117,7 @@ def main(argv=None) -> int:
         cfg = {"default": default_config, "paper": paper_config, "tiny": tiny_config}[args.size]()
         cfg.features_version, cfg.skeleton_version = features_version(), skeleton_version()
         model = MMoFusion(cfg)
-        save(args.out, model, identity_stats(cfg), {"kind": "random", "seed": args.seed})
+        save(args.out, model, identity_stats(cfg), {"kind": "random", "seed": args.seed}, half=args.half)
     else:
         try:
             ckpt = torch.load(args.checkpoint, map_location="cpu", weights_only=False)
@@ -137,7 +144,7 @@ def main(argv=None) -> int:
         info = dict(ckpt.get("info", {}))
         if args.info_json:
             info.update(json.loads(Path(args.info_json).read_text()))
-        save(args.out, model, ckpt["stats"], info)
+        save(args.out, model, ckpt["stats"], info, half=args.half)
     print(f"wrote {args.out}: {count_params(model)} parameters")
     return 0
 

@@ -128,6 +128,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jitter", type=float, default=0.0,
                     help="noise added to each widened matrix, as a fraction of its std (0: exact)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--half", action="store_true", help="store the weights as float16 (export --half)")
     args = ap.parse_args(argv)
     try:
         narrow, stats, info = load(args.model)
@@ -147,7 +148,7 @@ def main(argv=None) -> int:
     info = dict(info)
     info["widened"] = {"from_d_model": narrow.cfg.d_model, "factor": args.factor, "jitter": args.jitter,
                        "max_abs_diff": err, "history": info.get("history", info.get("version", ""))}
-    save(args.out, wide, stats, info)
+    save(args.out, wide, stats, info, half=args.half)
     c = wide.cfg
     print(f"wrote {args.out}: {count_params(wide)} parameters (was {count_params(narrow)}), d_model {c.d_model}, "
           f"ffn {c.ffn}, heads {c.heads}; max |difference| before jitter {err:.2e}")
