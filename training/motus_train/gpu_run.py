@@ -4,11 +4,13 @@ fixed wall time, then export a model the runtime loads.
   python -m motus_train.gpu_run --out runs/gpu --minutes 11                  # go on from the shipped model
   python -m motus_train.gpu_run --out runs/gpu --minutes 11 --size paper --from-scratch   # 384 wide
   python -m motus_train.gpu_run --out runs/sd4 --minutes 11 --distill M --step-distill 4     # 8 steps into 4
+  python -m motus_train.gpu_run --out runs/w384 --minutes 11 --widen 3 --distill T --step-distill 8  # grow to 384
 
 Each call picks up where the last one stopped: <out>/ckpt.pt is resumed when it is there (weights,
 optimiser, step); else <out>/pre.pt (a finished prior) is fine-tuned; else the run starts from the
 shipped model (--init, any .safetensors) or, with --from-scratch, pretrains the motion prior for a
-third of the time first. It writes <out>/ckpt.pt, <out>/model.safetensors (with the shipped model's
+third of the time first; --widen K first grows the --init model K times wider (motus_train.widen:
+the same function, more width to learn with). It writes <out>/ckpt.pt, <out>/model.safetensors (with the shipped model's
 sampler and smoothing defaults unless given) and logs in <out>/*.jsonl. The corpus cache is built
 from --src when --data has none. The recipe is the shipped model's (MODEL_CARD.md), with the
 in-take split and tempo augmentation.
@@ -46,6 +48,9 @@ def main(argv=None) -> int:
     ap.add_argument("--tokens", type=int, default=2400)
     ap.add_argument("--max-frames", type=int, default=300)
     ap.add_argument("--max-steps", type=int, default=100000, help="also stop each phase of this call after this many steps")
+    ap.add_argument("--widen", type=int, default=1,
+                    help="grow --init K times wider before training (motus_train.widen; 3 makes 128 -> 384)")
+    ap.add_argument("--widen-jitter", type=float, default=0.01, help="noise that separates the widened copies")
     ap.add_argument("--defaults-from", default=str(SHIPPED),
                     help="model whose guidance, steps and smoothing the export carries")
     args, extra = ap.parse_known_args(argv)   # anything else goes to motus_train.train as it is
@@ -79,6 +84,13 @@ def main(argv=None) -> int:
                 return rc
         if args.from_scratch or pre.exists():
             init = str(pre)
+        elif args.widen > 1:
+            from . import widen
+            grown = out / "widened.safetensors"
+            if widen.main(["--model", init, "--out", str(grown), "--factor", str(args.widen),
+                           "--jitter", str(args.widen_jitter)]) != 0:
+                return 1
+            init = str(grown)
         lr = args.lr or (4e-4 if args.from_scratch else 1e-4)
         rc = train.main(["--phase", "finetune", "--init", init, "--out", str(ckpt), "--minutes", str(left()),
                          "--lr", str(lr), "--log-file", str(out / "ckpt.jsonl"), *RECIPE, *common])
@@ -122,7 +134,11 @@ def main(argv=None) -> int:
     info.write_text(json.dumps({"recipe": "python -m motus_train.gpu_run " + " ".join(argv or sys.argv[1:]),
                                 "train_flags": RECIPE}))
     model = out / "model.safetensors"
-    rc = export.main(["--checkpoint", str(ckpt), "--out", str(model), "--info-json", str(info), *defaults])
+    import torch
+    weights = torch.load(ckpt, map_location="cpu", weights_only=False)["model"]
+    big = sum(v.numel() for v in weights.values()) * 4 > 25e6   # the repo's limit for float32 files
+    rc = export.main(["--checkpoint", str(ckpt), "--out", str(model), "--info-json", str(info), *defaults,
+                      *(["--half"] if big else [])])
     if rc == 0:
         print(f"gpu_run: {time.time() - t0:.0f} s; checkpoint {ckpt}, model {model}", flush=True)
     return rc

@@ -512,6 +512,8 @@ def main(argv=None) -> int:
                 "val_tail": args.val_tail, "tempo_aug": args.tempo_aug, "gain_aug": args.gain_aug}
         if spec:
             info["distill"] = spec
+        if ckpt is not None and "widened" in ckpt.get("info", {}):   # grown by motus_train.widen: say so
+            info["widened"] = ckpt["info"]["widened"]
         if args.w_speed_cap > 0:
             info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
                                  "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}

@@ -52,3 +52,22 @@ def test_gpu_run_keeps_a_step_distilled_students_own_step_counts(tmp_path, synth
     shipped, _, _ = export.load(gpu_run.SHIPPED)
     assert (model.cfg.offline_steps, model.cfg.live_steps) == (2, 2) != (shipped.cfg.offline_steps, shipped.cfg.live_steps)
     assert model.cfg.smooth_hz == shipped.cfg.smooth_hz   # the other defaults still come from the shipped file
+
+
+def test_gpu_run_widens_the_model_it_goes_on_from(tmp_path, synthetic_data):
+    from motus_train import train
+    from motus_train.widen import check_same
+    base_ck, base = tmp_path / "b.pt", tmp_path / "b.safetensors"
+    tiny = ["--data", str(synthetic_data), "--device", "cpu", "--tokens", "240", "--max-frames", "60"]
+    assert train.main(["--phase", "finetune", "--size", "tiny", "--out", str(base_ck), "--steps", "1",
+                       "--eval-every", "100", "--log-file", str(tmp_path / "b.jsonl"), *tiny]) == 0
+    assert export.main(["--checkpoint", str(base_ck), "--out", str(base), "--guidance", "1"]) == 0
+    out = tmp_path / "wide"
+    assert gpu_run.main(["--out", str(out), "--init", str(base), "--widen", "2", "--widen-jitter", "0",
+                         "--threads", "1", "--minutes", "5", "--max-steps", "2", "--eval-every", "100", *tiny]) == 0
+    narrow, _, _ = export.load(base)
+    grown, _, _ = export.load(out / "widened.safetensors")
+    assert check_same(narrow, grown) < 1e-5                  # the start is the same function
+    model, _, info = export.load(out / "model.safetensors")
+    assert model.cfg.d_model == 2 * narrow.cfg.d_model and model.cfg.motion_rope_period == narrow.cfg.d_model
+    assert info["widened"]["factor"] == 2
