@@ -1,8 +1,7 @@
 // The immutable MMoFusion weights and hyperparameters, loaded from one safetensors file
-// (layout and semantics: training/EXPORT.md). F32 tensors stay in the read-only mapping (no copy;
-// F16-stored ones are widened once to float32);
-// loading checks the format version, every config field and every tensor's dtype and shape,
-// and refuses what it does not know.
+// (layout and semantics: training/EXPORT.md). F32 tensors stay in the read-only mapping (no copy);
+// F16-stored ones are widened to float32 once. Loading checks the format version, every config
+// field and every tensor's dtype and shape, and refuses what it does not know.
 #pragma once
 #include <deque>
 #include <memory>
