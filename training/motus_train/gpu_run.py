@@ -96,6 +96,8 @@ def main(argv=None) -> int:
                          "--lr", str(lr), "--log-file", str(out / "ckpt.jsonl"), *RECIPE, *common])
     if rc != 0:
         return rc
+    import torch
+    trained = torch.load(ckpt, map_location="cpu", weights_only=False)
     defaults = []
     if args.defaults_from and Path(args.defaults_from).exists():
         from safetensors import safe_open
@@ -122,8 +124,7 @@ def main(argv=None) -> int:
                 print(f"gpu_run: and step-distilled: exporting with its teacher's DDIM "
                       f"{shipped['offline_steps']} offline, {shipped['live_steps']} live", flush=True)
         # A step-distilled student samples only on the grid it learnt: its checkpoint's step counts stay.
-        import torch
-        own = torch.load(ckpt, map_location="cpu", weights_only=False).get("info", {}).get("distill", {})
+        own = trained.get("info", {}).get("distill", {})
         keep = {"offline_steps", "live_steps"} if "steps" in own else set()
         for key, flag in (("guidance", "--guidance"), ("uncond", "--uncond"), ("smooth_hz", "--smooth-hz"),
                           ("offline_steps", "--offline-steps"), ("live_steps", "--live-steps"),
@@ -134,9 +135,7 @@ def main(argv=None) -> int:
     info.write_text(json.dumps({"recipe": "python -m motus_train.gpu_run " + " ".join(argv or sys.argv[1:]),
                                 "train_flags": RECIPE}))
     model = out / "model.safetensors"
-    import torch
-    weights = torch.load(ckpt, map_location="cpu", weights_only=False)["model"]
-    big = sum(v.numel() for v in weights.values()) * 4 > 25e6   # the repo's limit for float32 files
+    big = sum(v.numel() for v in trained["model"].values()) * 4 > 25e6   # the repo's limit for float32 files
     rc = export.main(["--checkpoint", str(ckpt), "--out", str(model), "--info-json", str(info), *defaults,
                       *(["--half"] if big else [])])
     if rc == 0:

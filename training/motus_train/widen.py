@@ -91,13 +91,19 @@ def widen(model: MMoFusion, k: int, jitter: float = 0.0, seed: int = 0) -> MMoFu
             raise ValueError(f"widen: no rule for {name} {tuple(w.shape)}")
     wide = MMoFusion(widened_config(cfg, k))
     wide.load_state_dict(out, strict=True)
-    if jitter > 0:
-        g = torch.Generator().manual_seed(seed)
-        with torch.no_grad():
-            for n, p in wide.named_parameters():
-                if p.dim() >= 2 and p.std() > 0:
-                    p.add_(torch.randn(p.shape, generator=g) * (jitter * float(p.std())))
+    add_jitter(wide, jitter, seed)
     return wide.eval()
+
+
+def add_jitter(model: MMoFusion, jitter: float, seed: int = 0) -> None:
+    """In place: noise of `jitter` x each matrix's std, so widened copies can drift apart."""
+    if jitter <= 0:
+        return
+    g = torch.Generator().manual_seed(seed)
+    with torch.no_grad():
+        for p in model.parameters():
+            if p.dim() >= 2 and p.std() > 0:
+                p.add_(torch.randn(p.shape, generator=g) * (jitter * float(p.std())))
 
 
 def check_same(narrow: MMoFusion, wide: MMoFusion, frames: int = 40, seed: int = 0) -> float:
@@ -143,8 +149,7 @@ def main(argv=None) -> int:
     if err > 1e-4:   # a rule above is wrong: never write a model that silently differs
         print(f"error: {args.model}: widened network differs from the original by {err:.2e}", file=sys.stderr)
         return 1
-    if args.jitter:
-        wide = widen(narrow, args.factor, args.jitter, args.seed)
+    add_jitter(wide, args.jitter, args.seed)
     info = dict(info)
     info["widened"] = {"from_d_model": narrow.cfg.d_model, "factor": args.factor, "jitter": args.jitter,
                        "max_abs_diff": err, "history": info.get("history", info.get("version", ""))}
