@@ -1,6 +1,10 @@
 // `motus bench model`: speed of the denoiser and sampler on this machine, with two baselines
 // run side by side in the same command: OpenBLAS sgemm on the forward's own matrix shapes, and
 // (with --compare-torch) the PyTorch twin on the same inputs and thread count.
+// Offline and live are timed each as its pipeline runs them: offline at the model's render steps
+// and guidance on every core; live at the live plan's window and hop (runtime/stream/window_plan.h),
+// the file's live steps and guidance and the live model thread count, so the live RTF says whether
+// `motus live` keeps up (a window every hop frames), not what a render-sized window would cost.
 #include <cblas.h>
 #include <sys/resource.h>
 
@@ -26,6 +30,8 @@
 #include "runtime/motion/representation.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
+#include "runtime/stream/pipeline_options.h"
+#include "runtime/stream/window_plan.h"
 #include "runtime/thread_pool.h"
 
 namespace {
@@ -36,8 +42,12 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 struct Params {
   std::string model = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
   std::string audio = std::string(MOTUS_SOURCE_DIR) + "/assets/samples/beat2_scott_excerpt.wav";
-  int steps = 0, frames = 300, live_frames = 60, threads = 0, repeats = 10, rounds = 5, pairs = 20;
+  int steps = 0, frames = 300, threads = 0, repeats = 10, rounds = 5, pairs = 20;
   float guidance = -1;
+  // Live: the shipped plan's window and hop, the file's live sampler, the live thread default.
+  int live_frames = motus::LivePlan{}.window, live_hop = motus::LivePlan{}.hop(), live_steps = 0,
+      live_threads = motus::kLiveDefaultThreads;
+  float live_guidance = -1;
   std::string precision = "fp32", json_out;
   bool compare_torch = false;
 };
@@ -193,8 +203,10 @@ std::pair<double, double> joint_angle_diff(const motus::MotionClip& a, const mot
 int run_bench(const Params& params) {
   Params p = params;
   const motus::ops::Precision requested = motus::ops::parse_precision(p.precision, "--precision");
-  if (p.frames < 1 || p.live_frames < 31 || p.steps < 0 || p.rounds < 1 || p.pairs < 1)
+  if (p.frames < 1 || p.steps < 0 || p.rounds < 1 || p.pairs < 1)
     throw motus::InputError("bench model", "bad --frames/--steps/--rounds/--pairs");
+  if (p.live_frames < 2 || p.live_hop < 1 || p.live_hop >= p.live_frames || p.live_steps < 0 || p.live_threads < 1)
+    throw motus::InputError("bench model", "bad --live-frames/--live-hop/--live-steps/--live-threads (need 1 <= hop < frames)");
   std::string precision = motus::ops::precision_name(requested);
   if (!motus::Generator::supports_precision(precision)) {
     std::printf("--precision %s needs AVX512_BF16, which is not available here (%s): running fp32 instead\n", precision.c_str(),
@@ -205,10 +217,14 @@ int run_bench(const Params& params) {
   const int threads = p.threads > 0 ? p.threads : motus::ThreadPool::hardware_threads();
   auto model = motus::Model::load(p.model);
   const auto& c = model->config();
-  if (p.steps == 0) p.steps = c.offline_steps;  // the model's (render's) default
-  const float guidance = p.guidance >= 0 ? p.guidance : c.guidance;
+  if (p.steps == 0) p.steps = c.default_steps(false);  // the model's (render's) default
+  if (p.live_steps == 0) p.live_steps = c.default_steps(true);
+  const float guidance = p.guidance >= 0 ? p.guidance : c.default_guidance(false);
+  const float live_guidance = p.live_guidance >= 0 ? p.live_guidance : c.default_guidance(true);
   motus::ThreadPool pool(threads);
+  motus::ThreadPool live_pool(p.live_threads);
   const int B2 = guidance != 1.0f ? 2 : 1;
+  const int live_B2 = live_guidance != 1.0f ? 2 : 1;
 
   // Engine and baselines interleaved over a few rounds, the best of each kept: neighbours on a
   // shared host slow some rounds down, and the best round is the one closest to the machine.
@@ -227,12 +243,12 @@ int run_bench(const Params& params) {
     fraction.push_back(o.gflops / b);
     best(off, o);
     blas = std::max(blas, b);
-    best(live, time_config(*model, pool, p.live_frames, p.steps, guidance, precision));
+    best(live, time_config(*model, live_pool, p.live_frames, p.live_steps, live_guidance, precision));
     if (bf16) {
       const Timing o32 = time_config(*model, pool, p.frames, p.steps, guidance, "fp32");
       fraction32.push_back(o32.gflops / blas_gflops(pool, shapes));
       best(off32, o32);
-      best(live32, time_config(*model, pool, p.live_frames, p.steps, guidance, "fp32"));
+      best(live32, time_config(*model, live_pool, p.live_frames, p.live_steps, live_guidance, "fp32"));
     }
   }
   const double paired = paired_fraction(*model, pool, B2, p.frames, motus::ops::parse_precision(precision), p.pairs);
@@ -243,10 +259,13 @@ int run_bench(const Params& params) {
     return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
   };
   // Real-time factor = compute time / duration of the new motion a window adds (< 1 is faster
-  // than real time). Offline: 300-frame windows, stride 270; live: stride = frames - 30 (fade).
+  // than real time). Offline: 300-frame windows, stride 270. Live: a window every hop frames, so
+  // a window has hop / fps seconds (its budget) before the next one is due; RTF >= 1 means the
+  // stream falls behind and every window is a deadline miss.
   const double fps = c.fps;
   const double rtf_off = off.ms_per_step * p.steps / 1e3 / (std::max(p.frames - 30, 1) / fps);
-  const double rtf_live = live.ms_per_step * p.steps / 1e3 / ((p.live_frames - 30) / fps);
+  const double live_ms_window = live.ms_per_step * p.live_steps, live_budget_ms = 1e3 * p.live_hop / fps;
+  const double rtf_live = live_ms_window / live_budget_ms;
 
   nlohmann::json j;
   j["model"] = p.model;
@@ -264,7 +283,10 @@ int run_bench(const Params& params) {
   j["ms_per_forward"] = off.ms_per_forward;
   j["rtf"] = rtf_off;
   j["gflops"] = off.gflops;
-  j["live"] = {{"frames", p.live_frames}, {"ms_per_step", live.ms_per_step}, {"rtf", rtf_live}, {"gflops", live.gflops}};
+  j["live"] = {{"frames", p.live_frames},        {"hop", p.live_hop},           {"steps", p.live_steps},
+               {"guidance", live_guidance},      {"threads", p.live_threads},   {"ms_per_step", live.ms_per_step},
+               {"ms_per_window", live_ms_window}, {"budget_ms", live_budget_ms}, {"rtf", rtf_live},
+               {"gflops", live.gflops}};
   j["blas_gflops"] = blas;
   j["fraction_of_blas"] = paired;
   j["fraction_of_blas_rounds"] = fraction;  // per round, engine sampler vs a later baseline pass
@@ -274,8 +296,11 @@ int run_bench(const Params& params) {
               motus::ops::cpu_isa_summary().c_str(), p.steps, guidance, p.rounds);
   std::printf("offline T=%d: %.2f ms/step (forward %.2f), %.1f GFLOP/s, RTF %.3f (%s real time)\n", p.frames,
               off.ms_per_step, off.ms_per_forward, off.gflops, rtf_off, rtf_off < 1 ? "faster than" : "slower than");
-  std::printf("live    T=%d: %.2f ms/step, %.1f GFLOP/s, RTF %.3f\n", p.live_frames, live.ms_per_step, live.gflops,
-              rtf_live);
+  std::printf("live    T=%d, a window every %d frames, DDIM %d steps, guidance %.2f, %d thread%s: %.2f ms/window "
+              "(%.2f ms/step), %.1f GFLOP/s, budget %.1f ms a window, RTF %.3f (%s)\n",
+              p.live_frames, p.live_hop, p.live_steps, live_guidance, p.live_threads, p.live_threads == 1 ? "" : "s",
+              live_ms_window, live.ms_per_step, live.gflops, live_budget_ms, rtf_live,
+              rtf_live < 1 ? "keeps up" : "falls behind: every window would miss its deadline");
   std::printf("baseline OpenBLAS fp32 sgemm on the forward's shapes: %.1f GFLOP/s (best round); engine forward reaches "
               "%.0f%% of it (%d alternated forward/baseline pairs; per-round median %.0f%%)\n",
               blas, 100 * paired, p.pairs, 100 * median(fraction));
@@ -323,7 +348,14 @@ int run_bench(const Params& params) {
     const std::string py = std::string(MOTUS_SOURCE_DIR) + "/.venv/bin/python";
     const std::string script = std::string(MOTUS_SOURCE_DIR) + "/bench/torch_forward.py";
     if (!fs::exists(py)) throw motus::RuntimeError("--compare-torch needs " + py + " (make setup)");
-    for (int frames : {p.frames, p.live_frames}) {
+    struct Case {
+      int frames, B2, threads;
+      motus::ThreadPool* pool;
+      bool offline;
+    };
+    for (const Case& k : {Case{p.frames, B2, threads, &pool, true}, Case{p.live_frames, live_B2, p.live_threads, &live_pool, false}}) {
+      const int frames = k.frames, B2 = k.B2, threads = k.threads;
+      motus::ThreadPool& pool = *k.pool;
       const fs::path dir = fs::temp_directory_path() / ("motus_bench_" + std::to_string(::getpid()));
       fs::create_directories(dir);
       std::mt19937 rng(3);
@@ -391,7 +423,7 @@ int run_bench(const Params& params) {
                             {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md},
                             {"ms_torch_median", tj.value("ms_median", ms_torch)},
                             {"ms_engine_median", 1e3 * times[times.size() / 2]}};
-      if (frames == p.frames) {
+      if (k.offline) {
         j["speedup_vs_torch"] = ms_torch / ms_engine;
         j["max_abs_diff"] = md;
         j["torch"] = cmp;
@@ -415,11 +447,15 @@ motus::cli::BenchSubject bench_model("model", [](CLI::App& app) {
   app.description("Denoiser speed: ms per step, real-time factor, GFLOP/s vs OpenBLAS, optional PyTorch comparison");
   auto p = std::make_shared<Params>();
   app.add_option("--model", p->model, "weights file")->capture_default_str();
-  app.add_option("--steps", p->steps, "DDIM steps (0 = the model's offline default)")->capture_default_str();
+  app.add_option("--steps", p->steps, "offline DDIM steps (0 = the model's offline default)")->capture_default_str();
   app.add_option("--frames", p->frames, "offline window frames")->capture_default_str();
-  app.add_option("--live-frames", p->live_frames, "live window frames (> 30)")->capture_default_str();
+  app.add_option("--live-frames", p->live_frames, "live window frames (default: the live plan's)")->capture_default_str();
+  app.add_option("--live-hop", p->live_hop, "frames between live windows (default: the live plan's)")->capture_default_str();
+  app.add_option("--live-steps", p->live_steps, "live DDIM steps (0 = the model's live default)")->capture_default_str();
+  app.add_option("--live-guidance", p->live_guidance, "live omega (default: the model's live weight)");
+  app.add_option("--live-threads", p->live_threads, "live model threads (default: motus live's)")->capture_default_str();
   app.add_option("--threads", p->threads, "worker threads (0 = all cores)")->capture_default_str();
-  app.add_option("--guidance", p->guidance, "omega (default: the model's)");
+  app.add_option("--guidance", p->guidance, "offline omega (default: the model's)");
   app.add_option("--precision", p->precision, "fp32 | bf16 (bf16 needs AVX512_BF16; else fp32 runs, said so)")
       ->capture_default_str();
   app.add_option("--repeats", p->repeats, "timed forwards for the PyTorch comparison (best kept)")->capture_default_str();
