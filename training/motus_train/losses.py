@@ -44,10 +44,20 @@ class PositionLoss:
     window's own fastest still counts where it is higher (2x/3x-downsampled windows move faster
     per frame). Why: the per-window ceiling also holds a stroke placed where the capture happened
     to rest to the capture's rest, which calmed all motion; a speaker-wide one only clips strokes
-    faster than that speaker ever moves."""
+    faster than that speaker ever moves.
+
+    `w_speed_hist`: the distance between the distributions of joint speeds of the prediction and
+    of the capture over the batch, per joint: 1-D Wasserstein-1 (sorted speeds matched, L1), summed
+    over joints and divided by the capture's summed mean joint speed. Only windows at t <= `speed_hist_t_max`,
+    where the x0 prediction is close to what the sampler publishes (at high noise the best x0 is
+    a blur and should move slower than the capture). Why: a step-distilled student kept the mean
+    speed but narrowed its spread (joint-speed Hellinger 0.201 against its teacher's 0.158,
+    MODEL_CARD sd8); the position and velocity losses pull each frame toward the target, not the
+    shape of the speed distribution, and a speed-ratio term would only match the mean."""
 
     def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0,
-                 speed_cap_margin: float = 1.0, identity_cap: torch.Tensor | None = None):
+                 speed_cap_margin: float = 1.0, identity_cap: torch.Tensor | None = None,
+                 w_speed_hist: float = 0.0, speed_hist_t_max: int = 150):
         from . import representation as R, skeleton as sk
         self.mean = torch.as_tensor(mean, dtype=torch.float32)
         self.std = torch.as_tensor(std, dtype=torch.float32)
@@ -56,6 +66,7 @@ class PositionLoss:
         self.first_col = torch.as_tensor(R.ROT6D_COLUMN, dtype=torch.long)
         self.parents = [int(p) for p in sk.canonical().parents]
         self.identity_cap = None if identity_cap is None else torch.as_tensor(identity_cap, dtype=torch.float32)
+        self.w_speed_hist, self.speed_hist_t_max = w_speed_hist, speed_hist_t_max
 
     def chain_weight(self, weight: torch.Tensor) -> torch.Tensor:
         """(B,T,D) column weights -> (B,T,J): 1 where the joint and all its ancestors are captured."""
@@ -72,7 +83,8 @@ class PositionLoss:
         return (p - p[..., :1, :]) * 10.0
 
     def __call__(self, pred: torch.Tensor, target: torch.Tensor, weight: torch.Tensor,
-                 capture: torch.Tensor | None = None, identity: torch.Tensor | None = None):
+                 capture: torch.Tensor | None = None, identity: torch.Tensor | None = None,
+                 t: torch.Tensor | None = None):
         pp, pt = self.positions(pred), self.positions(target)
         wj = self.chain_weight(weight)
         w = wj[..., None].expand_as(pp)
@@ -95,7 +107,35 @@ class PositionLoss:
             excess = _masked_mean(over, wv)
             total = total + self.w_speed_cap * excess
             parts["speed_excess"] = float(excess.detach())
+        if self.w_speed_hist > 0 and t is not None:
+            sel = t.to(pred.device) <= self.speed_hist_t_max
+            if bool(sel.any()):
+                pc = pt if capture is None else self.positions(capture)
+                hist = speed_distribution_distance(vp[sel], (pc[:, 1:] - pc[:, :-1])[sel],
+                                                   (wj[:, 1:] * wj[:, :-1])[sel])
+                total = total + self.w_speed_hist * hist
+                parts["speed_hist"] = float(hist.detach())
         return total, parts
+
+
+def speed_distribution_distance(vel: torch.Tensor, vel_ref: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """(B,T,J,3) frame-to-frame displacements of a prediction and a reference, (B,T,J) 1 where a
+    joint counts -> Σ_j W1(speeds of joint j) / Σ_j mean reference speed of j (0 = the same
+    distributions; every speed doubled gives 1). Invalid entries are 0 in both, so they sort to the
+    same places and cancel; joints with under 8 valid frames are left out."""
+    speed = lambda v: (v.square().sum(-1) + 1e-8).sqrt()
+    m = (valid > 0.5).to(vel.dtype).flatten(0, 1)                     # (N, J)
+    a = (speed(vel).flatten(0, 1) * m).sort(dim=0).values
+    b = (speed(vel_ref).flatten(0, 1) * m).sort(dim=0).values.detach()
+    n = m.sum(0)
+    use = n >= 8
+    if not bool(use.any()):
+        return vel.sum() * 0.0
+    w1 = (a - b).abs().sum(0) / n.clamp(min=1)
+    ref = b.sum(0) / n.clamp(min=1)
+    # One scale for all joints (their summed mean speeds), not one each: a joint the capture
+    # barely moves would otherwise turn millimetres of motion into a large relative error.
+    return w1[use].sum() / (ref[use].sum() + 1e-3)
 
 
 def identity_speed_ceilings(clips, n_identities: int, quantile: float = 0.999) -> torch.Tensor:

@@ -139,7 +139,7 @@ def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = 
     target = x0 if distill is None else distill.target(x_t, t, b)
     loss, parts = diffusion_loss(pred, target, b["weight"], w_vel, w_acc)
     if pos_loss is not None:
-        extra, more = pos_loss(pred, target, b["weight"], capture=x0, identity=b["identity"])
+        extra, more = pos_loss(pred, target, b["weight"], capture=x0, identity=b["identity"], t=t)
         loss, parts = loss + extra, {**parts, **more}
     return loss, parts
 
@@ -272,6 +272,12 @@ def main(argv=None) -> int:
                          "quantile (--speed-cap-quantile) over all of that speaker's training capture")
     ap.add_argument("--speed-cap-quantile", type=float, default=0.999,
                     help="with --speed-cap-scope identity: the quantile of the speaker's joint speeds (0.5 to 1)")
+    ap.add_argument("--w-speed-hist", type=float, default=0.0,
+                    help="weight of the distance between the predicted and captured joint-speed distributions "
+                         "(1-D Wasserstein per joint, at t <= --speed-hist-t-max; losses.py)")
+    ap.add_argument("--speed-hist-t-max", type=int, default=150,
+                    help="with --w-speed-hist: the noisiest step it applies at (x0 predictions there are near "
+                         "what the sampler publishes)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -514,6 +520,8 @@ def main(argv=None) -> int:
             info["distill"] = spec
         if ckpt is not None and "widened" in ckpt.get("info", {}):   # grown by motus_train.widen: say so
             info["widened"] = ckpt["info"]["widened"]
+        if args.w_speed_hist > 0:
+            info["speed_hist"] = {"weight": args.w_speed_hist, "t_max": args.speed_hist_t_max}
         if args.w_speed_cap > 0:
             info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
                                  "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}
@@ -525,7 +533,7 @@ def main(argv=None) -> int:
         os.replace(tmp, out)
 
     pos_loss = None
-    if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0:
+    if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0 or args.w_speed_hist > 0:
         id_cap = None
         if args.w_speed_cap > 0 and args.speed_cap_scope == "identity":
             id_cap = identity_speed_ceilings(data.train, len(data.identities), args.speed_cap_quantile)
@@ -535,7 +543,8 @@ def main(argv=None) -> int:
                     f"{name} {3.0 * float(id_cap[i, hands].max()):.2f}" for i, name in enumerate(data.identities)
                     if torch.isfinite(id_cap[i]).all()), flush=True)
         pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap,
-                                args.speed_cap_margin, identity_cap=id_cap)
+                                args.speed_cap_margin, identity_cap=id_cap, w_speed_hist=args.w_speed_hist,
+                                speed_hist_t_max=args.speed_hist_t_max)
     t0 = time.time()
     model.train()
     run_steps = 0

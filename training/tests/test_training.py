@@ -181,6 +181,55 @@ def test_speed_cap_costs_only_what_moves_faster_than_the_capture_and_slows_it():
     assert loose(faster, target, w, capture=capture)[1]["speed_excess"] < 1e-4
 
 
+def test_speed_distribution_distance_is_w1_over_the_mean_and_ignores_invalid_frames():
+    from motus_train.losses import speed_distribution_distance
+    g = torch.Generator().manual_seed(0)
+    vel = torch.randn(3, 20, 4, 3, generator=g)
+    valid = torch.ones(3, 20, 4)
+    assert float(speed_distribution_distance(vel, vel, valid)) < 1e-6
+    # Every speed twice the reference's: W1 is the reference's mean speed, so the distance is 1
+    # (up to the 1e-3 floor in the scale).
+    assert abs(float(speed_distribution_distance(2 * vel, vel, valid)) - 1.0) < 2e-3
+    # Frames shuffled in time have the same distribution: the term sees the spread, not the timing.
+    perm = torch.randperm(20, generator=g)
+    assert float(speed_distribution_distance(vel[:, perm], vel, valid)) < 1e-6
+    # Frames marked invalid do not count, whatever they hold.
+    valid[:, :5] = 0
+    junk = vel.clone()
+    junk[:, :5] = 100.0
+    assert float(speed_distribution_distance(junk, vel, valid)) < 1e-6
+    # A joint with too few valid frames is left out rather than scored on a handful.
+    sparse = torch.zeros(3, 20, 4)
+    sparse[0, :3] = 1
+    assert float(speed_distribution_distance(2 * vel, vel, sparse)) == 0.0
+
+
+def test_speed_hist_term_only_at_low_noise_and_it_widens_a_narrowed_spread():
+    from motus_train import representation as R, skeleton as sk
+    from motus_train.losses import PositionLoss
+    mean, std = _tpose_stats()
+    col = R.ROT6D_COLUMN[sk.canonical().index("LeftUpperArm")] + 1
+    # The capture swings fast then holds; the prediction moves at the same mean rate throughout.
+    capture = torch.zeros(2, 16, R.REP_DIM)
+    capture[:, :8, col] = torch.linspace(0, 4.0, 8)
+    capture[:, 8:, col] = 4.0
+    even = torch.zeros_like(capture)
+    even[:, :, col] = torch.linspace(0, 4.0, 16)
+    w = torch.ones_like(capture)
+    pl = PositionLoss(mean, std, 0.0, 0.0, w_speed_hist=1.0, speed_hist_t_max=150)
+    _, hi = pl(even, capture, w, capture=capture, t=torch.tensor([500, 999]))
+    assert "speed_hist" not in hi                       # noisy steps: a blur may move slower
+    pred = even.clone().requires_grad_(True)
+    loss, parts = pl(pred, capture, w, capture=capture, t=torch.tensor([0, 143]))
+    assert parts["speed_hist"] > 0.05
+    assert float(pl(capture, capture, w, capture=capture, t=torch.tensor([0, 143]))[1]["speed_hist"]) < 1e-4
+    loss.backward()
+    assert torch.isfinite(pred.grad).all() and pred.grad.abs().sum() > 0
+    with torch.no_grad():
+        stepped = pred - 0.02 * pred.grad / pred.grad.abs().max()
+    assert pl(stepped, capture, w, capture=capture, t=torch.tensor([0, 143]))[1]["speed_hist"] < parts["speed_hist"]
+
+
 def test_identity_speed_ceiling_lets_a_speaker_move_as_fast_as_they_ever_do_and_no_faster():
     from motus_train import representation as R, skeleton as sk
     from motus_train.losses import PositionLoss, identity_speed_ceilings
