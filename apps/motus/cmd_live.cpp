@@ -256,8 +256,8 @@ int run_live(const LiveArgs& a) {
   const PipelineStats st = p.stats();
   spdlog::info("live: {} frames, {} windows, latency p50 {:.0f} / p95 {:.0f} / max {:.0f} ms, {} deadline misses",
                st.frames, st.windows, st.latency.p50_ms, st.latency.p95_ms, st.latency.max_ms, st.deadline_misses);
-  spdlog::info("live: model {:.0f} ms per window (p95 {:.0f}, max {:.0f}), closest to a deadline {:.0f} ms, playout delay {:.0f} -> {:.0f} ms (max {:.0f})",
-               st.window_ms.p50_ms, st.window_ms.p95_ms, st.window_ms.max_ms, st.window_slack_min * 1e3,
+  spdlog::info("live: model {:.0f} ms per window (p95 {:.0f}, max {:.0f}; a window every {:.0f} ms), closest to a deadline {:.0f} ms, playout delay {:.0f} -> {:.0f} ms (max {:.0f})",
+               st.window_ms.p50_ms, st.window_ms.p95_ms, st.window_ms.max_ms, st.window_budget * 1e3, st.window_slack_min * 1e3,
                st.playout_initial * 1e3, st.playout_delay * 1e3, st.playout_max * 1e3);
   if (vmc) {
     vmc->close();

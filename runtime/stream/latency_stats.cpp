@@ -53,6 +53,10 @@ std::string stats_json(const PipelineStats& s) {
     j["playout_ms"] = {{"initial", s.playout_initial * 1e3}, {"max", s.playout_max * 1e3}, {"final", s.playout_delay * 1e3}};
     j["window_ms"] = {{"p50", s.window_ms.p50_ms}, {"p95", s.window_ms.p95_ms}, {"max", s.window_ms.max_ms}};
     j["window_slack_min_ms"] = s.window_slack_min * 1e3;
+    // The time a window has before the next is due, and what the warm-up measured (0: a fixed
+    // --playout-delay skipped it): window_ms above this budget means every window misses.
+    j["window_budget_ms"] = s.window_budget * 1e3;
+    j["warmup_window_ms"] = s.warmup_window * 1e3;
   }
   // The output low-pass: the latency above is to publication; the smoothed motion trails its
   // speech by lag_ms more.

@@ -65,6 +65,8 @@ void LivePipeline::stats(PipelineStats& s) const {
   s.playout_max = c.playout_max;
   s.window_slack_min = c.windows > 0 ? c.min_slack : 0.0;
   s.window_ms = sched_.window_times();
+  s.window_budget = c.window_budget;
+  s.warmup_window = c.warmup_window;
 }
 
 }  // namespace motus

@@ -89,6 +89,8 @@ struct PipelineStats {
   double playout_max = 0;      // live: the most it grew to (playout_delay.h)
   double window_slack_min = 0; // live: least time a window landed before its first frame was due
   LatencySummary window_ms;    // live: the model's time per window
+  double window_budget = 0;    // live: seconds between windows (the plan's hop); a model slower than it cannot keep up
+  double warmup_window = 0;    // live: the model's time per window measured at start (0: fixed delay, no warm-up)
   double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
   int sampler_steps = 0;       // the sampler steps in use (the model's default when none was given)
   float guidance = 0;          // the guidance weight in use

@@ -61,6 +61,9 @@ struct LiveCounters {
   // The delay in use now, where it started (the warm-up's floor, or the user's fixed delay), the
   // most it reached, and the least slack a window landed with (negative: it was late).
   double playout_delay = 0, playout_initial = 0, playout_max = 0, min_slack = 0;
+  // Seconds between windows (the plan's hop), and the model's time per window measured at start
+  // (0 with a fixed playout delay, which skips the warm-up): over the budget, no delay keeps up.
+  double window_budget = 0, warmup_window = 0;
   uint64_t audio_dropped = 0;
   SampleGuardCounts audio_guarded;  // non-finite / out-of-range samples (sample_guard.h)
 };

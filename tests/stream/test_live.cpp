@@ -9,6 +9,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
+#include <spdlog/sinks/ringbuffer_sink.h>
+#include <spdlog/spdlog.h>
+
 #include <chrono>
 #include <thread>
 
@@ -164,6 +167,35 @@ TEST(LiveSched, AMeasuredDelayGrowsWhenTheModelSlowsSoTheMissesStop) {
   EXPECT_EQ(late_holds, 0);
   // The delay the last frames were published at is the grown one.
   EXPECT_GE(c.poses.back().publish_time - c.poses.back().capture_time, grown);
+}
+
+TEST(LiveSched, AModelSlowerThanTheHopIsToldAtStartWithAHopThatFits) {
+  // Every window (the warm-up's too) takes at least 0.3 s, past tiny_live_options()'s budget of
+  // one 8-frame hop (267 ms): the stream says so once, at start, with a window that fits, and
+  // its stats carry the budget and what the warm-up measured.
+  PipelineOptions o = live_options();
+  o.live.playout_delay = 0;
+  ASSERT_EQ(o.live.hop(), 8);
+  auto ring = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(64);
+  spdlog::default_logger()->sinks().push_back(ring);
+  {
+    Pipeline p(std::make_unique<SlowModel>(make_generator_model(tiny_model(), 1, 1, 24), 0.3, 1), o);
+    Collect c;
+    p.add_sink(&c);
+    feed_realtime(p, speech_seconds(1.5));
+    const PipelineStats st = p.stats();
+    EXPECT_DOUBLE_EQ(st.window_budget, 8.0 / 30.0);
+    EXPECT_GE(st.warmup_window, 0.3);
+    EXPECT_NE(stats_json(st).find("\"window_budget_ms\""), std::string::npos);
+  }
+  spdlog::default_logger()->sinks().pop_back();
+  int warned = 0;
+  for (const std::string& line : ring->last_formatted())
+    if (line.find("more than the 267 ms between windows") != std::string::npos) {
+      ++warned;
+      EXPECT_NE(line.find("--live-window "), std::string::npos) << line;
+    }
+  EXPECT_EQ(warned, 1);
 }
 
 TEST(LiveSched, RealModelStreamsEveryFrameAndTakesStyleChanges) {
