@@ -64,7 +64,7 @@ extern "C" {
 #endif
 
 #define MOTUS_VERSION_MAJOR 0
-#define MOTUS_VERSION_MINOR 3
+#define MOTUS_VERSION_MINOR 4
 #define MOTUS_BONE_COUNT 52
 /* Expression weights with each pose: the VRM presets A, I, U, E, O (lip sync), Blink, Joy, Angry,
  * Sorrow, Fun (motus_expression_name); since 0.3. */
@@ -137,6 +137,11 @@ typedef struct motus_stats {
   /* since 0.3 */
   int sampler_steps;        /* the diffusion steps in use (the model's default when 0 was given) */
   float guidance;           /* the guidance weight in use */
+  /* since 0.4; live streams (0 offline) */
+  double window_ms;         /* the model's time per window, median */
+  double window_budget_ms;  /* the time between windows: a model whose windows take longer than this
+                             * cannot keep up on this machine, and every window misses (the log says
+                             * so at create, with a window length that fits) */
 } motus_stats;
 
 typedef struct motus_model_info {

@@ -30,7 +30,7 @@ struct BenchSubject {
 };
 std::vector<Registered>& bench_registry();
 
-// "motus 0.3.0": `motus version` and `motus --version`.
+// "motus 0.4.0": `motus version` and `motus --version`.
 const char* version_string();
 
 }  // namespace motus::cli

@@ -12,7 +12,7 @@ add_library(motus_shared SHARED motus_c.cpp motus_c_errors.cpp motus_c_log.cpp)
 set_target_properties(motus_shared PROPERTIES
   OUTPUT_NAME motus
   C_VISIBILITY_PRESET hidden CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
-  # 0.x: every minor version may change the ABI, so the soname carries it (libmotus.so.0.3).
+  # 0.x: every minor version may change the ABI, so the soname carries it (libmotus.so.0.4).
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR}
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 target_compile_definitions(motus_shared PRIVATE MOTUS_BUILD_SHARED)

@@ -422,6 +422,8 @@ int motus_stream_get_stats(motus_stream* ctx, motus_stats* out) {
     v.poses_dropped = static_cast<uint64_t>(s.poses_dropped);
     v.sampler_steps = s.sampler_steps;
     v.guidance = s.guidance;
+    v.window_ms = s.window_ms.p50_ms;
+    v.window_budget_ms = s.window_budget * 1e3;
     if (size == 0) {
       // The 0.2 layout: the same fields without the leading size, up to poses_dropped.
       const size_t legacy = offsetof(motus_stats, sampler_steps) - sizeof(size_t);

@@ -137,6 +137,10 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   CHECK(stats.poses_out == (uint64_t)got);
   CHECK(stats.audio_dropped == 0);
   CHECK(stats.latency_ms >= stats.median_latency_ms && stats.median_latency_ms > 0);
+  /* Live at the default plan: a window every 2 frames at 30 Hz; the model's time per window is
+   * measured. */
+  CHECK(fabs(stats.window_budget_ms - 2000.0 / 30.0) < 1e-6);
+  CHECK(stats.window_ms > 0);
   /* Every frame of the speech: 30 per second (the frame count rule of FEATURES.md). */
   const double seconds = (double)n / rate;
   CHECK(got >= (long)(seconds * 30) - 1 && got <= (long)(seconds * 30) + 1);
