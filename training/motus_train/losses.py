@@ -57,7 +57,8 @@ class PositionLoss:
 
     def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0,
                  speed_cap_margin: float = 1.0, identity_cap: torch.Tensor | None = None,
-                 w_speed_hist: float = 0.0, speed_hist_t_max: int = 150):
+                 w_speed_hist: float = 0.0, speed_hist_t_max: int = 150, speed_hist_sigma: float = 0.0,
+                 speed_hist_joints: list[int] | None = None):
         from . import representation as R, skeleton as sk
         self.mean = torch.as_tensor(mean, dtype=torch.float32)
         self.std = torch.as_tensor(std, dtype=torch.float32)
@@ -67,6 +68,8 @@ class PositionLoss:
         self.parents = [int(p) for p in sk.canonical().parents]
         self.identity_cap = None if identity_cap is None else torch.as_tensor(identity_cap, dtype=torch.float32)
         self.w_speed_hist, self.speed_hist_t_max = w_speed_hist, speed_hist_t_max
+        self.speed_hist_sigma = speed_hist_sigma   # frames; > 0: the prediction low-passed first, as published
+        self.speed_hist_joints = speed_hist_joints   # None: every joint; else these (e.g. the evaluator's)
 
     def chain_weight(self, weight: torch.Tensor) -> torch.Tensor:
         """(B,T,D) column weights -> (B,T,J): 1 where the joint and all its ancestors are captured."""
@@ -111,11 +114,27 @@ class PositionLoss:
             sel = t.to(pred.device) <= self.speed_hist_t_max
             if bool(sel.any()):
                 pc = pt if capture is None else self.positions(capture)
-                hist = speed_distribution_distance(vp[sel], (pc[:, 1:] - pc[:, :-1])[sel],
-                                                   (wj[:, 1:] * wj[:, :-1])[sel])
+                ps = gaussian_smooth_time(pp, self.speed_hist_sigma) if self.speed_hist_sigma > 0 else pp
+                j = slice(None) if self.speed_hist_joints is None else self.speed_hist_joints
+                hist = speed_distribution_distance((ps[:, 1:] - ps[:, :-1])[sel][:, :, j],
+                                                   (pc[:, 1:] - pc[:, :-1])[sel][:, :, j],
+                                                   (wj[:, 1:] * wj[:, :-1])[sel][:, :, j])
                 total = total + self.w_speed_hist * hist
                 parts["speed_hist"] = float(hist.detach())
         return total, parts
+
+
+def gaussian_smooth_time(x: torch.Tensor, sigma: float) -> torch.Tensor:
+    """(B,T,...) -> the same, low-passed along T by a Gaussian of `sigma` frames (edges repeated).
+    sigma 1 at 30 fps has its -3 dB point near 4 Hz, the runtime's output low-pass (pose_smoother.h)."""
+    r = max(1, int(round(3 * sigma)))
+    k = torch.exp(-0.5 * (torch.arange(-r, r + 1, dtype=x.dtype, device=x.device) / sigma) ** 2)
+    k = k / k.sum()
+    shape = x.shape
+    y = x.reshape(shape[0], shape[1], -1).transpose(1, 2).reshape(-1, 1, shape[1])   # (B*C, 1, T)
+    y = torch.nn.functional.pad(y, (r, r), mode="replicate")
+    y = torch.nn.functional.conv1d(y, k.view(1, 1, -1))
+    return y.reshape(shape[0], -1, shape[1]).transpose(1, 2).reshape(shape)
 
 
 def speed_distribution_distance(vel: torch.Tensor, vel_ref: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:

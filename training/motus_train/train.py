@@ -27,6 +27,7 @@ from . import corpus
 from .config import MotusConfig, default_config, paper_config, tiny_config
 from .diffusion import Schedule, guided, respaced_timesteps
 from . import skeleton as sk
+from .fgd import EVAL_BONES
 from .losses import PositionLoss, diffusion_loss, identity_speed_ceilings
 from .model import MMoFusion, count_params
 from .windows import MaskSettings, WindowSampler, compute_stats
@@ -278,6 +279,11 @@ def main(argv=None) -> int:
     ap.add_argument("--speed-hist-t-max", type=int, default=150,
                     help="with --w-speed-hist: the noisiest step it applies at (x0 predictions there are near "
                          "what the sampler publishes)")
+    ap.add_argument("--speed-hist-smooth", type=float, default=0.0, metavar="SIGMA",
+                    help="with --w-speed-hist: low-pass the prediction by a Gaussian of SIGMA frames before "
+                         "measuring its speeds (1 ~ the runtime's 4 Hz output filter; 0 = raw)")
+    ap.add_argument("--speed-hist-joints", choices=("all", "eval"), default="all",
+                    help="with --w-speed-hist: every joint, or the evaluator's 11 spine and arm joints (fgd.EVAL_BONES)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -521,7 +527,8 @@ def main(argv=None) -> int:
         if ckpt is not None and "widened" in ckpt.get("info", {}):   # grown by motus_train.widen: say so
             info["widened"] = ckpt["info"]["widened"]
         if args.w_speed_hist > 0:
-            info["speed_hist"] = {"weight": args.w_speed_hist, "t_max": args.speed_hist_t_max}
+            info["speed_hist"] = {"weight": args.w_speed_hist, "t_max": args.speed_hist_t_max,
+                                  "smooth_sigma": args.speed_hist_smooth, "joints": args.speed_hist_joints}
         if args.w_speed_cap > 0:
             info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
                                  "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}
@@ -544,7 +551,9 @@ def main(argv=None) -> int:
                     if torch.isfinite(id_cap[i]).all()), flush=True)
         pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap,
                                 args.speed_cap_margin, identity_cap=id_cap, w_speed_hist=args.w_speed_hist,
-                                speed_hist_t_max=args.speed_hist_t_max)
+                                speed_hist_t_max=args.speed_hist_t_max, speed_hist_sigma=args.speed_hist_smooth,
+                                speed_hist_joints=None if args.speed_hist_joints == "all" else
+                                [sk.canonical().index(n) for n in EVAL_BONES])
     t0 = time.time()
     model.train()
     run_steps = 0

@@ -230,6 +230,45 @@ def test_speed_hist_term_only_at_low_noise_and_it_widens_a_narrowed_spread():
     assert pl(stepped, capture, w, capture=capture, t=torch.tensor([0, 143]))[1]["speed_hist"] < parts["speed_hist"]
 
 
+def test_speed_hist_smoothing_measures_the_prediction_as_the_runtime_publishes_it():
+    import math
+    from motus_train import representation as R, skeleton as sk
+    from motus_train.losses import PositionLoss, gaussian_smooth_time
+    t = torch.arange(300.0) / 30
+    gain = lambda hz: float(gaussian_smooth_time(torch.sin(2 * math.pi * hz * t).view(1, 300, 1), 1.0)[0, 30:270].std()
+                            / torch.sin(2 * math.pi * hz * t)[30:270].std())
+    assert gain(1.0) > 0.95 and 0.6 < gain(4.0) < 0.8 and gain(10.0) < 0.15   # about the runtime's 4 Hz low-pass
+    c = torch.full((2, 20, 4), 3.0)
+    assert torch.allclose(gaussian_smooth_time(c, 1.0), c)
+    mean, std = _tpose_stats()
+    col = R.ROT6D_COLUMN[sk.canonical().index("LeftUpperArm")] + 1
+    capture = torch.zeros(2, 24, R.REP_DIM)
+    capture[:, :, col] = 2.0 * torch.sin(torch.arange(24.0) / 4)       # a slow swing
+    shaky = capture.clone()
+    shaky[:, :, col] += 0.3 * (-1.0) ** torch.arange(24.0)             # plus frame-to-frame shake
+    w, low = torch.ones_like(capture), torch.tensor([0, 143])
+    raw = PositionLoss(mean, std, 0.0, 0.0, w_speed_hist=1.0)(shaky, capture, w, capture=capture, t=low)[1]
+    smoothed = PositionLoss(mean, std, 0.0, 0.0, w_speed_hist=1.0, speed_hist_sigma=1.0)(
+        shaky, capture, w, capture=capture, t=low)[1]
+    assert smoothed["speed_hist"] < 0.5 * raw["speed_hist"]             # the shake the filter removes is not counted
+
+
+def test_speed_hist_on_the_evaluators_joints_ignores_the_fingers():
+    from motus_train import representation as R, skeleton as sk
+    from motus_train.fgd import EVAL_BONES
+    from motus_train.losses import PositionLoss
+    mean, std = _tpose_stats()
+    finger = R.ROT6D_COLUMN[sk.canonical().index("LeftIndexProximal")] + 1
+    capture = torch.zeros(2, 16, R.REP_DIM)
+    fidget = capture.clone()
+    fidget[:, :, finger] = torch.linspace(0, 4.0, 16)               # only a finger moves
+    w, low = torch.ones_like(capture), torch.tensor([0, 143])
+    loss = lambda joints: PositionLoss(mean, std, 0.0, 0.0, w_speed_hist=1.0, speed_hist_joints=joints)(
+        fidget, capture, w, capture=capture, t=low)[1]["speed_hist"]
+    assert loss(None) > 0.1
+    assert loss([sk.canonical().index(n) for n in EVAL_BONES]) < 1e-6
+
+
 def test_identity_speed_ceiling_lets_a_speaker_move_as_fast_as_they_ever_do_and_no_faster():
     from motus_train import representation as R, skeleton as sk
     from motus_train.losses import PositionLoss, identity_speed_ceilings
