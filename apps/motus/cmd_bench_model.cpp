@@ -415,10 +415,10 @@ int run_bench(const Params& params) {
       for (size_t i = 0; i < out.size(); ++i) md = std::max(md, static_cast<double>(std::fabs(out[i] - ref[i])));
       fs::remove_all(dir);
       const double ms_torch = tj["ms_per_forward"].get<double>();
-      std::printf("vs PyTorch eager fp32 T=%d (%d threads, batch %d = one %s step): engine %s %.2f ms, torch %.2f ms, "
+      std::printf("vs PyTorch eager fp32 %s T=%d (%d thread%s, batch %d = one %s step): engine %s %.2f ms, torch %.2f ms, "
                   "speedup %.2fx, max abs diff %.2e\n",
-                  frames, threads, B2, B2 == 2 ? "guided" : "unguided", precision.c_str(), ms_engine, ms_torch,
-                  ms_torch / ms_engine, md);
+                  k.offline ? "offline" : "live", frames, threads, threads == 1 ? "" : "s", B2,
+                  B2 == 2 ? "guided" : "unguided", precision.c_str(), ms_engine, ms_torch, ms_torch / ms_engine, md);
       nlohmann::json cmp = {{"frames", frames},       {"ms_engine", ms_engine}, {"ms_torch", ms_torch},
                             {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md},
                             {"ms_torch_median", tj.value("ms_median", ms_torch)},
