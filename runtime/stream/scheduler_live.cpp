@@ -18,6 +18,27 @@ constexpr double kTick = 1.0 / kFeatureFps;
 // The tick thread's wake-up period: new audio launches a window, a finished window is taken in
 // and a due frame goes out within this much (a 1/30 s grid cost up to a frame at each step).
 constexpr double kPollSeconds = 0.005;
+
+// A window is due every hop frames; a model slower than that falls further behind with every
+// window, and a longer playout delay only postpones the misses. Said once, at start, with a hop
+// that fits: a longer window costs about in proportion to its frames, so with a 1.25x margin a
+// hop h fits when r (context + lookahead + h) <= h ticks, r = 1.25 t_model / window per frame.
+void warn_if_slower_than_hop(const LivePlan& p, double t_model) {
+  const double budget = p.hop() * kTick;
+  if (t_model <= budget) return;
+  const double r = 1.25 * t_model / p.window;
+  if (r < kTick) {
+    const int hop = std::max(p.hop() + 1, static_cast<int>(std::ceil(r * (p.context + p.lookahead) / (kTick - r))));
+    spdlog::warn("live: the model takes {:.0f} ms a window on this machine, more than the {:.0f} ms between windows "
+                 "(one every {} frames): windows will be late and counted as misses. A longer hop keeps up: "
+                 "--live-window {} (a window every {} frames, {:.0f} ms more delay), or a faster model",
+                 t_model * 1e3, budget * 1e3, p.hop(), p.context + p.lookahead + hop, hop, (hop - p.hop()) * kTick * 1e3);
+  } else {
+    spdlog::warn("live: the model takes {:.0f} ms a {}-frame window on this machine, slower than real time: windows "
+                 "will be late and counted as misses whatever the hop; use a faster model or fewer --steps",
+                 t_model * 1e3, p.window);
+  }
+}
 }  // namespace
 
 LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, Publish publish, End on_end)
@@ -71,7 +92,7 @@ double LiveScheduler::warm_up() {
 void LiveScheduler::start() {
   if (started_) return;
   started_ = true;
-  double delay = s_.playout_delay;
+  double delay = s_.playout_delay, warmup = 0;
   const bool measured = delay <= 0;
   if (measured) {
     const double t_model = warm_up();
@@ -85,28 +106,8 @@ void LiveScheduler::start() {
              2 * kPollSeconds + 1.5 * t_model + 2 * kTick;
     spdlog::debug("live: model {:.0f} ms per {}-frame window, playout delay {:.0f} ms", t_model * 1e3, s_.plan.window,
                   delay * 1e3);
-    // A window is due every hop frames; a model slower than that falls further behind with every
-    // window, and a longer delay only postpones the misses. Say so once, with a hop that fits.
-    const double budget = s_.plan.hop() * kTick;
-    if (t_model > budget) {
-      // A longer window costs about in proportion to its frames; with a 1.25x margin, a hop h fits
-      // when r (context + lookahead + h) <= h tick, r = 1.25 t_model / window per frame.
-      const LivePlan& p = s_.plan;
-      const double r = 1.25 * t_model / p.window;
-      if (r < kTick) {
-        const int hop = std::max(p.hop() + 1, static_cast<int>(std::ceil(r * (p.context + p.lookahead) / (kTick - r))));
-        spdlog::warn("live: the model takes {:.0f} ms a window on this machine, more than the {:.0f} ms between windows "
-                     "(one every {} frames): windows will be late and counted as misses. A longer hop keeps up: "
-                     "--live-window {} (a window every {} frames, {:.0f} ms more delay), or a faster model",
-                     t_model * 1e3, budget * 1e3, p.hop(), p.context + p.lookahead + hop, hop, (hop - p.hop()) * kTick * 1e3);
-      } else {
-        spdlog::warn("live: the model takes {:.0f} ms a {}-frame window on this machine, slower than real time: windows "
-                     "will be late and counted as misses whatever the hop; use a faster model or fewer --steps",
-                     t_model * 1e3, p.window);
-      }
-    }
-    std::lock_guard<std::mutex> lock(stats_mu_);
-    counters_.warmup_window = t_model;
+    warn_if_slower_than_hop(s_.plan, t_model);
+    warmup = t_model;
   }
   playout_.reset(delay, measured);
   reported_delay_ = delay;
@@ -114,6 +115,7 @@ void LiveScheduler::start() {
     std::lock_guard<std::mutex> lock(stats_mu_);
     counters_.playout_delay = counters_.playout_initial = counters_.playout_max = delay;
     counters_.window_budget = s_.plan.hop() * kTick;
+    counters_.warmup_window = warmup;
   }
   use_smoothing(s_.smooth_hz);
   worker_.start();

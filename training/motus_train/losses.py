@@ -5,6 +5,11 @@ import torch
 import torch.nn.functional as F
 
 
+def _speed(v: torch.Tensor) -> torch.Tensor:
+    """(..., 3) displacements -> (...) their lengths, with no NaN gradient at rest."""
+    return (v.square().sum(-1) + 1e-8).sqrt()
+
+
 def _masked_mean(v: torch.Tensor, w: torch.Tensor) -> torch.Tensor:
     return (v * w).sum() / w.sum().clamp_min(1.0)
 
@@ -48,9 +53,11 @@ class PositionLoss:
 
     `w_speed_hist`: the distance between the distributions of joint speeds of the prediction and
     of the capture over the batch, per joint: 1-D Wasserstein-1 (sorted speeds matched, L1), summed
-    over joints and divided by the capture's summed mean joint speed. Only windows at t <= `speed_hist_t_max`,
-    where the x0 prediction is close to what the sampler publishes (at high noise the best x0 is
-    a blur and should move slower than the capture). Why: a step-distilled student kept the mean
+    over joints and divided by the capture's summed mean joint speed. Only windows at
+    t <= `speed_hist_t_max`, where the x0 prediction is close to what the sampler publishes (at high
+    noise the best x0 is a blur and should move slower than the capture); `speed_hist_sigma` > 0
+    measures the prediction after a Gaussian low-pass, as the runtime publishes it, and
+    `speed_hist_joints` restricts it to some joints (MODEL_CARD "After sd8": tried, not shipped). Why: a step-distilled student kept the mean
     speed but narrowed its spread (joint-speed Hellinger 0.201 against its teacher's 0.158,
     MODEL_CARD sd8); the position and velocity losses pull each frame toward the target, not the
     shape of the speed distribution, and a speed-ratio term would only match the mean."""
@@ -100,13 +107,12 @@ class PositionLoss:
         if self.w_speed_cap > 0:
             pc = pt if capture is None else self.positions(capture)
             wv = wj[:, 1:] * wj[:, :-1]                                   # (B,T-1,J)
-            speed = lambda v: (v.square().sum(-1) + 1e-8).sqrt()          # no NaN gradient at rest
             with torch.no_grad():
-                cap = (speed(pc[:, 1:] - pc[:, :-1]) * wv).amax(dim=1, keepdim=True)  # (B,1,J)
+                cap = (_speed(pc[:, 1:] - pc[:, :-1]) * wv).amax(dim=1, keepdim=True)  # (B,1,J)
                 if self.identity_cap is not None and identity is not None:
                     cap = torch.maximum(cap, self.identity_cap.to(cap.device)[identity.long()][:, None])
                 cap = self.speed_cap_margin * cap
-            over = torch.relu(speed(vp) - cap)
+            over = torch.relu(_speed(vp) - cap)
             excess = _masked_mean(over, wv)
             total = total + self.w_speed_cap * excess
             parts["speed_excess"] = float(excess.detach())
@@ -142,10 +148,9 @@ def speed_distribution_distance(vel: torch.Tensor, vel_ref: torch.Tensor, valid:
     joint counts -> Σ_j W1(speeds of joint j) / Σ_j mean reference speed of j (0 = the same
     distributions; every speed doubled gives 1). Invalid entries are 0 in both, so they sort to the
     same places and cancel; joints with under 8 valid frames are left out."""
-    speed = lambda v: (v.square().sum(-1) + 1e-8).sqrt()
     m = (valid > 0.5).to(vel.dtype).flatten(0, 1)                     # (N, J)
-    a = (speed(vel).flatten(0, 1) * m).sort(dim=0).values
-    b = (speed(vel_ref).flatten(0, 1) * m).sort(dim=0).values.detach()
+    a = (_speed(vel).flatten(0, 1) * m).sort(dim=0).values
+    b = (_speed(vel_ref).flatten(0, 1) * m).sort(dim=0).values.detach()
     n = m.sum(0)
     use = n >= 8
     if not bool(use.any()):
