@@ -57,7 +57,8 @@ class PositionLoss:
     t <= `speed_hist_t_max`, where the x0 prediction is close to what the sampler publishes (at high
     noise the best x0 is a blur and should move slower than the capture); `speed_hist_sigma` > 0
     measures the prediction after a Gaussian low-pass, as the runtime publishes it, and
-    `speed_hist_joints` restricts it to some joints (MODEL_CARD "After sd8": tried, not shipped). Why: a step-distilled student kept the mean
+    `speed_hist_joints` restricts it to some joints, and `speed_hist_group` "identity" matches each
+    speaker's windows to that speaker's capture instead of pooling the batch (MODEL_CARD "After sd8"). Why: a step-distilled student kept the mean
     speed but narrowed its spread (joint-speed Hellinger 0.201 against its teacher's 0.158,
     MODEL_CARD sd8); the position and velocity losses pull each frame toward the target, not the
     shape of the speed distribution, and a speed-ratio term would only match the mean."""
@@ -65,7 +66,7 @@ class PositionLoss:
     def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0,
                  speed_cap_margin: float = 1.0, identity_cap: torch.Tensor | None = None,
                  w_speed_hist: float = 0.0, speed_hist_t_max: int = 150, speed_hist_sigma: float = 0.0,
-                 speed_hist_joints: list[int] | None = None):
+                 speed_hist_joints: list[int] | None = None, speed_hist_group: str = "batch"):
         from . import representation as R, skeleton as sk
         self.mean = torch.as_tensor(mean, dtype=torch.float32)
         self.std = torch.as_tensor(std, dtype=torch.float32)
@@ -77,6 +78,7 @@ class PositionLoss:
         self.w_speed_hist, self.speed_hist_t_max = w_speed_hist, speed_hist_t_max
         self.speed_hist_sigma = speed_hist_sigma   # frames; > 0: the prediction low-passed first, as published
         self.speed_hist_joints = speed_hist_joints   # None: every joint; else these (e.g. the evaluator's)
+        self.speed_hist_group = speed_hist_group     # "batch": one pooled distribution; "identity": one per speaker
 
     def chain_weight(self, weight: torch.Tensor) -> torch.Tensor:
         """(B,T,D) column weights -> (B,T,J): 1 where the joint and all its ancestors are captured."""
@@ -122,9 +124,12 @@ class PositionLoss:
                 pc = pt if capture is None else self.positions(capture)
                 ps = gaussian_smooth_time(pp, self.speed_hist_sigma) if self.speed_hist_sigma > 0 else pp
                 j = slice(None) if self.speed_hist_joints is None else self.speed_hist_joints
-                hist = speed_distribution_distance((ps[:, 1:] - ps[:, :-1])[sel][:, :, j],
-                                                   (pc[:, 1:] - pc[:, :-1])[sel][:, :, j],
-                                                   (wj[:, 1:] * wj[:, :-1])[sel][:, :, j])
+                v, vr = (ps[:, 1:] - ps[:, :-1])[sel][:, :, j], (pc[:, 1:] - pc[:, :-1])[sel][:, :, j]
+                wv = (wj[:, 1:] * wj[:, :-1])[sel][:, :, j]
+                if self.speed_hist_group == "identity" and identity is not None:
+                    hist = grouped_speed_distribution_distance(v, vr, wv, identity.to(pred.device)[sel])
+                else:
+                    hist = speed_distribution_distance(v, vr, wv)
                 total = total + self.w_speed_hist * hist
                 parts["speed_hist"] = float(hist.detach())
         return total, parts
@@ -160,6 +165,20 @@ def speed_distribution_distance(vel: torch.Tensor, vel_ref: torch.Tensor, valid:
     # One scale for all joints (their summed mean speeds), not one each: a joint the capture
     # barely moves would otherwise turn millimetres of motion into a large relative error.
     return w1[use].sum() / (ref[use].sum() + 1e-3)
+
+
+def grouped_speed_distribution_distance(vel: torch.Tensor, vel_ref: torch.Tensor, valid: torch.Tensor,
+                                        group: torch.Tensor) -> torch.Tensor:
+    """speed_distribution_distance within each group of windows (`group` (B,), e.g. the speaker),
+    averaged with each group's share of the windows. Why: pooled over a batch of two speakers, the
+    sorted matching pairs one speaker's predicted speeds with the other's captured ones, so a slow
+    speaker is pushed toward a fast one's spread (MODEL_CARD "After sd8": sh3 sped ZEGGS's beats
+    past its capture's)."""
+    total = vel.sum() * 0.0
+    for g in group.unique():
+        k = group == g
+        total = total + k.to(vel.dtype).mean() * speed_distribution_distance(vel[k], vel_ref[k], valid[k])
+    return total
 
 
 def identity_speed_ceilings(clips, n_identities: int, quantile: float = 0.999) -> torch.Tensor:

@@ -284,6 +284,9 @@ def main(argv=None) -> int:
                          "measuring its speeds (1 ~ the runtime's 4 Hz output filter; 0 = raw)")
     ap.add_argument("--speed-hist-joints", choices=("all", "eval"), default="all",
                     help="with --w-speed-hist: every joint, or the evaluator's 11 spine and arm joints (fgd.EVAL_BONES)")
+    ap.add_argument("--speed-hist-group", choices=("batch", "identity"), default="batch",
+                    help="with --w-speed-hist: one distribution pooled over the batch, or one per speaker "
+                         "(each speaker's windows matched to that speaker's capture)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -528,7 +531,8 @@ def main(argv=None) -> int:
             info["widened"] = ckpt["info"]["widened"]
         if args.w_speed_hist > 0:
             info["speed_hist"] = {"weight": args.w_speed_hist, "t_max": args.speed_hist_t_max,
-                                  "smooth_sigma": args.speed_hist_smooth, "joints": args.speed_hist_joints}
+                                  "smooth_sigma": args.speed_hist_smooth, "joints": args.speed_hist_joints,
+                                  "group": args.speed_hist_group}
         if args.w_speed_cap > 0:
             info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
                                  "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}
@@ -553,7 +557,8 @@ def main(argv=None) -> int:
                                 args.speed_cap_margin, identity_cap=id_cap, w_speed_hist=args.w_speed_hist,
                                 speed_hist_t_max=args.speed_hist_t_max, speed_hist_sigma=args.speed_hist_smooth,
                                 speed_hist_joints=None if args.speed_hist_joints == "all" else
-                                [sk.canonical().index(n) for n in EVAL_BONES])
+                                [sk.canonical().index(n) for n in EVAL_BONES],
+                                speed_hist_group=args.speed_hist_group)
     t0 = time.time()
     model.train()
     run_steps = 0

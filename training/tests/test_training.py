@@ -204,6 +204,26 @@ def test_speed_distribution_distance_is_w1_over_the_mean_and_ignores_invalid_fra
     assert float(speed_distribution_distance(2 * vel, vel, sparse)) == 0.0
 
 
+def test_speed_distribution_per_speaker_matches_each_speaker_to_its_own_capture():
+    from motus_train.losses import grouped_speed_distribution_distance, speed_distribution_distance
+    g = torch.Generator().manual_seed(1)
+    slow = 0.2 * torch.randn(2, 30, 3, 3, generator=g)
+    fast = 2.0 * torch.randn(2, 30, 3, 3, generator=g)
+    ref = torch.cat([slow, fast])                       # windows 0-1 the slow speaker, 2-3 the fast one
+    swapped = torch.cat([fast, slow])                  # each speaker moves as the other did
+    valid = torch.ones(4, 30, 3)
+    who = torch.tensor([0, 0, 1, 1])
+    # Pooled over the batch the two distributions are the same: the swap goes unseen.
+    assert float(speed_distribution_distance(swapped, ref, valid)) < 1e-6
+    # Per speaker it is a large distance, and the right motion is none.
+    assert float(grouped_speed_distribution_distance(swapped, ref, valid, who)) > 0.5
+    assert float(grouped_speed_distribution_distance(ref, ref, valid, who)) < 1e-6
+    # One speaker alone: the grouped distance is the plain one.
+    one = torch.zeros(4, dtype=torch.long)
+    assert abs(float(grouped_speed_distribution_distance(swapped, ref, valid, one))
+               - float(speed_distribution_distance(swapped, ref, valid))) < 1e-6
+
+
 def test_speed_hist_term_only_at_low_noise_and_it_widens_a_narrowed_spread():
     from motus_train import representation as R, skeleton as sk
     from motus_train.losses import PositionLoss
