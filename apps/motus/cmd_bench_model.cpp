@@ -354,8 +354,8 @@ int run_bench(const Params& params) {
       bool offline;
     };
     for (const Case& k : {Case{p.frames, B2, threads, &pool, true}, Case{p.live_frames, live_B2, p.live_threads, &live_pool, false}}) {
-      const int frames = k.frames, B2 = k.B2, threads = k.threads;
-      motus::ThreadPool& pool = *k.pool;
+      const int frames = k.frames, batch = k.B2, n_threads = k.threads;  // this case's, not the offline ones above
+      motus::ThreadPool& case_pool = *k.pool;
       const fs::path dir = fs::temp_directory_path() / ("motus_bench_" + std::to_string(::getpid()));
       fs::create_directories(dir);
       std::mt19937 rng(3);
@@ -365,8 +365,8 @@ int run_bench(const Params& params) {
         for (auto& x : v) x = nd(rng);
         return v;
       };
-      auto x = vec(static_cast<size_t>(B2) * frames * c.rep_dim), a = vec(static_cast<size_t>(B2) * frames * c.audio_dim);
-      std::vector<float> t(B2, 500.0f), keep(B2, 0.0f), emof(B2, 0.0f), idf(B2, 0.0f);
+      auto x = vec(static_cast<size_t>(batch) * frames * c.rep_dim), a = vec(static_cast<size_t>(batch) * frames * c.audio_dim);
+      std::vector<float> t(batch, 500.0f), keep(batch, 0.0f), emof(batch, 0.0f), idf(batch, 0.0f);
       keep[0] = 1.0f;
       auto wr = [&](const char* name, const std::vector<float>& v) {
         std::ofstream o(dir / name, std::ios::binary);
@@ -374,21 +374,21 @@ int run_bench(const Params& params) {
       };
       wr("x_t.f32", x), wr("audio.f32", a), wr("t.f32", t), wr("keep.f32", keep), wr("emotion.f32", emof),
           wr("identity.f32", idf);
-      std::ofstream(dir / "shape.json") << nlohmann::json{{"batch", B2}, {"frames", frames}, {"rep_dim", c.rep_dim},
+      std::ofstream(dir / "shape.json") << nlohmann::json{{"batch", batch}, {"frames", frames}, {"rep_dim", c.rep_dim},
                                                             {"audio_dim", c.audio_dim}}
                                                    .dump();
       // The engine on the same inputs.
       motus::Graph graph(*model);
       graph.prepare(motus::ops::parse_precision(precision));
-      motus::Arena arena(graph.scratch_bytes(B2, frames));
-      std::vector<motus::Arena> scratch(pool.size());
+      motus::Arena arena(graph.scratch_bytes(batch, frames));
+      std::vector<motus::Arena> scratch(case_pool.size());
       for (auto& s : scratch) s.reserve(sizeof(float) * graph.worker_scratch_floats(frames));
-      motus::ops::OpContext ctx{pool, scratch};
-      std::vector<int> emo(B2, 0), id(B2, 0);
+      motus::ops::OpContext ctx{case_pool, scratch};
+      std::vector<int> emo(batch, 0), id(batch, 0);
       motus::ForwardInputs in;
-      in.batch = B2, in.frames = frames, in.x_t = x.data(), in.t = t.data(), in.audio = a.data();
+      in.batch = batch, in.frames = frames, in.x_t = x.data(), in.t = t.data(), in.audio = a.data();
       in.emotion = emo.data(), in.identity = id.data(), in.keep = keep.data();
-      std::vector<float> out(static_cast<size_t>(B2) * frames * c.rep_dim);
+      std::vector<float> out(static_cast<size_t>(batch) * frames * c.rep_dim);
       const auto prec = motus::ops::parse_precision(precision);
       graph.forward(in, out.data(), arena, ctx, prec);
       std::vector<double> times;
@@ -400,7 +400,7 @@ int run_bench(const Params& params) {
       std::sort(times.begin(), times.end());
       const double ms_engine = 1e3 * times.front();  // best run, as the PyTorch side reports
       const std::string cmd = py + " " + script + " '" + p.model + "' '" + dir.string() + "' " +
-                              std::to_string(threads) + " " + std::to_string(p.repeats);
+                              std::to_string(n_threads) + " " + std::to_string(p.repeats);
       FILE* f = popen(cmd.c_str(), "r");
       if (!f) throw motus::RuntimeError("cannot run " + py);
       std::string line;
@@ -417,8 +417,8 @@ int run_bench(const Params& params) {
       const double ms_torch = tj["ms_per_forward"].get<double>();
       std::printf("vs PyTorch eager fp32 %s T=%d (%d thread%s, batch %d = one %s step): engine %s %.2f ms, torch %.2f ms, "
                   "speedup %.2fx, max abs diff %.2e\n",
-                  k.offline ? "offline" : "live", frames, threads, threads == 1 ? "" : "s", B2,
-                  B2 == 2 ? "guided" : "unguided", precision.c_str(), ms_engine, ms_torch, ms_torch / ms_engine, md);
+                  k.offline ? "offline" : "live", frames, n_threads, n_threads == 1 ? "" : "s", batch,
+                  batch == 2 ? "guided" : "unguided", precision.c_str(), ms_engine, ms_torch, ms_torch / ms_engine, md);
       nlohmann::json cmp = {{"frames", frames},       {"ms_engine", ms_engine}, {"ms_torch", ms_torch},
                             {"speedup_vs_torch", ms_torch / ms_engine}, {"max_abs_diff", md},
                             {"ms_torch_median", tj.value("ms_median", ms_torch)},
