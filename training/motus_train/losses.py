@@ -58,7 +58,8 @@ class PositionLoss:
     noise the best x0 is a blur and should move slower than the capture); `speed_hist_sigma` > 0
     measures the prediction after a Gaussian low-pass, as the runtime publishes it, and
     `speed_hist_joints` restricts it to some joints, and `speed_hist_group` "identity" matches each
-    speaker's windows to that speaker's capture instead of pooling the batch (MODEL_CARD "After sd8"). Why: a step-distilled student kept the mean
+    speaker's windows to that speaker's capture instead of pooling the batch; `speed_hist_identities`
+    applies it to those speakers' windows only (MODEL_CARD "After sd8"). Why: a step-distilled student kept the mean
     speed but narrowed its spread (joint-speed Hellinger 0.201 against its teacher's 0.158,
     MODEL_CARD sd8); the position and velocity losses pull each frame toward the target, not the
     shape of the speed distribution, and a speed-ratio term would only match the mean."""
@@ -66,7 +67,8 @@ class PositionLoss:
     def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0,
                  speed_cap_margin: float = 1.0, identity_cap: torch.Tensor | None = None,
                  w_speed_hist: float = 0.0, speed_hist_t_max: int = 150, speed_hist_sigma: float = 0.0,
-                 speed_hist_joints: list[int] | None = None, speed_hist_group: str = "batch"):
+                 speed_hist_joints: list[int] | None = None, speed_hist_group: str = "batch",
+                 speed_hist_identities: list[int] | None = None):
         from . import representation as R, skeleton as sk
         self.mean = torch.as_tensor(mean, dtype=torch.float32)
         self.std = torch.as_tensor(std, dtype=torch.float32)
@@ -79,6 +81,7 @@ class PositionLoss:
         self.speed_hist_sigma = speed_hist_sigma   # frames; > 0: the prediction low-passed first, as published
         self.speed_hist_joints = speed_hist_joints   # None: every joint; else these (e.g. the evaluator's)
         self.speed_hist_group = speed_hist_group     # "batch": one pooled distribution; "identity": one per speaker
+        self.speed_hist_identities = speed_hist_identities   # None: every speaker's windows; else only these
 
     def chain_weight(self, weight: torch.Tensor) -> torch.Tensor:
         """(B,T,D) column weights -> (B,T,J): 1 where the joint and all its ancestors are captured."""
@@ -120,6 +123,9 @@ class PositionLoss:
             parts["speed_excess"] = float(excess.detach())
         if self.w_speed_hist > 0 and t is not None:
             sel = t.to(pred.device) <= self.speed_hist_t_max
+            if self.speed_hist_identities is not None and identity is not None:
+                sel = sel & torch.isin(identity.to(pred.device).long(),
+                                       torch.as_tensor(self.speed_hist_identities, device=pred.device))
             if bool(sel.any()):
                 pc = pt if capture is None else self.positions(capture)
                 ps = gaussian_smooth_time(pp, self.speed_hist_sigma) if self.speed_hist_sigma > 0 else pp

@@ -287,6 +287,8 @@ def main(argv=None) -> int:
     ap.add_argument("--speed-hist-group", choices=("batch", "identity"), default="batch",
                     help="with --w-speed-hist: one distribution pooled over the batch, or one per speaker "
                          "(each speaker's windows matched to that speaker's capture)")
+    ap.add_argument("--speed-hist-speakers", default=None, metavar="NAME[,NAME]",
+                    help="with --w-speed-hist: only these identities' windows (default: every window)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -532,7 +534,7 @@ def main(argv=None) -> int:
         if args.w_speed_hist > 0:
             info["speed_hist"] = {"weight": args.w_speed_hist, "t_max": args.speed_hist_t_max,
                                   "smooth_sigma": args.speed_hist_smooth, "joints": args.speed_hist_joints,
-                                  "group": args.speed_hist_group}
+                                  "group": args.speed_hist_group, "speakers": args.speed_hist_speakers}
         if args.w_speed_cap > 0:
             info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
                                  "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}
@@ -553,12 +555,20 @@ def main(argv=None) -> int:
                 print("speed ceilings (hands, m/s): " + ", ".join(
                     f"{name} {3.0 * float(id_cap[i, hands].max()):.2f}" for i, name in enumerate(data.identities)
                     if torch.isfinite(id_cap[i]).all()), flush=True)
+        hist_ids = None
+        if args.speed_hist_speakers:
+            names = [n.strip() for n in args.speed_hist_speakers.split(",") if n.strip()]
+            unknown = [n for n in names if n not in data.identities]
+            if unknown:
+                raise SystemExit(f"--speed-hist-speakers: unknown identity {', '.join(unknown)} "
+                                 f"(the data has {', '.join(data.identities)})")
+            hist_ids = [data.identities.index(n) for n in names]
         pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap,
                                 args.speed_cap_margin, identity_cap=id_cap, w_speed_hist=args.w_speed_hist,
                                 speed_hist_t_max=args.speed_hist_t_max, speed_hist_sigma=args.speed_hist_smooth,
                                 speed_hist_joints=None if args.speed_hist_joints == "all" else
                                 [sk.canonical().index(n) for n in EVAL_BONES],
-                                speed_hist_group=args.speed_hist_group)
+                                speed_hist_group=args.speed_hist_group, speed_hist_identities=hist_ids)
     t0 = time.time()
     model.train()
     run_steps = 0

@@ -243,6 +243,12 @@ def test_speed_hist_term_only_at_low_noise_and_it_widens_a_narrowed_spread():
     loss, parts = pl(pred, capture, w, capture=capture, t=torch.tensor([0, 143]))
     assert parts["speed_hist"] > 0.05
     assert float(pl(capture, capture, w, capture=capture, t=torch.tensor([0, 143]))[1]["speed_hist"]) < 1e-4
+    # Restricted to one speaker: the other speaker's windows are not scored.
+    only1 = PositionLoss(mean, std, 0.0, 0.0, w_speed_hist=1.0, speed_hist_t_max=150, speed_hist_identities=[1])
+    low = torch.tensor([0, 143])
+    assert "speed_hist" not in only1(even, capture, w, capture=capture, identity=torch.tensor([0, 0]), t=low)[1]
+    assert abs(only1(even, capture, w, capture=capture, identity=torch.tensor([1, 1]), t=low)[1]["speed_hist"]
+               - parts["speed_hist"]) < 1e-6
     loss.backward()
     assert torch.isfinite(pred.grad).all() and pred.grad.abs().sum() > 0
     with torch.no_grad():
