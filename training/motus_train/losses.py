@@ -177,9 +177,8 @@ def grouped_speed_distribution_distance(vel: torch.Tensor, vel_ref: torch.Tensor
                                         group: torch.Tensor) -> torch.Tensor:
     """speed_distribution_distance within each group of windows (`group` (B,), e.g. the speaker),
     averaged with each group's share of the windows. Why: pooled over a batch of two speakers, the
-    sorted matching pairs one speaker's predicted speeds with the other's captured ones, so a slow
-    speaker is pushed toward a fast one's spread (MODEL_CARD "After sd8": sh3 sped ZEGGS's beats
-    past its capture's)."""
+    sorted matching can pair one speaker's predicted speeds with the other's captured ones. (It was
+    not what made sh3's ZEGGS BeatAlign overshoot: sh5 in MODEL_CARD "After sd8".)"""
     total = vel.sum() * 0.0
     for g in group.unique():
         k = group == g
