@@ -10,6 +10,14 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# ccache, when installed, makes a second tree of the same sources (the wheel's build/wheel beside
+# build/) cost a cache lookup per file instead of a compile.
+find_program(MOTUS_CCACHE ccache)
+if(MOTUS_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_C_COMPILER_LAUNCHER ${MOTUS_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${MOTUS_CCACHE})
+endif()
+
 option(MOTUS_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(MOTUS_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(MOTUS_TESTS "Build the tests" ON)

@@ -1,8 +1,9 @@
 # The motus CLI: every apps/motus/cmd_*.cpp registers one subcommand (see cli.h), so a new
 # command is a new file, not an edit here.
+add_subdirectory(batch)
 file(GLOB motus_cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/motus/*.cpp)
 add_executable(motus ${motus_cli_srcs})
-target_link_libraries(motus PRIVATE motus_all CLI11::CLI11)
+target_link_libraries(motus PRIVATE motus_all motus_batch CLI11::CLI11)
 
 # Plugin (C ABI shared library) and Python binding live in their own folders.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/CMakeLists.txt)
@@ -15,6 +16,16 @@ endif()
 # `cmake --install build --prefix P`: the CLI finds the model in P/share/motus/models
 # (apps/motus/model_path.h), hosts link P/lib/libmotus.so with P/include/motus.h.
 include(GNUInstallDirs)
-install(TARGETS motus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+if(SKBUILD)
+  # The wheel: the CLI and the model inside the package, laid out as an install prefix
+  # (motus/bin/motus finds motus/share/motus/models as <prefix>/bin finds <prefix>/share); the
+  # `motus` console script of the wheel runs this binary (apps/python/motus/_cli.py).
+  set(motus_bindir motus/bin)
+  set(motus_datadir motus/share)
+else()
+  set(motus_bindir ${CMAKE_INSTALL_BINDIR})
+  set(motus_datadir ${CMAKE_INSTALL_DATADIR})
+endif()
+install(TARGETS motus RUNTIME DESTINATION ${motus_bindir})
 install(FILES ${CMAKE_SOURCE_DIR}/assets/models/default.safetensors ${CMAKE_SOURCE_DIR}/assets/models/MODEL_CARD.md
-        DESTINATION ${CMAKE_INSTALL_DATADIR}/motus/models)
+        DESTINATION ${motus_datadir}/motus/models)

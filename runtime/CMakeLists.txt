@@ -34,7 +34,7 @@ target_include_directories(motus_render PUBLIC ${OSMESA_INCLUDE_DIRS})
 target_include_directories(motus_render PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 motus_module(motus_complete ${CMAKE_CURRENT_SOURCE_DIR}/complete)
-target_link_libraries(motus_complete PUBLIC motus_core motus_motion motus_model)
+target_link_libraries(motus_complete PUBLIC motus_core motus_motion motus_model motus_stream)  # stream: speech features
 
 motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)
 target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream PkgConfig::HIDAPI lo)

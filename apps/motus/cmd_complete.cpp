@@ -3,6 +3,7 @@
 // --missing-parts auto), each optionally under speech (--audio). Input: anything `motus convert`
 // reads; output: canonical-skeleton BVH at the model's 30 fps.
 #include <cmath>
+#include <optional>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "model_path.h"
 #include "progress.h"
 #include "runtime/complete/completion.h"
+#include "runtime/complete/completion_job.h"
 #include "runtime/complete/completion_request.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
@@ -45,23 +47,6 @@ std::string parts_list(const motus::PartMask& m) {
   return s.empty() ? "none" : s;
 }
 
-// Speech features for the output's timeline: frame f of the clip is 1/30 s f of the audio; audio
-// shorter than the clip is padded with silence, longer is cut.
-std::vector<float> timeline_features(const std::string& path, int frames) {
-  std::vector<float> pcm = motus::load_audio_16k(path);
-  for (size_t i = 0; i < pcm.size(); ++i)
-    if (!std::isfinite(pcm[i])) throw motus::InputError(path, "sample " + std::to_string(i) + " is not a finite number");
-  const double audio_s = static_cast<double>(pcm.size()) / motus::kAudioRate;
-  const double clip_s = static_cast<double>(frames) / motus::kFeatureFps;
-  if (audio_s + 0.5 < clip_s)
-    spdlog::info("complete: {} is {:.1f} s, the clip {:.1f} s: the rest is completed under silence", path, audio_s, clip_s);
-  const size_t need = static_cast<size_t>(std::ceil(frames * static_cast<double>(motus::kAudioRate) / motus::kFeatureFps)) + 1;
-  pcm.resize(std::max(pcm.size(), need), 0.0f);
-  std::vector<float> f = motus::extract_features(pcm.data(), pcm.size());
-  f.resize(static_cast<size_t>(frames) * motus::kFeatureDim);
-  return f;
-}
-
 int run_complete(const CompleteArgs& a) {
   using namespace motus;
   if (!std::filesystem::exists(a.in)) throw InputError(a.in, "no such file");
@@ -87,38 +72,37 @@ int run_complete(const CompleteArgs& a) {
   if (source.frames() < 1) throw InputError(a.in, "has no frames");
   const std::string model_path = cli::resolve_model_path(a.style.model);
   std::shared_ptr<const Model> model(Model::load(model_path));
-  const MotionClip clip = resample_clip(source, model->config().fps);
-  const CompletionMask mask = build_mask(req, clip, a.in);
 
-  CompletionOptions o;
-  o.sampler.kind = parse_sampler(a.style.sampler, "--sampler");
-  o.sampler.steps = a.style.steps > 0 ? a.style.steps : model->config().offline_steps;
-  o.sampler.precision = ops::parse_precision(a.style.precision, "--precision");
-  o.sampler.uncond = parse_uncond(a.style.uncond, "--uncond");
-  // Without speech the model runs as the motion prior it was pretrained as: one pass, no guidance
-  // (both passes would see no speech, and the guidance would only push the style).
-  const float default_guidance = a.audio.empty() ? 1.0f : model->config().guidance;
-  o.sampler.guidance = a.style.guidance >= 0 ? a.style.guidance : default_guidance;
-  o.emotion = resolve_style_name(model->config().emotions, a.style.emotion, "--emotion");
-  o.identity = resolve_style_name(model->config().identities, a.style.identity, "--identity");
-  o.seed = a.style.seed;
-  o.smooth_hz = a.style.smooth >= 0 ? a.style.smooth : model->config().smooth_hz;
-
-  const int T = static_cast<int>(mask.keep.size());
-  std::vector<float> features;
-  if (!a.audio.empty()) features = timeline_features(a.audio, T);
-  const int threads = a.style.threads > 0 ? a.style.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  ThreadPool pool(threads);
+  CompletionJob job;
+  job.request = req;
+  job.has_audio = !a.audio.empty();
+  if (job.has_audio) job.pcm16k = load_audio_16k(a.audio);
+  job.audio_name = a.audio;
+  if (a.style.steps > 0) job.steps = a.style.steps;
+  if (a.style.guidance >= 0) job.guidance = a.style.guidance;
+  if (a.style.smooth >= 0) job.smooth_hz = a.style.smooth;
+  job.sampler = a.style.sampler;
+  job.uncond = a.style.uncond;
+  job.precision = a.style.precision;
+  job.emotion = a.style.emotion;
+  job.identity = a.style.identity;
+  job.seed = a.style.seed;
+  job.threads = a.style.threads;
   CompletionStats st;
-  cli::ProgressLine progress("complete: model", T, "frames");
-  o.progress = [&progress](int done, int) { progress.update(done); };
-  MotionClip out = complete_motion(*model, pool, clip, mask.keep, features.empty() ? nullptr : features.data(), o, &st);
-  progress.finish();
-  out.meta.source = "generated";
-  out.meta.file = a.in;
+  CompletionMask mask;
+  MotionClip out;
+  {
+    std::optional<cli::ProgressLine> progress;  // its total is known once the mask is built
+    job.progress = [&progress](int done, int all) {
+      if (!progress) progress.emplace("complete: model", all, "frames");
+      progress->update(done);
+    };
+    out = run_completion(model, source, job, a.in, &st, &mask);
+  }
+  const bool resampled = source.fps != model->config().fps;
   write_bvh(out, a.out);
   spdlog::info("complete: {} ({} frames at {:g} fps{}) -> {}: {} frames, {} generated ({}), {} windows, model {:.1f} s",
-               a.in, source.frames(), source.fps, source.fps == clip.fps ? "" : ", resampled to 30", a.out, out.frames(),
+               a.in, source.frames(), source.fps, resampled ? ", resampled to 30" : "", a.out, out.frames(),
                st.generated, mask.summary, st.windows, st.model_seconds);
   if (req.auto_missing) spdlog::info("complete: parts the source lacks: {}", parts_list(mask.missing));
   return 0;

@@ -36,6 +36,9 @@ target_link_libraries(motus_capi PUBLIC motus_core motus_motion motus_model motu
 
 # `make install` (cmake --install): the library, its header and a pkg-config file, so a host
 # builds with `pkg-config --cflags --libs motus` (the model goes to share/motus/models, apps/).
+if(SKBUILD)  # the wheel ships the Python package, not the C library
+  return()
+endif()
 include(GNUInstallDirs)
 install(TARGETS motus_shared LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES ${CMAKE_SOURCE_DIR}/include/motus.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

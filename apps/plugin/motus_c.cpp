@@ -12,6 +12,7 @@
 #include <mutex>
 #include <string>
 
+#include "apps/plugin/motus_c_bridge.h"
 #include "apps/plugin/motus_c_errors.h"
 #include "apps/plugin/motus_c_log.h"
 #include "include/motus.h"
@@ -30,6 +31,10 @@ using motus::capi::guarded;
 struct motus_model {
   std::shared_ptr<const motus::Model> model;
 };
+
+motus_model* motus::capi::wrap_model(std::shared_ptr<const motus::Model> model) {
+  return new motus_model{std::move(model)};
+}
 
 struct motus_stream {
   std::shared_ptr<const motus::Model> model;  // keeps the model alive past motus_model_free

@@ -15,7 +15,7 @@ void ClipSink::on_pose(const TimedPose& tp) {
 
 MotionClip render_offline(std::shared_ptr<const Model> model, const float* pcm16k, size_t n,
                           const PipelineOptions& options, PipelineStats* stats,
-                          const std::function<void(double)>& progress) {
+                          const std::function<void(double)>& progress, std::vector<FaceWeights>* faces) {
   PipelineOptions o = options;
   o.mode = PipelineMode::kOffline;
   Pipeline p(std::move(model), o);
@@ -32,6 +32,7 @@ MotionClip render_offline(std::shared_ptr<const Model> model, const float* pcm16
   }
   p.finish();
   if (stats) *stats = p.stats();
+  if (faces) *faces = std::move(sink.faces);
   return std::move(sink.clip);
 }
 

@@ -27,9 +27,11 @@ struct ClipSink : PoseSink {
 
 // Mono 16 kHz samples -> the motion `motus render` makes of them with these options (mode is
 // forced to offline). `progress`, when set, hears the seconds of speech fed so far. Throws
-// InputError for bad samples or options, like the Pipeline.
+// InputError for bad samples or options, like the Pipeline. `faces`, when set, gets the face
+// published with each frame.
 MotionClip render_offline(std::shared_ptr<const Model> model, const float* pcm16k, size_t n,
                           const PipelineOptions& options, PipelineStats* stats = nullptr,
-                          const std::function<void(double)>& progress = {});
+                          const std::function<void(double)>& progress = {},
+                          std::vector<FaceWeights>* faces = nullptr);
 
 }  // namespace motus

@@ -1,0 +1,53 @@
+#include "apps/batch/render_job.h"
+
+#include <cmath>
+#include <string>
+
+#include "runtime/error.h"
+#include "runtime/model/model.h"
+#include "runtime/model/sampler_options.h"
+#include "runtime/stream/features.h"
+#include "runtime/stream/pipeline.h"
+#include "runtime/stream/pose_smoother.h"
+#include "runtime/stream/render_offline.h"
+#include "runtime/stream/root_policy.h"
+#include "runtime/stream/scheduler_model.h"
+
+namespace motus::batch {
+
+void check_settings(const Model& model, const RenderSettings& s) {
+  if (s.steps && (*s.steps < 1 || *s.steps > 1000))
+    throw InputError("steps", std::to_string(*s.steps) + " is outside 1..1000");
+  if (s.guidance && !(std::isfinite(*s.guidance) && *s.guidance >= 0 && *s.guidance <= Pipeline::kMaxGuidance))
+    throw InputError("guidance", std::to_string(*s.guidance) + " is outside 0.." + std::to_string(static_cast<int>(Pipeline::kMaxGuidance)));
+  if (s.smooth_hz) check_smooth_cutoff(*s.smooth_hz, kFeatureFps, "smooth");
+  if (s.threads < 0 || s.threads > 1024) throw InputError("threads", std::to_string(s.threads) + " is outside 0..1024");
+  resolve_style_name(model.config().emotions, s.emotion, "emotion");
+  resolve_style_name(model.config().identities, s.identity, "identity");
+  parse_root_policy(s.root, "root");
+  parse_sampler(s.sampler, "sampler");
+  parse_uncond(s.uncond, "uncond");
+}
+
+RenderedMotion render_speech(std::shared_ptr<const Model> model, const std::vector<float>& pcm16k,
+                             const RenderSettings& s) {
+  check_settings(*model, s);
+  PipelineOptions o;
+  o.mode = PipelineMode::kOffline;
+  o.threads = s.threads;
+  o.seed = s.seed;
+  o.sampler.kind = parse_sampler(s.sampler, "sampler");
+  o.sampler.steps = s.steps.value_or(0);          // 0: the Pipeline resolves the model's
+  o.sampler.guidance = s.guidance.value_or(-1.0f);  // < 0: the model's
+  o.sampler.uncond = parse_uncond(s.uncond, "uncond");
+  o.smooth_hz = s.smooth_hz.value_or(-1.0);
+  o.root = parse_root_policy(s.root, "root");
+  o.emotion = resolve_style_name(model->config().emotions, s.emotion, "emotion");
+  o.identity = resolve_style_name(model->config().identities, s.identity, "identity");
+  RenderedMotion r;
+  r.clip = render_offline(std::move(model), pcm16k.data(), pcm16k.size(), o, &r.stats, {}, &r.faces);
+  r.clip.meta.source = "generated";
+  return r;
+}
+
+}  // namespace motus::batch
