@@ -473,24 +473,28 @@ PYBIND11_MODULE(_native, m) {
       .def("set_style",
            [](PyStream& ps, int emotion, int identity) {
              motus_stream* s = ps.get();
-             check_status(motus_stream_set_style(s, emotion, identity), motus_stream_last_error(s));
+             const int rc = motus_stream_set_style(s, emotion, identity);
+             check_status(rc, motus_stream_last_error(s));
            })
       .def("set_guidance",
            [](PyStream& ps, float g) {
              motus_stream* s = ps.get();
-             check_status(motus_stream_set_guidance(s, g), motus_stream_last_error(s));
+             const int rc = motus_stream_set_guidance(s, g);
+             check_status(rc, motus_stream_last_error(s));
            })
       .def("set_smoothing",
            [](PyStream& ps, float hz) {
              motus_stream* s = ps.get();
-             check_status(motus_stream_set_smoothing(s, hz), motus_stream_last_error(s));
+             const int rc = motus_stream_set_smoothing(s, hz);
+             check_status(rc, motus_stream_last_error(s));
            })
       .def("stats",
            [](PyStream& ps) {
              motus_stream* s = ps.get();
              motus_stats st{};
              st.size = sizeof st;
-             check_status(motus_stream_get_stats(s, &st), motus_stream_last_error(s));
+             const int rc = motus_stream_get_stats(s, &st);
+             check_status(rc, motus_stream_last_error(s));
              py::dict d;
              d["latency_ms"] = st.latency_ms;
              d["median_latency_ms"] = st.median_latency_ms;
