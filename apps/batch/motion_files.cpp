@@ -130,6 +130,9 @@ void write_npz_file(const MotionClip& clip, std::span<const FaceWeights> faces, 
       throw RuntimeError(path + ": cannot add " + name + " to the .npz");
     }
     zip_set_file_compression(z, static_cast<zip_uint64_t>(i), ZIP_CM_STORE, 0);
+    // A fixed member time (1980-01-01, the zip epoch): the same motion gives the same bytes, so a
+    // retried or re-rendered item can be compared with a clean run.
+    zip_file_set_dostime(z, static_cast<zip_uint64_t>(i), 0, (0 << 9) | (1 << 5) | 1, 0);
   }
   // zip_close reads the buffers, which `members` still holds.
   if (zip_close(z) != 0) {
