@@ -66,12 +66,14 @@ test-fuzz:
 	@scripts/run-fuzzers build-asan $(FUZZ_SECONDS)
 
 # Every figure as a ratio against a baseline run beside it: features vs real time, the model vs
-# OpenBLAS on its own shapes and vs the PyTorch twin, rendering vs the default avatar.
+# OpenBLAS on its own shapes and vs the PyTorch twin, rendering vs the default avatar, batch
+# rendering (clips per minute) vs the CLI run once per clip.
 bench: setup
 	@$(MAKE) --no-print-directory build
 	@build/bin/motus bench features
 	@build/bin/motus bench model --compare-torch
 	@build/bin/motus bench render $(foreach a,$(wildcard ../shared/data/avatars/*.vrm),--avatar $(a))
+	@build/bin/motus bench batch --clips 48
 
 # Long live run (benchmark, not a test): real speech looped, VMC + 720p offscreen; see README.
 soak: setup
