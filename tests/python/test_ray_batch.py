@@ -71,3 +71,21 @@ def test_render_dataset_survives_a_killed_worker(cluster, tmp_path):
     # A re-run on the cluster renders nothing.
     again = mray.render_dataset(items[:-1], out, num_workers=2, progress=False)
     assert {r["status"] for r in again} == {"skipped"}
+
+
+def test_render_dataset_to_an_fsspec_uri(cluster, tmp_path):
+    """An object-store style URI: workers render locally and upload each finished file."""
+    pytest.importorskip("fsspec")
+    import motus.ray as mray
+    clips = cut_clips(tmp_path, 2, seconds=2.0)
+    items = [{"audio": str(c), "id": f"u{i}", "seed": i} for i, c in enumerate(clips)]
+    store = tmp_path / "store"
+    store.mkdir()
+    res = mray.render_dataset(items, f"local://{store}", num_workers=2, outputs=("bvh",), progress=False)
+    assert [r["status"] for r in res] == ["rendered", "rendered"]
+    assert sorted(p.name for p in store.iterdir()) == ["u0.bvh", "u1.bvh"]
+    clean = tmp_path / "clean"
+    motus.render_many(items, clean, workers=1, progress=False)
+    assert (store / "u0.bvh").read_bytes() == (clean / "u0.bvh").read_bytes()
+    again = mray.render_dataset(items, f"local://{store}", num_workers=2, progress=False)
+    assert [r["status"] for r in again] == ["skipped", "skipped"]
