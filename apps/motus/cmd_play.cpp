@@ -47,21 +47,22 @@ int run(const Params& p) {
   opt.audio_offset_s = p.start;
   // The face: blinks always, and with --audio the lips follow the speech (the runtime's lip sync
   // over the same stretch of audio the video carries).
-  std::vector<motus::Vowels> lips;
+  std::vector<motus::MouthState> lips;
   if (!p.audio.empty()) {
     std::vector<float> pcm;
     auto source = motus::open_audio_file(p.audio, motus::kAudioRate);
     motus::AudioChunk chunk;
     while (source->read(chunk)) pcm.insert(pcm.end(), chunk.samples.begin(), chunk.samples.end());
     const size_t skip = std::min(pcm.size(), static_cast<size_t>(p.start * motus::kAudioRate));
-    lips = motus::lipsync_track(pcm.data() + skip, pcm.size() - skip, motus::frame_count(static_cast<int64_t>(pcm.size() - skip)));
+    lips = motus::mouth_track(pcm.data() + skip, pcm.size() - skip, motus::frame_count(static_cast<int64_t>(pcm.size() - skip)));
   }
   std::vector<motus::FaceWeights> faces(static_cast<size_t>(clip.frames()));
   motus::FaceAnimator face;
   for (int f = 0; f < clip.frames(); ++f) {
     const double t = f / clip.fps;
     const size_t k = static_cast<size_t>(t * motus::kFeatureFps + 0.5);
-    faces[f] = face.face(t, k < lips.size() ? lips[k] : motus::Vowels{}, "");
+    const motus::Pose pose = clip.pose(f);  // the eyes keep their look as the head moves
+    faces[f] = face.face(t, k < lips.size() ? lips[k] : motus::MouthState{}, "", &pose);
   }
   opt.faces = faces;
   motus::cli::ProgressLine progress("play: video", clip.frames(), "frames");

@@ -3,10 +3,17 @@
 #include <algorithm>
 #include <cmath>
 
+#include <glm/gtc/quaternion.hpp>
+
 namespace motus {
 namespace {
 
-constexpr double kClose = 0.070, kShut = 0.040, kOpen = 0.110;
+constexpr double kClose = 0.070, kShut = 0.040, kOpen = 0.110, kReopen = 0.040, kBlink = kClose + kShut + kOpen;
+constexpr double kRestPerMinute = 17, kTalkPerMinute = 12;  // the steady chance (Bentivoglio et al. 1997)
+constexpr double kRefractory = 0.8, kLongestGap = 7.0;       // s between blinks
+constexpr double kPauseOnset = 0.12, kPhrasePause = 0.4;     // s of quiet: a pause begins / a phrase
+constexpr double kPauseBlink = 0.55, kPhraseBlink = 0.35;    // the chance of a blink there
+constexpr float kTalking = 0.15f, kQuietEnough = 0.35f, kLoud = 0.55f;  // loudness
 
 double smoothstep(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -16,18 +23,70 @@ double smoothstep(double x) {
 }  // namespace
 
 Blinker::Blinker(uint64_t seed) : rng_(seed ^ 0x9e3779b97f4a7c15ull) {
-  next_start_ = std::uniform_real_distribution<double>(1.0, 3.5)(rng_);
+  // The first blink within the first few seconds of the first call, at a different time per seed.
+  next_ = std::uniform_real_distribution<double>(1.0, 3.5)(rng_);
 }
 
-float Blinker::at(double t) {
-  // Past the blink in progress: draw the next one.
-  while (t > next_start_ + kClose + kShut + kOpen)
-    next_start_ += kClose + kShut + kOpen + std::uniform_real_distribution<double>(2.5, 6.0)(rng_);
-  const double u = t - next_start_;
-  if (u < 0) return 0.0f;
+double Blinker::gap() {
+  // A steady chance (exponential gaps) over the refractory time, never longer than kLongestGap.
+  const double per_minute = quiet_for_ > 2.0 ? kRestPerMinute : kTalkPerMinute;
+  const double mean = std::max(0.1, 60.0 / per_minute - kRefractory - kBlink);
+  return kBlink + kRefractory + std::min(std::exponential_distribution<double>(1.0 / mean)(rng_), kLongestGap);
+}
+
+float Blinker::shape(double t) const {
+  if (reopen_ >= 0) return static_cast<float>(reopen_from_ * (1.0 - smoothstep((t - reopen_) / kReopen)));
+  const double u = t - start_;
+  if (u < 0 || u >= kBlink) return 0.0f;
   if (u < kClose) return static_cast<float>(smoothstep(u / kClose));
   if (u < kClose + kShut) return 1.0f;
   return static_cast<float>(1.0 - smoothstep((u - kClose - kShut) / kOpen));
+}
+
+float Blinker::at(double t, float loudness) {
+  if (last_t_ < 0) next_ += t;  // the stream's clock starts where it starts
+  const double dt = last_t_ < 0 ? 0.0 : std::max(0.0, t - last_t_);
+  last_t_ = t;
+  const bool talking = loudness > kTalking;
+  const double was_quiet = quiet_for_, was_talking = talk_for_;
+  if (talking) {
+    talk_for_ += dt;
+    quiet_for_ = 0;
+  } else {
+    quiet_for_ += dt;
+    if (quiet_for_ > kPhrasePause) talk_for_ = 0;
+  }
+  // A pause beginning, or a phrase starting after one, brings the next blink forward: blinks
+  // gather there (never inside the refractory time).
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const double earliest = start_ + kBlink + kRefractory;
+  if (was_quiet <= kPauseOnset && quiet_for_ > kPauseOnset && was_talking > 0.4 && u(rng_) < kPauseBlink)
+    next_ = std::max(earliest, std::min(next_, t + 0.15 * u(rng_)));
+  if (talking && was_quiet > kPhrasePause && u(rng_) < kPhraseBlink) next_ = std::max(earliest, std::min(next_, t));
+
+  if (reopen_ >= 0 && t - reopen_ >= kReopen) reopen_ = -1;
+  if (reopen_ >= 0) return shape(t);
+  if (t < start_ + kBlink) {
+    // A loud syllable while the lid is still closing or shut: it opens again at once.
+    if (loudness > kLoud && t - start_ < kClose + kShut) {
+      reopen_from_ = shape(t);
+      reopen_ = t;
+    }
+    return shape(t);
+  }
+  // Blinks due and over between two calls happened unseen (a caller that asks rarely).
+  while (next_ + kBlink <= t) {
+    start_ = next_;
+    next_ = start_ + gap();
+  }
+  if (t < next_) return 0.0f;
+  if (loudness > kQuietEnough) {  // not into a loud syllable: at the next quieter moment
+    next_ = t + 0.03;
+    return 0.0f;
+  }
+  start_ = next_;  // it began when it was due, however late the caller asks
+  next_ = start_ + gap();
+  return shape(t);
 }
 
 void emotion_preset(const std::string& e, FacePreset& preset, float& weight) {
@@ -50,11 +109,25 @@ void emotion_preset(const std::string& e, FacePreset& preset, float& weight) {
   weight = 0.0f;
 }
 
-FaceWeights FaceAnimator::face(double t, const Vowels& mouth, const std::string& emotion) {
+void head_direction(const Pose& pose, float& yaw, float& pitch) {
+  static const int head = bone_index("Head");
+  const Skeleton& skel = canonical_skeleton();
+  glm::quat q(1, 0, 0, 0);
+  for (int b = head; b >= 0; b = skel.bones[static_cast<size_t>(b)].parent)
+    if (static_cast<size_t>(b) < pose.rotations.size()) q = pose.rotations[static_cast<size_t>(b)] * q;
+  const glm::vec3 fwd = q * glm::vec3(0, 0, 1);
+  yaw = glm::degrees(std::atan2(fwd.x, fwd.z));
+  pitch = glm::degrees(std::asin(std::clamp(fwd.y, -1.0f, 1.0f)));
+}
+
+FaceWeights FaceAnimator::face(double t, const MouthState& mouth, const std::string& emotion, const Pose* pose) {
   FaceWeights f;
   f.valid = true;
-  for (int v = 0; v < 5; ++v) f.w[static_cast<size_t>(v)] = std::clamp(mouth[static_cast<size_t>(v)], 0.0f, 1.0f);
-  f[FacePreset::Blink] = blink_.at(t);
+  for (int v = 0; v < 5; ++v) f.w[static_cast<size_t>(v)] = std::clamp(mouth.vowels[static_cast<size_t>(v)], 0.0f, 1.0f);
+  f[FacePreset::Blink] = blink_.at(t, mouth.loudness);
+  float head_yaw = 0, head_pitch = 0;
+  if (pose && !pose->rotations.empty()) head_direction(*pose, head_yaw, head_pitch);
+  gaze_.at(t, mouth.loudness, head_yaw, head_pitch, f.gaze_yaw, f.gaze_pitch);
   FacePreset p;
   float w;
   emotion_preset(emotion, p, w);

@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "runtime/stream/features.h"
+#include "runtime/stream/mouth_cues.h"
 
 namespace motus {
 namespace {
@@ -20,6 +21,22 @@ struct Proto {
 };
 constexpr Proto kProtos[5] = {{800, 1300}, {320, 2300}, {330, 1000}, {520, 1950}, {520, 880}};
 constexpr float kSpread = 0.16f;  // log-frequency distance at which a vowel's pull halves twice
+
+// Articulation thresholds, dB (mouth_cues.h), set on espeak-ng's consonants and checked on real
+// speech (docs/face.md, "Lips").
+constexpr float kGateBelowPeak = 30.0f;       // the open gate sits at most this far under the peak
+constexpr float kConsonantBelowPeak = 40.0f;  // quieter than this is no consonant either
+constexpr float kSibilantTilt = 6.0f;         // high bands over the rest: /s z sh/
+constexpr float kFricativeTilt = -4.0f;       // a flat spectrum ...
+constexpr float kFricativeBelowPeak = 15.0f;  // ... and weak: /f v th/ (a loud one is /i/)
+constexpr float kClosedDrop = 6.0f;           // a closure is this much under the last vowel ...
+constexpr float kClosedTiltDrop = 12.0f;      // ... with its mid band this much lower against its low
+constexpr float kClosedTilt = -12.0f;         // or, alone: mid this far under low (a voice bar)
+constexpr float kClosedHigh = -10.0f;         // and little frication
+constexpr float kVowelMemoryFade = 25.0f;     // dB/s
+// The narrow shapes, as vowel weights every receiver has.
+constexpr float kSibilantI = 0.22f, kSibilantE = 0.08f;
+constexpr float kSlitI = 0.09f, kSlitU = 0.07f;
 
 // Autocorrelation LPC by Levinson-Durbin; false when the window has no energy.
 bool lpc(const float* x, int n, double* a) {
@@ -96,48 +113,111 @@ Vowels LipSync::update() {
   return step > 0 ? this->step(w, step) : out_;
 }
 
+Vowels two_vowels(const Vowels& v) {
+  int a = 0, b = -1;
+  for (int i = 1; i < 5; ++i)
+    if (v[static_cast<size_t>(i)] > v[static_cast<size_t>(a)]) a = i;
+  for (int i = 0; i < 5; ++i)
+    if (i != a && (b < 0 || v[static_cast<size_t>(i)] > v[static_cast<size_t>(b)])) b = i;
+  Vowels out{};
+  const float first = std::clamp(v[static_cast<size_t>(a)], 0.0f, 1.0f);
+  out[static_cast<size_t>(a)] = first;
+  out[static_cast<size_t>(b)] = std::clamp(std::min(v[static_cast<size_t>(b)], kSecondVowelCap * first), 0.0f, 1.0f - first);
+  return out;
+}
+
 Vowels LipSync::step(const float* window, double step_samples) {
-  double e = 0;
-  for (int i = 0; i < kWindow; ++i) e += static_cast<double>(window[i]) * window[i];
-  const float db = 10.0f * std::log10(static_cast<float>(e / kWindow) + 1e-12f);
+  const MouthCues cues = mouth_cues(window, kWindow);
+  const float db = cues.db;
   const float dt = static_cast<float>(step_samples / kRate);
   // The floor follows the quietest level quickly down and slowly up (1 dB/s); the peak the
   // loudest quickly up and slowly down (2 dB/s), so openness is relative to this speaker here.
   floor_db_ = db < floor_db_ ? db : std::min(floor_db_ + 1.0f * dt, db);
   peak_db_ = db > peak_db_ ? db : peak_db_ - 2.0f * dt;
   peak_db_ = std::max(peak_db_, floor_db_ + 25.0f);
-  // Openness grows with the square of the level above the gate (9 dB over the floor), reaching 1
-  // at the speaker's recent peak: syllables open the mouth, the dips between them close it.
-  const float gate = floor_db_ + 9.0f;
+  // Openness grows with the square of the level above the gate, reaching 1 at the speaker's
+  // recent peak. The gate is 9 dB over the floor, or 30 dB under the peak where the floor is
+  // lower still (digital silence between words): a stop's gap falls below it and closes the lips.
+  const float gate = std::max(floor_db_ + 9.0f, peak_db_ - kGateBelowPeak);
   const float rel = std::clamp((db - gate) / std::max(peak_db_ - gate, 1.0f), 0.0f, 1.0f);
   float open = rel * rel;
   if (db < -65.0f) open = 0.0f;  // digital silence or a muted microphone
-  if (open > 0.0f) {
-    float f1 = 0, f2 = 0;
-    if (formants(window, kWindow, f1, f2)) {
-      Vowels p{};
-      float sum = 0;
-      for (int v = 0; v < 5; ++v) {
-        const float d1 = std::log(f1 / kProtos[v].f1), d2 = std::log(f2 / kProtos[v].f2);
-        p[v] = std::exp(-(d1 * d1 + d2 * d2) / (2.0f * kSpread * kSpread));
-        sum += p[v];
-      }
-      if (sum > 1e-6f)
-        for (int v = 0; v < 5; ++v) shape_[v] = p[v] / sum;
+  // Consonants are quieter than vowels: they are looked for from a lower gate (6 dB over the
+  // floor), so a soft /f/ narrows the mouth instead of resting it.
+  const bool audible = db > floor_db_ + 6.0f && db >= -65.0f && db > peak_db_ - kConsonantBelowPeak;
+  // Frication only counts beside speech, a vowel heard within about the last second: a steady
+  // hiss is no /s/.
+  const bool near_vowel = vowel_db_ > floor_db_ + 15.0f;
+  Articulation shape = Articulation::kRest;
+  if (audible) {
+    const float hf = cues.high_over_rest();
+    const bool recent_vowel = vowel_db_ > db + kClosedDrop;  // loudest vowel of the last moment, decayed
+    if (near_vowel && hf > kSibilantTilt) {
+      shape = Articulation::kSibilant;
+    } else if (near_vowel && hf > kFricativeTilt && db < peak_db_ - kFricativeBelowPeak) {
+      shape = Articulation::kLabiodental;  // flat, weak noise: /f v th/
+    } else if (hf < kClosedHigh && ((recent_vowel && cues.mid_over_low() < vowel_mol_ - kClosedTiltDrop) ||
+                                    (cues.mid_over_low() < kClosedTilt && db < peak_db_ - 10.0f))) {
+      // The voice goes on but its energy has sunk below 400 Hz: a nasal murmur or a voice bar.
+      shape = Articulation::kClosed;
+    } else {
+      shape = open > 0.0f ? Articulation::kVowel : Articulation::kClosed;
     }
   }
-  // Opens fast (25 ms) and closes a little slower (60 ms), as lips do.
-  for (int v = 0; v < 5; ++v) {
-    const float target = open * shape_[v];
-    const float tau = target > out_[v] ? 0.025f : 0.060f;
-    out_[v] += (target - out_[v]) * (1.0f - std::exp(-dt / tau));
+  // The loudest vowel of the last moment (it fades by 25 dB/s), the reference a closure drops from.
+  vowel_db_ -= kVowelMemoryFade * dt;
+  if (shape == Articulation::kVowel && db >= vowel_db_) {
+    vowel_db_ = db;
+    vowel_mol_ = cues.mid_over_low();
   }
-  // A vowel change opens the new shape faster than the old one closes: keep the total <= 1.
-  float sum = 0;
-  for (float w : out_) sum += w;
-  if (sum > 1.0f)
-    for (float& w : out_) w /= sum;
-  return out_;
+  Vowels target{};
+  switch (shape) {
+    case Articulation::kVowel: {
+        float f1 = 0, f2 = 0;
+        if (formants(window, kWindow, f1, f2)) {
+          Vowels p{};
+          float sum = 0;
+          for (int v = 0; v < 5; ++v) {
+            const float d1 = std::log(f1 / kProtos[v].f1), d2 = std::log(f2 / kProtos[v].f2);
+            p[v] = std::exp(-(d1 * d1 + d2 * d2) / (2.0f * kSpread * kSpread));
+            sum += p[v];
+          }
+          if (sum > 1e-6f)
+            for (int v = 0; v < 5; ++v) shape_[v] = p[v] / sum;
+        }
+        // The strongest vowel takes the openness; a second shows beside it, capped.
+        const Vowels two = two_vowels(shape_);
+        const float lead = std::max(two[0], std::max(two[1], std::max(two[2], std::max(two[3], two[4]))));
+        for (int v = 0; v < 5; ++v) target[v] = open * two[v] / std::max(lead, 1e-6f);
+        float sum = 0;
+        for (float w : target) sum += w;
+        if (sum > 1.0f)
+          for (float& w : target) w /= sum;
+      break;
+    }
+    case Articulation::kSibilant:  // teeth together, lips apart
+      target[1] = kSibilantI;
+      target[3] = kSibilantE;
+      break;
+    case Articulation::kLabiodental:  // the lower lip at the teeth: a slit
+      target[1] = kSlitI;
+      target[2] = kSlitU;
+      break;
+    case Articulation::kClosed:
+    case Articulation::kRest:
+      break;
+  }
+  // Opens fast (25 ms); closes a little slower (50 ms) from vowel to vowel, as lips do, but shuts
+  // in 12 ms for a closure, so a /p b m/ of 60 ms reads as closed lips.
+  const bool shut = shape == Articulation::kClosed || shape == Articulation::kRest;
+  for (int v = 0; v < 5; ++v) {
+    const float tau = target[v] > out_[v] ? 0.025f : shut ? 0.012f : 0.050f;
+    out_[v] += (target[v] - out_[v]) * (1.0f - std::exp(-dt / tau));
+  }
+  state_.vowels = two_vowels(out_);
+  state_.loudness = rel;
+  state_.shape = shape;
+  return state_.vowels;
 }
 
 void LipTrack::push(const float* pcm, size_t n) {
@@ -146,6 +226,13 @@ void LipTrack::push(const float* pcm, size_t n) {
 }
 
 bool LipTrack::get(int64_t f, Vowels& out) {
+  MouthState m;
+  if (!get(f, m)) return false;
+  out = m.vowels;
+  return true;
+}
+
+bool LipTrack::get(int64_t f, MouthState& out) {
   const double hop = static_cast<double>(kAudioRate) / kFeatureFps;
   const int half = LipSync::kWindow / 2;
   auto centre = [&](int64_t k) { return static_cast<int64_t>(std::llround(k * hop)); };
@@ -161,7 +248,8 @@ bool LipTrack::get(int64_t f, Vowels& out) {
       const int64_t s = start + i - buf_first_;
       w[i] = s >= 0 && s < static_cast<int64_t>(buf_.size()) ? buf_[static_cast<size_t>(s)] : 0.0f;
     }
-    last_ = ls_.step(w, hop);
+    ls_.step(w, hop);
+    last_ = ls_.state();
   }
   // Keep only what the next frame's window can reach.
   const int64_t keep_from = std::max<int64_t>(0, centre(next_) - half);
@@ -174,12 +262,22 @@ bool LipTrack::get(int64_t f, Vowels& out) {
   return true;
 }
 
-std::vector<Vowels> lipsync_track(const float* pcm16k, size_t n, int64_t frames) {
-  std::vector<Vowels> out(static_cast<size_t>(std::max<int64_t>(frames, 0)));
+std::vector<MouthState> mouth_track(const float* pcm16k, size_t n, int64_t frames) {
+  std::vector<MouthState> out(static_cast<size_t>(std::max<int64_t>(frames, 0)));
   LipTrack t;
   t.push(pcm16k, n);
   t.finish();
   for (int64_t f = 0; f < frames; ++f) t.get(f, out[static_cast<size_t>(f)]);
+  return out;
+}
+
+}  // namespace motus
+
+namespace motus {
+
+std::vector<Vowels> lipsync_track(const float* pcm16k, size_t n, int64_t frames) {
+  std::vector<Vowels> out;
+  for (const MouthState& m : mouth_track(pcm16k, n, frames)) out.push_back(m.vowels);
   return out;
 }
 

@@ -1,7 +1,12 @@
 // Lip sync from the speech signal: the five VRM vowel shapes (A, I, U, E, O) with weights that
 // follow the voice. Openness comes from the level against an adaptive noise floor and peak (so
 // the microphone's gain does not matter), the vowel from the first two formants (LPC, order 18,
-// on 30 ms windows), softly assigned to the nearest vowel prototypes in log-frequency. It runs
+// on 30 ms windows), softly assigned to the nearest vowel prototypes in log-frequency, and at
+// most two vowels shown at once (the second capped), since a blend of all five reads as "A".
+// The consonants the lips make come from the window's spectrum (mouth_cues.h): a nasal murmur,
+// a voice bar or a stop's gap close the mouth (/m b p/), frication narrows it (/f v/ to a slit,
+// sibilants to the teeth), each shown with the vowel shapes alone so that every receiver of the
+// five presets sees it (docs/face.md). It runs
 // on the audio itself, not on the body's model windows: live, each published pose carries the
 // mouth for the newest 30 ms of speech (the listener hears the voice now, so the lips must not
 // trail it by the body's playout delay); offline, the window is centred on each frame's time.
@@ -17,6 +22,17 @@ namespace motus {
 
 using Vowels = std::array<float, 5>;  // A, I, U, E, O
 
+// What the lips are doing in a window.
+enum class Articulation : uint8_t { kRest, kVowel, kClosed, kLabiodental, kSibilant };
+
+// The mouth at one step: the vowel weights, how loud the speech is (0 at the speech gate, 1 at
+// the speaker's recent peak: the blinks keep out of loud syllables) and the articulation.
+struct MouthState {
+  Vowels vowels{};
+  float loudness = 0;
+  Articulation shape = Articulation::kRest;
+};
+
 class LipSync {
  public:
   static constexpr int kWindow = 480;  // 30 ms at 16 kHz
@@ -28,6 +44,8 @@ class LipSync {
 
   // One analysis step over `window` (kWindow samples), `step_samples` after the previous one.
   Vowels step(const float* window, double step_samples);
+  // The last step's state (its vowels are what step() returned).
+  const MouthState& state() const { return state_; }
 
  private:
   std::array<float, kWindow> ring_{};
@@ -36,6 +54,8 @@ class LipSync {
   float floor_db_ = -70.0f, peak_db_ = -45.0f;  // the first speech sets the peak
   Vowels shape_{0.2f, 0.2f, 0.2f, 0.2f, 0.2f};  // the last vowel distribution heard
   Vowels out_{};
+  MouthState state_;
+  float vowel_db_ = -120.0f, vowel_mol_ = 0.0f;  // the recent loudest vowel: level, mid over low
 };
 
 // Offline, as the samples arrive: frame f's window is centred on its time f / 30 s, so the
@@ -47,17 +67,23 @@ class LipTrack {
   void finish() { done_ = true; }  // windows past the end of the speech are padded with silence
   // Frame f's mouth (f non-decreasing between calls); false while its window is incomplete.
   bool get(int64_t f, Vowels& out);
+  bool get(int64_t f, MouthState& out);
 
  private:
   std::vector<float> buf_;  // samples from buf_first_ on
   int64_t buf_first_ = 0, total_ = 0, next_ = 0;
   bool done_ = false;
-  Vowels last_{};
+  MouthState last_{};
   LipSync ls_;
 };
 
 // The whole speech at once: the mouth at each of `frames` 30 fps frames (LipTrack).
 std::vector<Vowels> lipsync_track(const float* pcm16k, size_t n, int64_t frames);
+std::vector<MouthState> mouth_track(const float* pcm16k, size_t n, int64_t frames);
+
+// At most two vowels, the second at most kSecondVowelCap of the first, the total at most 1.
+Vowels two_vowels(const Vowels& v);
+inline constexpr float kSecondVowelCap = 0.5f;
 
 // First two formants (Hz) of a window, or false when none are found (silence, noise).
 bool formants(const float* window, int n, float& f1, float& f2);

@@ -30,8 +30,9 @@ LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, doubl
   pub_.set_emotion(opt.emotion);
 }
 
-Vowels LivePipeline::mouth() {
-  const Vowels v = lips_.update();
+MouthState LivePipeline::mouth() {
+  lips_.update();
+  const MouthState v = lips_.state();
   if (lips_fresh_) {
     // Capture of the middle of the lip sync's window -> this pose going out.
     const double window_centre = 0.5 * LipSync::kWindow / kAudioRate;

@@ -38,7 +38,7 @@ class LivePipeline final : public ModePipeline {
   std::string error() const override { return sched_.error(); }
 
  private:
-  Vowels mouth();
+  MouthState mouth();
 
   // Tick thread: the mouth's short path.
   LipSync lips_;

@@ -19,9 +19,9 @@ OfflineSettings scheduler_settings(const PipelineOptions& o) {
 OfflinePipeline::OfflinePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz)
     : ModePipeline(publisher_settings(opt, smooth_hz), model.emotions(),
                    [this](const TimedPose& tp) {
-                     Vowels v{};
-                     lips_.get(tp.frame, v);  // each frame's mouth from its own stretch of speech
-                     return v;
+                     MouthState m;
+                     lips_.get(tp.frame, m);  // each frame's mouth from its own stretch of speech
+                     return m;
                    }),
       guard_audio_(opt.guard_audio),
       guidance_(opt.sampler.guidance),

@@ -18,9 +18,10 @@ void PosePublisher::publish(TimedPose&& tp) {
 }
 
 void PosePublisher::emit(TimedPose&& tp) {
-  const Vowels mouth = mouth_ ? mouth_(tp) : Vowels{};
+  const MouthState mouth = mouth_ ? mouth_(tp) : MouthState{};
   const int e = emotion_.load(std::memory_order_relaxed);
-  tp.face = face_.face(tp.time, mouth, e >= 0 && e < static_cast<int>(emotions_.size()) ? emotions_[e] : std::string());
+  tp.face = face_.face(tp.time, mouth, e >= 0 && e < static_cast<int>(emotions_.size()) ? emotions_[e] : std::string(),
+                       &tp.pose);
   for (PoseSink* s : sinks_) s->on_pose(tp);
   queue_.push(std::move(tp));
 }

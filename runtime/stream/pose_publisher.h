@@ -30,7 +30,7 @@ class PosePublisher {
  public:
   // The mouth a pose shows, asked once per pose as it goes out (offline from its frame's own
   // speech, live from the newest speech heard).
-  using Mouth = std::function<Vowels(const TimedPose&)>;
+  using Mouth = std::function<MouthState(const TimedPose&)>;
   PosePublisher(const PublisherSettings& settings, std::vector<std::string> emotions, Mouth mouth);
 
   void add_sink(PoseSink* sink) { sinks_.push_back(sink); }
