@@ -69,6 +69,9 @@ extern "C" {
 /* Expression weights with each pose: the VRM presets A, I, U, E, O (lip sync), Blink, Joy, Angry,
  * Sorrow, Fun (motus_expression_name); since 0.3. */
 #define MOTUS_EXPRESSION_COUNT 10
+/* The eyes' look directions (motus_gaze.look, motus_look_name): LookUp, LookDown, LookLeft,
+ * LookRight; since 0.5. */
+#define MOTUS_LOOK_COUNT 4
 /* Live mode's input queue holds this much audio (at any input rate). */
 #define MOTUS_LIVE_INPUT_SECONDS 8
 
@@ -143,6 +146,20 @@ typedef struct motus_stats {
                              * cannot keep up on this machine, and every window misses (the log says
                              * so at create, with a window length that fits) */
 } motus_stats;
+
+/* Since 0.5: where the eyes of the pose motus_stream_poll_pose returned last look (they mostly
+ * meet the camera, with saccades, glances away at pauses, and turn against the head to keep their
+ * target: docs/face.md). Use the form the avatar's LookAt takes: yaw/pitch (VRM's LookAt input,
+ * for the host's own range maps), the Look* expression weights, or eye bone rotations; the last
+ * two with VRM 1.0's default ranges (a 90 degree look = weight 1, or 10 degrees of eye bone). */
+typedef struct motus_gaze {
+  size_t size;                   /* the host sets sizeof(motus_gaze) */
+  float yaw_deg;                 /* the look relative to the head: + toward the avatar's left */
+  float pitch_deg;               /* + up */
+  float look[MOTUS_LOOK_COUNT];  /* LookUp, LookDown, LookLeft, LookRight weights, 0..1 */
+  float left_eye[4];             /* LeftEye / RightEye local rotations (x, y, z, w) relative to */
+  float right_eye[4];            /* the rest, in the stream's space (motus_params.space) */
+} motus_gaze;
 
 typedef struct motus_model_info {
   size_t size;              /* the host sets sizeof(motus_model_info) */
@@ -229,6 +246,9 @@ MOTUS_API int motus_stream_get_guidance(motus_stream* stream, float* out);
  * itself. motus_stream_get_smoothing reads the cutoff in use. */
 MOTUS_API int motus_stream_set_smoothing(motus_stream* stream, float cutoff_hz);
 MOTUS_API int motus_stream_get_smoothing(motus_stream* stream, float* out);
+/* The gaze of the pose the last successful motus_stream_poll_pose returned (all zero before the
+ * first); out->size must be set. Since 0.5. */
+MOTUS_API int motus_stream_get_gaze(motus_stream* stream, motus_gaze* out);
 /* out->size must be set (sizeof(motus_stats)); 0 is read as the 0.2 layout without `size`. */
 MOTUS_API int motus_stream_get_stats(motus_stream* stream, motus_stats* out);
 /* The last error on this stream; "" when its last call succeeded. Valid until its next call. */
@@ -259,6 +279,10 @@ MOTUS_API int motus_bone_parent(int bone);
  * motus_expression_name_vrm1 gives the VRM 1.0 name ("aa", ..., "blink", "happy", ...). */
 MOTUS_API const char* motus_expression_name(int i);
 MOTUS_API const char* motus_expression_name_vrm1(int i);
+/* VRM 0.x name of look direction `i` (0..MOTUS_LOOK_COUNT-1: "LookUp", "LookDown", "LookLeft",
+ * "LookRight"), NULL out of range; motus_look_name_vrm1 gives "lookUp", ... Since 0.5. */
+MOTUS_API const char* motus_look_name(int i);
+MOTUS_API const char* motus_look_name_vrm1(int i);
 
 /* The last error on this stream (as motus_stream_last_error), or for NULL that of the last failed
  * motus_model_load / motus_stream_create / motus_create on this thread; "" when that call

@@ -116,6 +116,8 @@ int run_live(const LiveArgs& a) {
     cli::check_input_file(a.avatar, "avatar file");
     avatar = render::load_avatar(a.avatar);
     avatar_skel = render::retarget_skeleton(*avatar);
+    // The Look* blends as this avatar maps a look onto its expressions.
+    if (vmc_target && avatar->look_at == render::Avatar::LookAt::Expression) vmc_target->look_blends = avatar->look_ranges;
   }
   cli::check_style_args(a.style);
   auto source = open_source(a);

@@ -4,6 +4,8 @@
 // every stream); a motus_stream holds one more reference and its own Pipeline.
 #include <atomic>
 #include <cmath>
+
+#include <glm/gtc/quaternion.hpp>
 #include <algorithm>
 #include <cstddef>
 #include <cstring>
@@ -23,6 +25,7 @@
 
 static_assert(MOTUS_BONE_COUNT == motus::kCanonicalBones, "motus.h bone count out of date");
 static_assert(MOTUS_EXPRESSION_COUNT == motus::kFacePresets, "motus.h expression count out of date");
+static_assert(MOTUS_LOOK_COUNT == motus::kLookDirs, "motus.h look count out of date");
 
 using motus::capi::ErrorSlot;
 using motus::capi::guarded;
@@ -42,6 +45,7 @@ struct motus_stream {
   std::mutex poll_mu;
   motus::TimedPose held;
   bool has_held = false;
+  motus::FaceWeights last_face;  // of the pose last handed out (motus_stream_get_gaze), under poll_mu
 };
 
 namespace {
@@ -335,9 +339,46 @@ int motus_stream_poll_pose(motus_stream* ctx, double now, motus_pose* out) {
     }
     if (now >= 0 && ctx->held.time > now) return static_cast<int>(MOTUS_NOT_READY);
     write_pose(ctx->held, ctx->space, out);
+    ctx->last_face = ctx->held.face;
     ctx->has_held = false;
     ctx->poses_out.fetch_add(1, std::memory_order_relaxed);
     return static_cast<int>(MOTUS_OK);
+  });
+}
+
+int motus_stream_get_gaze(motus_stream* ctx, motus_gaze* out) {
+  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
+  ctx->error.clear();
+  if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_get_gaze: out is NULL");
+  if (out->size == 0 || out->size > sizeof(motus_gaze))
+    return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_get_gaze: out->size must be sizeof(motus_gaze)");
+  return guarded(ctx->error, [&] {
+    motus_gaze g{};
+    g.size = out->size;
+    motus::FaceWeights f;
+    {
+      std::lock_guard<std::mutex> lock(ctx->poll_mu);
+      f = ctx->last_face;
+    }
+    if (f.valid) {
+      g.yaw_deg = f.gaze_yaw;
+      g.pitch_deg = f.gaze_pitch;
+      const auto w = motus::look_weights(f);
+      for (int i = 0; i < MOTUS_LOOK_COUNT; ++i) g.look[i] = w[static_cast<size_t>(i)];
+      const float sx = ctx->space == MOTUS_SPACE_UNITY ? -1.0f : 1.0f;
+      for (bool left : {true, false}) {
+        float yaw = 0, pitch = 0;
+        motus::eye_angles(f, left, motus::LookRanges::bones(), yaw, pitch);
+        const glm::quat q = glm::angleAxis(glm::radians(yaw), glm::vec3(0, 1, 0)) *
+                            glm::angleAxis(glm::radians(-pitch), glm::vec3(1, 0, 0));
+        float* e = left ? g.left_eye : g.right_eye;
+        e[0] = q.x, e[1] = sx * q.y, e[2] = sx * q.z, e[3] = q.w;
+      }
+    } else {
+      g.left_eye[3] = g.right_eye[3] = 1.0f;
+    }
+    std::memcpy(out, &g, out->size);
+    return MOTUS_OK;
   });
 }
 
@@ -459,6 +500,13 @@ const char* motus_expression_name(int i) {
 }
 const char* motus_expression_name_vrm1(int i) {
   return i >= 0 && i < MOTUS_EXPRESSION_COUNT ? motus::kFacePresetNamesVrm1[static_cast<size_t>(i)] : nullptr;
+}
+
+const char* motus_look_name(int i) {
+  return i >= 0 && i < MOTUS_LOOK_COUNT ? motus::kLookNames[static_cast<size_t>(i)] : nullptr;
+}
+const char* motus_look_name_vrm1(int i) {
+  return i >= 0 && i < MOTUS_LOOK_COUNT ? motus::kLookNamesVrm1[static_cast<size_t>(i)] : nullptr;
 }
 
 const char* motus_stream_last_error(const motus_stream* stream) {

@@ -109,6 +109,12 @@ struct Avatar {
   // 180 degrees about Y for VRM 0.x (which faces -Z).
   glm::quat orientation{1, 0, 0, 0};
   std::array<AvatarExpression, kFacePresets> expressions;  // indexed by FacePreset
+  // How the eyes follow a look (VRM 0.x firstPerson.lookAtTypeName, VRM 1.0 lookAt.type): the
+  // eye bones turn, or the Look* expressions show, by the file's range maps.
+  enum class LookAt { None, Bone, Expression } look_at = LookAt::None;
+  LookRanges look_ranges = LookRanges::bones();
+  std::array<AvatarExpression, kLookDirs> look;  // indexed by LookDir
+  std::array<int, 2> eye_nodes{-1, -1};          // the left and right eye bones' nodes
 
   Avatar() { humanoid.fill(-1); }
   size_t triangle_count() const;

@@ -183,6 +183,7 @@ struct FaceShape {
   float lids = 0.0f;                        // 0 open, 1 closed
   float brow_lift = 0.0f;                   // m, up positive
   float brow_tilt = 0.0f;                   // radians, positive = inner ends down (a frown)
+  glm::vec2 pupils{0.0f};                   // the pupils' shift across the eyes (m, + = the avatar's left, up)
 };
 
 void build_face(AvatarMesh& mesh, const FaceShape& f, glm::vec3 hc, int head) {
@@ -196,6 +197,9 @@ void build_face(AvatarMesh& mesh, const FaceShape& f, glm::vec3 hc, int head) {
   build.ellipsoid(mouth + glm::vec3(0, 0, f.lips.z - 0.5f * depth), {f.inside.x, f.inside.y, depth}, I, hw, kMouth, 6);
   for (float sx : {-1.0f, 1.0f}) {
     const glm::vec3 eye = hc + glm::vec3(sx * 0.032f, 0.012f, 0.082f);
+    // The pupil slides over the eye's white (the Look* targets), under the lid.
+    build.ellipsoid(eye + glm::vec3(f.pupils.x, f.pupils.y, 0.008f - 0.25f * glm::length(f.pupils)), {0.009f, 0.009f, 0.005f}, I, hw,
+                    kEye, 8);
     // The upper lid: a thin fold above the eye that slides down over it.
     const float ry = glm::mix(0.0015f, 0.0135f, f.lids);
     build.ellipsoid(eye + glm::vec3(0, glm::mix(0.0125f, 0.0f, f.lids), 0.001f), {0.0185f, ry, 0.0135f}, I, hw, kSkin, 8);
@@ -248,6 +252,14 @@ void add_face(Avatar& av, glm::vec3 hc, int head) {
   s = {};
   s.brow_lift = 0.006f;
   const int raised = target(s);
+  // The looks: the pupils at the edge of the whites.
+  int look[kLookDirs];
+  const glm::vec2 shift[kLookDirs] = {{0, 0.0045f}, {0, -0.005f}, {0.0075f, 0}, {-0.0075f, 0}};
+  for (int d = 0; d < kLookDirs; ++d) {
+    s = {};
+    s.pupils = shift[d];
+    look[d] = target(s);
+  }
   const int mesh = static_cast<int>(av.meshes.size());
   av.meshes.push_back(std::move(face));
   auto bind = [&](FacePreset p, std::initializer_list<std::pair<int, float>> binds) {
@@ -263,6 +275,10 @@ void add_face(Avatar& av, glm::vec3 hc, int head) {
   bind(FacePreset::Angry, {{frown, 1.0f}, {closed, 0.15f}});
   bind(FacePreset::Sorrow, {{worry, 1.0f}, {closed, 0.25f}});
   bind(FacePreset::Fun, {{i, 0.3f}, {raised, 0.3f}});
+  // The pupils reach the edge of the whites at a 30 degree look (about as far as eyes turn).
+  av.look_at = Avatar::LookAt::Expression;
+  av.look_ranges = {{30, 1}, {30, 1}, {30, 1}, {30, 1}};
+  for (int d = 0; d < kLookDirs; ++d) av.look[static_cast<size_t>(d)].binds.push_back({mesh, look[d], 1.0f});
 }
 
 }  // namespace
@@ -347,8 +363,7 @@ Avatar make_default_avatar() {
     build.set_segments(12);  // eyes, brows, ears, nose and mouth are a few pixels across
     for (float sx : {-1.0f, 1.0f}) {
       glm::vec3 eye = hc + glm::vec3(sx * 0.032f, 0.012f, 0.082f);
-      build.ellipsoid(eye, {0.017f, 0.012f, 0.01f}, I, hw, kWhite, 8);
-      build.ellipsoid(eye + glm::vec3(0, 0, 0.008f), {0.009f, 0.009f, 0.005f}, I, hw, kEye, 8);
+      build.ellipsoid(eye, {0.017f, 0.012f, 0.01f}, I, hw, kWhite, 8);  // the pupil is the face's (it looks)
       build.ellipsoid(hc + glm::vec3(sx * 0.084f, 0.0f, 0.0f), {0.012f, 0.026f, 0.018f}, I, hw, kSkin, 8);  // ear
     }
     glm::mat3 nose_axes(glm::vec3(1, 0, 0), glm::normalize(glm::vec3(0, 0.6f, 1.0f)), glm::vec3(0, 0, 1));

@@ -44,6 +44,18 @@ void face_morph_weights(const Avatar& avatar, const FaceWeights& face, std::vect
           b.morph < static_cast<int>(out[b.mesh].size()))
         out[b.mesh][b.morph] += v * b.weight;
   }
+  // The look, on an avatar whose eyes follow it by expressions (eye bones turn in avatar_pose).
+  if (avatar.look_at == Avatar::LookAt::Expression) {
+    const std::array<float, kLookDirs> look = look_weights(face, avatar.look_ranges);
+    for (int d = 0; d < kLookDirs; ++d) {
+      const float v = look[static_cast<size_t>(d)] * (1.0f - w[static_cast<int>(FacePreset::Blink)]);  // shut lids hide it
+      if (v <= 0) continue;
+      for (const AvatarExpression::Bind& b : avatar.look[static_cast<size_t>(d)].binds)
+        if (b.mesh >= 0 && b.mesh < static_cast<int>(out.size()) && b.morph >= 0 &&
+            b.morph < static_cast<int>(out[b.mesh].size()))
+          out[b.mesh][b.morph] += v * b.weight;
+    }
+  }
   for (auto& mesh : out)
     for (float& x : mesh) x = std::clamp(x, 0.0f, 1.0f);
 }
@@ -75,6 +87,8 @@ namespace motus::render {
 
 bool Avatar::has_face() const {
   for (const AvatarExpression& e : expressions)
+    if (!e.binds.empty()) return true;
+  for (const AvatarExpression& e : look)
     if (!e.binds.empty()) return true;
   return false;
 }

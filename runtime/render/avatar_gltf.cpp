@@ -253,9 +253,11 @@ struct TargetName {
 
 // The preset a VRM 0.x presetName / VRM 1.0 expression key / plain morph target name stands for;
 // -1 = none. Per-eye blinks come back as kBlinkLeft / kBlinkRight.
-constexpr int kBlinkLeft = 100, kBlinkRight = 101;
+constexpr int kBlinkLeft = 100, kBlinkRight = 101, kLook = 200;  // kLook + LookDir
 int preset_for(const std::string& name) {
   const std::string k = lower(name);
+  for (int d = 0; d < kLookDirs; ++d)
+    if (k == lower(kLookNames[static_cast<size_t>(d)])) return kLook + d;
   for (int p = 0; p < kFacePresets; ++p)
     if (k == lower(kFacePresetNames[p]) || k == lower(kFacePresetNamesVrm1[p])) return p;
   if (k == "blink_l" || k == "blinkleft" || k == "eyeblinkleft") return kBlinkLeft;
@@ -283,7 +285,8 @@ void read_expressions(const tinygltf::Model& model, const std::vector<int>& mesh
   auto slot = [&](int preset) -> AvatarExpression* {
     if (preset == kBlinkLeft) return &left;
     if (preset == kBlinkRight) return &right;
-    return preset >= 0 ? &av.expressions[preset] : nullptr;
+    if (preset >= kLook && preset < kLook + kLookDirs) return &av.look[static_cast<size_t>(preset - kLook)];
+    return preset >= 0 && preset < kFacePresets ? &av.expressions[preset] : nullptr;
   };
   auto bind = [&](AvatarExpression& e, int mesh, int morph, float weight) {
     if (mesh < 0 || mesh >= static_cast<int>(av.meshes.size()) || morph < 0 ||
@@ -336,6 +339,60 @@ void read_expressions(const tinygltf::Model& model, const std::vector<int>& mesh
   if (blink.binds.empty()) {
     for (const AvatarExpression* e : {&left, &right}) blink.binds.insert(blink.binds.end(), e->binds.begin(), e->binds.end());
     blink.binary = left.binary || right.binary;
+  }
+}
+
+// The LookAt: its type, range maps and eye bones (VRM 0.x firstPerson + humanoid leftEye /
+// rightEye, VRM 1.0 lookAt + humanoid). `node_of` maps a glTF node to the avatar's.
+void read_look_at(const tinygltf::Model& model, const std::function<int(int)>& node_of, Avatar& av) {
+  auto range = [](const tinygltf::Value& v, const char* in, const char* out, LookRange fallback) {
+    if (!v.IsObject()) return fallback;
+    LookRange r;
+    r.input_max = static_cast<float>(number(at(v, in), fallback.input_max));
+    r.output_scale = static_cast<float>(number(at(v, out), fallback.output_scale));
+    return r.input_max > 0 ? r : fallback;
+  };
+  std::string type;
+  const tinygltf::Value* src = nullptr;
+  const char *in = nullptr, *out = nullptr, *keys[4] = {};
+  if (auto it = model.extensions.find("VRMC_vrm"); it != model.extensions.end()) {
+    src = &at(it->second, "lookAt");
+    if (at(*src, "type").IsString()) type = lower(at(*src, "type").Get<std::string>());
+    in = "inputMaxValue", out = "outputScale";
+    keys[0] = "rangeMapHorizontalOuter", keys[1] = "rangeMapHorizontalInner", keys[2] = "rangeMapVerticalDown",
+    keys[3] = "rangeMapVerticalUp";
+    const tinygltf::Value& bones = at(at(it->second, "humanoid"), "humanBones");
+    for (int e = 0; e < 2; ++e) {
+      const tinygltf::Value& b = at(bones, e == 0 ? "leftEye" : "rightEye");
+      if (at(b, "node").IsInt()) av.eye_nodes[static_cast<size_t>(e)] = node_of(at(b, "node").GetNumberAsInt());
+    }
+  } else if (auto it0 = model.extensions.find("VRM"); it0 != model.extensions.end()) {
+    src = &at(it0->second, "firstPerson");
+    if (at(*src, "lookAtTypeName").IsString()) type = lower(at(*src, "lookAtTypeName").Get<std::string>());
+    in = "xRange", out = "yRange";
+    keys[0] = "lookAtHorizontalOuter", keys[1] = "lookAtHorizontalInner", keys[2] = "lookAtVerticalDown",
+    keys[3] = "lookAtVerticalUp";
+    const tinygltf::Value& bones = at(at(it0->second, "humanoid"), "humanBones");
+    for (size_t i = 0; bones.IsArray() && i < bones.ArrayLen(); ++i) {
+      const tinygltf::Value& e = bones.Get(static_cast<int>(i));
+      if (!at(e, "bone").IsString() || !at(e, "node").IsInt()) continue;
+      const std::string name = at(e, "bone").Get<std::string>();
+      if (name == "leftEye" || name == "rightEye") av.eye_nodes[name == "leftEye" ? 0 : 1] = node_of(at(e, "node").GetNumberAsInt());
+    }
+  }
+  const bool bones = type == "bone" && (av.eye_nodes[0] >= 0 || av.eye_nodes[1] >= 0);
+  bool has_look = false;
+  for (const AvatarExpression& e : av.look) has_look |= !e.binds.empty();
+  const bool expressions = (type == "blendshape" || type == "expression") && has_look;
+  av.look_at = bones ? Avatar::LookAt::Bone : expressions ? Avatar::LookAt::Expression : Avatar::LookAt::None;
+  const LookRanges d = bones ? LookRanges::bones() : LookRanges::expressions();
+  if (src && in) {
+    av.look_ranges.horizontal_outer = range(at(*src, keys[0]), in, out, d.horizontal_outer);
+    av.look_ranges.horizontal_inner = range(at(*src, keys[1]), in, out, d.horizontal_inner);
+    av.look_ranges.vertical_down = range(at(*src, keys[2]), in, out, d.vertical_down);
+    av.look_ranges.vertical_up = range(at(*src, keys[3]), in, out, d.vertical_up);
+  } else {
+    av.look_ranges = d;
   }
 }
 
@@ -627,6 +684,7 @@ Avatar load_avatar(const std::string& path) {
   // only a file with nothing to draw is refused.
   if (av.meshes.empty()) rd.fail("has no triangle mesh to draw");
   read_expressions(model, mesh_of_node, meshes_of_gltf_mesh, target_names, av);
+  read_look_at(model, [&](int node) { return node >= 0 && node < static_cast<int>(n) ? remap[node] : -1; }, av);
   return av;
 }
 

@@ -23,7 +23,7 @@ Pose rest_pose() {
   return p;
 }
 
-void pose_avatar(const Avatar& avatar, const Pose& pose, PosedAvatar& out) {
+void pose_avatar(const Avatar& avatar, const Pose& pose, PosedAvatar& out, const FaceWeights* face) {
   const Skeleton& skel = canonical_skeleton();
   const size_t n = avatar.nodes.size();
   const glm::mat4 orient = glm::mat4_cast(avatar.orientation);
@@ -56,6 +56,18 @@ void pose_avatar(const Avatar& avatar, const Pose& pose, PosedAvatar& out) {
     const int b = bone_of_node[i];
     if (b < 0) {
       out.node_world[i] = parent * trs(node);
+      const int eye = static_cast<int>(i) == avatar.eye_nodes[0] ? 0 : static_cast<int>(i) == avatar.eye_nodes[1] ? 1 : -1;
+      if (eye >= 0 && face && face->valid && avatar.look_at == Avatar::LookAt::Bone) {
+        // The look turns the eye about the head's own up and side (the head's turn from rest, D).
+        float yaw = 0, pitch = 0;
+        eye_angles(*face, eye == 0, avatar.look_ranges, yaw, pitch);
+        const glm::quat d = canon[bone_index("Head")].rotation;
+        const glm::quat g = glm::angleAxis(glm::radians(yaw), glm::vec3(0, 1, 0)) * glm::angleAxis(glm::radians(-pitch), glm::vec3(1, 0, 0));
+        const glm::vec3 at(out.node_world[i][3]);
+        glm::mat4 m = out.node_world[i];
+        m[3] = glm::vec4(0, 0, 0, 1);
+        out.node_world[i] = glm::translate(glm::mat4(1.0f), at) * glm::mat4_cast(d * g * glm::inverse(d)) * m;
+      }
       continue;
     }
     glm::vec3 s(1.0f), t(0.0f), skew(0.0f);

@@ -16,7 +16,9 @@ struct PosedAvatar {
   std::vector<glm::vec3> bone_positions;            // canonical bone positions (world), for the camera/shadow
 };
 
-void pose_avatar(const Avatar& avatar, const Pose& pose, PosedAvatar& out);
+// With a face whose avatar turns eye bones for its look (Avatar::LookAt::Bone), the eyes turn
+// about the head's axes by the avatar's range maps.
+void pose_avatar(const Avatar& avatar, const Pose& pose, PosedAvatar& out, const FaceWeights* face = nullptr);
 // The avatar in its rest pose (the canonical T-pose at the rest root position).
 Pose rest_pose();
 

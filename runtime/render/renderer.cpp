@@ -428,7 +428,7 @@ void Renderer::draw(const Pose& pose, double dt, const FaceWeights& face) {
                                  std::to_string(kCanonicalBones));
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
-  pose_avatar(avatar_, pose, posed_);
+  pose_avatar(avatar_, pose, posed_, &face);
   camera_view_ = camera_.update(posed_.bone_positions, dt, static_cast<float>(width_) / height_);
   upload_joints();
   upload_face(face);
@@ -615,7 +615,7 @@ void Renderer::present(int fb_width, int fb_height) {
 std::vector<glm::vec3> Renderer::gpu_skinned_positions(const Pose& pose, int mesh, const FaceWeights& face) {
   const GlApi& gl = gl_;
   Gpu& g = *gpu_;
-  pose_avatar(avatar_, pose, posed_);
+  pose_avatar(avatar_, pose, posed_, &face);
   upload_joints();
   upload_face(face);
   const AvatarMesh& m = avatar_.meshes.at(mesh);

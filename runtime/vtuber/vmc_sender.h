@@ -10,6 +10,7 @@
 #include <string>
 #include <thread>
 
+#include "runtime/motion/face_weights.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/vtuber/udp_socket.h"
 #include "runtime/vtuber/vmc_packet.h"
@@ -25,6 +26,11 @@ struct VmcOptions {
   // Expression names for /VMC/Ext/Blend/Val: VRM 0.x presets (A, I, U, E, O, Blink, Joy, ...:
   // what VSeeFace, VNyan, Warudo read), VRM 1.0 names (aa, ih, ..., happy), or none sent.
   enum class BlendNames { kVrm0, kVrm1, kOff } blend_names = BlendNames::kVrm0;
+  // The eyes' look: the four Look* blends (with blend_names) at these ranges, and LeftEye /
+  // RightEye bones turned at these (the stream without an avatar: VRM 1.0's defaults; with one,
+  // its own LookAt ranges, face_weights.h). Receivers apply whichever their avatar has.
+  LookRanges look_blends = LookRanges::expressions();
+  LookRanges look_bones = LookRanges::bones();
 };
 
 struct VmcStats {

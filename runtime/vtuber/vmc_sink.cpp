@@ -6,6 +6,8 @@
 #include <charconv>
 #include <exception>
 
+#include <glm/gtc/quaternion.hpp>
+
 #include <spdlog/spdlog.h>
 
 #include "runtime/error.h"
@@ -31,15 +33,34 @@ void VmcSink::on_pose(const TimedPose& pose) {
   f.capture_time = pose.capture_time;
   f.publish_time = pose.publish_time;
   add_face(f, pose.face);
+  add_eyes(f, pose.face);
   sender_.push(std::move(f));
+}
+
+void VmcSink::add_eyes(VmcFrame& f, const FaceWeights& face) const {
+  if (!face.valid) return;
+  // Where the eyes sit under the canonical Head (the default avatar's), in its frame.
+  static const glm::vec3 kEyeOffset(0.032f, 0.082f, 0.094f);
+  for (bool left : {true, false}) {
+    float yaw = 0, pitch = 0;
+    eye_angles(face, left, sender_.options().look_bones, yaw, pitch);
+    // Yaw about up (+ turns the eye toward the avatar's left, +X), pitch about the side (+ up).
+    const glm::quat q = glm::angleAxis(glm::radians(yaw), glm::vec3(0, 1, 0)) *
+                        glm::angleAxis(glm::radians(-pitch), glm::vec3(1, 0, 0));
+    const glm::vec3 at(left ? kEyeOffset.x : -kEyeOffset.x, kEyeOffset.y, kEyeOffset.z);
+    f.bones.push_back({left ? "LeftEye" : "RightEye", to_unity(at), to_unity(q)});
+  }
 }
 
 void VmcSink::add_face(VmcFrame& f, const FaceWeights& face) const {
   const VmcOptions::BlendNames names = sender_.options().blend_names;
   if (!face.valid || names == VmcOptions::BlendNames::kOff) return;
   const auto& table = names == VmcOptions::BlendNames::kVrm1 ? kFacePresetNamesVrm1 : kFacePresetNames;
-  f.blends.reserve(kFacePresets);
+  f.blends.reserve(kFacePresets + kLookDirs);
   for (int i = 0; i < kFacePresets; ++i) f.blends.emplace_back(table[static_cast<size_t>(i)], face.w[static_cast<size_t>(i)]);
+  const auto& look = names == VmcOptions::BlendNames::kVrm1 ? kLookNamesVrm1 : kLookNames;
+  const std::array<float, kLookDirs> w = look_weights(face, sender_.options().look_blends);
+  for (int i = 0; i < kLookDirs; ++i) f.blends.emplace_back(look[static_cast<size_t>(i)], w[static_cast<size_t>(i)]);
 }
 
 // One thread, in frame order: the solver warm-starts from the previous frame's solution.

@@ -73,7 +73,9 @@ def osc_types(packet):
     return out
 
 
-FACE = ("A", "I", "U", "E", "O", "Blink", "Joy", "Angry", "Sorrow", "Fun")
+FACE = ("A", "I", "U", "E", "O", "Blink", "Joy", "Angry", "Sorrow", "Fun", "LookUp", "LookDown", "LookLeft", "LookRight")
+# The plain stream's eyes: under the Head at the default avatar's eye sockets (Unity space).
+EYES = {"LeftEye": np.array([-0.032, 0.082, 0.094]), "RightEye": np.array([0.032, 0.082, 0.094])}
 FACES = []  # the faces of the frames run_live received, in order (the last run's at the end)
 
 
@@ -126,7 +128,7 @@ def run_live(tmp_path, extra=(), bundled=True):
                     assert m.params == [1]
                 elif m.address == "/VMC/Ext/T":
                     assert len(m.params) == 1 and isinstance(m.params[0], float)
-                    # Every frame carries the face: the ten VRM 0.x presets, then one Apply.
+                    # Every frame carries the face: the ten VRM 0.x presets and the four Look*, then one Apply.
                     assert applied and set(blends) == set(FACE), blends
                     frames.append((m.params[0], bones, root))
                     FACES.append(dict(blends))
@@ -180,9 +182,9 @@ def test_unbundled_stream_at_a_lower_rate(tmp_path):
     # Receivers that cannot read bundles get one bare message per datagram, in the same order
     # (T last); --vmc-rate caps the frames per second (the 30 Hz motion merges into 15).
     frames, sizes, tags, log = run_live(tmp_path, ["--vmc-unbundled", "--vmc-rate", "15"], bundled=False)
-    check_stream(frames, sizes, tags, log, {b["name"]: unity(b["offset"]) for b in CANON}, rate=15)
+    check_stream(frames, sizes, tags, log, {**{b["name"]: unity(b["offset"]) for b in CANON}, **EYES}, rate=15)
     assert len(frames) < 0.7 * 30 * SECONDS
-    assert len(sizes) == len(frames) * (len(CANON) + 3 + len(FACE) + 1)   # root, bones, blends, Apply, OK, T: a datagram each
+    assert len(sizes) == len(frames) * (len(CANON) + len(EYES) + 3 + len(FACE) + 1)   # root, bones, blends, Apply, OK, T: a datagram each
 
 
 def unity(v):
@@ -191,7 +193,7 @@ def unity(v):
 
 def test_live_stream_decodes(tmp_path):
     frames, sizes, tags, log = run_live(tmp_path)
-    check_stream(frames, sizes, tags, log, {b["name"]: unity(b["offset"]) for b in CANON})
+    check_stream(frames, sizes, tags, log, {**{b["name"]: unity(b["offset"]) for b in CANON}, **EYES})
     # Motion, not a frozen pose: some bone turns during the stream.
     first, last = frames[0][1], frames[-1][1]
     assert max(1 - abs(float(np.dot(first[n][1], last[n][1]))) for n in first) > 1e-4

@@ -97,6 +97,15 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   float max_mouth = 0; /* the speech opens the mouth somewhere in 4 s */
   double last_time = -1;
   motus_pose pose;
+  /* The eyes: the gaze with each pose, which changes (they turn against the head, saccade). */
+  motus_gaze gaze, prev_gaze;
+  memset(&prev_gaze, 0, sizeof prev_gaze);
+  long eyes_moved = 0;
+  gaze.size = 0;
+  CHECK(motus_stream_get_gaze(ctx, &gaze) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_stream_get_gaze(ctx, NULL) == MOTUS_ERR_INVALID_ARGUMENT);
+  gaze.size = sizeof gaze;
+  CHECK(motus_stream_get_gaze(ctx, &gaze) == MOTUS_OK && gaze.yaw_deg == 0.0f && gaze.left_eye[3] == 1.0f);
   /* Poll while the feeder runs, then drain; 0.5 s without a pose after the end means no more.
    * (The cap only stops a broken build from hanging the test.) */
   for (int idle = 0, polls = 0; idle < 100 && polls < 60 * 200; ++polls) {
@@ -115,6 +124,14 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
       for (int e = 0; e < MOTUS_EXPRESSION_COUNT; ++e) CHECK(pose.expressions[e] >= 0.0f && pose.expressions[e] <= 1.0f);
       for (int e = 0; e < 5; ++e) mouth += pose.expressions[e];
       if (mouth > max_mouth) max_mouth = mouth;
+      gaze.size = sizeof gaze;
+      CHECK(motus_stream_get_gaze(ctx, &gaze) == MOTUS_OK);
+      CHECK(isfinite(gaze.yaw_deg) && fabsf(gaze.yaw_deg) <= 90.0f && fabsf(gaze.pitch_deg) <= 90.0f);
+      for (int k = 0; k < MOTUS_LOOK_COUNT; ++k) CHECK(gaze.look[k] >= 0.0f && gaze.look[k] <= 1.0f);
+      CHECK(fabsf(gaze.left_eye[0] * gaze.left_eye[0] + gaze.left_eye[1] * gaze.left_eye[1] + gaze.left_eye[2] * gaze.left_eye[2] +
+                  gaze.left_eye[3] * gaze.left_eye[3] - 1.0f) < 1e-4f);
+      if (got > 1 && (fabsf(gaze.yaw_deg - prev_gaze.yaw_deg) > 0.05f || fabsf(gaze.pitch_deg - prev_gaze.pitch_deg) > 0.05f)) ++eyes_moved;
+      prev_gaze = gaze;
       /* Style, guidance and smoothing changes mid-stream, from the polling thread. */
       if (got == 30) restyled = motus_stream_set_style(ctx, motus_emotion_index(ctx, "1") >= 0 ? 1 : 0, 0) == MOTUS_OK &&
                                 motus_stream_set_guidance(ctx, 1.5f) == MOTUS_OK && motus_stream_set_smoothing(ctx, 0.0f) == MOTUS_OK;
@@ -129,6 +146,9 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   CHECK(fd.status == MOTUS_OK);
   CHECK(restyled == 1);
   CHECK(max_mouth > 0.3f);
+  CHECK(eyes_moved * 5 >= got); /* on at least a fifth of the frames */
+  CHECK(strcmp(motus_look_name(2), "LookLeft") == 0 && strcmp(motus_look_name_vrm1(0), "lookUp") == 0 &&
+        motus_look_name(MOTUS_LOOK_COUNT) == NULL && motus_look_name(-1) == NULL);
   CHECK(strcmp(motus_expression_name(0), "A") == 0 && strcmp(motus_expression_name(5), "Blink") == 0);
   CHECK(strcmp(motus_expression_name_vrm1(6), "happy") == 0 && motus_expression_name(MOTUS_EXPRESSION_COUNT) == NULL);
   CHECK(motus_stream_get_smoothing(ctx, &hz) == MOTUS_OK && hz == 0.0f);
