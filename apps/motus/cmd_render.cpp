@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "checks.h"
+#include "face_csv.h"
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
@@ -35,19 +36,20 @@ struct BvhSink : motus::PoseSink {
 };
 
 struct RenderArgs {
-  std::string audio, out_bvh;
+  std::string audio, out_bvh, out_face;
   motus::cli::VideoArgs video;
   motus::cli::StyleArgs style;
 };
 
 int run_render(const RenderArgs& a) {
   using namespace motus;
-  if (a.out_bvh.empty() && !a.video.wanted())
-    throw cli::UsageError("nothing to write: give --out-bvh, --out-video or --frames-dir");
+  if (a.out_bvh.empty() && a.out_face.empty() && !a.video.wanted())
+    throw cli::UsageError("nothing to write: give --out-bvh, --out-face, --out-video or --frames-dir");
   const bool want_video = a.video.wanted();
   // Everything that can be wrong is checked before the model runs: outputs, video options, the
   // avatar, the audio file, the style and model options.
   cli::check_output_file(a.out_bvh, "--out-bvh");
+  cli::check_output_file(a.out_face, "--out-face");
   cli::check_video_outputs(a.video);
   const render::VideoOptions video = want_video ? cli::video_options(a.video, a.audio) : render::VideoOptions{};
   std::optional<render::Avatar> avatar;
@@ -71,6 +73,11 @@ int run_render(const RenderArgs& a) {
     bvh = std::make_unique<BvhSink>(a.out_bvh, static_cast<double>(kFeatureFps));
     p.add_sink(bvh.get());
   }
+  std::unique_ptr<cli::FaceCsvSink> face;
+  if (!a.out_face.empty()) {
+    face = std::make_unique<cli::FaceCsvSink>(a.out_face);
+    p.add_sink(face.get());
+  }
   AudioChunk chunk;
   {
     cli::ProgressLine progress("render: model", audio_file_seconds(a.audio), "s");
@@ -92,6 +99,10 @@ int run_render(const RenderArgs& a) {
   if (bvh) {
     bvh->writer.close();
     std::printf("wrote %s (%lld frames)\n", a.out_bvh.c_str(), static_cast<long long>(bvh->writer.frames()));
+  }
+  if (face) {
+    face->close();
+    std::printf("wrote %s (%lld frames)\n", a.out_face.c_str(), face->rows());
   }
   if (avatar) {
     // Retarget every frame in order (the solver warm-starts from the previous frame), then
@@ -125,6 +136,7 @@ motus::cli::Command render_cmd("render", [](CLI::App& app) {
   app.description("Speech file -> gestures (offline): BVH and/or video");
   app.add_option("--audio", a->audio, "Speech (WAV/FLAC/OGG, any rate)")->required();
   app.add_option("--out-bvh", a->out_bvh, "Write the motion as BVH (canonical skeleton)");
+  app.add_option("--out-face", a->out_face, "Write the face (presets, Look* weights, gaze) per frame as CSV");
   motus::cli::add_video_options(app, a->video);
   motus::cli::add_style_options(app, a->style);
   return [a]() { return run_render(*a); };

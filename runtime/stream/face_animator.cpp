@@ -8,12 +8,12 @@
 namespace motus {
 namespace {
 
-constexpr double kClose = 0.070, kShut = 0.040, kOpen = 0.110, kReopen = 0.040, kBlink = kClose + kShut + kOpen;
-constexpr double kRestPerMinute = 17, kTalkPerMinute = 12;  // the steady chance (Bentivoglio et al. 1997)
+constexpr double kClose = 0.070, kShut = 0.040, kOpen = 0.110, kReopen = 0.030, kBlink = kClose + kShut + kOpen;
+constexpr double kRestPerMinute = 17, kTalkPerMinute = 20;  // the steady chance (Bentivoglio et al. 1997)
 constexpr double kRefractory = 0.8, kLongestGap = 7.0;       // s between blinks
 constexpr double kPauseOnset = 0.12, kPhrasePause = 0.4;     // s of quiet: a pause begins / a phrase
-constexpr double kPauseBlink = 0.55, kPhraseBlink = 0.35;    // the chance of a blink there
-constexpr float kTalking = 0.15f, kQuietEnough = 0.35f, kLoud = 0.55f;  // loudness
+constexpr double kPauseBlink = 0.6, kPhraseBlink = 0.4;    // the chance of a blink there
+constexpr float kTalking = 0.15f, kQuietEnough = 0.5f, kLoud = 0.55f;  // loudness
 
 double smoothstep(double x) {
   x = std::clamp(x, 0.0, 1.0);
@@ -43,7 +43,8 @@ float Blinker::shape(double t) const {
   return static_cast<float>(1.0 - smoothstep((u - kClose - kShut) / kOpen));
 }
 
-float Blinker::at(double t, float loudness) {
+float Blinker::at(double t, float loudness, float loudness_ahead) {
+  if (loudness_ahead < loudness) loudness_ahead = loudness;
   if (last_t_ < 0) next_ += t;  // the stream's clock starts where it starts
   const double dt = last_t_ < 0 ? 0.0 : std::max(0.0, t - last_t_);
   last_t_ = t;
@@ -64,11 +65,14 @@ float Blinker::at(double t, float loudness) {
     next_ = std::max(earliest, std::min(next_, t + 0.15 * u(rng_)));
   if (talking && was_quiet > kPhrasePause && u(rng_) < kPhraseBlink) next_ = std::max(earliest, std::min(next_, t));
 
-  if (reopen_ >= 0 && t - reopen_ >= kReopen) reopen_ = -1;
+  if (reopen_ >= 0 && t - reopen_ >= kReopen) {  // reopened: that blink is over now
+    reopen_ = -1;
+    start_ = t - kBlink;
+  }
   if (reopen_ >= 0) return shape(t);
   if (t < start_ + kBlink) {
-    // A loud syllable while the lid is still closing or shut: it opens again at once.
-    if (loudness > kLoud && t - start_ < kClose + kShut) {
+    // A loud syllable while the lid is down: it opens again at once.
+    if (loudness > kLoud) {
       reopen_from_ = shape(t);
       reopen_ = t;
     }
@@ -80,7 +84,7 @@ float Blinker::at(double t, float loudness) {
     next_ = start_ + gap();
   }
   if (t < next_) return 0.0f;
-  if (loudness > kQuietEnough) {  // not into a loud syllable: at the next quieter moment
+  if (loudness_ahead > kQuietEnough) {  // not into a loud syllable: at the next quieter moment
     next_ = t + 0.03;
     return 0.0f;
   }
@@ -124,7 +128,7 @@ FaceWeights FaceAnimator::face(double t, const MouthState& mouth, const std::str
   FaceWeights f;
   f.valid = true;
   for (int v = 0; v < 5; ++v) f.w[static_cast<size_t>(v)] = std::clamp(mouth.vowels[static_cast<size_t>(v)], 0.0f, 1.0f);
-  f[FacePreset::Blink] = blink_.at(t, mouth.loudness);
+  f[FacePreset::Blink] = blink_.at(t, mouth.loudness, mouth.loudness_ahead);
   float head_yaw = 0, head_pitch = 0;
   if (pose && !pose->rotations.empty()) head_direction(*pose, head_yaw, head_pitch);
   gaze_.at(t, mouth.loudness, head_yaw, head_pitch, f.gaze_yaw, f.gaze_pitch);

@@ -23,8 +23,9 @@ class Blinker {
  public:
   explicit Blinker(uint64_t seed = 0);
   // Eye closure (0 open, 1 shut) at `t` seconds (t must not go backwards), with the speech's
-  // loudness now (MouthState::loudness; 0 = quiet, as at rest).
-  float at(double t, float loudness = 0.0f);
+  // loudness now (MouthState::loudness; 0 = quiet, as at rest) and the loudest it will be over
+  // a blink's length (offline, where the speech ahead is known; live, pass the loudness now).
+  float at(double t, float loudness = 0.0f, float loudness_ahead = -1.0f);
 
  private:
   float shape(double t) const;  // the closure of the blink begun at start_

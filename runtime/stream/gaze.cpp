@@ -10,6 +10,8 @@ constexpr float kSpeech = 0.15f;        // loudness above which the speaker is t
 constexpr double kThinkingPause = 0.35;  // s of quiet after speech that reads as a pause
 constexpr float kEyeYaw = 30.0f, kEyePitch = 20.0f;  // how far eyes turn in the head
 constexpr double kSaccadeTau = 0.012;    // s: a saccade lands in about 40 ms
+constexpr double kHeadSettle = 1.5;      // s: where the head has settled, its mean over about this
+constexpr float kSettledShare = 0.4f;    // the share of a settled head turn the eyes take back
 
 }  // namespace
 
@@ -61,9 +63,18 @@ void GazeAnimator::at(double t, float loudness, float head_yaw, float head_pitch
   const float a = static_cast<float>(1.0 - std::exp(-dt / kSaccadeTau));
   eye_yaw_ += (target_yaw_ - eye_yaw_) * a;
   eye_pitch_ += (target_pitch_ - eye_pitch_) * a;
-  // In the head: the world target less the head's turn, within the eyes' range.
-  yaw = std::clamp(eye_yaw_ - head_yaw, -kEyeYaw, kEyeYaw);
-  pitch = std::clamp(eye_pitch_ - head_pitch, -kEyePitch, kEyePitch);
+  // In the head: the eyes hold their target against the head's quick turns (all of the turn
+  // away from its recent mean) but only against part of where it has settled: a head held
+  // turned or bowed carries the look with it, as people's does, so the eyes do not sit at the
+  // edge of their sockets.
+  const float h = static_cast<float>(1.0 - std::exp(-dt / kHeadSettle));
+  if (first_) head_yaw_mean_ = head_yaw, head_pitch_mean_ = head_pitch, first_ = false;
+  head_yaw_mean_ += (head_yaw - head_yaw_mean_) * h;
+  head_pitch_mean_ += (head_pitch - head_pitch_mean_) * h;
+  const float turn_yaw = head_yaw - head_yaw_mean_ + kSettledShare * head_yaw_mean_;
+  const float turn_pitch = head_pitch - head_pitch_mean_ + kSettledShare * head_pitch_mean_;
+  yaw = std::clamp(eye_yaw_ - turn_yaw, -kEyeYaw, kEyeYaw);
+  pitch = std::clamp(eye_pitch_ - turn_pitch, -kEyePitch, kEyePitch);
 }
 
 }  // namespace motus

@@ -1,8 +1,8 @@
 // Where the eyes look. Speakers meet the listener's eyes (here the camera, or a VMC receiver's
 // forward) much of the time, with small saccades about the face, glance away when they pause to
 // think or start a phrase, and come back as they go on (docs/face.md, "Eyes"). The eyes hold
-// their target while the head moves (the eyes turn against it), up to their range, so in a large
-// head turn the head leads and the eyes go with it. Output: the look direction relative to the
+// their target while the head moves (they turn against its quick turns, and against part of a
+// turn it holds), up to their range, so in a large head turn the head leads and the eyes go with it. Output: the look direction relative to the
 // head, as VRM's LookAt takes it (yaw and pitch in degrees; each avatar maps them onto its eye
 // bones or Look* expressions with its own range, face_weights.h).
 #pragma once
@@ -27,6 +27,8 @@ class GazeAnimator {
   double quiet_for_ = 10, talk_for_ = 0;
   float target_yaw_ = 0, target_pitch_ = 0;  // where the eyes are headed, world degrees
   float eye_yaw_ = 0, eye_pitch_ = 0;        // where they are, world degrees
+  float head_yaw_mean_ = 0, head_pitch_mean_ = 0;  // where the head has settled
+  bool first_ = true;
 };
 
 }  // namespace motus

@@ -215,7 +215,7 @@ Vowels LipSync::step(const float* window, double step_samples) {
     out_[v] += (target[v] - out_[v]) * (1.0f - std::exp(-dt / tau));
   }
   state_.vowels = two_vowels(out_);
-  state_.loudness = rel;
+  state_.loudness = state_.loudness_ahead = rel;
   state_.shape = shape;
   return state_.vowels;
 }
@@ -232,25 +232,35 @@ bool LipTrack::get(int64_t f, Vowels& out) {
   return true;
 }
 
+bool LipTrack::ready(int64_t k) const {
+  const double hop = static_cast<double>(kAudioRate) / kFeatureFps;
+  return done_ || static_cast<int64_t>(std::llround(k * hop)) + LipSync::kWindow / 2 <= total_;
+}
+
 bool LipTrack::get(int64_t f, MouthState& out) {
   const double hop = static_cast<double>(kAudioRate) / kFeatureFps;
   const int half = LipSync::kWindow / 2;
   auto centre = [&](int64_t k) { return static_cast<int64_t>(std::llround(k * hop)); };
-  if (f < next_) {  // asked again for the frame just computed
-    out = last_;
-    return true;
-  }
-  if (!done_ && centre(f) + half > total_) return false;
+  const int64_t first = next_ - static_cast<int64_t>(done_frames_.size());
+  if (f < first) f = first;  // asked again for a frame already let go: the earliest held
+  // The look ahead is part of the answer: it waits for those frames too, so the track never
+  // depends on how the speech was chunked (offline, the poses trail the speech by far more).
+  if (!ready(f + kAhead)) return false;
   float w[LipSync::kWindow];
-  for (; next_ <= f; ++next_) {
+  for (; next_ <= f + kAhead && ready(next_); ++next_) {
     const int64_t start = centre(next_) - half;
     for (int i = 0; i < LipSync::kWindow; ++i) {
       const int64_t s = start + i - buf_first_;
       w[i] = s >= 0 && s < static_cast<int64_t>(buf_.size()) ? buf_[static_cast<size_t>(s)] : 0.0f;
     }
     ls_.step(w, hop);
-    last_ = ls_.state();
+    done_frames_.push_back(ls_.state());
   }
+  // Frames before f are not asked for again (f only grows), but the one at f may be.
+  while (next_ - static_cast<int64_t>(done_frames_.size()) < f) done_frames_.pop_front();
+  out = done_frames_.front();
+  out.loudness_ahead = out.loudness;
+  for (const MouthState& m : done_frames_) out.loudness_ahead = std::max(out.loudness_ahead, m.loudness);
   // Keep only what the next frame's window can reach.
   const int64_t keep_from = std::max<int64_t>(0, centre(next_) - half);
   if (keep_from > buf_first_) {
@@ -258,7 +268,6 @@ bool LipTrack::get(int64_t f, MouthState& out) {
     buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(drop));
     buf_first_ += static_cast<int64_t>(drop);
   }
-  out = last_;
   return true;
 }
 

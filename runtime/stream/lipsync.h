@@ -14,6 +14,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <deque>
 #include <vector>
 
 #include "runtime/motion/face_weights.h"
@@ -30,6 +31,9 @@ enum class Articulation : uint8_t { kRest, kVowel, kClosed, kLabiodental, kSibil
 struct MouthState {
   Vowels vowels{};
   float loudness = 0;
+  // The loudest of the next few frames (offline, where the speech ahead is known: a blink is not
+  // begun into a syllable about to start); live, the loudness now.
+  float loudness_ahead = 0;
   Articulation shape = Articulation::kRest;
 };
 
@@ -65,15 +69,18 @@ class LipTrack {
  public:
   void push(const float* pcm, size_t n);
   void finish() { done_ = true; }  // windows past the end of the speech are padded with silence
-  // Frame f's mouth (f non-decreasing between calls); false while its window is incomplete.
+  // Frame f's mouth (f non-decreasing between calls); false while its window, or that of the
+  // frame kAhead on (its loudness_ahead looks that far), is incomplete.
   bool get(int64_t f, Vowels& out);
   bool get(int64_t f, MouthState& out);
+  static constexpr int kAhead = 8;  // 270 ms: longer than a blink
 
  private:
+  bool ready(int64_t k) const;  // frame k's window is complete
   std::vector<float> buf_;  // samples from buf_first_ on
-  int64_t buf_first_ = 0, total_ = 0, next_ = 0;
+  int64_t buf_first_ = 0, total_ = 0, next_ = 0;  // next_: the next frame to analyse
   bool done_ = false;
-  MouthState last_{};
+  std::deque<MouthState> done_frames_;  // frames next_ - size() .. next_ - 1
   LipSync ls_;
 };
 
