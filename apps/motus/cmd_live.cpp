@@ -255,7 +255,7 @@ int run_live(const LiveArgs& a) {
   if (!capture_error.empty()) throw InputError(source->name(), capture_error);
   if (const std::string e = p.error(); !e.empty()) throw RuntimeError("the live stream stopped: " + e);
 
-  const PipelineStats st = p.stats();
+  PipelineStats st = p.stats();
   spdlog::info("live: {} frames, {} windows, latency p50 {:.0f} / p95 {:.0f} / max {:.0f} ms, {} deadline misses",
                st.frames, st.windows, st.latency.p50_ms, st.latency.p95_ms, st.latency.max_ms, st.deadline_misses);
   spdlog::info("live: model {:.0f} ms per window (p95 {:.0f}, max {:.0f}; a window every {:.0f} ms), closest to a deadline {:.0f} ms, playout delay {:.0f} -> {:.0f} ms (max {:.0f})",
@@ -267,6 +267,10 @@ int run_live(const LiveArgs& a) {
     spdlog::info("live: VMC {} frames in {} datagrams ({} send errors, {} merged, {} dropped), capture -> sent p50 {:.1f} / p95 {:.1f} / max {:.1f} ms (published -> sent p50 {:.2f} / p95 {:.2f} ms)",
                  vs.frames_sent, vs.datagrams_sent, vs.send_errors, vs.skipped, vs.dropped, vs.latency.p50_ms,
                  vs.latency.p95_ms, vs.latency.max_ms, vs.hop.p50_ms, vs.hop.p95_ms);
+    // The lips' own path: what a viewer sees of the voice (ITU-R BT.1359: 90 ms is the limit).
+    spdlog::info("live: VMC mouth: speech captured -> its Blend/Apply sent p50 {:.1f} / p95 {:.1f} / max {:.1f} ms",
+                 vs.mouth.p50_ms, vs.mouth.p95_ms, vs.mouth.max_ms);
+    st.mouth_sent_latency = vs.mouth;
     // UDP cannot confirm delivery; a closed port on the receiver's host answers "unreachable".
     if (vs.refused > 0)
       spdlog::warn("live: VMC: nothing is listening on {}:{} ({} datagrams refused): is the receiver running, "

@@ -4,6 +4,7 @@
 #pragma once
 #include <array>
 #include <cstddef>
+#include <limits>
 
 namespace motus {
 
@@ -47,6 +48,9 @@ struct FaceWeights {
   // The look relative to the head, degrees (VRM LookAt's input): + yaw toward the avatar's left,
   // + pitch up (gaze.h).
   float gaze_yaw = 0, gaze_pitch = 0;
+  // Live: the clock time (runtime/clock.h) the speech this mouth shows was captured, so a sink
+  // can time capture -> sent for the lips alone; NaN when unknown (offline).
+  double mouth_capture_time = std::numeric_limits<double>::quiet_NaN();
   float& operator[](FacePreset p) { return w[static_cast<size_t>(p)]; }
   float operator[](FacePreset p) const { return w[static_cast<size_t>(p)]; }
   float mouth_open() const { return w[0] + w[1] + w[2] + w[3] + w[4]; }

@@ -129,6 +129,7 @@ FaceWeights FaceAnimator::face(double t, const MouthState& mouth, const std::str
   f.valid = true;
   for (int v = 0; v < 5; ++v) f.w[static_cast<size_t>(v)] = std::clamp(mouth.vowels[static_cast<size_t>(v)], 0.0f, 1.0f);
   f[FacePreset::Blink] = blink_.at(t, mouth.loudness, mouth.loudness_ahead);
+  f.mouth_capture_time = mouth.capture_time;
   float head_yaw = 0, head_pitch = 0;
   if (pose && !pose->rotations.empty()) head_direction(*pose, head_yaw, head_pitch);
   gaze_.at(t, mouth.loudness, head_yaw, head_pitch, f.gaze_yaw, f.gaze_pitch);

@@ -44,6 +44,9 @@ std::string stats_json(const PipelineStats& s) {
   nlohmann::ordered_json j;
   j["latency_ms"] = {{"p50", s.latency.p50_ms}, {"p95", s.latency.p95_ms}, {"max", s.latency.max_ms}};
   j["mouth_latency_ms"] = {{"p50", s.mouth_latency.p50_ms}, {"p95", s.mouth_latency.p95_ms}, {"max", s.mouth_latency.max_ms}};
+  if (s.mouth_sent_latency.samples > 0)
+    j["mouth_sent_latency_ms"] = {{"p50", s.mouth_sent_latency.p50_ms}, {"p95", s.mouth_sent_latency.p95_ms},
+                                  {"max", s.mouth_sent_latency.max_ms}};
   j["deadline_misses"] = s.deadline_misses;
   j["windows"] = s.windows;
   j["frames"] = s.frames;

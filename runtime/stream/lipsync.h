@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <vector>
 
 #include "runtime/motion/face_weights.h"
@@ -35,6 +36,7 @@ struct MouthState {
   // begun into a syllable about to start); live, the loudness now.
   float loudness_ahead = 0;
   Articulation shape = Articulation::kRest;
+  double capture_time = std::numeric_limits<double>::quiet_NaN();  // live: FaceWeights::mouth_capture_time
 };
 
 class LipSync {

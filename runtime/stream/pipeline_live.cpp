@@ -32,10 +32,11 @@ LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, doubl
 
 MouthState LivePipeline::mouth() {
   lips_.update();
-  const MouthState v = lips_.state();
+  MouthState v = lips_.state();
+  // Capture of the middle of the lip sync's window -> this pose going out.
+  const double window_centre = 0.5 * LipSync::kWindow / kAudioRate;
+  if (lips_fresh_) v.capture_time = lips_capture_ - window_centre;
   if (lips_fresh_) {
-    // Capture of the middle of the lip sync's window -> this pose going out.
-    const double window_centre = 0.5 * LipSync::kWindow / kAudioRate;
     std::lock_guard<std::mutex> lock(mouth_mu_);
     mouth_latency_.add(now_seconds() - (lips_capture_ - window_centre));
     lips_fresh_ = false;

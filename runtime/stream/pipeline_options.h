@@ -74,6 +74,9 @@ struct PipelineStats {
   // Live: capture of the speech the mouth shows -> publication (lip sync's own short path, which
   // does not wait for the body's playout delay), over the poses published while speech arrived.
   LatencySummary mouth_latency;
+  // Live with --vmc: the same speech captured -> the frame carrying its Blend/Apply sent (zero
+  // count when there is no VMC sink; filled in by the caller that owns the sink).
+  LatencySummary mouth_sent_latency;
   int64_t deadline_misses = 0; // live: windows that were not ready when their first frame was due
   int64_t windows = 0;         // windows generated
   int64_t frames = 0;          // poses published

@@ -38,6 +38,7 @@ struct VmcFrame {
   // measure capture -> datagram latency and its own hop.
   double capture_time = std::numeric_limits<double>::quiet_NaN();
   double publish_time = std::numeric_limits<double>::quiet_NaN();
+  double mouth_capture_time = std::numeric_limits<double>::quiet_NaN();  // the speech its blends show
 };
 
 // motus's canonical space is right-handed (Y up, facing +Z), Unity's is left-handed (Y up,

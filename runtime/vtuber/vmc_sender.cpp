@@ -56,6 +56,7 @@ VmcStats VmcSender::stats() const {
   std::lock_guard<std::mutex> lock(latency_mu_);
   s.latency = latency_.summary();
   s.hop = hop_.summary();
+  s.mouth = mouth_.summary();
   return s;
 }
 
@@ -86,6 +87,7 @@ void VmcSender::run() {
       std::lock_guard<std::mutex> l(latency_mu_);
       if (!std::isnan(frame.capture_time)) latency_.add(sent - frame.capture_time);
       if (!std::isnan(frame.publish_time)) hop_.add(sent - frame.publish_time);
+      if (!std::isnan(frame.mouth_capture_time) && !frame.blends.empty()) mouth_.add(sent - frame.mouth_capture_time);
     }
     frames_sent_.fetch_add(1, std::memory_order_relaxed);
     next_send = std::max(next_send + period, Clock::now());

@@ -45,6 +45,8 @@ struct VmcStats {
   LatencySummary latency;
   // Pose published -> last datagram sent: what the VMC path itself adds.
   LatencySummary hop;
+  // The speech the mouth shows captured -> its Blend/Apply sent (live: lip sync's short path).
+  LatencySummary mouth;
 };
 
 class VmcSender {
@@ -73,7 +75,7 @@ class VmcSender {
   bool stop_ = false;
   std::atomic<uint64_t> frames_sent_{0}, datagrams_sent_{0}, send_errors_{0}, refused_{0}, dropped_{0}, skipped_{0};
   mutable std::mutex latency_mu_;
-  LatencyStats latency_, hop_;
+  LatencyStats latency_, hop_, mouth_;
   std::thread thread_;
 };
 

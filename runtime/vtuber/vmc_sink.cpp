@@ -55,6 +55,7 @@ void VmcSink::add_eyes(VmcFrame& f, const FaceWeights& face) const {
 void VmcSink::add_face(VmcFrame& f, const FaceWeights& face) const {
   const VmcOptions::BlendNames names = sender_.options().blend_names;
   if (!face.valid || names == VmcOptions::BlendNames::kOff) return;
+  f.mouth_capture_time = face.mouth_capture_time;
   const auto& table = names == VmcOptions::BlendNames::kVrm1 ? kFacePresetNamesVrm1 : kFacePresetNames;
   f.blends.reserve(kFacePresets + kLookDirs);
   for (int i = 0; i < kFacePresets; ++i) f.blends.emplace_back(table[static_cast<size_t>(i)], face.w[static_cast<size_t>(i)]);
