@@ -24,6 +24,7 @@ constexpr float kSpread = 0.16f;  // log-frequency distance at which a vowel's p
 
 // Articulation thresholds, dB (mouth_cues.h), set on espeak-ng's consonants and checked on real
 // speech (docs/face.md, "Lips").
+constexpr float kDigitalSilence = -100.0f;  // dBFS
 constexpr float kGateBelowPeak = 30.0f;       // the open gate sits at most this far under the peak
 constexpr float kConsonantBelowPeak = 40.0f;  // quieter than this is no consonant either
 constexpr float kSibilantTilt = 6.0f;         // high bands over the rest: /s z sh/
@@ -34,6 +35,8 @@ constexpr float kClosedTiltDrop = 12.0f;      // ... with its mid band this much
 constexpr float kClosedTilt = -12.0f;         // or, alone: mid this far under low (a voice bar)
 constexpr float kClosedHigh = -10.0f;         // and little frication
 constexpr float kVowelMemoryFade = 25.0f;     // dB/s
+constexpr float kNearlyShut = 0.05f;          // openness under which a vowel is ending
+constexpr float kStopGap = 0.25f;             // s: silence this soon after a vowel is a stop's gap
 // The narrow shapes, as vowel weights every receiver has.
 constexpr float kSibilantI = 0.22f, kSibilantE = 0.08f;
 constexpr float kSlitI = 0.09f, kSlitU = 0.07f;
@@ -97,20 +100,43 @@ bool formants(const float* window, int n, float& f1, float& f2) {
   return f1 < 1100.0f;
 }
 
+void StepGather::add(const MouthState& s, double distance) {
+  const float total = s.vowels[0] + s.vowels[1] + s.vowels[2] + s.vowels[3] + s.vowels[4];
+  const bool closure = s.shape == Articulation::kClosed || s.shape == Articulation::kRest;
+  if (!any_ || distance < nearest_d_) nearest_ = s, nearest_d_ = distance;
+  if (closure && (!closure_ || total < closed_total_)) closed_ = s, closed_total_ = total, closure_ = true;
+  loudest_ = any_ ? std::max(loudest_, s.loudness) : s.loudness;
+  any_ = true;
+}
+
+MouthState StepGather::pick() const {
+  MouthState m = closure_ ? closed_ : nearest_;
+  m.loudness = m.loudness_ahead = loudest_;
+  return m;
+}
+
 void LipSync::push(const float* pcm, size_t n) {
-  for (size_t i = 0; i < n; ++i) {
-    ring_[pos_] = pcm[i];
-    pos_ = (pos_ + 1) % kWindow;
-  }
+  for (size_t i = 0; i < n; ++i) ring_[static_cast<size_t>((pushed_ + static_cast<int64_t>(i)) % kRing)] = pcm[i];
   pushed_ += static_cast<int64_t>(n);
 }
 
 Vowels LipSync::update() {
+  // A caller that fell far behind resumes at the oldest window the ring still holds.
+  const int64_t oldest = ((pushed_ - kRing + kWindow + kHop - 1) / kHop) * kHop;
+  if (next_end_ < oldest) next_end_ = oldest;
+  StepGather g;
   float w[kWindow];
-  for (int i = 0; i < kWindow; ++i) w[i] = ring_[(pos_ + static_cast<size_t>(i)) % kWindow];
-  const double step = static_cast<double>(pushed_ - analysed_at_);
-  analysed_at_ = pushed_;
-  return step > 0 ? this->step(w, step) : out_;
+  for (; next_end_ <= pushed_; next_end_ += kHop) {
+    for (int i = 0; i < kWindow; ++i) {
+      const int64_t at = next_end_ - kWindow + i;
+      w[i] = at >= 0 ? ring_[static_cast<size_t>(at % kRing)] : 0.0f;
+    }
+    step(w, kHop);
+    g.add(state_, static_cast<double>(pushed_ - next_end_));  // the newest is nearest
+    last_end_ = next_end_;
+  }
+  if (!g.empty()) state_ = g.pick();
+  return state_.vowels;
 }
 
 Vowels two_vowels(const Vowels& v) {
@@ -132,7 +158,8 @@ Vowels LipSync::step(const float* window, double step_samples) {
   const float dt = static_cast<float>(step_samples / kRate);
   // The floor follows the quietest level quickly down and slowly up (1 dB/s); the peak the
   // loudest quickly up and slowly down (2 dB/s), so openness is relative to this speaker here.
-  floor_db_ = db < floor_db_ ? db : std::min(floor_db_ + 1.0f * dt, db);
+  // Digital silence (a muted input, a file's padding) says nothing about the room: it leaves the floor.
+  if (db > kDigitalSilence) floor_db_ = db < floor_db_ ? db : std::min(floor_db_ + 1.0f * dt, db);
   peak_db_ = db > peak_db_ ? db : peak_db_ - 2.0f * dt;
   peak_db_ = std::max(peak_db_, floor_db_ + 25.0f);
   // Openness grows with the square of the level above the gate, reaching 1 at the speaker's
@@ -163,7 +190,10 @@ Vowels LipSync::step(const float* window, double step_samples) {
     } else {
       shape = open > 0.0f ? Articulation::kVowel : Articulation::kClosed;
     }
+  } else if (since_vowel_ < kStopGap) {
+    shape = Articulation::kClosed;  // silence just after a vowel, mid-speech: a stop's closed lips
   }
+  since_vowel_ = shape == Articulation::kVowel && rel > 0.3f ? 0.0f : since_vowel_ + dt;
   // The loudest vowel of the last moment (it fades by 25 dB/s), the reference a closure drops from.
   vowel_db_ -= kVowelMemoryFade * dt;
   if (shape == Articulation::kVowel && db >= vowel_db_) {
@@ -207,11 +237,16 @@ Vowels LipSync::step(const float* window, double step_samples) {
     case Articulation::kRest:
       break;
   }
-  // Opens fast (25 ms); closes a little slower (50 ms) from vowel to vowel, as lips do, but shuts
-  // in 12 ms for a closure, so a /p b m/ of 60 ms reads as closed lips.
-  const bool shut = shape == Articulation::kClosed || shape == Articulation::kRest;
+  // Opens fast (25 ms); closes a little slower (50 ms) from vowel to vowel, as lips do, and
+  // rests (or ends a syllable) in 12 ms. A closure is already shut when its sound shows (the lips' seal is what makes
+  // the gap or the murmur): it snaps, so a /p/ of 40 ms still reads as closed lips.
   for (int v = 0; v < 5; ++v) {
-    const float tau = target[v] > out_[v] ? 0.025f : shut ? 0.012f : 0.050f;
+    // A syllable's end, where the voice falls almost to the gate, closes as quickly as a rest.
+    const bool falling_shut = open < kNearlyShut;
+    const float tau = target[v] > out_[v]                                  ? 0.025f
+                      : shape == Articulation::kClosed                  ? 0.004f
+                      : shape == Articulation::kRest || falling_shut   ? 0.012f
+                                                                        : 0.050f;
     out_[v] += (target[v] - out_[v]) * (1.0f - std::exp(-dt / tau));
   }
   state_.vowels = two_vowels(out_);
@@ -232,42 +267,49 @@ bool LipTrack::get(int64_t f, Vowels& out) {
   return true;
 }
 
-bool LipTrack::ready(int64_t k) const {
+void LipTrack::advance(int64_t upto) {
   const double hop = static_cast<double>(kAudioRate) / kFeatureFps;
-  return done_ || static_cast<int64_t>(std::llround(k * hop)) + LipSync::kWindow / 2 <= total_;
+  const int W = LipSync::kWindow;
+  float w[LipSync::kWindow];
+  while (next_ <= upto) {
+    const double centre = next_ * hop;
+    const int64_t centre_of_step = step_end_ - W / 2;
+    if (centre_of_step > centre + 0.5 * hop) {  // the next step belongs to the next frame
+      done_frames_.push_back(gather_.pick());
+      gather_.clear();
+      ++next_;
+      continue;
+    }
+    if (!done_ && step_end_ > total_) return;  // its window is not complete yet
+    for (int i = 0; i < W; ++i) {
+      const int64_t s = step_end_ - W + i - buf_first_;
+      w[i] = s >= 0 && s < static_cast<int64_t>(buf_.size()) ? buf_[static_cast<size_t>(s)] : 0.0f;
+    }
+    ls_.step(w, LipSync::kHop);
+    gather_.add(ls_.state(), std::abs(static_cast<double>(centre_of_step) - centre));
+    step_end_ += LipSync::kHop;
+    // Keep only what the next step's window reaches.
+    const int64_t keep_from = std::max<int64_t>(0, step_end_ - W);
+    if (keep_from > buf_first_) {
+      const size_t drop = static_cast<size_t>(std::min<int64_t>(keep_from - buf_first_, static_cast<int64_t>(buf_.size())));
+      buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(drop));
+      buf_first_ += static_cast<int64_t>(drop);
+    }
+  }
 }
 
 bool LipTrack::get(int64_t f, MouthState& out) {
-  const double hop = static_cast<double>(kAudioRate) / kFeatureFps;
-  const int half = LipSync::kWindow / 2;
-  auto centre = [&](int64_t k) { return static_cast<int64_t>(std::llround(k * hop)); };
   const int64_t first = next_ - static_cast<int64_t>(done_frames_.size());
   if (f < first) f = first;  // asked again for a frame already let go: the earliest held
   // The look ahead is part of the answer: it waits for those frames too, so the track never
   // depends on how the speech was chunked (offline, the poses trail the speech by far more).
-  if (!ready(f + kAhead)) return false;
-  float w[LipSync::kWindow];
-  for (; next_ <= f + kAhead && ready(next_); ++next_) {
-    const int64_t start = centre(next_) - half;
-    for (int i = 0; i < LipSync::kWindow; ++i) {
-      const int64_t s = start + i - buf_first_;
-      w[i] = s >= 0 && s < static_cast<int64_t>(buf_.size()) ? buf_[static_cast<size_t>(s)] : 0.0f;
-    }
-    ls_.step(w, hop);
-    done_frames_.push_back(ls_.state());
-  }
-  // Frames before f are not asked for again (f only grows), but the one at f may be.
+  advance(f + kAhead);
+  if (next_ <= f + kAhead) return false;
   while (next_ - static_cast<int64_t>(done_frames_.size()) < f) done_frames_.pop_front();
   out = done_frames_.front();
   out.loudness_ahead = out.loudness;
-  for (const MouthState& m : done_frames_) out.loudness_ahead = std::max(out.loudness_ahead, m.loudness);
-  // Keep only what the next frame's window can reach.
-  const int64_t keep_from = std::max<int64_t>(0, centre(next_) - half);
-  if (keep_from > buf_first_) {
-    const size_t drop = static_cast<size_t>(std::min<int64_t>(keep_from - buf_first_, static_cast<int64_t>(buf_.size())));
-    buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(drop));
-    buf_first_ += static_cast<int64_t>(drop);
-  }
+  for (size_t k = 0; k <= static_cast<size_t>(kAhead) && k < done_frames_.size(); ++k)
+    out.loudness_ahead = std::max(out.loudness_ahead, done_frames_[k].loudness);
   return true;
 }
 

@@ -39,34 +39,56 @@ struct MouthState {
   double capture_time = std::numeric_limits<double>::quiet_NaN();  // live: FaceWeights::mouth_capture_time
 };
 
+// What a frame (or a live tick) shows of the 10 ms steps inside it: the most closed moment when
+// the lips closed there (a /p b m/ lasts 50-100 ms and must not fall between two frames), else
+// the step nearest the frame's time; the loudness is the loudest step's.
+class StepGather {
+ public:
+  void add(const MouthState& s, double distance);  // distance from the frame's time (smaller wins)
+  bool empty() const { return !any_; }
+  MouthState pick() const;
+  void clear() { *this = StepGather(); }
+
+ private:
+  bool any_ = false, closure_ = false;
+  MouthState nearest_, closed_;
+  double nearest_d_ = 0;
+  float closed_total_ = 0, loudest_ = 0;
+};
+
 class LipSync {
  public:
   static constexpr int kWindow = 480;  // 30 ms at 16 kHz
+  static constexpr int kHop = 160;     // one step every 10 ms, on a grid of the stream's samples
 
-  // Live: mono 16 kHz samples in order, any chunk size (keeps the newest window).
+  // Live: mono 16 kHz samples in order, any chunk size.
   void push(const float* pcm, size_t n);
-  // Live: the mouth for the newest window, smoothed over the samples since the last call.
+  // Live: steps over every grid window the samples since the last call completed, and returns
+  // what they show (StepGather: a closure among them, else the newest); state() is that.
   Vowels update();
+  // Samples from the end of the newest window update() analysed to the newest sample pushed.
+  int64_t lag_samples() const { return pushed_ - last_end_; }
 
   // One analysis step over `window` (kWindow samples), `step_samples` after the previous one.
   Vowels step(const float* window, double step_samples);
-  // The last step's state (its vowels are what step() returned).
+  // The last step's state (its vowels are what step() returned), or update()'s pick.
   const MouthState& state() const { return state_; }
 
  private:
-  std::array<float, kWindow> ring_{};
-  size_t pos_ = 0;
-  int64_t pushed_ = 0, analysed_at_ = 0;
+  static constexpr int kRing = 2048;  // what update() can reach back to: 128 ms
+  std::array<float, kRing> ring_{};
+  int64_t pushed_ = 0, next_end_ = kHop, last_end_ = 0;
   float floor_db_ = -70.0f, peak_db_ = -45.0f;  // the first speech sets the peak
   Vowels shape_{0.2f, 0.2f, 0.2f, 0.2f, 0.2f};  // the last vowel distribution heard
   Vowels out_{};
   MouthState state_;
   float vowel_db_ = -120.0f, vowel_mol_ = 0.0f;  // the recent loudest vowel: level, mid over low
+  float since_vowel_ = 10.0f;                     // seconds since an open vowel
 };
 
-// Offline, as the samples arrive: frame f's window is centred on its time f / 30 s, so the
-// mouth lines up with the speech in a video. Holds one window of samples and the frames not yet
-// taken, whatever the length of the speech.
+// Offline, as the samples arrive: the same 10 ms steps on the same grid as live, and frame f shows
+// those centred within half a frame of its time f / 30 s (StepGather), so the mouth lines up with
+// the speech in a video. Holds a window of samples and a few frames, whatever the speech's length.
 class LipTrack {
  public:
   void push(const float* pcm, size_t n);
@@ -78,11 +100,13 @@ class LipTrack {
   static constexpr int kAhead = 8;  // 270 ms: longer than a blink
 
  private:
-  bool ready(int64_t k) const;  // frame k's window is complete
+  void advance(int64_t upto);  // completes frames up to `upto` as far as the samples reach
   std::vector<float> buf_;  // samples from buf_first_ on
-  int64_t buf_first_ = 0, total_ = 0, next_ = 0;  // next_: the next frame to analyse
+  int64_t buf_first_ = 0, total_ = 0, next_ = 0;  // next_: the next frame to complete
+  int64_t step_end_ = 0;    // the end sample of the next step's window
   bool done_ = false;
   std::deque<MouthState> done_frames_;  // frames next_ - size() .. next_ - 1
+  StepGather gather_;       // the steps of frame next_ so far
   LipSync ls_;
 };
 

@@ -73,19 +73,6 @@ MouthCues mouth_cues(const float* w, int n) {
   c.upper_db = to_db(band[2] * norm);
   c.high_db = to_db(band[3] * norm);
 
-  // Periodicity: the best normalised correlation of the window with itself shifted by one
-  // pitch period (60-400 Hz).
-  double best = 0;
-  for (int lag = 40; lag <= 267 && lag < n / 2; ++lag) {
-    double xy = 0, xx = 0, yy = 0;
-    for (int i = 0; i + lag < n; ++i) {
-      xy += static_cast<double>(w[i]) * w[i + lag];
-      xx += static_cast<double>(w[i]) * w[i];
-      yy += static_cast<double>(w[i + lag]) * w[i + lag];
-    }
-    if (xx > 0 && yy > 0) best = std::max(best, xy / std::sqrt(xx * yy));
-  }
-  c.voicing = static_cast<float>(std::clamp(best, 0.0, 1.0));
   return c;
 }
 

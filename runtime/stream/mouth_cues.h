@@ -1,8 +1,8 @@
 // What the spectrum of one 30 ms window says about the lips, beside the formants: how loud it
-// is, where its energy lies (below 400 Hz, 400-2500 Hz, 2500-4000 Hz, above 4 kHz) and how
-// periodic it is. Closed lips leave a nasal murmur (/m/: a low resonance, almost nothing above
-// it) or a voice bar (/b/), and a stop's gap; fricatives put their energy high and are not
-// periodic, sibilants (/s z sh/) the most of all. Causal: the window alone decides.
+// is and where its energy lies (80-400 Hz, 400-2500 Hz, 2500-4000 Hz, 4000-7800 Hz). Closed lips
+// leave a nasal murmur (/m/: a low resonance, almost nothing above it) or a voice bar (/b/), and
+// a stop's gap; fricatives spread their energy flat and high, sibilants (/s z sh/) put it highest.
+// Causal: the window alone decides.
 #pragma once
 
 namespace motus {
@@ -13,7 +13,6 @@ struct MouthCues {
   float mid_db = -120;    //   400-2500 Hz
   float upper_db = -120;  //   2500-4000 Hz
   float high_db = -120;   //   4000-7800 Hz
-  float voicing = 0;      // the normalised autocorrelation's peak at 60-400 Hz lags, 0..1
   // The balance of the spectrum: mid over low (a vowel's F1/F2 against a nasal's murmur) and the
   // high bands over the rest (frication).
   float mid_over_low() const { return mid_db - low_db; }

@@ -33,8 +33,8 @@ LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, doubl
 MouthState LivePipeline::mouth() {
   lips_.update();
   MouthState v = lips_.state();
-  // Capture of the middle of the lip sync's window -> this pose going out.
-  const double window_centre = 0.5 * LipSync::kWindow / kAudioRate;
+  // Capture of the middle of the lip sync's newest window -> this pose going out.
+  const double window_centre = (0.5 * LipSync::kWindow + static_cast<double>(lips_.lag_samples())) / kAudioRate;
   if (lips_fresh_) v.capture_time = lips_capture_ - window_centre;
   if (lips_fresh_) {
     std::lock_guard<std::mutex> lock(mouth_mu_);

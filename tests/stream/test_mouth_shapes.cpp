@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 
 #include "runtime/stream/features.h"
 #include "runtime/stream/mouth_cues.h"
@@ -99,9 +100,13 @@ TEST(MouthSet, FricativesNarrowTheMouth) {
   }
 }
 
+// For tuning: every frame's cues and mouth (MOUTH_TEXT, MOUTH_VOICE, MOUTH_WPM choose the speech).
 TEST(MouthSet, DISABLED_DumpCues) {
-  for (const char* t : {"[[pA:pA:pA:]]", "[[mA:mA:mA:]]", "[[bA:bA:bA:]]", "[[fA:fA:]]", "[[sA:sA:]]", "[[i:i:]]", "[[u:u:]]"}) {
-    const std::vector<float> pcm = espeak(t);
+  const char* text = std::getenv("MOUTH_TEXT");
+  const char* voice = std::getenv("MOUTH_VOICE");
+  const char* wpm = std::getenv("MOUTH_WPM");
+  for (const char* t : {text ? text : "[[pA:pA:pA:]]"}) {
+    const std::vector<float> pcm = espeak(t, voice ? voice : "en", wpm ? std::atoi(wpm) : 110);
     const auto m = mouth_track(pcm.data(), pcm.size(), frame_count(static_cast<int64_t>(pcm.size())));
     std::printf("== %s\n", t);
     for (size_t f = 0; f < m.size(); ++f) {
@@ -112,8 +117,8 @@ TEST(MouthSet, DISABLED_DumpCues) {
         w[i] = j >= 0 && j < static_cast<int64_t>(pcm.size()) ? pcm[static_cast<size_t>(j)] : 0.0f;
       }
       const MouthCues q = mouth_cues(w, 480);
-      std::printf("%3zu db %6.1f L %6.1f M %6.1f U %6.1f H %6.1f v %.2f mol %6.1f hf %6.1f | shape %d top %.2f loud %.2f\n", f, q.db,
-                  q.low_db, q.mid_db, q.upper_db, q.high_db, q.voicing, q.mid_over_low(), q.high_over_rest(),
+      std::printf("%3zu db %6.1f L %6.1f M %6.1f U %6.1f H %6.1f mol %6.1f hf %6.1f | shape %d top %.2f loud %.2f\n", f, q.db,
+                  q.low_db, q.mid_db, q.upper_db, q.high_db, q.mid_over_low(), q.high_over_rest(),
                   static_cast<int>(m[f].shape), largest(m[f].vowels), m[f].loudness);
     }
   }
