@@ -70,7 +70,7 @@ extern "C" {
  * Sorrow, Fun (motus_expression_name); since 0.3. */
 #define MOTUS_EXPRESSION_COUNT 10
 /* The eyes' look directions (motus_gaze.look, motus_look_name): LookUp, LookDown, LookLeft,
- * LookRight; since 0.5. */
+ * LookRight; added after 0.4.0 (new calls, no ABI change). */
 #define MOTUS_LOOK_COUNT 4
 /* Live mode's input queue holds this much audio (at any input rate). */
 #define MOTUS_LIVE_INPUT_SECONDS 8
@@ -147,8 +147,8 @@ typedef struct motus_stats {
                              * so at create, with a window length that fits) */
 } motus_stats;
 
-/* Since 0.5: where the eyes of the pose motus_stream_poll_pose returned last look (they mostly
- * meet the camera, with saccades, glances away at pauses, and turn against the head to keep their
+/* Added after 0.4.0 (a new call, no ABI change): where the eyes of the pose that
+ * motus_stream_poll_pose returned last look (they mostly meet the camera, with saccades, glances away at pauses, and turn against the head to keep their
  * target: docs/face.md). Use the form the avatar's LookAt takes: yaw/pitch (VRM's LookAt input,
  * for the host's own range maps), the Look* expression weights, or eye bone rotations; the last
  * two with VRM 1.0's default ranges (a 90 degree look = weight 1, or 10 degrees of eye bone). */
@@ -247,7 +247,7 @@ MOTUS_API int motus_stream_get_guidance(motus_stream* stream, float* out);
 MOTUS_API int motus_stream_set_smoothing(motus_stream* stream, float cutoff_hz);
 MOTUS_API int motus_stream_get_smoothing(motus_stream* stream, float* out);
 /* The gaze of the pose the last successful motus_stream_poll_pose returned (all zero before the
- * first); out->size must be set. Since 0.5. */
+ * first); out->size must be set. */
 MOTUS_API int motus_stream_get_gaze(motus_stream* stream, motus_gaze* out);
 /* out->size must be set (sizeof(motus_stats)); 0 is read as the 0.2 layout without `size`. */
 MOTUS_API int motus_stream_get_stats(motus_stream* stream, motus_stats* out);
@@ -280,7 +280,7 @@ MOTUS_API int motus_bone_parent(int bone);
 MOTUS_API const char* motus_expression_name(int i);
 MOTUS_API const char* motus_expression_name_vrm1(int i);
 /* VRM 0.x name of look direction `i` (0..MOTUS_LOOK_COUNT-1: "LookUp", "LookDown", "LookLeft",
- * "LookRight"), NULL out of range; motus_look_name_vrm1 gives "lookUp", ... Since 0.5. */
+ * "LookRight"), NULL out of range; motus_look_name_vrm1 gives "lookUp", ... */
 MOTUS_API const char* motus_look_name(int i);
 MOTUS_API const char* motus_look_name_vrm1(int i);
 
