@@ -89,7 +89,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   std::vector<float> pcm;
   motus_pose pose;
   for (int op = 0; op < 48 && in.n > 0; ++op) {
-    switch (in.u8() % 9) {
+    switch (in.u8() % 10) {
       case 0: {
         const int rate = pick_rate(in);
         const size_t count = std::min<size_t>(in.u16() % 3000, budget - std::min(budget, fed));
@@ -129,6 +129,19 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         break;
       }
       case 8: (void)std::strlen(motus_last_error(ctx)); break;
+      case 9: {
+        // The gaze of the last polled pose: any size the host claims, NULL, before any pose.
+        motus_gaze g{};
+        g.size = in.u8() & 2 ? sizeof g : in.u16();
+        if (motus_stream_get_gaze(ctx, in.u8() & 1 ? &g : nullptr) == MOTUS_OK && g.size == sizeof g) {
+          if (!std::isfinite(g.yaw_deg) || !std::isfinite(g.pitch_deg)) __builtin_trap();
+          for (float w : g.look)
+            if (!(w >= 0.0f && w <= 1.0f)) __builtin_trap();
+        }
+        (void)motus_look_name(static_cast<int8_t>(in.u8()));
+        (void)motus_look_name_vrm1(static_cast<int8_t>(in.u8()));
+        break;
+      }
     }
   }
   motus_destroy(ctx);  // with or without finish, with threads running
