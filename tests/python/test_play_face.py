@@ -1,7 +1,7 @@
 """`motus play` gives the avatar a face: on a motion that never moves, the only pixels that
-change are the face's, and with --audio the lips follow the speech on many frames while without
-it only the blinks change a few. Frames are decoded with the ffmpeg program (installed by the
-test set-up)."""
+change are the face's. Without --audio only the eyes move (blinks, saccades: docs/face.md); with
+it the lips follow the speech too, below the eyes, on many frames. Frames are decoded with the
+ffmpeg program (installed by the test set-up)."""
 import os
 import pathlib
 import shutil
@@ -58,9 +58,15 @@ def test_play_face_talks_with_the_speech_and_blinks_without(tmp_path):
     n_talk, rows_talk = changed_frames(talking)
     n_quiet, rows_quiet = changed_frames(quiet)
     assert len(talking) == len(quiet) == 240
-    # 8 s (the speech is 18 s): the mouth is open on many frames; silent, only blinks (every 2.5-6 s).
-    assert n_talk > 40, n_talk
-    assert n_quiet < n_talk / 2, (n_quiet, n_talk)
-    assert n_quiet > 0, "no blink in 8 s"
+    # Silent, the eyes alone move (blinks, saccades): some frames change, in a few rows.
+    assert n_quiet > 0, "the eyes never moved in 8 s"
+    eyes_bottom = rows_quiet.max()
+    # 8 s (the speech is 18 s): the mouth, below the eyes, opens on many frames.
+    d = np.abs(talking - talking[0]).sum(axis=3) > 40
+    mouth_frames = int((d[:, eyes_bottom + 2:, :].reshape(len(talking), -1).sum(axis=1) > 3).sum())
+    print(f"play: eyes move on {n_quiet} silent frames (rows to {eyes_bottom}); the mouth below them on {mouth_frames} talking frames")
+    assert mouth_frames > 40, (mouth_frames, eyes_bottom)
+    assert n_talk >= mouth_frames
     # The body never moves: what changes is in the upper part of the shot (the head).
     assert rows_talk.max() < 180 * 0.5, rows_talk.max()
+    assert rows_quiet.max() < 180 * 0.5, rows_quiet.max()
