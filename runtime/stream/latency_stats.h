@@ -32,7 +32,8 @@ class LatencyStats {
 
 struct PipelineStats;
 // The `--stats-json` document: {"latency_ms": {"p50", "p95", "max"}, "mouth_latency_ms": {the
-// same, for the lip sync's path}, "deadline_misses",
+// same, for the lip sync's path}, "mouth_sent_latency_ms": {the same, to the VMC frame sent; only
+// with a VMC sink}, "deadline_misses",
 // "windows", "frames", "smoothing": {"cutoff_hz", "lag_ms"}, "audio": {"dropped", "nonfinite",
 // "clipped", "capacity_seconds"}}.
 std::string stats_json(const PipelineStats& stats);
