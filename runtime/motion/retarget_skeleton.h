@@ -10,6 +10,8 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 
+#include "runtime/motion/face_weights.h"
+
 namespace motus {
 
 struct RetargetBone {
@@ -19,8 +21,19 @@ struct RetargetBone {
   glm::quat rest_rotation{1, 0, 0, 0};  // local rest rotation
 };
 
+// The avatar's eye bones, when it looks by bone (VRM lookAt type bone), kept beside the solved
+// skeleton: their rest relative to the Head (as the skeleton's bones are stored), the Head's
+// rest world rotation (the look turns about its axes) and the file's range maps.
+struct RetargetEyes {
+  bool present = false;
+  RetargetBone bones[2];  // LeftEye, RightEye
+  glm::quat head_rest_world{1, 0, 0, 0};
+  LookRanges ranges = LookRanges::bones();
+};
+
 struct RetargetSkeleton {
   std::vector<RetargetBone> bones;
+  RetargetEyes eyes;  // not part of the solve
   // The turn from the avatar file's own axes to motus space (Y up, facing +Z) that the root's rest
   // rotation includes: 180 degrees about Y for VRM 0.x, identity for VRM 1.0. A receiver loads
   // the file in its own axes, so the VMC stream takes it back out (vmc_pose.h).

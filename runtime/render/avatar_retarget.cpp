@@ -81,6 +81,23 @@ RetargetSkeleton retarget_skeleton(const Avatar& avatar) {
     node_of.push_back(node);
     skel.bones.push_back(std::move(rb));
   }
+  // Eyes that turn for the look, stored relative to the Head like the bones above.
+  const int head = avatar.humanoid[bone_index("Head")];
+  if (avatar.look_at == Avatar::LookAt::Bone && head >= 0 && avatar.eye_nodes[0] >= 0 && avatar.eye_nodes[1] >= 0) {
+    const Rigid& h = world[head];
+    const glm::quat inv = glm::inverse(h.rotation);
+    skel.eyes.present = true;
+    skel.eyes.head_rest_world = h.rotation;
+    skel.eyes.ranges = avatar.look_ranges;
+    for (int e = 0; e < 2; ++e) {
+      const Rigid& w = world[avatar.eye_nodes[e]];
+      RetargetBone& rb = skel.eyes.bones[e];
+      rb.name = e == 0 ? "LeftEye" : "RightEye";
+      rb.parent = skel.find("Head");
+      rb.rest_translation = inv * (w.position - h.position);
+      rb.rest_rotation = glm::normalize(inv * w.rotation);
+    }
+  }
   return skel;
 }
 

@@ -57,4 +57,25 @@ VmcFrame retargeted_to_vmc(const RetargetPose& pose, const RetargetSkeleton& ava
   return f;
 }
 
+void add_retargeted_eyes(VmcFrame& f, const RetargetSkeleton& avatar, const FaceWeights& face) {
+  if (!avatar.eyes.present || !face.valid) return;
+  const glm::quat o = glm::normalize(avatar.orientation);
+  const bool vrm0 = std::abs(std::abs(o.w) - 1.0f) >= 1e-7f;
+  const glm::quat h = glm::normalize(avatar.eyes.head_rest_world);
+  for (int e = 0; e < 2; ++e) {
+    float yaw = 0, pitch = 0;
+    eye_angles(face, e == 0, avatar.eyes.ranges, yaw, pitch);
+    // The look turns the eye about the head's up and side (motus axes at rest); in the Head's
+    // frame that is h^-1 g h, ahead of the eye's own rest rotation.
+    const glm::quat g = glm::angleAxis(glm::radians(yaw), glm::vec3(0, 1, 0)) * glm::angleAxis(glm::radians(-pitch), glm::vec3(1, 0, 0));
+    const RetargetBone& b = avatar.eyes.bones[e];
+    const glm::quat q = glm::normalize(glm::inverse(h) * g * h * b.rest_rotation);
+    // As retargeted_to_vmc sends every bone below the root: a VRM 0.x file's turn taken back out.
+    if (vrm0)
+      f.bones.push_back({b.name, to_unity(o * b.rest_translation), to_unity(glm::normalize(o * q * glm::inverse(o)))});
+    else
+      f.bones.push_back({b.name, to_unity(b.rest_translation), to_unity(q)});
+  }
+}
+
 }  // namespace motus::vtuber

@@ -23,4 +23,8 @@ VmcFrame pose_to_vmc(const Pose& pose, const Skeleton& skel, float time);
 // rotation count that does not match.
 VmcFrame retargeted_to_vmc(const RetargetPose& pose, const RetargetSkeleton& avatar, float time);
 
+// The avatar's LeftEye / RightEye bones (when it looks by bone: avatar.eyes) turned for `face`'s
+// look by its own ranges, in the same form as retargeted_to_vmc's bones; nothing otherwise.
+void add_retargeted_eyes(VmcFrame& frame, const RetargetSkeleton& avatar, const FaceWeights& face);
+
 }  // namespace motus::vtuber

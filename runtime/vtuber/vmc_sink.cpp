@@ -76,6 +76,7 @@ void VmcSink::solve_loop() {
       f.capture_time = pose.capture_time;
       f.publish_time = pose.publish_time;
       add_face(f, pose.face);
+      add_retargeted_eyes(f, retargeter_->avatar(), pose.face);
       sender_.push(std::move(f));
     } catch (const std::exception& e) {
       // A pose the solver cannot take is skipped, not the end of the stream (the next one may be fine).

@@ -34,7 +34,8 @@ class VmcSink : public PoseSink {
  private:
   void solve_loop();
   void add_face(VmcFrame& f, const FaceWeights& face) const;
-  // The canonical stream's LeftEye / RightEye bones (the retargeted one sends the Look* blends).
+  // The canonical stream's LeftEye / RightEye bones (the retargeted one sends its avatar's own,
+  // add_retargeted_eyes).
   void add_eyes(VmcFrame& f, const FaceWeights& face) const;
   // Declared before the sender: queued frames name the avatar's bones until the sender's
   // destructor has flushed them.

@@ -458,3 +458,55 @@ TEST(VrmRetarget, SharedVrm0AvatarStreamsFacingForward) {
   }
   EXPECT_LT(tgt.at("LeftHand").first.x - hips.x, 0.0f);
 }
+
+// An avatar that looks by eye bones gets them in the retargeted stream too: each eye turns by its
+// range map (45 of 90 degrees: 5 of 10) toward the avatar's left (Unity -X) for a look left and up
+// for a look up, about the head as it is posed, for both VRM versions.
+TEST(VrmRetarget, RetargetedStreamTurnsTheEyeBones) {
+  for (int version : {0, 1}) {
+    SCOPED_TRACE("VRM " + std::to_string(version));
+    render::Avatar av = loaded(version).avatar;
+    const int head = av.humanoid[bone_index("Head")];
+    ASSERT_GE(head, 0);
+    for (float sx : {1.0f, -1.0f}) {
+      render::AvatarNode eye;
+      eye.name = sx > 0 ? "J_Adj_L_FaceEye" : "J_Adj_R_FaceEye";
+      eye.parent = head;
+      eye.translation = glm::normalize(av.orientation) * glm::vec3(sx * 0.03f, 0.07f, 0.08f);  // in the file's axes
+      av.nodes.push_back(eye);
+    }
+    av.eye_nodes = {static_cast<int>(av.nodes.size()) - 2, static_cast<int>(av.nodes.size()) - 1};
+    av.look_at = render::Avatar::LookAt::Bone;
+    av.look_ranges = LookRanges::bones();
+    const RetargetSkeleton skel = render::retarget_skeleton(av);
+    ASSERT_TRUE(skel.eyes.present);
+    std::vector<int> parent;
+    for (const RetargetBone& b : skel.bones) parent.push_back(b.parent);
+    parent.push_back(skel.find("Head"));
+    parent.push_back(skel.find("Head"));
+    Retargeter rt(skel);
+    const RetargetPose solved = rt.solve(gesture(12));
+    auto eyes_for = [&](float yaw, float pitch) {
+      FaceWeights f;
+      f.valid = true;
+      f.gaze_yaw = yaw, f.gaze_pitch = pitch;
+      vtuber::VmcFrame frame = vtuber::retargeted_to_vmc(solved, skel, 0.0f);
+      vtuber::add_retargeted_eyes(frame, skel, f);
+      EXPECT_EQ(frame.bones.size(), parent.size());
+      return unity_world(frame, parent);
+    };
+    const auto ahead = eyes_for(0, 0), left = eyes_for(45, 0), up = eyes_for(0, 45);
+    const glm::quat head_rot = ahead.at("Head").second;
+    for (const char* e : {"LeftEye", "RightEye"}) {
+      const glm::vec3 f0 = ahead.at(e).second * glm::vec3(0, 0, 1), fl = left.at(e).second * glm::vec3(0, 0, 1),
+                      fu = up.at(e).second * glm::vec3(0, 0, 1);
+      EXPECT_NEAR(glm::degrees(std::acos(std::clamp(glm::dot(f0, fl), -1.0f, 1.0f))), 5.0f, 0.2f) << e;
+      EXPECT_GT(glm::dot(fl - f0, head_rot * glm::vec3(-1, 0, 0)), 0.0f) << e << ": a look left turns it to the avatar's left";
+      EXPECT_GT(glm::dot(fu - f0, head_rot * glm::vec3(0, 1, 0)), 0.0f) << e << ": a look up turns it up";
+      // It sits at its own rest offset under the Head, on its side (the left eye on Unity's -X).
+      const glm::vec3 local = glm::inverse(head_rot) * (ahead.at(e).first - ahead.at("Head").first);
+      EXPECT_NEAR(std::abs(local.x), 0.03f, 1e-4f);
+      EXPECT_LT(std::string(e) == "LeftEye" ? local.x : -local.x, 0.0f);
+    }
+  }
+}
