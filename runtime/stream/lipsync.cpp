@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "runtime/stream/features.h"
+#include "runtime/stream/mouth_cues.h"
 
 namespace motus {
 namespace {
@@ -20,6 +21,25 @@ struct Proto {
 };
 constexpr Proto kProtos[5] = {{800, 1300}, {320, 2300}, {330, 1000}, {520, 1950}, {520, 880}};
 constexpr float kSpread = 0.16f;  // log-frequency distance at which a vowel's pull halves twice
+
+// Articulation thresholds, dB (mouth_cues.h), set on espeak-ng's consonants and checked on real
+// speech (docs/face.md, "Lips").
+constexpr float kDigitalSilence = -100.0f;  // dBFS
+constexpr float kGateBelowPeak = 30.0f;       // the open gate sits at most this far under the peak
+constexpr float kConsonantBelowPeak = 40.0f;  // quieter than this is no consonant either
+constexpr float kSibilantTilt = 6.0f;         // high bands over the rest: /s z sh/
+constexpr float kFricativeTilt = -4.0f;       // a flat spectrum ...
+constexpr float kFricativeBelowPeak = 15.0f;  // ... and weak: /f v th/ (a loud one is /i/)
+constexpr float kClosedDrop = 6.0f;           // a closure is this much under the last vowel ...
+constexpr float kClosedTiltDrop = 12.0f;      // ... with its mid band this much lower against its low
+constexpr float kClosedTilt = -12.0f;         // or, alone: mid this far under low (a voice bar)
+constexpr float kClosedHigh = -10.0f;         // and little frication
+constexpr float kVowelMemoryFade = 25.0f;     // dB/s
+constexpr float kNearlyShut = 0.05f;          // openness under which a vowel is ending
+constexpr float kStopGap = 0.25f;             // s: silence this soon after a vowel is a stop's gap
+// The narrow shapes, as vowel weights every receiver has.
+constexpr float kSibilantI = 0.22f, kSibilantE = 0.08f;
+constexpr float kSlitI = 0.09f, kSlitU = 0.07f;
 
 // Autocorrelation LPC by Levinson-Durbin; false when the window has no energy.
 bool lpc(const float* x, int n, double* a) {
@@ -80,64 +100,159 @@ bool formants(const float* window, int n, float& f1, float& f2) {
   return f1 < 1100.0f;
 }
 
+void StepGather::add(const MouthState& s, double distance) {
+  const float total = s.vowels[0] + s.vowels[1] + s.vowels[2] + s.vowels[3] + s.vowels[4];
+  const bool closure = s.shape == Articulation::kClosed || s.shape == Articulation::kRest;
+  if (!any_ || distance < nearest_d_) nearest_ = s, nearest_d_ = distance;
+  if (closure && (!closure_ || total < closed_total_)) closed_ = s, closed_total_ = total, closure_ = true;
+  loudest_ = any_ ? std::max(loudest_, s.loudness) : s.loudness;
+  any_ = true;
+}
+
+MouthState StepGather::pick() const {
+  MouthState m = closure_ ? closed_ : nearest_;
+  m.loudness = m.loudness_ahead = loudest_;
+  return m;
+}
+
 void LipSync::push(const float* pcm, size_t n) {
-  for (size_t i = 0; i < n; ++i) {
-    ring_[pos_] = pcm[i];
-    pos_ = (pos_ + 1) % kWindow;
-  }
+  for (size_t i = 0; i < n; ++i) ring_[static_cast<size_t>((pushed_ + static_cast<int64_t>(i)) % kRing)] = pcm[i];
   pushed_ += static_cast<int64_t>(n);
 }
 
 Vowels LipSync::update() {
+  // A caller that fell far behind resumes at the oldest window the ring still holds.
+  const int64_t oldest = ((pushed_ - kRing + kWindow + kHop - 1) / kHop) * kHop;
+  if (next_end_ < oldest) next_end_ = oldest;
+  StepGather g;
   float w[kWindow];
-  for (int i = 0; i < kWindow; ++i) w[i] = ring_[(pos_ + static_cast<size_t>(i)) % kWindow];
-  const double step = static_cast<double>(pushed_ - analysed_at_);
-  analysed_at_ = pushed_;
-  return step > 0 ? this->step(w, step) : out_;
+  for (; next_end_ <= pushed_; next_end_ += kHop) {
+    for (int i = 0; i < kWindow; ++i) {
+      const int64_t at = next_end_ - kWindow + i;
+      w[i] = at >= 0 ? ring_[static_cast<size_t>(at % kRing)] : 0.0f;
+    }
+    step(w, kHop);
+    g.add(state_, static_cast<double>(pushed_ - next_end_));  // the newest is nearest
+    last_end_ = next_end_;
+  }
+  if (!g.empty()) state_ = g.pick();
+  return state_.vowels;
+}
+
+Vowels two_vowels(const Vowels& v) {
+  int a = 0, b = -1;
+  for (int i = 1; i < 5; ++i)
+    if (v[static_cast<size_t>(i)] > v[static_cast<size_t>(a)]) a = i;
+  for (int i = 0; i < 5; ++i)
+    if (i != a && (b < 0 || v[static_cast<size_t>(i)] > v[static_cast<size_t>(b)])) b = i;
+  Vowels out{};
+  const float first = std::clamp(v[static_cast<size_t>(a)], 0.0f, 1.0f);
+  out[static_cast<size_t>(a)] = first;
+  out[static_cast<size_t>(b)] = std::clamp(std::min(v[static_cast<size_t>(b)], kSecondVowelCap * first), 0.0f, 1.0f - first);
+  return out;
 }
 
 Vowels LipSync::step(const float* window, double step_samples) {
-  double e = 0;
-  for (int i = 0; i < kWindow; ++i) e += static_cast<double>(window[i]) * window[i];
-  const float db = 10.0f * std::log10(static_cast<float>(e / kWindow) + 1e-12f);
+  const MouthCues cues = mouth_cues(window, kWindow);
+  const float db = cues.db;
   const float dt = static_cast<float>(step_samples / kRate);
   // The floor follows the quietest level quickly down and slowly up (1 dB/s); the peak the
   // loudest quickly up and slowly down (2 dB/s), so openness is relative to this speaker here.
-  floor_db_ = db < floor_db_ ? db : std::min(floor_db_ + 1.0f * dt, db);
+  // Digital silence (a muted input, a file's padding) says nothing about the room: it leaves the floor.
+  if (db > kDigitalSilence) floor_db_ = db < floor_db_ ? db : std::min(floor_db_ + 1.0f * dt, db);
   peak_db_ = db > peak_db_ ? db : peak_db_ - 2.0f * dt;
   peak_db_ = std::max(peak_db_, floor_db_ + 25.0f);
-  // Openness grows with the square of the level above the gate (9 dB over the floor), reaching 1
-  // at the speaker's recent peak: syllables open the mouth, the dips between them close it.
-  const float gate = floor_db_ + 9.0f;
+  // Openness grows with the square of the level above the gate, reaching 1 at the speaker's
+  // recent peak. The gate is 9 dB over the floor, or 30 dB under the peak where the floor is
+  // lower still (digital silence between words): a stop's gap falls below it and closes the lips.
+  const float gate = std::max(floor_db_ + 9.0f, peak_db_ - kGateBelowPeak);
   const float rel = std::clamp((db - gate) / std::max(peak_db_ - gate, 1.0f), 0.0f, 1.0f);
   float open = rel * rel;
   if (db < -65.0f) open = 0.0f;  // digital silence or a muted microphone
-  if (open > 0.0f) {
-    float f1 = 0, f2 = 0;
-    if (formants(window, kWindow, f1, f2)) {
-      Vowels p{};
-      float sum = 0;
-      for (int v = 0; v < 5; ++v) {
-        const float d1 = std::log(f1 / kProtos[v].f1), d2 = std::log(f2 / kProtos[v].f2);
-        p[v] = std::exp(-(d1 * d1 + d2 * d2) / (2.0f * kSpread * kSpread));
-        sum += p[v];
-      }
-      if (sum > 1e-6f)
-        for (int v = 0; v < 5; ++v) shape_[v] = p[v] / sum;
+  // Consonants are quieter than vowels: they are looked for from a lower gate (6 dB over the
+  // floor), so a soft /f/ narrows the mouth instead of resting it.
+  const bool audible = db > floor_db_ + 6.0f && db >= -65.0f && db > peak_db_ - kConsonantBelowPeak;
+  // Frication only counts beside speech, a vowel heard within about the last second: a steady
+  // hiss is no /s/.
+  const bool near_vowel = vowel_db_ > floor_db_ + 15.0f;
+  Articulation shape = Articulation::kRest;
+  if (audible) {
+    const float hf = cues.high_over_rest();
+    const bool recent_vowel = vowel_db_ > db + kClosedDrop;  // loudest vowel of the last moment, decayed
+    if (near_vowel && hf > kSibilantTilt) {
+      shape = Articulation::kSibilant;
+    } else if (near_vowel && hf > kFricativeTilt && db < peak_db_ - kFricativeBelowPeak) {
+      shape = Articulation::kLabiodental;  // flat, weak noise: /f v th/
+    } else if (hf < kClosedHigh && ((recent_vowel && cues.mid_over_low() < vowel_mol_ - kClosedTiltDrop) ||
+                                    (cues.mid_over_low() < kClosedTilt && db < peak_db_ - 10.0f))) {
+      // The voice goes on but its energy has sunk below 400 Hz: a nasal murmur or a voice bar.
+      shape = Articulation::kClosed;
+    } else {
+      shape = open > 0.0f ? Articulation::kVowel : Articulation::kClosed;
     }
+  } else if (since_vowel_ < kStopGap) {
+    shape = Articulation::kClosed;  // silence just after a vowel, mid-speech: a stop's closed lips
   }
-  // Opens fast (25 ms) and closes a little slower (60 ms), as lips do.
+  since_vowel_ = shape == Articulation::kVowel && rel > 0.3f ? 0.0f : since_vowel_ + dt;
+  // The loudest vowel of the last moment (it fades by 25 dB/s), the reference a closure drops from.
+  vowel_db_ -= kVowelMemoryFade * dt;
+  if (shape == Articulation::kVowel && db >= vowel_db_) {
+    vowel_db_ = db;
+    vowel_mol_ = cues.mid_over_low();
+  }
+  Vowels target{};
+  switch (shape) {
+    case Articulation::kVowel: {
+        float f1 = 0, f2 = 0;
+        if (formants(window, kWindow, f1, f2)) {
+          Vowels p{};
+          float sum = 0;
+          for (int v = 0; v < 5; ++v) {
+            const float d1 = std::log(f1 / kProtos[v].f1), d2 = std::log(f2 / kProtos[v].f2);
+            p[v] = std::exp(-(d1 * d1 + d2 * d2) / (2.0f * kSpread * kSpread));
+            sum += p[v];
+          }
+          if (sum > 1e-6f)
+            for (int v = 0; v < 5; ++v) shape_[v] = p[v] / sum;
+        }
+        // The strongest vowel takes the openness; a second shows beside it, capped.
+        const Vowels two = two_vowels(shape_);
+        const float lead = std::max(two[0], std::max(two[1], std::max(two[2], std::max(two[3], two[4]))));
+        for (int v = 0; v < 5; ++v) target[v] = open * two[v] / std::max(lead, 1e-6f);
+        float sum = 0;
+        for (float w : target) sum += w;
+        if (sum > 1.0f)
+          for (float& w : target) w /= sum;
+      break;
+    }
+    case Articulation::kSibilant:  // teeth together, lips apart
+      target[1] = kSibilantI;
+      target[3] = kSibilantE;
+      break;
+    case Articulation::kLabiodental:  // the lower lip at the teeth: a slit
+      target[1] = kSlitI;
+      target[2] = kSlitU;
+      break;
+    case Articulation::kClosed:
+    case Articulation::kRest:
+      break;
+  }
+  // Opens fast (25 ms); closes a little slower (50 ms) from vowel to vowel, as lips do, and
+  // rests (or ends a syllable) in 12 ms. A closure is already shut when its sound shows (the lips' seal is what makes
+  // the gap or the murmur): it snaps, so a /p/ of 40 ms still reads as closed lips.
   for (int v = 0; v < 5; ++v) {
-    const float target = open * shape_[v];
-    const float tau = target > out_[v] ? 0.025f : 0.060f;
-    out_[v] += (target - out_[v]) * (1.0f - std::exp(-dt / tau));
+    // A syllable's end, where the voice falls almost to the gate, closes as quickly as a rest.
+    const bool falling_shut = open < kNearlyShut;
+    const float tau = target[v] > out_[v]                                  ? 0.025f
+                      : shape == Articulation::kClosed                  ? 0.004f
+                      : shape == Articulation::kRest || falling_shut   ? 0.012f
+                                                                        : 0.050f;
+    out_[v] += (target[v] - out_[v]) * (1.0f - std::exp(-dt / tau));
   }
-  // A vowel change opens the new shape faster than the old one closes: keep the total <= 1.
-  float sum = 0;
-  for (float w : out_) sum += w;
-  if (sum > 1.0f)
-    for (float& w : out_) w /= sum;
-  return out_;
+  state_.vowels = two_vowels(out_);
+  state_.loudness = state_.loudness_ahead = rel;
+  state_.shape = shape;
+  return state_.vowels;
 }
 
 void LipTrack::push(const float* pcm, size_t n) {
@@ -146,40 +261,74 @@ void LipTrack::push(const float* pcm, size_t n) {
 }
 
 bool LipTrack::get(int64_t f, Vowels& out) {
-  const double hop = static_cast<double>(kAudioRate) / kFeatureFps;
-  const int half = LipSync::kWindow / 2;
-  auto centre = [&](int64_t k) { return static_cast<int64_t>(std::llround(k * hop)); };
-  if (f < next_) {  // asked again for the frame just computed
-    out = last_;
-    return true;
-  }
-  if (!done_ && centre(f) + half > total_) return false;
-  float w[LipSync::kWindow];
-  for (; next_ <= f; ++next_) {
-    const int64_t start = centre(next_) - half;
-    for (int i = 0; i < LipSync::kWindow; ++i) {
-      const int64_t s = start + i - buf_first_;
-      w[i] = s >= 0 && s < static_cast<int64_t>(buf_.size()) ? buf_[static_cast<size_t>(s)] : 0.0f;
-    }
-    last_ = ls_.step(w, hop);
-  }
-  // Keep only what the next frame's window can reach.
-  const int64_t keep_from = std::max<int64_t>(0, centre(next_) - half);
-  if (keep_from > buf_first_) {
-    const size_t drop = static_cast<size_t>(std::min<int64_t>(keep_from - buf_first_, static_cast<int64_t>(buf_.size())));
-    buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(drop));
-    buf_first_ += static_cast<int64_t>(drop);
-  }
-  out = last_;
+  MouthState m;
+  if (!get(f, m)) return false;
+  out = m.vowels;
   return true;
 }
 
-std::vector<Vowels> lipsync_track(const float* pcm16k, size_t n, int64_t frames) {
-  std::vector<Vowels> out(static_cast<size_t>(std::max<int64_t>(frames, 0)));
+void LipTrack::advance(int64_t upto) {
+  const double hop = static_cast<double>(kAudioRate) / kFeatureFps;
+  const int W = LipSync::kWindow;
+  float w[LipSync::kWindow];
+  while (next_ <= upto) {
+    const double centre = next_ * hop;
+    const int64_t centre_of_step = step_end_ - W / 2;
+    if (centre_of_step > centre + 0.5 * hop) {  // the next step belongs to the next frame
+      done_frames_.push_back(gather_.pick());
+      gather_.clear();
+      ++next_;
+      continue;
+    }
+    if (!done_ && step_end_ > total_) return;  // its window is not complete yet
+    for (int i = 0; i < W; ++i) {
+      const int64_t s = step_end_ - W + i - buf_first_;
+      w[i] = s >= 0 && s < static_cast<int64_t>(buf_.size()) ? buf_[static_cast<size_t>(s)] : 0.0f;
+    }
+    ls_.step(w, LipSync::kHop);
+    gather_.add(ls_.state(), std::abs(static_cast<double>(centre_of_step) - centre));
+    step_end_ += LipSync::kHop;
+    // Keep only what the next step's window reaches.
+    const int64_t keep_from = std::max<int64_t>(0, step_end_ - W);
+    if (keep_from > buf_first_) {
+      const size_t drop = static_cast<size_t>(std::min<int64_t>(keep_from - buf_first_, static_cast<int64_t>(buf_.size())));
+      buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(drop));
+      buf_first_ += static_cast<int64_t>(drop);
+    }
+  }
+}
+
+bool LipTrack::get(int64_t f, MouthState& out) {
+  const int64_t first = next_ - static_cast<int64_t>(done_frames_.size());
+  if (f < first) f = first;  // asked again for a frame already let go: the earliest held
+  // The look ahead is part of the answer: it waits for those frames too, so the track never
+  // depends on how the speech was chunked (offline, the poses trail the speech by far more).
+  advance(f + kAhead);
+  if (next_ <= f + kAhead) return false;
+  while (next_ - static_cast<int64_t>(done_frames_.size()) < f) done_frames_.pop_front();
+  out = done_frames_.front();
+  out.loudness_ahead = out.loudness;
+  for (size_t k = 0; k <= static_cast<size_t>(kAhead) && k < done_frames_.size(); ++k)
+    out.loudness_ahead = std::max(out.loudness_ahead, done_frames_[k].loudness);
+  return true;
+}
+
+std::vector<MouthState> mouth_track(const float* pcm16k, size_t n, int64_t frames) {
+  std::vector<MouthState> out(static_cast<size_t>(std::max<int64_t>(frames, 0)));
   LipTrack t;
   t.push(pcm16k, n);
   t.finish();
   for (int64_t f = 0; f < frames; ++f) t.get(f, out[static_cast<size_t>(f)]);
+  return out;
+}
+
+}  // namespace motus
+
+namespace motus {
+
+std::vector<Vowels> lipsync_track(const float* pcm16k, size_t n, int64_t frames) {
+  std::vector<Vowels> out;
+  for (const MouthState& m : mouth_track(pcm16k, n, frames)) out.push_back(m.vowels);
   return out;
 }
 
