@@ -28,6 +28,11 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
+# Windows (cross-built with MinGW-w64 by `make windows`): the same libraries built from Debian's
+# sources, under the same target names (cmake/windows_deps.cmake).
+if(WIN32)
+  include(cmake/windows_deps.cmake)
+else()
 # Third-party libraries: Debian packages only (scripts/setup installs them).
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
@@ -52,6 +57,7 @@ find_package(Ceres REQUIRED)
 # the pthread build behave as the serial one.
 find_library(OPENBLAS_LIB NAMES openblas REQUIRED)
 find_path(OPENBLAS_INCLUDE cblas.h PATH_SUFFIXES openblas REQUIRED)
+endif()
 
 set(MOTUS_ROOT ${CMAKE_SOURCE_DIR})
 add_compile_definitions(MOTUS_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MOTUS_VERSION="${PROJECT_VERSION}")

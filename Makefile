@@ -9,7 +9,7 @@ DEMO_AUDIO ?= assets/samples/beat2_scott_excerpt.wav
 
 SOAK_MINUTES ?= 60
 
-.PHONY: all build demo test test-quick install bench soak setup setup-runtime build-asan build-fuzz test-cpp test-asan test-python test-fuzz clean
+.PHONY: all build windows demo test test-quick install bench soak setup setup-runtime build-asan build-fuzz test-cpp test-asan test-python test-windows test-csharp test-fuzz clean
 
 all: build
 
@@ -21,6 +21,11 @@ setup:
 build: setup-runtime
 	@cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release $(CMAKE_PY) >/dev/null
 	@cmake --build build -j $(JOBS)
+
+# Windows x64, cross-built with MinGW-w64: dist/motus-windows-x64/ and its zip (docs/windows.md).
+# Dependencies are built once from Debian's sources into ~/.cache/motus/ (scripts/windows/deps).
+windows:
+	@JOBS=$(JOBS) scripts/windows/build
 
 demo: build
 	@scripts/demo $(DEMO_AUDIO)
@@ -41,7 +46,7 @@ build-fuzz: build-asan
 
 test: setup
 	@$(MAKE) --no-print-directory build
-	@$(MAKE) --no-print-directory test-cpp test-python build-asan test-asan test-fuzz
+	@$(MAKE) --no-print-directory test-cpp test-python test-csharp test-windows build-asan test-asan test-fuzz
 
 # For iteration, not CI (CI runs `make test`): the release build's C++ tests without the slow
 # ones and the Python tests that stop at the first failure; no sanitizer build, no fuzzing.
@@ -64,6 +69,13 @@ test-python:
 	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q $(wildcard tests/python training/tests)
 test-fuzz:
 	@scripts/run-fuzzers build-asan $(FUZZ_SECONDS)
+# The C# binding under Mono, against the Linux build's libmotus.so (docs/unity.md).
+test-csharp:
+	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q tests/csharp
+# The Windows build (make windows; its dependencies come from the cache after the first run)
+# under Wine, against the Linux build (docs/windows.md).
+test-windows: windows
+	@MOTUS_BUILD=$(CURDIR)/build $(PY) -m pytest -q tests/windows
 
 # Every figure as a ratio against a baseline run beside it: features vs real time, the model vs
 # OpenBLAS on its own shapes and vs the PyTorch twin, rendering vs the default avatar.
@@ -79,4 +91,4 @@ soak: setup
 	@scripts/soak $(SOAK_MINUTES)
 
 clean:
-	rm -rf build build-asan build-fuzz
+	rm -rf build build-asan build-fuzz build-windows dist

@@ -1,6 +1,11 @@
 # The motus CLI: every apps/motus/cmd_*.cpp registers one subcommand (see cli.h), so a new
 # command is a new file, not an edit here.
 file(GLOB motus_cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/motus/*.cpp)
+# Windows: the commands for users (render, live, play, devices, features, convert, complete,
+# version); `bench` and `eval` are developer tools that lean on Linux (/proc, fork, Python).
+if(WIN32)
+  list(FILTER motus_cli_srcs EXCLUDE REGEX "/cmd_(bench|eval)[a-z_]*\\.cpp$")
+endif()
 add_executable(motus ${motus_cli_srcs})
 target_link_libraries(motus PRIVATE motus_all CLI11::CLI11)
 

@@ -4,6 +4,13 @@
 
 function(motus_module name dir)
   file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp ${dir}/*.c)
+  # *_win.cpp hold the Windows side of a platform seam: OSMesa has no place there (a hidden
+  # GLFW window stands in, render/hidden_context_win.cpp), nor liblo (vtuber/vmc_packet_win.cpp).
+  if(WIN32)
+    list(FILTER srcs EXCLUDE REGEX "/(osmesa_[a-z]+|vmc_packet)\\.cpp$")
+  else()
+    list(FILTER srcs EXCLUDE REGEX "_win\\.cpp$")
+  endif()
   if(NOT srcs)
     set(srcs ${CMAKE_CURRENT_SOURCE_DIR}/empty.cpp)
   endif()

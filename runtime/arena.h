@@ -7,6 +7,9 @@
 #include <cstdlib>
 #include <new>
 #include <string>
+#ifdef _WIN32
+#include <malloc.h>
+#endif
 
 #include "runtime/error.h"
 
@@ -18,7 +21,7 @@ class Arena {
 
   Arena() = default;
   explicit Arena(size_t capacity_bytes) { reserve(capacity_bytes); }
-  ~Arena() { std::free(base_); }
+  ~Arena() { release(base_); }
   Arena(const Arena&) = delete;
   Arena& operator=(const Arena&) = delete;
   Arena(Arena&& o) noexcept { swap(o); }
@@ -29,12 +32,16 @@ class Arena {
 
   // Replaces the block with one of at least `bytes` (drops everything allocated so far).
   void reserve(size_t bytes) {
-    std::free(base_);
+    release(base_);
     base_ = nullptr;
     capacity_ = round_up(bytes);
     used_ = peak_ = 0;
     if (capacity_ == 0) return;
+#ifdef _WIN32  // the Windows C runtime has no aligned_alloc, and its blocks need _aligned_free
+    base_ = static_cast<char*>(_aligned_malloc(capacity_, kAlign));
+#else
     base_ = static_cast<char*>(std::aligned_alloc(kAlign, capacity_));
+#endif
     if (!base_) throw std::bad_alloc();
   }
 
@@ -62,6 +69,13 @@ class Arena {
   static size_t round_up(size_t b) { return (b + kAlign - 1) / kAlign * kAlign; }
 
  private:
+  static void release(void* p) {
+#ifdef _WIN32
+    _aligned_free(p);
+#else
+    std::free(p);
+#endif
+  }
   void swap(Arena& o) noexcept {
     std::swap(base_, o.base_);
     std::swap(capacity_, o.capacity_);

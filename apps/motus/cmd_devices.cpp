@@ -10,6 +10,11 @@ motus::cli::Command devices_cmd("devices", [](CLI::App& app) {
   return []() {
     const auto devs = motus::list_input_devices();
     if (devs.empty()) {
+#ifdef _WIN32
+      std::printf("no audio input devices found (WASAPI lists none: plug in or enable a microphone under Settings > "
+                  "System > Sound > Input); or use --audio FILE --realtime\n");
+      return static_cast<int>(motus::cli::kOk);
+#endif
       std::printf("no audio input devices found (this machine has no sound card); use --audio FILE, or pipe raw "
                   "PCM: arecord -f S16_LE -r 16000 -c 1 -t raw | motus ... --audio - --format s16le --rate 16000\n");
       return static_cast<int>(motus::cli::kOk);

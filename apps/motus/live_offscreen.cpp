@@ -2,16 +2,20 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <vector>
 
-#include <sys/resource.h>
-#include <unistd.h>
 
+#ifdef _WIN32
+#include <stb_image_write.h>  // compiled with tinygltf's implementation (cmake/windows_deps.cmake)
+#else
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#endif
 
 #include "runtime/error.h"
+#include "runtime/thread_priority.h"
 #include "runtime/render/avatar.h"
 #include "runtime/render/gl_context.h"
 #include "runtime/render/renderer.h"
@@ -33,7 +37,7 @@ OffscreenLiveRender::~OffscreenLiveRender() {
 void OffscreenLiveRender::run() {
   // The motion comes first: on a busy machine this thread, not the model's, gives way (it
   // draws the newest pose whenever it gets to run). Linux applies nice per thread.
-  setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 10);
+  lower_this_thread_priority(10);
   try {
     // The GL context belongs to this thread: created and made current here.
     auto ctx = render::create_osmesa_context();
@@ -58,11 +62,17 @@ void OffscreenLiveRender::run() {
       last_time = tp.time;
       const int64_t n = drawn_.fetch_add(1) + 1;
       if (!frames_dir_.empty()) {
-        cv::Mat img(height_, width_, CV_8UC4, rgba.data()), bgr;
-        cv::cvtColor(img, bgr, cv::COLOR_RGBA2BGR);
         char name[64];
         std::snprintf(name, sizeof name, "/frame_%06lld.png", static_cast<long long>(n - 1));
+#ifdef _WIN32
+        for (size_t i = 0, j = 0; i < rgba.size(); i += 4, j += 3)  // opaque RGB, as OpenCV writes it on Linux
+          std::memmove(&rgba[j], &rgba[i], 3);
+        stbi_write_png((frames_dir_ + name).c_str(), width_, height_, 3, rgba.data(), 3 * width_);
+#else
+        cv::Mat img(height_, width_, CV_8UC4, rgba.data()), bgr;
+        cv::cvtColor(img, bgr, cv::COLOR_RGBA2BGR);
         cv::imwrite(frames_dir_ + name, bgr);
+#endif
       }
       tp.pose.rotations.clear();
     }

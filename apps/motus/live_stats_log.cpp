@@ -1,6 +1,12 @@
 #include "live_stats_log.h"
 
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN
+#include <windows.h>
+#include <psapi.h>
+#else
 #include <unistd.h>
+#endif
 
 #include <nlohmann/json.hpp>
 
@@ -9,12 +15,18 @@
 namespace motus::cli {
 
 double resident_mb() {
+#ifdef _WIN32
+  PROCESS_MEMORY_COUNTERS pmc{};
+  if (!GetProcessMemoryInfo(GetCurrentProcess(), &pmc, sizeof pmc)) return 0;
+  return static_cast<double>(pmc.WorkingSetSize) / (1 << 20);
+#else
   std::FILE* f = std::fopen("/proc/self/statm", "r");
   if (!f) return 0;
   long pages_total = 0, pages_resident = 0;
   const int n = std::fscanf(f, "%ld %ld", &pages_total, &pages_resident);
   std::fclose(f);
   return n == 2 ? static_cast<double>(pages_resident) * static_cast<double>(::sysconf(_SC_PAGESIZE)) / (1 << 20) : 0;
+#endif
 }
 
 LiveStatsLog::LiveStatsLog(const std::string& path, double every_s) : path_(path), every_(every_s) {

@@ -6,12 +6,24 @@
 
 #include "runtime/error.h"
 
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN
+#include <windows.h>
+#endif
+
 namespace fs = std::filesystem;
 
 namespace motus::cli {
 
 namespace {
 fs::path executable_dir() {
+#ifdef _WIN32
+  std::wstring buf(32768, L'\0');
+  const DWORD n = GetModuleFileNameW(nullptr, buf.data(), static_cast<DWORD>(buf.size()));
+  if (n == 0 || n >= buf.size()) return fs::path();
+  buf.resize(n);
+  return fs::path(buf).parent_path();
+#endif
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   return ec ? fs::path() : exe.parent_path();
@@ -28,6 +40,9 @@ std::string resolve_model_path(const std::string& given) {
   if (const fs::path dir = executable_dir(); !dir.empty()) {
     candidates.push_back(dir / "../../assets/models/default.safetensors");     // build/bin/motus
     candidates.push_back(dir / "../share/motus/models/default.safetensors");  // <prefix>/bin/motus
+#ifdef _WIN32
+    candidates.push_back(dir / "share/motus/models/default.safetensors");  // the unzipped folder
+#endif
   }
   candidates.push_back("assets/models/default.safetensors");
   std::string tried;

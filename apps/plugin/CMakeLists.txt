@@ -27,6 +27,14 @@ else()
   target_link_options(motus_shared PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)
 endif()
 
+# Windows: motus.dll (no "lib" prefix: what a C# DllImport("motus") and Unity look for), its
+# import library libmotus.dll.a for MinGW and motus.def, from which MSVC's lib.exe makes a .lib.
+if(WIN32)
+  set_target_properties(motus_shared PROPERTIES PREFIX "" IMPORT_PREFIX "lib")
+  target_link_options(motus_shared PRIVATE -Wl,--output-def,${CMAKE_BINARY_DIR}/lib/motus.def)
+  return()  # motus_capi serves the fuzzers, which are Linux-only, and the install rules are Linux's
+endif()
+
 # The same C boundary as a static library, for programs that drive it from inside the build
 # (the libFuzzer target tests/fuzz/fuzz_capi_calls.cpp, which needs its sanitizer-instrumented
 # objects rather than the installed .so).

@@ -9,10 +9,13 @@
 
 #include <immintrin.h>
 
+#ifndef _WIN32
 #include <sys/syscall.h>
 #include <unistd.h>
+#endif
 
 #include <algorithm>
+#include <cstdlib>
 #include <cmath>
 #include <cpuid.h>
 
@@ -228,8 +231,12 @@ bool amx_enable() {
     if (!__get_cpuid_count(7, 0, &eax, &ebx, &ecx, &edx)) return false;
     const bool tile = edx & (1u << 24), bf16 = edx & (1u << 22);
     if (!tile || !bf16) return false;
+#ifdef _WIN32
+    return false;  // Windows grants AMX state through XSAVE feature opt-in; not asked for here
+#else
     constexpr long kReqXcompPerm = 0x1023, kXtiledata = 18;  // Linux arch_prctl
     return syscall(SYS_arch_prctl, kReqXcompPerm, kXtiledata) == 0;
+#endif
   }();
   return ok;
 }
@@ -245,6 +252,11 @@ struct alignas(64) TileConfig {
 
 MOTUS_AMX void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, float* c,
                               const Epi& e, bool split) {
+#ifdef _WIN32
+  // Never reached: amx_enable() is false on Windows, and GCC 12's tile load/store intrinsics take
+  // the stride as a `long`, which is 32 bits there and not a valid address index.
+  std::abort();
+#else
   // Per 16-row group: tmm0-3 C (16 x 64 fp32), tmm4 A high part, tmm5 A low part (split), tmm6 B.
   TileConfig cfg;
   for (int t = 0; t < 8; ++t) {
@@ -290,6 +302,7 @@ MOTUS_AMX void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint1
       if (e.gelu) v = gelu16(v);
       _mm512_mask_storeu_ps(e.y + r * e.ldy + 16 * j, m[j], v);
     }
+#endif
 }
 
 long attention_head_scratch_floats(int Lk, int dh) {

@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include "runtime/model/ops.h"
+#include "runtime/model/target_clones.h"
 #include "runtime/model/vec_math.h"
 
 namespace motus::ops {
@@ -9,11 +10,11 @@ namespace motus::ops {
 namespace {
 constexpr long kChunk = 4096;
 
-__attribute__((target_clones("avx512f", "avx2", "default"))) void gelu_erf(float* x, long n) {
+MOTUS_CLONED_FN(void, gelu_erf, (float* x, long n), (x, n)) {
   for (long i = 0; i < n; ++i) x[i] = 0.5f * x[i] * (1.0f + fast_erf(x[i] * 0.70710678118654752f));
 }
 
-__attribute__((target_clones("avx512f", "avx2", "default"))) void gelu_tanh(float* x, long n) {
+MOTUS_CLONED_FN(void, gelu_tanh, (float* x, long n), (x, n)) {
   for (long i = 0; i < n; ++i) {
     const float u = 0.7978845608028654f * (x[i] + 0.044715f * x[i] * x[i] * x[i]);
     const float th = 1.0f - 2.0f / (1.0f + fast_exp(2.0f * u));

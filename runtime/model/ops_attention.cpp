@@ -9,12 +9,13 @@
 #include "runtime/model/kernels_avx2.h"
 #include "runtime/model/kernels_avx512.h"
 #include "runtime/model/ops.h"
+#include "runtime/model/target_clones.h"
 #include "runtime/model/vec_math.h"
 
 namespace motus::ops {
 
 namespace {
-__attribute__((target_clones("avx512f", "avx2", "default"))) void softmax_rows(float* s, int rows, int cols) {
+MOTUS_CLONED_FN(void, softmax_rows, (float* s, int rows, int cols), (s, rows, cols)) {
   for (int r = 0; r < rows; ++r) {
     float* row = s + static_cast<long>(r) * cols;
     float m = row[0];

@@ -5,15 +5,15 @@
 #include "runtime/model/kernels_avx2.h"
 #include "runtime/model/kernels_avx512.h"
 #include "runtime/model/ops.h"
+#include "runtime/model/target_clones.h"
 
 namespace motus::ops {
 
 namespace {
 constexpr int kRowTile = 16;
 
-__attribute__((target_clones("avx512f", "avx2", "default"))) void ln_rows(const float* x, int r0, int r1, int C,
-                                                                          const float* g, const float* b, float eps,
-                                                                          float* y) {
+MOTUS_CLONED_FN(void, ln_rows, (const float* x, int r0, int r1, int C, const float* g, const float* b, float eps, float* y),
+                (x, r0, r1, C, g, b, eps, y)) {
   for (int r = r0; r < r1; ++r) {
     const float* xr = x + static_cast<long>(r) * C;
     float* yr = y + static_cast<long>(r) * C;

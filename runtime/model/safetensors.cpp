@@ -1,12 +1,18 @@
 #include "runtime/model/safetensors.h"
 
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN
+#include <windows.h>
+#else
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#endif
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
 
@@ -50,6 +56,41 @@ std::string shape_str(const std::vector<int64_t>& shape) {
   return s + "]";
 }
 
+#ifdef _WIN32
+// Windows: a read-only file mapping (the view outlives the handles, which are closed at once).
+SafetensorsFile SafetensorsFile::open(const std::string& path) {
+  SafetensorsFile f;
+  f.path_ = path;
+  const std::wstring wpath = std::filesystem::path(path).wstring();
+  HANDLE file = CreateFileW(wpath.c_str(), GENERIC_READ, FILE_SHARE_READ, nullptr, OPEN_EXISTING,
+                            FILE_ATTRIBUTE_NORMAL, nullptr);
+  if (file == INVALID_HANDLE_VALUE) {
+    const DWORD e = GetLastError();
+    throw InputError(path, std::string("cannot open model file: ") +
+                               (e == ERROR_FILE_NOT_FOUND || e == ERROR_PATH_NOT_FOUND ? "No such file or directory"
+                                                                                        : "Windows error " + std::to_string(e)));
+  }
+  LARGE_INTEGER sz{};
+  if (GetFileType(file) != FILE_TYPE_DISK || !GetFileSizeEx(file, &sz)) {
+    CloseHandle(file);
+    throw InputError(path, "not a regular file");
+  }
+  f.size_ = static_cast<size_t>(sz.QuadPart);
+  if (f.size_ < 8) {
+    CloseHandle(file);
+    throw InputError(path, "truncated safetensors file (" + std::to_string(f.size_) + " bytes, need at least 8)");
+  }
+  HANDLE mapping = CreateFileMappingW(file, nullptr, PAGE_READONLY, 0, 0, nullptr);
+  CloseHandle(file);
+  void* p = mapping ? MapViewOfFile(mapping, FILE_MAP_READ, 0, 0, 0) : nullptr;
+  if (mapping) CloseHandle(mapping);
+  if (!p) throw InputError(path, "cannot map model file: Windows error " + std::to_string(GetLastError()));
+  f.base_ = static_cast<const uint8_t*>(p);
+  f.owns_mapping_ = true;
+  f.parse();  // on throw, ~SafetensorsFile unmaps
+  return f;
+}
+#else
 SafetensorsFile SafetensorsFile::open(const std::string& path) {
   SafetensorsFile f;
   f.path_ = path;
@@ -73,6 +114,7 @@ SafetensorsFile SafetensorsFile::open(const std::string& path) {
   f.parse();  // on throw, ~SafetensorsFile unmaps
   return f;
 }
+#endif
 
 SafetensorsFile SafetensorsFile::from_memory(const uint8_t* bytes, size_t size, const std::string& label) {
   SafetensorsFile f;
@@ -95,7 +137,11 @@ SafetensorsFile& SafetensorsFile::operator=(SafetensorsFile&& o) noexcept {
   return *this;
 }
 SafetensorsFile::~SafetensorsFile() {
+#ifdef _WIN32
+  if (owns_mapping_ && base_) UnmapViewOfFile(base_);
+#else
   if (owns_mapping_ && base_) munmap(const_cast<uint8_t*>(base_), size_);
+#endif
 }
 
 void SafetensorsFile::parse() {

@@ -10,14 +10,22 @@
 #ifndef MOTUS_SOURCE_DIR
 #error "MOTUS_SOURCE_DIR must be defined by the build"
 #endif
-asm(".pushsection .rodata\n"
+// PE/COFF (Windows) has no section stack: the read-only data section is named, then text resumes.
+#ifdef _WIN32
+#define MOTUS_RODATA_BEGIN ".section .rdata,\"dr\"\n"
+#define MOTUS_RODATA_END ".text\n"
+#else
+#define MOTUS_RODATA_BEGIN ".pushsection .rodata\n"
+#define MOTUS_RODATA_END ".popsection\n"
+#endif
+asm(MOTUS_RODATA_BEGIN
     ".global motus_canonical_skeleton_json_begin\n"
     ".global motus_canonical_skeleton_json_end\n"
     "motus_canonical_skeleton_json_begin:\n"
     ".incbin \"" MOTUS_SOURCE_DIR "/assets/skeleton/canonical.json\"\n"
     "motus_canonical_skeleton_json_end:\n"
     ".byte 0\n"
-    ".popsection\n");
+    MOTUS_RODATA_END);
 extern "C" const char motus_canonical_skeleton_json_begin[];
 extern "C" const char motus_canonical_skeleton_json_end[];
 

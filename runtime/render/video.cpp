@@ -1,11 +1,17 @@
 #include "runtime/render/video.h"
 
 #include <sndfile.h>
+#ifdef _WIN32
+#define WIN32_LEAN_AND_MEAN
+#include <windows.h>
+#include <io.h>
+#else
 #include <pthread.h>
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#endif
 
 #include <cerrno>
 #include <cmath>
@@ -14,22 +20,153 @@
 #include <filesystem>
 #include <sstream>
 
+#ifdef _WIN32
+#include <stb_image_write.h>  // the implementation is compiled with tinygltf's (cmake/windows_deps.cmake)
+#else
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
+#endif
 #include <spdlog/spdlog.h>
 
 #include "runtime/error.h"
 #include "runtime/motion/clip.h"
 #include "runtime/render/renderer.h"
 
+#ifndef _WIN32
 extern char** environ;
+#endif
 
 namespace motus::render {
 namespace fs = std::filesystem;
 
 namespace {
 
+#ifdef _WIN32
+// Windows: ffmpeg.exe beside motus.exe first (the zip's README suggests putting it there), then PATH.
+std::string find_on_path(const std::string& name) {
+  const std::string exe = name + ".exe";
+  std::wstring self(32768, L'\0');
+  const DWORD n = GetModuleFileNameW(nullptr, self.data(), static_cast<DWORD>(self.size()));
+  std::error_code ec;
+  if (n > 0 && n < self.size()) {
+    self.resize(n);
+    const fs::path beside = fs::path(self).parent_path() / exe;
+    if (fs::is_regular_file(beside, ec)) return beside.string();
+  }
+  const char* path = std::getenv("PATH");
+  if (!path) return "";
+  std::stringstream ss(path);
+  std::string dir;
+  while (std::getline(ss, dir, ';')) {
+    if (dir.empty()) continue;
+    const fs::path p = fs::path(dir) / exe;
+    if (fs::is_regular_file(p, ec)) return p.string();
+  }
+  return "";
+}
+
+// One argument as the C runtime's command-line parser reads it back (quotes, backslashes).
+std::wstring quote_arg(const std::string& arg) {
+  const std::wstring a = fs::path(arg).wstring();
+  if (!a.empty() && a.find_first_of(L" \t\"") == std::wstring::npos) return a;
+  std::wstring out = L"\"";
+  size_t slashes = 0;
+  for (wchar_t c : a) {
+    if (c == L'\\') {
+      ++slashes;
+      continue;
+    }
+    out.append(c == L'"' ? 2 * slashes + 1 : slashes, L'\\');
+    slashes = 0;
+    out.push_back(c);
+  }
+  out.append(2 * slashes, L'\\');
+  return out + L"\"";
+}
+
+// Starts args[0] with `stdin_read` (or nothing) as its standard input; false when it cannot start.
+bool spawn(const std::vector<std::string>& args, HANDLE stdin_read, PROCESS_INFORMATION& pi) {
+  std::wstring cmd;
+  for (const auto& a : args) cmd += (cmd.empty() ? L"" : L" ") + quote_arg(a);
+  STARTUPINFOW si{};
+  si.cb = sizeof si;
+  si.dwFlags = STARTF_USESTDHANDLES;
+  si.hStdInput = stdin_read ? stdin_read : GetStdHandle(STD_INPUT_HANDLE);
+  si.hStdOutput = GetStdHandle(STD_OUTPUT_HANDLE);
+  si.hStdError = GetStdHandle(STD_ERROR_HANDLE);
+  const std::wstring app = fs::path(args[0]).wstring();
+  return CreateProcessW(app.c_str(), cmd.data(), nullptr, nullptr, TRUE, 0, nullptr, nullptr, &si, &pi) != 0;
+}
+
+int wait_exit(PROCESS_INFORMATION& pi) {
+  WaitForSingleObject(pi.hProcess, INFINITE);
+  DWORD code = static_cast<DWORD>(-1);
+  GetExitCodeProcess(pi.hProcess, &code);
+  CloseHandle(pi.hProcess);
+  CloseHandle(pi.hThread);
+  return static_cast<int>(code);
+}
+
+int run_program(const std::vector<std::string>& args) {
+  PROCESS_INFORMATION pi{};
+  if (!spawn(args, nullptr, pi)) return -1;
+  return wait_exit(pi);
+}
+
+bool ffmpeg_has_x264(const std::string& ffmpeg) {
+  return run_program({ffmpeg, "-hide_banner", "-loglevel", "quiet", "-f", "lavfi", "-i", "color=s=64x64:d=0.1", "-c:v",
+                      "libx264", "-f", "null", "-"}) == 0;
+}
+
+// ffmpeg.exe fed raw RGBA frames through an anonymous pipe on its stdin.
+class FfmpegEncoder {
+ public:
+  explicit FfmpegEncoder(const std::vector<std::string>& args) {
+    SECURITY_ATTRIBUTES sa{sizeof sa, nullptr, TRUE};
+    HANDLE rd = nullptr;
+    if (!CreatePipe(&rd, &wr_, &sa, 1 << 20)) throw RuntimeError("video: cannot create a pipe to ffmpeg");
+    SetHandleInformation(wr_, HANDLE_FLAG_INHERIT, 0);  // only the read end goes to ffmpeg
+    const bool ok = spawn(args, rd, pi_);
+    CloseHandle(rd);
+    if (!ok) {
+      CloseHandle(wr_);
+      wr_ = nullptr;
+      throw RuntimeError("video: cannot start " + args[0]);
+    }
+    running_ = true;
+  }
+  ~FfmpegEncoder() { finish(); }
+  FfmpegEncoder(const FfmpegEncoder&) = delete;
+  FfmpegEncoder& operator=(const FfmpegEncoder&) = delete;
+  bool write(const uint8_t* data, size_t n) {
+    if (!wr_) return false;
+    while (n > 0) {
+      DWORD k = 0;
+      if (!WriteFile(wr_, data, static_cast<DWORD>(std::min<size_t>(n, 1 << 24)), &k, nullptr) || k == 0) return false;
+      data += k;
+      n -= k;
+    }
+    return true;
+  }
+  int finish() {
+    if (wr_) {
+      CloseHandle(wr_);
+      wr_ = nullptr;
+    }
+    if (!running_) return status_;
+    status_ = wait_exit(pi_);
+    running_ = false;
+    return status_;
+  }
+
+ private:
+  HANDLE wr_ = nullptr;
+  PROCESS_INFORMATION pi_{};
+  bool running_ = false;
+  int status_ = -1;
+};
+#else
 std::string find_on_path(const std::string& name) {
   const char* path = std::getenv("PATH");
   if (!path) return "";
@@ -130,6 +267,7 @@ class FfmpegEncoder {
   int fd_ = -1;
   int status_ = -1;
 };
+#endif
 
 // Copies the speech (from `offset_s`, any format libsndfile reads) to a 16-bit PCM WAV.
 void write_wav_copy(const std::string& in_path, double offset_s, const std::string& out_path) {
@@ -197,7 +335,18 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
     fs::create_directories(fs::path(opt.out_video).parent_path(), ec);
   }
   std::unique_ptr<FfmpegEncoder> encoder;
+#ifdef _WIN32
+  // No OpenCV on Windows: video needs ffmpeg.exe. Checked before the first frame is drawn.
+  if (ffmpeg.empty() && !opt.out_video.empty())
+    throw InputError(opt.out_video, "writing video needs ffmpeg.exe beside motus.exe or on PATH (the Windows build "
+                                    "has no encoder of its own); --frames-dir writes PNG frames without it");
+  struct NoWriter {
+    bool isOpened() const { return false; }
+    void release() {}
+  } writer;
+#else
   cv::VideoWriter writer;
+#endif
   if (!ffmpeg.empty()) {
     res.codec = ffmpeg_has_x264(ffmpeg) ? "h264" : "mpeg4";
     char size[32], fps[32], offset[32];
@@ -216,29 +365,43 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
     if (!opt.audio_path.empty()) args.insert(args.end(), {"-c:a", "aac", "-shortest"});
     args.push_back(opt.out_video);
     encoder = std::make_unique<FfmpegEncoder>(args);
-  } else if (!opt.out_video.empty()) {
+  }
+#ifndef _WIN32
+  else if (!opt.out_video.empty()) {
     res.codec = avi ? "mjpeg" : "mpeg4";
     const int fourcc = avi ? cv::VideoWriter::fourcc('M', 'J', 'P', 'G') : cv::VideoWriter::fourcc('m', 'p', '4', 'v');
     if (!writer.open(opt.out_video, cv::CAP_FFMPEG, fourcc, clip.fps, cv::Size(opt.width, opt.height), true))
       throw InputError(opt.out_video, "cannot write the video (OpenCV VideoWriter could not open it)");
   }
+#endif
 
   std::vector<uint8_t> rgba;
+#ifdef _WIN32
+  stbi_write_png_compression_level = 3;
+#else
   cv::Mat bgr(opt.height, opt.width, CV_8UC3), bgra;
   const std::vector<int> png_params = {cv::IMWRITE_PNG_COMPRESSION, 3};
+#endif
   const double dt = 1.0 / clip.fps;
   const glm::vec4 bg = opt.scene.background;
   for (int f = 0; f < clip.frames(); ++f) {
     renderer.draw(clip.pose(f), f == 0 ? 0.0 : dt,
                   static_cast<size_t>(f) < opt.faces.size() ? opt.faces[f] : FaceWeights{});
     renderer.read_rgba(rgba);
+#ifndef _WIN32
     cv::Mat view(opt.height, opt.width, CV_8UC4, rgba.data());
+#endif
     if (!opt.frames_dir.empty()) {
-      cv::cvtColor(view, bgra, cv::COLOR_RGBA2BGRA);
       char name[32];
       std::snprintf(name, sizeof name, "frame_%06d.png", f);
       const std::string p = (fs::path(opt.frames_dir) / name).string();
+#ifdef _WIN32
+      if (!stbi_write_png(p.c_str(), opt.width, opt.height, 4, rgba.data(), 4 * opt.width))
+        throw InputError(p, "cannot write the PNG frame");
+#else
+      cv::cvtColor(view, bgra, cv::COLOR_RGBA2BGRA);
       if (!cv::imwrite(p, bgra, png_params)) throw InputError(p, "cannot write the PNG frame");
+#endif
     }
     if (encoder || writer.isOpened()) {
       if (opt.scene.transparent) {
@@ -252,10 +415,13 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
       if (encoder) {
         if (!encoder->write(rgba.data(), rgba.size()))
           throw RuntimeError(opt.out_video + ": ffmpeg stopped taking frames (its message is above)");
-      } else {
+      }
+#ifndef _WIN32
+      else {
         cv::cvtColor(view, bgr, cv::COLOR_RGBA2BGR);
         writer.write(bgr);
       }
+#endif
     }
     res.frames = f + 1;
     if (opt.progress && !opt.progress(res.frames, clip.frames())) break;

@@ -9,7 +9,11 @@
 #include <fcntl.h>
 #include <portaudio.h>
 #include <spdlog/spdlog.h>
+#ifdef _WIN32
+#include <io.h>
+#else
 #include <unistd.h>
+#endif
 
 #include <algorithm>
 #include <atomic>
@@ -20,7 +24,10 @@ namespace motus {
 namespace {
 
 // ALSA and JACK print pages of probing noise to stderr when no card exists; silence fd 2 while
-// PortAudio starts so the user sees one clear line from motus instead.
+// PortAudio starts so the user sees one clear line from motus instead. (WASAPI is quiet.)
+#ifdef _WIN32
+class QuietStderr {};
+#else
 class QuietStderr {
  public:
   QuietStderr() {
@@ -41,6 +48,7 @@ class QuietStderr {
  private:
   int saved_ = -1;
 };
+#endif
 
 // Pa_Initialize / Pa_Terminate are reference counted by PortAudio; one guard per user.
 class PaSession {

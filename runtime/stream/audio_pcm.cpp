@@ -5,7 +5,12 @@
 #include "runtime/stream/audio_source.h"
 
 #include <spdlog/spdlog.h>
+#ifdef _WIN32
+#include <fcntl.h>
+#include <io.h>
+#else
 #include <unistd.h>
+#endif
 
 #include <bit>
 #include <cerrno>
@@ -20,7 +25,11 @@ class PcmFdSource final : public AudioSource {
  public:
   PcmFdSource(int fd, std::string name, PcmFormat fmt, int rate, int channels, size_t chunk)
       : fd_(fd), name_(std::move(name)), fmt_(fmt), rate_(rate), channels_(channels),
-        bytes_per_frame_((fmt == PcmFormat::S16LE ? 2 : 4) * channels), chunk_(rate, chunk), origin_(now_seconds()) {}
+        bytes_per_frame_((fmt == PcmFormat::S16LE ? 2 : 4) * channels), chunk_(rate, chunk), origin_(now_seconds()) {
+#ifdef _WIN32
+    _setmode(fd_, _O_BINARY);  // a pipe in text mode would turn CR LF bytes of the PCM into LF
+#endif
+  }
 
   std::string name() const override { return name_; }
 

@@ -7,7 +7,12 @@
 #include <cstdint>
 #include <string>
 
+#ifdef _WIN32
+#include <winsock2.h>
+#include <ws2tcpip.h>
+#else
 #include <sys/socket.h>
+#endif
 
 namespace motus::vtuber {
 
@@ -25,7 +30,11 @@ class UdpSocket {
   SendResult send(const uint8_t* data, size_t size);
 
  private:
+#ifdef _WIN32
+  SOCKET fd_ = INVALID_SOCKET;
+#else
   int fd_ = -1;
+#endif
   sockaddr_storage addr_{};
   socklen_t addr_len_ = 0;
 };

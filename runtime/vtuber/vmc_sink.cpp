@@ -1,14 +1,12 @@
 #include "runtime/vtuber/vmc_sink.h"
 
-#include <sys/resource.h>
-#include <unistd.h>
-
 #include <charconv>
 #include <exception>
 
 #include <spdlog/spdlog.h>
 
 #include "runtime/error.h"
+#include "runtime/thread_priority.h"
 #include "runtime/vtuber/vmc_pose.h"
 
 namespace motus::vtuber {
@@ -45,7 +43,7 @@ void VmcSink::add_face(VmcFrame& f, const FaceWeights& face) const {
 // One thread, in frame order: the solver warm-starts from the previous frame's solution.
 void VmcSink::solve_loop() {
   // Below the motion tick and the model: woken by each pose, it must not take the core from them.
-  setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), 5);
+  lower_this_thread_priority(5);
   TimedPose pose;
   while (!solve_queue_.closed()) {
     if (!solve_queue_.pop_wait(pose, 0.1)) continue;
