@@ -16,7 +16,10 @@ MOTUS_WIN_DEPS=(zlib libsamplerate libsndfile fftw3 portaudio19 glfw3 hidapi ope
 
 # The cache is keyed by the compiler: a new MinGW GCC rebuilds everything.
 motus_win_gcc_version() { $MOTUS_WIN_CC -dumpfullversion 2>/dev/null || echo none; }
-MOTUS_WIN_CACHE=${MOTUS_WIN_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/motus/windows-x64-gcc$(motus_win_gcc_version)}
+# MOTUS_WIN_CACHE set by the caller wins (a cold build into an empty folder, for timing).
+MOTUS_WIN_CACHE_GIVEN=${MOTUS_WIN_CACHE_GIVEN:-${MOTUS_WIN_CACHE:-}}
+motus_win_cache() { echo "${MOTUS_WIN_CACHE_GIVEN:-${XDG_CACHE_HOME:-$HOME/.cache}/motus/windows-x64-gcc$(motus_win_gcc_version)}"; }
+MOTUS_WIN_CACHE=$(motus_win_cache)
 dep_prefix() { echo "$MOTUS_WIN_CACHE/$1-${2//[:~]/_}"; }
 # The version `apt-get source` would fetch (the highest of the configured suites).
 src_version() { apt-cache showsrc "$1" 2>/dev/null | awk '/^Version:/{print $2}' | sort -V | tail -1; }

@@ -6,9 +6,11 @@
 - a C host .exe linked against motus.dll feeds speech with a NaN and polls poses, and lives
   (tests/vtuber/plugin_c_robustness.c, cross-compiled);
 - bad input gives one line and exit code 1; `motus.exe devices` runs and says what it found;
-- PNG frames come from the hidden-window (WGL) back end under a virtual X server.
+- PNG frames come from the hidden-window (WGL) back end, and `live --window` opens its window,
+  under a virtual X server.
 `make test` runs `make windows` first; a missing build is a failure, not a skip."""
 import math
+import re
 import os
 import pathlib
 import subprocess
@@ -123,7 +125,9 @@ def test_c_host_linked_to_the_dll_survives_a_nan(tmp_path):
     out = r.stdout + r.stderr
     assert r.returncode == 0, out[-3000:]
     assert "CHECK failed" not in out
-    assert "nonfinite" in out or "NaN" in out, out[-2000:]
+    m = re.search(r"NaN/Inf/1e30 in live speech: (\d+) poses, (\d+) non-finite", out)
+    assert m and int(m.group(1)) >= 30 and int(m.group(2)) > 0, out[-2000:]
+    assert re.search(r"offline [\d.]+ s fed at once: \d+ poses", out), out[-2000:]
 
 
 @pytest.mark.parametrize("args,needle", [
@@ -208,3 +212,16 @@ def test_png_frames_through_the_hidden_window(tmp_path):
     # The avatar is drawn: the frame is opaque and not one flat colour.
     assert (img[..., 3] == 255).all()
     assert img[..., :3].reshape(-1, 3).std(axis=0).max() > 5
+
+
+def test_live_window_under_a_virtual_display(tmp_path):
+    # --window opens a visible GLFW window (Wine's X11 driver on Xvfb) beside the live stream.
+    import soundfile as sf
+    a, rate = sf.read(str(SPEECH), dtype="float32")
+    speech = tmp_path / "two_seconds.wav"
+    sf.write(str(speech), a[: 2 * rate], rate, subtype="PCM_16")
+    r = wine.run(wine.MOTUS_EXE, "live", "--audio", speech, "--realtime", "--window", display=True, timeout=300)
+    out = r.stdout + r.stderr
+    assert r.returncode == 0, out[-2000:]
+    m = re.search(r"live: (\d+) frames", out)
+    assert m and int(m.group(1)) >= 50, out[-2000:]
