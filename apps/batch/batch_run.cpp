@@ -10,8 +10,13 @@
 #include <new>
 #include <thread>
 
+#ifdef _WIN32
+#include <process.h>
+#include <windows.h>
+#else
 #include <fcntl.h>
 #include <unistd.h>
+#endif
 
 #include <nlohmann/json.hpp>
 
@@ -27,9 +32,32 @@ namespace motus::batch {
 namespace {
 
 std::string default_worker() {
+#ifdef _WIN32
+  char host[MAX_COMPUTERNAME_LENGTH + 1] = "localhost";
+  DWORD n = sizeof host;
+  GetComputerNameA(host, &n);
+  return std::string(host) + ":" + std::to_string(_getpid());
+#else
   char host[256] = "localhost";
   ::gethostname(host, sizeof host - 1);
   return std::string(host) + ":" + std::to_string(::getpid());
+#endif
+}
+
+// Appends one line in one write: with O_APPEND, lines from concurrent workers (threads, or
+// processes on one file system) never interleave.
+void append_line(const fs::path& path, const std::string& line) {
+#ifdef _WIN32
+  if (std::FILE* f = _wfopen(path.c_str(), L"ab")) {
+    std::fwrite(line.data(), 1, line.size(), f);
+    std::fclose(f);
+  }
+#else
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) return;
+  [[maybe_unused]] const ssize_t n = ::write(fd, line.data(), line.size());
+  ::close(fd);
+#endif
 }
 
 RenderSettings settings_for(const BatchItem& it, const BatchOptions& o) {
@@ -114,12 +142,7 @@ void journal(const ItemResult& r, const BatchOptions& o) {
                      {"worker", o.worker.empty() ? default_worker() : o.worker},
                      {"seconds", r.seconds}};
     if (!r.error.empty()) j["error"] = r.error;
-    const std::string line = j.dump() + "\n";
-    // One write() with O_APPEND: lines from concurrent workers never interleave.
-    const int fd = ::open((dir / "journal.jsonl").c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
-    if (fd < 0) return;
-    [[maybe_unused]] const ssize_t n = ::write(fd, line.data(), line.size());
-    ::close(fd);
+    append_line(dir / "journal.jsonl", j.dump() + "\n");
   } catch (...) {
     // The journal is a record, never a reason to fail an item.
   }

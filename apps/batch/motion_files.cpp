@@ -7,8 +7,7 @@
 #include <filesystem>
 #include <string>
 
-#include <unistd.h>
-#include <zip.h>
+#include <zlib.h>
 
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
@@ -18,6 +17,14 @@
 #include "runtime/render/avatar_retarget.h"
 #include "runtime/render/video.h"
 
+#ifdef _WIN32
+#include <process.h>
+#define motus_getpid _getpid
+#else
+#include <unistd.h>
+#define motus_getpid ::getpid
+#endif
+
 namespace fs = std::filesystem;
 
 namespace motus::batch {
@@ -25,34 +32,31 @@ namespace motus::batch {
 std::string temp_path_for(const std::string& final_path) {
   static std::atomic<unsigned> counter{0};
   const fs::path p(final_path);
-  const std::string name = "." + p.stem().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+  const std::string name = "." + p.stem().string() + ".tmp-" + std::to_string(motus_getpid()) + "-" +
                            std::to_string(counter.fetch_add(1)) + p.extension().string();
   return (p.parent_path() / name).string();
 }
 
 bool commit_file(const std::string& tmp, const std::string& final_path) {
-  // link() fails with EEXIST instead of replacing, on every local and network file system that
-  // has hard links; rename() would silently replace a file another worker committed.
-  if (::link(tmp.c_str(), final_path.c_str()) == 0) {
-    ::unlink(tmp.c_str());
+  // A hard link fails when the name exists instead of replacing it, on every local and network
+  // file system that has hard links (NTFS too); a rename would silently replace a file another
+  // worker committed.
+  std::error_code ec;
+  fs::create_hard_link(tmp, final_path, ec);
+  if (!ec) {
+    fs::remove(tmp, ec);
     return true;
   }
-  const int err = errno;
-  if (err == EEXIST) {
-    ::unlink(tmp.c_str());
+  if (fs::exists(final_path)) {
+    fs::remove(tmp, ec);
     return false;
   }
-  if (err == EPERM || err == EOPNOTSUPP || err == EXDEV) {  // no hard links here (some FUSE and SMB mounts)
-    std::error_code ec;
-    if (fs::exists(final_path, ec)) {
-      ::unlink(tmp.c_str());
-      return false;
-    }
-    fs::rename(tmp, final_path, ec);
-    if (!ec) return true;
-  }
-  ::unlink(tmp.c_str());
-  throw RuntimeError(final_path + ": cannot commit the output (" + std::strerror(err) + ")");
+  // No hard links here (some FUSE and SMB mounts): an existence check, then a rename.
+  const std::string why = ec.message();
+  fs::rename(tmp, final_path, ec);
+  if (!ec) return true;
+  fs::remove(tmp, ec);
+  throw RuntimeError(final_path + ": cannot commit the output (" + why + ")");
 }
 
 void write_bvh_file(const MotionClip& clip, const std::string& path) {
@@ -91,6 +95,68 @@ std::string npy_strings(const std::vector<std::string>& names) {
   return npy_bytes("<U" + std::to_string(width), {names.size()}, cells.data(), cells.size() * 4);
 }
 
+void put16(std::string& o, unsigned v) {
+  o += static_cast<char>(v & 0xff);
+  o += static_cast<char>((v >> 8) & 0xff);
+}
+void put32(std::string& o, uint32_t v) {
+  put16(o, v & 0xffff);
+  put16(o, v >> 16);
+}
+
+// A zip of uncompressed ("stored") members, the layout np.savez writes and np.load reads: local
+// headers, data, a central directory. Member times are fixed (1980-01-01, the zip epoch), so the
+// same motion gives the same bytes and a retried item can be compared with a clean run. Written
+// here rather than through a zip library because it is this small and the Windows build then needs
+// nothing beyond zlib's CRC-32. Members stay under 4 GiB (no zip64): a clip of 10 hours is 400 MB.
+void write_stored_zip(const std::string& path, const std::vector<std::pair<std::string, std::string>>& members) {
+  std::string central, out;
+  for (const auto& [name, bytes] : members) {
+    if (bytes.size() >= 0xffffffffu || out.size() >= 0xffffffffu) throw InputError(path, "motion too long for an .npz");
+    const uint32_t crc = static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), static_cast<uInt>(bytes.size())));
+    const uint32_t offset = static_cast<uint32_t>(out.size());
+    auto header = [&](std::string& o, bool central_entry) {
+      put32(o, central_entry ? 0x02014b50 : 0x04034b50);
+      if (central_entry) put16(o, 20);  // made by
+      put16(o, 20);                     // version needed
+      put16(o, 0);                      // flags
+      put16(o, 0);                      // stored
+      put16(o, 0);                      // time 00:00
+      put16(o, (0 << 9) | (1 << 5) | 1);  // date 1980-01-01
+      put32(o, crc);
+      put32(o, static_cast<uint32_t>(bytes.size()));
+      put32(o, static_cast<uint32_t>(bytes.size()));
+      put16(o, static_cast<unsigned>(name.size()));
+      put16(o, 0);  // extra
+      if (central_entry) {
+        put16(o, 0);  // comment
+        put16(o, 0);  // disk
+        put16(o, 0);  // internal attributes
+        put32(o, 0);  // external attributes
+        put32(o, offset);
+      }
+      o += name;
+    };
+    header(out, false);
+    out += bytes;
+    header(central, true);
+  }
+  const uint32_t dir_offset = static_cast<uint32_t>(out.size());
+  out += central;
+  put32(out, 0x06054b50);
+  put16(out, 0);
+  put16(out, 0);
+  put16(out, static_cast<unsigned>(members.size()));
+  put16(out, static_cast<unsigned>(members.size()));
+  put32(out, static_cast<uint32_t>(central.size()));
+  put32(out, dir_offset);
+  put16(out, 0);
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw RuntimeError(path + ": cannot write (" + std::strerror(errno) + ")");
+  const bool ok = std::fwrite(out.data(), 1, out.size(), f) == out.size();
+  if (std::fclose(f) != 0 || !ok) throw RuntimeError(path + ": cannot write the .npz");
+}
+
 }  // namespace
 
 void write_npz_file(const MotionClip& clip, std::span<const FaceWeights> faces, const std::string& path) {
@@ -118,28 +184,7 @@ void write_npz_file(const MotionClip& clip, std::span<const FaceWeights> faces, 
       {"bones.npy", npy_strings(bones)},
       {"face_names.npy", npy_strings(face_names)},
   };
-  int err = 0;
-  zip_t* z = zip_open(path.c_str(), ZIP_CREATE | ZIP_TRUNCATE, &err);
-  if (!z) throw RuntimeError(path + ": cannot create the .npz (libzip error " + std::to_string(err) + ")");
-  for (const auto& [name, bytes] : members) {
-    zip_source_t* src = zip_source_buffer(z, bytes.data(), bytes.size(), 0);
-    const zip_int64_t i = src ? zip_file_add(z, name.c_str(), src, ZIP_FL_OVERWRITE) : -1;
-    if (i < 0) {
-      if (src) zip_source_free(src);
-      zip_discard(z);
-      throw RuntimeError(path + ": cannot add " + name + " to the .npz");
-    }
-    zip_set_file_compression(z, static_cast<zip_uint64_t>(i), ZIP_CM_STORE, 0);
-    // A fixed member time (1980-01-01, the zip epoch): the same motion gives the same bytes, so a
-    // retried or re-rendered item can be compared with a clean run.
-    zip_file_set_dostime(z, static_cast<zip_uint64_t>(i), 0, (0 << 9) | (1 << 5) | 1, 0);
-  }
-  // zip_close reads the buffers, which `members` still holds.
-  if (zip_close(z) != 0) {
-    const std::string why = zip_strerror(z);
-    zip_discard(z);
-    throw RuntimeError(path + ": cannot write the .npz (" + why + ")");
-  }
+  write_stored_zip(path, members);
 }
 
 void write_video_file(const MotionClip& clip, std::span<const FaceWeights> faces, const VideoSpec& spec,
