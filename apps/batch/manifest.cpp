@@ -213,10 +213,14 @@ std::vector<BatchItem> read_manifest(const std::string& path) {
   const std::string base = fs::path(path).parent_path().string();
   const std::string ext = fs::path(path).extension().string();
   bool jsonl = ext == ".jsonl" || ext == ".ndjson";
-  if (ext != ".csv" && !jsonl) {
-    char c;
-    while (in.get(c) && std::isspace(static_cast<unsigned char>(c))) {}
-    jsonl = in && c == '{';
+  if (ext != ".csv" && !jsonl) {  // told apart by the first line that is not blank or a # comment
+    std::string l;
+    while (std::getline(in, l)) {
+      const std::string t = trim(l);
+      if (t.empty() || t[0] == '#') continue;
+      jsonl = t[0] == '{';
+      break;
+    }
     in.clear();
     in.seekg(0);
   }

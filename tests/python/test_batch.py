@@ -117,3 +117,18 @@ def test_batch_usage_errors(tmp_path):
     assert r.returncode == 1 and "gif" in r.stderr
     r = run_batch(m, "--out", tmp_path / "o", "--emotion", "furious")
     assert r.returncode == 1 and "furious" in r.stderr
+
+
+def test_batch_mp4_has_every_frame_and_the_speech(manifest, tmp_path):
+    clip = manifest.parent / "clip01.wav"
+    (tmp_path / "m.csv").write_text(f"audio,id,outputs\n{clip},v,mp4;bvh\n")
+    r = run_batch(tmp_path / "m.csv", "--out", tmp_path / "o", "--size", "320x240")
+    assert r.returncode == 0, r.stderr
+    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-show_entries",
+                            "stream=codec_type,nb_read_frames,width,height", "-of", "json", str(tmp_path / "o" / "v.mp4")],
+                           capture_output=True, text=True, check=True)
+    streams = json.loads(probe.stdout)["streams"]
+    video = [s for s in streams if s["codec_type"] == "video"][0]
+    frames = (tmp_path / "o" / "v.bvh").read_text().split("Frames:")[1].split()[0]
+    assert (video["width"], video["height"], int(video["nb_read_frames"])) == (320, 240, int(frames))
+    assert any(s["codec_type"] == "audio" for s in streams)
