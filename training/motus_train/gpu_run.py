@@ -12,8 +12,9 @@ shipped model (--init, any .safetensors) or, with --from-scratch, pretrains the 
 third of the time first; --widen K first grows the --init model K times wider (motus_train.widen:
 the same function, more width to learn with). It writes <out>/ckpt.pt, <out>/model.safetensors (with the shipped model's
 sampler and smoothing defaults unless given) and logs in <out>/*.jsonl. The corpus cache is built
-from --src when --data has none. The recipe is the shipped model's (MODEL_CARD.md), with the
-in-take split and tempo augmentation.
+from --src when --data has none. The fine-tuning flags come from a recipe file, the shipped
+model's by default (training/recipes/sd8.toml, its stage gpu_run: the shipped recipe with the
+in-take split and tempo augmentation); flags given here win over the file.
 """
 from __future__ import annotations
 
@@ -26,10 +27,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "assets" / "models" / "default.safetensors"
 
-# The fine-tuning recipe of the shipped model (train.py flags), plus the in-take split and tempo.
-RECIPE = ["--gain-aug", "12", "--speech-dropout", "0.1", "--mirror-paired", "--w-vel", "1.0", "--w-acc", "0.1",
-          "--w-pos", "0.5", "--w-pvel", "2.0", "--w-speed-cap", "10", "--speed-cap-scope", "identity",
-          "--speed-cap-quantile", "0.99", "--val-tail", "0.2", "--tempo-aug", "0.1"]
+RECIPE = REPO / "training" / "recipes" / "sd8.toml"   # the shipped model's; its stage gpu_run is this command's
 
 
 def main(argv=None) -> int:
@@ -53,10 +51,19 @@ def main(argv=None) -> int:
     ap.add_argument("--widen-jitter", type=float, default=0.01, help="noise that separates the widened copies")
     ap.add_argument("--defaults-from", default=str(SHIPPED),
                     help="model whose guidance, steps and smoothing the export carries")
+    ap.add_argument("--recipe", default=str(RECIPE), help="recipe file of the fine-tuning flags (train --recipe)")
+    ap.add_argument("--stage", default="gpu_run", help="the recipe's stage to apply (train --stage)")
     args, extra = ap.parse_known_args(argv)   # anything else goes to motus_train.train as it is
 
     import os
-    from . import export, train
+    from . import export, recipe, train
+    try:
+        path = recipe.locate(args.recipe)
+        recipe_flags = recipe.argv(recipe.read(path, args.stage))
+    except recipe.RecipeError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    using = ["--recipe", str(path), "--stage", args.stage]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     ckpt, pre = out / "ckpt.pt", out / "pre.pt"
@@ -73,7 +80,7 @@ def main(argv=None) -> int:
     left = lambda: max(args.minutes - (time.time() - t0) / 60.0, 0.01)
     if ckpt.exists():
         rc = train.main(["--resume", str(ckpt), "--minutes", str(left()), "--log-file", str(out / "ckpt.jsonl"),
-                         *RECIPE, *common])
+                         *using, *common])
     else:
         init = args.init
         if args.from_scratch and not pre.exists():
@@ -93,7 +100,7 @@ def main(argv=None) -> int:
             init = str(grown)
         lr = args.lr or (4e-4 if args.from_scratch else 1e-4)
         rc = train.main(["--phase", "finetune", "--init", init, "--out", str(ckpt), "--minutes", str(left()),
-                         "--lr", str(lr), "--log-file", str(out / "ckpt.jsonl"), *RECIPE, *common])
+                         "--lr", str(lr), "--log-file", str(out / "ckpt.jsonl"), *using, *common])
     if rc != 0:
         return rc
     import torch
@@ -133,7 +140,7 @@ def main(argv=None) -> int:
                 defaults += [flag, str(shipped[key])]
     info = out / "recipe.json"
     info.write_text(json.dumps({"recipe": "python -m motus_train.gpu_run " + " ".join(argv or sys.argv[1:]),
-                                "train_flags": RECIPE}))
+                                "train_flags": recipe_flags, "recipe_file": str(path), "recipe_stage": args.stage}))
     model = out / "model.safetensors"
     big = sum(v.numel() for v in trained["model"].values()) * 4 > 25e6   # the repo's limit for float32 files
     rc = export.main(["--checkpoint", str(ckpt), "--out", str(model), "--info-json", str(info), *defaults,

@@ -4,9 +4,12 @@
   python -m motus_train.train --phase finetune --data data --init training/checkpoints/pre.pt \\
       --out training/checkpoints/ft.pt --minutes 20
   python -m motus_train.train --resume training/checkpoints/ft.pt --minutes 10   # continue a run
+  python -m motus_train.train --recipe sd8 --stage sd8 --data D --init I --distill T --out O   # a recipe file
 
-Checkpoints hold model, EMA, optimiser, config, step, phase and normalisation statistics; --resume
-takes the architecture and phase from the checkpoint. Only rank 0 logs and saves (torchrun DDP).
+--recipe FILE applies a recipe (training/recipes/*.toml: the shipped one is sd8.toml) underneath
+the command line: a flag given here wins. Checkpoints hold model, EMA, optimiser, config, step, phase
+and normalisation statistics; --resume takes the architecture and phase from the checkpoint. Only
+rank 0 logs and saves (torchrun DDP). Flags of experiments that did not ship: experiments.py.
 """
 from __future__ import annotations
 
@@ -17,17 +20,17 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from . import corpus
-from .config import MotusConfig, default_config, paper_config, tiny_config
-from .diffusion import Schedule, guided, respaced_timesteps
+from . import corpus, distill as distillation, experiments, recipe
 from . import skeleton as sk
-from .fgd import EVAL_BONES
+from .config import MotusConfig, default_config, paper_config, tiny_config
+from .diffusion import Schedule
+from .distill import Distill, StepDistill  # noqa: F401  (re-exported: tests and callers import them here)
+from .experiments import x0_to_v_init  # noqa: F401  (re-exported)
 from .losses import PositionLoss, diffusion_loss, identity_speed_ceilings
 from .model import MMoFusion, count_params
 from .windows import MaskSettings, WindowSampler, compute_stats
@@ -42,89 +45,6 @@ def lr_at(step: int, base: float, warmup: int, total: int, floor: float = 0.1) -
 
 def to_torch(batch: dict, device="cpu") -> dict:
     return {k: torch.from_numpy(v).to(device) for k, v in batch.items()}
-
-
-@dataclass
-class Distill:
-    """Guidance distillation (Meng et al., CVPR 2023, stage one): the student learns, in one pass,
-    the teacher's guided x0 = ∅ + ω (cond − ∅), so the runtime can sample at ω = 1 and skip the
-    unconditional half of every step. The ∅ pass is built as the runtime builds it (style dropped;
-    with uncond "speech" the speech as well). Where a window's own conditioning already drops
-    both, cond equals ∅ and the target is the teacher's plain output, so the student's ∅ pass
-    stays the teacher's and further guidance on top of it still means what it did."""
-    teacher: torch.nn.Module
-    guidance: float
-    uncond: str
-
-    def sample_t(self, n: int, gen: torch.Generator | None, steps: int) -> torch.Tensor:
-        return torch.randint(0, steps, (n,), generator=gen)
-
-    @torch.no_grad()
-    def target(self, x_t, t, b: dict) -> torch.Tensor:
-        return guided(self.teacher, b["audio"], b["emotion"], b["identity"], self.guidance, known=b["x0"],
-                      known_mask=b["known_mask"], uncond=self.uncond, visible=b["visible"],
-                      style_keep=b["keep"], audio_present=b["audio_present"])(x_t, t)
-
-
-@dataclass
-class StepDistill(Distill):
-    """Progressive distillation of the sampler (Salimans & Ho, ICLR 2022). The student samples DDIM
-    on an N-step grid, respaced as the runtime respaces (respaced_timesteps), and learns at each grid
-    step τ the x0 whose one DDIM step to the next grid step τ' lands where two of the teacher's
-    land (τ → the midpoint → τ', each pass the teacher's guided x0 as in Distill). N forwards then
-    do what 2N did; each round halves again (8 → 4 → 2 → 1). `substeps` K > 2 has the teacher take
-    K steps per student step (N forwards doing what KN did, in one round, at K teacher passes per
-    training step). Known frames are clamped between the teacher's steps as the runtime clamps
-    them at every step. Training states come from forward-noised capture at the grid's steps, as
-    in the paper: no sampling chains are run."""
-    steps: int = 4
-    substeps: int = 2   # teacher steps per student step: 2 in the paper; more reaches a finer teacher in one round
-    alphas_cumprod: np.ndarray | None = None
-    col_part: np.ndarray | None = None
-
-    def __post_init__(self):
-        self.grid = torch.tensor(respaced_timesteps(len(self.alphas_cumprod), self.steps))
-        self.ac = torch.as_tensor(self.alphas_cumprod, dtype=torch.float64)
-
-    def sample_t(self, n: int, gen: torch.Generator | None, steps: int) -> torch.Tensor:
-        return self.grid[torch.randint(0, len(self.grid), (n,), generator=gen)]
-
-    def _ab(self, t: torch.Tensor) -> torch.Tensor:
-        # ᾱ at t in float64 (the coefficients near t = 0 divide by 1 − ᾱ), 1 where t < 0 (after the last step)
-        return torch.where(t >= 0, self.ac[t.clamp(min=0)], torch.ones((), dtype=torch.float64))
-
-    @staticmethod
-    def _bcast(c: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
-        return c.to(like).view(-1, *([1] * (like.dim() - 1)))
-
-    def ddim(self, x, x0, ab, ab_next):
-        """DDIM (η = 0) from level ab to ab_next: x' = c_x x + c_0 x0."""
-        c_x = ((1 - ab_next) / (1 - ab)).sqrt()
-        return self._bcast(c_x, x) * x + self._bcast(ab_next.sqrt() - c_x * ab.sqrt(), x) * x0
-
-    @torch.no_grad()
-    def target(self, x_t, t, b: dict) -> torch.Tensor:
-        tc = t.cpu()
-        i = torch.searchsorted(self.grid, tc)
-        nxt = torch.where(i > 0, self.grid[(i - 1).clamp(min=0)], torch.full_like(tc, -1))
-        k = self.substeps
-        cols = (None if self.col_part is None else    # known entries, as the runtime clamps them each step
-                b["known_mask"][..., torch.as_tensor(self.col_part, device=x_t.device)])
-        x, at = x_t, tc
-        for j in range(1, k + 1):   # the teacher's k DDIM steps from τ to τ', evenly spread
-            to = nxt if j == k else torch.div((k - j) * tc + j * nxt.clamp(min=0), k, rounding_mode="floor")
-            ab, ab_to = self._ab(at), self._ab(to)
-            x = self.ddim(x, super().target(x, at.to(t.device), b), ab, ab_to)
-            if j < k and cols is not None:
-                fresh = (self._bcast(ab_to.sqrt(), x_t) * b["x0"]
-                         + self._bcast((1 - ab_to).sqrt(), x_t) * torch.randn_like(x_t))
-                x = cols * fresh + (1 - cols) * x
-            at = to
-        # the x0 whose one DDIM step takes x_t to the teacher's x at τ': x = c_x x_t + c_0 x0
-        ab, ab_next = self._ab(tc), self._ab(nxt)
-        c_x = ((1 - ab_next) / (1 - ab)).sqrt()
-        c_0 = ab_next.sqrt() - c_x * ab.sqrt()
-        return (x - self._bcast(c_x, x_t) * x_t) / self._bcast(c_0, x_t)
 
 
 def step_loss(model, schedule: Schedule, b: dict, gen: torch.Generator | None = None,
@@ -157,15 +77,6 @@ def validate(model, schedule, batches, distill: Distill | None = None) -> dict:
         tot["huber"] += parts["huber"] / len(batches)
     model.train()
     return tot
-
-
-def x0_to_v_init(m) -> None:
-    """Turns x0-network weights into a v-network start: x0 = sqrt(ab) x_t - sqrt(1-ab) v with v equal
-    to minus the old output gives x0 = sqrt(ab) x_t + sqrt(1-ab) x0_old, exact at low noise (where
-    the x0 network could not copy its input) and the old model at high noise."""
-    with torch.no_grad():
-        m.out.weight.neg_()
-        m.out.bias.neg_()
 
 
 def load_init(path: str) -> dict:
@@ -239,8 +150,12 @@ def replica_spread(model, device, world: int) -> float:
     return float((hi - lo).max())
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--recipe", metavar="FILE",
+                    help="apply this recipe's flags (a TOML file, or a name in training/recipes/, e.g. sd8); "
+                         "flags given on the command line win")
+    ap.add_argument("--stage", metavar="NAME", help="with --recipe: also apply the recipe's [stages.NAME]")
     ap.add_argument("--phase", choices=["pretrain", "finetune"])
     ap.add_argument("--data", default="data", help="output folder of `python -m motus_train.data build`")
     ap.add_argument("--out", help="checkpoint to write (default: the --resume path)")
@@ -259,36 +174,18 @@ def main(argv=None) -> int:
     ap.add_argument("--ema", type=float, default=0.995)
     ap.add_argument("--w-vel", type=float, default=0.1, help="velocity loss weight (MMoFusion: 0.1)")
     ap.add_argument("--w-acc", type=float, default=0.01, help="acceleration loss weight (MMoFusion: 0.01)")
-    # 1 thread by default: on a shared, oversubscribed 2-core machine a 2-thread step measured
-    # ~10x more CPU time (OpenMP barrier spinning while the other thread is descheduled).
     ap.add_argument("--w-pos", type=float, default=0.0,
                     help="forward-kinematics joint position loss weight (decimetres, L1; 0 = off, as MMoFusion)")
     ap.add_argument("--w-pvel", type=float, default=0.0, help="joint position velocity loss weight")
     ap.add_argument("--w-speed-cap", type=float, default=0.0,
                     help="weight of a hinge on joint speeds beyond the fastest the window's capture moves (losses.py)")
-    ap.add_argument("--speed-cap-margin", type=float, default=1.0,
-                    help="with --w-speed-cap: the ceiling is this many times the window capture's fastest")
     ap.add_argument("--speed-cap-scope", choices=("window", "identity"), default="window",
                     help="with --w-speed-cap: 'identity' raises each window's ceiling to its speaker's joint-speed "
                          "quantile (--speed-cap-quantile) over all of that speaker's training capture")
     ap.add_argument("--speed-cap-quantile", type=float, default=0.999,
                     help="with --speed-cap-scope identity: the quantile of the speaker's joint speeds (0.5 to 1)")
-    ap.add_argument("--w-speed-hist", type=float, default=0.0,
-                    help="weight of the distance between the predicted and captured joint-speed distributions "
-                         "(1-D Wasserstein per joint, at t <= --speed-hist-t-max; losses.py)")
-    ap.add_argument("--speed-hist-t-max", type=int, default=150,
-                    help="with --w-speed-hist: the noisiest step it applies at (x0 predictions there are near "
-                         "what the sampler publishes)")
-    ap.add_argument("--speed-hist-smooth", type=float, default=0.0, metavar="SIGMA",
-                    help="with --w-speed-hist: low-pass the prediction by a Gaussian of SIGMA frames before "
-                         "measuring its speeds (1 ~ the runtime's 4 Hz output filter; 0 = raw)")
-    ap.add_argument("--speed-hist-joints", choices=("all", "eval"), default="all",
-                    help="with --w-speed-hist: every joint, or the evaluator's 11 spine and arm joints (fgd.EVAL_BONES)")
-    ap.add_argument("--speed-hist-group", choices=("batch", "identity"), default="batch",
-                    help="with --w-speed-hist: one distribution pooled over the batch, or one per speaker "
-                         "(each speaker's windows matched to that speaker's capture)")
-    ap.add_argument("--speed-hist-speakers", default=None, metavar="NAME[,NAME]",
-                    help="with --w-speed-hist: only these identities' windows (default: every window)")
+    # 1 thread by default: on a shared, oversubscribed 2-core machine a 2-thread step measured
+    # ~10x more CPU time (OpenMP barrier spinning while the other thread is descheduled).
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--save-every", type=int, default=100)
     ap.add_argument("--eval-every", type=int, default=100)
@@ -298,10 +195,6 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--speech-dropout", type=float, default=0.0,
                     help="finetune: share of paired windows with speech and style both dropped (for uncond speech)")
-    ap.add_argument("--keep-stats", action="store_true",
-                    help="with --init: keep that checkpoint's normalisation statistics instead of "
-                         "recomputing them (a data fix that moves a column's statistics would "
-                         "otherwise change what every trained weight sees)")
     ap.add_argument("--gain-aug", type=float, default=0.0, metavar="DB",
                     help="finetune: play each paired window's speech at a random gain within +-DB "
                          "(0 = off), so the model does not read the microphone level as a cue")
@@ -313,9 +206,6 @@ def main(argv=None) -> int:
                          "instead of holding out whole takes (0 = by take, as the data build split it)")
     ap.add_argument("--mirror-paired", action="store_true",
                     help="add a mirrored copy of every paired take that has none (augmentation)")
-    ap.add_argument("--prediction", choices=["x0", "v"],
-                    help="what the network outputs (default: the checkpoint's, else x0 as MMoFusion); with --init "
-                         "from an x0 checkpoint, v starts from the same x0 estimate (output layer negated)")
     ap.add_argument("--detail-taps", type=int, default=None,
                     help="add the detail path (odd taps, e.g. 5; config detail_taps): with --init it starts as a "
                          "no-op on the checkpoint's weights (default: the checkpoint's, else none)")
@@ -334,34 +224,40 @@ def main(argv=None) -> int:
                          "teacher in one round, at K teacher passes per training step)")
     ap.add_argument("--device", choices=["auto", "cpu", "cuda"], default="auto",
                     help="auto: CUDA when present (one GPU per torchrun process), else CPU")
-    args = ap.parse_args(argv)
+    experiments.add_arguments(ap)
+    return ap
+
+
+def check_ranges(ap, args) -> None:
     if not 0.5 <= args.speed_cap_quantile <= 1.0:
         ap.error(f"--speed-cap-quantile {args.speed_cap_quantile}: expected 0.5 to 1")
-    device = pick_device(args.device)
-    rank, world = ddp_setup(device)
-    torch.set_num_threads(args.threads)
-    torch.manual_seed(args.seed + rank)
 
+
+def check_augmentation(ap, args) -> None:
     if not 0.0 <= args.gain_aug <= 30.0:
         ap.error(f"--gain-aug {args.gain_aug}: expected 0 (off) to 30 dB")
     if not 0.0 <= args.tempo_aug <= 0.3:
         ap.error(f"--tempo-aug {args.tempo_aug}: expected 0 (off) to 0.3")
     if not 0.0 <= args.val_tail < 0.5:
         ap.error(f"--val-tail {args.val_tail}: expected 0 (off) to below 0.5")
+
+
+def starting_point(ap, args):
+    """(checkpoint or None, phase, output path): --resume's, or --init's with --phase and --out."""
     ckpt = None
     if args.resume:
         ckpt = torch.load(args.resume, map_location="cpu", weights_only=False)
-        phase, out = ckpt["phase"], args.out or args.resume
-    else:
-        if not args.phase or not args.out:
-            ap.error("--phase and --out are needed unless --resume is given")
-        phase, out = args.phase, args.out
-        if args.init:
-            ckpt = load_init(args.init)
+        return ckpt, ckpt["phase"], args.out or args.resume
+    if not args.phase or not args.out:
+        ap.error("--phase and --out are needed unless --resume is given")
+    if args.init:
+        ckpt = load_init(args.init)
+    return ckpt, args.phase, args.out
 
-    data = corpus.load(args.data)
-    if args.val_tail:
-        data = corpus.split_tails(data, args.val_tail)
+
+def model_config(ap, args, ckpt, data):
+    """(config, statistics, add_detail, switch_to_v): the checkpoint's, with a detail path or another
+    prediction added where asked, or a new model of --size with statistics over this corpus."""
     switch_to_v = add_detail = False
     if ckpt is not None:
         cfg = MotusConfig.from_dict(ckpt["config"])
@@ -370,26 +266,22 @@ def main(argv=None) -> int:
             if args.resume or cfg.detail_taps:
                 ap.error("--detail-taps can only be added to a checkpoint without it, with --init")
             add_detail, cfg.detail_taps = True, args.detail_taps
-        if args.prediction and args.prediction != cfg.prediction:
-            if args.resume:
-                ap.error("--prediction cannot change on --resume (use --init)")
-            switch_to_v = cfg.prediction == "x0" and args.prediction == "v"
-            cfg.prediction = args.prediction
+        switch_to_v = experiments.prediction(ap, args, cfg, resume=bool(args.resume))
     else:
         size = {"default": default_config, "paper": paper_config, "tiny": tiny_config}[args.size]
         cfg = size(emotions=data.emotions, identities=data.identities, max_frames=args.max_frames,
                    features_version=data.features_version, skeleton_version=data.skeleton_version)
-        if args.prediction:
-            cfg.prediction = args.prediction
+        experiments.prediction(ap, args, cfg, resume=False)
         if args.detail_taps:
             cfg.detail_taps = args.detail_taps
         stats = compute_stats(data.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
-    if phase == "finetune" and not any(c.audio is not None for c in data.train):
-        print("error: fine-tuning needs paired clips with speech features; the data has none", file=sys.stderr)
-        return 1
-    # Starting a new phase from another run's weights: statistics over this corpus (the motion
-    # columns are dominated by the same capture, so pretrained weights stay valid; audio stats
-    # only exist once paired data is seen).
+    return cfg, stats, add_detail, switch_to_v
+
+
+def phase_stats(args, phase, cfg, stats, data) -> dict:
+    """Statistics for a new phase started from another run's weights: over this corpus (the motion
+    columns are dominated by the same capture, so pretrained weights stay valid), and speech
+    statistics once paired data is seen (a prior has none)."""
     if args.init and not args.resume and not args.keep_stats:
         stats = compute_stats(data.train, cfg.rep_dim, np.asarray(cfg.column_part), cfg.audio_dim)
         if phase == "finetune":
@@ -401,64 +293,92 @@ def main(argv=None) -> int:
         fresh = compute_stats([c for c in data.train if c.audio is not None], cfg.rep_dim,
                               np.asarray(cfg.column_part), cfg.audio_dim)
         stats["audio_mean"], stats["audio_std"] = fresh["audio_mean"], fresh["audio_std"]
+    return stats
 
-    distill = None
-    spec = dict(ckpt.get("info", {}).get("distill", {})) if args.resume and ckpt is not None else {}
-    if args.distill:
-        spec = {"teacher": args.distill}
-    if args.distill_guidance is not None:
-        spec["guidance"] = args.distill_guidance
-    if args.step_distill is not None:
-        if not spec:
-            ap.error("--step-distill needs --distill TEACHER (the model whose K x N steps the student learns)")
-        if not 1 <= args.step_distill <= 500:
-            ap.error(f"--step-distill {args.step_distill}: expected 1 to 500 student steps")
-        if not 2 <= args.step_distill_substeps <= 16:
-            ap.error(f"--step-distill-substeps {args.step_distill_substeps}: expected 2 to 16")
-        spec["steps"], spec["substeps"] = args.step_distill, args.step_distill_substeps
-    if spec:
-        if phase != "finetune":
-            ap.error("--distill distils a speech-driven model: it needs --phase finetune")
-        try:
-            tck = load_init(spec["teacher"])
-        except (OSError, RuntimeError, ValueError) as e:
-            ap.error(f"--distill {spec['teacher']}: cannot read the teacher ({e})")
-        tcfg = MotusConfig.from_dict(tck["config"])
-        if (tcfg.rep_dim, tcfg.audio_dim) != (cfg.rep_dim, cfg.audio_dim):
-            ap.error(f"--distill {spec['teacher']}: teacher's rep/audio widths {tcfg.rep_dim}/{tcfg.audio_dim} "
-                     f"differ from the student's {cfg.rep_dim}/{cfg.audio_dim}")
-        spec.setdefault("guidance", tcfg.guidance)
-        spec["uncond"] = tcfg.uncond
-        if "steps" in spec and not 1.0 <= spec["guidance"] <= 20.0:
-            ap.error(f"--distill-guidance {spec['guidance']}: expected 1 to 20")
-        if "steps" not in spec and not 1.0 < spec["guidance"] <= 20.0:
-            ap.error(f"--distill-guidance {spec['guidance']}: expected above 1 (1 needs no distilling) up to 20")
-        teacher = MMoFusion(tcfg)
-        teacher.load_state_dict(tck.get("ema", tck["model"]))
-        teacher.eval().to(device)
-        for p_ in teacher.parameters():
-            p_.requires_grad_(False)
-        if "steps" in spec:
-            distill = StepDistill(teacher, float(spec["guidance"]), spec["uncond"], steps=int(spec["steps"]),
-                                  substeps=int(spec.get("substeps", 2)),
-                                  alphas_cumprod=Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s).alphas_cumprod,
-                                  col_part=np.asarray(cfg.column_part))
-            cfg.offline_steps = cfg.live_steps = int(spec["steps"])   # the student is trained on that grid only
-        else:
-            distill = Distill(teacher, float(spec["guidance"]), spec["uncond"])
-        # The targets are in the teacher's normalised units, and the student runs unguided.
-        stats = tck["stats"]
-        cfg.guidance, cfg.live_guidance, cfg.uncond = 1.0, -1.0, tcfg.uncond
+
+def samplers(args, phase, data, stats, cfg, rank, step, device):
+    """(motion-prior sampler, speech sampler or None, validation batches)."""
+    motion_only = [c for c in data.train]  # every capture is motion for the prior (speech dropped)
+    paired = [c for c in data.train if c.audio is not None]
+    col_part = np.asarray(cfg.column_part)
+    prior = WindowSampler(motion_only, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
+                          tokens_per_batch=args.tokens, speech=False, style_dropout=cfg.style_dropout,
+                          seed=args.seed * 1000 + rank + step)
+    speech = None
+    if phase == "finetune":
+        speech = WindowSampler(paired, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
+                               tokens_per_batch=args.tokens, speech=True, style_dropout=cfg.style_dropout,
+                               masks=MaskSettings(known_p=0.4), seed=args.seed * 1000 + 7 + rank + step,
+                               speech_dropout=args.speech_dropout, gain_db=args.gain_aug, tempo=args.tempo_aug)
+    val = [c for c in data.val if (c.audio is not None) == (phase == "finetune")] or data.val
+    vs = WindowSampler(val, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
+                       tokens_per_batch=args.tokens, speech=phase == "finetune", style_dropout=0.0,
+                       masks=MaskSettings(part_mask_p=0, time_mask_p=0, known_p=0, downsample_p=0), seed=99)
+    val_batches = [to_torch(vs.batch(frames=f), device) for f in (45, 120, 300) if f <= max(c.frames for c in val)]
+    return prior, speech, val_batches, len(paired)
+
+
+def position_loss(args, data, stats, rank):
+    """The forward-kinematics losses (positions, their velocity, the speed ceiling), or None."""
+    if not (args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0 or args.w_speed_hist > 0):
+        return None
+    id_cap = None
+    if args.w_speed_cap > 0 and args.speed_cap_scope == "identity":
+        id_cap = identity_speed_ceilings(data.train, len(data.identities), args.speed_cap_quantile)
         if rank == 0:
-            what = (f"{spec.get('substeps', 2) * spec['steps']} steps into {spec['steps']}, " if "steps" in spec
-                    else "")
-            print(f"distilling {spec['teacher']}: {what}guidance {spec['guidance']} (uncond {spec['uncond']})",
-                  flush=True)
+            hands = [sk.canonical().index(n) for n in ("LeftHand", "RightHand")]
+            print("speed ceilings (hands, m/s): " + ", ".join(
+                f"{name} {3.0 * float(id_cap[i, hands].max()):.2f}" for i, name in enumerate(data.identities)
+                if torch.isfinite(id_cap[i]).all()), flush=True)
+    return PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap,
+                        args.speed_cap_margin, identity_cap=id_cap,
+                        **experiments.speed_hist_options(args, data.identities))
 
+
+def checkpoint_info(args, phase, step, seconds, data, device, world, spec, ckpt) -> dict:
+    info = {"phase": phase, "step": step, "train_seconds": seconds,
+            "threads": args.threads, "data": data.summary(), "device": str(device), "world": world,
+            "val_tail": args.val_tail, "tempo_aug": args.tempo_aug, "gain_aug": args.gain_aug}
+    if spec:
+        info["distill"] = spec
+    if ckpt is not None and "widened" in ckpt.get("info", {}):   # grown by motus_train.widen: say so
+        info["widened"] = ckpt["info"]["widened"]
+    info.update(experiments.info(args))
+    if args.w_speed_cap > 0:
+        info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
+                             "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}
+    if args.recipe:   # the keys gpu_run's recipe.json gives the exported file too
+        info["recipe_file"], info["recipe_stage"] = args.recipe, args.stage
+    return info
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = recipe.parse_args(ap, argv)
+    check_ranges(ap, args)
+    device = pick_device(args.device)
+    rank, world = ddp_setup(device)
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed + rank)
+    check_augmentation(ap, args)
+    ckpt, phase, out = starting_point(ap, args)
+
+    data = corpus.load(args.data)
+    if args.val_tail:
+        data = corpus.split_tails(data, args.val_tail)
+    cfg, stats, add_detail, switch_to_v = model_config(ap, args, ckpt, data)
+    if phase == "finetune" and not any(c.audio is not None for c in data.train):
+        print("error: fine-tuning needs paired clips with speech features; the data has none", file=sys.stderr)
+        return 1
+    stats = phase_stats(args, phase, cfg, stats, data)
+    distill, spec = None, distillation.spec_from(ap, args, ckpt)
+    if spec:   # the teacher is built before the student: the order of their random initialisations
+        distill, stats = distillation.setup(ap, spec, phase, cfg, device, rank)
     try:
         cfg.validate()
     except ValueError as e:
         ap.error(str(e))
+
     model = MMoFusion(cfg)
 
     def load_weights(m, sd):
@@ -494,50 +414,21 @@ def main(argv=None) -> int:
         data.train = add_mirrored(data.train)
         if rank == 0:
             print(f"mirrored {len(data.train) - n0} paired takes", flush=True)
-    motion_only = [c for c in data.train]  # every capture is motion for the prior (speech dropped)
-    paired = [c for c in data.train if c.audio is not None]
-    col_part = np.asarray(cfg.column_part)
-    prior = WindowSampler(motion_only, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
-                          tokens_per_batch=args.tokens, speech=False, style_dropout=cfg.style_dropout,
-                          seed=args.seed * 1000 + rank + step)
-    speech = None
-    if phase == "finetune":
-        speech = WindowSampler(paired, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
-                               tokens_per_batch=args.tokens, speech=True, style_dropout=cfg.style_dropout,
-                               masks=MaskSettings(known_p=0.4), seed=args.seed * 1000 + 7 + rank + step,
-                               speech_dropout=args.speech_dropout, gain_db=args.gain_aug, tempo=args.tempo_aug)
-    val = [c for c in data.val if (c.audio is not None) == (phase == "finetune")] or data.val
-    vs = WindowSampler(val, stats, col_part, min_frames=args.min_frames, max_frames=args.max_frames,
-                       tokens_per_batch=args.tokens, speech=phase == "finetune", style_dropout=0.0,
-                       masks=MaskSettings(part_mask_p=0, time_mask_p=0, known_p=0, downsample_p=0), seed=99)
-    val_batches = [to_torch(vs.batch(frames=f), device) for f in (45, 120, 300) if f <= max(c.frames for c in val)]
+    prior, speech, val_batches, n_paired = samplers(args, phase, data, stats, cfg, rank, step, device)
 
     schedule = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
     log_path = Path(args.log or Path(out).with_suffix(".jsonl"))
     if rank == 0:
         log_path.parent.mkdir(parents=True, exist_ok=True)
         print(f"{phase}: {count_params(model)} params, {len(data.train)} train clips "
-              f"({sum(c.frames for c in data.train) / 1800:.1f} min), {len(paired)} paired, "
+              f"({sum(c.frames for c in data.train) / 1800:.1f} min), {n_paired} paired, "
               f"{len(data.val)} val clips; {world} process(es) on {device}; log {log_path}", flush=True)
     logf = open(log_path, "a") if rank == 0 else None
 
-    def save(tag=""):
+    def save():
         if rank != 0:
             return
-        info = {"phase": phase, "step": step, "train_seconds": elapsed0 + time.time() - t0,
-                "threads": args.threads, "data": data.summary(), "device": str(device), "world": world,
-                "val_tail": args.val_tail, "tempo_aug": args.tempo_aug, "gain_aug": args.gain_aug}
-        if spec:
-            info["distill"] = spec
-        if ckpt is not None and "widened" in ckpt.get("info", {}):   # grown by motus_train.widen: say so
-            info["widened"] = ckpt["info"]["widened"]
-        if args.w_speed_hist > 0:
-            info["speed_hist"] = {"weight": args.w_speed_hist, "t_max": args.speed_hist_t_max,
-                                  "smooth_sigma": args.speed_hist_smooth, "joints": args.speed_hist_joints,
-                                  "group": args.speed_hist_group, "speakers": args.speed_hist_speakers}
-        if args.w_speed_cap > 0:
-            info["speed_cap"] = {"weight": args.w_speed_cap, "margin": args.speed_cap_margin,
-                                 "scope": args.speed_cap_scope, "quantile": args.speed_cap_quantile}
+        info = checkpoint_info(args, phase, step, elapsed0 + time.time() - t0, data, device, world, spec, ckpt)
         tmp = Path(out).with_suffix(".tmp")
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}
@@ -545,30 +436,7 @@ def main(argv=None) -> int:
                     "config": cfg.to_dict(), "step": step, "phase": phase, "stats": stats, "info": info}, tmp)
         os.replace(tmp, out)
 
-    pos_loss = None
-    if args.w_pos > 0 or args.w_pvel > 0 or args.w_speed_cap > 0 or args.w_speed_hist > 0:
-        id_cap = None
-        if args.w_speed_cap > 0 and args.speed_cap_scope == "identity":
-            id_cap = identity_speed_ceilings(data.train, len(data.identities), args.speed_cap_quantile)
-            if rank == 0:
-                hands = [sk.canonical().index(n) for n in ("LeftHand", "RightHand")]
-                print("speed ceilings (hands, m/s): " + ", ".join(
-                    f"{name} {3.0 * float(id_cap[i, hands].max()):.2f}" for i, name in enumerate(data.identities)
-                    if torch.isfinite(id_cap[i]).all()), flush=True)
-        hist_ids = None
-        if args.speed_hist_speakers:
-            names = [n.strip() for n in args.speed_hist_speakers.split(",") if n.strip()]
-            unknown = [n for n in names if n not in data.identities]
-            if unknown:
-                raise SystemExit(f"--speed-hist-speakers: unknown identity {', '.join(unknown)} "
-                                 f"(the data has {', '.join(data.identities)})")
-            hist_ids = [data.identities.index(n) for n in names]
-        pos_loss = PositionLoss(stats["motion_mean"], stats["motion_std"], args.w_pos, args.w_pvel, args.w_speed_cap,
-                                args.speed_cap_margin, identity_cap=id_cap, w_speed_hist=args.w_speed_hist,
-                                speed_hist_t_max=args.speed_hist_t_max, speed_hist_sigma=args.speed_hist_smooth,
-                                speed_hist_joints=None if args.speed_hist_joints == "all" else
-                                [sk.canonical().index(n) for n in EVAL_BONES],
-                                speed_hist_group=args.speed_hist_group, speed_hist_identities=hist_ids)
+    pos_loss = position_loss(args, data, stats, rank)
     t0 = time.time()
     model.train()
     run_steps = 0

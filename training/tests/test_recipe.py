@@ -1,0 +1,97 @@
+"""Recipe files (training/recipes/*.toml): their values reach train's arguments, the command line
+wins over them, and a key or value train does not take is a one-line error naming the file."""
+import json
+
+import pytest
+import torch
+
+from motus_train import recipe, train
+
+SD8 = recipe.DIR / "sd8.toml"
+
+
+def parse(argv):
+    return recipe.parse_args(train.build_parser(), argv)
+
+
+def test_the_shipped_recipe_reaches_the_arguments_stage_on_top_of_train():
+    args = parse(["--recipe", str(SD8), "--stage", "sd8"])
+    # [train]
+    assert args.mirror_paired is True and args.gain_aug == 12.0 and args.w_pos == 0.5 and args.w_pvel == 2.0
+    assert args.w_speed_cap == 10.0 and args.speed_cap_scope == "identity" and args.speed_cap_quantile == 0.99
+    # [stages.sd8], and what it extends from [stages.sdA]
+    assert (args.distill_guidance, args.steps, args.total_steps) == (1.3, 1300, 1500)
+    assert (args.step_distill, args.step_distill_substeps, args.lr, args.warmup, args.prior_mix, args.tokens) == \
+        (8, 3, 1e-4, 50, 0.1, 1800)
+    assert args.phase == "finetune" and args.val_tail == 0.0     # gpu_run's stage is not applied
+    plain = parse(["--recipe", "sd8"])                           # a name in training/recipes/; [train] only
+    assert plain.recipe == str(SD8) and plain.gain_aug == 12.0 and plain.step_distill is None
+    assert plain.steps == train.build_parser().get_default("steps")
+    bare = parse([])
+    assert bare.gain_aug == 0.0 and bare.mirror_paired is False   # no recipe: the parser's own defaults
+
+
+def test_the_command_line_wins_over_the_recipe():
+    args = parse(["--steps", "5", "--recipe", "sd8", "--stage", "sdA", "--w-vel", "0.3",
+                  "--speed-cap-scope", "window"])
+    assert (args.steps, args.w_vel, args.speed_cap_scope) == (5, 0.3, "window")
+    assert args.total_steps == 2000 and args.w_acc == 0.1        # what was not given still comes from the file
+
+
+def test_gpu_run_trains_with_the_recipes_gpu_run_stage():
+    flags = recipe.argv(recipe.read(SD8, "gpu_run"))
+    assert "--mirror-paired" in flags and flags[flags.index("--val-tail") + 1] == "0.2"
+    assert flags[flags.index("--speed-cap-scope") + 1] == "identity"
+    from motus_train import gpu_run
+    assert gpu_run.RECIPE == SD8
+
+
+def one_line_error(capsys, argv) -> str:
+    with pytest.raises(SystemExit) as e:
+        train.main(argv)
+    assert e.value.code != 0
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("text, names", [
+    ('[train]\nw-vell = 1.0\n', ["w-vell"]),                      # a typo of --w-vel
+    ('[train]\nw-vel = 1.0\n[stages.a]\nrecipe = "x"\n', ["recipe"]),
+    ('[train]\nsteps = "many"\n', ["steps", "many"]),
+    ('[train]\nmirror-paired = 1\n', ["mirror-paired", "switch"]),
+    ('[train]\nspeed-cap-scope = "speaker"\n', ["speed-cap-scope", "speaker"]),
+    ('[optimiser]\nlr = 1.0\n', ["optimiser"]),
+    ('[train]\nlr = \n', ["not valid TOML"]),
+])
+def test_a_key_or_value_train_does_not_take_is_a_one_line_error_naming_file_and_key(tmp_path, capsys, text, names):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    err = one_line_error(capsys, ["--recipe", str(f), "--stage", "a"] if "stages.a" in text else ["--recipe", str(f)])
+    assert str(f) in err and all(n in err for n in names), err
+
+
+def test_an_unknown_stage_or_recipe_names_what_there_is(tmp_path, capsys):
+    err = one_line_error(capsys, ["--recipe", "sd8", "--stage", "sd9"])
+    assert str(SD8) in err and "sd9" in err and "sdA" in err and "gpu_run" in err
+    err = one_line_error(capsys, ["--recipe", str(tmp_path / "none.toml")])
+    assert "none.toml" in err
+    loop = tmp_path / "loop.toml"
+    loop.write_text('[stages.a]\nextends = "b"\n[stages.b]\nextends = "a"\n')
+    assert "extends" in one_line_error(capsys, ["--recipe", str(loop), "--stage", "a"])
+    with pytest.raises(SystemExit):
+        parse(["--stage", "sd8"])                                 # a stage without a recipe
+
+
+def test_training_from_a_recipe_records_it(tmp_path, synthetic_data):
+    f = tmp_path / "mine.toml"
+    f.write_text('[train]\nw-vel = 0.5\nmirror-paired = true\n\n[stages.short]\nphase = "finetune"\nsteps = 2\n'
+                 'size = "tiny"\ntokens = 240\nmax-frames = 60\nwarmup = 1\neval-every = 100\n')
+    out = tmp_path / "ck.pt"
+    assert train.main(["--recipe", str(f), "--stage", "short", "--data", str(synthetic_data), "--device", "cpu",
+                       "--out", str(out)]) == 0
+    ck = torch.load(out, weights_only=False)
+    assert ck["step"] == 2 and ck["config"]["d_model"] == 32
+    assert ck["info"]["recipe_file"] == str(f) and ck["info"]["recipe_stage"] == "short"
+    log = [json.loads(line) for line in out.with_suffix(".jsonl").read_text().splitlines()]
+    assert [r["step"] for r in log if "loss" in r] == [1, 2]
