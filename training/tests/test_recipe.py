@@ -95,3 +95,24 @@ def test_training_from_a_recipe_records_it(tmp_path, synthetic_data):
     assert ck["info"]["recipe_file"] == str(f) and ck["info"]["recipe_stage"] == "short"
     log = [json.loads(line) for line in out.with_suffix(".jsonl").read_text().splitlines()]
     assert [r["step"] for r in log if "loss" in r] == [1, 2]
+
+
+def test_the_recipe_stages_are_the_flags_sd8_was_trained_with():
+    # sd8's two rounds as they were run, flags written out (training/HISTORY.md, Part 4), against
+    # the recipe's stages with the machine's paths and threads given on the command line
+    F = ["--data", "runs/cache4", "--mirror-paired", "--speech-dropout", "0.1", "--gain-aug", "12", "--lr", "1e-4",
+         "--warmup", "50", "--w-vel", "1.0", "--w-acc", "0.1", "--w-pos", "0.5", "--w-pvel", "2.0", "--prior-mix",
+         "0.1", "--tokens", "1800", "--threads", "2", "--w-speed-cap", "10", "--speed-cap-scope", "identity",
+         "--speed-cap-quantile", "0.99"]
+    rounds = {"sdA": (["--init", "gd3.safetensors", "--distill-guidance", "1", "--out", "runs/sdA/ckpt.pt",
+                       "--steps", "1000", "--total-steps", "2000"]),
+              "sd8": (["--init", "runs/sdA_1k.safetensors", "--distill-guidance", "1.3", "--out", "runs/sdC/ckpt.pt",
+                       "--steps", "1300", "--total-steps", "1500"])}
+    for stage, own in rounds.items():
+        init, out = own[own.index("--init") + 1], own[own.index("--out") + 1]
+        ran = vars(parse(["--phase", "finetune", "--distill", "gd3.safetensors", "--step-distill", "8",
+                          "--step-distill-substeps", "3", *own, *F]))
+        from_recipe = vars(parse(["--recipe", "sd8", "--stage", stage, "--data", "runs/cache4", "--init", init,
+                                  "--distill", "gd3.safetensors", "--out", out, "--threads", "2"]))
+        assert {k: v for k, v in from_recipe.items() if k not in ("recipe", "stage")} == \
+            {k: v for k, v in ran.items() if k not in ("recipe", "stage")}, stage
