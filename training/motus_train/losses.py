@@ -59,9 +59,9 @@ class PositionLoss:
     measures the prediction after a Gaussian low-pass, as the runtime publishes it, and
     `speed_hist_joints` restricts it to some joints, and `speed_hist_group` "identity" matches each
     speaker's windows to that speaker's capture instead of pooling the batch; `speed_hist_identities`
-    applies it to those speakers' windows only (MODEL_CARD "After sd8"). Why: a step-distilled student kept the mean
+    applies it to those speakers' windows only (training/HISTORY.md, "After sd8"). Why: a step-distilled student kept the mean
     speed but narrowed its spread (joint-speed Hellinger 0.201 against its teacher's 0.158,
-    MODEL_CARD sd8); the position and velocity losses pull each frame toward the target, not the
+    MODEL_CARD.md); the position and velocity losses pull each frame toward the target, not the
     shape of the speed distribution, and a speed-ratio term would only match the mean."""
 
     def __init__(self, mean, std, w_pos: float, w_pvel: float, w_speed_cap: float = 0.0,
@@ -178,7 +178,7 @@ def grouped_speed_distribution_distance(vel: torch.Tensor, vel_ref: torch.Tensor
     """speed_distribution_distance within each group of windows (`group` (B,), e.g. the speaker),
     averaged with each group's share of the windows. Why: pooled over a batch of two speakers, the
     sorted matching can pair one speaker's predicted speeds with the other's captured ones. (It was
-    not what made sh3's ZEGGS BeatAlign overshoot: sh5 in MODEL_CARD "After sd8".)"""
+    not what made sh3's ZEGGS BeatAlign overshoot: sh5 in training/HISTORY.md, "After sd8".)"""
     total = vel.sum() * 0.0
     for g in group.unique():
         k = group == g

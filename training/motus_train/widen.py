@@ -3,7 +3,7 @@
 python -m motus_train.widen --model IN.safetensors --out OUT.safetensors --factor 3 [--jitter 0.01]
 
 Why: the shipped width (128) is below the motion representation's (316 columns; "The width is the
-limit" in assets/models/MODEL_CARD.md), and a model of the paper's width trained from scratch
+limit" in training/HISTORY.md), and a model of the paper's width trained from scratch
 needs far more compute than two CPU cores have. Growing the trained model keeps everything it has
 learnt and lets further training (train --init OUT.safetensors) use the extra width.
 
