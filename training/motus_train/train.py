@@ -231,9 +231,6 @@ def build_parser() -> argparse.ArgumentParser:
 def check_ranges(ap, args) -> None:
     if not 0.5 <= args.speed_cap_quantile <= 1.0:
         ap.error(f"--speed-cap-quantile {args.speed_cap_quantile}: expected 0.5 to 1")
-
-
-def check_augmentation(ap, args) -> None:
     if not 0.0 <= args.gain_aug <= 30.0:
         ap.error(f"--gain-aug {args.gain_aug}: expected 0 (off) to 30 dB")
     if not 0.0 <= args.tempo_aug <= 0.3:
@@ -296,8 +293,39 @@ def phase_stats(args, phase, cfg, stats, data) -> dict:
     return stats
 
 
+def build_model(args, cfg, ckpt, add_detail: bool, switch_to_v: bool, device):
+    """(model, EMA copy, optimiser, step, seconds trained so far): new, or the checkpoint's weights
+    (and on --resume its optimiser and step)."""
+    model = MMoFusion(cfg)
+
+    def load_weights(m, sd):
+        # A new detail path keeps its no-op initialisation; every other weight must be there.
+        missing, unexpected = m.load_state_dict(sd, strict=not add_detail)
+        if add_detail and (unexpected or any(not k.startswith("detail_") for k in missing)):
+            raise RuntimeError(f"checkpoint layout mismatch: missing {missing}, unexpected {unexpected}")
+
+    if ckpt is not None:
+        load_weights(model, ckpt["model"])
+        if switch_to_v:
+            x0_to_v_init(model)
+    model.to(device)
+    ema = copy.deepcopy(model)
+    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
+    step, elapsed0 = 0, 0.0
+    if ckpt is not None:
+        load_weights(ema, ckpt.get("ema", ckpt["model"]))
+        if switch_to_v:
+            x0_to_v_init(ema)
+        if args.resume:
+            opt.load_state_dict(ckpt["opt"])
+            step, elapsed0 = ckpt["step"], ckpt.get("info", {}).get("train_seconds", 0.0)
+    for p in ema.parameters():
+        p.requires_grad_(False)
+    return model, ema, opt, step, elapsed0
+
+
 def samplers(args, phase, data, stats, cfg, rank, step, device):
-    """(motion-prior sampler, speech sampler or None, validation batches)."""
+    """(motion-prior sampler, speech sampler or None, validation batches, number of paired clips)."""
     motion_only = [c for c in data.train]  # every capture is motion for the prior (speech dropped)
     paired = [c for c in data.train if c.audio is not None]
     col_part = np.asarray(cfg.column_part)
@@ -360,7 +388,6 @@ def main(argv=None) -> int:
     rank, world = ddp_setup(device)
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed + rank)
-    check_augmentation(ap, args)
     ckpt, phase, out = starting_point(ap, args)
 
     data = corpus.load(args.data)
@@ -379,31 +406,7 @@ def main(argv=None) -> int:
     except ValueError as e:
         ap.error(str(e))
 
-    model = MMoFusion(cfg)
-
-    def load_weights(m, sd):
-        # A new detail path keeps its no-op initialisation; every other weight must be there.
-        missing, unexpected = m.load_state_dict(sd, strict=not add_detail)
-        if add_detail and (unexpected or any(not k.startswith("detail_") for k in missing)):
-            raise RuntimeError(f"checkpoint layout mismatch: missing {missing}, unexpected {unexpected}")
-
-    if ckpt is not None:
-        load_weights(model, ckpt["model"])
-        if switch_to_v:
-            x0_to_v_init(model)
-    model.to(device)
-    ema = copy.deepcopy(model)
-    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=0.01)
-    step, elapsed0 = 0, 0.0
-    if ckpt is not None:
-        load_weights(ema, ckpt.get("ema", ckpt["model"]))
-        if switch_to_v:
-            x0_to_v_init(ema)
-        if args.resume:
-            opt.load_state_dict(ckpt["opt"])
-            step, elapsed0 = ckpt["step"], ckpt.get("info", {}).get("train_seconds", 0.0)
-    for p in ema.parameters():
-        p.requires_grad_(False)
+    model, ema, opt, step, elapsed0 = build_model(args, cfg, ckpt, add_detail, switch_to_v, device)
     ddp_model = model
     if world > 1:
         ddp_model = torch.nn.parallel.DistributedDataParallel(
