@@ -11,8 +11,12 @@ The file's values become the parser's defaults, so a flag given on the command l
 from __future__ import annotations
 
 import argparse
-import tomllib
 from pathlib import Path
+
+try:
+    import tomllib
+except ImportError:   # Python < 3.11: the same parser as a package
+    import tomli as tomllib
 
 DIR = Path(__file__).resolve().parents[1] / "recipes"
 _NOT_FLAGS = {"recipe", "stage", "help"}   # what a recipe may not set
