@@ -16,10 +16,8 @@
 namespace motus::batch {
 
 void check_settings(const Model& model, const RenderSettings& s) {
-  if (s.steps && (*s.steps < 1 || *s.steps > 1000))
-    throw InputError("steps", std::to_string(*s.steps) + " is outside 1..1000");
-  if (s.guidance && !(std::isfinite(*s.guidance) && *s.guidance >= 0 && *s.guidance <= Pipeline::kMaxGuidance))
-    throw InputError("guidance", std::to_string(*s.guidance) + " is outside 0.." + std::to_string(static_cast<int>(Pipeline::kMaxGuidance)));
+  if (s.steps) check_steps(*s.steps);
+  if (s.guidance) check_guidance(*s.guidance);
   if (s.smooth_hz) check_smooth_cutoff(*s.smooth_hz, kFeatureFps, "smooth");
   if (s.threads < 0 || s.threads > 1024) throw InputError("threads", std::to_string(s.threads) + " is outside 0..1024");
   resolve_style_name(model.config().emotions, s.emotion, "emotion");
@@ -37,8 +35,8 @@ RenderedMotion render_speech(std::shared_ptr<const Model> model, const std::vect
   o.threads = s.threads;
   o.seed = s.seed;
   o.sampler.kind = parse_sampler(s.sampler, "sampler");
-  o.sampler.steps = s.steps.value_or(0);          // 0: the Pipeline resolves the model's
-  o.sampler.guidance = s.guidance.value_or(-1.0f);  // < 0: the model's
+  o.sampler.steps = s.steps;  // unset: the Pipeline resolves the model's
+  o.sampler.guidance = s.guidance;
   o.sampler.uncond = parse_uncond(s.uncond, "uncond");
   o.smooth_hz = s.smooth_hz.value_or(-1.0);
   o.root = parse_root_policy(s.root, "root");

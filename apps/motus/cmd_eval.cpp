@@ -124,12 +124,12 @@ int run(Params p) {
   }
   auto abs = [](const std::string& s) { return fs::absolute(s).string(); };
   char guidance[32];
-  std::snprintf(guidance, sizeof guidance, "%g", o.sampler.guidance);
+  std::snprintf(guidance, sizeof guidance, "%g", st.guidance);  // what the Pipeline resolved
   const std::string uncond = motus::uncond_name(o.sampler.uncond == motus::Uncond::Model ? cfg.uncond : o.sampler.uncond);
   std::vector<std::string> args = {"-m", "motus_train.eval", "--model", abs(o.model_path), "--audio", abs(p.audio),
                                    "--reference", abs(p.reference), "--reference-format", p.format,
                                    "--json", abs(p.json), "--generated", tmp.string(), "--steps",
-                                   std::to_string(o.sampler.steps), "--guidance", guidance, "--sampler",
+                                   std::to_string(st.sampler_steps), "--guidance", guidance, "--sampler",
                                    motus::sampler_name(o.sampler.kind), "--emotion", cfg.emotions.at(o.emotion), "--identity",
                                    cfg.identities.at(o.identity), "--seed", std::to_string(o.seed),
                                    "--uncond", uncond,
@@ -138,7 +138,7 @@ int run(Params p) {
                                    "--smooth", "0", "--generated-smooth", std::to_string(st.smooth_hz)};
   if (!p.corpus.empty()) args.insert(args.end(), {"--corpus", abs(p.corpus)});
   std::printf("eval: %d frames from the offline pipeline (%lld windows, %s %d steps, guidance %s, smoothing %s)\n",
-              clip.frames(), static_cast<long long>(st.windows), motus::sampler_name(o.sampler.kind), o.sampler.steps, guidance,
+              clip.frames(), static_cast<long long>(st.windows), motus::sampler_name(o.sampler.kind), st.sampler_steps, guidance,
               motus::cli::smoothing_label(st).c_str());
   const int rc = run_python(python, root, args);
   std::error_code ec;

@@ -8,6 +8,7 @@
 
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "runtime/model/sampler_limits.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pose_smoother.h"
 
@@ -46,7 +47,7 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
 }
 
 void check_style_args(const StyleArgs& a) {
-  if (a.steps != -1) check_int_range(a.steps, 1, 1000, "--steps");
+  if (a.steps != -1) check_int_range(a.steps, kMinSteps, kMaxSteps, "--steps");
   if (a.guidance != -1) check_range(a.guidance, 0, Pipeline::kMaxGuidance, "--guidance");
   check_int_range(a.threads, 0, 1024, "--threads");
   if (!(a.smooth < 0)) check_smooth_cutoff(a.smooth, kFeatureFps, "--smooth");
@@ -67,15 +68,12 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   o.threads = a.threads;
   o.seed = a.seed;
   o.sampler.kind = parse_sampler(a.sampler, "--sampler");
-  o.sampler.steps = a.steps;  // -1 until the model is loaded below
-  apply_pipeline_options(o, a);
-  auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
-  // Not given: the model file's defaults for this mode (ModelConfig::default_steps/guidance).
-  const bool live = mode == PipelineMode::kLive;
-  o.sampler.steps = a.steps > 0 ? a.steps : model->config().default_steps(live);
-  o.sampler.guidance = a.guidance >= 0 ? a.guidance : model->config().default_guidance(live);
+  // Not given: left unset, for the Pipeline to resolve to the model file's defaults for the mode.
+  if (a.steps != -1) o.sampler.steps = a.steps;
+  if (a.guidance != -1) o.sampler.guidance = a.guidance;
   o.sampler.uncond = parse_uncond(a.uncond, "--uncond");
-  return model;
+  apply_pipeline_options(o, a);
+  return std::shared_ptr<const Model>(Model::load(o.model_path));
 }
 
 std::string smoothing_label(const PipelineStats& st) {

@@ -20,6 +20,7 @@
 #include "include/motus.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "runtime/model/sampler_limits.h"
 #include "runtime/motion/skeleton.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/scheduler_model.h"
@@ -231,12 +232,14 @@ int motus_stream_create(motus_model* model, const motus_params* params, motus_st
     p.size = sizeof p;
   }
   if (p.threads < 0) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: threads must be >= 0");
-  if (p.sampler_steps < 0 || p.sampler_steps > 1000)
+  if (p.sampler_steps < 0 || p.sampler_steps > motus::kMaxSteps)
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT,
-                "motus_stream_create: sampler_steps " + std::to_string(p.sampler_steps) +
-                    " outside 0..1000 (0 = the model's default)");
-  if (std::isnan(p.guidance) || p.guidance > motus::Pipeline::kMaxGuidance)
-    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: guidance must be 0..20 (or < 0 for the model's)");
+                "motus_stream_create: sampler_steps " + std::to_string(p.sampler_steps) + " outside 0.." +
+                    std::to_string(motus::kMaxSteps) + " (0 = the model's default)");
+  if (std::isnan(p.guidance) || p.guidance > motus::kMaxGuidance)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT,
+                "motus_stream_create: guidance must be 0.." + std::to_string(static_cast<int>(motus::kMaxGuidance)) +
+                    " (or < 0 for the model's)");
   if (p.threads > 1024) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: threads must be 0..1024");
   // A C host may store any int in an enum field; reading a C++ enum outside its values is
   // undefined, so the fields are checked as the ints they are.
@@ -254,15 +257,14 @@ int motus_stream_create(motus_model* model, const motus_params* params, motus_st
     o.mode = p.mode == MOTUS_MODE_OFFLINE ? motus::PipelineMode::kOffline : motus::PipelineMode::kLive;
     o.model_path = ctx->model->path();
     o.threads = p.threads;
-    o.sampler.steps = p.sampler_steps;  // 0: the model file's default for the mode (the Pipeline resolves it)
+    if (p.sampler_steps > 0) o.sampler.steps = p.sampler_steps;  // 0: the model's default for the mode (motus.h)
     o.emotion = p.emotion;
     o.identity = p.identity;
     o.seed = p.seed;
     o.guard_audio = true;  // a host's NaN is silence, never a failed stream
     // Offline poses wait for the host however many there are (feed everything, then poll).
     if (o.mode == motus::PipelineMode::kOffline) o.pose_queue = std::numeric_limits<size_t>::max();
-    // "< 0 = the model's default" (motus.h): resolved by the Pipeline for the mode.
-    o.sampler.guidance = p.guidance;
+    if (p.guidance >= 0) o.sampler.guidance = p.guidance;  // < 0: the model's default for the mode (motus.h)
     try {
       ctx->pipeline = std::make_unique<motus::Pipeline>(ctx->model, o);
     } catch (const motus::InputError& e) {

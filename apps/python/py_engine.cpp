@@ -13,6 +13,7 @@
 #include "runtime/model/model.h"
 #include "runtime/model/noise.h"
 #include "runtime/model/sampler.h"
+#include "runtime/model/sampler_resolve.h"
 #include "runtime/motion/representation.h"
 #include "runtime/stream/render_offline.h"
 #include "runtime/thread_pool.h"
@@ -98,15 +99,15 @@ struct Engine {
 
   // The one offline path (runtime/stream/render_offline.h) over mono 16 kHz speech: the motion
   // `motus render` publishes with these options, as (T, D) representation rows (de-normalised).
-  F32 render(F32 audio, int steps, float guidance, const std::string& sampler, const std::string& uncond, int emotion,
+  F32 render(F32 audio, std::optional<int> steps, std::optional<float> guidance, const std::string& sampler, const std::string& uncond, int emotion,
              int identity, uint64_t seed, double smooth, const std::string& root, const std::string& precision) {
     if (audio.ndim() != 1) throw py::value_error("audio must be 1-D (mono, 16 kHz)");
     PipelineOptions o;
     o.mode = PipelineMode::kOffline;
     o.threads = static_cast<int>(pool->size());
     o.sampler.kind = parse_sampler(sampler, "sampler");
-    o.sampler.steps = steps;        // <= 0: the model's offline default (the Pipeline resolves it)
-    o.sampler.guidance = guidance;  // < 0: the model's
+    o.sampler.steps = steps;        // None: the model's offline default (the Pipeline resolves it)
+    o.sampler.guidance = guidance;  // None: the model's
     o.sampler.uncond = parse_uncond(uncond, "uncond");
     o.sampler.precision = ops::parse_precision(precision, "precision");
     o.emotion = emotion;
@@ -127,7 +128,7 @@ struct Engine {
 
   // Generator::generate over B windows of features (B, T, A) raw; returns (B, T, D) de-normalised.
   F32 generate(F32 features, I32 emotion, I32 identity, py::array_t<uint64_t> seeds, const std::string& kind,
-               int steps, float guidance, std::optional<F32> initial_noise, std::optional<F32> known,
+               std::optional<int> steps, std::optional<float> guidance, std::optional<F32> initial_noise, std::optional<F32> known,
                std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_mask,
                const std::string& precision, const std::string& uncond,
                std::optional<py::array_t<uint8_t, py::array::c_style | py::array::forcecast>> known_parts, bool speech) {
@@ -163,7 +164,9 @@ struct Engine {
       }
       r.speech = speech;
     }
-    SamplerSettings s{parse_sampler(kind, "kind"), steps, guidance, ops::parse_precision(precision, "precision"), parse_uncond(uncond, "uncond")};
+    SamplerRequest want{parse_sampler(kind, "kind"), steps, guidance, ops::parse_precision(precision, "precision"),
+                        parse_uncond(uncond, "uncond")};
+    const SamplerSettings s = resolve_sampler(&c, false, want);  // None: the model's offline defaults
     F32 out({B, T, c.rep_dim});
     std::vector<float*> outs(B);
     for (int b = 0; b < B; ++b) outs[b] = out.mutable_data() + static_cast<long>(b) * T * c.rep_dim;
@@ -189,13 +192,13 @@ PYBIND11_MODULE(motus_engine, m) {
       .def("forward", &Engine::forward, py::arg("x_t"), py::arg("t"), py::arg("audio"), py::arg("emotion"),
            py::arg("identity"), py::arg("keep"), py::arg("known") = py::none(), py::arg("known_frame") = py::none(),
            py::arg("precision") = "fp32")
-      .def("render", &Engine::render, py::arg("audio"), py::arg("steps") = 0, py::arg("guidance") = -1.0f,
+      .def("render", &Engine::render, py::arg("audio"), py::arg("steps") = py::none(), py::arg("guidance") = py::none(),
            py::arg("sampler") = "ddim", py::arg("uncond") = "", py::arg("emotion") = 0, py::arg("identity") = 0,
            py::arg("seed") = 0, py::arg("smooth") = -1.0, py::arg("root") = "pinned", py::arg("precision") = "fp32",
            "Mono 16 kHz speech -> (T, D) motion through the offline pipeline, as `motus render` makes it "
-           "(steps 0 = the offline default, guidance < 0 = the model's, smooth < 0 = the model's)")
+           "(steps / guidance None = the model's offline defaults, smooth < 0 = the model's)")
       .def("generate", &Engine::generate, py::arg("features"), py::arg("emotion"), py::arg("identity"),
-           py::arg("seeds"), py::arg("kind") = "ddim", py::arg("steps") = 50, py::arg("guidance") = 3.0f,
+           py::arg("seeds"), py::arg("kind") = "ddim", py::arg("steps") = py::none(), py::arg("guidance") = py::none(),
            py::arg("initial_noise") = py::none(), py::arg("known") = py::none(), py::arg("known_mask") = py::none(),
            py::arg("precision") = "fp32", py::arg("uncond") = "", py::arg("known_parts") = py::none(),
            py::arg("speech") = true)

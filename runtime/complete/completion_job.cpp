@@ -9,6 +9,7 @@
 #include "runtime/error.h"
 #include "runtime/model/model.h"
 #include "runtime/model/sampler_options.h"
+#include "runtime/model/sampler_resolve.h"
 #include "runtime/motion/clip_resample.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/scheduler_model.h"
@@ -39,14 +40,16 @@ MotionClip run_completion(std::shared_ptr<const Model> model, const MotionClip& 
   CompletionMask mask = build_mask(job.request, clip, source_name);
 
   CompletionOptions o;
-  o.sampler.kind = parse_sampler(job.sampler, "sampler");
-  if (job.steps && (*job.steps < 1 || *job.steps > 1000)) throw InputError("steps", std::to_string(*job.steps) + " is outside 1..1000");
-  o.sampler.steps = job.steps.value_or(cfg.offline_steps);
-  o.sampler.precision = ops::parse_precision(job.precision, "precision");
-  o.sampler.uncond = parse_uncond(job.uncond, "uncond");
+  SamplerRequest req;
+  req.kind = parse_sampler(job.sampler, "sampler");
+  req.steps = job.steps;
+  req.precision = ops::parse_precision(job.precision, "precision");
+  req.uncond = parse_uncond(job.uncond, "uncond");
   // Without speech the model runs as the motion prior it was pretrained as: one pass, no guidance
   // (both passes would see no speech, and the guidance would only push the style).
-  o.sampler.guidance = job.guidance.value_or(job.has_audio ? cfg.guidance : 1.0f);
+  req.guidance = job.guidance;
+  if (!req.guidance && !job.has_audio) req.guidance = 1.0f;
+  o.sampler = resolve_sampler(&cfg, false, req);
   o.emotion = resolve_style_name(cfg.emotions, job.emotion, "emotion");
   o.identity = resolve_style_name(cfg.identities, job.identity, "identity");
   o.seed = job.seed;

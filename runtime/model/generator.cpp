@@ -75,10 +75,10 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
                               std::span<float* const> outputs) {
   Impl& I = *impl_;
   const ModelConfig& c = I.model.config();
-  // "The model's default": steps <= 0 (DDIM; DDPM's <= 0 is its full chain), guidance < 0.
-  SamplerSettings s = settings;
-  if (s.kind == Sampler::Ddim && s.steps <= 0) s.steps = c.offline_steps;
-  if (s.guidance < 0) s.guidance = c.guidance;
+  const SamplerSettings& s = settings;
+  if (s.steps <= 0 || s.guidance < 0)
+    throw InputError("generator", "sampler settings not resolved (steps " + std::to_string(s.steps) +
+                                      "): ask resolve_sampler for the model's defaults");
   if (outputs.size() != requests.size()) throw InputError("generator", "one output buffer per request is needed");
   if (s.kind == Sampler::Ddim && (s.steps < 1 || s.steps > c.diffusion_steps))
     throw InputError("generator", "ddim steps must be in 1.." + std::to_string(c.diffusion_steps));

@@ -40,10 +40,10 @@ struct WindowRequest {
 
 struct SamplerSettings {
   Sampler kind = Sampler::Ddim;
-  // ddim: respaced step count (1..T); ddpm: ignored (always T). <= 0: the model's offline default
-  // (ModelConfig::offline_steps; the Pipeline resolves the live one for live streams).
+  // Respaced step count, 1..diffusion_steps (ddim and ddpm alike). Resolved: a caller that wants
+  // "the model's default" asks resolve_sampler (sampler_resolve.h); the Generator refuses 0.
   int steps = 0;
-  // omega: out = uncond + omega * (cond - uncond); 1 = no uncond pass. < 0: the model's.
+  // omega: out = uncond + omega * (cond - uncond); 1 = no uncond pass. Resolved, as steps.
   float guidance = -1.0f;
   // fp32 (exact, parity with the PyTorch twin) or bf16 (bf16 weights and activations in the
   // matrix products, fp32 accumulation; needs AVX512_BF16). On a CPU without it bf16 falls

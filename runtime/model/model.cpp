@@ -107,13 +107,15 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
   for (auto [field, value] : {std::pair<const char*, int*>{"offline_steps", &c.offline_steps}, {"live_steps", &c.live_steps}})
     if (j.contains(field)) {
       get(field, *value);
-      if (*value < 1 || *value > 1000)
-        throw InputError(path, std::string("motus.config '") + field + "' = " + std::to_string(*value) + " is outside 1..1000");
+      if (*value < kMinSteps || *value > kMaxSteps)
+        throw InputError(path, std::string("motus.config '") + field + "' = " + std::to_string(*value) + " is outside " +
+                                   std::to_string(kMinSteps) + ".." + std::to_string(kMaxSteps));
     }
   if (j.contains("live_guidance")) {
     get("live_guidance", c.live_guidance);
-    if (!std::isfinite(c.live_guidance) || c.live_guidance > 20.0f)
-      throw InputError(path, "motus.config 'live_guidance' = " + std::to_string(c.live_guidance) + " is outside 0..20");
+    if (!std::isfinite(c.live_guidance) || c.live_guidance > kMaxGuidance)
+      throw InputError(path, "motus.config 'live_guidance' = " + std::to_string(c.live_guidance) + " is outside 0.." +
+                                 std::to_string(static_cast<int>(kMaxGuidance)));
   }
   if (j.contains("smooth_hz")) {  // absent in files from before it existed: no smoothing
     get("smooth_hz", c.smooth_hz);

@@ -3,6 +3,7 @@
 // F16-stored ones are widened to float32 once. Loading checks the format version, every config
 // field and every tensor's dtype and shape, and refuses what it does not know.
 #pragma once
+#include "runtime/model/sampler_limits.h"
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -36,11 +37,11 @@ struct ModelConfig {
   // Guidance's unconditional pass drops the style only (Style, MMoFusion) or the speech as well
   // (Speech: the audio tokens become the learnt audio_empty vector). Never Model.
   Uncond uncond = Uncond::Style;
-  float guidance = 3.0f;  // offline (render) guidance weight
+  float guidance = kFallbackGuidance;  // offline (render) guidance weight
   // The sampler defaults the file was chosen with ("0 = the model's default" everywhere: the
   // CLI, the C API, Python). Files from before these existed get the values the runtime used
   // then: DDIM 25 offline, 6 live, live guidance = guidance.
-  int offline_steps = 25, live_steps = 6;
+  int offline_steps = kFallbackOfflineSteps, live_steps = kFallbackLiveSteps;
   float live_guidance = -1.0f;  // < 0 in the file (or absent): the offline weight
   int default_steps(bool live) const { return live ? live_steps : offline_steps; }
   float default_guidance(bool live) const { return live && live_guidance >= 0.0f ? live_guidance : guidance; }

@@ -16,6 +16,7 @@ namespace motus {
 
 struct Pipeline::Impl {
   PipelineOptions opt;
+  SamplerSettings sampler;  // opt.sampler resolved for the mode
   std::shared_ptr<const Model> model;
   std::unique_ptr<WindowModel> wm;
   IdleMotion idle;
@@ -30,15 +31,14 @@ struct Pipeline::Impl {
     const int max_batch = is_live ? 1 : opt.offline_batch;
     const int threads = opt.threads > 0 ? opt.threads : is_live ? kLiveDefaultThreads : 0;
     if (!wm) wm = make_generator_model(model, threads, max_batch, max_frames);
-    // "The model's default" (steps <= 0, guidance < 0) resolved here, for every caller: the file's
-    // offline or live settings, or the runtime's constants for a WindowModel without a file.
-    if (opt.sampler.steps <= 0) opt.sampler.steps = model ? model->config().default_steps(is_live) : default_steps(opt.mode);
-    if (opt.sampler.guidance < 0) opt.sampler.guidance = model ? model->config().default_guidance(is_live) : 3.0f;  // MMoFusion's omega
+    // "The model's default" resolved here, once, for every caller: the file's offline or live
+    // settings, or the fallbacks for a WindowModel without a file.
+    sampler = resolve_sampler(model ? &model->config() : nullptr, is_live, opt.sampler);
     double hz = opt.smooth_hz;
     if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
     check_style(opt.emotion, opt.identity);
-    if (is_live) mode = std::make_unique<LivePipeline>(*wm, opt, hz);
-    else mode = std::make_unique<OfflinePipeline>(*wm, opt, hz);
+    if (is_live) mode = std::make_unique<LivePipeline>(*wm, opt, sampler, hz);
+    else mode = std::make_unique<OfflinePipeline>(*wm, opt, sampler, hz);
   }
 
   void check_style(int e, int i) const {
@@ -107,11 +107,7 @@ void Pipeline::set_style(int emotion, int identity) {
 }
 
 void Pipeline::set_guidance(float guidance) {
-  if (!std::isfinite(guidance) || guidance < 0.0f || guidance > kMaxGuidance) {
-    char msg[96];
-    std::snprintf(msg, sizeof msg, "%g is outside 0..%g", guidance, kMaxGuidance);
-    throw InputError("guidance", msg);
-  }
+  check_guidance(guidance);
   impl_->mode->set_guidance(guidance);
 }
 
@@ -136,7 +132,7 @@ PipelineStats Pipeline::stats() const {
   PipelineStats s;
   s.poses_dropped = static_cast<int64_t>(m.mode->publisher().queue().dropped());
   s.smooth_hz = m.mode->smoothing();
-  s.sampler_steps = m.opt.sampler.steps;
+  s.sampler_steps = m.sampler.steps;
   m.mode->stats(s);
   return s;
 }

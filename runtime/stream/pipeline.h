@@ -24,6 +24,7 @@
 // one PosePublisher (pose_publisher.h: root policy -> smoother -> face -> sinks -> poll queue);
 // this class resolves the defaults, checks what callers pass, and forwards.
 #pragma once
+#include "runtime/model/sampler_limits.h"
 #include <memory>
 #include <string>
 
@@ -77,7 +78,7 @@ class Pipeline {
   void set_style(int emotion, int identity);
   // Classifier-free guidance weight for the next window on (live; 0..kMaxGuidance, finite;
   // throws InputError otherwise, or in offline mode where the windows are batched ahead).
-  static constexpr float kMaxGuidance = 20.0f;
+  static constexpr float kMaxGuidance = motus::kMaxGuidance;  // sampler_limits.h
   void set_guidance(float guidance);
   // The weight in use (the last set_guidance, else the sampler setting).
   float guidance() const;

@@ -5,7 +5,8 @@
 
 namespace motus {
 
-LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz)
+LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, const SamplerSettings& sampler,
+                           double smooth_hz)
     // No low-pass in the publisher: the scheduler smooths ahead of publication, on the model's track.
     : ModePipeline(publisher_settings(opt, 0.0), model.emotions(), [this](const TimedPose&) { return mouth(); }),
       smooth_hz_(smooth_hz),
@@ -14,7 +15,7 @@ LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, doubl
           [&] {
             LiveSettings s;
             s.plan = opt.live;
-            s.sampler = opt.sampler;
+            s.sampler = sampler;
             s.seed = opt.seed;
             s.playout_delay = opt.live.playout_delay;
             s.smooth_hz = smooth_hz;

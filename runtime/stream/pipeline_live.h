@@ -16,7 +16,8 @@ namespace motus {
 class LivePipeline final : public ModePipeline {
  public:
   // `opt` with its defaults resolved; `smooth_hz` the cutoff in use (run inside the scheduler).
-  LivePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz);
+  // `sampler`: opt.sampler resolved for the mode (the Pipeline resolves it).
+  LivePipeline(WindowModel& model, const PipelineOptions& opt, const SamplerSettings& sampler, double smooth_hz);
 
   void start() override { sched_.start(); }  // warms the model up and starts the threads
   bool feed(const float* samples, size_t n, int rate, double capture_time) override {

@@ -6,17 +6,18 @@
 namespace motus {
 
 namespace {
-OfflineSettings scheduler_settings(const PipelineOptions& o) {
+OfflineSettings scheduler_settings(const PipelineOptions& o, const SamplerSettings& sampler) {
   OfflineSettings s;
   s.plan = o.offline;
   s.batch = o.offline_batch;
-  s.sampler = o.sampler;
+  s.sampler = sampler;
   s.seed = o.seed;
   return s;
 }
 }  // namespace
 
-OfflinePipeline::OfflinePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz)
+OfflinePipeline::OfflinePipeline(WindowModel& model, const PipelineOptions& opt, const SamplerSettings& sampler,
+                                 double smooth_hz)
     : ModePipeline(publisher_settings(opt, smooth_hz), model.emotions(),
                    [this](const TimedPose& tp) {
                      MouthState m;
@@ -24,9 +25,9 @@ OfflinePipeline::OfflinePipeline(WindowModel& model, const PipelineOptions& opt,
                      return m;
                    }),
       guard_audio_(opt.guard_audio),
-      guidance_(opt.sampler.guidance),
+      guidance_(sampler.guidance),
       smooth_hz_(smooth_hz),
-      sched_(model, scheduler_settings(opt), [this](TimedPose&& tp) { pub_.publish(std::move(tp)); }) {
+      sched_(model, scheduler_settings(opt, sampler), [this](TimedPose&& tp) { pub_.publish(std::move(tp)); }) {
   sched_.set_style(opt.emotion, opt.identity);
   pub_.set_emotion(opt.emotion);
 }

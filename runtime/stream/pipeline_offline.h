@@ -21,7 +21,8 @@ class WindowModel;
 class OfflinePipeline final : public ModePipeline {
  public:
   // `opt` with its defaults resolved; `smooth_hz` the cutoff in use.
-  OfflinePipeline(WindowModel& model, const PipelineOptions& opt, double smooth_hz);
+  // `sampler`: opt.sampler resolved for the mode (the Pipeline resolves it).
+  OfflinePipeline(WindowModel& model, const PipelineOptions& opt, const SamplerSettings& sampler, double smooth_hz);
 
   bool feed(const float* samples, size_t n, int rate, double capture_time) override;
   void finish() override;

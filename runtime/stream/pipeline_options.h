@@ -7,6 +7,7 @@
 #include <string>
 
 #include "runtime/model/generator.h"
+#include "runtime/model/sampler_resolve.h"
 #include "runtime/stream/latency_stats.h"
 #include "runtime/stream/root_policy.h"
 #include "runtime/stream/window_plan.h"
@@ -33,8 +34,9 @@ struct PipelineOptions {
   // window as one when idle, but in a stream each op then waits for whichever thread the tick,
   // audio or render thread displaced, and windows took p95 50 ms against one thread's 20.
   int threads = 0;
-  // steps <= 0 / guidance < 0 (the defaults): the model file's for this mode.
-  SamplerSettings sampler;
+  // Unset steps / guidance: the model file's for this mode (resolve_sampler, once, when the
+  // Pipeline is built; PipelineStats says what was used).
+  SamplerRequest sampler;
   int emotion = 0, identity = 0;  // indices into the model's tables
   uint64_t seed = 0;
 
@@ -62,12 +64,6 @@ struct PipelineOptions {
   // it in PipelineStats::audio_nonfinite, as live mode always does.
   bool guard_audio = false;
 };
-
-// Sampler steps for a model without a file (a test's WindowModel); a model file carries its own
-// (ModelConfig::offline_steps / live_steps, which default to these for files from before).
-constexpr int kDefaultOfflineSteps = 25;
-constexpr int kDefaultLiveSteps = 6;
-inline int default_steps(PipelineMode mode) { return mode == PipelineMode::kLive ? kDefaultLiveSteps : kDefaultOfflineSteps; }
 
 struct PipelineStats {
   LatencySummary latency;      // capture of a moment's speech -> publication of its pose

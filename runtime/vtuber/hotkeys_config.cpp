@@ -1,3 +1,4 @@
+#include "runtime/model/sampler_limits.h"
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -64,8 +65,8 @@ HotkeyConfig parse_hotkey_config(const std::string& json_text, const std::string
     hb.action.identity = text("identity");
     hb.action.guidance = number("guidance");
     hb.action.guidance_step = number("guidance_step");
-    if (hb.action.guidance && (*hb.action.guidance < 0 || *hb.action.guidance > 20))
-      throw bad("\"guidance\" must be 0..20");
+    if (hb.action.guidance && (*hb.action.guidance < 0 || *hb.action.guidance > kMaxGuidance))
+      throw bad("\"guidance\" must be 0.." + std::to_string(static_cast<int>(kMaxGuidance)));
     if (!hb.action.emotion && !hb.action.identity && !hb.action.guidance && !hb.action.guidance_step)
       throw bad("binds nothing: give emotion, identity, guidance or guidance_step");
     cfg.bindings.push_back(std::move(hb));

@@ -36,7 +36,7 @@ std::string LiveStyle::apply(const HotkeyAction& a) {
   if (a.guidance || a.guidance_step) {
     float g = a.guidance ? *a.guidance : p_.guidance();
     if (a.guidance_step) g += *a.guidance_step;
-    g = std::clamp(g, 0.0f, Pipeline::kMaxGuidance);
+    g = std::clamp(g, 0.0f, kMaxGuidance);
     p_.set_guidance(g);
     char buf[48];
     std::snprintf(buf, sizeof buf, "%sguidance %.2f", what.empty() ? "" : ", ", g);

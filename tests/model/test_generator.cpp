@@ -1,6 +1,8 @@
 // The Generator on a tiny random-weight export (tests/model/data/tiny_random.safetensors,
 // written by `python -m motus_train.export --random --size tiny --seed 1`).
 #include "runtime/model/generator.h"
+#include "runtime/model/sampler_limits.h"
+#include "runtime/model/sampler_resolve.h"
 
 #include <gtest/gtest.h>
 
@@ -146,18 +148,42 @@ TEST(Generator, RejectsBadRequests) {
   EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 5, 1.0f}), motus::InputError);
 }
 
-TEST(Generator, ZeroStepsAndNegativeGuidanceAreTheModelsDefaults) {
+TEST(Generator, UnsetSettingsResolveToTheModelsDefaultsAndTheGeneratorRefusesUnresolvedOnes) {
   auto model = motus::Model::load(kTiny);
   const motus::ModelConfig& c = model->config();
   motus::ThreadPool pool(1);
   motus::Generator gen(*model, pool);
   Windows w(1, 20, gen.rep_dim(), false);
-  const auto implicit = gen.generate(w.reqs, {motus::Sampler::Ddim, 0, -1.0f});
-  const auto explicit_ = gen.generate(w.reqs, {motus::Sampler::Ddim, c.offline_steps, c.guidance});
-  EXPECT_EQ(implicit, explicit_);
+  const motus::SamplerSettings offline = motus::resolve_sampler(&c, false, {});
+  EXPECT_EQ(offline.steps, c.offline_steps);
+  EXPECT_EQ(offline.guidance, c.guidance);
+  const motus::SamplerSettings live = motus::resolve_sampler(&c, true, {});
+  EXPECT_EQ(live.steps, c.live_steps);
+  EXPECT_EQ(live.guidance, c.default_guidance(true));
+  const motus::SamplerSettings bare = motus::resolve_sampler(nullptr, true, {});
+  EXPECT_EQ(bare.steps, motus::kFallbackLiveSteps);
+  EXPECT_EQ(bare.guidance, motus::kFallbackGuidance);
+  motus::SamplerRequest given;
+  given.steps = 3;
+  given.guidance = 0.5f;
+  EXPECT_EQ(motus::resolve_sampler(&c, false, given).steps, 3);
+  EXPECT_EQ(motus::resolve_sampler(&c, false, given).guidance, 0.5f);
+  given.steps = motus::kMaxSteps + 1;
+  try {
+    motus::resolve_sampler(&c, false, given);
+    FAIL() << "accepted too many steps";
+  } catch (const motus::InputError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("steps: ", 0), 0u) << e.what();  // names the parameter, no CLI flag
+  }
+  given.steps = 3;
+  given.guidance = motus::kMaxGuidance * 2;
+  EXPECT_THROW(motus::resolve_sampler(&c, false, given), motus::InputError);
+  const auto resolved = gen.generate(w.reqs, offline);
+  EXPECT_EQ(resolved, gen.generate(w.reqs, {motus::Sampler::Ddim, c.offline_steps, c.guidance}));
+  EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 0, -1.0f}), motus::InputError);
   // And not some other setting: one step fewer gives other motion.
   ASSERT_GT(c.offline_steps, 1);
-  EXPECT_NE(implicit, gen.generate(w.reqs, {motus::Sampler::Ddim, c.offline_steps - 1, c.guidance}));
+  EXPECT_NE(resolved, gen.generate(w.reqs, {motus::Sampler::Ddim, c.offline_steps - 1, c.guidance}));
 }
 
 TEST(Model, RefusesBrokenFiles) {

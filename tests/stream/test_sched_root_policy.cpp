@@ -150,7 +150,7 @@ TEST(SchedRootPolicy, PipelineAppliesItToEveryPoseAndFreeMatchesTheScheduler) {
   OfflineSettings s;
   s.plan = o.offline;
   s.batch = o.offline_batch;
-  s.sampler = o.sampler;
+  s.sampler = resolve_sampler(&tiny_model()->config(), false, o.sampler);
   s.seed = o.seed;
   std::vector<TimedPose> direct;
   OfflineScheduler sched(*wm, s, [&](TimedPose&& tp) { direct.push_back(std::move(tp)); });
@@ -181,8 +181,8 @@ TEST(SchedRootPolicy, ShippedModelFacesTheCameraAfterAMinuteOfSpeech) {
   const std::string shipped = std::string(MOTUS_SOURCE_DIR) + "/assets/models/default.safetensors";
   if (!std::filesystem::exists(shipped)) GTEST_SKIP() << "needs the trained model " << shipped;
   PipelineOptions o = root_options(RootPolicy::kPinned);
-  o.sampler.steps = 0;        // the model's offline steps
-  o.sampler.guidance = -1.0f; // and its guidance
+  o.sampler.steps.reset();     // the model's offline steps
+  o.sampler.guidance.reset();  // and its guidance
   const auto pinned = run_pipeline(load_model_shared(shipped), sixty_seconds_of_speech(), o);
   ASSERT_EQ(pinned.size(), 1800u);
   double max_yaw = 0, max_xz = 0;

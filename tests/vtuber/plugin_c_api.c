@@ -9,6 +9,7 @@
 #include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
+#include <sys/stat.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -237,7 +238,12 @@ static void lifetimes(const char* path, const float* samples, size_t n, int rate
   struct timespec ts = {0, 300 * 1000 * 1000};
   nanosleep(&ts, NULL); /* a few windows on b, so its buffers are touched */
   const long rss2 = rss_bytes();
-  CHECK(rss1 - rss0 > 0 && rss2 - rss1 < (rss1 - rss0) / 2);
+  /* "N streams cost one copy of the weights" (motus.h): the second stream adds less than another
+   * copy of them would. Not a fraction of the first stream's growth: how much of the memory-mapped
+   * file RSS counts depends on the page cache, so rss1 - rss0 ranges from one to two file sizes. */
+  struct stat st;
+  CHECK(stat(path, &st) == 0);
+  CHECK(rss1 - rss0 > 0 && rss2 - rss1 < (long)st.st_size);
   printf("plugin C test: first feed %.1f us vs warm median %.1f us of this thread's CPU (%.1fx); RSS model + stream %.1f MB, "
          "second stream +%.1f MB\n", first * 1e6, median * 1e6, first / median, (rss1 - rss0) / 1e6, (rss2 - rss1) / 1e6);
   motus_model_free(model); /* both streams still run on it */

@@ -109,7 +109,9 @@ def generate(model_path: str, audio16k: np.ndarray, steps=25, guidance=-1.0, sam
     `motus render` publishes: its windows, pose-space cross-fades, root policy (pinned), silence
     gate and output low-pass (smooth_hz < 0: the model's, 0: off)."""
     eng = engine(model_path, threads)
-    return np.asarray(eng.render(np.ascontiguousarray(audio16k, np.float32), steps, float(guidance), sampler,
+    # steps <= 0 / guidance < 0: the model's own (None, which the runtime's resolver fills in).
+    return np.asarray(eng.render(np.ascontiguousarray(audio16k, np.float32), steps if steps and steps > 0 else None,
+                                 float(guidance) if guidance is not None and guidance >= 0 else None, sampler,
                                  uncond or "", int(emotion), int(identity), int(seed), float(smooth_hz)))
 
 
