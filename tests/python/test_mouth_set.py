@@ -45,11 +45,11 @@ def render_face(tmp_path, wav):
     return rows
 
 
-def trains(tmp_path):
-    """The pa train, a second of silence, the ma train: (wav, samples, where the pause starts)."""
+def trains(tmp_path, lead_in=0.0):
+    """The pa train, a second of silence, the ma train (after `lead_in` s of silence): (wav, pa, ma)."""
     pa = M.espeak(M.train("p", 10), tmp_path / "pa.wav")
     ma = M.espeak(M.train("m", 10), tmp_path / "ma.wav")
-    pcm = np.concatenate([pa, np.zeros(M.RATE, np.float32), ma])
+    pcm = np.concatenate([np.zeros(int(lead_in * M.RATE), np.float32), pa, np.zeros(M.RATE, np.float32), ma])
     wav = tmp_path / "pa_ma.wav"
     sf.write(str(wav), pcm, M.RATE, subtype="PCM_16")
     return wav, pa, ma
@@ -124,13 +124,14 @@ def receive_live(tmp_path, wav, *extra):
 
 @needs_espeak
 def test_live_vmc_closes_the_lips_on_pa_and_ma_in_time(tmp_path):
-    wav, _, _ = trains(tmp_path)
+    # Live poses start after the warm-up and the playout delay: the speech starts after them.
+    wav, _, _ = trains(tmp_path, lead_in=1.5)
     frames, stats, log = receive_live(tmp_path, wav)
     largest = [max(b[v] for v in VOWELS) for b, _ in frames]
     total = np.array([sum(b[v] for v in VOWELS) for b, _ in frames])
     runs, closures, closed, lows = M.score_sequence(largest)
     print(f"live: {runs} open runs, {closed} of {closures} closures < 0.1: {np.round(lows, 2)}")
-    assert runs >= 19, f"20 syllables should open the mouth 20 times, saw {runs}"
+    assert runs == 20, f"20 syllables should open the mouth 20 times, saw {runs}"
     assert closed * 10 >= closures * 8, lows
     # The pause: the longest stretch of a resting mouth holds most of the second.
     rest = longest = 0
