@@ -6,10 +6,11 @@
 // The consonants the lips make come from the window's spectrum (mouth_cues.h): a nasal murmur,
 // a voice bar or a stop's gap close the mouth (/m b p/), frication narrows it (/f v/ to a slit,
 // sibilants to the teeth), each shown with the vowel shapes alone so that every receiver of the
-// five presets sees it (docs/face.md). It runs
-// on the audio itself, not on the body's model windows: live, each published pose carries the
-// mouth for the newest 30 ms of speech (the listener hears the voice now, so the lips must not
-// trail it by the body's playout delay); offline, the window is centred on each frame's time.
+// five presets sees it (docs/face.md). It steps every 10 ms on one grid of samples in both
+// modes, on the audio itself, not on the body's model windows: live, each published pose carries
+// the mouth of the newest speech (the listener hears the voice now, so the lips must not trail it
+// by the body's playout delay); offline, each frame shows the steps centred within half a frame
+// of its time. Either way a closure seen by any step of the frame is what it shows.
 #pragma once
 #include <array>
 #include <cstddef>
