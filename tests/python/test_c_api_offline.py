@@ -1,7 +1,8 @@
 """libmotus's offline mode, driven through ctypes as a host application would (include/motus.h's
 structs, the shared library from the build): the whole file fed in one call, then every pose
 polled. It must be the motion `motus render` writes for the same audio, seed and steps (up to the
-BVH's decimal rounding), and in live mode the same buffer fed at once must be reported, not
+BVH's decimal rounding), with the face `render --out-face` writes (presets, Look* and the gaze from
+motus_stream_get_gaze), and in live mode the same buffer fed at once must be reported, not
 silently dropped."""
 import ctypes as C
 import os
@@ -41,6 +42,15 @@ class Stats(C.Structure):
         self.size = C.sizeof(Stats)
 
 
+class Gaze(C.Structure):
+    _fields_ = [("size", C.c_size_t), ("yaw_deg", C.c_float), ("pitch_deg", C.c_float), ("look", C.c_float * 4),
+                ("left_eye", C.c_float * 4), ("right_eye", C.c_float * 4)]
+
+    def __init__(self):
+        super().__init__()
+        self.size = C.sizeof(Gaze)
+
+
 class ModelInfo(C.Structure):
     _fields_ = [("size", C.c_size_t), ("offline_steps", C.c_int), ("live_steps", C.c_int),
                 ("offline_guidance", C.c_float), ("live_guidance", C.c_float), ("smooth_hz", C.c_float),
@@ -68,6 +78,7 @@ def lib():
     L.motus_stream_create.argtypes = [C.c_void_p, C.POINTER(Params), C.POINTER(C.c_void_p)]
     L.motus_stream_get_stats.argtypes = [C.c_void_p, C.POINTER(Stats)]
     L.motus_stream_free.argtypes = [C.c_void_p]
+    L.motus_stream_get_gaze.argtypes = [C.c_void_p, C.POINTER(Gaze)]
     return L
 
 
@@ -92,21 +103,30 @@ def test_offline_mode_is_the_motion_render_writes(lib, tmp_path):
     ptr = audio.ctypes.data_as(C.POINTER(C.c_float))
     assert lib.motus_feed_audio(ctx, ptr, audio.size, rate) == 0, lib.motus_last_error(ctx)
     assert lib.motus_finish(ctx) == 0
-    pose, roots, quats = Pose(), [], []
+    pose, roots, quats, faces, gaze = Pose(), [], [], [], Gaze()
     while lib.motus_poll_pose(ctx, -1.0, C.byref(pose)) == 0:
         roots.append(list(pose.root_position))
         quats.append(np.ctypeslib.as_array(pose.rotations).copy())
+        assert lib.motus_stream_get_gaze(ctx, C.byref(gaze)) == 0, lib.motus_last_error(ctx)
+        faces.append(list(pose.expressions) + list(gaze.look) + [gaze.yaw_deg, gaze.pitch_deg])
     stats = Stats()
     assert lib.motus_get_stats(ctx, C.byref(stats)) == 0
     lib.motus_destroy(ctx)
     assert stats.audio_dropped == 0 and stats.poses_dropped == 0
     assert len(roots) == 12 * 30
 
-    out = tmp_path / "render.bvh"
+    out, face_csv = tmp_path / "render.bvh", tmp_path / "face.csv"
     r = subprocess.run([str(BUILD / "bin" / "motus"), "render", "--model", str(MODEL), "--audio", str(wav),
-                        "--out-bvh", str(out), "--steps", "4", "--seed", "7", "--threads", "2"],
+                        "--out-bvh", str(out), "--out-face", str(face_csv), "--steps", "4", "--seed", "7", "--threads", "2"],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
+    # The face too: the presets, the Look* weights and the gaze are render's, frame for frame (the
+    # CSV keeps 4 and 3 decimals), and the eyes move.
+    rendered = np.loadtxt(face_csv, delimiter=",", skiprows=1)[:, 1:]
+    polled = np.array(faces)
+    assert rendered.shape == polled.shape
+    assert np.abs(rendered - polled).max() < 2e-3
+    assert np.mean(np.abs(np.diff(polled[:, -2:], axis=0)).max(axis=1) > 0.1) > 0.2
     # The BVH's text and the reader's retargeting round a pose by up to ~0.04 degrees (the same
     # data written and read back twice differs that much), so "the same motion" is: within 0.1
     # degree on every bone of every frame, while another seed differs by degrees.
