@@ -13,6 +13,7 @@
 #include "runtime/model/model.h"
 #include "runtime/model/noise.h"
 #include "runtime/model/sampler.h"
+#include "runtime/model/sampler_limits.h"
 #include "runtime/model/sampler_resolve.h"
 #include "runtime/motion/representation.h"
 #include "runtime/stream/render_offline.h"
@@ -186,6 +187,17 @@ PYBIND11_MODULE(motus_engine, m) {
   m.def("supports_precision", &Generator::supports_precision, py::arg("precision"),
         "whether this CPU runs the precision natively (bf16 needs AVX512_BF16)");
   m.def("cpu_isa", &ops::cpu_isa_summary);
+  // runtime/model/sampler_limits.h, for the training side's copy to be checked against.
+  m.def("sampler_limits", [] {
+    py::dict d;
+    d["min_steps"] = kMinSteps;
+    d["max_steps"] = kMaxSteps;
+    d["max_guidance"] = kMaxGuidance;
+    d["fallback_offline_steps"] = kFallbackOfflineSteps;
+    d["fallback_live_steps"] = kFallbackLiveSteps;
+    d["fallback_guidance"] = kFallbackGuidance;
+    return d;
+  });
   m.def("kernel_isa", [] { return std::string(ops::kernel_isa_name(ops::kernel_isa())); });
   py::class_<Engine>(m, "Engine")
       .def(py::init<const std::string&, int>(), py::arg("path"), py::arg("threads") = 1)

@@ -96,3 +96,16 @@ def test_weights_in_an_unsupported_dtype_are_refused_by_name(good, tmp_path):
         eng_mod.Engine(str(bad), 1)
     msg = str(e.value)
     assert "out.weight" in msg and "F64" in msg and "f64.safetensors" in msg and "\n" not in msg, msg
+
+
+def test_sampler_limits_agree_between_the_runtime_and_training():
+    """One set of numbers on each side (runtime/model/sampler_limits.h, motus_train/limits.py),
+    read live from the compiled runtime and from the Python module."""
+    from motus_train import limits
+    from motus_train.config import MotusConfig
+    rt = eng_mod.sampler_limits()
+    assert rt == {"min_steps": limits.MIN_STEPS, "max_steps": limits.MAX_STEPS, "max_guidance": limits.MAX_GUIDANCE,
+                  "fallback_offline_steps": limits.FALLBACK_OFFLINE_STEPS,
+                  "fallback_live_steps": limits.FALLBACK_LIVE_STEPS, "fallback_guidance": limits.FALLBACK_GUIDANCE}
+    c = MotusConfig.__dataclass_fields__
+    assert c["offline_steps"].default == rt["fallback_offline_steps"] and c["guidance"].default == rt["fallback_guidance"]

@@ -9,6 +9,9 @@ import dataclasses
 import json
 from dataclasses import dataclass, field
 
+from .limits import (FALLBACK_GUIDANCE, FALLBACK_LIVE_STEPS, FALLBACK_OFFLINE_STEPS, MAX_GUIDANCE, MAX_STEPS,
+                     MIN_STEPS)
+
 # Bumped whenever the tensor layout or forward semantics documented in training/EXPORT.md change.
 EXPORT_FORMAT_VERSION = 1
 
@@ -87,14 +90,14 @@ class MotusConfig:
     # and x0 = sqrt(ab)·x_t - sqrt(1-ab)·v (Salimans & Ho 2022), so x_t passes straight through at
     # low noise; the x0 network could not reproduce its own near-clean input (EXPORT.md).
     prediction: str = "x0"
-    guidance: float = 3.0                # default ω (MMoFusion evaluates with 3)
+    guidance: float = FALLBACK_GUIDANCE  # default ω (MMoFusion evaluates with 3)
     uncond: str = "style"                # guidance's ∅ pass drops: "style" (MMoFusion) or "speech" (and style)
     # The runtime's default low-pass on this model's output, Hz (runtime/stream/pose_smoother.h); 0 = none.
     smooth_hz: float = 0.0
     # Sampler defaults the runtime reads as "the model's" (CLI, C API, Python): DDIM steps offline
     # and live, and the live guidance weight (< 0: the same as `guidance`).
-    offline_steps: int = 25
-    live_steps: int = 6
+    offline_steps: int = FALLBACK_OFFLINE_STEPS
+    live_steps: int = FALLBACK_LIVE_STEPS
     live_guidance: float = -1.0
     # Detail path taps (0 = none): x0 = y + g(t) ⊙ (dwconv(x_t) − y), a per-column temporal filter of
     # the noisy input mixed in by gains from the time embedding, so detail need not pass the trunk.
@@ -121,10 +124,11 @@ class MotusConfig:
             raise ValueError(f"motion_rope_period must be 0 or an even divisor of d_model, got {self.motion_rope_period}")
         if self.uncond not in ("style", "speech"):
             raise ValueError(f"uncond must be 'style' or 'speech', got {self.uncond!r}")
-        if not (1 <= self.offline_steps <= 1000 and 1 <= self.live_steps <= 1000):
-            raise ValueError(f"offline_steps / live_steps must be in 1..1000, got {self.offline_steps} / {self.live_steps}")
-        if not self.live_guidance <= 20.0:
-            raise ValueError(f"live_guidance must be <= 20, got {self.live_guidance}")
+        if not (MIN_STEPS <= self.offline_steps <= MAX_STEPS and MIN_STEPS <= self.live_steps <= MAX_STEPS):
+            raise ValueError(f"offline_steps / live_steps must be in {MIN_STEPS}..{MAX_STEPS}, "
+                             f"got {self.offline_steps} / {self.live_steps}")
+        if not self.live_guidance <= MAX_GUIDANCE:
+            raise ValueError(f"live_guidance must be <= {MAX_GUIDANCE:g}, got {self.live_guidance}")
         if not 0.0 <= self.smooth_hz < self.fps / 2:
             raise ValueError(f"smooth_hz must be in [0, {self.fps / 2}), got {self.smooth_hz}")
         if self.detail_taps and (self.detail_taps < 3 or self.detail_taps > 31 or self.detail_taps % 2 == 0):

@@ -12,6 +12,8 @@ from typing import Callable, Optional
 import numpy as np
 import torch
 
+from .limits import FALLBACK_OFFLINE_STEPS
+
 
 def cosine_alphas_cumprod(steps: int, s: float = 0.008) -> np.ndarray:
     """Nichol & Dhariwal: beta_i = min(1 - abar(i+1)/abar(i), 0.999), abar(u) = cos²((u/N + s)/(1 + s) π/2)."""
@@ -98,7 +100,7 @@ def _clamp(x, known, known_cols, schedule, t_index, generator, noise=None):
 
 
 @torch.no_grad()
-def sample(denoise: Denoiser, shape, schedule: Schedule, kind: str = "ddim", steps: int = 25,
+def sample(denoise: Denoiser, shape, schedule: Schedule, kind: str = "ddim", steps: int = FALLBACK_OFFLINE_STEPS,
            eta: float = 0.0, generator: Optional[torch.Generator] = None,
            known: Optional[torch.Tensor] = None, known_cols: Optional[torch.Tensor] = None,
            x_T: Optional[torch.Tensor] = None,
