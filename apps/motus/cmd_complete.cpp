@@ -129,7 +129,7 @@ motus::cli::Command complete_cmd("complete", [](CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::IsMember({"y", "z"}));
   motus::cli::StyleArgs& s = p->style;
-  motus::cli::add_sampler_options(app, s, "Sampler steps, 1..1000; default: 25",
+  motus::cli::add_sampler_options(app, s, "Sampler steps, 1..1000; default: the model's offline steps",
                                   "Classifier-free guidance weight, 0..20 (default: the model's with --audio, 1 without)");
   app.add_option("--smooth", s.smooth,
                  "Zero-phase low-pass on the generated frames, cutoff in Hz (0 = off); default: the model's");

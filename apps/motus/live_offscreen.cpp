@@ -45,7 +45,7 @@ void OffscreenLiveRender::run() {
     const render::Avatar avatar = render::avatar_or_default(avatar_);
     // No multisampling live: on llvmpipe MSAA 4 makes a 720p frame cost 26 ms instead of 7, and
     // with the renderer drawing nearly every frame that took enough of two cores to make the model
-    // miss deadlines (README, "Live latency budget"). Offline video keeps MSAA.
+    // miss deadlines (docs/live.md, "Live latency budget"). Offline video keeps MSAA.
     render::SceneOptions scene = render::video_scene();
     scene.msaa = 1;
     render::Renderer r(*ctx, avatar, width_, height_, scene);

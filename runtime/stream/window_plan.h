@@ -34,7 +34,7 @@ struct OfflinePlan {
 // The defaults are the shipped live settings, set by the latency goal (p95 <= 300 ms from capture
 // to published pose, smoothing included, on 2 cores): a window's first new frame waits (hop +
 // lookahead) frames for its speech, here 2 + 2 = 133 ms, leaving the rest for the extractor's
-// lookahead, the model and its jitter margin (README "Live latency budget").
+// lookahead, the model and its jitter margin (docs/live.md, "Live latency budget").
 struct LivePlan {
   // 32 frames: the model trains on windows of 30 to 300 frames. At 16 its live motion came out
   // jittery and at 1.5x the speed of the same speech rendered offline (model card, "Live").
