@@ -80,19 +80,29 @@ def bone_angles(joints, a, b):
     return out
 
 
-def test_render_bvh_matches_linux(tmp_path):
+# Every kernel path (MOTUS_ISA caps the runtime dispatch; "" = what cpuid picks), with the
+# default thread count: the portable path runs OpenBLAS from all worker threads at once.
+@pytest.mark.parametrize("isa", ["", "avx2", "generic"])
+def test_render_bvh_matches_linux(tmp_path, isa):
     linux, windows = tmp_path / "linux.bvh", tmp_path / "windows.bvh"
+    isa_env = {"MOTUS_ISA": isa} if isa else {}
     r = subprocess.run([str(BUILD / "bin" / "motus"), "render", "--audio", str(SPEECH), "--out-bvh", str(linux)],
-                       capture_output=True, text=True, timeout=900, cwd=ROOT)
+                       capture_output=True, text=True, timeout=900, cwd=ROOT, env={**os.environ, **isa_env})
     assert r.returncode == 0, r.stderr[-2000:]
     # As a user has it: the zip unpacked elsewhere, and no --model: motus.exe finds
     # share/motus/models/default.safetensors beside itself (not the repository's assets/).
     import zipfile
     zipfile.ZipFile(wine.DIST.parent / "motus-windows-x64.zip").extractall(tmp_path / "unzipped")
     exe = tmp_path / "unzipped" / "motus-windows-x64" / "motus.exe"
-    r = wine.run(exe, "render", "--audio", SPEECH, "--out-bvh", windows, cwd=tmp_path)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     ja, a = read_bvh(linux)
+    # The portable path thrice: a BLAS that is not safe from several threads differs by chance.
+    for _ in range(3 if isa == "generic" else 1):
+        r = wine.run(exe, "render", "--audio", SPEECH, "--out-bvh", windows, cwd=tmp_path, extra_env=isa_env)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        check_same_motion(ja, a, windows)
+
+
+def check_same_motion(ja, a, windows):
     jb, b = read_bvh(windows)
     assert ja == jb and len(ja) > 20
     assert a.shape == b.shape and a.shape[0] >= 30 * 17, (a.shape, b.shape)   # 18 s of speech at 30 fps

@@ -19,9 +19,11 @@ def wine_binary():
     raise AssertionError("no wine64: scripts/windows/packages installs it (Debian wine64)")
 
 
-def env(display=False):
-    """Wine's environment; without `display` no X server is offered (console programs need none)."""
+def env(display=False, extra=None):
+    """Wine's environment (Wine hands the variables to the program); without `display` no X
+    server is offered (console programs need none)."""
     e = dict(os.environ)
+    e.update(extra or {})
     e.update({
         "WINEPREFIX": str(CACHE / "wine-prefix"),
         "WINEDEBUG": "-all",
@@ -39,11 +41,11 @@ def command(exe, *args):
     return [wine_binary(), str(exe), *map(str, args)]
 
 
-def run(exe, *args, timeout=900, display=False, cwd=ROOT):
+def run(exe, *args, timeout=900, display=False, cwd=ROOT, extra_env=None):
     cmd = command(exe, *args)
     if display:  # a virtual X server for WGL (Wine's opengl32 over Mesa's GLX)
         cmd = ["xvfb-run", "-a", "-s", "-screen 0 640x480x24"] + cmd
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env(display), cwd=cwd)
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env(display, extra_env), cwd=cwd)
 
 
 def wrapper(tmp_path):
