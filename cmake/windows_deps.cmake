@@ -58,9 +58,8 @@ find_path(OPENBLAS_INCLUDE cblas.h PATH_SUFFIXES openblas REQUIRED)
 
 # tinygltf: Debian ships it compiled for Linux only; the Windows build compiles its one
 # implementation file (with stb_image) here.
-file(WRITE ${CMAKE_BINARY_DIR}/tinygltf_impl.cpp
-  "#define TINYGLTF_IMPLEMENTATION\n#define STB_IMAGE_IMPLEMENTATION\n#define STB_IMAGE_WRITE_IMPLEMENTATION\n"
-  "#include <tiny_gltf.h>\n")
+file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/tinygltf_impl.cpp CONTENT  # rewritten only when it changes
+  "#define TINYGLTF_IMPLEMENTATION\n#define STB_IMAGE_IMPLEMENTATION\n#define STB_IMAGE_WRITE_IMPLEMENTATION\n#include <tiny_gltf.h>\n")
 add_library(tinygltf STATIC ${CMAKE_BINARY_DIR}/tinygltf_impl.cpp)
 target_include_directories(tinygltf PUBLIC ${MOTUS_HOST_HEADERS} ${MOTUS_HOST_HEADERS}/stb)
 set_target_properties(tinygltf PROPERTIES POSITION_INDEPENDENT_CODE OFF)
