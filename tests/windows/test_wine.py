@@ -2,7 +2,8 @@
 - `motus.exe render` of the bundled speech writes the BVH the Linux build writes, within 0.1
   degrees on every bone of every frame (the model found from the exe, as on Linux);
 - `motus.exe live --audio F --realtime --vmc 127.0.0.1:P` reaches a receiver on the Linux side of
-  loopback with every frame, Blend/Apply included (tests/python/test_vmc.py's checks);
+  loopback with every frame, Blend/Apply included (tests/python/test_vmc.py's checks, also with
+  --avatar: retargeting through Ceres, and with --hotkeys: hidapi);
 - a C host .exe linked against motus.dll feeds speech with a NaN and polls poses, and lives
   (tests/vtuber/plugin_c_robustness.c, cross-compiled);
 - bad input gives one line and exit code 1; `motus.exe devices` runs and says what it found;
@@ -114,15 +115,29 @@ def check_same_motion(ja, a, windows):
     assert np.abs(a[1:] - a[:-1]).max() > 1.0
 
 
-def test_live_vmc_reaches_a_linux_receiver(tmp_path, monkeypatch):
+def linux_vmc_tests(tmp_path, monkeypatch):
+    """tests/python/test_vmc.py, its `motus` being motus.exe under Wine."""
     sys.path.insert(0, str(ROOT / "tests" / "python"))
     import test_vmc as V
     monkeypatch.setattr(V, "MOTUS", wine.wrapper(tmp_path))
+    return V
+
+
+def test_live_vmc_reaches_a_linux_receiver(tmp_path, monkeypatch):
+    V = linux_vmc_tests(tmp_path, monkeypatch)
     frames, sizes, tags, log = V.run_live(tmp_path)
     # Every frame motus.exe says it sent arrived whole: root, bones, the ten blends, Apply, OK, T.
     V.check_stream(frames, sizes, tags, log, {b["name"]: V.unity(b["offset"]) for b in V.CANON})
     first, last = frames[0][1], frames[-1][1]
     assert max(1 - abs(float(np.dot(first[n][1], last[n][1]))) for n in first) > 1e-4
+
+
+# The Linux VMC tests that reach further, run on motus.exe: retargeting onto a VRM (Ceres), the
+# unbundled stream at a capped rate, a broken avatar file, hotkey configs (hidapi, no device).
+@pytest.mark.parametrize("name", ["test_live_stream_retargets_onto_avatar", "test_unbundled_stream_at_a_lower_rate",
+                                  "test_bad_avatar_is_one_line_error", "test_hotkeys_config_checked_against_the_model"])
+def test_linux_vmc_checks_hold_for_motus_exe(tmp_path, monkeypatch, name):
+    getattr(linux_vmc_tests(tmp_path, monkeypatch), name)(tmp_path)
 
 
 def test_c_host_linked_to_the_dll_survives_a_nan(tmp_path):
