@@ -63,6 +63,7 @@ file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/tinygltf_impl.cpp CONTENT  # rewritten
 add_library(tinygltf STATIC ${CMAKE_BINARY_DIR}/tinygltf_impl.cpp)
 target_include_directories(tinygltf PUBLIC ${MOTUS_HOST_HEADERS} ${MOTUS_HOST_HEADERS}/stb)
 set_target_properties(tinygltf PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+target_compile_options(tinygltf PRIVATE -w)  # third-party code: its warnings are not ours to fix
 
 # No OSMesa (a hidden GLFW window stands in), no OpenCV (ffmpeg.exe writes video; PNGs go
 # through stb_image_write, compiled into tinygltf above).

@@ -26,7 +26,10 @@ namespace {
 // ALSA and JACK print pages of probing noise to stderr when no card exists; silence fd 2 while
 // PortAudio starts so the user sees one clear line from motus instead. (WASAPI is quiet.)
 #ifdef _WIN32
-class QuietStderr {};
+class QuietStderr {
+ public:
+  QuietStderr() {}  // user-provided: a guard, not an unused variable
+};
 #else
 class QuietStderr {
  public:
