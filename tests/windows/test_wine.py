@@ -123,18 +123,11 @@ def linux_vmc_tests(tmp_path, monkeypatch):
     return V
 
 
-def test_live_vmc_reaches_a_linux_receiver(tmp_path, monkeypatch):
-    V = linux_vmc_tests(tmp_path, monkeypatch)
-    frames, sizes, tags, log = V.run_live(tmp_path)
-    # Every frame motus.exe says it sent arrived whole: root, bones, the ten blends, Apply, OK, T.
-    V.check_stream(frames, sizes, tags, log, {b["name"]: V.unity(b["offset"]) for b in V.CANON})
-    first, last = frames[0][1], frames[-1][1]
-    assert max(1 - abs(float(np.dot(first[n][1], last[n][1]))) for n in first) > 1e-4
-
-
-# The Linux VMC tests that reach further, run on motus.exe: retargeting onto a VRM (Ceres), the
-# unbundled stream at a capped rate, a broken avatar file, hotkey configs (hidapi, no device).
-@pytest.mark.parametrize("name", ["test_live_stream_retargets_onto_avatar", "test_unbundled_stream_at_a_lower_rate",
+# The Linux VMC tests, run on motus.exe into the same Linux-side receiver: every frame the
+# command reports arrives whole (root, bones, the blends, Apply, OK, T), also retargeted onto a
+# VRM (Ceres), unbundled at a capped rate; a broken avatar file; hotkey configs (hidapi, no device).
+@pytest.mark.parametrize("name", ["test_live_stream_decodes", "test_live_stream_retargets_onto_avatar",
+                                  "test_unbundled_stream_at_a_lower_rate",
                                   "test_bad_avatar_is_one_line_error", "test_hotkeys_config_checked_against_the_model"])
 def test_linux_vmc_checks_hold_for_motus_exe(tmp_path, monkeypatch, name):
     getattr(linux_vmc_tests(tmp_path, monkeypatch), name)(tmp_path)
