@@ -32,6 +32,10 @@ MINGW_CC = "x86_64-w64-mingw32-gcc-posix"
 @pytest.fixture(scope="module", autouse=True)
 def dist():
     wine.require_dist()
+    # The first start in a new Wine prefix creates it and says so on stderr: done here, so the
+    # tests that count output lines see only motus's.
+    r = wine.run(wine.MOTUS_EXE, "version", timeout=300)
+    assert r.returncode == 0 and r.stdout.startswith("motus "), r.stdout + r.stderr
 
 
 def read_bvh(path):
