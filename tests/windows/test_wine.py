@@ -2,7 +2,8 @@
 - `motus.exe render` of the bundled speech writes the BVH the Linux build writes, within 0.1
   degrees on every bone of every frame (the model found from the exe, as on Linux);
 - `motus.exe live --audio F --realtime --vmc 127.0.0.1:P` reaches a receiver on the Linux side of
-  loopback with every frame, Blend/Apply included (tests/python/test_vmc.py's checks);
+  loopback with every frame, Blend/Apply included (tests/python/test_vmc.py's checks, also with
+  --avatar: retargeting through Ceres, and with --hotkeys: hidapi);
 - a C host .exe linked against motus.dll feeds speech with a NaN and polls poses, and lives
   (tests/vtuber/plugin_c_robustness.c, cross-compiled);
 - bad input gives one line and exit code 1; `motus.exe devices` runs and says what it found;
@@ -31,6 +32,10 @@ MINGW_CC = "x86_64-w64-mingw32-gcc-posix"
 @pytest.fixture(scope="module", autouse=True)
 def dist():
     wine.require_dist()
+    # The first start in a new Wine prefix creates it and says so on stderr: done here, so the
+    # tests that count output lines see only motus's.
+    r = wine.run(wine.MOTUS_EXE, "version", timeout=300)
+    assert r.returncode == 0 and r.stdout.startswith("motus "), r.stdout + r.stderr
 
 
 def read_bvh(path):
@@ -80,19 +85,29 @@ def bone_angles(joints, a, b):
     return out
 
 
-def test_render_bvh_matches_linux(tmp_path):
+# Every kernel path (MOTUS_ISA caps the runtime dispatch; "" = what cpuid picks), with the
+# default thread count: the portable path runs OpenBLAS from all worker threads at once.
+@pytest.mark.parametrize("isa", ["", "avx2", "generic"])
+def test_render_bvh_matches_linux(tmp_path, isa):
     linux, windows = tmp_path / "linux.bvh", tmp_path / "windows.bvh"
+    isa_env = {"MOTUS_ISA": isa} if isa else {}
     r = subprocess.run([str(BUILD / "bin" / "motus"), "render", "--audio", str(SPEECH), "--out-bvh", str(linux)],
-                       capture_output=True, text=True, timeout=900, cwd=ROOT)
+                       capture_output=True, text=True, timeout=900, cwd=ROOT, env={**os.environ, **isa_env})
     assert r.returncode == 0, r.stderr[-2000:]
     # As a user has it: the zip unpacked elsewhere, and no --model: motus.exe finds
     # share/motus/models/default.safetensors beside itself (not the repository's assets/).
     import zipfile
     zipfile.ZipFile(wine.DIST.parent / "motus-windows-x64.zip").extractall(tmp_path / "unzipped")
     exe = tmp_path / "unzipped" / "motus-windows-x64" / "motus.exe"
-    r = wine.run(exe, "render", "--audio", SPEECH, "--out-bvh", windows, cwd=tmp_path)
-    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     ja, a = read_bvh(linux)
+    # The portable path thrice: a BLAS that is not safe from several threads differs by chance.
+    for _ in range(3 if isa == "generic" else 1):
+        r = wine.run(exe, "render", "--audio", SPEECH, "--out-bvh", windows, cwd=tmp_path, extra_env=isa_env)
+        assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+        check_same_motion(ja, a, windows)
+
+
+def check_same_motion(ja, a, windows):
     jb, b = read_bvh(windows)
     assert ja == jb and len(ja) > 20
     assert a.shape == b.shape and a.shape[0] >= 30 * 17, (a.shape, b.shape)   # 18 s of speech at 30 fps
@@ -104,15 +119,22 @@ def test_render_bvh_matches_linux(tmp_path):
     assert np.abs(a[1:] - a[:-1]).max() > 1.0
 
 
-def test_live_vmc_reaches_a_linux_receiver(tmp_path, monkeypatch):
+def linux_vmc_tests(tmp_path, monkeypatch):
+    """tests/python/test_vmc.py, its `motus` being motus.exe under Wine."""
     sys.path.insert(0, str(ROOT / "tests" / "python"))
     import test_vmc as V
     monkeypatch.setattr(V, "MOTUS", wine.wrapper(tmp_path))
-    frames, sizes, tags, log = V.run_live(tmp_path)
-    # Every frame motus.exe says it sent arrived whole: root, bones, the ten blends, Apply, OK, T.
-    V.check_stream(frames, sizes, tags, log, {b["name"]: V.unity(b["offset"]) for b in V.CANON})
-    first, last = frames[0][1], frames[-1][1]
-    assert max(1 - abs(float(np.dot(first[n][1], last[n][1]))) for n in first) > 1e-4
+    return V
+
+
+# The Linux VMC tests, run on motus.exe into the same Linux-side receiver: every frame the
+# command reports arrives whole (root, bones, the blends, Apply, OK, T), also retargeted onto a
+# VRM (Ceres), unbundled at a capped rate; a broken avatar file; hotkey configs (hidapi, no device).
+@pytest.mark.parametrize("name", ["test_live_stream_decodes", "test_live_stream_retargets_onto_avatar",
+                                  "test_unbundled_stream_at_a_lower_rate",
+                                  "test_bad_avatar_is_one_line_error", "test_hotkeys_config_checked_against_the_model"])
+def test_linux_vmc_checks_hold_for_motus_exe(tmp_path, monkeypatch, name):
+    getattr(linux_vmc_tests(tmp_path, monkeypatch), name)(tmp_path)
 
 
 def test_c_host_linked_to_the_dll_survives_a_nan(tmp_path):
