@@ -111,7 +111,9 @@ void put32(std::string& o, uint32_t v) {
 // nothing beyond zlib's CRC-32. Members stay under 4 GiB (no zip64): a clip of 10 hours is 400 MB.
 void write_stored_zip(const std::string& path, const std::vector<std::pair<std::string, std::string>>& members) {
   std::string central, out;
-  for (const auto& [name, bytes] : members) {
+  for (const auto& member : members) {
+    const std::string& name = member.first;  // not a structured binding: clang 14 cannot capture one
+    const std::string& bytes = member.second;
     if (bytes.size() >= 0xffffffffu || out.size() >= 0xffffffffu) throw InputError(path, "motion too long for an .npz");
     const uint32_t crc = static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), static_cast<uInt>(bytes.size())));
     const uint32_t offset = static_cast<uint32_t>(out.size());
