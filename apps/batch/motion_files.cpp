@@ -11,7 +11,6 @@
 
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
-#include "runtime/motion/retarget_solver.h"
 #include "runtime/motion/skeleton.h"
 #include "runtime/render/avatar.h"
 #include "runtime/render/avatar_retarget.h"
@@ -202,13 +201,9 @@ void write_video_file(const MotionClip& clip, std::span<const FaceWeights> faces
     render::render_clip_to_video(clip, vo);
     return;
   }
-  // As `motus render --avatar`: solve every frame onto the avatar's proportions (warm-started
-  // from the frame before), then render the canonical poses that reproduce the solution.
-  const render::Avatar avatar = render::load_avatar(spec.avatar);
-  const RetargetSkeleton skel = render::retarget_skeleton(avatar);
-  Retargeter solver(skel);
+  // Onto the avatar's proportions, as `motus render --avatar` does.
   MotionClip fitted = clip;
-  for (int f = 0; f < fitted.frames(); ++f) fitted.set_pose(f, render::canonical_pose_for(skel, solver.solve(clip.pose(f))));
+  render::fit_clip_to_avatar(fitted, render::retarget_skeleton(render::load_avatar(spec.avatar)));
   render::render_clip_to_video(fitted, vo);
 }
 

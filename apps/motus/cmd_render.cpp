@@ -14,7 +14,6 @@
 #include "runtime/error.h"
 #include "runtime/motion/bvh.h"
 #include "runtime/model/model.h"
-#include "runtime/motion/retarget_solver.h"
 #include "runtime/render/avatar.h"
 #include "runtime/render/avatar_retarget.h"
 #include "video_cli.h"
@@ -105,13 +104,9 @@ int run_render(const RenderArgs& a) {
     std::printf("wrote %s (%lld frames)\n", a.out_face.c_str(), face->rows());
   }
   if (avatar) {
-    // Retarget every frame in order (the solver warm-starts from the previous frame), then
-    // express the result as canonical poses that pose_avatar() turns into exactly the solution.
-    const RetargetSkeleton& skel = avatar_skel;
-    Retargeter solver(skel);
-    for (int f = 0; f < clip.clip.frames(); ++f)
-      clip.clip.set_pose(f, render::canonical_pose_for(skel, solver.solve(clip.clip.pose(f))));
-    spdlog::info("render: retargeted {} frames onto {} ({} humanoid bones)", clip.clip.frames(), a.video.avatar, skel.size());
+    render::fit_clip_to_avatar(clip.clip, avatar_skel);
+    spdlog::info("render: retargeted {} frames onto {} ({} humanoid bones)", clip.clip.frames(), a.video.avatar,
+                 avatar_skel.size());
   }
   if (want_video) {
     cli::ProgressLine progress("render: video", clip.clip.frames(), "frames");

@@ -1,5 +1,7 @@
 #include "runtime/render/avatar_retarget.h"
 
+#include "runtime/motion/retarget_solver.h"
+
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtx/matrix_decompose.hpp>
 
@@ -127,6 +129,11 @@ Pose canonical_pose_for(const RetargetSkeleton& skel, const RetargetPose& solved
   const float scale = hips_rest.y > 0.05f ? hips_rest.y / c0.y : 1.0f;
   pose.root_position = c0 + (solved.root_position - hips_rest) / scale;
   return pose;
+}
+
+void fit_clip_to_avatar(MotionClip& clip, const RetargetSkeleton& skel) {
+  Retargeter solver(skel);
+  for (int f = 0; f < clip.frames(); ++f) clip.set_pose(f, canonical_pose_for(skel, solver.solve(clip.pose(f))));
 }
 
 }  // namespace motus::render

@@ -22,4 +22,9 @@ RetargetSkeleton retarget_skeleton(const Avatar& avatar);
 // `skel` is retarget_skeleton(avatar) of the avatar drawn.
 Pose canonical_pose_for(const RetargetSkeleton& skel, const RetargetPose& solved);
 
+// Every frame of `clip` solved onto the avatar in order (the solver warm-starts from the frame
+// before) and written back as the canonical poses that reproduce the solution: what `motus
+// render --avatar` and batch videos draw.
+void fit_clip_to_avatar(MotionClip& clip, const RetargetSkeleton& skel);
+
 }  // namespace motus::render

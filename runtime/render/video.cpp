@@ -114,11 +114,6 @@ int run_program(const std::vector<std::string>& args) {
   return wait_exit(pi);
 }
 
-bool ffmpeg_has_x264(const std::string& ffmpeg) {
-  return run_program({ffmpeg, "-hide_banner", "-loglevel", "quiet", "-f", "lavfi", "-i", "color=s=64x64:d=0.1", "-c:v",
-                      "libx264", "-f", "null", "-"}) == 0;
-}
-
 // ffmpeg.exe fed raw RGBA frames through an anonymous pipe on its stdin.
 class FfmpegEncoder {
  public:
@@ -189,12 +184,6 @@ int run_program(const std::vector<std::string>& args) {
   int status = 0;
   if (waitpid(pid, &status, 0) < 0) return -1;
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-// Whether this ffmpeg has libx264 (Debian's does): one tiny encode, ~0.1 s.
-bool ffmpeg_has_x264(const std::string& ffmpeg) {
-  return run_program({ffmpeg, "-hide_banner", "-loglevel", "quiet", "-f", "lavfi", "-i", "color=s=64x64:d=0.1", "-c:v",
-                      "libx264", "-f", "null", "-"}) == 0;
 }
 
 // An ffmpeg process fed raw RGBA frames on its stdin: it encodes (H.264 where it can) and muxes
@@ -268,6 +257,12 @@ class FfmpegEncoder {
   int status_ = -1;
 };
 #endif
+
+// Whether this ffmpeg has libx264 (Debian's does): one tiny encode, ~0.1 s.
+bool ffmpeg_has_x264(const std::string& ffmpeg) {
+  return run_program({ffmpeg, "-hide_banner", "-loglevel", "quiet", "-f", "lavfi", "-i", "color=s=64x64:d=0.1", "-c:v",
+                      "libx264", "-f", "null", "-"}) == 0;
+}
 
 // Copies the speech (from `offset_s`, any format libsndfile reads) to a 16-bit PCM WAV.
 void write_wav_copy(const std::string& in_path, double offset_s, const std::string& out_path) {

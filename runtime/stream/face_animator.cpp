@@ -29,7 +29,7 @@ Blinker::Blinker(uint64_t seed) : rng_(seed ^ 0x9e3779b97f4a7c15ull) {
 
 double Blinker::gap() {
   // A steady chance (exponential gaps) over the refractory time, never longer than kLongestGap.
-  const double per_minute = quiet_for_ > 2.0 ? kRestPerMinute : kTalkPerMinute;
+  const double per_minute = talk_.quiet > 2.0 ? kRestPerMinute : kTalkPerMinute;
   const double mean = std::max(0.1, 60.0 / per_minute - kRefractory - kBlink);
   return kBlink + kRefractory + std::min(std::exponential_distribution<double>(1.0 / mean)(rng_), kLongestGap);
 }
@@ -49,21 +49,14 @@ float Blinker::at(double t, float loudness, float loudness_ahead) {
   const double dt = last_t_ < 0 ? 0.0 : std::max(0.0, t - last_t_);
   last_t_ = t;
   const bool talking = loudness > kTalking;
-  const double was_quiet = quiet_for_, was_talking = talk_for_;
-  if (talking) {
-    talk_for_ += dt;
-    quiet_for_ = 0;
-  } else {
-    quiet_for_ += dt;
-    if (quiet_for_ > kPhrasePause) talk_for_ = 0;
-  }
+  talk_.step(dt, talking, kPhrasePause);
   // A pause beginning, or a phrase starting after one, brings the next blink forward: blinks
   // gather there (never inside the refractory time).
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const double earliest = start_ + kBlink + kRefractory;
-  if (was_quiet <= kPauseOnset && quiet_for_ > kPauseOnset && was_talking > 0.4 && u(rng_) < kPauseBlink)
+  if (talk_.pause_reached(kPauseOnset) && talk_.was_talking > 0.4 && u(rng_) < kPauseBlink)
     next_ = std::max(earliest, std::min(next_, t + 0.15 * u(rng_)));
-  if (talking && was_quiet > kPhrasePause && u(rng_) < kPhraseBlink) next_ = std::max(earliest, std::min(next_, t));
+  if (talking && talk_.was_quiet > kPhrasePause && u(rng_) < kPhraseBlink) next_ = std::max(earliest, std::min(next_, t));
 
   if (reopen_ >= 0 && t - reopen_ >= kReopen) {  // reopened: that blink is over now
     reopen_ = -1;

@@ -14,6 +14,7 @@
 
 #include "runtime/motion/clip.h"
 #include "runtime/motion/face_weights.h"
+#include "runtime/stream/talk_times.h"
 #include "runtime/stream/gaze.h"
 #include "runtime/stream/lipsync.h"
 
@@ -36,7 +37,7 @@ class Blinker {
   double next_;          // the next one is due here
   double reopen_ = -1;   // >= 0: a loud voice reopened it from here, from closure reopen_from_
   float reopen_from_ = 0;
-  double quiet_for_ = 10, talk_for_ = 0;
+  TalkTimes talk_;
 };
 
 // The preset (and weight) that shows an emotion of the model's table ("happy" -> Joy, ...);

@@ -24,7 +24,7 @@ void GazeAnimator::new_fixation(double t) {
   target_yaw_ = std::clamp(yaw(rng_), -5.0f, 5.0f);
   target_pitch_ = std::clamp(pitch(rng_), -3.5f, 2.5f);
   // Fixations last longer at rest than while talking.
-  const double lo = talk_for_ > 0 ? 0.3 : 0.6, hi = talk_for_ > 0 ? 1.4 : 2.5;
+  const double lo = talk_.talk > 0 ? 0.3 : 0.6, hi = talk_.talk > 0 ? 1.4 : 2.5;
   next_saccade_ = t + std::uniform_real_distribution<double>(lo, hi)(rng_);
 }
 
@@ -33,16 +33,9 @@ void GazeAnimator::at(double t, float loudness, float head_yaw, float head_pitch
   last_t_ = t;
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   const bool talking = loudness > kSpeech;
-  const double was_quiet = quiet_for_, was_talking = talk_for_;
-  if (talking) {
-    talk_for_ += dt;
-    quiet_for_ = 0;
-  } else {
-    quiet_for_ += dt;
-    if (quiet_for_ > kThinkingPause) talk_for_ = 0;
-  }
-  const bool pause_began = was_quiet <= kThinkingPause && quiet_for_ > kThinkingPause && was_talking > 1.0;
-  const bool phrase_began = talking && was_quiet > kThinkingPause;
+  talk_.step(dt, talking, kThinkingPause);
+  const bool pause_began = talk_.pause_reached(kThinkingPause) && talk_.was_talking > 1.0;
+  const bool phrase_began = talking && talk_.was_quiet > kThinkingPause;
   if (pause_began && u(rng_) < 0.6f) {
     // Thinking: aside and usually up or down, held through the pause (and a little after).
     const float side = u(rng_) < 0.5f ? -1.0f : 1.0f;
@@ -54,7 +47,7 @@ void GazeAnimator::at(double t, float loudness, float head_yaw, float head_pitch
     target_yaw_ = (u(rng_) < 0.5f ? -1.0f : 1.0f) * (5.0f + 6.0f * u(rng_));
     target_pitch_ = -2.0f - 4.0f * u(rng_);
     glance_until_ = t + 0.4 + 0.4 * u(rng_);
-  } else if (glance_until_ >= 0 && t > glance_until_ && (talking || quiet_for_ > 1.5)) {
+  } else if (glance_until_ >= 0 && t > glance_until_ && (talking || talk_.quiet > 1.5)) {
     glance_until_ = -1;  // back to the listener
     new_fixation(t);
   } else if (glance_until_ < 0 && t >= next_saccade_) {

@@ -9,6 +9,8 @@
 #include <cstdint>
 #include <random>
 
+#include "runtime/stream/talk_times.h"
+
 namespace motus {
 
 class GazeAnimator {
@@ -24,7 +26,7 @@ class GazeAnimator {
   void new_fixation(double t);
   std::mt19937_64 rng_;
   double last_t_ = -1, next_saccade_ = 0.4, glance_until_ = -1;
-  double quiet_for_ = 10, talk_for_ = 0;
+  TalkTimes talk_;
   float target_yaw_ = 0, target_pitch_ = 0;  // where the eyes are headed, world degrees
   float eye_yaw_ = 0, eye_pitch_ = 0;        // where they are, world degrees
   float head_yaw_mean_ = 0, head_pitch_mean_ = 0;  // where the head has settled

@@ -41,16 +41,21 @@ def normalise_items(items: Union[PathLike, Iterable[Item]]) -> list[dict]:
     return out
 
 
+def item_json(item: Mapping) -> str:
+    """The item's manifest keys as the JSON object the runtime's item parser reads."""
+    d = {k: v for k, v in item.items() if k not in ("line", "error")}
+    if d.get("audio") is not None:
+        d["audio"] = os.fspath(d["audio"])
+    return json.dumps(d)
+
+
 def render_item(model: Model, item: Mapping, out_dir: PathLike, *, outputs: Sequence[str] = ("bvh",),
                 avatar: Optional[PathLike] = None, size: Sequence[int] = (1280, 720), threads: int = 1,
                 worker: Optional[str] = None) -> dict:
     """Renders (or skips, or fails) one item; never raises for a bad item. Returns its result:
     id, audio, line, status ("rendered", "skipped", "failed"), error, written, seconds."""
-    d = {k: v for k, v in item.items() if k not in ("line", "error")}
-    if "audio" in d and d["audio"] is not None:
-        d["audio"] = os.fspath(d["audio"])
     w, h = (int(v) for v in size)
-    return dict(native.run_item(model._m, json.dumps(d), os.getcwd(), int(item.get("line", 0)), os.fspath(out_dir),
+    return dict(native.run_item(model._m, item_json(item), os.getcwd(), int(item.get("line", 0)), os.fspath(out_dir),
                                 list(outputs), os.fspath(avatar) if avatar else "", w, h,
                                 worker or f"{socket.gethostname()}:{os.getpid()}", int(threads),
                                 str(item.get("error", ""))))
@@ -68,7 +73,7 @@ def render_many(items: Union[PathLike, Iterable[Item]], out_dir: PathLike, worke
     into ``out_dir`` with ``workers`` threads (None = one per core) sharing one model, and a tqdm
     progress bar. Returns the results in item order; ``failures.jsonl`` lists the failed ones."""
     todo = normalise_items(items)
-    outputs = native.parse_outputs(";".join(outputs)) if not isinstance(outputs, str) else native.parse_outputs(outputs)
+    outputs = native.parse_outputs(outputs if isinstance(outputs, str) else ";".join(outputs))
     model = model or Model()
     os.makedirs(out_dir, exist_ok=True)
     workers = workers or os.cpu_count() or 1

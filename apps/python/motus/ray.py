@@ -16,7 +16,6 @@ import glob
 import os
 import socket
 import tempfile
-import time
 from typing import Iterable, Mapping, Optional, Sequence, Union
 
 from .batch import Item, normalise_items, write_failures
@@ -49,13 +48,13 @@ class _Worker:
 
     def _render_to_uri(self, item: Mapping) -> dict:
         import fsspec
-        from .batch import render_item
+        from ._native_loader import native
+        from .batch import item_json, render_item
         fs, root = fsspec.core.url_to_fs(self.out_dir)
-        ident = item.get("id") or os.path.splitext(os.path.basename(str(item.get("audio", ""))))[0]
-        kinds = item.get("outputs") or self.outputs
-        kinds = kinds.replace(",", ";").split(";") if isinstance(kinds, str) else list(kinds)
-        remote = [f"{root.rstrip('/')}/{ident}.{k.strip().lower()}" for k in kinds if k.strip()]
-        if ident and "error" not in item and remote and all(fs.exists(r) for r in remote):
+        names = [] if "error" in item else native.item_outputs(item_json(item), self.outputs)
+        remote = [f"{root.rstrip('/')}/{n}" for n in names]
+        if remote and all(fs.exists(r) for r in remote):
+            ident = os.path.splitext(names[0])[0]
             return {"id": ident, "audio": str(item.get("audio", "")), "line": int(item.get("line", 0)),
                     "status": "skipped", "error": "", "written": [], "seconds": 0.0, "audio_seconds": 0.0}
         r = render_item(self.model, item, self.local, outputs=self.outputs, avatar=self.avatar, size=self.size,

@@ -388,6 +388,13 @@ PYBIND11_MODULE(_native, m) {
           }
           return result_dict(r);
         });
+  m.def("item_outputs", [](const std::string& item_json, const std::vector<std::string>& outputs) {
+    // The file names an item commits (ID.bvh, ...), by `motus batch`'s rules; none for a bad item.
+    const batch::BatchItem it = batch::item_from_json(item_json, "", 0);
+    batch::BatchOptions o;
+    o.outputs = outputs;
+    return it.error.empty() ? batch::item_outputs(it, o) : std::vector<std::string>{};
+  });
   m.def("parse_outputs", [](const std::string& text) { return batch::parse_outputs(text, "outputs"); });
   m.def("write_failures", [](const std::vector<py::dict>& results, const std::string& out_dir) {
     std::vector<batch::ItemResult> rs;
