@@ -88,9 +88,8 @@ int enum_as_int(const E& e) {
 
 // A stream whose library thread failed has ended; every later call says why (motus.h).
 int stream_failed(motus_stream* ctx) {
-  const std::string e = ctx->pipeline->error();
-  if (e.empty()) return MOTUS_OK;
-  return fail(ctx->error, MOTUS_ERR_RUNTIME, "stream stopped: " + e);
+  if (!ctx->pipeline->failed()) return MOTUS_OK;  // one atomic load: the feed path's check
+  return fail(ctx->error, MOTUS_ERR_RUNTIME, "stream stopped: " + ctx->pipeline->error());
 }
 
 // For calls whose every InputError is about the caller's own argument (an id out of range, a
@@ -310,14 +309,14 @@ int motus_stream_feed_audio(motus_stream* ctx, const float* samples, size_t coun
                     std::to_string(sample_rate));
   if (const int st = stream_failed(ctx)) return st;
   if (count == 0) return MOTUS_OK;
+  // No lock and no string from here on: the drop counts are atomics, and the slot words a drop
+  // only when motus_last_error asks.
   return guarded(ctx->error, [&] {
-    const uint64_t before = static_cast<uint64_t>(ctx->pipeline->stats().audio_dropped);
+    const uint64_t before = ctx->pipeline->audio_dropped();
     if (ctx->pipeline->feed_audio(samples, count, sample_rate)) return static_cast<int>(MOTUS_OK);
-    const uint64_t total = static_cast<uint64_t>(ctx->pipeline->stats().audio_dropped);
-    return fail(ctx->error, MOTUS_ERR_AUDIO_DROPPED,
-                "motus_stream_feed_audio: the live input queue (" + std::to_string(MOTUS_LIVE_INPUT_SECONDS) +
-                    " s of audio) is full: " + std::to_string(total - before) + " samples dropped, " +
-                    std::to_string(total) + " in all; feed in real time, or use MOTUS_MODE_OFFLINE for files");
+    const uint64_t total = ctx->pipeline->audio_dropped();
+    ctx->error.set_dropped(total - before, total);
+    return static_cast<int>(MOTUS_ERR_AUDIO_DROPPED);
   });
 }
 

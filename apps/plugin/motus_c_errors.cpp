@@ -10,17 +10,39 @@ namespace motus::capi {
 void ErrorSlot::set(const std::string& message) {
   std::lock_guard<std::mutex> lock(mu_);
   message_ = message;
+  kind_.store(kMessage, std::memory_order_release);
+}
+
+void ErrorSlot::set_dropped(uint64_t dropped, uint64_t total) {
+  dropped_.store(dropped, std::memory_order_relaxed);
+  dropped_total_.store(total, std::memory_order_relaxed);
+  kind_.store(kDropped, std::memory_order_release);
 }
 
 void ErrorSlot::clear() {
+  if (kind_.load(std::memory_order_acquire) == kNone) return;
   std::lock_guard<std::mutex> lock(mu_);
   message_.clear();
+  kind_.store(kNone, std::memory_order_release);
 }
 
 const char* ErrorSlot::get() const {
   thread_local std::string copy;
-  std::lock_guard<std::mutex> lock(mu_);
-  copy = message_;
+  switch (kind_.load(std::memory_order_acquire)) {
+    case kDropped:
+      copy = "motus_stream_feed_audio: the live input queue (" + std::to_string(MOTUS_LIVE_INPUT_SECONDS) +
+             " s of audio) is full: " + std::to_string(dropped_.load(std::memory_order_relaxed)) + " samples dropped, " +
+             std::to_string(dropped_total_.load(std::memory_order_relaxed)) +
+             " in all; feed in real time, or use MOTUS_MODE_OFFLINE for files";
+      break;
+    case kMessage: {
+      std::lock_guard<std::mutex> lock(mu_);
+      copy = message_;
+      break;
+    }
+    default:
+      copy.clear();
+  }
   return copy.c_str();
 }
 

@@ -1,5 +1,7 @@
 // The C ABI's error plumbing: exceptions -> status codes and one-line messages.
 #pragma once
+#include <atomic>
+#include <cstdint>
 #include <mutex>
 #include <string>
 
@@ -8,16 +10,23 @@
 namespace motus::capi {
 
 // Per-context last error, written by any thread; read through a thread-local copy so the
-// returned pointer stays valid while other threads keep failing.
+// returned pointer stays valid while other threads keep failing. The feed path touches it
+// without a lock: clearing a clear slot is one atomic load, and a drop is recorded as two
+// counts that get() words, so a real-time audio thread neither locks nor builds a string.
 class ErrorSlot {
  public:
   void set(const std::string& message);
+  // motus_stream_feed_audio dropped `dropped` samples (`total` since the stream began).
+  void set_dropped(uint64_t dropped, uint64_t total);
   void clear();
   const char* get() const;  // thread-local copy
 
  private:
+  enum Kind : int { kNone, kMessage, kDropped };
+  std::atomic<int> kind_{kNone};
+  std::atomic<uint64_t> dropped_{0}, dropped_total_{0};
   mutable std::mutex mu_;
-  std::string message_;
+  std::string message_;  // guarded by mu_, with kind_ == kMessage
 };
 
 // The failed-create slot (motus_last_error(NULL)): one per thread.

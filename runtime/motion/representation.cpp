@@ -1,5 +1,6 @@
 #include "runtime/motion/representation.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <glm/gtc/quaternion.hpp>
@@ -76,21 +77,31 @@ glm::quat quat_from_6d(const float* in6) {
 }
 
 std::vector<float> encode(const MotionClip& clip) {
+  std::vector<float> rep(static_cast<size_t>(clip.frames()) * kRepDim, 0.0f);
+  encode_into(clip, rep);
+  return rep;
+}
+
+void encode_into(const MotionClip& clip, std::span<float> rep) {
   const RepLayout& L = rep_layout();
   const int T = clip.frames();
   if (static_cast<int>(clip.rotations.size()) != T * kCanonicalBones)
     throw InputError(clip.meta.file, "clip rotations do not match its frame count");
-  std::vector<float> rep(static_cast<size_t>(T) * kRepDim, 0.0f);
-  std::vector<double> yaw(T);
-  for (int t = 0; t < T; ++t) yaw[t] = heading_yaw(clip.rot(t, 0));
+  if (rep.size() != static_cast<size_t>(T) * kRepDim)
+    throw RuntimeError("encode_into: the output is not frames x kRepDim");
+  std::fill(rep.begin(), rep.end(), 0.0f);
+  // Each frame's heading is recomputed where it is needed (no per-call buffer: the live tick
+  // encodes a window's context every hop and must not allocate).
   for (int t = 0; t < T; ++t) {
     float* row = rep.data() + static_cast<size_t>(t) * kRepDim;
+    const double yaw_t = heading_yaw(clip.rot(t, 0));
     // Velocity terms of frame 0 copy frame 1's so the column has no artificial zero.
     const int tv = (t == 0) ? std::min(1, T - 1) : t;
     if (tv > 0) {
-      double dyaw = wrap_angle(yaw[tv] - yaw[tv - 1]);
+      const double yaw_v = tv == t ? yaw_t : heading_yaw(clip.rot(tv, 0));
+      double dyaw = wrap_angle(yaw_v - heading_yaw(clip.rot(tv - 1, 0)));
       glm::dvec3 d = glm::dvec3(clip.root_positions[tv]) - glm::dvec3(clip.root_positions[tv - 1]);
-      double c = std::cos(yaw[tv]), s = std::sin(yaw[tv]);
+      double c = std::cos(yaw_v), s = std::sin(yaw_v);
       // Rotate the world displacement by -yaw about +Y into the heading frame.
       double lx = c * d.x - s * d.z, lz = s * d.x + c * d.z;
       row[0] = static_cast<float>(dyaw * clip.fps);
@@ -98,22 +109,26 @@ std::vector<float> encode(const MotionClip& clip) {
       row[2] = static_cast<float>(lz * clip.fps);
     }
     row[3] = clip.root_positions[t].y;
-    glm::dquat heading = glm::angleAxis(yaw[t], glm::dvec3(0, 1, 0));
+    glm::dquat heading = glm::angleAxis(yaw_t, glm::dvec3(0, 1, 0));
     glm::quat local_root = glm::quat(glm::inverse(heading) * glm::dquat(clip.rot(t, 0)));
     quat_to_6d(local_root, row + L.rot6d[0]);
     for (int b = 1; b < kCanonicalBones; ++b) quat_to_6d(clip.rot(t, b), row + L.rot6d[b]);
   }
-  return rep;
 }
 
 MotionClip decode(std::span<const float> rep, int frames, double fps, const RootStart& start) {
+  MotionClip clip;
+  decode_into(rep, frames, fps, start, clip);
+  return clip;
+}
+
+void decode_into(std::span<const float> rep, int frames, double fps, const RootStart& start, MotionClip& clip) {
   if (frames < 0 || rep.size() != static_cast<size_t>(frames) * kRepDim)
     throw InputError("motion representation", "expected " + std::to_string(frames) + " x " +
                                                    std::to_string(kRepDim) + " values, got " +
                                                    std::to_string(rep.size()));
   if (!(fps > 0)) throw InputError("motion representation", "fps must be positive");
   const RepLayout& L = rep_layout();
-  MotionClip clip;
   clip.fps = fps;
   clip.resize(frames);
   double yaw = start.yaw, x = start.x, z = start.z;
@@ -131,7 +146,6 @@ MotionClip decode(std::span<const float> rep, int frames, double fps, const Root
     clip.rot(t, 0) = glm::quat(glm::normalize(heading * glm::dquat(quat_from_6d(row + L.rot6d[0]))));
     for (int b = 1; b < kCanonicalBones; ++b) clip.rot(t, b) = quat_from_6d(row + L.rot6d[b]);
   }
-  return clip;
 }
 
 void RepStats::normalize(std::span<float> rep) const {

@@ -46,6 +46,10 @@ float heading_yaw(const glm::quat& hips);  // yaw of the Hips' +Z axis projected
 std::vector<float> encode(const MotionClip& clip);  // frames() x kRepDim, row-major
 // `rep` holds frames x kRepDim floats; parts/meta of the result are left at their defaults.
 MotionClip decode(std::span<const float> rep, int frames, double fps, const RootStart& start = {});
+// The same into caller storage, for the live tick: `rep` is clip.frames() x kRepDim; `clip` keeps
+// its vectors, so a clip that has held `frames` frames before is refilled without allocating.
+void encode_into(const MotionClip& clip, std::span<float> rep);
+void decode_into(std::span<const float> rep, int frames, double fps, const RootStart& start, MotionClip& clip);
 
 // 6D <-> rotation, exposed for tests and the model's output post-processing.
 void quat_to_6d(const glm::quat& q, float* out6);

@@ -71,7 +71,12 @@ bool lpc(const float* x, int n, double* a) {
 }  // namespace
 
 bool formants(const float* window, int n, float& f1, float& f2) {
-  std::vector<float> x(static_cast<size_t>(n));
+  // Per-thread scratch, sized on the first call: the live tick finds formants every 10 ms and
+  // must not allocate (tests/stream/test_live_alloc.cpp).
+  thread_local std::vector<float> x;
+  thread_local Eigen::MatrixXd c(kOrder, kOrder);
+  thread_local Eigen::EigenSolver<Eigen::MatrixXd> solver(kOrder);
+  x.resize(static_cast<size_t>(n));
   // Pre-emphasis (the glottal tilt) and a Hamming window.
   for (int i = 0; i < n; ++i) {
     const float pre = window[i] - (i > 0 ? 0.63f * window[i - 1] : 0.0f);
@@ -80,10 +85,10 @@ bool formants(const float* window, int n, float& f1, float& f2) {
   double a[kOrder + 1];
   if (!lpc(x.data(), n, a)) return false;
   // Roots of the prediction polynomial: eigenvalues of its companion matrix.
-  Eigen::MatrixXd c = Eigen::MatrixXd::Zero(kOrder, kOrder);
+  c.setZero();
   for (int j = 0; j < kOrder; ++j) c(0, j) = -a[j + 1];
   for (int i = 1; i < kOrder; ++i) c(i, i - 1) = 1.0;
-  const Eigen::VectorXcd roots = Eigen::EigenSolver<Eigen::MatrixXd>(c, false).eigenvalues();
+  const Eigen::VectorXcd& roots = solver.compute(c, false).eigenvalues();
   float found[kOrder];
   int m = 0;
   for (int i = 0; i < roots.size(); ++i) {

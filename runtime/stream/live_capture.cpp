@@ -133,9 +133,9 @@ double LiveCapture::sample_time(int64_t s) const {
   if (anchors_.empty()) return now_seconds();
   // Latest anchor at or before s (anchors are in sample order).
   const Anchor* best = &anchors_.front();
-  for (auto it = anchors_.rbegin(); it != anchors_.rend(); ++it)
-    if (it->sample <= s) {
-      best = &*it;
+  for (size_t i = anchors_.size(); i-- > 0;)
+    if (anchors_[i].sample <= s) {
+      best = &anchors_[i];
       break;
     }
   return best->time + static_cast<double>(s - best->sample) / kAudioRate;

@@ -7,7 +7,6 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <memory>
 #include <vector>
@@ -15,6 +14,7 @@
 #include "runtime/ring_buffer.h"
 #include "runtime/stream/resample.h"
 #include "runtime/stream/sample_guard.h"
+#include "runtime/stream/slot_ring.h"
 
 namespace motus {
 
@@ -83,7 +83,7 @@ class LiveCapture {
   std::unique_ptr<Resampler> resampler_;
   int resampler_rate_ = 0;
   bool raw_flushed_ = false, ended_ = false;
-  std::deque<Anchor> anchors_;
+  SlotRing<Anchor> anchors_{4096};  // pushes not yet forgotten
   int64_t consumed_ = 0;
   std::atomic<uint64_t> nonfinite_{0}, clipped_{0};
 };

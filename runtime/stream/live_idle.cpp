@@ -41,7 +41,14 @@ IdleMotion::IdleMotion(const Pose& base) : base_(base.rotations.empty() ? relaxe
 }
 
 Pose IdleMotion::at(int64_t frame) const {
-  Pose p = base_;
+  Pose p;
+  at_into(frame, p);
+  return p;
+}
+
+void IdleMotion::at_into(int64_t frame, Pose& p) const {
+  p.root_position = base_.root_position;
+  p.rotations.assign(base_.rotations.begin(), base_.rotations.end());
   const double t = static_cast<double>(frame) / 30.0;
   // Breathing about 15 breaths a minute; sway on incommensurate periods so it never loops visibly.
   const float breath = static_cast<float>(1.2 * std::sin(2 * kPi * t / 4.0));
@@ -50,18 +57,24 @@ Pose IdleMotion::at(int64_t frame) const {
   if (chest_ >= 0) p.rotations[chest_] = p.rotations[chest_] * axis_angle(breath, {1, 0, 0});
   if (neck_ >= 0) p.rotations[neck_] = p.rotations[neck_] * axis_angle(nod, {1, 0, 0});
   if (head_ >= 0) p.rotations[head_] = p.rotations[head_] * axis_angle(sway, {0, 1, 0});
-  return p;
 }
 
 Pose hold_toward_idle(const Pose& from, const IdleMotion& idle, int64_t frame, int64_t frames_since, double tau_s) {
+  Pose target, out;
+  hold_toward_idle_into(from, idle, frame, frames_since, target, out, tau_s);
+  return out;
+}
+
+void hold_toward_idle_into(const Pose& from, const IdleMotion& idle, int64_t frame, int64_t frames_since, Pose& target,
+                           Pose& out, double tau_s) {
   // A smoothstep over 3 tau: zero velocity where the hold starts and where it reaches idle.
   const double t = static_cast<double>(frames_since) / 30.0;
   const double w = smoothstep01(t / (3.0 * tau_s));
-  Pose target = idle.at(frame);
+  idle.at_into(frame, target);
   // Keep the avatar where it stands: only the pose relaxes, not the root's horizontal place.
   target.root_position.x = from.root_position.x;
   target.root_position.z = from.root_position.z;
-  return blend_poses(from, target, w);
+  blend_poses_into(from, target, w, out);
 }
 
 }  // namespace motus
@@ -69,11 +82,17 @@ Pose hold_toward_idle(const Pose& from, const IdleMotion& idle, int64_t frame, i
 namespace motus {
 
 Pose apply_idle(const Pose& pose, const IdleMotion& idle, int64_t frame, double w) {
-  if (w <= 0.0) return pose;
-  Pose target = idle.at(frame);
+  Pose out = pose, target;
+  apply_idle_in_place(out, idle, frame, w, target);
+  return out;
+}
+
+void apply_idle_in_place(Pose& pose, const IdleMotion& idle, int64_t frame, double w, Pose& target) {
+  if (w <= 0.0) return;
+  idle.at_into(frame, target);
   target.root_position.x = pose.root_position.x;
   target.root_position.z = pose.root_position.z;
-  return blend_poses(pose, target, smoothstep01(w));
+  blend_poses_into(pose, target, smoothstep01(w), pose);
 }
 
 }  // namespace motus

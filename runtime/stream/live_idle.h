@@ -15,6 +15,8 @@ class IdleMotion {
   explicit IdleMotion(const Pose& base = {});
   // The idle pose at 30 Hz frame `frame` (breathing applied on top of the base).
   Pose at(int64_t frame) const;
+  // The same into `out`, which keeps its storage (the live tick's path: no allocation).
+  void at_into(int64_t frame, Pose& out) const;
   const Pose& base() const { return base_; }
 
   // The built-in relaxed pose on the canonical skeleton, standing at the origin.
@@ -28,6 +30,9 @@ class IdleMotion {
 // The miss path: starting from `from` (the last pose published), eases toward the idle motion
 // with time constant `tau_s`; `frames_since` is how long the hold has lasted.
 Pose hold_toward_idle(const Pose& from, const IdleMotion& idle, int64_t frame, int64_t frames_since, double tau_s = 0.6);
+// The same into `out` (not `from`), with `target` as scratch for the idle pose.
+void hold_toward_idle_into(const Pose& from, const IdleMotion& idle, int64_t frame, int64_t frames_since, Pose& target,
+                           Pose& out, double tau_s = 0.6);
 
 }  // namespace motus
 
@@ -59,5 +64,7 @@ class SilenceGate {
 
 // The pose for frame `frame` with the silence gate applied (root stays where it is horizontally).
 Pose apply_idle(const Pose& pose, const IdleMotion& idle, int64_t frame, double w);
+// The same in place, with `target` as scratch.
+void apply_idle_in_place(Pose& pose, const IdleMotion& idle, int64_t frame, double w, Pose& target);
 
 }  // namespace motus

@@ -14,6 +14,13 @@ bool MissRecovery::skipped(int64_t window) { return window > last_missed_ && cou
 
 Pose MissRecovery::next(int64_t f, const Pose* model, const Pose* last, const IdleMotion& idle, int64_t window,
                         PoseSource& source, bool& missed) {
+  Pose out;
+  next_into(f, model, last, idle, window, source, missed, out);
+  return out;
+}
+
+void MissRecovery::next_into(int64_t f, const Pose* model, const Pose* last, const IdleMotion& idle, int64_t window,
+                             PoseSource& source, bool& missed, Pose& out) {
   missed = false;
   if (model) {
     if (holding_) {
@@ -21,24 +28,32 @@ Pose MissRecovery::next(int64_t f, const Pose* model, const Pose* last, const Id
       blend_left_ = blend_back_;
     }
     if (blend_left_ > 0) {
-      const Pose held = hold_toward_idle(hold_from_, idle, f, f - hold_start_);
+      hold_toward_idle_into(hold_from_, idle, f, f - hold_start_, idle_scratch_, held_);
       const double w = smoothstep01(static_cast<double>(blend_back_ - blend_left_ + 1) / blend_back_);
       --blend_left_;
       source = PoseSource::kBlendIn;
-      return blend_poses(held, *model, w);
+      blend_poses_into(held_, *model, w, out);
+      return;
     }
     source = PoseSource::kModel;
-    return *model;
+    out.root_position = model->root_position;
+    out.rotations.assign(model->rotations.begin(), model->rotations.end());
+    return;
   }
   if (!holding_) {
     holding_ = true;
     hold_start_ = f;
-    hold_from_ = last ? *last : idle.at(f);
+    if (last) {
+      hold_from_.root_position = last->root_position;
+      hold_from_.rotations.assign(last->rotations.begin(), last->rotations.end());
+    } else {
+      idle.at_into(f, hold_from_);
+    }
     blend_left_ = 0;  // a miss during a blend holds from where the blend had got to
   }
   missed = count(window);
   source = PoseSource::kHold;
-  return hold_toward_idle(hold_from_, idle, f, f - hold_start_);
+  hold_toward_idle_into(hold_from_, idle, f, f - hold_start_, idle_scratch_, out);
 }
 
 }  // namespace motus

@@ -14,7 +14,9 @@ namespace motus {
 
 class MissRecovery {
  public:
-  explicit MissRecovery(int blend_back_frames) : blend_back_(blend_back_frames) {}
+  // `sized`: a pose of the stream's skeleton, whose size the poses held here take up front.
+  explicit MissRecovery(int blend_back_frames, const Pose& sized = {})
+      : blend_back_(blend_back_frames), hold_from_(sized), held_(sized), idle_scratch_(sized) {}
 
   // Frame `f` (frames come in order). `model`: the model's pose for it, null when it is missing;
   // `last`: the pose published before it, null at the start; `window`: the window that should
@@ -22,6 +24,9 @@ class MissRecovery {
   // began the miss of a window not counted before.
   Pose next(int64_t f, const Pose* model, const Pose* last, const IdleMotion& idle, int64_t window, PoseSource& source,
             bool& missed);
+  // The same into `out` (not one of the inputs), which keeps its storage: the live tick's path.
+  void next_into(int64_t f, const Pose* model, const Pose* last, const IdleMotion& idle, int64_t window,
+                 PoseSource& source, bool& missed, Pose& out);
   // A window skipped unrun (every frame of it already out): true when it was not counted yet.
   bool skipped(int64_t window);
 
@@ -34,6 +39,7 @@ class MissRecovery {
   bool holding_ = false;
   int64_t hold_start_ = 0;
   Pose hold_from_;
+  Pose held_, idle_scratch_;  // the hold during a blend back, and the idle pose it eases to
   int blend_left_ = 0;
   int64_t last_missed_ = -1;
 };

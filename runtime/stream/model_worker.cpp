@@ -5,7 +5,18 @@
 
 #include <spdlog/spdlog.h>
 
+#include "runtime/stream/features.h"
+
 namespace motus {
+
+ModelWorker::ModelWorker(WindowModel& model, int frames) : model_(model) {
+  const size_t W = static_cast<size_t>(frames);
+  job_.features.resize(W * kFeatureDim);
+  job_.known.resize(W * static_cast<size_t>(model.rep_dim()));
+  job_.mask.resize(W);
+  job_.req.frames = frames;
+  out_.resize(W * static_cast<size_t>(model.rep_dim()));
+}
 
 ModelWorker::~ModelWorker() {
   {
@@ -20,48 +31,54 @@ void ModelWorker::start() {
   if (!thread_.joinable()) thread_ = std::thread([this] { main(); });
 }
 
-void ModelWorker::submit(Job&& job) {
+void ModelWorker::submit() {
   {
     std::lock_guard<std::mutex> lock(mu_);
-    job_ = std::move(job);
+    pending_ = true;
+    done_ = false;
   }
   cv_.notify_one();
 }
 
-std::optional<ModelWorker::Result> ModelWorker::take() {
+bool ModelWorker::take(Result& out) {
   std::lock_guard<std::mutex> lock(mu_);
-  std::optional<Result> r = std::move(result_);
-  result_.reset();
-  return r;
+  if (!done_) return false;
+  done_ = false;
+  out = result_;
+  return true;
+}
+
+void ModelWorker::run() {
+  job_.req.features = job_.features.data();
+  job_.req.known = job_.known.data();
+  job_.req.known_mask = job_.mask.data();
+  result_.k = job_.k;
+  result_.ok = false;
+  result_.rep = out_.data();
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    float* const out = out_.data();
+    model_.generate_into(std::span<const WindowRequest>(&job_.req, 1), job_.sampler, std::span<float* const>(&out, 1));
+    result_.ok = true;
+  } catch (const std::exception& e) {
+    spdlog::error("live: window {} failed: {}", job_.k, e.what());
+  } catch (...) {
+    spdlog::error("live: window {} failed: unknown exception", job_.k);
+  }
+  result_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void ModelWorker::main() {
   for (;;) {
-    Job job;
     {
       std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [&] { return stop_ || job_.has_value(); });
+      cv_.wait(lock, [&] { return stop_ || pending_; });
       if (stop_) return;
-      job = std::move(*job_);
-      job_.reset();
+      pending_ = false;
     }
-    job.req.features = job.features.data();
-    job.req.known = job.known.empty() ? nullptr : job.known.data();
-    job.req.known_mask = job.mask.empty() ? nullptr : job.mask.data();
-    Result r;
-    r.k = job.k;
-    const auto t0 = std::chrono::steady_clock::now();
-    try {
-      auto out = model_.generate(std::span<const WindowRequest>(&job.req, 1), job.sampler);
-      r.rep = std::move(out[0]);
-    } catch (const std::exception& e) {
-      spdlog::error("live: window {} failed: {}", job.k, e.what());
-    } catch (...) {
-      spdlog::error("live: window {} failed: unknown exception", job.k);
-    }
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    run();
     std::lock_guard<std::mutex> lock(mu_);
-    result_ = std::move(r);
+    done_ = true;
   }
 }
 

@@ -138,6 +138,8 @@ PipelineStats Pipeline::stats() const {
 }
 
 std::string Pipeline::error() const { return impl_->mode->error(); }
+bool Pipeline::failed() const { return impl_->mode->failed(); }
+uint64_t Pipeline::audio_dropped() const { return impl_->mode->audio_dropped(); }
 
 const Model* Pipeline::model() const { return impl_->model.get(); }
 const PipelineOptions& Pipeline::options() const { return impl_->opt; }

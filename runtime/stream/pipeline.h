@@ -95,6 +95,10 @@ class Pipeline {
   // Live: why the stream stopped early ("" while it runs or after a normal end). A sink or the
   // tick thread that throws ends the stream instead of the process; this says what happened.
   std::string error() const;
+  // Whether error() is set, and the samples dropped so far (PipelineStats::audio_dropped):
+  // atomic reads only, so a real-time feeding thread can check them on every call.
+  bool failed() const;
+  uint64_t audio_dropped() const;
   // The loaded model (nullptr when built on a caller's WindowModel).
   const Model* model() const;
   const PipelineOptions& options() const;

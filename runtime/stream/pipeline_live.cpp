@@ -1,14 +1,12 @@
 #include "runtime/stream/pipeline_live.h"
 
-#include "runtime/clock.h"
-#include "runtime/stream/features.h"
-
 namespace motus {
 
 LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, const SamplerSettings& sampler,
                            double smooth_hz)
-    // No low-pass in the publisher: the scheduler smooths ahead of publication, on the model's track.
-    : ModePipeline(publisher_settings(opt, 0.0), model.emotions(), [this](const TimedPose&) { return mouth(); }),
+    // No low-pass in the publisher: the scheduler smooths ahead of publication, on the model's
+    // track; no mouth callback either: the tick brings each pose's mouth.
+    : ModePipeline(publisher_settings(opt, 0.0), model.emotions(), {}),
       smooth_hz_(smooth_hz),
       sched_(
           model,
@@ -19,37 +17,15 @@ LivePipeline::LivePipeline(WindowModel& model, const PipelineOptions& opt, const
             s.seed = opt.seed;
             s.playout_delay = opt.live.playout_delay;
             s.smooth_hz = smooth_hz;
-            s.on_audio = [this](const float* pcm, size_t n, double capture_end) {
-              lips_.push(pcm, n);
-              lips_capture_ = capture_end;
-              lips_fresh_ = true;
-            };
             return s;
           }(),
-          [this](TimedPose&& tp) { pub_.publish(std::move(tp)); }, [this] { pub_.end(); }) {
+          pub_) {
   sched_.set_style(opt.emotion, opt.identity);
   pub_.set_emotion(opt.emotion);
 }
 
-MouthState LivePipeline::mouth() {
-  lips_.update();
-  MouthState v = lips_.state();
-  // Capture of the middle of the lip sync's newest window -> this pose going out.
-  const double window_centre = (0.5 * LipSync::kWindow + static_cast<double>(lips_.lag_samples())) / kAudioRate;
-  if (lips_fresh_) v.capture_time = lips_capture_ - window_centre;
-  if (lips_fresh_) {
-    std::lock_guard<std::mutex> lock(mouth_mu_);
-    mouth_latency_.add(now_seconds() - (lips_capture_ - window_centre));
-    lips_fresh_ = false;
-  }
-  return v;
-}
-
 void LivePipeline::stats(PipelineStats& s) const {
-  {
-    std::lock_guard<std::mutex> lock(mouth_mu_);
-    s.mouth_latency = mouth_latency_.summary();
-  }
+  s.mouth_latency = sched_.mouth_latency();
   s.guidance = sched_.guidance();
   s.smooth_lag = sched_.smooth_lag_seconds();
   const LiveCounters c = sched_.counters();

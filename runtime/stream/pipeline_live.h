@@ -1,13 +1,10 @@
 // The live pipeline: the host's audio goes straight into the live scheduler's capture rings
-// (scheduler_live.h), whose motion tick publishes a pose every 1/30 s through the publisher. The
-// mouth does not wait for the body's windows: it follows the newest speech the tick drained, and
-// its own capture-to-publication latency is measured.
+// (scheduler_live.h), whose motion tick publishes a pose every 1/30 s through the publisher,
+// with the mouth of the newest speech it drained (live_mouth.h): the lips do not wait for the
+// body's windows, and their own capture-to-publication latency is measured.
 #pragma once
 #include <atomic>
-#include <mutex>
 
-#include "runtime/stream/latency_stats.h"
-#include "runtime/stream/lipsync.h"
 #include "runtime/stream/pipeline_mode.h"
 #include "runtime/stream/scheduler_live.h"
 
@@ -37,16 +34,10 @@ class LivePipeline final : public ModePipeline {
   double smoothing() const override { return smooth_hz_.load(); }
   void stats(PipelineStats& s) const override;
   std::string error() const override { return sched_.error(); }
+  bool failed() const override { return sched_.failed(); }
+  uint64_t audio_dropped() const override { return sched_.audio_dropped(); }
 
  private:
-  MouthState mouth();
-
-  // Tick thread: the mouth's short path.
-  LipSync lips_;
-  double lips_capture_ = 0;  // capture time of the newest sample the mouth has heard
-  bool lips_fresh_ = false;  // audio arrived since the last pose (after the speech ends, none does)
-  mutable std::mutex mouth_mu_;
-  LatencyStats mouth_latency_;
   std::atomic<double> smooth_hz_;
   LiveScheduler sched_;
 };

@@ -4,6 +4,7 @@
 // (pipeline.h) resolves the defaults and checks its callers' values before they get here.
 #pragma once
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,9 @@ class ModePipeline {
   // Fills the fields this mode knows.
   virtual void stats(PipelineStats& s) const = 0;
   virtual std::string error() const { return {}; }
+  // Whether error() is set, and the input dropped so far: lock-free, for the feeding thread.
+  virtual bool failed() const { return false; }
+  virtual uint64_t audio_dropped() const { return 0; }
 
   PosePublisher& publisher() { return pub_; }
   const PosePublisher& publisher() const { return pub_; }

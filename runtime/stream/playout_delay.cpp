@@ -17,7 +17,7 @@ void PlayoutDelay::on_window(double first_capture, double now) {
   const double need = std::min(s_.cap, now - first_capture + s_.guard);
   // A sliding maximum: a need no larger than a later one can never be the target again.
   while (!needs_.empty() && needs_.back().second <= need) needs_.pop_back();
-  needs_.emplace_back(now, need);
+  needs_.push_back({now, need});
   expire(now);
 }
 

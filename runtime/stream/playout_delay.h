@@ -10,8 +10,9 @@
 //
 // With `adaptive` off the delay is the floor for good (a delay the user chose).
 #pragma once
-#include <deque>
 #include <utility>
+
+#include "runtime/stream/slot_ring.h"
 
 namespace motus {
 
@@ -44,7 +45,7 @@ class PlayoutDelay {
   bool adaptive_ = false;
   double floor_ = 0, delay_ = 0, target_ = 0, max_ = 0, min_slack_ = 1e9;
   // (arrival time, needed delay), needs decreasing from front to back: the front is the target.
-  std::deque<std::pair<double, double>> needs_;
+  SlotRing<std::pair<double, double>> needs_{64};
 };
 
 }  // namespace motus

@@ -3,6 +3,7 @@
 // then the sinks in the order they were added, then the queue. Live smooths earlier, on the
 // model's track inside the scheduler, so its publisher runs no filter. Called on one thread
 // (the one that generates or ticks); set_emotion() and the queue are safe from any thread.
+// Publishing a pose allocates nothing (the live tick's steady state) unless a sink does.
 #pragma once
 #include <atomic>
 #include <cstddef>
@@ -37,7 +38,11 @@ class PosePublisher {
   // The emotion the face shows from the next pose on (an index into the model's table).
   void set_emotion(int e) { emotion_.store(e, std::memory_order_relaxed); }
 
+  // Offline: the mouth comes from the Mouth callback as each pose leaves the low-pass.
   void publish(TimedPose&& tp);
+  // Live (no low-pass here): the tick brings the mouth with the pose. `tp` stays the caller's,
+  // so its storage is reused frame after frame; sinks and the queue copy what they keep.
+  void publish(TimedPose& tp, const MouthState& mouth);
   // End of the stream: flushes the filter's held frames, then ends the sinks and the queue.
   void end();
 
@@ -47,7 +52,7 @@ class PosePublisher {
   double residual_lag_seconds() const { return aligned_.residual_lag_seconds(); }
 
  private:
-  void emit(TimedPose&& tp);
+  void emit(TimedPose& tp, const MouthState& mouth);
 
   std::vector<PoseSink*> sinks_;
   PoseQueue queue_;

@@ -2,16 +2,18 @@
 // (renderer, VMC sender, BVH writer, C plugin) either by callback (PoseSink) or through a
 // bounded queue that a consumer thread polls. Publication never waits on a consumer: a full
 // queue drops its oldest pose and counts it, so a stalled renderer cannot stall the motion.
+// Its slots are sized for a canonical pose up front and keep their storage, and a pop copies
+// out of its slot, so pushing allocates nothing (the live tick pushes every pose).
 #pragma once
 #include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <mutex>
 
 #include "runtime/motion/clip.h"
 #include "runtime/motion/face_weights.h"
+#include "runtime/stream/slot_ring.h"
 
 namespace motus {
 
@@ -49,7 +51,11 @@ class PoseSink {
 // oldest pose is dropped (a live consumer wants the newest motion, not a backlog).
 class PoseQueue : public PoseSink {
  public:
-  explicit PoseQueue(size_t capacity = 64) : capacity_(capacity == 0 ? 1 : capacity) {}
+  explicit PoseQueue(size_t capacity = 64) : capacity_(capacity == 0 ? 1 : capacity), q_(capacity_) {
+    TimedPose sized;
+    sized.pose.rotations.resize(kCanonicalBones);
+    q_.fill_free_slots(sized);
+  }
 
   void on_pose(const TimedPose& pose) override { push(pose); }
   void on_end() override { close(); }
@@ -67,7 +73,7 @@ class PoseQueue : public PoseSink {
   bool try_pop(TimedPose& out) {
     std::lock_guard<std::mutex> lock(mu_);
     if (q_.empty()) return false;
-    out = std::move(q_.front());
+    out = q_.front();
     q_.pop_front();
     return true;
   }
@@ -76,7 +82,7 @@ class PoseQueue : public PoseSink {
     std::unique_lock<std::mutex> lock(mu_);
     cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] { return !q_.empty() || closed_; });
     if (q_.empty()) return false;
-    out = std::move(q_.front());
+    out = q_.front();
     q_.pop_front();
     return true;
   }
@@ -84,7 +90,7 @@ class PoseQueue : public PoseSink {
   bool pop_latest(TimedPose& out) {
     std::lock_guard<std::mutex> lock(mu_);
     if (q_.empty()) return false;
-    out = std::move(q_.back());
+    out = q_.back();
     dropped_ += q_.size() - 1;
     q_.clear();
     return true;
@@ -112,7 +118,7 @@ class PoseQueue : public PoseSink {
   const size_t capacity_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<TimedPose> q_;
+  SlotRing<TimedPose> q_;
   uint64_t dropped_ = 0;
   bool closed_ = false;
 };

@@ -17,11 +17,15 @@ const std::vector<float>& silence_feature_frame() {
   return frame;
 }
 
-void FeatureTrack::append(const std::vector<float>& frames) { data_.insert(data_.end(), frames.begin(), frames.end()); }
+void FeatureTrack::append(const std::vector<float>& frames) {
+  for (size_t i = 0; i + kFeatureDim <= frames.size(); i += kFeatureDim)
+    std::copy(frames.begin() + static_cast<std::ptrdiff_t>(i), frames.begin() + static_cast<std::ptrdiff_t>(i + kFeatureDim),
+              data_.next_slot().begin());
+}
 
 const float* FeatureTrack::frame(int64_t f) const {
   if (f < first_ || f >= available()) return nullptr;
-  return &data_[static_cast<size_t>(f - first_) * kFeatureDim];
+  return data_[static_cast<size_t>(f - first_)].data();
 }
 
 void FeatureTrack::copy(int64_t begin, int n, float* out) const {
@@ -30,8 +34,8 @@ void FeatureTrack::copy(int64_t begin, int n, float* out) const {
     const int64_t f = begin + i;
     float* dst = out + static_cast<size_t>(i) * kFeatureDim;
     if (f >= first_ && f < available()) {
-      auto it = data_.begin() + static_cast<std::ptrdiff_t>((f - first_) * kFeatureDim);
-      std::copy(it, it + kFeatureDim, dst);
+      const Frame& src = data_[static_cast<size_t>(f - first_)];
+      std::copy(src.begin(), src.end(), dst);
     } else {
       std::copy(sil.begin(), sil.end(), dst);
     }
@@ -41,29 +45,46 @@ void FeatureTrack::copy(int64_t begin, int n, float* out) const {
 void FeatureTrack::drop_before(int64_t f) {
   if (f <= first_) return;
   const int64_t n = std::min(f, available()) - first_;
-  data_.erase(data_.begin(), data_.begin() + static_cast<std::ptrdiff_t>(n * kFeatureDim));
+  for (int64_t i = 0; i < n; ++i) data_.pop_front();
   first_ += n;
 }
 
+namespace {
+RootStart start_of(const Pose* start) {
+  if (!start) return {};
+  const glm::quat hips = start->rotations.empty() ? glm::quat(1, 0, 0, 0) : start->rotations[0];
+  return {start->root_position.x, start->root_position.z, heading_yaw(hips)};
+}
+}  // namespace
+
 std::vector<Pose> decode_window(const std::vector<float>& rep, int frames, const Pose* start) {
-  RootStart rs;
-  if (start) {
-    MotionClip one;
-    one.resize(1);
-    one.set_pose(0, *start);
-    rs = root_start(one);
-  }
-  MotionClip clip = decode(std::span<const float>(rep.data(), static_cast<size_t>(frames) * kRepDim), frames, 30.0, rs);
+  MotionClip clip;
   std::vector<Pose> out(frames);
-  for (int i = 0; i < frames; ++i) out[i] = clip.pose(i);
+  decode_window_into(rep.data(), frames, start, clip, out.data());
   return out;
+}
+
+void decode_window_into(const float* rep, int frames, const Pose* start, MotionClip& clip, Pose* out) {
+  decode_into(std::span<const float>(rep, static_cast<size_t>(frames) * kRepDim), frames, 30.0, start_of(start), clip);
+  for (int i = 0; i < frames; ++i) {
+    out[i].root_position = clip.root_positions[i];
+    out[i].rotations.assign(clip.rotations.begin() + static_cast<ptrdiff_t>(i) * kCanonicalBones,
+                            clip.rotations.begin() + static_cast<ptrdiff_t>(i + 1) * kCanonicalBones);
+  }
 }
 
 std::vector<float> encode_poses(const std::vector<Pose>& poses) {
   MotionClip clip;
-  clip.resize(static_cast<int>(poses.size()));
-  for (size_t i = 0; i < poses.size(); ++i) clip.set_pose(static_cast<int>(i), poses[i]);
-  return encode(clip);
+  std::vector<float> out(poses.size() * kRepDim);
+  encode_poses_into(poses.data(), static_cast<int>(poses.size()), clip, out.data());
+  return out;
+}
+
+void encode_poses_into(const Pose* poses, int n, MotionClip& clip, float* out) {
+  clip.fps = 30.0;
+  clip.resize(n);
+  for (int i = 0; i < n; ++i) clip.set_pose(i, poses[i]);
+  encode_into(clip, std::span<float>(out, static_cast<size_t>(n) * kRepDim));
 }
 
 uint64_t window_seed(uint64_t seed, int64_t window) {

@@ -2,12 +2,13 @@
 // with silence before the start and past the end), window decoding onto the motion already
 // published, and per-window seeds.
 #pragma once
+#include <array>
 #include <cstdint>
-#include <deque>
 #include <vector>
 
 #include "runtime/motion/clip.h"
 #include "runtime/stream/features.h"
+#include "runtime/stream/slot_ring.h"
 
 namespace motus {
 
@@ -20,7 +21,7 @@ class FeatureTrack {
   void append(const std::vector<float>& frames);  // k * kFeatureDim floats
   void finish() { finished_ = true; }
   bool finished() const { return finished_; }
-  int64_t available() const { return first_ + static_cast<int64_t>(data_.size() / kFeatureDim); }
+  int64_t available() const { return first_ + static_cast<int64_t>(data_.size()); }
   // Copies frames [begin, begin + n) into out (n * kFeatureDim); frames before 0, past the end
   // of a finished stream, or already dropped read as silence.
   void copy(int64_t begin, int n, float* out) const;
@@ -29,7 +30,8 @@ class FeatureTrack {
   void drop_before(int64_t f);
 
  private:
-  std::deque<float> data_;
+  using Frame = std::array<float, kFeatureDim>;
+  SlotRing<Frame> data_;
   int64_t first_ = 0;
   bool finished_ = false;
 };
@@ -51,7 +53,7 @@ class EnergyTrack {
   }
 
  private:
-  std::deque<float> e_;
+  SlotRing<float> e_;
   int64_t first_ = 0;
 };
 
@@ -59,8 +61,14 @@ class EnergyTrack {
 // `start` (the pose already published at the window's first frame); nullptr = origin.
 std::vector<Pose> decode_window(const std::vector<float>& rep, int frames, const Pose* start);
 
+// The same into `out` (frames poses), through `scratch`: once both have held a window, no
+// allocation (the live tick's path).
+void decode_window_into(const float* rep, int frames, const Pose* start, MotionClip& scratch, Pose* out);
+
 // The representation of a run of poses (what the inpainting mask clamps).
 std::vector<float> encode_poses(const std::vector<Pose>& poses);
+// The same for n poses into `out` (n x kRepDim), through `scratch`.
+void encode_poses_into(const Pose* poses, int n, MotionClip& scratch, float* out);
 
 // Deterministic per-window seed (splitmix64 of the stream seed and the window index), so a
 // window's noise never depends on which batch it was generated in.

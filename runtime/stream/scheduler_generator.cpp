@@ -21,6 +21,10 @@ class GeneratorModel final : public WindowModel {
                                            const SamplerSettings& settings) override {
     return gen_.generate(requests, settings);
   }
+  void generate_into(std::span<const WindowRequest> requests, const SamplerSettings& settings,
+                     std::span<float* const> outputs) override {
+    gen_.generate_into(requests, settings, outputs);
+  }
   int rep_dim() const override { return gen_.rep_dim(); }
   const std::vector<std::string>& emotions() const override { return model_->config().emotions; }
   const std::vector<std::string>& identities() const override { return model_->config().identities; }

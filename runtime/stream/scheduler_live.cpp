@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <span>
 
 #include <spdlog/spdlog.h>
 
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/motion/representation.h"
-#include "runtime/stream/blend.h"
 
 namespace motus {
 
@@ -39,17 +39,23 @@ void warn_if_slower_than_hop(const LivePlan& p, double t_model) {
                  t_model * 1e3, p.window);
   }
 }
+
+const LiveSettings& checked(const LiveSettings& s) {
+  s.plan.validate();
+  return s;
+}
 }  // namespace
 
-LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, Publish publish, End on_end)
+LiveScheduler::LiveScheduler(WindowModel& model, const LiveSettings& settings, PosePublisher& out)
     : model_(model),
-      s_(settings),
-      publish_(std::move(publish)),
-      on_end_(std::move(on_end)),
+      s_(checked(settings)),
+      out_(out),
       capture_(settings.ring_seconds),
-      worker_(model) {
-  s_.plan.validate();
+      worker_(model, settings.plan.window),
+      track_(settings.plan, idle_) {
   guidance_.store(s_.sampler.guidance);
+  // The poses a frame goes through take their size now, not on the first frame that needs them.
+  frame_.pose = idle_scratch_ = last_published_ = idle_.base();
   if (model_.rep_dim() != kRepDim)
     throw InputError("model", "motion representation has " + std::to_string(model_.rep_dim()) +
                                   " columns, this runtime expects " + std::to_string(kRepDim));
@@ -71,17 +77,18 @@ double LiveScheduler::warm_up() {
   // neighbour starting up (a renderer compiling shaders, say) does not inflate the delay for the
   // whole stream: the playout delay adapts to what the stream's windows actually take.
   const int W = s_.plan.window;
-  std::vector<float> f(static_cast<size_t>(W) * kFeatureDim);
+  std::vector<float> f(static_cast<size_t>(W) * kFeatureDim), rep(static_cast<size_t>(W) * model_.rep_dim());
   feats_.copy(-W - 1, W, f.data());
   WindowRequest r;
   r.features = f.data();
   r.frames = W;
   r.seed = s_.seed;
+  float* const out = rep.data();
   constexpr int kRuns = 6;
   std::vector<double> t;
   for (int i = 0; i < kRuns; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    model_.generate(std::span<const WindowRequest>(&r, 1), s_.sampler);
+    model_.generate_into(std::span<const WindowRequest>(&r, 1), s_.sampler, std::span<float* const>(&out, 1));
     if (i > 0) t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(t.begin(), t.end());
@@ -123,6 +130,7 @@ void LiveScheduler::start() {
 }
 
 std::string LiveScheduler::error() const {
+  if (!failed()) return {};
   std::lock_guard<std::mutex> lock(mu_);
   return error_;
 }
@@ -134,13 +142,23 @@ void LiveScheduler::fail(const std::string& message) {
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (error_.empty()) error_ = message;
+    failed_.store(true, std::memory_order_release);
     ended_ = true;
   }
   done_cv_.notify_all();
   try {
-    if (on_end_) on_end_();
+    out_.end();
   } catch (...) {
   }
+}
+
+void LiveScheduler::end_stream() {
+  out_.end();
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ended_ = true;
+  }
+  done_cv_.notify_all();
 }
 
 void LiveScheduler::finish() {
@@ -168,14 +186,15 @@ LatencySummary LiveScheduler::window_times() const {
   return window_ms_.summary();
 }
 
+LatencySummary LiveScheduler::mouth_latency() const {
+  std::lock_guard<std::mutex> lock(stats_mu_);
+  return mouth_latency_.summary();
+}
+
 void LiveScheduler::tick_main() {
   // Nothing may escape this thread: an exception here would terminate the host process.
   try {
-    for (;;) {
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        if (stop_ || ended_) break;
-      }
+    while (!stop_ && !ended_) {
       const double now = now_seconds();
       step(now);
       sleep_until_seconds(now + kPollSeconds);
@@ -190,7 +209,7 @@ void LiveScheduler::tick_main() {
 void LiveScheduler::drain_audio() {
   // Cleaned 16 kHz samples: heard by the lip sync first (its short path), then the features.
   const bool complete = capture_.drain([this](float* pcm, size_t n, double capture_end) {
-    if (s_.on_audio) s_.on_audio(pcm, n, capture_end);
+    mouth_.hear(pcm, n, capture_end);
     extractor_.push(pcm, n);
   });
   if (complete) {
@@ -209,49 +228,25 @@ double LiveScheduler::capture_time(int64_t frame) const {
   return capture_.sample_time(frame_center(std::max<int64_t>(frame, 0))) + (frame < 0 ? frame * kTick : 0.0);
 }
 
-const Pose& LiveScheduler::reference(int64_t f) const {
-  if (f >= ideal_first_ && f < ideal_first_ + static_cast<int64_t>(ideal_.size()))
-    return ideal_[static_cast<size_t>(f - ideal_first_)];
-  if (f >= history_first_ && f < history_first_ + static_cast<int64_t>(history_.size()))
-    return history_[static_cast<size_t>(f - history_first_)];
-  if (!history_.empty() && f >= history_first_) return history_.back();
-  return idle_.base();
-}
-
-void LiveScheduler::integrate(ModelWorker::Result&& r) {
-  const LivePlan& p = s_.plan;
+void LiveScheduler::take_window() {
+  ModelWorker::Result r;
+  if (!worker_.take(r)) return;
+  model_busy_ = false;
+  if (r.ok) playout_.on_window(capture_time(s_.plan.commit_begin(r.k)), now_seconds());
   {
     std::lock_guard<std::mutex> lock(stats_mu_);
     counters_.model_seconds += r.seconds;
-    if (!r.rep.empty()) ++counters_.windows;
+    if (r.ok) {
+      window_ms_.add(r.seconds);
+      counters_.min_slack = playout_.min_slack();
+      ++counters_.windows;
+    }
   }
-  if (r.rep.empty()) return;  // a failed window is handled like a late one that never came
-  const int64_t first = p.first(r.k);
-  Pose start = reference(first);
-  if (first < 0) start = idle_.at(first);
-  std::vector<Pose> win = decode_window(r.rep, p.window, &start);
-  const int64_t cb = p.commit_begin(r.k), ce = p.commit_end(r.k);
-  // The ideal track must be contiguous: a skipped window leaves a gap filled by what was published.
-  const int64_t ideal_end = ideal_first_ + static_cast<int64_t>(ideal_.size());
-  if (ideal_.empty() || ideal_end < cb) {
-    ideal_.clear();
-    ideal_first_ = cb;
-  } else if (ideal_end > cb) {
-    ideal_.resize(static_cast<size_t>(cb - ideal_first_));
-  }
-  for (int64_t f = cb; f < ce; ++f) {
-    Pose pose = win[static_cast<size_t>(f - first)];
-    const int64_t j = f - lookahead_first_;
-    if (j >= 0 && j < static_cast<int64_t>(lookahead_.size()))
-      pose = blend_poses(lookahead_[static_cast<size_t>(j)], pose, p.weight(r.k, f));
-    ideal_.push_back(std::move(pose));
-  }
-  lookahead_.assign(win.begin() + (ce - first), win.end());
-  lookahead_first_ = ce;
+  // A failed window is handled like a late one that never came.
+  if (r.ok) track_.integrate(r.k, r.rep);
 }
 
-void LiveScheduler::maybe_launch(double now) {
-  (void)now;
+void LiveScheduler::maybe_launch() {
   if (model_busy_) return;
   const LivePlan& p = s_.plan;
   // Windows whose every frame has already gone out (on the miss path) are not worth running.
@@ -266,111 +261,69 @@ void LiveScheduler::maybe_launch(double now) {
   if (total_ >= 0 && p.commit_begin(k) >= total_) return;
   if (!feats_.finished() && feats_.available() < p.needed_end(k)) return;
 
-  ModelWorker::Job job;
-  job.k = k;
-  const int W = p.window, C = p.context;
+  // The window's speech, and its first `context` frames clamped to the motion already there.
+  ModelWorker::Job& job = worker_.job();
+  const int C = p.context;
   const int64_t first = p.first(k);
-  job.features.resize(static_cast<size_t>(W) * kFeatureDim);
-  feats_.copy(first, W, job.features.data());
-  std::vector<Pose> ctx(static_cast<size_t>(C));
-  for (int i = 0; i < C; ++i) ctx[i] = first + i < 0 ? idle_.at(first + i) : reference(first + i);
-  std::vector<float> known = encode_poses(ctx);
-  job.known.assign(static_cast<size_t>(W) * kRepDim, 0.0f);
-  std::copy(known.begin(), known.end(), job.known.begin());
-  job.mask.assign(W, 0);
+  job.k = k;
+  feats_.copy(first, p.window, job.features.data());
+  track_.encode_context(first, C, job.known.data());
+  std::fill(job.known.begin() + static_cast<std::ptrdiff_t>(C) * kRepDim, job.known.end(), 0.0f);
+  std::fill(job.mask.begin(), job.mask.end(), 0);
   std::fill(job.mask.begin(), job.mask.begin() + C, 1);
-  job.req.frames = W;
   const uint64_t style = style_.load();
   job.req.emotion = static_cast<int>(static_cast<uint32_t>(style >> 32));
   job.req.identity = static_cast<int>(static_cast<uint32_t>(style));
   job.req.seed = window_seed(s_.seed, k);
   job.sampler = s_.sampler;
   job.sampler.guidance = guidance_.load();
-  worker_.submit(std::move(job));
+  worker_.submit();
   model_busy_ = true;
   ++next_k_;
   feats_.drop_before(p.first(next_k_));
 }
 
 void LiveScheduler::use_smoothing(double cutoff_hz) {
-  smoother_ = PoseSmoother(cutoff_hz, kFeatureFps);
-  // Run ahead by the filter's lag, rounded, as far as the lookahead reaches.
-  const int advance = std::min(static_cast<int>(std::lround(smoother_.lag_seconds() * kFeatureFps)), s_.plan.lookahead);
-  smooth_advance_ = advance;
-  smooth_lag_ = smoother_.enabled() ? smoother_.lag_seconds() - advance * kTick : 0.0;
-  smoothed_next_ = -1;  // restart on the next model frame
+  track_.set_smoothing(cutoff_hz);
+  smooth_lag_ = track_.smooth_lag_seconds();
 }
 
-Pose LiveScheduler::smoothed_model_pose(int64_t f) {
-  const Pose& raw = ideal_[static_cast<size_t>(f - ideal_first_)];
-  if (!smoother_.enabled()) return raw;
-  const int64_t ideal_end = ideal_first_ + static_cast<int64_t>(ideal_.size());
-  // A new stretch of the track (start, or back from the miss path): the filter starts at rest
-  // on it rather than ringing from where it left off.
-  if (smoothed_next_ < 0 || smoothed_next_ > f + 1 + smooth_advance_ || smoothed_next_ < f || smoothed_next_ < ideal_first_) {
-    smoother_.reset();
-    smoothed_next_ = f;
+void LiveScheduler::publish_frame(int64_t f) {
+  TimedPose& tp = frame_;
+  tp.frame = f;
+  tp.time = static_cast<double>(f) * kTick;
+  tp.capture_time = capture_time(f);
+  const Pose* model = track_.committed(f) ? &track_.model_pose(f) : nullptr;
+  bool missed = false;
+  recovery_.next_into(f, model, have_published_ ? &last_published_ : nullptr, idle_, f / s_.plan.hop(), tp.source,
+                      missed, tp.pose);
+  track_.published(tp.pose);  // context and holds continue the motion before the gate
+  const double idle_w = gate_.next(energy_.take(f));
+  if (idle_w > 0) {
+    apply_idle_in_place(tp.pose, idle_, f, idle_w, idle_scratch_);
+    if (idle_w >= 1.0 && tp.source == PoseSource::kModel) tp.source = PoseSource::kIdle;
   }
-  const int64_t target = f + smooth_advance_;
-  // Committed frames feed the filter for good; frames past them (the last window's lookahead,
-  // replaced when the next window lands) only a copy of it.
-  while (smoothed_next_ <= target && smoothed_next_ < ideal_end) {
-    smoothed_out_ = ideal_[static_cast<size_t>(smoothed_next_ - ideal_first_)];
-    smoother_.apply(smoothed_out_);
-    ++smoothed_next_;
+  last_published_ = tp.pose;
+  have_published_ = true;
+  tp.publish_time = now_seconds();
+  MouthState mouth;
+  double mouth_capture = 0;
+  const bool heard = mouth_.next(mouth, mouth_capture);
+  {
+    std::lock_guard<std::mutex> lock(stats_mu_);
+    counters_.misses += missed;
+    latency_.add(tp.publish_time - tp.capture_time);
+    if (heard) mouth_latency_.add(now_seconds() - mouth_capture);
+    ++counters_.frames;
+    if (tp.source == PoseSource::kHold || tp.source == PoseSource::kBlendIn) ++counters_.hold_frames;
   }
-  if (smoothed_next_ > target) return smoothed_out_;
-  PoseSmoother ahead = smoother_;
-  Pose in = ideal_.back(), out;
-  for (int64_t g = smoothed_next_; g <= target; ++g) {
-    const int64_t j = g - lookahead_first_;
-    // Nothing known that far (no lookahead yet): the last known frame stands in.
-    if (lookahead_first_ == ideal_end && j >= 0 && j < static_cast<int64_t>(lookahead_.size()))
-      in = lookahead_[static_cast<size_t>(j)];
-    out = in;
-    ahead.apply(out);
-  }
-  return out;
+  out_.publish(tp, mouth);
 }
 
 void LiveScheduler::publish_due(double now) {
-  const LivePlan& p = s_.plan;
   if (const double hz = smooth_request_.exchange(-1.0); hz >= 0) use_smoothing(hz);
   while ((total_ < 0 || f_pub_ < total_) && now >= capture_time(f_pub_) + playout_.current()) {
-    const int64_t f = f_pub_;
-    TimedPose tp;
-    tp.frame = f;
-    tp.time = static_cast<double>(f) * kTick;
-    tp.capture_time = capture_time(f);
-    const bool have = f >= ideal_first_ && f < ideal_first_ + static_cast<int64_t>(ideal_.size());
-    const Pose ideal = have ? smoothed_model_pose(f) : Pose{};
-    bool missed = false;
-    tp.pose = recovery_.next(f, have ? &ideal : nullptr, have_published_ ? &last_published_ : nullptr, idle_,
-                             f / p.hop(), tp.source, missed);
-    if (missed) {
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      ++counters_.misses;
-    }
-    history_.push_back(tp.pose);  // context and holds continue the motion before the gate
-    const double idle_w = gate_.next(energy_.take(f));
-    if (idle_w > 0) {
-      tp.pose = apply_idle(tp.pose, idle_, f, idle_w);
-      if (idle_w >= 1.0 && tp.source == PoseSource::kModel) tp.source = PoseSource::kIdle;
-    }
-    last_published_ = tp.pose;
-    have_published_ = true;
-    tp.publish_time = now_seconds();
-    {
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      latency_.add(tp.publish_time - tp.capture_time);
-      ++counters_.frames;
-      if (tp.source == PoseSource::kHold || tp.source == PoseSource::kBlendIn) ++counters_.hold_frames;
-    }
-    if (history_.size() > static_cast<size_t>(p.window)) {
-      history_.pop_front();
-      ++history_first_;
-    }
-    publish_(std::move(tp));
+    publish_frame(f_pub_);
     ++f_pub_;
     playout_.next_frame(now);  // the delay for the next frame
   }
@@ -380,45 +333,22 @@ void LiveScheduler::publish_due(double now) {
     counters_.playout_delay = reported_delay_;
     counters_.playout_max = playout_.max_used();
   }
-  // The ideal track is needed from the next window's context on, and for what is unpublished.
-  const int64_t keep = std::min(f_pub_, p.first(next_k_));
-  while (!ideal_.empty() && ideal_first_ < keep) {
-    ideal_.pop_front();
-    ++ideal_first_;
-  }
+  // The committed track is needed from the next window's context on, and for what is unpublished.
+  track_.drop_before(std::min(f_pub_, s_.plan.first(next_k_)));
 }
 
 void LiveScheduler::step(double now) {
   drain_audio();
   if (!capture_.started()) {
-    if (total_ >= 0) {  // the input ended before any speech arrived
-      std::lock_guard<std::mutex> lock(mu_);
-      ended_ = true;
-      done_cv_.notify_all();
-      if (on_end_) on_end_();
-    }
+    if (total_ >= 0) end_stream();  // the input ended before any speech arrived
     return;
   }
-  if (std::optional<ModelWorker::Result> r = worker_.take()) {
-    model_busy_ = false;
-    if (!r->rep.empty()) {
-      playout_.on_window(capture_time(s_.plan.commit_begin(r->k)), now_seconds());
-      std::lock_guard<std::mutex> lock(stats_mu_);
-      window_ms_.add(r->seconds);
-      counters_.min_slack = playout_.min_slack();
-    }
-    integrate(std::move(*r));
-  }
-  maybe_launch(now);
+  take_window();
+  maybe_launch();
   publish_due(now);
   // Anchors older than the next frame to publish are no longer needed.
   capture_.forget_before(frame_center(f_pub_));
-  if (total_ >= 0 && f_pub_ >= total_) {
-    if (on_end_) on_end_();
-    std::lock_guard<std::mutex> lock(mu_);
-    ended_ = true;
-    done_cv_.notify_all();
-  }
+  if (total_ >= 0 && f_pub_ >= total_) end_stream();
 }
 
 }  // namespace motus

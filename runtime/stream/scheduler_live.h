@@ -7,33 +7,31 @@
 // pose toward the idle motion, and blends back into the model's motion when the window lands.
 // Its parts: LiveCapture (live_capture.h) takes the host's audio through lock-free rings, so
 // capture never waits on the tick or the model; ModelWorker (model_worker.h) runs the windows;
-// MissRecovery (miss_recovery.h) decides what a frame shows when its window is late. This class
-// is the tick that joins them: features, the window plan, the committed motion track, smoothing
-// and publication.
-// The output low-pass runs here, on the model's track, ahead of publication: frame f goes out
-// with the filtered pose of frame f + advance, the frames past the committed ones coming from
-// the last window's lookahead, so the filter's lag is taken out as offline does (pose_smoother.h).
+// MotionTrack (motion_track.h) holds the committed motion, the lookahead, the recent poses and
+// the output low-pass run ahead of publication; MissRecovery (miss_recovery.h) decides what a
+// frame shows when its window is late; LiveMouth (live_mouth.h) is the lip sync's short path.
+// This class is the tick that joins them: features, the window plan, and publication into the
+// PosePublisher (root, face, sinks, queue) on this same thread. After warm-up a tick allocates
+// nothing and the host's feeding thread takes no lock (tests/stream/test_live_alloc.cpp).
 #pragma once
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
-#include <deque>
-#include <functional>
-#include <memory>
 #include <mutex>
-#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include "runtime/stream/features.h"
+#include "runtime/stream/latency_stats.h"
 #include "runtime/stream/live_capture.h"
+#include "runtime/stream/live_idle.h"
+#include "runtime/stream/live_mouth.h"
 #include "runtime/stream/miss_recovery.h"
 #include "runtime/stream/model_worker.h"
-#include "runtime/stream/latency_stats.h"
-#include "runtime/stream/live_idle.h"
+#include "runtime/stream/motion_track.h"
 #include "runtime/stream/playout_delay.h"
-#include "runtime/stream/pose_smoother.h"
+#include "runtime/stream/pose_publisher.h"
 #include "runtime/stream/pose_stream.h"
 #include "runtime/stream/scheduler_common.h"
 #include "runtime/stream/scheduler_model.h"
@@ -49,10 +47,6 @@ struct LiveSettings {
   int blend_back = 8;        // frames to blend from the held pose back into the model's motion
   double smooth_hz = 0;      // output low-pass cutoff (0 = off); set_smoothing() changes it
   size_t ring_seconds = 8;   // audio the input ring holds
-  // Called on the tick thread with each chunk of cleaned 16 kHz input as it leaves the ring
-  // (before the feature extractor), with the motus-clock capture time of its last sample: the
-  // lip sync's short path, which must not wait for windows.
-  std::function<void(const float*, size_t, double)> on_audio;
 };
 
 struct LiveCounters {
@@ -70,9 +64,8 @@ struct LiveCounters {
 
 class LiveScheduler {
  public:
-  using Publish = std::function<void(TimedPose&&)>;
-  using End = std::function<void()>;
-  LiveScheduler(WindowModel& model, const LiveSettings& settings, Publish publish, End on_end);
+  // Poses go out through `out` on the tick thread; its end() is called when the stream ends.
+  LiveScheduler(WindowModel& model, const LiveSettings& settings, PosePublisher& out);
   ~LiveScheduler();
 
   void start();
@@ -90,6 +83,8 @@ class LiveScheduler {
   // The first failure of a scheduler thread (a sink that threw, a bug), "" when none. After a
   // failure the stream has ended: the queue is closed and finish() returns at once.
   std::string error() const;
+  // Whether error() is set: one atomic load, for the host's feeding thread.
+  bool failed() const { return failed_.load(std::memory_order_acquire); }
   // End of speech: blocks until every frame up to the end has been published, then stops.
   void finish();
   void set_style(int emotion, int identity) {
@@ -106,28 +101,31 @@ class LiveScheduler {
   // (the filter's group delay minus the advance; negative = a slight lead).
   double smooth_lag_seconds() const { return smooth_lag_.load(); }
   LiveCounters counters() const;
+  // Audio the input ring could not take: atomics only (the feeding thread reads it on a drop).
+  uint64_t audio_dropped() const { return capture_.dropped(); }
   LatencySummary latency() const;
   // The model's time per window (worker wall time), as milliseconds.
   LatencySummary window_times() const;
+  // Capture of the speech the mouth shows -> its pose going out.
+  LatencySummary mouth_latency() const;
 
  private:
   void tick_main();
   void fail(const std::string& message);
+  void end_stream();
   void step(double now);
   void drain_audio();
   double capture_time(int64_t frame) const;
-  void integrate(ModelWorker::Result&& r);
-  void maybe_launch(double now);
+  void take_window();
+  void maybe_launch();
   void publish_due(double now);
-  const Pose& reference(int64_t f) const;
+  void publish_frame(int64_t f);
   double warm_up();
   void use_smoothing(double cutoff_hz);
-  Pose smoothed_model_pose(int64_t f);
 
   WindowModel& model_;
   LiveSettings s_;
-  Publish publish_;
-  End on_end_;
+  PosePublisher& out_;
   IdleMotion idle_;
   PlayoutDelay playout_;        // tick thread (and start())
   double reported_delay_ = -1;  // the delay last copied into counters_
@@ -141,40 +139,32 @@ class LiveScheduler {
   EnergyTrack energy_;
   SilenceGate gate_;
   std::vector<float> frames_tmp_;
-  int64_t total_ = -1;     // frames in the stream once the input is done
-  int64_t next_k_ = 0;     // next window to launch
-  int64_t f_pub_ = 0;      // next frame to publish
-  std::deque<Pose> ideal_;  // committed model motion, frames [ideal_first_, ...)
-  int64_t ideal_first_ = 0;
-  std::vector<Pose> lookahead_;  // the last window's frames past its commit range
-  int64_t lookahead_first_ = 0;
-  std::deque<Pose> history_;  // recently published poses, frames [history_first_, f_pub_)
-  int64_t history_first_ = 0;
-  MissRecovery recovery_{s_.blend_back};  // hold / blend-back / miss counting (miss_recovery.h)
+  int64_t total_ = -1;  // frames in the stream once the input is done
+  int64_t next_k_ = 0;  // next window to launch
+  int64_t f_pub_ = 0;   // next frame to publish
+  MotionTrack track_;
+  MissRecovery recovery_{s_.blend_back, idle_.base()};  // hold / blend-back / miss counting (miss_recovery.h)
+  LiveMouth mouth_;
+  TimedPose frame_;  // the pose going out, reused frame after frame
+  Pose idle_scratch_;
   Pose last_published_;
   bool have_published_ = false;
   bool model_busy_ = false;
-  LatencyStats latency_;
-  LatencyStats window_ms_;  // guarded by stats_mu_
-  // Output low-pass (tick thread): smoother_ has taken the model's track up to frame
-  // smoothed_next_ - 1 (committed frames only); smoothed_out_ is its output there.
-  PoseSmoother smoother_;
-  int64_t smoothed_next_ = -1;
-  Pose smoothed_out_;
   std::atomic<double> smooth_request_{-1.0};
-  std::atomic<int> smooth_advance_{0};
   std::atomic<double> smooth_lag_{0.0};
 
-  // The end of the stream, and why it ended early.
+  // The end of the stream, and why it ended early. The tick reads the flags every poll without
+  // the lock; finish() waits on the condition.
   mutable std::mutex mu_;
   std::condition_variable done_cv_;
-  bool stop_ = false, ended_ = false;
-  std::string error_;  // guarded by mu_
+  std::atomic<bool> stop_{false}, ended_{false}, failed_{false};
+  std::string error_;  // guarded by mu_, set before failed_
 
   std::atomic<uint64_t> style_{0};  // emotion << 32 | identity
   std::atomic<float> guidance_{0};
-  mutable std::mutex stats_mu_;
+  mutable std::mutex stats_mu_;  // the tick's counters and histograms, for stats readers
   LiveCounters counters_;
+  LatencyStats latency_, window_ms_, mouth_latency_;
   std::thread tick_thread_;
   bool started_ = false;
 };

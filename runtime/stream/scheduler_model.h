@@ -2,6 +2,7 @@
 // representation out. The real one wraps the engine's Generator (make_generator_model); tests wrap
 // that one again (e.g. with a delay) to exercise the deadline path on the real engine.
 #pragma once
+#include <algorithm>
 #include <memory>
 #include <span>
 #include <string>
@@ -20,6 +21,14 @@ class WindowModel {
   // One frames x rep_dim() vector per request.
   virtual std::vector<std::vector<float>> generate(std::span<const WindowRequest> requests,
                                                    const SamplerSettings& settings) = 0;
+  // The same into the caller's buffers (each frames x rep_dim()): the live model thread's path.
+  // The engine writes them without allocating once warmed up; this default (a wrapper that only
+  // overrides generate(), as the tests' slowed models do) copies generate()'s result.
+  virtual void generate_into(std::span<const WindowRequest> requests, const SamplerSettings& settings,
+                             std::span<float* const> outputs) {
+    const std::vector<std::vector<float>> out = generate(requests, settings);
+    for (size_t i = 0; i < out.size() && i < outputs.size(); ++i) std::copy(out[i].begin(), out[i].end(), outputs[i]);
+  }
   virtual int rep_dim() const = 0;
   virtual const std::vector<std::string>& emotions() const = 0;
   virtual const std::vector<std::string>& identities() const = 0;
