@@ -1,5 +1,6 @@
 #include "runtime/stream/model_worker.h"
 
+#include <algorithm>
 #include <chrono>
 #include <exception>
 
@@ -25,6 +26,23 @@ ModelWorker::~ModelWorker() {
   }
   cv_.notify_all();
   if (thread_.joinable()) thread_.join();
+}
+
+double ModelWorker::measure(const float* features, uint64_t seed, const SamplerSettings& sampler, int runs) {
+  WindowRequest r;
+  r.features = features;
+  r.frames = job_.req.frames;
+  r.seed = seed;
+  float* const out = out_.data();
+  std::vector<double> t;
+  for (int i = 0; i < runs; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    model_.generate_into(std::span<const WindowRequest>(&r, 1), sampler, std::span<float* const>(&out, 1));
+    if (i > 0) t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(t.begin(), t.end());
+  spdlog::debug("live: warm-up windows {:.1f} .. {:.1f} ms", t.front() * 1e3, t.back() * 1e3);
+  return t[t.size() / 2];
 }
 
 void ModelWorker::start() {

@@ -39,6 +39,10 @@ class ModelWorker {
   ModelWorker(const ModelWorker&) = delete;
   ModelWorker& operator=(const ModelWorker&) = delete;
 
+  // Before start(): the model's time per window on this machine, seconds. Runs `runs` windows
+  // of `features` (frames x kFeatureDim; free generation, no context) and returns the median
+  // of all but the first, which pays for first-touch page faults.
+  double measure(const float* features, uint64_t seed, const SamplerSettings& sampler, int runs);
   void start();
   // The next window's buffers: the tick's to fill while nothing is submitted and not taken.
   Job& job() { return job_; }

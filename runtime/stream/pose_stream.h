@@ -51,7 +51,11 @@ class PoseSink {
 // oldest pose is dropped (a live consumer wants the newest motion, not a backlog).
 class PoseQueue : public PoseSink {
  public:
-  explicit PoseQueue(size_t capacity = 64) : capacity_(capacity == 0 ? 1 : capacity), q_(capacity_) {
+  // Slots for up to kSized poses are sized now; a longer queue (offline keeps every frame)
+  // grows as it fills.
+  static constexpr size_t kSized = 256;
+  explicit PoseQueue(size_t capacity = 64)
+      : capacity_(capacity == 0 ? 1 : capacity), q_(capacity_ < kSized ? capacity_ : kSized) {
     TimedPose sized;
     sized.pose.rotations.resize(kCanonicalBones);
     q_.fill_free_slots(sized);

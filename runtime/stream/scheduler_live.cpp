@@ -1,9 +1,7 @@
 #include "runtime/stream/scheduler_live.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <span>
 
 #include <spdlog/spdlog.h>
 
@@ -72,28 +70,13 @@ LiveScheduler::~LiveScheduler() {
 
 double LiveScheduler::warm_up() {
   // Windows of silence measure the model's time per window on this machine (and warm the
-  // engine's scratch) before any speech is waiting on it. The first run pays for first-touch
-  // page faults; the median of the rest is the estimate, so that one window slowed by a
-  // neighbour starting up (a renderer compiling shaders, say) does not inflate the delay for the
-  // whole stream: the playout delay adapts to what the stream's windows actually take.
-  const int W = s_.plan.window;
-  std::vector<float> f(static_cast<size_t>(W) * kFeatureDim), rep(static_cast<size_t>(W) * model_.rep_dim());
-  feats_.copy(-W - 1, W, f.data());
-  WindowRequest r;
-  r.features = f.data();
-  r.frames = W;
-  r.seed = s_.seed;
-  float* const out = rep.data();
-  constexpr int kRuns = 6;
-  std::vector<double> t;
-  for (int i = 0; i < kRuns; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
-    model_.generate_into(std::span<const WindowRequest>(&r, 1), s_.sampler, std::span<float* const>(&out, 1));
-    if (i > 0) t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  }
-  std::sort(t.begin(), t.end());
-  spdlog::debug("live: warm-up windows {:.1f} .. {:.1f} ms", t.front() * 1e3, t.back() * 1e3);
-  return t[t.size() / 2];
+  // engine's scratch) before any speech is waiting on it. The median is the estimate, so that
+  // one window slowed by a neighbour starting up (a renderer compiling shaders, say) does not
+  // inflate the delay for the whole stream: the playout delay adapts to what the stream's
+  // windows actually take.
+  ModelWorker::Job& job = worker_.job();
+  feats_.copy(-s_.plan.window - 1, s_.plan.window, job.features.data());
+  return worker_.measure(job.features.data(), s_.seed, s_.sampler, 6);
 }
 
 void LiveScheduler::start() {

@@ -51,7 +51,7 @@ class SlotRing {
  private:
   static size_t round_up(size_t n) {
     size_t c = 1;
-    while (c < n) c <<= 1;
+    while (c < n && c < (size_t{1} << 40)) c <<= 1;
     return c;
   }
   void grow() {

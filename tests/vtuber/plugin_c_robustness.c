@@ -97,11 +97,19 @@ static void overflow_is_reported(const char* model, const float* speech, size_t 
   const int st = motus_feed_audio(ctx, s, n, rate);
   CHECK(st == MOTUS_ERR_AUDIO_DROPPED);
   CHECK(strstr(motus_last_error(ctx), "full") != NULL);
+  char message[512];
+  snprintf(message, sizeof message, "%s", motus_last_error(ctx));
   motus_stats stats = {0};
   stats.size = sizeof stats;
   CHECK(motus_get_stats(ctx, &stats) == MOTUS_OK);
   /* The queue's capacity is a power of two >= 8 s, so between 0 and 2 s are dropped, never 0. */
   CHECK(stats.audio_dropped > 0 && stats.audio_dropped <= (uint64_t)rate * 2);
+  /* The feed recorded the drop as counts (no string on the feeding thread); the message words
+   * them when asked, and they are the stream's own: this call dropped everything dropped so far. */
+  char counts[96];
+  snprintf(counts, sizeof counts, ": %llu samples dropped, %llu in all;", (unsigned long long)stats.audio_dropped,
+           (unsigned long long)stats.audio_dropped);
+  CHECK(strstr(message, counts) != NULL);
   /* A successful call clears the message. */
   motus_stats unsized = stats;
   unsized.size = 123456; /* not a size this library knows: refused, nothing written */
