@@ -7,9 +7,7 @@
 // allocations counted print their stacks, so a failure shows where it came from.
 #include <gtest/gtest.h>
 
-#include <execinfo.h>
-#include <unistd.h>
-
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -24,8 +22,15 @@
 #include "tests/support/wrapped_model.h"
 
 // glibc only, and not under a sanitizer (which owns malloc itself).
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer) || __has_feature(memory_sanitizer)
+#define MOTUS_SANITIZED 1
+#endif
+#endif
+#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__) && !defined(MOTUS_SANITIZED)
 #define MOTUS_COUNT_MALLOC 1
+#include <execinfo.h>
+#include <unistd.h>
 #endif
 
 namespace {
@@ -41,11 +46,15 @@ int g_depths[kStacks];
 void counted() {
   if (!g_armed.load(std::memory_order_relaxed) || t_in_hook) return;
   const long i = g_allocs.fetch_add(1, std::memory_order_relaxed);
+#ifdef MOTUS_COUNT_MALLOC
   if (i < kStacks) {
     t_in_hook = true;
     g_depths[i] = backtrace(g_stacks[i], kDepth);
     t_in_hook = false;
   }
+#else
+  (void)i;
+#endif
 }
 }  // namespace
 
@@ -139,7 +148,7 @@ struct CountingSink : PoseSink {
 TEST(LiveAlloc, ATickAllocatesNothingAfterWarmUp) {
 #ifndef MOTUS_COUNT_MALLOC
   GTEST_SKIP() << "allocations are counted through glibc's malloc, without a sanitizer";
-#endif
+#else
   void* preload[4];
   backtrace(preload, 4);  // loads the unwinder now, not inside a counted allocation
 
@@ -181,4 +190,5 @@ TEST(LiveAlloc, ATickAllocatesNothingAfterWarmUp) {
     std::fprintf(stderr, "allocation %ld:\n", i + 1);
     backtrace_symbols_fd(g_stacks[i], g_depths[i], STDERR_FILENO);
   }
+#endif
 }
