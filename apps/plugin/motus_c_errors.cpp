@@ -20,7 +20,10 @@ void ErrorSlot::set_dropped(uint64_t dropped, uint64_t total) {
 }
 
 void ErrorSlot::clear() {
-  if (kind_.load(std::memory_order_acquire) == kNone) return;
+  int kind = kind_.load(std::memory_order_acquire);
+  if (kind == kNone) return;
+  // A drop left no string behind: the feed after it clears without a lock too.
+  if (kind == kDropped && kind_.compare_exchange_strong(kind, kNone, std::memory_order_acq_rel)) return;
   std::lock_guard<std::mutex> lock(mu_);
   message_.clear();
   kind_.store(kNone, std::memory_order_release);
