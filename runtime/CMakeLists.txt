@@ -43,9 +43,14 @@ target_include_directories(motus_render PUBLIC ${OpenCV_INCLUDE_DIRS})
 motus_module(motus_complete ${CMAKE_CURRENT_SOURCE_DIR}/complete)
 target_link_libraries(motus_complete PUBLIC motus_core motus_motion motus_model motus_stream)  # stream: speech features
 
+# retrieval (the conversational motion library and its window search) reads capture with motion's
+# importers, speech with stream's features, and keeps its file in model's safetensors container.
+motus_module(motus_retrieval ${CMAKE_CURRENT_SOURCE_DIR}/retrieval)
+target_link_libraries(motus_retrieval PUBLIC motus_core motus_motion motus_model motus_stream)
+
 motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)
 target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream PkgConfig::HIDAPI lo)
 
 # Everything, for the CLI, the plugin and end-to-end tests.
 add_library(motus_all INTERFACE)
-target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_complete motus_stream motus_render motus_vtuber)
+target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_complete motus_stream motus_render motus_vtuber motus_retrieval)

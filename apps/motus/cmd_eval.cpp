@@ -5,12 +5,23 @@
 // module (training/motus_train/eval.py) run as a subprocess from the repo's .venv: the metrics
 // need the FGD autoencoder and the training corpus, which live on the training side. A missing
 // .venv is reported as one line, exit 3.
+// The runtime then adds its own GENEA proxies (runtime/retrieval/genea_metrics.h) under "genea":
+// for the model's motion (the same numbers as the Python "model" figures, computed in C++), and
+// for random-clip and speech nearest-neighbour baselines retrieved from the motion library
+// (--library, default the shipped one), the reference's take and --exclude takes left out.
 #include "checks.h"
 #include "progress.h"
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "model_path.h"
 #include "runtime/motion/bvh.h"
+#include "runtime/motion/capture_import.h"
+#include "runtime/motion/clip_resample.h"
+#include "runtime/retrieval/baselines.h"
+#include "runtime/retrieval/genea_metrics.h"
+#include "runtime/retrieval/library.h"
+#include "runtime/retrieval/motion_descriptor.h"
 #include "runtime/motion/representation.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
@@ -22,8 +33,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
@@ -35,7 +49,8 @@ namespace fs = std::filesystem;
 namespace {
 
 struct Params {
-  std::string audio, reference, format, json, corpus, out_bvh;
+  std::string audio, reference, format, json, corpus, out_bvh, library;
+  std::vector<std::string> exclude;
   motus::cli::StyleArgs style;
 };
 
@@ -83,6 +98,57 @@ int run_python(const fs::path& python, const fs::path& root, const std::vector<s
   return rc;
 }
 
+nlohmann::json proxies_json(const std::vector<float>& rep, int n, const std::vector<float>& ref_pos) {
+  const std::vector<float> pos = motus::eval_positions(rep.data(), n);
+  const motus::GeneaProxies g = motus::genea_proxies({pos.data(), n, motus::kEvalJoints}, {ref_pos.data(), n, motus::kEvalJoints});
+  return {{"acc_ratio", g.acc_ratio}, {"jerk_ratio", g.jerk_ratio}, {"speed_hellinger", g.speed_hellinger}};
+}
+
+// The "genea" block: the model's motion and the library baselines against the reference, cut to
+// the frames the Python scorer uses (speech features, reference and motion, the shortest).
+nlohmann::json genea_block(const Params& p, const motus::Library& lib, const motus::BaselineScope& scope,
+                           const std::vector<float>& gen_rep, int gen_frames, const std::vector<float>& pcm,
+                           uint64_t seed) {
+  const std::vector<float> feats = motus::extract_features(pcm.data(), pcm.size());
+  const motus::MotionClip ref_clip = motus::resample_clip(motus::read_motion_file(p.reference), motus::kFeatureFps);
+  const std::vector<float> ref_rep = motus::encode(ref_clip);
+  const int n = std::min({gen_frames, ref_clip.frames(), static_cast<int>(feats.size() / motus::kFeatureDim)});
+  const std::vector<float> ref_pos = motus::eval_positions(ref_rep.data(), n);
+  const motus::JointPositions ref{ref_pos.data(), n, motus::kEvalJoints};
+  nlohmann::json j = {{"computed_by", "motus runtime (runtime/retrieval/genea_metrics.h)"}, {"frames", n},
+                      {"model", proxies_json(gen_rep, n, ref_pos)},
+                      {"reference", {{"mean_acceleration", motus::mean_acceleration(ref)}, {"mean_jerk", motus::mean_jerk(ref)}}}};
+  std::vector<std::string> left_out;
+  for (int t : scope.exclude) left_out.push_back(lib.takes()[t].name);
+  std::sort(left_out.begin(), left_out.end());
+  left_out.erase(std::unique(left_out.begin(), left_out.end()), left_out.end());
+  j["library"] = {{"path", lib.path()}, {"speaker", scope.speaker.empty() ? "any" : scope.speaker}, {"excluded", left_out}};
+  j["random_clip"] = proxies_json(motus::random_clip_baseline(lib, n, scope, seed), n, ref_pos);
+  try {
+    j["nearest_neighbour"] = proxies_json(motus::speech_nearest_neighbour(lib, feats.data(), n, scope), n, ref_pos);
+  } catch (const motus::InputError& e) {  // a speaker whose library part is motion only
+    j["nearest_neighbour"] = nullptr;
+    j["library"]["note"] = e.what();
+  }
+  return j;
+}
+
+// The baselines' scope: the model's speaker where the library has it, without --exclude's takes
+// and the reference's own take and its mirror (a perfect match that would flatter retrieval).
+motus::BaselineScope baseline_scope(const Params& p, const motus::Library& lib, const std::string& identity) {
+  motus::BaselineScope scope;
+  const auto speakers = lib.speakers();
+  if (std::find(speakers.begin(), speakers.end(), identity) != speakers.end()) scope.speaker = identity;
+  for (const std::string& x : p.exclude) {
+    const auto t = lib.takes_named(x);
+    if (t.empty()) throw motus::InputError("--exclude " + x, "no take of that name in " + lib.path());
+    scope.exclude.insert(scope.exclude.end(), t.begin(), t.end());
+  }
+  for (int t : lib.takes_named(fs::path(p.reference).stem().string()))
+    for (int u : lib.takes_named(lib.takes()[t].group)) scope.exclude.push_back(u);
+  return scope;
+}
+
 int run(Params p) {
   for (const std::string* f : {&p.audio, &p.reference})
     if (!fs::exists(*f)) throw motus::InputError(*f, "no such file");
@@ -99,6 +165,8 @@ int run(Params p) {
   const auto& cfg = model->config();
   o.emotion = motus::resolve_style_name(cfg.emotions, p.style.emotion, "--emotion");
   o.identity = motus::resolve_style_name(cfg.identities, p.style.identity, "--identity");
+  const auto library = motus::Library::load(motus::cli::resolve_library_path(p.library));
+  const motus::BaselineScope scope = baseline_scope(p, *library, cfg.identities.at(o.identity));
   // The same reader and resampler as `motus render` (the poses do not depend on the chunking).
   std::vector<float> pcm;
   {
@@ -143,6 +211,39 @@ int run(Params p) {
   const int rc = run_python(python, root, args);
   std::error_code ec;
   fs::remove(tmp, ec);
+  if (rc == 0) {
+    // Appended to the Python JSON as text: every byte it wrote stays as it is (its NaN, its
+    // number formatting, its key order).
+    std::string text;
+    {
+      std::ifstream in(p.json, std::ios::binary);
+      text.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    const size_t close = text.find_last_of('}');
+    if (close == std::string::npos) throw motus::RuntimeError(p.json + ": the Python evaluation wrote no JSON object");
+    const std::vector<float> rep = motus::encode(clip);
+    nlohmann::json j;
+    j["genea"] = genea_block(p, *library, scope, rep, clip.frames(), pcm, o.seed);
+    std::string block = j["genea"].dump(1);
+    for (size_t i = block.find('\n'); i != std::string::npos; i = block.find('\n', i + 1)) block.insert(i + 1, " ");
+    text = text.substr(0, close);
+    while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+    text += ",\n \"genea\": " + block + "\n}";
+    {
+      std::ofstream out(p.json, std::ios::binary);
+      out << text;
+      if (!out) throw motus::RuntimeError(p.json + ": cannot write");
+    }
+    const auto& g = j["genea"];
+    auto line = [&](const char* name) {
+      if (g[name].is_null()) return std::printf("  %-18s (no speech in the library for this speaker)\n", name), void();
+      std::printf("  %-18s jerk ratio %.3f, acc ratio %.3f, speed Hellinger %.3f\n", name, g[name]["jerk_ratio"].get<double>(),
+                  g[name]["acc_ratio"].get<double>(), g[name]["speed_hellinger"].get<double>());
+    };
+    std::printf("GENEA proxies (runtime; baselines from %s, speaker %s):\n", g["library"]["path"].get<std::string>().c_str(),
+                g["library"]["speaker"].get<std::string>().c_str());
+    for (const char* s : {"model", "random_clip", "nearest_neighbour"}) line(s);
+  }
   return rc == 0 ? motus::cli::kOk : (rc == 1 ? motus::cli::kBadInput : motus::cli::kRuntime);
 }
 
@@ -162,6 +263,10 @@ motus::cli::Command eval_cmd("eval", [](CLI::App& app) {
   app.add_option("--corpus", p->corpus,
                  "Corpus cache for the baselines (default training/runs/cache3; built from ../shared/data's "
                  "paired takes when missing)");
+  app.add_option("--library", p->library,
+                 "Motion library for the runtime's GENEA baselines (default $MOTUS_LIBRARY, else the shipped one)");
+  app.add_option("--exclude", p->exclude, "Leave this library take (or group) out of the baselines; repeatable "
+                                          "(the reference's own take always is)");
   return [p]() { return run(*p); };
 });
 

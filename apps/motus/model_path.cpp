@@ -28,31 +28,41 @@ fs::path executable_dir() {
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   return ec ? fs::path() : exe.parent_path();
 }
-}  // namespace
 
-std::string resolve_model_path(const std::string& given) {
+// `given`, else $`env`, else `rel` under the build tree's assets/ or an install's share/motus/.
+std::string resolve_asset(const std::string& given, const char* env_name, const std::string& rel, const char* what,
+                          const char* option) {
   if (!given.empty()) return given;
-  if (const char* env = std::getenv("MOTUS_MODEL"); env && *env) {
-    if (!fs::exists(env)) throw InputError(env, "model file not found (from $MOTUS_MODEL)");
+  if (const char* env = std::getenv(env_name); env && *env) {
+    if (!fs::exists(env)) throw InputError(env, std::string(what) + " file not found (from $" + env_name + ")");
     return env;
   }
   std::vector<fs::path> candidates;
   if (const fs::path dir = executable_dir(); !dir.empty()) {
-    candidates.push_back(dir / "../../assets/models/default.safetensors");     // build/bin/motus
-    candidates.push_back(dir / "../share/motus/models/default.safetensors");  // <prefix>/bin/motus
+    candidates.push_back(dir / "../../assets" / rel);     // build/bin/motus
+    candidates.push_back(dir / "../share/motus" / rel);  // <prefix>/bin/motus
 #ifdef _WIN32
-    candidates.push_back(dir / "share/motus/models/default.safetensors");  // the unzipped folder
+    candidates.push_back(dir / "share/motus" / rel);  // the unzipped folder
 #endif
   }
-  candidates.push_back("assets/models/default.safetensors");
+  candidates.push_back(fs::path("assets") / rel);
   std::string tried;
   for (const fs::path& c : candidates) {
     std::error_code ec;
     if (fs::is_regular_file(c, ec)) return fs::weakly_canonical(c, ec).string();
     tried += (tried.empty() ? "" : ", ") + c.lexically_normal().string();
   }
-  throw InputError("--model", "not given, and no default model found (looked in " + tried +
-                                  "; set $MOTUS_MODEL or pass --model)");
+  throw InputError(option, std::string("not given, and no default ") + what + " found (looked in " + tried + "; set $" +
+                               env_name + " or pass " + option + ")");
+}
+}  // namespace
+
+std::string resolve_model_path(const std::string& given) {
+  return resolve_asset(given, "MOTUS_MODEL", "models/default.safetensors", "model", "--model");
+}
+
+std::string resolve_library_path(const std::string& given) {
+  return resolve_asset(given, "MOTUS_LIBRARY", "library/beat2.safetensors", "library", "--library");
 }
 
 }  // namespace motus::cli

@@ -9,5 +9,8 @@ namespace motus::cli {
 // The path to use for --model: `given` when not empty, else the first default that exists.
 // Throws InputError listing the places looked in when none does.
 std::string resolve_model_path(const std::string& given);
+// The same for --library: $MOTUS_LIBRARY, then the shipped library (assets/library/beat2.safetensors,
+// share/motus/library/ when installed).
+std::string resolve_library_path(const std::string& given);
 
 }  // namespace motus::cli

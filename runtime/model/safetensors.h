@@ -66,4 +66,18 @@ class SafetensorsFile {
 
 std::string shape_str(const std::vector<int64_t>& shape);
 
+// One tensor to write: `data` holds numel * dtype_size(dtype) bytes, little-endian.
+struct TensorOut {
+  std::string name;
+  DType dtype = DType::F32;
+  std::vector<int64_t> shape;
+  const void* data = nullptr;
+};
+
+// Writes a safetensors file that SafetensorsFile::open reads back: tensors in the given order,
+// the header padded so every tensor starts 8-byte aligned. Written to a temporary beside `path`
+// and renamed, so a reader never sees half a file. RuntimeError when it cannot be written.
+void write_safetensors(const std::string& path, const std::map<std::string, std::string>& metadata,
+                       const std::vector<TensorOut>& tensors);
+
 }  // namespace motus
