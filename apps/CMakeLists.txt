@@ -34,3 +34,6 @@ endif()
 install(TARGETS motus RUNTIME DESTINATION ${motus_bindir})
 install(FILES ${CMAKE_SOURCE_DIR}/assets/models/default.safetensors ${CMAKE_SOURCE_DIR}/assets/models/MODEL_CARD.md
         DESTINATION ${motus_datadir}/motus/models)
+# The shipped motion library (CC BY-NC, its attribution beside it), found as the model is.
+install(FILES ${CMAKE_SOURCE_DIR}/assets/library/beat2.safetensors ${CMAKE_SOURCE_DIR}/assets/library/README.md
+        DESTINATION ${motus_datadir}/motus/library)
