@@ -183,3 +183,13 @@ def test_motus_eval_reports_runtime_genea_beside_python(tmp_path):
               "--reference-format", "beat2", "--json", out, "--library", SHIPPED, "--exclude", "nope")
     errors = [line for line in r.stderr.splitlines() if line.strip()]
     assert r.returncode == 1 and len(errors) == 1 and "--exclude nope" in errors[0], r.stderr
+
+
+def test_bench_library_reports_against_its_baseline(full_library):
+    # The search and the direct loop over the same distance must pick the same nearest windows;
+    # the figures themselves are reported, never judged here (no wall-clock thresholds).
+    r = motus("bench", "library", "--library", full_library, "--queries", "10")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "(baseline)" in r.stdout and "of baseline" in r.stdout
+    agree = [line.split()[-3:] for line in r.stdout.splitlines() if "agrees with the baseline" in line]
+    assert agree == [["10", "/", "10"]], r.stdout

@@ -44,7 +44,7 @@ class LibraryTest : public ::testing::Test {
                             {"paired/zeggs/001_Neutral_0_x_1_0.npy", "zeggs/001_Neutral_0_x_1_0.npy"},
                             {"paired/zeggs/001_Neutral_0_mirror_x_1_0.npy", "zeggs/001_Neutral_0_mirror_x_1_0.npy"},
                             {"motion/cmu/131_01.bvh", "zeggs/131_01.bvh"}})  // not conversational: ignored
-      fs::create_symlink(fs::absolute(kShared / from), *dir_ / to);
+      fs::copy_file(kShared / from, *dir_ / to);  // copies, not links: Windows (Wine) runs this too
     file_ = new std::string((*dir_ / "lib.safetensors").string());
     LibraryBuildOptions o;
     o.data = dir_->string();
