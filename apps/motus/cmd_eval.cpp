@@ -10,11 +10,11 @@
 // for random-clip and speech nearest-neighbour baselines retrieved from the motion library
 // (--library, default the shipped one), the reference's take and --exclude takes left out.
 #include "checks.h"
+#include "model_path.h"
 #include "progress.h"
 #include "cli.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
-#include "model_path.h"
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/capture_import.h"
 #include "runtime/motion/clip_resample.h"
@@ -107,8 +107,8 @@ nlohmann::json proxies_json(const std::vector<float>& rep, int n, const std::vec
 // The "genea" block: the model's motion and the library baselines against the reference, cut to
 // the frames the Python scorer uses (speech features, reference and motion, the shortest).
 nlohmann::json genea_block(const Params& p, const motus::Library& lib, const motus::BaselineScope& scope,
-                           const std::vector<float>& gen_rep, int gen_frames, const std::vector<float>& pcm,
-                           uint64_t seed) {
+                           const std::string& identity, const std::vector<float>& gen_rep, int gen_frames,
+                           const std::vector<float>& pcm, uint64_t seed) {
   const std::vector<float> feats = motus::extract_features(pcm.data(), pcm.size());
   const motus::MotionClip ref_clip = motus::resample_clip(motus::read_motion_file(p.reference), motus::kFeatureFps);
   const std::vector<float> ref_rep = motus::encode(ref_clip);
@@ -122,7 +122,13 @@ nlohmann::json genea_block(const Params& p, const motus::Library& lib, const mot
   for (int t : scope.exclude) left_out.push_back(lib.takes()[t].name);
   std::sort(left_out.begin(), left_out.end());
   left_out.erase(std::unique(left_out.begin(), left_out.end()), left_out.end());
-  j["library"] = {{"path", lib.path()}, {"speaker", scope.speaker.empty() ? "any" : scope.speaker}, {"excluded", left_out}};
+  j["library"] = {{"path", lib.path()}, {"speaker", scope.speaker}, {"excluded", left_out}};
+  if (scope.speaker.empty()) {  // another speaker's capture is no baseline for this one
+    j["random_clip"] = j["nearest_neighbour"] = nullptr;
+    j["library"]["note"] = "no take of speaker '" + identity + "' in " + lib.path() +
+                           " (build one that has it: motus library build --data DIR --out F, then --library F)";
+    return j;
+  }
   j["random_clip"] = proxies_json(motus::random_clip_baseline(lib, n, scope, seed), n, ref_pos);
   try {
     j["nearest_neighbour"] = proxies_json(motus::speech_nearest_neighbour(lib, feats.data(), n, scope), n, ref_pos);
@@ -133,8 +139,9 @@ nlohmann::json genea_block(const Params& p, const motus::Library& lib, const mot
   return j;
 }
 
-// The baselines' scope: the model's speaker where the library has it, without --exclude's takes
-// and the reference's own take and its mirror (a perfect match that would flatter retrieval).
+// The baselines' scope: the model's speaker (left empty when the library has none of it), without
+// --exclude's takes and the reference's own take and its mirror (a perfect match that would
+// flatter retrieval).
 motus::BaselineScope baseline_scope(const Params& p, const motus::Library& lib, const std::string& identity) {
   motus::BaselineScope scope;
   const auto speakers = lib.speakers();
@@ -223,7 +230,7 @@ int run(Params p) {
     if (close == std::string::npos) throw motus::RuntimeError(p.json + ": the Python evaluation wrote no JSON object");
     const std::vector<float> rep = motus::encode(clip);
     nlohmann::json j;
-    j["genea"] = genea_block(p, *library, scope, rep, clip.frames(), pcm, o.seed);
+    j["genea"] = genea_block(p, *library, scope, cfg.identities.at(o.identity), rep, clip.frames(), pcm, o.seed);
     std::string block = j["genea"].dump(1);
     for (size_t i = block.find('\n'); i != std::string::npos; i = block.find('\n', i + 1)) block.insert(i + 1, " ");
     text = text.substr(0, close);
@@ -236,12 +243,12 @@ int run(Params p) {
     }
     const auto& g = j["genea"];
     auto line = [&](const char* name) {
-      if (g[name].is_null()) return std::printf("  %-18s (no speech in the library for this speaker)\n", name), void();
-      std::printf("  %-18s jerk ratio %.3f, acc ratio %.3f, speed Hellinger %.3f\n", name, g[name]["jerk_ratio"].get<double>(),
+      if (g[name].is_null()) return std::printf("  genea/%-18s (none: %s)\n", name, g["library"].value("note", std::string()).c_str()), void();
+      std::printf("  genea/%-18s jerk ratio %.3f, acc ratio %.3f, speed Hellinger %.3f\n", name, g[name]["jerk_ratio"].get<double>(),
                   g[name]["acc_ratio"].get<double>(), g[name]["speed_hellinger"].get<double>());
     };
     std::printf("GENEA proxies (runtime; baselines from %s, speaker %s):\n", g["library"]["path"].get<std::string>().c_str(),
-                g["library"]["speaker"].get<std::string>().c_str());
+                cfg.identities.at(o.identity).c_str());
     for (const char* s : {"model", "random_clip", "nearest_neighbour"}) line(s);
   }
   return rc == 0 ? motus::cli::kOk : (rc == 1 ? motus::cli::kBadInput : motus::cli::kRuntime);
