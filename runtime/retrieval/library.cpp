@@ -70,8 +70,10 @@ void check_values(const float* v, int64_t rows, int cols, const std::string& ten
 
 }  // namespace
 
-std::unique_ptr<Library> Library::load(const std::string& path) {
-  auto f = SafetensorsFile::open(path);
+std::unique_ptr<Library> Library::load(const std::string& path) { return from_file(SafetensorsFile::open(path)); }
+
+std::unique_ptr<Library> Library::from_file(SafetensorsFile f) {
+  const std::string path = f.path();
   auto vit = f.metadata().find(kLibraryVersionKey);
   if (vit == f.metadata().end())
     throw InputError(path, std::string("not a motus library (no ") + kLibraryVersionKey + " metadata)");

@@ -36,6 +36,8 @@ struct LibraryTake {
 class Library {
  public:
   static std::unique_ptr<Library> load(const std::string& path);
+  // The same checks on a file already opened (SafetensorsFile::from_memory: the fuzzer).
+  static std::unique_ptr<Library> from_file(SafetensorsFile file);
 
   const std::string& path() const { return file_.path(); }
   const std::vector<LibraryTake>& takes() const { return takes_; }
