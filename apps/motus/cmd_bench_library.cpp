@@ -113,6 +113,11 @@ int run(const Params& p) {
   });
   const double t_direct = time_it([&](const Q& q) { direct_search(*lib, query(q)); });
   const double t_search = time_it([&](const Q& q) { lib->search(query(q)); });
+  const double t_distinct = time_it([&](const Q& q) {
+    auto w = query(q);
+    w.min_gap = p.window / 2;
+    lib->search(w);
+  });
   const std::string speaker = lib->takes()[eligible[0]].speaker;
   const double t_speaker = time_it([&](const Q& q) {
     auto w = query(q);
@@ -126,6 +131,9 @@ int run(const Params& p) {
   std::printf("  %-40s %9.1f CPU us/query  (%.3f of baseline)\n", "search, whole library", t_search, t_search / t_direct);
   std::printf("  %-40s %9.1f CPU us/query  (%.3f of baseline)\n", ("search, speaker " + speaker).c_str(), t_speaker,
               t_speaker / t_direct);
+  std::printf("  %-40s %9.1f CPU us/query  (%.3f of baseline)\n",
+              ("search, k distinct (min gap " + std::to_string(p.window / 2) + ")").c_str(), t_distinct,
+              t_distinct / t_direct);
   std::printf("  %-40s %9.1f CPU us/query\n", "query descriptors (FK of the window)", t_desc);
   std::printf("  %-40s %9.3f of the 2 ms live retrieval budget\n", "descriptors + whole-library search",
               (t_desc + t_search) / 2000.0);

@@ -90,7 +90,8 @@ PYBIND11_MODULE(motus_library, m) {
           py::arg("take"), "(frames, 109) speech features of a take ((0, 109) when motion only)")
       .def(
           "search",
-          [](const Library& l, F32 query, int k, const std::string& speaker, std::vector<int> exclude, bool speech) {
+          [](const Library& l, F32 query, int k, const std::string& speaker, std::vector<int> exclude, bool speech,
+             int min_gap) {
             WindowQuery q;
             q.on = speech ? MatchOn::Speech : MatchOn::Motion;
             std::vector<float> desc;
@@ -105,14 +106,15 @@ PYBIND11_MODULE(motus_library, m) {
             q.k = k;
             q.speaker = speaker;
             q.exclude = std::move(exclude);
+            q.min_gap = min_gap;
             py::list out;
             for (const WindowMatch& w : l.search(q)) out.append(py::make_tuple(w.take, w.start, w.distance));
             return out;
           },
           py::arg("query"), py::arg("k") = 1, py::arg("speaker") = "", py::arg("exclude") = std::vector<int>{},
-          py::arg("speech") = false,
+          py::arg("speech") = false, py::arg("min_gap") = 0,
           "k nearest windows of a (W, REP_DIM) motion window (or (W, 109) features with speech=True): "
-          "[(take, start, distance)], nearest first");
+          "[(take, start, distance)], nearest first; min_gap > 0: no two in one take closer than that");
 
   m.def(
       "build",

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <queue>
 
 #include "runtime/error.h"
@@ -23,6 +24,7 @@ std::vector<WindowMatch> search_windows(const DescriptorIndex& index, const Wind
     throw InputError("window search", "window of " + std::to_string(W) + " frames is outside " +
                                           std::to_string(1 + index.first_usable) + ".." + std::to_string(kMaxWindow));
   if (q.k < 1) throw InputError("window search", "k must be at least 1");
+  if (q.min_gap < 0 || q.min_gap > kMaxWindow) throw InputError("window search", "min_gap must be 0.." + std::to_string(kMaxWindow));
   if (!q.descriptors) throw InputError("window search", "no query descriptors");
   // Every frame, sampled or not: a NaN anywhere in the query is a caller's bug, never a distance.
   for (size_t i = 0; i < static_cast<size_t>(W) * d; ++i)
@@ -42,6 +44,10 @@ std::vector<WindowMatch> search_windows(const DescriptorIndex& index, const Wind
   auto worse = [](const WindowMatch& a, const WindowMatch& b) { return a.distance < b.distance; };
   std::priority_queue<WindowMatch, std::vector<WindowMatch>, decltype(worse)> best(worse);
   std::vector<float> dots;
+  // With min_gap the greedy pick below looks at most at this many nearest windows: each pick
+  // rules out at most 2 * min_gap - 1 of them (itself and its neighbours), so the k-th pick is
+  // always among them, and the result is what a greedy pass over every window would give.
+  const size_t keep = q.min_gap > 0 ? static_cast<size_t>(q.k) * (2 * q.min_gap - 1) : static_cast<size_t>(q.k);
   for (size_t r = 0; r < index.ranges.size(); ++r) {
     const auto& range = index.ranges[r];
     if (!allowed[r] || range.frames < W) continue;
@@ -59,7 +65,7 @@ std::vector<WindowMatch> search_windows(const DescriptorIndex& index, const Wind
       }
       // The expansion |q|^2 + |f|^2 - 2 q.f can dip just below zero for a window that is the query.
       const WindowMatch m{range.take, s, static_cast<float>(std::max(dist, 0.0))};
-      if (static_cast<int>(best.size()) < q.k) {
+      if (best.size() < keep) {
         best.push(m);
       } else if (m.distance < best.top().distance) {
         best.pop();
@@ -67,10 +73,20 @@ std::vector<WindowMatch> search_windows(const DescriptorIndex& index, const Wind
       }
     }
   }
-  std::vector<WindowMatch> out(best.size());
-  for (size_t i = out.size(); i-- > 0;) {
-    out[i] = best.top();
+  std::vector<WindowMatch> near(best.size());
+  for (size_t i = near.size(); i-- > 0;) {
+    near[i] = best.top();
     best.pop();
+  }
+  if (q.min_gap == 0) return near;
+  // Greedy, nearest first: a window within min_gap frames of a pick in its take is passed over.
+  std::vector<WindowMatch> out;
+  for (const WindowMatch& c : near) {
+    if (static_cast<int>(out.size()) == q.k) break;
+    if (std::none_of(out.begin(), out.end(), [&](const WindowMatch& o) {
+          return o.take == c.take && std::abs(o.start - c.start) < q.min_gap;
+        }))
+      out.push_back(c);
   }
   return out;
 }

@@ -40,6 +40,9 @@ struct WindowQuery {
   int k = 1;
   std::string speaker;        // only this speaker's takes; empty: every take
   std::vector<int> exclude;   // take indices left out (Library::takes_named)
+  // 0: the k nearest windows, neighbours of one another included. N > 0: k distinct places:
+  // no two matches in one take start under N frames apart (greedy, nearest first).
+  int min_gap = 0;
 };
 
 struct WindowMatch {

@@ -172,6 +172,32 @@ TEST_F(LibraryTest, AWindowOfTheLibraryFindsItself) {
     EXPECT_LT(m[0].distance, 1e-3f) << name;
     EXPECT_LE(m[0].distance, m[1].distance);
     EXPECT_LE(m[1].distance, m[2].distance);
+    // Distinct places: the same first match, then nothing within min_gap of another in its take.
+    q.min_gap = 16;
+    q.k = 6;
+    const auto distinct = lib_->search(q);
+    ASSERT_EQ(distinct.size(), 6u);
+    EXPECT_EQ(distinct[0].take, i);
+    EXPECT_EQ(distinct[0].start, start);
+    for (size_t a = 0; a < distinct.size(); ++a)
+      for (size_t b = a + 1; b < distinct.size(); ++b) {
+        EXPECT_LE(distinct[a].distance, distinct[b].distance);
+        if (distinct[a].take == distinct[b].take) EXPECT_GE(std::abs(distinct[a].start - distinct[b].start), 16) << name;
+      }
+    // ... which is the greedy pass over every window of the library, nearest first.
+    q.min_gap = 0;
+    q.k = static_cast<int>(lib_->frames());
+    std::vector<WindowMatch> greedy;
+    for (const WindowMatch& c : lib_->search(q))
+      if (greedy.size() < 6 && std::none_of(greedy.begin(), greedy.end(), [&](const WindowMatch& o) {
+            return o.take == c.take && std::abs(o.start - c.start) < 16;
+          }))
+        greedy.push_back(c);
+    ASSERT_EQ(greedy.size(), distinct.size());
+    for (size_t a = 0; a < greedy.size(); ++a) {
+      EXPECT_EQ(greedy[a].take, distinct[a].take) << name << " " << a;
+      EXPECT_EQ(greedy[a].start, distinct[a].start) << name << " " << a;
+    }
     // Left out with its whole group, the take (and a mirror of it) never comes back.
     q.exclude = lib_->takes_named(lib_->takes()[i].group);
     q.k = 50;
