@@ -257,6 +257,22 @@ TEST_F(LibraryTest, BuildExcludesAGroupAndRefusesUnknownNames) {
   EXPECT_THROW(build_library(o, out), InputError);
 }
 
+TEST_F(LibraryTest, FindsTakesInAReleaseLayout) {
+  // BEAT2 as published: motion in smplxflame_30/, its speech in the sibling wave16k/.
+  const fs::path rel = *dir_ / "release" / "beat_english_v2.0.0";
+  fs::create_directories(rel / "smplxflame_30");
+  fs::create_directories(rel / "wave16k");
+  fs::copy_file(kShared / "paired/beat2/2_scott_0_2_2.npz", rel / "smplxflame_30" / "2_scott_0_2_2.npz",
+                fs::copy_options::overwrite_existing);
+  fs::copy_file(kShared / "paired/beat2/2_scott_0_2_2.wav", rel / "wave16k" / "2_scott_0_2_2.wav",
+                fs::copy_options::overwrite_existing);
+  const auto takes = find_conversational_takes((*dir_ / "release").string());
+  ASSERT_EQ(takes.size(), 1u);
+  EXPECT_EQ(takes[0].speaker, "beat2_scott");
+  EXPECT_EQ(takes[0].motion_rel, "beat_english_v2.0.0/smplxflame_30/2_scott_0_2_2.npz");
+  EXPECT_EQ(takes[0].speech_rel, "beat_english_v2.0.0/wave16k/2_scott_0_2_2.wav");
+}
+
 TEST_F(LibraryTest, DamagedFilesAreRefusedInOneLine) {
   {
     const std::string cut = (*dir_ / "truncated.safetensors").string();
