@@ -133,7 +133,8 @@ def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -
                "--model", str(model_path), "--seed", str(args.seed), "--emotion", str(args.emotion_id),
                "--identity", str(args.identity_id)]  # live's own model threads (one), not --threads
         for flag, value in (("--steps", args.live_steps), ("--guidance", args.live_guidance),
-                            ("--live-window", args.live_window), ("--context", args.live_context)):
+                            ("--live-window", args.live_window), ("--context", args.live_context),
+                            ("--smooth", getattr(args, "live_smooth", None))):
             if value is not None:
                 cmd += [flag, str(value)]
         run = subprocess.run(cmd, capture_output=True, text=True)
@@ -261,7 +262,7 @@ def train_fgd(corpus_path, out, steps):
     print(f"wrote {out}: trained on {len(wins)} windows of {fgdmod.WINDOW} frames")
 
 
-def main(argv=None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model")
     ap.add_argument("--audio")
@@ -305,6 +306,86 @@ def main(argv=None) -> int:
     ap.add_argument("--identity", default=None)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=2)
+    return ap
+
+
+def prepare(args):
+    """(model, statistics, FGD autoencoder) for args.model, with args' sampler settings resolved
+    to the file's defaults where not given (as `motus render` resolves them)."""
+    from .export import load
+    try:
+        model, stats, _ = load(args.model)
+    except (OSError, ValueError, KeyError) as e:
+        raise EvalError(f"{args.model}: cannot load model: {e}") from e
+    if not Path(args.fgd).exists():
+        raise EvalError(f"{args.fgd}: no FGD autoencoder; train it with --train-fgd")
+    ae = fgdmod.load(args.fgd)
+    cfg = model.cfg
+    args.guidance = cfg.guidance if args.guidance is None else args.guidance
+    args.uncond = args.uncond or cfg.uncond
+    smooth_given = args.smooth
+    args.smooth = cfg.smooth_hz if args.smooth is None else args.smooth
+    if not 0.0 <= args.smooth < 15.0:
+        raise EvalError(f"--smooth {args.smooth}: outside [0, 15) Hz")
+    if args.live:
+        if args.generated or args.gain_db:
+            raise EvalError("--live generates its own motion from the speech as recorded: "
+                            "not with --generated or --gain-db")
+        # live publishes it smoothed already: an explicit --smooth goes to motus live instead
+        args.live_smooth = None if smooth_given is None else args.smooth
+        args.smooth = 0.0
+    if not abs(args.gain_db) <= 30.0:
+        raise EvalError(f"--gain-db {args.gain_db}: outside [-30, 30] dB")
+    if args.emotion not in cfg.emotions:
+        raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
+    args.emotion_id = cfg.emotions.index(args.emotion)
+    if args.steps is None:
+        args.steps = cfg.offline_steps
+    elif not 1 <= args.steps <= cfg.diffusion_steps:
+        raise EvalError(f"--steps {args.steps}: outside 1..{cfg.diffusion_steps}")
+    return model, stats, ae
+
+
+def paired_train(corpus, where) -> list:
+    paired = [c for c in corpus.train if c.audio is not None]
+    if not paired:
+        raise EvalError(f"{where}: no paired training takes for the baselines")
+    return paired
+
+
+def score_heldout(args, model, stats, ae, corpus, seconds: float = 0.0) -> dict:
+    """Every held-out paired take of corpus (mirrors skipped), scored with evaluate_clip against
+    the baselines drawn from corpus's paired training takes, and their mean. seconds > 0: only
+    the first seconds of each take (short runs)."""
+    import dataclasses
+    from .native import load_native
+    feat = load_native("features")
+    cfg = model.cfg
+    paired = paired_train(corpus, args.corpus)
+    results = {}
+    for c in [c for c in corpus.val if c.audio is not None and "_mirror" not in c.name]:
+        wav = {"beat2": "paired/beat2", "zeggs": "paired/zeggs"}[c.source]
+        take = c.meta.get("take", c.name)
+        audio = np.asarray(feat.load_audio(str(Path(args.data_src) / wav / (take + ".wav"))))
+        if "tail_start" in c.meta:   # the held-out end of the take: its speech from there on
+            audio = audio[int(round(c.meta["tail_start"] * 16000 / 30.0)):]
+        if seconds > 0:
+            n = int(round(seconds * 30))
+            c = dataclasses.replace(c, rep=c.rep[:n], audio=c.audio[:n])
+            audio = audio[: int(round(seconds * 16000))]
+        args.identity_id = c.identity if args.identity is None else cfg.identities.index(args.identity)
+        gen, live = live_run(args, audio)
+        results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name, gen)
+        if live is not None:
+            results[c.name]["live"] = live
+    keys = [k for k in results]
+    results["mean"] = {s: {m: float(np.mean([results[k][s][m] for k in keys]))
+                           for m in results[keys[0]][s]} for s in SYSTEMS}
+    return results
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     try:
@@ -313,59 +394,18 @@ def main(argv=None) -> int:
             return 0
         if not args.model or not args.json:
             ap.error("--model and --json are required")
-        from .export import load
-        try:
-            model, stats, _ = load(args.model)
-        except (OSError, ValueError, KeyError) as e:
-            raise EvalError(f"{args.model}: cannot load model: {e}") from e
-        if not Path(args.fgd).exists():
-            raise EvalError(f"{args.fgd}: no FGD autoencoder; train it with --train-fgd")
-        ae = fgdmod.load(args.fgd)
+        model, stats, ae = prepare(args)
         cfg = model.cfg
-        args.guidance = cfg.guidance if args.guidance is None else args.guidance
-        args.uncond = args.uncond or cfg.uncond
-        args.smooth = cfg.smooth_hz if args.smooth is None else args.smooth
-        if not 0.0 <= args.smooth < 15.0:
-            raise EvalError(f"--smooth {args.smooth}: outside [0, 15) Hz")
-        if args.live:
-            if args.generated or args.gain_db:
-                raise EvalError("--live generates its own motion from the speech as recorded: "
-                                "not with --generated or --gain-db")
-            args.smooth = 0.0   # live publishes it smoothed already
-        if not abs(args.gain_db) <= 30.0:
-            raise EvalError(f"--gain-db {args.gain_db}: outside [-30, 30] dB")
-        if args.emotion not in cfg.emotions:
-            raise EvalError(f"--emotion {args.emotion}: not one of {cfg.emotions}")
-        args.emotion_id = cfg.emotions.index(args.emotion)
-        if args.steps is None:
-            args.steps = cfg.offline_steps
-        elif not 1 <= args.steps <= cfg.diffusion_steps:
-            raise EvalError(f"--steps {args.steps}: outside 1..{cfg.diffusion_steps}")
         corpus = load_corpus(args.corpus, args.data_src)
         if args.val_tail:
             from .corpus import split_tails
             corpus = split_tails(corpus, args.val_tail)
-        paired = [c for c in corpus.train if c.audio is not None]
-        if not paired:
-            raise EvalError(f"{args.corpus}: no paired training takes for the baselines")
+        paired = paired_train(corpus, args.corpus)
         from .native import load_native
         feat = load_native("features")
         results = {}
         if args.heldout:
-            for c in [c for c in corpus.val if c.audio is not None and "_mirror" not in c.name]:
-                wav = {"beat2": "paired/beat2", "zeggs": "paired/zeggs"}[c.source]
-                take = c.meta.get("take", c.name)
-                audio = np.asarray(feat.load_audio(str(Path(args.data_src) / wav / (take + ".wav"))))
-                if "tail_start" in c.meta:   # the held-out end of the take: its speech from there on
-                    audio = audio[int(round(c.meta["tail_start"] * 16000 / 30.0)):]
-                args.identity_id = c.identity if args.identity is None else cfg.identities.index(args.identity)
-                gen, live = live_run(args, audio)
-                results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name, gen)
-                if live is not None:
-                    results[c.name]["live"] = live
-            keys = [k for k in results]
-            results["mean"] = {s: {m: float(np.mean([results[k][s][m] for k in keys]))
-                                   for m in results[keys[0]][s]} for s in SYSTEMS}
+            results = score_heldout(args, model, stats, ae, corpus)
         else:
             if not (args.audio and args.reference and args.reference_format):
                 ap.error("--audio, --reference and --reference-format are required (or --heldout)")
@@ -393,7 +433,8 @@ def main(argv=None) -> int:
                 "steps": args.live_steps if args.live_steps is not None else cfg.live_steps,
                 "live_window": args.live_window, "live_context": args.live_context,
                 "guidance": args.live_guidance if args.live_guidance is not None else
-                (cfg.live_guidance if cfg.live_guidance >= 0 else cfg.guidance), "smooth_hz": cfg.smooth_hz,
+                (cfg.live_guidance if cfg.live_guidance >= 0 else cfg.guidance),
+                "smooth_hz": cfg.smooth_hz if args.live_smooth is None else args.live_smooth,
                 "smoothing": "live's own (run ahead over its lookahead, not offline's lag-free filter)"})
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))

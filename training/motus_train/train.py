@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from . import corpus, distill as distillation, experiments, recipe
+from . import corpus, distill as distillation, experiments, provenance, recipe
 from . import skeleton as sk
 from .config import MotusConfig, default_config, paper_config, tiny_config
 from .diffusion import Schedule
@@ -418,6 +418,14 @@ def main(argv=None) -> int:
         if rank == 0:
             print(f"mirrored {len(data.train) - n0} paired takes", flush=True)
     prior, speech, val_batches, n_paired = samplers(args, phase, data, stats, cfg, rank, step, device)
+    # What this model has seen, for the cross-validation's refusal (provenance.py): this corpus's
+    # takes and its ancestors' records (a resumed checkpoint's already holds its teacher's).
+    ancestors = []
+    if ckpt is not None:
+        ancestors.append(("resume" if args.resume else "init", args.resume or args.init, ckpt.get("info")))
+    if spec and not args.resume:
+        ancestors.append(("teacher", spec["teacher"], provenance.file_info(spec["teacher"])))
+    prov = provenance.record(data, ancestors)
 
     schedule = Schedule.cosine(cfg.diffusion_steps, cfg.cosine_s)
     log_path = Path(args.log or Path(out).with_suffix(".jsonl"))
@@ -432,6 +440,7 @@ def main(argv=None) -> int:
         if rank != 0:
             return
         info = checkpoint_info(args, phase, step, elapsed0 + time.time() - t0, data, device, world, spec, ckpt)
+        info["provenance"] = prov
         tmp = Path(out).with_suffix(".tmp")
         Path(out).parent.mkdir(parents=True, exist_ok=True)
         cpu = lambda sd: {k: v.detach().cpu() for k, v in sd.items()}

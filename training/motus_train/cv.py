@@ -1,0 +1,247 @@
+"""Leave-one-take-out cross-validation over the paired takes (issue #32): whole takes held out,
+two folds (motus_train.folds: one BEAT2 and one ZEGGS take out in each), several seeds, each fold
+scored with a model that never trained on its held-out takes.
+
+  python -m motus_train.cv --model A=../assets/models/default.safetensors \\
+      --model B=runs/cv/B/model.safetensors --json runs/cv/cv.json --markdown runs/cv/cv.md
+  python -m motus_train.cv ... --live            # also what `motus live --realtime` publishes (real time)
+
+Each fold's model must prove it has not seen that fold's takes: its recorded provenance
+(motus.info `provenance`, written by train) or its entry in provenance_registry.json
+(motus_train/provenance.py); a model that trained on a held-out take, or whose lineage is not
+known, is refused before anything is scored. The baselines (random clip, nearest neighbour) draw
+on the fold's training takes only. Scores come from motus_train.eval (one scorer): for each
+speaker and fold, the model's FGD against the random clip's and the nearest neighbour's,
+BeatAlign (model, random clip, capture), mean speed ratio, diversity (and the capture's), jerk
+ratio and joint-speed Hellinger distance (model, random clip, nearest neighbour), as the mean
+over seeds; then the mean over folds per speaker. Offline (the engine's render path) and, with
+--live, live; each with the model's output low-pass and without it (--smooth model 0).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import eval as E
+from . import folds, provenance
+
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_CORPORA = REPO / "training" / "runs" / "cv" / "eval"
+SPEAKERS = {"beat2_scott": "BEAT2 scott", "zeggs_actress": "ZEGGS"}
+# (column, system, metric) of the issue's table, plus the GENEA proxies.
+COLUMNS = (("fgd", "model", "fgd"), ("fgd_random", "random_clip", "fgd"), ("fgd_nn", "nearest_neighbour", "fgd"),
+           ("beat_align", "model", "beat_align"), ("beat_align_random", "random_clip", "beat_align"),
+           ("beat_align_capture", "reference", "beat_align"), ("speed_ratio", "model", "speed_ratio"),
+           ("diversity", "model", "diversity"), ("diversity_capture", "reference", "diversity"),
+           ("jerk_ratio", "model", "jerk_ratio"), ("speed_hellinger", "model", "speed_hellinger"),
+           ("speed_hellinger_random", "random_clip", "speed_hellinger"),
+           ("speed_hellinger_nn", "nearest_neighbour", "speed_hellinger"))
+
+
+class CVError(Exception):
+    pass
+
+
+def parse_models(specs: list[str]) -> dict[str, Path]:
+    out = {}
+    for s in specs:
+        fold, sep, path = s.partition("=")
+        if not sep or not path:
+            raise CVError(f"--model {s}: expected FOLD=FILE (folds: {', '.join(folds.FOLDS)})")
+        try:
+            folds.held_out(fold)
+        except ValueError as e:
+            raise CVError(f"--model {s}: {e}") from None
+        if fold in out:
+            raise CVError(f"--model {s}: fold {fold} given twice")
+        if not Path(path).is_file():
+            raise CVError(f"--model {s}: {path}: no such file")
+        out[fold] = Path(path)
+    return out
+
+
+def check_model(fold: str, model: Path, registry: dict | None = None) -> dict:
+    """The provenance record of a fold's model; CVError when it saw a held-out take or cannot tell."""
+    held = folds.held_out(fold)
+    seen, how = provenance.seen_takes(model, registry)
+    if seen is None:
+        raise CVError(f"fold {fold}: {model}: refused, its training takes are not known ({how})")
+    overlap = sorted(seen & held)
+    if overlap:
+        raise CVError(f"fold {fold}: {model}: refused, it trained on held-out take(s) {', '.join(overlap)} ({how})")
+    return {"model": str(model), "sha256": provenance.sha256(model), "held_out": sorted(held),
+            "trained_on": sorted(seen), "known_from": how}
+
+
+def fold_corpus(fold: str, folder: Path, src: Path):
+    """The fold's paired takes (baselines and held-out speech): built from src when missing."""
+    from . import corpus as C
+    from .corpus_build import build
+    held = folds.held_out(fold)
+    path = folder / fold
+    if not (path / "corpus.pkl").exists():
+        if not src.is_dir():
+            raise CVError(f"--data-src {src}: no such folder (the paired takes are read from it)")
+        build([src], path, log=lambda *_: None, val_files=held, paired_only=True)
+    c = C.load(str(path))
+    got = {provenance.take_name(x.name) for x in c.val if x.audio is not None}
+    trained = {provenance.take_name(x.name) for x in c.train if x.audio is not None}
+    if got != set(held) or trained & held:
+        raise CVError(f"{path}: holds out {sorted(got)}, not fold {fold}'s {sorted(held)}; delete it to rebuild")
+    return c, path
+
+
+def summarise(runs: list[dict]) -> dict:
+    """Per (mode, smoothing): a row per fold and take (mean over seeds, model FGD's range), and the
+    mean over folds per speaker."""
+    tables = {}
+    order = list(dict.fromkeys((r["mode"], r["smooth"]) for r in runs))   # as asked for
+    for key in order:
+        sel = [r for r in runs if (r["mode"], r["smooth"]) == key]
+        rows = []
+        for _, fold, take in sorted({(r["speaker"], r["fold"], r["take"]) for r in sel}):
+            rs = [r for r in sel if (r["fold"], r["take"]) == (fold, take)]
+            row = {"speaker": rs[0]["speaker"], "fold": fold, "take": take, "seeds": [r["seed"] for r in rs]}
+            for col, system, metric in COLUMNS:
+                row[col] = float(np.mean([r["scores"][system][metric] for r in rs]))
+            fg = [r["scores"]["model"]["fgd"] for r in rs]
+            row["fgd_min"], row["fgd_max"] = float(min(fg)), float(max(fg))
+            if rs[0].get("live"):
+                row["live_latency_p95_ms"] = float(np.max([r["live"]["latency_ms"]["p95"] for r in rs
+                                                           if "p95" in r["live"].get("latency_ms", {})] or [np.nan]))
+                row["live_deadline_misses"] = int(sum(r["live"].get("deadline_misses", 0) for r in rs))
+            rows.append(row)
+        means = []
+        for speaker in sorted({r["speaker"] for r in rows}):
+            rs = [r for r in rows if r["speaker"] == speaker]
+            m = {"speaker": speaker, "folds": [r["fold"] for r in rs]}
+            for col, _, _ in COLUMNS:
+                m[col] = float(np.mean([r[col] for r in rs]))
+            means.append(m)
+        tables[f"{key[0]}/smooth={key[1]}"] = {"mode": key[0], "smooth": key[1], "rows": rows, "mean": means}
+    return tables
+
+
+def markdown(result: dict) -> str:
+    head = ("| speaker | fold (held out) | model FGD [seeds] | random | NN | BeatAlign model | random | capture "
+            "| speed | diversity (capture) | jerk | Hellinger model | random | NN |")
+    out = [f"# Cross-validation (motus_train.cv): seeds {result['settings']['seeds']}"
+           + (f", first {result['settings']['seconds']} s of each take" if result["settings"]["seconds"] else ""), ""]
+    for fold, p in result["provenance"].items():
+        out.append(f"- fold {fold}: {p['model']} (sha256 {p['sha256'][:12]}), held out {', '.join(p['held_out'])}; "
+                   f"trained on none of them ({p['known_from']})")
+    for name, t in result["tables"].items():
+        out += ["", f"## {t['mode']}, output low-pass {t['smooth']}", "", head, "|" + "---|" * 14]
+
+        def line(r, label):
+            return (f"| {r['speaker']} | {label} | {r['fgd']:.1f}" + (f" [{r['fgd_min']:.1f}–{r['fgd_max']:.1f}]" if "fgd_min" in r else "")
+                    + f" | {r['fgd_random']:.1f} | {r['fgd_nn']:.1f} | {r['beat_align']:.3f} | {r['beat_align_random']:.3f}"
+                    f" | {r['beat_align_capture']:.3f} | {r['speed_ratio']:.2f} | {r['diversity']:.1f} ({r['diversity_capture']:.1f})"
+                    f" | {r['jerk_ratio']:.2f} | {r['speed_hellinger']:.3f} | {r['speed_hellinger_random']:.3f}"
+                    f" | {r['speed_hellinger_nn']:.3f} |")
+        out += [line(r, f"{r['fold']} ({r['take']})") for r in t["rows"]]
+        out += [line(m, "**mean over folds " + "+".join(m["folds"]) + "**") for m in t["mean"]]
+        if any("live_deadline_misses" in r for r in t["rows"]):
+            out += [""] + [f"- live, fold {r['fold']} {r['take']}: latency p95 {r['live_latency_p95_ms']:.0f} ms (worst seed), "
+                           f"{r['live_deadline_misses']} deadline misses" for r in t["rows"]]
+    return "\n".join(out) + "\n"
+
+
+def run_cv(models: dict[str, Path], seeds, smooths, modes, seconds: float, corpora: Path, src: Path,
+           fgd: str, threads: int, motus_bin: str, log=print) -> dict:
+    registry = provenance.registry()
+    prov = {fold: check_model(fold, m, registry) for fold, m in sorted(models.items())}   # refuse before scoring
+    runs = []
+    for fold, model in sorted(models.items()):
+        corpus, cpath = fold_corpus(fold, corpora, src)
+        for mode in modes:
+            for sm in smooths:
+                for seed in seeds:
+                    argv = ["--model", str(model), "--json", "-", "--seed", str(seed), "--threads", str(threads),
+                            "--corpus", str(cpath), "--data-src", str(src), "--fgd", fgd, "--motus-bin", motus_bin]
+                    argv += [] if sm == "model" else ["--smooth", str(sm)]
+                    argv += ["--live"] if mode == "live" else []
+                    args = E.build_parser().parse_args(argv)
+                    try:
+                        net, stats, ae = E.prepare(args)
+                        res = E.score_heldout(args, net, stats, ae, corpus, seconds)
+                    except E.EvalError as e:
+                        raise CVError(f"fold {fold}: {e}") from None
+                    for take, r in res.items():
+                        if take == "mean":
+                            continue
+                        clip = next(c for c in corpus.val if c.name == take)
+                        speaker = corpus.identities[clip.identity]
+                        scores = {s: r[s] for s in E.SYSTEMS}
+                        scores["reference"] = r["reference"]
+                        runs.append({"fold": fold, "mode": mode, "smooth": sm, "seed": seed, "take": take,
+                                     "speaker": SPEAKERS.get(speaker, speaker), "scores": scores,
+                                     **({"live": r["live"]} if "live" in r else {})})
+                        log(f"fold {fold} {mode} smooth={sm} seed {seed} {take}: FGD {r['model']['fgd']:.1f} "
+                            f"(random {r['random_clip']['fgd']:.1f}, NN {r['nearest_neighbour']['fgd']:.1f}), "
+                            f"speed {r['model']['speed_ratio']:.2f}")
+    return {"settings": {"folds": {f: sorted(folds.held_out(f)) for f in models}, "seeds": list(seeds),
+                         "smooth": list(smooths), "modes": list(modes), "seconds": seconds,
+                         "scorer": "motus_train.eval (evaluate_clip); offline: the engine's render path; "
+                                   "live: motus live --realtime"},
+            "provenance": prov, "runs": runs, "tables": summarise(runs)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", action="append", required=True, metavar="FOLD=FILE",
+                    help="the model that scores a fold (repeatable; folds: " + ", ".join(
+                        f"{f} holds out {' and '.join(sorted(t))}" for f, t in folds.FOLDS.items()) + ")")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--smooth", nargs="+", default=["model", "0"],
+                    help="output low-pass settings to score: 'model' (the file's) and/or a cutoff in Hz (0 = off)")
+    ap.add_argument("--live", action="store_true", help="also score `motus live --realtime` (takes as long as the speech)")
+    ap.add_argument("--live-only", action="store_true", help="score live only")
+    ap.add_argument("--seconds", type=float, default=0.0, help="only the first SECONDS of each held-out take (0 = whole)")
+    ap.add_argument("--corpora", default=str(DEFAULT_CORPORA),
+                    help="folder of the folds' paired-take caches (built from --data-src when missing)")
+    ap.add_argument("--data-src", default=str(E.DEFAULT_SRC))
+    ap.add_argument("--fgd", default=str(E.DEFAULT_FGD))
+    ap.add_argument("--motus-bin", default=str(REPO / "build" / "bin" / "motus"))
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--json", required=True)
+    ap.add_argument("--markdown")
+    args = ap.parse_args(argv)
+    try:
+        models = parse_models(args.model)
+        smooths = []
+        for s in args.smooth:
+            if s != "model":
+                try:
+                    v = float(s)
+                except ValueError:
+                    raise CVError(f"--smooth {s}: expected 'model' or a cutoff in Hz") from None
+                if not 0.0 <= v < 15.0:
+                    raise CVError(f"--smooth {s}: outside [0, 15) Hz")
+                s = f"{v:g}"
+            smooths.append(s)
+        if args.seconds < 0:
+            raise CVError(f"--seconds {args.seconds}: expected >= 0")
+        modes = ["live"] if args.live_only else ["offline"] + (["live"] if args.live else [])
+        import torch
+        torch.set_num_threads(args.threads)
+        result = run_cv(models, args.seeds, smooths, modes, args.seconds, Path(args.corpora), Path(args.data_src),
+                        args.fgd, args.threads, args.motus_bin)
+    except CVError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(result, indent=1))
+    text = markdown(result)
+    if args.markdown:
+        Path(args.markdown).write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

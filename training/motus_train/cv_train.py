@@ -1,0 +1,152 @@
+"""Train the cross-validation's fold models (issue #32): the shipped lineage, condensed, retrained
+from the LMM prior on a fold's split, one stage after the other, resumable at every checkpoint.
+
+  nice -n 19 python -m motus_train.cv_train --fold B --fold A --out runs/cv --threads 2
+
+Per fold, in <out>/<fold>/: corpus/ (corpus_build with the fold's takes held out), then the stages
+of training/recipes/sd8.toml: lineage_ft (from the prior), lineage_gd (lineage_ft distilled),
+sdA and sd8 (step distillation, as the shipped file's two rounds), each in <stage>/ckpt.pt with
+its log beside it, exported to <stage>.safetensors; model.safetensors is the fold model (sd8's
+export, with the shipped file's sampler and smoothing defaults). Run again, it skips what is done
+and resumes a stage from its last checkpoint (train saves every 100 steps). The prior is the
+shipped lineage's own (git 551069a), which saw Bandai and CMU only, so it serves every fold.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from . import corpus_build, folds, provenance, recipe
+
+REPO = Path(__file__).resolve().parents[2]
+PRIOR_REV = "551069a"   # the LMM pretraining the shipped lineage started from (training/HISTORY.md)
+PRIOR_FILE = "assets/models/default.safetensors"
+# The export flags of each stage's file, as the shipped lineage exported its own (training/HISTORY.md:
+# ft11 at w 3.5 with uncond speech; the distilled ones at w 1; sd8 with the shipped file's smoothing
+# and live defaults).
+STAGES = (("lineage_ft", ["--guidance", "3.5", "--uncond", "speech"]),
+          ("lineage_gd", ["--guidance", "1", "--uncond", "speech"]),
+          ("sdA", ["--guidance", "1", "--uncond", "speech"]),
+          ("sd8", ["--guidance", "1", "--uncond", "speech", "--smooth-hz", "4", "--live-steps", "8",
+                   "--live-guidance", "0.55"]))
+RECIPE = "sd8"
+
+
+def log(folder: Path, msg: str) -> None:
+    line = f"{time.strftime('%Y-%m-%d %H:%M:%S')} {msg}"
+    print(line, flush=True)
+    with open(folder / "driver.log", "a") as f:
+        f.write(line + "\n")
+
+
+def prior(out: Path) -> Path:
+    """The prior from git, checked against the registry's record of it."""
+    p = out / "prior.safetensors"
+    if not p.exists():
+        blob = subprocess.run(["git", "-C", str(REPO), "show", f"{PRIOR_REV}:{PRIOR_FILE}"], capture_output=True)
+        if blob.returncode != 0:
+            raise SystemExit(f"error: git show {PRIOR_REV}:{PRIOR_FILE}: {blob.stderr.decode().strip()}")
+        tmp = p.with_suffix(".part")
+        tmp.write_bytes(blob.stdout)
+        os.replace(tmp, p)
+    entry = provenance.registry().get(provenance.sha256(p))
+    if entry is None or entry["takes"]:
+        raise SystemExit(f"error: {p}: not the registered fold-neutral prior (git {PRIOR_REV})")
+    return p
+
+
+def fold_corpus(src: list[Path], folder: Path, fold: str) -> Path:
+    held = folds.held_out(fold)
+    path = folder / "corpus"
+    if not (path / "corpus.pkl").exists():
+        log(folder, f"building the corpus with {sorted(held)} held out")
+        corpus_build.build(src, path, log=lambda m: log(folder, m), val_files=held)
+    from . import corpus
+    c = corpus.load(str(path))
+    paired_val = {provenance.take_name(x.name) for x in c.val if x.audio is not None}
+    if paired_val != set(held) or provenance.corpus_takes(c) & held:
+        raise SystemExit(f"error: {path}: its held-out paired takes are {sorted(paired_val)}, not fold {fold}'s "
+                         f"{sorted(held)}; delete it to rebuild")
+    return path
+
+
+def ckpt_step(ckpt: Path) -> int:
+    import torch
+    return int(torch.load(ckpt, map_location="cpu", weights_only=False)["step"])
+
+
+def run(cmd: list[str], folder: Path) -> None:
+    log(folder, "run: " + " ".join(cmd))
+    rc = subprocess.call(cmd, cwd=REPO / "training")
+    if rc != 0:
+        raise SystemExit(f"error: exit {rc}: {' '.join(cmd)}")
+
+
+def stage(folder: Path, data: Path, name: str, export_flags: list[str], init: Path, teacher: Path | None,
+          threads: int) -> Path:
+    """Train (or resume) one stage to its recipe's step count and export it; the exported file."""
+    target = int(recipe.read(recipe.locate(RECIPE), name)["steps"])
+    ckpt = folder / name / "ckpt.pt"
+    exported = folder / f"{name}.safetensors"
+    py = sys.executable
+    common = ["--recipe", RECIPE, "--stage", name, "--data", str(data), "--threads", str(threads)]
+    done = ckpt_step(ckpt) if ckpt.exists() else 0
+    if done < target:
+        if ckpt.exists():
+            run([py, "-m", "motus_train.train", "--resume", str(ckpt), *common, "--steps", str(target - done)], folder)
+        else:
+            extra = ["--distill", str(teacher)] if teacher else []
+            run([py, "-m", "motus_train.train", *common, "--init", str(init), *extra, "--out", str(ckpt)], folder)
+        if ckpt_step(ckpt) < target:
+            raise SystemExit(f"error: {ckpt}: stopped before step {target}")
+    if not exported.exists() or exported.stat().st_mtime < ckpt.stat().st_mtime:
+        tmp = folder / f"{name}.part.safetensors"
+        run([py, "-m", "motus_train.export", "--checkpoint", str(ckpt), "--out", str(tmp), *export_flags], folder)
+        os.replace(tmp, exported)
+    return exported
+
+
+def train_fold(out: Path, src: list[Path], fold: str, threads: int) -> Path:
+    folder = out / fold
+    folder.mkdir(parents=True, exist_ok=True)
+    data = fold_corpus(src, folder, fold)
+    pre = prior(out)
+    ft = stage(folder, data, "lineage_ft", STAGES[0][1], pre, None, threads)
+    gd = stage(folder, data, "lineage_gd", STAGES[1][1], ft, ft, threads)
+    sda = stage(folder, data, "sdA", STAGES[2][1], gd, gd, threads)
+    sd8 = stage(folder, data, "sd8", STAGES[3][1], sda, gd, threads)
+    model = folder / "model.safetensors"
+    if not model.exists() or model.stat().st_mtime < sd8.stat().st_mtime:
+        tmp = folder / "model.part"
+        tmp.write_bytes(sd8.read_bytes())
+        os.replace(tmp, model)
+    log(folder, f"fold {fold} model: {model}")
+    return model
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--fold", action="append", choices=sorted(folds.FOLDS), required=True,
+                    help="fold to train (repeatable: trained in the order given)")
+    ap.add_argument("--out", default="runs/cv", help="folder of the fold runs (relative to training/)")
+    ap.add_argument("--src", action="append", help="data root (default ../shared/data)")
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args(argv)
+    out = (REPO / "training" / args.out) if not Path(args.out).is_absolute() else Path(args.out)
+    src = [Path(p).resolve() for p in (args.src or [REPO.parent / "shared" / "data"])]
+    for s in src:
+        if not s.is_dir():
+            print(f"error: --src {s}: no such folder", file=sys.stderr)
+            return 1
+    out.mkdir(parents=True, exist_ok=True)
+    for fold in args.fold:
+        train_fold(out, src, fold, args.threads)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""The cross-validation (motus_train.cv, issue #32): the folds hold whole paired takes out, a model
+that trained on a fold's held-out take is refused from its recorded provenance, and a tiny real
+run (the tiny random model, a few seconds of the real paired takes) gives the report's shape."""
+import dataclasses
+import json
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+from safetensors import safe_open
+from safetensors.numpy import load_file, save_file
+
+from motus_train import corpus, cv, export, folds, layouts, provenance, train
+
+ROOT = Path(__file__).resolve().parents[2]
+SHARED = ROOT.parent / "shared" / "data"
+TINY = ROOT / "tests" / "data" / "stream_tiny_random.safetensors"
+SHIPPED = ROOT / "assets" / "models" / "default.safetensors"
+needs_data = pytest.mark.skipif(not (SHARED / "paired").is_dir(), reason="../shared/data not present")
+
+
+def with_provenance(src: Path, out: Path, takes) -> Path:
+    """src's weights with a recorded provenance of `takes` (what train writes into motus.info)."""
+    with safe_open(str(src), "np") as f:
+        meta = dict(f.metadata())
+    info = json.loads(meta.get("motus.info", "{}"))
+    info["provenance"] = {"takes": sorted(takes), "unrecorded": []}
+    meta["motus.info"] = json.dumps(info)
+    save_file(load_file(str(src)), str(out), metadata=meta)
+    return out
+
+
+@needs_data
+def test_each_fold_holds_out_one_beat2_and_one_zeggs_take_whole(tmp_path):
+    paired = {provenance.take_name(t.name) for t in layouts.discover(SHARED / "paired") if t.wav is not None}
+    assert len(paired) == 4 and folds.paired_takes() == paired          # every paired take is some fold's
+    assert sum(len(t) for t in folds.FOLDS.values()) == len(paired)      # ... and only one fold's
+    for fold in folds.FOLDS:
+        c, _ = cv.fold_corpus(fold, tmp_path, SHARED)
+        val = [x for x in c.val if x.audio is not None]
+        assert {provenance.take_name(x.name) for x in val} == set(folds.held_out(fold))
+        assert sorted({x.source for x in val}) == ["beat2", "zeggs"]
+        trained = {provenance.take_name(x.name) for x in c.train if x.audio is not None}
+        assert trained == paired - folds.held_out(fold)                   # whole takes: no head, no mirror left
+        full = {x.name: x.frames for x in val}
+        for t in layouts.discover(SHARED / "paired"):
+            if t.wav is not None and provenance.take_name(t.name) in folds.held_out(fold):
+                assert t.name in full                                     # the mirror goes with its take
+
+
+def tiny_train(data_dir: Path, out: Path, init: Path | None = None) -> Path:
+    ck = out.with_suffix(".pt")
+    args = ["--phase", "finetune", "--size", "tiny", "--data", str(data_dir), "--out", str(ck), "--steps", "1",
+            "--eval-every", "100", "--device", "cpu", "--tokens", "240", "--max-frames", "60"]
+    assert train.main(args + (["--init", str(init)] if init else [])) == 0
+    assert export.main(["--checkpoint", str(ck), "--out", str(out)]) == 0
+    return out
+
+
+def write(c, folder: Path) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "corpus.pkl", "wb") as f:
+        pickle.dump(c, f)
+    return folder
+
+
+def test_a_model_that_trained_on_a_held_out_take_is_refused(tmp_path):
+    # A corpus whose training split holds fold A's BEAT2 take (as --val-tail would: its head).
+    c = corpus.synthetic(frames=120)
+    c.train[0] = dataclasses.replace(c.train[0], name="2_scott_0_2_2")
+    first = tiny_train(write(c, tmp_path / "with"), tmp_path / "first.safetensors")
+    assert "2_scott_0_2_2" in provenance.file_info(first)["provenance"]["takes"]
+    with pytest.raises(cv.CVError, match="fold A.*refused.*2_scott_0_2_2"):
+        cv.check_model("A", first)
+    assert cv.check_model("B", first)["trained_on"] == provenance.file_info(first)["provenance"]["takes"]
+    # Its descendant trained on a clean corpus inherits what it saw.
+    clean = write(corpus.synthetic(frames=120, seed=1), tmp_path / "clean")
+    second = tiny_train(clean, tmp_path / "second.safetensors", init=first)
+    with pytest.raises(cv.CVError, match="2_scott_0_2_2"):
+        cv.check_model("A", second)
+    # A lineage that cannot be told is refused, and the registry can vouch for a file by its hash.
+    with pytest.raises(cv.CVError, match="not known"):
+        cv.check_model("A", TINY)
+    third = tiny_train(clean, tmp_path / "third.safetensors", init=TINY)
+    with pytest.raises(cv.CVError, match="not known.*recorded nothing"):
+        cv.check_model("A", third)
+    reg = {provenance.sha256(TINY): {"name": "tiny", "takes": ["001_Neutral_0_x_1_0"]}}
+    assert cv.check_model("A", third, reg)
+    with pytest.raises(cv.CVError, match="001_Neutral_0_x_1_0"):
+        cv.check_model("B", third, reg)
+
+
+def test_the_shipped_model_scores_fold_a_only():
+    assert cv.check_model("A", SHIPPED)["known_from"].startswith("registry")
+    with pytest.raises(cv.CVError, match="refused.*2_scott_0_1_1"):
+        cv.check_model("B", SHIPPED)
+
+
+def test_provenance_take_names_fold_mirrors_and_tails():
+    assert provenance.take_name("001_Neutral_0_mirror_x_1_0") == "001_Neutral_0_x_1_0"
+    assert provenance.take_name("2_scott_0_1_1_mirrored") == "2_scott_0_1_1"
+    assert provenance.take_name("2_scott_0_2_2@tail") == "2_scott_0_2_2"
+
+
+@needs_data
+def test_report_on_a_tiny_real_run(tmp_path, capsys):
+    model = with_provenance(TINY, tmp_path / "tiny_b.safetensors", folds.held_out("A"))
+    out, md = tmp_path / "cv.json", tmp_path / "cv.md"
+    args = ["--model", f"B={model}", "--seeds", "0", "1", "--smooth", "4", "0", "--seconds", "6",
+            "--corpora", str(tmp_path / "corpora"), "--threads", "1", "--json", str(out), "--markdown", str(md)]
+    assert cv.main(args) == 0
+    res = json.loads(out.read_text())
+    held = folds.held_out("B")
+    assert res["provenance"]["B"]["held_out"] == sorted(held) and res["settings"]["seeds"] == [0, 1]
+    assert len(res["runs"]) == 2 * 2 * 2                                  # takes x seeds x smoothing
+    assert {r["take"] for r in res["runs"]} == held
+    assert list(res["tables"]) == ["offline/smooth=4", "offline/smooth=0"]
+    for t in res["tables"].values():
+        assert sorted(r["speaker"] for r in t["rows"]) == ["BEAT2 scott", "ZEGGS"]
+        assert sorted(m["speaker"] for m in t["mean"]) == ["BEAT2 scott", "ZEGGS"]
+        for r in t["rows"]:
+            assert r["seeds"] == [0, 1]
+            for col, system, metric in cv.COLUMNS:
+                assert np.isfinite(r[col]), col
+                want = np.mean([x["scores"][system][metric] for x in res["runs"]
+                                if x["take"] == r["take"] and x["smooth"] == t["smooth"]])
+                assert r[col] == pytest.approx(want)
+            assert r["fgd_min"] <= r["fgd"] <= r["fgd_max"]
+    # the low-pass (the tiny file has none of its own) is applied only where asked for
+    sm, raw = (res["tables"][k]["rows"][0]["jerk_ratio"] for k in ("offline/smooth=4", "offline/smooth=0"))
+    assert sm != raw
+    text = md.read_text()
+    assert text.count("| speaker | fold (held out) |") == 2 and text.count("mean over folds B") == 4
+    # the same model for fold A trained on A's held-out takes: refused, nothing written
+    assert cv.main(["--model", f"A={model}", "--json", str(tmp_path / "a.json"), "--corpora", str(tmp_path / "corpora")]) == 1
+    assert "refused" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
