@@ -135,3 +135,22 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
     # the same model for fold A trained on A's held-out takes: refused, nothing written
     assert cv.main(["--model", f"A={model}", "--json", str(tmp_path / "a.json"), "--corpora", str(tmp_path / "corpora")]) == 1
     assert "refused" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
+
+
+@needs_data
+def test_live_rows_carry_latency_and_follow_the_low_pass(tmp_path):
+    model = with_provenance(TINY, tmp_path / "tiny_b.safetensors", folds.held_out("A"))
+    build = Path(__import__("os").environ.get("MOTUS_BUILD", ROOT / "build"))
+    out = tmp_path / "live.json"
+    assert cv.main(["--model", f"B={model}", "--seeds", "0", "--smooth", "4", "0", "--seconds", "3", "--live-only",
+                    "--motus-bin", str(build / "bin" / "motus"), "--corpora", str(tmp_path / "corpora"),
+                    "--threads", "1", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert list(res["tables"]) == ["live/smooth=4", "live/smooth=0"]
+    for t in res["tables"].values():
+        for r in t["rows"]:
+            assert r["live_latency_p95_ms"] > 0 and r["live_deadline_misses"] >= 0
+    # the cutoff reaches motus live: its motion with and without the low-pass differs
+    jerk = {k: [r["jerk_ratio"] for r in t["rows"]] for k, t in res["tables"].items()}
+    assert jerk["live/smooth=4"] != jerk["live/smooth=0"]
+    assert all(r["live"].get("smoothing", {}).get("cutoff_hz", 0.0) == (4.0 if r["smooth"] == "4" else 0.0) for r in res["runs"])
