@@ -147,7 +147,10 @@ def markdown(result: dict) -> str:
         out += [line(m, "**mean over folds " + "+".join(m["folds"]) + "**") for m in t["mean"]]
         if any("live_deadline_misses" in r for r in t["rows"]):
             out += [""] + [f"- live, fold {r['fold']} {r['take']}: latency p95 {r['live_latency_p95_ms']:.0f} ms (worst seed), "
-                           f"{r['live_deadline_misses']} deadline misses" for r in t["rows"]]
+                           f"{r['live_deadline_misses']} deadline misses"
+                           # a window that missed its deadline is not the model's motion: live held the pose
+                           + (" (**not a measurement of the model: the machine could not keep real time**)"
+                              if r["live_deadline_misses"] else "") for r in t["rows"]]
     return "\n".join(out) + "\n"
 
 
