@@ -87,9 +87,10 @@ def run(cmd: list[str], folder: Path) -> None:
 
 
 def stage(folder: Path, data: Path, name: str, export_flags: list[str], init: Path, teacher: Path | None,
-          threads: int) -> Path:
+          threads: int, max_steps: int = 0) -> Path:
     """Train (or resume) one stage to its recipe's step count and export it; the exported file."""
     target = int(recipe.read(recipe.locate(RECIPE), name)["steps"])
+    target = min(target, max_steps) if max_steps else target
     ckpt = folder / name / "ckpt.pt"
     exported = folder / f"{name}.safetensors"
     py = sys.executable
@@ -100,7 +101,8 @@ def stage(folder: Path, data: Path, name: str, export_flags: list[str], init: Pa
             run([py, "-m", "motus_train.train", "--resume", str(ckpt), *common, "--steps", str(target - done)], folder)
         else:
             extra = ["--distill", str(teacher)] if teacher else []
-            run([py, "-m", "motus_train.train", *common, "--init", str(init), *extra, "--out", str(ckpt)], folder)
+            run([py, "-m", "motus_train.train", *common, "--init", str(init), *extra, "--out", str(ckpt),
+                 "--steps", str(target)], folder)
         if ckpt_step(ckpt) < target:
             raise SystemExit(f"error: {ckpt}: stopped before step {target}")
     if not exported.exists() or exported.stat().st_mtime < ckpt.stat().st_mtime:
@@ -110,15 +112,15 @@ def stage(folder: Path, data: Path, name: str, export_flags: list[str], init: Pa
     return exported
 
 
-def train_fold(out: Path, src: list[Path], fold: str, threads: int) -> Path:
+def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: int = 0) -> Path:
     folder = out / fold
     folder.mkdir(parents=True, exist_ok=True)
     data = fold_corpus(src, folder, fold)
     pre = prior(out)
-    ft = stage(folder, data, "lineage_ft", STAGES[0][1], pre, None, threads)
-    gd = stage(folder, data, "lineage_gd", STAGES[1][1], ft, ft, threads)
-    sda = stage(folder, data, "sdA", STAGES[2][1], gd, gd, threads)
-    sd8 = stage(folder, data, "sd8", STAGES[3][1], sda, gd, threads)
+    ft = stage(folder, data, "lineage_ft", STAGES[0][1], pre, None, threads, max_steps)
+    gd = stage(folder, data, "lineage_gd", STAGES[1][1], ft, ft, threads, max_steps)
+    sda = stage(folder, data, "sdA", STAGES[2][1], gd, gd, threads, max_steps)
+    sd8 = stage(folder, data, "sd8", STAGES[3][1], sda, gd, threads, max_steps)
     model = folder / "model.safetensors"
     if not model.exists() or model.stat().st_mtime < sd8.stat().st_mtime:
         tmp = folder / "model.part"
@@ -135,6 +137,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default="runs/cv", help="folder of the fold runs (relative to training/)")
     ap.add_argument("--src", action="append", help="data root (default ../shared/data)")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--max-steps", type=int, default=0,
+                    help="cap every stage at this many steps: a smoke run of the whole chain (use another --out)")
     args = ap.parse_args(argv)
     out = (REPO / "training" / args.out) if not Path(args.out).is_absolute() else Path(args.out)
     src = [Path(p).resolve() for p in (args.src or [REPO.parent / "shared" / "data"])]
@@ -144,7 +148,7 @@ def main(argv=None) -> int:
             return 1
     out.mkdir(parents=True, exist_ok=True)
     for fold in args.fold:
-        train_fold(out, src, fold, args.threads)
+        train_fold(out, src, fold, args.threads, args.max_steps)
     return 0
 
 
