@@ -423,7 +423,7 @@ def main(argv=None) -> int:
     ancestors = []
     if ckpt is not None:
         ancestors.append(("resume" if args.resume else "init", args.resume or args.init, ckpt.get("info")))
-    if spec and not args.resume:
+    if spec and (args.distill or not args.resume):
         ancestors.append(("teacher", spec["teacher"], provenance.file_info(spec["teacher"])))
     prov = provenance.record(data, ancestors)
 
