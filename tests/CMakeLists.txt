@@ -32,11 +32,16 @@ foreach(mod core stream motion model complete render vtuber batch)
 endforeach()
 
 # Each kernel path forced with MOTUS_ISA (runtime/model/cpu_features.h), against double-precision
-# references; a path this CPU lacks reports Skipped, by name ("not available on this CPU").
+# references; a path this CPU lacks reports Skipped, by name ("not available on this CPU"). The
+# generic run caps OpenBLAS too (its own cpuid pick, at load): Nehalem has no AVX.
 if(TARGET test_model)
   foreach(isa generic avx2 avx512)
+    set(env MOTUS_ISA=${isa})
+    if(isa STREQUAL "generic")
+      list(APPEND env OPENBLAS_CORETYPE=Nehalem)
+    endif()
     add_test(NAME ops_isa.${isa} COMMAND test_model --gtest_filter=OpsIsa.* WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
-    set_tests_properties(ops_isa.${isa} PROPERTIES ENVIRONMENT MOTUS_ISA=${isa} LABELS model TIMEOUT 600
+    set_tests_properties(ops_isa.${isa} PROPERTIES ENVIRONMENT "${env}" LABELS model TIMEOUT 600
       SKIP_REGULAR_EXPRESSION "not available on this CPU")
   endforeach()
 endif()

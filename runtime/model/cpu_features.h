@@ -11,7 +11,8 @@ namespace motus::ops {
 bool cpu_has_avx512();       // AVX-512 F/DQ/BW/VL + FMA: the fp32 kernels
 bool cpu_has_avx2();         // AVX2 + FMA: the fp32 kernels of CPUs without AVX-512
 
-// The kernels linear, attention and layer norm run: the best the CPU has, under MOTUS_ISA.
+// The kernels linear, attention and layer norm run: the best the CPU has, under MOTUS_ISA. The
+// ops take their kernels from the table built from this (kernel_table.h), never from cpuid.
 enum class KernelIsa { generic, avx2, avx512 };
 KernelIsa kernel_isa();
 const char* kernel_isa_name(KernelIsa isa);  // "generic", "avx2", "avx512"

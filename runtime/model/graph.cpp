@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "runtime/error.h"
+#include "runtime/model/kernel_table.h"
 
 namespace motus {
 
@@ -72,7 +73,7 @@ Graph::Graph(const Model& model)
   each_linear([&](PackedLinear& l) { max_in_ = std::max(max_in_, l.in); });
 }
 
-bool Graph::supports(Precision p) { return p == Precision::fp32 || cpu_has_avx512_bf16(); }
+bool Graph::supports(Precision p) { return p == Precision::fp32 || kernels().gemm_bf16_rows != nullptr; }
 
 void Graph::prepare(Precision p) {
   if (p == Precision::fp32) return;

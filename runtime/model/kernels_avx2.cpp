@@ -6,6 +6,8 @@
 // base 2, the normalisation folded into the output scaling.
 #include "runtime/model/kernels_avx2.h"
 
+#include "runtime/model/kernel_table.h"
+
 #include <immintrin.h>
 
 #include <algorithm>
@@ -131,6 +133,7 @@ Epi offset_rows(const Epi& e, int m) {
 }  // namespace
 
 MOTUS_AVX2 void gemm_f32_rows(const float* x, long ldx, int rows, const float* panel, int K, const Epi& e) {
+  note_kernel(KernelIsa::avx2);
   // Column blocks outside, rows inside: a 16-column slice of the panel (K x 64 B) stays in L1
   // while every row block of the task streams past it.
   for (int c0 = 0; c0 < e.cols; c0 += 16) {
@@ -257,6 +260,7 @@ MOTUS_AVX2 void pv_tile(const float* s, long Lp, const float* v, long ldv, int L
 
 MOTUS_AVX2 void attention_head(const float* q, long ldq, int Lq, const float* k, long ldk, const float* v, long ldv,
                                int Lk, int dh, float scale, float* out, long ldo, float* scratch) {
+  note_kernel(KernelIsa::avx2);
   const int Lp = (Lk + 15) / 16 * 16;
   const float scale2 = scale * 1.44269504088896341f;  // softmax in base 2: e^x = 2^(x log2 e)
   float* kt = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 31) & ~uintptr_t(31));
@@ -278,6 +282,7 @@ MOTUS_AVX2 void attention_head(const float* q, long ldq, int Lq, const float* k,
 }
 
 MOTUS_AVX2 void layer_norm_rows(const float* x, int rows, int C, const float* g, const float* b, float eps, float* y) {
+  note_kernel(KernelIsa::avx2);
   const int full = C & ~7;
   const __m256i tm = tail_mask(C - full);
   for (int r = 0; r < rows; ++r) {

@@ -6,6 +6,7 @@
 #include "runtime/model/kernels_avx512.h"
 
 #include "runtime/model/cpu_features.h"
+#include "runtime/model/kernel_table.h"
 
 #include <immintrin.h>
 
@@ -143,6 +144,7 @@ Epi offset_rows(const Epi& e, int m) {
 }  // namespace
 
 MOTUS_AVX512 void gemm_f32_rows(const float* x, long ldx, int rows, const float* panel, int K, const Epi& e) {
+  note_kernel(KernelIsa::avx512);
   int m = 0;
   for (; m + 6 <= rows; m += 6) tile_f32<6>(x + m * ldx, ldx, panel, K, offset_rows(e, m));
   const Epi t = offset_rows(e, m);
@@ -158,6 +160,7 @@ MOTUS_AVX512 void gemm_f32_rows(const float* x, long ldx, int rows, const float*
 
 MOTUS_AVX512_BF16 void gemm_bf16_rows(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2,
                                       const Epi& e) {
+  note_kernel(KernelIsa::avx512);
   int m = 0;
   for (; m + 6 <= rows; m += 6) tile_bf16<6>(a + m * lda, lda, panel, K2, offset_rows(e, m));
   const Epi t = offset_rows(e, m);
@@ -173,6 +176,7 @@ MOTUS_AVX512_BF16 void gemm_bf16_rows(const uint32_t* a, long lda, int rows, con
 
 MOTUS_AVX512_BF16 void to_bf16_pairs(const float* x, long ldx, int rows, int K, uint32_t* a, long lda, int K2,
                                      int pad_rows) {
+  note_kernel(KernelIsa::avx512);
   const int used = (K + 1) / 2;
   for (int r = 0; r < rows; ++r) {
     const float* xr = x + r * ldx;
@@ -199,6 +203,7 @@ MOTUS_AVX512_BF16 void to_bf16_pairs(const float* x, long ldx, int rows, int K, 
 
 MOTUS_AVX512_BF16 void to_bf16_split(const float* x, long ldx, int rows, int K, uint32_t* a, long lda, int K2,
                                      int pad_rows) {
+  note_kernel(KernelIsa::avx512);
   const int used = (K + 1) / 2;
   for (int r = 0; r < rows; ++r) {
     const float* xr = x + r * ldx;
@@ -251,13 +256,14 @@ struct alignas(64) TileConfig {
 }  // namespace
 
 MOTUS_AMX void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, float* c,
-                              const Epi& e, bool split) {
+                              const Epi& e) {
+  note_kernel(KernelIsa::avx512);
 #ifdef _WIN32
   // Never reached: amx_enable() is false on Windows, and GCC 12's tile load/store intrinsics take
   // the stride as a `long`, which is 32 bits there and not a valid address index.
   std::abort();
 #else
-  // Per 16-row group: tmm0-3 C (16 x 64 fp32), tmm4 A high part, tmm5 A low part (split), tmm6 B.
+  // Per 16-row group: tmm0-3 C (16 x 64 fp32), tmm4 A high part, tmm5 A low part, tmm6 B.
   TileConfig cfg;
   for (int t = 0; t < 8; ++t) {
     cfg.rows[t] = 16;
@@ -274,11 +280,11 @@ MOTUS_AMX void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint1
     for (int kk = 0; kk < K2; kk += 16) {
       const uint16_t* b = panel + static_cast<long>(kk) * 128;
       _tile_loadd(4, ag + kk, sa);
-      if (split) _tile_loadd(5, ag + K2 + kk, sa);
+      _tile_loadd(5, ag + K2 + kk, sa);
 #define MOTUS_AMX_COL(cb)                \
   _tile_loadd(6, b + (cb) * 32, 256);    \
   _tile_dpbf16ps(cb, 4, 6);              \
-  if (split) _tile_dpbf16ps(cb, 5, 6);
+  _tile_dpbf16ps(cb, 5, 6);
       MOTUS_AMX_COL(0)
       MOTUS_AMX_COL(1)
       MOTUS_AMX_COL(2)
@@ -406,6 +412,7 @@ MOTUS_AVX512 void pv_tile(const float* s, long Lp, const float* v, long ldv, int
 
 MOTUS_AVX512 void attention_head(const float* q, long ldq, int Lq, const float* k, long ldk, const float* v, long ldv,
                                  int Lk, int dh, float scale, float* out, long ldo, float* scratch) {
+  note_kernel(KernelIsa::avx512);
   const int Lp = (Lk + 63) / 64 * 64;
   const float scale2 = scale * 1.44269504088896341f;  // softmax in base 2: e^x = 2^(x log2 e)
   float* kt = reinterpret_cast<float*>((reinterpret_cast<uintptr_t>(scratch) + 63) & ~uintptr_t(63));
@@ -442,6 +449,7 @@ MOTUS_AVX512 void attention_head(const float* q, long ldq, int Lq, const float* 
 }
 
 MOTUS_AVX512 void layer_norm_rows(const float* x, int rows, int C, const float* g, const float* b, float eps, float* y) {
+  note_kernel(KernelIsa::avx512);
   for (int r = 0; r < rows; ++r) {
     const float* xr = x + static_cast<long>(r) * C;
     float* yr = y + static_cast<long>(r) * C;

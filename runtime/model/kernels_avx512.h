@@ -26,11 +26,10 @@ void gemm_bf16_rows(const uint32_t* a, long lda, int rows, const uint16_t* panel
 void to_bf16_pairs(const float* x, long ldx, int rows, int K, uint32_t* a, long lda, int K2, int pad_rows);
 
 // AMX (tdpbf16ps): rows <= 32 of `a` (32 rows present, zero-padded; K2 a multiple of 16) times a
-// bf16 panel; c is 32 x 64 floats of scratch. Needs amx_enable() to have succeeded.
-// split: each row of `a` holds K2 words of the high bf16 part then K2 of the low part
-// (x ~ hi + lo, to_bf16_split), and both are multiplied: near-fp32 activations, bf16 weights.
-void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, float* c, const Epi& e,
-                    bool split);
+// bf16 panel; c is 32 x 64 floats of scratch. Needs amx_enable() to have succeeded. Each row of
+// `a` holds K2 words of the high bf16 part then K2 of the low part (x ~ hi + lo, to_bf16_split),
+// and both are multiplied: near-fp32 activations, bf16 weights.
+void gemm_amx_block(const uint32_t* a, long lda, int rows, const uint16_t* panel, int K2, float* c, const Epi& e);
 // x to hi + lo bf16 pairs: row r = [hi: K2 words][lo: K2 words], padding as to_bf16_pairs.
 void to_bf16_split(const float* x, long ldx, int rows, int K, uint32_t* a, long lda, int K2, int pad_rows);
 // Asks the kernel for the AMX tile state (once per process); false if refused or absent.

@@ -1,26 +1,12 @@
 #include <algorithm>
-#include <cmath>
 
+#include "runtime/model/kernel_table.h"
 #include "runtime/model/ops.h"
-#include "runtime/model/target_clones.h"
-#include "runtime/model/vec_math.h"
 
 namespace motus::ops {
 
 namespace {
 constexpr long kChunk = 4096;
-
-MOTUS_CLONED_FN(void, gelu_erf, (float* x, long n), (x, n)) {
-  for (long i = 0; i < n; ++i) x[i] = 0.5f * x[i] * (1.0f + fast_erf(x[i] * 0.70710678118654752f));
-}
-
-MOTUS_CLONED_FN(void, gelu_tanh, (float* x, long n), (x, n)) {
-  for (long i = 0; i < n; ++i) {
-    const float u = 0.7978845608028654f * (x[i] + 0.044715f * x[i] * x[i] * x[i]);
-    const float th = 1.0f - 2.0f / (1.0f + fast_exp(2.0f * u));
-    x[i] = 0.5f * x[i] * (1.0f + th);
-  }
-}
 
 template <class F>
 void chunked(OpContext& ctx, long n, F&& f) {
@@ -33,7 +19,8 @@ void chunked(OpContext& ctx, long n, F&& f) {
 }  // namespace
 
 void gelu(OpContext& ctx, float* x, long n, bool tanh_approx) {
-  chunked(ctx, n, [&](long b, long len) { tanh_approx ? gelu_tanh(x + b, len) : gelu_erf(x + b, len); });
+  const auto f = tanh_approx ? kernels().gelu_tanh : kernels().gelu_erf;
+  chunked(ctx, n, [&](long b, long len) { f(x + b, len); });
 }
 
 }  // namespace motus::ops

@@ -5,31 +5,12 @@
 #include <algorithm>
 #include <cmath>
 
-#include "runtime/model/cpu_features.h"
+#include "runtime/model/kernel_table.h"
 #include "runtime/model/kernels_avx2.h"
 #include "runtime/model/kernels_avx512.h"
 #include "runtime/model/ops.h"
-#include "runtime/model/target_clones.h"
-#include "runtime/model/vec_math.h"
 
 namespace motus::ops {
-
-namespace {
-MOTUS_CLONED_FN(void, softmax_rows, (float* s, int rows, int cols), (s, rows, cols)) {
-  for (int r = 0; r < rows; ++r) {
-    float* row = s + static_cast<long>(r) * cols;
-    float m = row[0];
-    for (int c = 1; c < cols; ++c) m = row[c] > m ? row[c] : m;
-    float sum = 0;
-    for (int c = 0; c < cols; ++c) {
-      row[c] = fast_exp(row[c] - m);
-      sum += row[c];
-    }
-    const float inv = 1.0f / sum;
-    for (int c = 0; c < cols; ++c) row[c] *= inv;
-  }
-}
-}  // namespace
 
 long attention_scratch_floats(int Lq, int Lk) {
   return std::max({static_cast<long>(Lq) * Lk, avx512::attention_head_scratch_floats(Lk, 64),
@@ -45,26 +26,24 @@ void attention(OpContext& ctx, int B, int H, int dh, const float* q, int Lq, int
     ctx.trace->push_back(rec);
   }
   const float scale = 1.0f / std::sqrt(static_cast<float>(dh));
-  const KernelIsa isa = kernel_isa();
-  if (isa != KernelIsa::generic && dh <= 64) {
-    const bool wide = isa == KernelIsa::avx512;
+  const KernelTable& kt = kernels();
+  if (kt.attention_head && dh <= 64) {
+    const auto head = kt.attention_head;
     ctx.pool.parallel_for(B * H, [&](int t0, int t1, int worker) {
       Arena& scratch = ctx.scratch[worker];
       const size_t mark = scratch.mark();
-      float* s = scratch.alloc<float>(wide ? avx512::attention_head_scratch_floats(Lk, dh)
-                                           : avx2::attention_head_scratch_floats(Lk, dh));
-      auto head = wide ? avx512::attention_head : avx2::attention_head;
+      float* s = scratch.alloc<float>(kt.attention_head_scratch_floats(Lk, dh));
       for (int t = t0; t < t1; ++t) {
         const int b = t / H, h = t % H;
-        head(q + static_cast<long>(b) * Lq * ldq + h * dh, ldq, Lq,
-                               k + static_cast<long>(b) * Lk * ldk + h * dh, ldk,
-                               v + static_cast<long>(b) * Lk * ldv + h * dh, ldv, Lk, dh, scale,
-                               out + static_cast<long>(b) * Lq * ldo + h * dh, ldo, s);
+        head(q + static_cast<long>(b) * Lq * ldq + h * dh, ldq, Lq, k + static_cast<long>(b) * Lk * ldk + h * dh, ldk,
+             v + static_cast<long>(b) * Lk * ldv + h * dh, ldv, Lk, dh, scale,
+             out + static_cast<long>(b) * Lq * ldo + h * dh, ldo, s);
       }
       scratch.rewind(mark);
     });
     return;
   }
+  const auto softmax_rows = kt.softmax_rows;
   ctx.pool.parallel_for(B * H, [&](int t0, int t1, int worker) {
     Arena& scratch = ctx.scratch[worker];
     const size_t mark = scratch.mark();

@@ -10,8 +10,7 @@
 #include <cstring>
 
 #include "runtime/error.h"
-#include "runtime/model/kernels_avx2.h"
-#include "runtime/model/kernels_avx512.h"
+#include "runtime/model/kernel_table.h"
 
 namespace motus::ops {
 
@@ -38,7 +37,7 @@ PackedLinear::PackedLinear(std::initializer_list<LinearW> layers) : parts(layers
     if (l.b) std::copy(l.b, l.b + l.out, bias.begin() + col);
     col += l.out;
   }
-  if (kernel_isa() == KernelIsa::generic) return;
+  if (!kernels().gemm_f32_rows) return;  // the portable path multiplies the original layers
   panels.assign(static_cast<size_t>(P) * in * kPanel, 0.0f);
   col = 0;
   for (const LinearW& l : parts) {
@@ -51,7 +50,7 @@ PackedLinear::PackedLinear(std::initializer_list<LinearW> layers) : parts(layers
 }
 
 void PackedLinear::pack_bf16() {
-  if (!panels_bf16.empty() || !cpu_has_avx512_bf16()) return;
+  if (!panels_bf16.empty() || !kernels().gemm_bf16_rows) return;
   const int P = panel_count(), K2 = pairs();
   panels_bf16.assign(static_cast<size_t>(P) * K2 * kPanel * 2, 0);
   int col = 0;
@@ -108,7 +107,8 @@ void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ld
     e.gelu = ep == Epilogue::gelu;
     return e;
   };
-  if (p == Precision::bf16 && avx512::amx_enable()) {
+  const KernelTable& kt = kernels();
+  if (p == Precision::bf16 && kt.amx_enable && kt.amx_enable()) {
     // AMX: a task is 32 rows across every panel, so each row block is converted to bf16 once.
     const int K2 = l.pairs(), RB = (M + kAmxRows - 1) / kAmxRows;
     ctx.pool.parallel_for(RB, [&](int t0, int t1, int worker) {
@@ -116,44 +116,36 @@ void linear(OpContext& ctx, const PackedLinear& l, const float* x, int M, int ld
       const size_t mark = s.mark();
       // Activations as hi + lo bf16 (two tile products): weights are the only bf16 rounding left,
       // which took the sampled motion's max joint angle difference from ~1.1 to ~0.7 degrees.
-      const bool split = true;
-      const long lda = (split ? 2 * K2 : K2) + 16;  // rows not a multiple of 4 KiB apart
+      const long lda = 2 * K2 + 16;  // rows not a multiple of 4 KiB apart
       uint32_t* a = s.alloc<uint32_t>(static_cast<size_t>(kAmxRows) * lda);
       float* cbuf = s.alloc<float>(static_cast<size_t>(kAmxRows) * kPanel);
       for (int t = t0; t < t1; ++t) {
         const int m0 = t * kAmxRows, rows = std::min(kAmxRows, M - m0);
-        if (split)
-          avx512::to_bf16_split(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, kAmxRows);
-        else
-          avx512::to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, kAmxRows);
+        kt.to_bf16_split(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, kAmxRows);
         for (int pn = 0; pn < P; ++pn)
-          avx512::gemm_amx_block(a, lda, rows, l.panels_bf16.data() + static_cast<long>(pn) * K2 * kPanel * 2, K2, cbuf,
-                                 epi(m0, pn), split);
+          kt.gemm_amx_block(a, lda, rows, l.panels_bf16.data() + static_cast<long>(pn) * K2 * kPanel * 2, K2, cbuf,
+                            epi(m0, pn));
       }
       s.rewind(mark);
     });
     return;
   }
   const int RB = (M + kRowBlock - 1) / kRowBlock;
-  const bool avx512 = kernel_isa() == KernelIsa::avx512;
   ctx.pool.parallel_for(RB * P, [&](int t0, int t1, int worker) {
     for (int t = t0; t < t1; ++t) {
       const int rb = t / P, pn = t % P, m0 = rb * kRowBlock, rows = std::min(kRowBlock, M - m0);
       const avx512::Epi e = epi(m0, pn);
       if (p == Precision::fp32) {
         const float* panel = l.panels.data() + static_cast<long>(pn) * l.in * kPanel;
-        if (avx512)
-          avx512::gemm_f32_rows(x + static_cast<long>(m0) * ldx, ldx, rows, panel, l.in, e);
-        else
-          avx2::gemm_f32_rows(x + static_cast<long>(m0) * ldx, ldx, rows, panel, l.in, e);
+        kt.gemm_f32_rows(x + static_cast<long>(m0) * ldx, ldx, rows, panel, l.in, e);
       } else {
         Arena& s = ctx.scratch[worker];
         const size_t mark = s.mark();
         const int K2 = l.pairs();
         const long lda = K2 + 16;
         uint32_t* a = s.alloc<uint32_t>(static_cast<size_t>(rows) * lda);
-        avx512::to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, rows);
-        avx512::gemm_bf16_rows(a, lda, rows, l.panels_bf16.data() + static_cast<long>(pn) * K2 * kPanel * 2, K2, e);
+        kt.to_bf16_pairs(x + static_cast<long>(m0) * ldx, ldx, rows, l.in, a, lda, K2, rows);
+        kt.gemm_bf16_rows(a, lda, rows, l.panels_bf16.data() + static_cast<long>(pn) * K2 * kPanel * 2, K2, e);
         s.rewind(mark);
       }
     }

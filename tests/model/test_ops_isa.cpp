@@ -2,16 +2,21 @@
 // multiple of the panel, heads narrower than a vector): the packed linear with its fused
 // epilogues, attention and layer norm. ctest runs this file once per path with MOTUS_ISA set
 // (ops_isa.generic, ops_isa.avx2, ops_isa.avx512); a path this CPU cannot run is skipped by name.
+// Each run also counts which ISA's compiled code the kernels entered (kernel_table.h).
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
 
-#include "runtime/model/cpu_features.h"
-#include "runtime/model/ops.h"
 #include "ops_test_util.h"
+#include "runtime/model/cpu_features.h"
+#include "runtime/model/generator.h"
+#include "runtime/model/kernel_table.h"
+#include "runtime/model/model.h"
+#include "runtime/model/ops.h"
 #include "runtime/model/packed_linear.h"
 
 using namespace motus;
@@ -131,4 +136,66 @@ TEST(OpsIsa, LayerNormMatchesDoubleReference) {
     layer_norm(c2.ctx, x.data(), R, C, g.data(), b.data(), 1e-5f, x.data());  // in place
     EXPECT_EQ(x, y);
   }
+}
+
+// Every op and a whole sampled window (guided, with known frames; bf16 too where the CPU has
+// it) while the kernels count their entries: a capped run enters only its own ISA's code, so
+// MOTUS_ISA=generic executes none of motus' AVX2 or AVX-512 code.
+TEST(OpsIsa, EveryKernelCallRunsTheRequestedIsa) {
+  require_requested_isa();
+  const KernelIsa isa = kernel_isa();
+  count_kernels(true);
+  {
+    const int M = 50, K = 40, N = 70;
+    auto x = randv(static_cast<size_t>(M) * K, 1), w = randv(static_cast<size_t>(N) * K, 2, 0.1f), b = randv(N, 3);
+    PackedLinear pl({LinearW{w.data(), b.data(), N, K}});
+    std::vector<float> y(static_cast<size_t>(M) * N);
+    Ctx c(2);
+    linear(c.ctx, pl, x.data(), M, K, y.data(), N, nullptr, 0, Epilogue::gelu);
+    for (const int dh : {32, 80}) {  // 80: wider than the fused heads, the portable softmax
+      const int L = 19, C = 2 * dh;
+      auto q = randv(static_cast<size_t>(L) * C, 4 + dh);
+      std::vector<float> o(q.size());
+      attention(c.ctx, 1, 2, dh, q.data(), L, C, q.data(), q.data(), L, C, C, o.data(), C);
+    }
+    auto g = randv(K, 5), bb = randv(K, 6);
+    layer_norm(c.ctx, x.data(), M, K, g.data(), bb.data(), 1e-5f, x.data());
+    gelu(c.ctx, x.data(), static_cast<long>(M) * K, true);
+  }
+  auto model = Model::load(std::string(MOTUS_SOURCE_DIR) + "/tests/model/data/tiny_random.safetensors");
+  ThreadPool pool(2);
+  Generator gen(*model, pool, {1, 24});
+  const int T = 24, D = gen.rep_dim();
+  auto feats = randv(static_cast<size_t>(T) * 109, 7), known = randv(static_cast<size_t>(T) * D, 8);
+  std::vector<uint8_t> mask(T, 0);
+  mask[0] = mask[1] = 1;
+  WindowRequest r;
+  r.features = feats.data();
+  r.frames = T;
+  r.known = known.data();
+  r.known_mask = mask.data();
+  SamplerSettings s;
+  s.steps = 2;
+  s.guidance = 2.0f;
+  std::vector<WindowRequest> reqs{r};
+  gen.generate(reqs, s);
+  if (Generator::supports_precision("bf16")) {
+    s.precision = Precision::bf16;
+    gen.generate(reqs, s);
+  }
+  count_kernels(false);
+  const KernelCounts k = kernel_counts();
+  const uint64_t mine = isa == KernelIsa::generic ? k.generic : isa == KernelIsa::avx2 ? k.avx2 : k.avx512;
+  EXPECT_GT(mine, 0u) << kernel_isa_name(isa) << " kernels never ran";
+  EXPECT_EQ(k.generic + k.avx2 + k.avx512, mine)
+      << "under " << kernel_isa_name(isa) << ": generic " << k.generic << ", avx2 " << k.avx2 << ", avx512 " << k.avx512;
+}
+
+// MOTUS_ISA caps motus' own kernels. The portable path's matrix products are OpenBLAS's, which
+// picks its kernels from cpuid when it loads, under OPENBLAS_CORETYPE: ctest's ops_isa.generic
+// sets Nehalem (SSE4.2) beside MOTUS_ISA=generic, so nothing in that run uses AVX.
+TEST(OpsIsa, OpenBlasRunsTheCoreTheEnvironmentNames) {
+  const char* want = std::getenv("OPENBLAS_CORETYPE");
+  if (!want) GTEST_SKIP() << "OPENBLAS_CORETYPE unset: OpenBLAS runs its own pick, " << blas_core_name();
+  EXPECT_STRCASEEQ(blas_core_name(), want);
 }
