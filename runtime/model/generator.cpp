@@ -17,19 +17,34 @@
 
 namespace motus {
 
+// One batch of equal-length windows in flight: its requests and its buffers (normalised space,
+// from the Generator's arena). Rows [0, B) are the conditional pass, [B, 2B) guidance's
+// unconditional one.
+struct Chunk {
+  const WindowRequest* req = nullptr;
+  int B = 0, T = 0, B2 = 0;
+  long n = 0;  // B x T x rep_dim
+  bool guided = false, any_known = false;
+  float *x, *x0, *noise, *known, *kmask;  // B x T x D; kmask 1 where that element is known
+  float *x_in, *x0_all, *audio, *known_in, *kpart;  // B2 rows: the denoiser's batch
+  float *tvec, *keep, *present;
+  int *emo, *ident;
+};
+
 struct Generator::Impl {
   const Model& model;
   ThreadPool& pool;
   GeneratorOptions opt;
   Graph& graph;  // the model's shared packed weights
-  Schedule schedule;
+  DiffusionSampler sampler;
   Arena arena;
   std::vector<Arena> worker_scratch;
   GeneratorStats stats;
   bool warned_bf16 = false;
 
   Impl(const Model& m, ThreadPool& p, GeneratorOptions o)
-      : model(m), pool(p), opt(o), graph(m.graph()), schedule(Schedule::cosine(m.config().diffusion_steps, m.config().cosine_s)) {
+      : model(m), pool(p), opt(o), graph(m.graph()),
+        sampler(Schedule::cosine(m.config().diffusion_steps, m.config().cosine_s)) {
     if (opt.max_batch < 1 || opt.max_frames < 1) throw InputError("generator", "max_batch and max_frames must be >= 1");
     plan();
   }
@@ -39,7 +54,7 @@ struct Generator::Impl {
     auto f = [](size_t n) { return Arena::round_up(n * sizeof(float)); };
     const size_t BT = static_cast<size_t>(B) * T, B2 = 2 * B;
     return f(BT * c.rep_dim) * 5 + f(B2 * T * c.rep_dim) * 2 + f(B2 * T * c.audio_dim) + f(B2 * T * c.rep_dim) +
-           f(B2 * T) + f(B2) * 4 + f(c.diffusion_steps) + 1024;
+           f(B2 * T * c.n_parts()) + f(B2) * 5 + 1024;
   }
 
   void plan() {
@@ -49,6 +64,16 @@ struct Generator::Impl {
     for (auto& a : worker_scratch) a.reserve(sizeof(float) * graph.worker_scratch_floats(opt.max_frames));
   }
 
+  // run_chunk's parts, in the order it calls them.
+  Chunk alloc_chunk(const WindowRequest* req, int B, int T, bool guided);
+  void condition(Chunk& ch, Uncond uncond) const;
+  void draw_noise(const Chunk& ch, uint64_t stream, float* out) const;
+  void initial_noise(Chunk& ch) const;
+  void known_context(Chunk& ch) const;
+  ForwardInputs forward_inputs(const Chunk& ch) const;
+  void estimate_x0(Chunk& ch, const ForwardInputs& in, int k, float guidance, ops::Precision prec, ops::OpContext& ctx);
+  void denoise(Chunk& ch, const SamplerSettings& s, ops::Precision prec, ops::OpContext& ctx);
+  void write_outputs(const Chunk& ch, float* const* outs) const;
   void run_chunk(const WindowRequest* req, float* const* outs, int B, int T, const SamplerSettings& s, ops::Precision prec);
 };
 
@@ -123,147 +148,195 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
   }
 }
 
-void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, int B, int T, const SamplerSettings& s,
-                                ops::Precision prec) {
+namespace {
+// The model file's normalisation, the one place it is applied (in: speech and known motion; out:
+// the sampled motion).
+inline float normalise(float v, const float* mean, const float* sd, int j) { return (v - mean[j]) / sd[j]; }
+inline float denormalise(float v, const float* mean, const float* sd, int j) { return v * sd[j] + mean[j]; }
+}  // namespace
+
+Chunk Generator::Impl::alloc_chunk(const WindowRequest* req, int B, int T, bool guided) {
+  const ModelConfig& c = model.config();
+  const int D = c.rep_dim, A = c.audio_dim, P = c.n_parts();
+  Chunk ch;
+  ch.req = req;
+  ch.B = B, ch.T = T, ch.guided = guided, ch.B2 = guided ? 2 * B : B;
+  ch.n = static_cast<long>(B) * T * D;
+  const size_t rows2 = static_cast<size_t>(ch.B2) * T;
+  ch.x = arena.alloc<float>(ch.n);
+  ch.x0 = arena.alloc<float>(ch.n);
+  ch.noise = arena.alloc<float>(ch.n);
+  ch.known = arena.alloc<float>(ch.n);
+  ch.kmask = arena.alloc<float>(ch.n);
+  ch.x_in = arena.alloc<float>(rows2 * D);
+  ch.x0_all = arena.alloc<float>(rows2 * D);
+  ch.audio = arena.alloc<float>(rows2 * A);
+  ch.known_in = arena.alloc<float>(rows2 * D);
+  ch.kpart = arena.alloc<float>(rows2 * P);
+  ch.tvec = arena.alloc<float>(ch.B2);
+  ch.keep = arena.alloc<float>(ch.B2);
+  ch.present = arena.alloc<float>(ch.B2);
+  ch.emo = arena.alloc<int>(ch.B2);
+  ch.ident = arena.alloc<int>(ch.B2);
+  return ch;
+}
+
+// The denoiser's conditioning rows: normalised speech (or the empty-speech flag), style and the
+// conditional/unconditional flags, for both halves of a guided batch.
+void Generator::Impl::condition(Chunk& ch, Uncond uncond) const {
   const ModelConfig& c = model.config();
   const ModelWeights& W = model.weights();
-  const int D = c.rep_dim, A = c.audio_dim;
-  const bool guided = s.guidance != 1.0f;
-  const int B2 = guided ? 2 * B : B;
-  const long n = static_cast<long>(B) * T * D;
-  arena.reset();
-  ops::OpContext ctx{pool, worker_scratch};
-
-  float* x = arena.alloc<float>(n);
-  float* x0 = arena.alloc<float>(n);
-  float* noise = arena.alloc<float>(n);
-  float* known = arena.alloc<float>(n);
-  float* kmask = arena.alloc<float>(n);  // per element, 1 where that frame's part is known
-  float* x_in = arena.alloc<float>(static_cast<size_t>(B2) * T * D);
-  float* x0_all = arena.alloc<float>(static_cast<size_t>(B2) * T * D);
-  float* audio = arena.alloc<float>(static_cast<size_t>(B2) * T * A);
-  float* known_in = arena.alloc<float>(static_cast<size_t>(B2) * T * D);
-  const int P = c.n_parts();
-  float* kpart = arena.alloc<float>(static_cast<size_t>(B2) * T * P);
-  float* tvec = arena.alloc<float>(B2);
-  float* keep = arena.alloc<float>(B2);
-  float* present = arena.alloc<float>(B2);
-  const Uncond uncond = s.uncond == Uncond::Model ? c.uncond : s.uncond;
-  int* emo = arena.alloc<int>(B2);
-  int* ident = arena.alloc<int>(B2);
-  int* ts = arena.alloc<int>(c.diffusion_steps);
-
-  bool any_known = false;
-  for (int b = 0; b < B; ++b) {
-    const WindowRequest& r = req[b];
-    const long off = static_cast<long>(b) * T * D;
-    for (int k = 0; k < (guided ? 2 : 1); ++k) {
-      const int bb = b + k * B;
-      keep[bb] = k == 0 ? 1.0f : 0.0f;
-      present[bb] = r.speech && (k == 0 || uncond != Uncond::Speech) ? 1.0f : 0.0f;
-      emo[bb] = r.emotion;
-      ident[bb] = r.identity;
-      float* au = audio + static_cast<long>(bb) * T * A;
+  const int T = ch.T, A = c.audio_dim;
+  for (int b = 0; b < ch.B; ++b) {
+    const WindowRequest& r = ch.req[b];
+    for (int k = 0; k < (ch.guided ? 2 : 1); ++k) {
+      const int bb = b + k * ch.B;
+      ch.keep[bb] = k == 0 ? 1.0f : 0.0f;
+      ch.present[bb] = r.speech && (k == 0 || uncond != Uncond::Speech) ? 1.0f : 0.0f;
+      ch.emo[bb] = r.emotion;
+      ch.ident[bb] = r.identity;
+      float* au = ch.audio + static_cast<long>(bb) * T * A;
       if (!r.speech) {
         std::fill(au, au + static_cast<long>(T) * A, 0.0f);  // replaced by the empty speech token
         continue;
       }
       for (int f = 0; f < T; ++f)
-        for (int a = 0; a < A; ++a)
-          au[f * A + a] = (r.features[static_cast<long>(f) * A + a] - W.audio_mean[a]) / W.audio_std[a];
+        for (int a = 0; a < A; ++a) au[f * A + a] = normalise(r.features[static_cast<long>(f) * A + a], W.audio_mean, W.audio_std, a);
     }
-    if (r.initial_noise)
-      std::memcpy(x + off, r.initial_noise, sizeof(float) * T * D);
+  }
+}
+
+// Stream `stream` (noise.h) of every window's seed, window b at rows [b T, (b+1) T).
+void Generator::Impl::draw_noise(const Chunk& ch, uint64_t stream, float* out) const {
+  const long per = static_cast<long>(ch.T) * model.config().rep_dim;
+  for (int b = 0; b < ch.B; ++b) gaussian_noise(ch.req[b].seed, stream, out + b * per, per);
+}
+
+void Generator::Impl::initial_noise(Chunk& ch) const {
+  const long per = static_cast<long>(ch.T) * model.config().rep_dim;
+  for (int b = 0; b < ch.B; ++b) {
+    if (ch.req[b].initial_noise)
+      std::memcpy(ch.x + b * per, ch.req[b].initial_noise, sizeof(float) * per);
     else
-      gaussian_noise(r.seed, 0, x + off, static_cast<long>(T) * D);
+      gaussian_noise(ch.req[b].seed, 0, ch.x + b * per, per);
+  }
+}
+
+// Masked completion: the known frames (normalised), the per-part flags the denoiser reads and
+// the per-element mask the clamp and the output use.
+void Generator::Impl::known_context(Chunk& ch) const {
+  const ModelConfig& c = model.config();
+  const ModelWeights& W = model.weights();
+  const int T = ch.T, D = c.rep_dim, P = c.n_parts();
+  ch.any_known = false;
+  for (int b = 0; b < ch.B; ++b) {
+    const WindowRequest& r = ch.req[b];
+    const long off = static_cast<long>(b) * T * D;
     for (int f = 0; f < T; ++f) {
-      float* kp = kpart + (static_cast<long>(b) * T + f) * P;
+      float* kp = ch.kpart + (static_cast<long>(b) * T + f) * P;
       for (int q = 0; q < P; ++q) {
         const bool kn = r.known && (r.known_parts ? r.known_parts[static_cast<long>(f) * P + q] != 0 : r.known_mask[f] != 0);
         kp[q] = kn ? 1.0f : 0.0f;
-        any_known |= kn;
+        ch.any_known |= kn;
       }
       for (int j = 0; j < D; ++j) {
         const long e = off + static_cast<long>(f) * D + j;
         const bool kn = kp[c.column_part[j]] != 0.0f;
-        kmask[e] = kn ? 1.0f : 0.0f;
-        known[e] = kn ? (r.known[static_cast<long>(f) * D + j] - W.motion_mean[j]) / W.motion_std[j] : 0.0f;
+        ch.kmask[e] = kn ? 1.0f : 0.0f;
+        ch.known[e] = kn ? normalise(r.known[static_cast<long>(f) * D + j], W.motion_mean, W.motion_std, j) : 0.0f;
       }
     }
-    if (guided) std::memcpy(kpart + (static_cast<long>(b + B) * T) * P, kpart + static_cast<long>(b) * T * P, sizeof(float) * T * P);
+    if (ch.guided)
+      std::memcpy(ch.kpart + (static_cast<long>(b + ch.B) * T) * P, ch.kpart + static_cast<long>(b) * T * P,
+                  sizeof(float) * T * P);
   }
-  if (any_known)
-    for (int k = 0; k < (guided ? 2 : 1); ++k) std::memcpy(known_in + k * n, known, sizeof(float) * n);
+  if (ch.any_known)
+    for (int k = 0; k < (ch.guided ? 2 : 1); ++k) std::memcpy(ch.known_in + k * ch.n, ch.known, sizeof(float) * ch.n);
+}
 
-  // Steps, largest first (respaced; ddpm with steps <= 0 or N is the full chain).
-  int nts = 0;
-  {
-    const int want = (s.kind == Sampler::Ddpm && s.steps <= 0) ? c.diffusion_steps : s.steps;
-    nts = respaced_timesteps_into(c.diffusion_steps, want, ts);
-    std::reverse(ts, ts + nts);
-  }
-
+ForwardInputs Generator::Impl::forward_inputs(const Chunk& ch) const {
   ForwardInputs in;
-  in.batch = B2;
-  in.frames = T;
-  in.x_t = x_in;
-  in.t = tvec;
-  in.audio = audio;
-  in.emotion = emo;
-  in.identity = ident;
-  in.keep = keep;
-  in.audio_present = present;
-  if (any_known) {
-    in.known = known_in;
-    in.known_part = kpart;
+  in.batch = ch.B2;
+  in.frames = ch.T;
+  in.x_t = ch.x_in;
+  in.t = ch.tvec;
+  in.audio = ch.audio;
+  in.emotion = ch.emo;
+  in.identity = ch.ident;
+  in.keep = ch.keep;
+  in.audio_present = ch.present;
+  if (ch.any_known) {
+    in.known = ch.known_in;
+    in.known_part = ch.kpart;
   }
-  const auto& ac = schedule.alphas_cumprod;
-  for (int k = 0; k < nts; ++k) {
-    const int t = ts[k], tp = k + 1 < nts ? ts[k + 1] : -1;
-    const double ab = ac[t], abp = tp >= 0 ? ac[tp] : 1.0;
-    if (any_known) {
-      for (int b = 0; b < B; ++b) gaussian_noise(req[b].seed, 2 + 2 * k, noise + static_cast<long>(b) * T * D, static_cast<long>(T) * D);
-      clamp_known(x, known, kmask, noise, n, ab);
-    }
-    for (int q = 0; q < (guided ? 2 : 1); ++q) std::memcpy(x_in + q * n, x, sizeof(float) * n);
-    for (int b = 0; b < B2; ++b) tvec[b] = static_cast<float>(t);
-    const auto t0 = std::chrono::steady_clock::now();
-    graph.forward(in, x0_all, arena, ctx, prec);
-    stats.forward_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    stats.forwards += B2;
-    stats.gflop += B2 * model.flops_per_forward(T) * 1e-9;
-    if (guided) {
-      const float w = s.guidance;
-      for (long e = 0; e < n; ++e) x0[e] = x0_all[n + e] + w * (x0_all[e] - x0_all[n + e]);
-    } else {
-      std::memcpy(x0, x0_all, sizeof(float) * n);
-    }
-    if (c.predicts_v) {
-      // Guidance is linear, so combining the v outputs first and converting once is the same as
-      // converting both passes.
-      const float sab = static_cast<float>(std::sqrt(ab)), s1ab = static_cast<float>(std::sqrt(1.0 - ab));
-      for (long e = 0; e < n; ++e) x0[e] = sab * x[e] - s1ab * x0[e];
-    }
-    if (tp < 0) {
-      std::memcpy(x, x0, sizeof(float) * n);
-      break;
-    }
-    if (s.kind == Sampler::Ddim) {
-      ddim_step(x, x0, n, ab, abp, x);
-    } else {
-      for (int b = 0; b < B; ++b) gaussian_noise(req[b].seed, 1 + 2 * k, noise + static_cast<long>(b) * T * D, static_cast<long>(T) * D);
-      ddpm_step(x, x0, noise, n, ab, abp, x);
-    }
+  return in;
+}
+
+// ch.x0 = the denoiser's estimate of x0 from ch.x at step k, guidance applied.
+void Generator::Impl::estimate_x0(Chunk& ch, const ForwardInputs& in, int k, float guidance, ops::Precision prec,
+                                  ops::OpContext& ctx) {
+  const long n = ch.n;
+  for (int q = 0; q < (ch.guided ? 2 : 1); ++q) std::memcpy(ch.x_in + q * n, ch.x, sizeof(float) * n);
+  for (int b = 0; b < ch.B2; ++b) ch.tvec[b] = static_cast<float>(sampler.timestep(k));
+  const auto t0 = std::chrono::steady_clock::now();
+  graph.forward(in, ch.x0_all, arena, ctx, prec);
+  stats.forward_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  stats.forwards += ch.B2;
+  stats.gflop += ch.B2 * model.flops_per_forward(ch.T) * 1e-9;
+  if (ch.guided) {
+    const float w = guidance;
+    const float* cond = ch.x0_all;
+    const float* uncond = ch.x0_all + n;
+    for (long e = 0; e < n; ++e) ch.x0[e] = uncond[e] + w * (cond[e] - uncond[e]);
+  } else {
+    std::memcpy(ch.x0, ch.x0_all, sizeof(float) * n);
   }
-  for (int b = 0; b < B; ++b) {
+  // Guidance is linear, so combining the v outputs first and converting once is the same as
+  // converting both passes.
+  if (model.config().predicts_v) sampler.x0_from_v(k, ch.x, ch.x0, ch.x0, n);
+}
+
+// The reverse chain, one loop for every sampler (sampler.h); noise streams as noise.h numbers them.
+void Generator::Impl::denoise(Chunk& ch, const SamplerSettings& s, ops::Precision prec, ops::OpContext& ctx) {
+  sampler.set_timesteps(s.kind, s.steps);
+  const ForwardInputs in = forward_inputs(ch);
+  for (int k = 0; k < sampler.count(); ++k) {
+    if (ch.any_known) {
+      draw_noise(ch, 2 + 2 * k, ch.noise);
+      sampler.add_noise(k, ch.known, ch.noise, ch.kmask, ch.x, ch.n);
+    }
+    estimate_x0(ch, in, k, s.guidance, prec, ctx);
+    // ch.x0 is final here: a further guidance term on it (retrieved capture, #32) enters at this
+    // point, in normalised space, before the step integrates it.
+    if (sampler.draws_noise(k)) draw_noise(ch, 1 + 2 * k, ch.noise);
+    sampler.step(k, ch.x0, ch.noise, ch.x, ch.n);
+  }
+}
+
+void Generator::Impl::write_outputs(const Chunk& ch, float* const* outs) const {
+  const ModelWeights& W = model.weights();
+  const int D = model.config().rep_dim;
+  for (int b = 0; b < ch.B; ++b) {
     float* o = outs[b];
-    const long off = static_cast<long>(b) * T * D;
-    for (long e = 0; e < static_cast<long>(T) * D; ++e) {
+    const long off = static_cast<long>(b) * ch.T * D;
+    for (long e = 0; e < static_cast<long>(ch.T) * D; ++e) {
       const int j = static_cast<int>(e % D);
       // Known frames are returned exactly as given.
-      o[e] = kmask[off + e] != 0.0f ? req[b].known[e] : x[off + e] * W.motion_std[j] + W.motion_mean[j];
+      o[e] = ch.kmask[off + e] != 0.0f ? ch.req[b].known[e] : denormalise(ch.x[off + e], W.motion_mean, W.motion_std, j);
     }
   }
+}
+
+void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, int B, int T, const SamplerSettings& s,
+                                ops::Precision prec) {
+  arena.reset();
+  ops::OpContext ctx{pool, worker_scratch};
+  Chunk ch = alloc_chunk(req, B, T, s.guidance != 1.0f);
+  condition(ch, s.uncond == Uncond::Model ? model.config().uncond : s.uncond);
+  initial_noise(ch);
+  known_context(ch);
+  denoise(ch, s, prec, ctx);
+  write_outputs(ch, outs);
 }
 
 }  // namespace motus

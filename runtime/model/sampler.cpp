@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cfenv>
 #include <cmath>
+#include <cstring>
 #include <string>
+#include <utility>
 
 #include "runtime/error.h"
 
@@ -67,6 +69,39 @@ void clamp_known(float* x, const float* known, const float* mask, const float* e
   const float sab = static_cast<float>(std::sqrt(ab)), s1ab = static_cast<float>(std::sqrt(1 - ab));
   for (long i = 0; i < n; ++i)
     if (mask[i] != 0.0f) x[i] = sab * known[i] + s1ab * eps[i];
+}
+
+DiffusionSampler::DiffusionSampler(Schedule schedule) : schedule_(std::move(schedule)) {
+  timesteps_.reserve(schedule_.steps());
+}
+
+void DiffusionSampler::set_timesteps(Sampler kind, int steps) {
+  kind_ = kind;
+  timesteps_.resize(schedule_.steps());  // within the reserve: no allocation
+  timesteps_.resize(respaced_timesteps_into(schedule_.steps(), steps, timesteps_.data()));
+  std::reverse(timesteps_.begin(), timesteps_.end());
+}
+
+void DiffusionSampler::add_noise(int k, const float* x0, const float* eps, const float* mask, float* x, long n) const {
+  clamp_known(x, x0, mask, eps, n, alpha_bar(k));
+}
+
+void DiffusionSampler::x0_from_v(int k, const float* x_t, const float* v, float* x0, long n) const {
+  const double ab = alpha_bar(k);
+  const float sab = static_cast<float>(std::sqrt(ab)), s1ab = static_cast<float>(std::sqrt(1.0 - ab));
+  for (long e = 0; e < n; ++e) x0[e] = sab * x_t[e] - s1ab * v[e];
+}
+
+void DiffusionSampler::step(int k, const float* x0, const float* z, float* x, long n) const {
+  if (k + 1 >= count()) {
+    std::memcpy(x, x0, sizeof(float) * n);
+    return;
+  }
+  const double ab = alpha_bar(k), ab_prev = alpha_bar(k + 1);
+  if (kind_ == Sampler::Ddim)
+    ddim_step(x, x0, n, ab, ab_prev, x);
+  else
+    ddpm_step(x, x0, z, n, ab, ab_prev, x);
 }
 
 }  // namespace motus
