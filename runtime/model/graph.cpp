@@ -118,7 +118,7 @@ size_t Graph::scratch_bytes(int B, int T) const {
   auto f = [](size_t n) { return Arena::round_up(n * sizeof(float)); };
   size_t s = 0;
   s += f(B * c.style_dim()) + f(B * d) * 3 + f(B * a) * 2;  // style matrix, tokens, time
-  if (c.detail_taps) s += f(c.rep_dim) * 2 + f(c.rep_dim * c.detail_taps);  // detail gains, sums, taps
+  if (c.detail_taps) s += f(c.rep_dim) + f(T * c.rep_dim) + f(c.rep_dim * c.detail_taps);  // detail gains, conv, taps
   s += f(B * L * d) * 2 + f(B * L * a);                     // xm, xa (width d), audio branch
   s += f(B * L * d) * 2;                                    // ln_q, ln_kv
   s += f(B * L * d) + f(B * L * c.ffn);                     // fused, fuse FFN
@@ -141,17 +141,11 @@ struct Graph::Shape {
 
 void Graph::style_tokens(const ForwardInputs& in, const Shape& s, Arena& arena, OpContext& ctx, float*& zs_m,
                          float*& zs_a) const {
-  // Style matrix m[i*Ee + j] = id[i] * emo[j] * keep, and its two tokens.
+  // The style matrix (identity x emotion outer product, times keep) and its two tokens.
   const ModelConfig& c = model_.config();
   const ModelWeights& W = model_.weights();
-  const int S = c.style_dim(), Ee = c.emotion_dim, Ei = c.identity_dim;
-  float* m = arena.alloc<float>(static_cast<size_t>(s.B) * S);
-  for (int b = 0; b < s.B; ++b) {
-    const float* id = W.identity_emb + static_cast<long>(in.identity[b]) * Ei;
-    const float* em = W.emotion_emb + static_cast<long>(in.emotion[b]) * Ee;
-    for (int i = 0; i < Ei; ++i)
-      for (int j = 0; j < Ee; ++j) m[static_cast<long>(b) * S + i * Ee + j] = id[i] * em[j] * in.keep[b];
-  }
+  float* m = arena.alloc<float>(static_cast<size_t>(s.B) * c.style_dim());
+  style_matrix(W.identity_emb, c.identity_dim, in.identity, W.emotion_emb, c.emotion_dim, in.emotion, in.keep, s.B, m);
   zs_m = arena.alloc<float>(static_cast<size_t>(s.B) * s.d);
   zs_a = arena.alloc<float>(static_cast<size_t>(s.B) * s.a);
   lin(ctx, pk_.style_to_motion, m, s.B, zs_m);
@@ -165,16 +159,9 @@ void Graph::time_tokens(const ForwardInputs& in, const Shape& s, Arena& arena, O
   float* pe = arena.alloc<float>(static_cast<size_t>(B) * d);
   zt_m = arena.alloc<float>(static_cast<size_t>(B) * d);
   zt_a = arena.alloc<float>(static_cast<size_t>(B) * s.a);
-  for (int b = 0; b < B; ++b)
-    for (int i = 0; i < d / 2; ++i) {
-      // float32 steps as in the twin: w = exp(2i * (-ln(10000)/d)), angle = t * w.
-      const float wi = std::exp(static_cast<float>(2 * i) * (-std::log(10000.0f) / static_cast<float>(d)));
-      const float ang = in.t[b] * wi;
-      pe[static_cast<long>(b) * d + 2 * i] = std::sin(ang);
-      pe[static_cast<long>(b) * d + 2 * i + 1] = std::cos(ang);
-    }
+  timestep_embedding(in.t, B, d, pe);
   lin(ctx, pk_.time_mlp0, pe, B, zt_m);
-  for (long i = 0; i < static_cast<long>(B) * d; ++i) zt_m[i] = zt_m[i] / (1.0f + std::exp(-zt_m[i]));
+  silu(zt_m, static_cast<long>(B) * d);
   std::memcpy(pe, zt_m, sizeof(float) * B * d);
   lin(ctx, pk_.time_mlp2, pe, B, zt_m);
   lin(ctx, pk_.time_to_audio, zt_m, B, zt_a);
@@ -221,27 +208,11 @@ float* Graph::audio_branch(const ForwardInputs& in, const Shape& s, const float*
   const int B = s.B, T = s.T, L = s.L, a = s.a, d = s.d;
   // Sequences with no speech and no style (guidance's unconditional half when it drops the
   // speech) at the same step have the same tokens: the branch runs once for each such group and
-  // the result is copied (every op is row-independent, so the copy is bit-identical). Offline
-  // batches of 4 guided windows run 5 audio sequences instead of 8.
-  int* slot = arena.alloc<int>(static_cast<size_t>(B));  // b's row in the unique set
-  int* first = arena.alloc<int>(static_cast<size_t>(B));  // the unique set's sequences
-  int U = 0;
-  for (int b = 0; b < B; ++b) {
-    const bool blank = in.audio_present && in.audio_present[b] == 0.0f && in.keep[b] == 0.0f;
-    slot[b] = -1;
-    if (blank)
-      for (int u = 0; u < U; ++u) {
-        const int f = first[u];
-        if (in.audio_present[f] == 0.0f && in.keep[f] == 0.0f && in.t[f] == in.t[b]) {
-          slot[b] = u;
-          break;
-        }
-      }
-    if (slot[b] < 0) {
-      slot[b] = U;
-      first[U++] = b;
-    }
-  }
+  // the result is copied. Offline batches of 4 guided windows run 5 audio sequences instead of 8.
+  int* slot = arena.alloc<int>(static_cast<size_t>(B));
+  int* first = arena.alloc<int>(static_cast<size_t>(B));
+  const auto blank = [&](int b) { return in.audio_present && in.audio_present[b] == 0.0f && in.keep[b] == 0.0f; };
+  const int U = unique_rows(B, slot, first, [&](int b, int f) { return blank(b) && blank(f) && in.t[f] == in.t[b]; });
   float* xa_small = arena.alloc<float>(static_cast<size_t>(B) * L * a);
   for (int u = 0; u < U; ++u) {
     const int b = first[u];
@@ -259,11 +230,7 @@ float* Graph::audio_branch(const ForwardInputs& in, const Shape& s, const float*
   encoder(pk_.audio_enc, xa_small, U, L, a, c.audio_heads, arena, ctx, p);
   float* xa = arena.alloc<float>(static_cast<size_t>(B) * L * d);
   lin(ctx, pk_.audio_to_motion, xa_small, U * L, xa, p);
-  // Spread the unique rows out, last first: slot[b] <= b, and every reader of row u comes at or
-  // after u's first sequence, so no row is overwritten before it has been copied.
-  const size_t row = sizeof(float) * static_cast<size_t>(L) * d;
-  for (int b = B - 1; b >= 0; --b)
-    if (slot[b] != b) std::memcpy(xa + static_cast<long>(b) * L * d, xa + static_cast<long>(slot[b]) * L * d, row);
+  spread_rows(xa, slot, B, static_cast<size_t>(L) * d);
   return xa;
 }
 
@@ -349,39 +316,17 @@ void Graph::forward(const ForwardInputs& in, float* out, Arena& arena, OpContext
 }
 
 void Graph::detail(const ForwardInputs& in, const float* te, float* out, Arena& arena) const {
-  // out += g ⊙ (conv(x_t) − out), g = detail_gain(te) per window; the conv runs along time per
-  // column with replicated edges (PyTorch's padding_mode "replicate"). O(B T D taps): a rounding
-  // error next to the trunk, so plain loops (along columns, which the compiler vectorises).
+  // out += g * (conv(x_t) - out), g = detail_gain(te) per window: a learnt, step-dependent blend
+  // towards a short convolution of the noisy input.
   const ModelConfig& c = model_.config();
   const ModelWeights& W = model_.weights();
-  const int B = in.batch, T = in.frames, D = c.rep_dim, d = c.d_model, k = c.detail_taps, h = k / 2;
+  const int B = in.batch, T = in.frames, D = c.rep_dim, d = c.d_model;
   float* g = arena.alloc<float>(static_cast<size_t>(D));
-  float* acc = arena.alloc<float>(static_cast<size_t>(D));
-  // Taps transposed to [q][j], so the inner loops run along contiguous columns and vectorise;
-  // each element still sums its taps from the bias in tap order, as the twin does.
-  float* wt = arena.alloc<float>(static_cast<size_t>(D) * k);
-  for (int j = 0; j < D; ++j)
-    for (int q = 0; q < k; ++q) wt[static_cast<long>(q) * D + j] = W.detail_w[j * k + q];
+  float* conv = arena.alloc<float>(static_cast<size_t>(T) * D);
   for (int b = 0; b < B; ++b) {
-    const float* tb = te + static_cast<long>(b) * d;
-    for (int j = 0; j < D; ++j) {
-      const float* wr = W.detail_gain.w + static_cast<long>(j) * d;
-      float a = W.detail_gain.b[j];
-      for (int i = 0; i < d; ++i) a += wr[i] * tb[i];
-      g[j] = a;
-    }
-    const float* xt = in.x_t + static_cast<long>(b) * T * D;
-    float* ob = out + static_cast<long>(b) * T * D;
-    for (int f = 0; f < T; ++f) {
-      std::memcpy(acc, W.detail_b, sizeof(float) * D);
-      for (int q = 0; q < k; ++q) {
-        const float* xr = xt + static_cast<long>(std::clamp(f + q - h, 0, T - 1)) * D;
-        const float* wq = wt + static_cast<long>(q) * D;
-        for (int j = 0; j < D; ++j) acc[j] += wq[j] * xr[j];
-      }
-      float* o = ob + static_cast<long>(f) * D;
-      for (int j = 0; j < D; ++j) o[j] += g[j] * (acc[j] - o[j]);
-    }
+    linear_row(W.detail_gain.w, W.detail_gain.b, D, d, te + static_cast<long>(b) * d, g);
+    conv_time(in.x_t + static_cast<long>(b) * T * D, T, D, W.detail_w, W.detail_b, c.detail_taps, conv, arena);
+    lerp_rows(out + static_cast<long>(b) * T * D, conv, g, T, D);
   }
 }
 

@@ -36,4 +36,13 @@ void linear(OpContext& ctx, const float* x, int M, int K, int ldx, const float* 
   });
 }
 
+void linear_row(const float* w, const float* b, int N, int K, const float* x, float* y) {
+  for (int j = 0; j < N; ++j) {
+    const float* wr = w + static_cast<long>(j) * K;
+    float a = b[j];
+    for (int i = 0; i < K; ++i) a += wr[i] * x[i];
+    y[j] = a;
+  }
+}
+
 }  // namespace motus::ops

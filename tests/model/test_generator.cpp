@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <new>
 #include <random>
@@ -15,6 +16,7 @@
 
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "runtime/model/sampler.h"
 #include "runtime/thread_pool.h"
 
 // Counts every heap allocation made by this test binary (all threads).
@@ -214,4 +216,45 @@ TEST(Generator, BatchedWindowsEqualOneAtATime) {
       EXPECT_EQ(alone[0], together[i]) << "window " << i;
     }
   }
+}
+
+// The sampler's loop contract (sampler.h): timesteps largest first, noise only where DDPM
+// integrates it, the last step returns x0 itself, and the clamp touches only masked elements.
+TEST(DiffusionSampler, OwnsTheTimestepsAndTheStepArithmetic) {
+  motus::DiffusionSampler ddim(motus::Schedule::cosine(1000, 0.008));
+  ddim.set_timesteps(motus::Sampler::Ddim, 8);
+  ASSERT_EQ(ddim.count(), 8);
+  EXPECT_EQ(ddim.timestep(0), 999);
+  EXPECT_EQ(ddim.timestep(7), 0);
+  for (int k = 1; k < ddim.count(); ++k) {
+    EXPECT_LT(ddim.timestep(k), ddim.timestep(k - 1));
+    EXPECT_GT(ddim.alpha_bar(k), ddim.alpha_bar(k - 1));
+    EXPECT_FALSE(ddim.draws_noise(k));
+  }
+  motus::DiffusionSampler ddpm(motus::Schedule::cosine(1000, 0.008));
+  ddpm.set_timesteps(motus::Sampler::Ddpm, 5);
+  EXPECT_TRUE(ddpm.draws_noise(0));
+  EXPECT_FALSE(ddpm.draws_noise(4));
+  EXPECT_THROW(ddpm.set_timesteps(motus::Sampler::Ddpm, 1001), motus::InputError);
+
+  const long n = 6;
+  std::vector<float> x = {1, 2, 3, 4, 5, 6}, x0 = {0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 0.5f}, z(n, 0.25f);
+  std::vector<float> mask = {1, 0, 1, 0, 0, 0}, known(n, 2.0f), eps(n, 1.0f);
+  std::vector<float> y = x;
+  ddim.add_noise(3, known.data(), eps.data(), mask.data(), y.data(), n);
+  const double ab = ddim.alpha_bar(3);
+  EXPECT_FLOAT_EQ(y[0], static_cast<float>(std::sqrt(ab)) * 2.0f + static_cast<float>(std::sqrt(1 - ab)));
+  EXPECT_EQ(y[1], x[1]);
+  EXPECT_EQ(y[5], x[5]);
+  y = x;
+  ddim.step(2, x0.data(), nullptr, y.data(), n);  // DDIM moves x towards x0
+  for (long i = 0; i < n; ++i) EXPECT_LT(std::fabs(y[i] - x0[i]), std::fabs(x[i] - x0[i]));
+  y = x;
+  ddim.step(7, x0.data(), nullptr, y.data(), n);
+  EXPECT_EQ(y, x0);
+  std::vector<float> a = x, b = x;
+  ddpm.step(1, x0.data(), z.data(), a.data(), n);
+  std::vector<float> z2(n, -0.25f);
+  ddpm.step(1, x0.data(), z2.data(), b.data(), n);
+  EXPECT_NE(a, b) << "DDPM integrates its noise";
 }

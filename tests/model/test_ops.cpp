@@ -132,3 +132,81 @@ TEST(Ops, RotaryInterleavedPairs) {
   EXPECT_LT(max_diff(x, ref), 1e-5f);
   EXPECT_THROW(rotary(c2.ctx, table, x.data(), 1, 17, C), RuntimeError);
 }
+
+TEST(Ops, ConvAlongTimeReplicatesTheEdges) {
+  const int T = 9, C = 13, k = 5, h = k / 2;
+  auto x = randv(static_cast<size_t>(T) * C, 50), w = randv(static_cast<size_t>(C) * k, 51), b = randv(C, 52);
+  std::vector<double> ref(x.size());
+  for (int f = 0; f < T; ++f)
+    for (int c = 0; c < C; ++c) {
+      double s = b[c];
+      for (int q = 0; q < k; ++q) s += double(w[c * k + q]) * x[std::min(std::max(f + q - h, 0), T - 1) * C + c];
+      ref[f * C + c] = s;
+    }
+  std::vector<float> y(x.size());
+  Arena arena;
+  arena.reserve(1 << 16);
+  conv_time(x.data(), T, C, w.data(), b.data(), k, y.data(), arena);
+  EXPECT_LT(max_diff(y, ref), 1e-5);
+  EXPECT_EQ(arena.mark(), 0u) << "the transposed taps are returned to the arena";
+}
+
+TEST(Ops, LinearRowAndLerpRows) {
+  const int N = 7, K = 11, R = 3;
+  auto w = randv(static_cast<size_t>(N) * K, 60), b = randv(N, 61), x = randv(K, 62);
+  std::vector<float> y(N);
+  linear_row(w.data(), b.data(), N, K, x.data(), y.data());
+  std::vector<double> ref(N);
+  for (int j = 0; j < N; ++j) {
+    ref[j] = b[j];
+    for (int i = 0; i < K; ++i) ref[j] += double(w[j * K + i]) * x[i];
+  }
+  EXPECT_LT(max_diff(y, ref), 1e-5);
+  auto out = randv(static_cast<size_t>(R) * N, 63), a = randv(out.size(), 64);
+  std::vector<double> mixed(out.size());
+  for (int r = 0; r < R; ++r)
+    for (int j = 0; j < N; ++j) mixed[r * N + j] = out[r * N + j] + double(y[j]) * (a[r * N + j] - out[r * N + j]);
+  lerp_rows(out.data(), a.data(), y.data(), R, N);
+  EXPECT_LT(max_diff(out, mixed), 1e-5);
+}
+
+TEST(Ops, UniqueRowsAreComputedOnceAndSpreadBack) {
+  // Rows 1, 3 and 4 carry the same key as an earlier row; 0, 2 and 5 are their own.
+  const std::vector<int> key = {7, 7, 8, 8, 7, 9};
+  const int B = static_cast<int>(key.size());
+  std::vector<int> slot(B), first(B);
+  const int U = unique_rows(B, slot.data(), first.data(), [&](int b, int f) { return key[b] == key[f]; });
+  ASSERT_EQ(U, 3);
+  EXPECT_EQ(std::vector<int>(first.begin(), first.begin() + U), (std::vector<int>{0, 2, 5}));
+  EXPECT_EQ(slot, (std::vector<int>{0, 0, 1, 1, 0, 2}));
+  const size_t row = 4;
+  std::vector<float> x(B * row, -1.0f);
+  for (int u = 0; u < U; ++u)
+    for (size_t i = 0; i < row; ++i) x[u * row + i] = static_cast<float>(key[first[u]] * 10 + i);
+  spread_rows(x.data(), slot.data(), B, row);
+  for (int b = 0; b < B; ++b)
+    for (size_t i = 0; i < row; ++i) EXPECT_EQ(x[b * row + i], static_cast<float>(key[b] * 10 + i)) << "row " << b;
+}
+
+TEST(Ops, EmbeddingsMatchTheirDefinitions) {
+  const int B = 2, d = 8, Ei = 3, Ee = 2;
+  const float t[B] = {0.0f, 417.0f};
+  std::vector<float> pe(B * d);
+  timestep_embedding(t, B, d, pe.data());
+  for (int b = 0; b < B; ++b)
+    for (int i = 0; i < d / 2; ++i) {
+      const double f = std::exp(2.0 * i * -std::log(10000.0) / d);
+      EXPECT_NEAR(pe[b * d + 2 * i], std::sin(t[b] * f), 2e-4);
+      EXPECT_NEAR(pe[b * d + 2 * i + 1], std::cos(t[b] * f), 2e-4);
+    }
+  auto ide = randv(4 * Ei, 70), emo = randv(3 * Ee, 71);
+  const int identity[B] = {3, 1}, emotion[B] = {0, 2};
+  const float keep[B] = {1.0f, 0.0f};
+  std::vector<float> m(B * Ei * Ee, 5.0f);
+  style_matrix(ide.data(), Ei, identity, emo.data(), Ee, emotion, keep, B, m.data());
+  for (int i = 0; i < Ei; ++i)
+    for (int j = 0; j < Ee; ++j) {
+      EXPECT_FLOAT_EQ(m[i * Ee + j], ide[3 * Ei + i] * emo[0 * Ee + j]);
+      EXPECT_EQ(m[Ei * Ee + i * Ee + j], 0.0f);  // keep 0: the unconditional style
+    }
+}

@@ -1,6 +1,7 @@
 """The PyTorch parity tests (test_engine_parity.py) once per kernel path of the engine, each
 forced with MOTUS_ISA in its own process (the path is chosen once per process): generic
-(OpenBLAS), avx2 (AVX2 + FMA) and avx512. A path this CPU cannot run is skipped, by name."""
+(OpenBLAS, itself capped to a core without AVX), avx2 (AVX2 + FMA) and avx512. A path this CPU
+cannot run is skipped, by name."""
 import os
 import subprocess
 import sys
@@ -13,7 +14,10 @@ REPO = HERE.parents[1]
 
 
 def _env(isa):
-    return dict(os.environ, MOTUS_ISA=isa, PYTHONPATH=str(REPO / "training"))
+    env = dict(os.environ, MOTUS_ISA=isa, PYTHONPATH=str(REPO / "training"))
+    if isa == "generic":
+        env["OPENBLAS_CORETYPE"] = "Nehalem"   # OpenBLAS picks its kernels at load, apart from MOTUS_ISA
+    return env
 
 
 @pytest.mark.parametrize("isa", ["generic", "avx2", "avx512"])
