@@ -17,20 +17,6 @@
 
 namespace motus {
 
-// One batch of equal-length windows in flight: its requests and its buffers (normalised space,
-// from the Generator's arena). Rows [0, B) are the conditional pass, [B, 2B) guidance's
-// unconditional one.
-struct Chunk {
-  const WindowRequest* req = nullptr;
-  int B = 0, T = 0, B2 = 0;
-  long n = 0;  // B x T x rep_dim
-  bool guided = false, any_known = false;
-  float *x, *x0, *noise, *known, *kmask;  // B x T x D; kmask 1 where that element is known
-  float *x_in, *x0_all, *audio, *known_in, *kpart;  // B2 rows: the denoiser's batch
-  float *tvec, *keep, *present;
-  int *emo, *ident;
-};
-
 struct Generator::Impl {
   const Model& model;
   ThreadPool& pool;
@@ -41,6 +27,20 @@ struct Generator::Impl {
   std::vector<Arena> worker_scratch;
   GeneratorStats stats;
   bool warned_bf16 = false;
+
+  // One batch of equal-length windows in flight: its requests and its buffers (normalised space,
+  // from the Generator's arena). Rows [0, B) are the conditional pass, [B, 2B) guidance's
+  // unconditional one.
+  struct Chunk {
+    const WindowRequest* req = nullptr;
+    int B = 0, T = 0, B2 = 0;
+    long n = 0;  // B x T x rep_dim
+    bool guided = false, any_known = false;
+    float *x, *x0, *noise, *known, *kmask;  // B x T x D; kmask 1 where that element is known
+    float *x_in, *x0_all, *audio, *known_in, *kpart;  // B2 rows: the denoiser's batch
+    float *tvec, *keep, *present;
+    int *emo, *ident;
+  };
 
   Impl(const Model& m, ThreadPool& p, GeneratorOptions o)
       : model(m), pool(p), opt(o), graph(m.graph()),
@@ -155,7 +155,7 @@ inline float normalise(float v, const float* mean, const float* sd, int j) { ret
 inline float denormalise(float v, const float* mean, const float* sd, int j) { return v * sd[j] + mean[j]; }
 }  // namespace
 
-Chunk Generator::Impl::alloc_chunk(const WindowRequest* req, int B, int T, bool guided) {
+Generator::Impl::Chunk Generator::Impl::alloc_chunk(const WindowRequest* req, int B, int T, bool guided) {
   const ModelConfig& c = model.config();
   const int D = c.rep_dim, A = c.audio_dim, P = c.n_parts();
   Chunk ch;

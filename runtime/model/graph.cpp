@@ -1,7 +1,6 @@
 #include "runtime/model/graph.h"
 
 #include <algorithm>
-#include <cmath>
 #include <cstring>
 
 #include "runtime/error.h"

@@ -1,5 +1,6 @@
 // Linear layers on serial OpenBLAS, split over fixed-width output-column tiles: the tile shape
 // (not the thread count) decides every sgemm call, so results are bitwise thread-independent.
+// linear_row: one input row, in plain loops, for a layer applied to a single token.
 #include <cblas.h>
 
 #include <algorithm>
