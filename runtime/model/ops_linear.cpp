@@ -1,5 +1,6 @@
 // Linear layers on serial OpenBLAS, split over fixed-width output-column tiles: the tile shape
 // (not the thread count) decides every sgemm call, so results are bitwise thread-independent.
+// linear_row: one input row, in plain loops, for a layer applied to a single token.
 #include <cblas.h>
 
 #include <algorithm>
@@ -34,6 +35,15 @@ void linear(OpContext& ctx, const float* x, int M, int K, int ldx, const float* 
         }
     }
   });
+}
+
+void linear_row(const float* w, const float* b, int N, int K, const float* x, float* y) {
+  for (int j = 0; j < N; ++j) {
+    const float* wr = w + static_cast<long>(j) * K;
+    float a = b[j];
+    for (int i = 0; i < K; ++i) a += wr[i] * x[i];
+    y[j] = a;
+  }
 }
 
 }  // namespace motus::ops
