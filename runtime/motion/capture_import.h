@@ -1,6 +1,6 @@
 // Importers for the NumPy capture layouts, in C++ so `motus convert` reads every supported
 // format directly. They mirror training/motus_train/importers.py number for number
-// (tests/python/test_motion_convert.py runs both and compares):
+// (tests/python/test_motion_importers.py runs both and compares):
 //   - BEAT2 / AMASS SMPL-X .npz: poses (T,165) axis-angle for 55 joints, trans (T,3);
 //   - ZEGGS 9-joint .npy: (T,9,7) global position (m) + quaternion (x,y,z,w) per joint.
 #pragma once
