@@ -7,8 +7,13 @@ file(GLOB motus_cli_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/motus/*.c
 if(WIN32)
   list(FILTER motus_cli_srcs EXCLUDE REGEX "/cmd_(bench|eval)[a-z_]*\\.cpp$")
 endif()
+# motus_cli: the CLI's own output formats, a library so that tests/cli can check them.
+set(motus_cli_lib_srcs ${CMAKE_CURRENT_SOURCE_DIR}/motus/stats_json.cpp)
+list(REMOVE_ITEM motus_cli_srcs ${motus_cli_lib_srcs})
+add_library(motus_cli STATIC ${motus_cli_lib_srcs})
+target_link_libraries(motus_cli PUBLIC motus_stream)
 add_executable(motus ${motus_cli_srcs})
-target_link_libraries(motus PRIVATE motus_all motus_batch CLI11::CLI11)
+target_link_libraries(motus PRIVATE motus_all motus_batch motus_cli CLI11::CLI11)
 
 # Plugin (C ABI shared library) and Python binding live in their own folders.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin/CMakeLists.txt)

@@ -27,7 +27,7 @@ function(motus_test_module mod)
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} PROPERTIES LABELS ${mod} TIMEOUT 600)
 endfunction()
 
-foreach(mod core stream motion model complete render vtuber batch)
+foreach(mod core stream motion model complete render vtuber batch cli)
   motus_test_module(${mod})
 endforeach()
 

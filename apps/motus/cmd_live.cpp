@@ -32,7 +32,7 @@
 #include "runtime/render/video.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
-#include "runtime/stream/latency_stats.h"
+#include "stats_json.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/window_plan.h"
 #include "runtime/vtuber/hotkeys.h"
@@ -283,7 +283,7 @@ int run_live(const LiveArgs& a) {
                  os.frames_drawn, os.poses_skipped, os.draw.p50_ms, os.draw.p95_ms, os.draw.max_ms);
   }
   if (st.audio_dropped > 0) spdlog::warn("live: {} audio samples dropped (input ring full)", st.audio_dropped);
-  if (!a.stats_json.empty()) write_stats_json(st, a.stats_json);
+  if (!a.stats_json.empty()) cli::write_stats_json(st, a.stats_json);
   if (stats_log) stats_log->write_final(p, now_seconds());
   if (!a.out_bvh.empty()) {
     clip.clip.meta.source = "generated";

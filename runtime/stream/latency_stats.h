@@ -30,14 +30,4 @@ class LatencyStats {
   double max_ms_ = 0;
 };
 
-struct PipelineStats;
-// The `--stats-json` document: {"latency_ms": {"p50", "p95", "max"}, "mouth_latency_ms": {the
-// same, for the lip sync's path}, "mouth_sent_latency_ms": {the same, to the VMC frame sent; only
-// with a VMC sink}, "deadline_misses",
-// "windows", "frames", "smoothing": {"cutoff_hz", "lag_ms"}, "audio": {"dropped", "nonfinite",
-// "clipped", "capacity_seconds"}}.
-std::string stats_json(const PipelineStats& stats);
-// Writes stats_json() to `path`; throws InputError when the file cannot be written.
-void write_stats_json(const PipelineStats& stats, const std::string& path);
-
 }  // namespace motus

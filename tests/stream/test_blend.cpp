@@ -120,21 +120,3 @@ TEST(BlendPlan, LatencyPercentilesMatchSortedSamples) {
   EXPECT_NEAR(s.percentile_ms(0.95), rank(0.95), 0.26);
   EXPECT_DOUBLE_EQ(s.max_ms(), v.back() * 1000);
 }
-
-TEST(BlendPlan, StatsJsonHasExactlyTheDocumentedKeys) {
-  PipelineStats st;
-  st.latency = {120.5, 300.25, 410, 10};
-  st.deadline_misses = 2;
-  st.windows = 7;
-  st.frames = 99;
-  st.audio_dropped = 31;
-  st.audio_nonfinite = 5;
-  st.input_capacity = 8 * 16000;
-  const std::string j = stats_json(st);
-  EXPECT_NE(j.find("\"latency_ms\""), std::string::npos);
-  for (const char* k : {"\"p50\": 120.5", "\"p95\": 300.25", "\"max\": 410", "\"deadline_misses\": 2",
-                        "\"windows\": 7", "\"frames\": 99", "\"dropped\": 31", "\"nonfinite\": 5",
-                        "\"clipped\": 0", "\"capacity_seconds\": 8.0"})
-    EXPECT_NE(j.find(k), std::string::npos) << k << "\n" << j;
-  EXPECT_EQ(j.find("hold"), std::string::npos);
-}

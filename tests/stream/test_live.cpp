@@ -186,7 +186,6 @@ TEST(LiveSched, AModelSlowerThanTheHopIsToldAtStartWithAHopThatFits) {
     const PipelineStats st = p.stats();
     EXPECT_DOUBLE_EQ(st.window_budget, 8.0 / 30.0);
     EXPECT_GE(st.warmup_window, 0.3);
-    EXPECT_NE(stats_json(st).find("\"window_budget_ms\""), std::string::npos);
   }
   spdlog::default_logger()->sinks().pop_back();
   int warned = 0;
