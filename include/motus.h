@@ -39,9 +39,8 @@
  * `sizeof` by the host for motus_stats / motus_model_info): the library reads and writes only
  * that many bytes, so a host built against an older header keeps working with a newer library.
  *
- * 0.3 renamed the calls after the two objects. The 0.2 names (motus_create, motus_feed_audio,
- * ..., motus_context) remain as aliases for one release: motus_create loads a model that the
- * stream owns. docs/plugin.md lists the ABI changes.
+ * 0.3 renamed the calls after the two objects; the 0.2 names (motus_create, motus_feed_audio,
+ * ..., motus_context), kept for one release, are gone. docs/plugin.md lists the ABI changes.
  */
 #ifndef MOTUS_H
 #define MOTUS_H
@@ -100,7 +99,6 @@ typedef enum motus_space {
 
 typedef struct motus_model motus_model;   /* opaque: shared, read-only */
 typedef struct motus_stream motus_stream; /* opaque: one speech stream */
-typedef motus_stream motus_context;       /* the 0.2 name */
 
 typedef struct motus_params {
   size_t size;          /* sizeof(motus_params), set by motus_default_params; since 0.3 */
@@ -109,8 +107,8 @@ typedef struct motus_params {
                            the mode (motus_model_info; 8 live, 8 offline for the shipped model) */
   float guidance;       /* classifier-free guidance weight, 0..20; < 0 = the model's default for
                            the mode */
-  int emotion;          /* initial emotion id (see motus_emotion_index) */
-  int identity;         /* initial speaker identity id (see motus_identity_index) */
+  int emotion;          /* initial emotion id (see motus_model_emotion_index) */
+  int identity;         /* initial speaker identity id (see motus_model_identity_index) */
   uint64_t seed;        /* sampler seed; the same audio and seed give the same motion */
   motus_space space;    /* coordinate space of polled poses */
   motus_mode mode;      /* live (default) or offline; since 0.2 */
@@ -131,7 +129,7 @@ typedef struct motus_stats {
   double latency_ms;        /* speech captured -> its pose published, 95th percentile */
   double median_latency_ms; /* the same, median */
   uint64_t deadline_misses; /* windows finished after their poses were due */
-  uint64_t poses_out;       /* poses handed out by motus_poll_pose */
+  uint64_t poses_out;       /* poses handed out by motus_stream_poll_pose */
   uint64_t audio_dropped;   /* samples dropped because the input queue was full */
   /* since 0.2 */
   uint64_t audio_nonfinite; /* NaN / Inf samples, treated as silence */
@@ -249,27 +247,10 @@ MOTUS_API int motus_stream_get_smoothing(motus_stream* stream, float* out);
 /* The gaze of the pose the last successful motus_stream_poll_pose returned (all zero before the
  * first); out->size must be set. */
 MOTUS_API int motus_stream_get_gaze(motus_stream* stream, motus_gaze* out);
-/* out->size must be set (sizeof(motus_stats)); 0 is read as the 0.2 layout without `size`. */
+/* out->size must be set (sizeof(motus_stats), or that of an older header's struct). */
 MOTUS_API int motus_stream_get_stats(motus_stream* stream, motus_stats* out);
 /* The last error on this stream; "" when its last call succeeded. Valid until its next call. */
 MOTUS_API const char* motus_stream_last_error(const motus_stream* stream);
-
-/* ---- 0.2 names, kept for one release ---- */
-
-/* motus_model_load + motus_stream_create; the stream owns the model. */
-MOTUS_API int motus_create(const char* model_path, const motus_params* params, motus_context** out);
-MOTUS_API void motus_destroy(motus_context* ctx);                          /* motus_stream_free */
-MOTUS_API int motus_feed_audio(motus_context* ctx, const float* samples, size_t count, int sample_rate);
-MOTUS_API int motus_finish(motus_context* ctx);
-MOTUS_API int motus_poll_pose(motus_context* ctx, double now, motus_pose* out);
-MOTUS_API int motus_set_style(motus_context* ctx, int emotion, int identity);
-MOTUS_API int motus_set_guidance(motus_context* ctx, float guidance);
-MOTUS_API int motus_get_guidance(motus_context* ctx, float* out);
-MOTUS_API int motus_set_smoothing(motus_context* ctx, float cutoff_hz);
-MOTUS_API int motus_get_smoothing(motus_context* ctx, float* out);
-MOTUS_API int motus_emotion_index(motus_context* ctx, const char* name);
-MOTUS_API int motus_identity_index(motus_context* ctx, const char* name);
-MOTUS_API int motus_get_stats(motus_context* ctx, motus_stats* out);
 
 /* Unity HumanBodyBones name of pose bone `bone` (0..MOTUS_BONE_COUNT-1), NULL out of range. */
 MOTUS_API const char* motus_bone_name(int bone);
@@ -285,9 +266,9 @@ MOTUS_API const char* motus_look_name(int i);
 MOTUS_API const char* motus_look_name_vrm1(int i);
 
 /* The last error on this stream (as motus_stream_last_error), or for NULL that of the last failed
- * motus_model_load / motus_stream_create / motus_create on this thread; "" when that call
+ * motus_model_load / motus_stream_create / motus_model_* call on this thread; "" when that call
  * succeeded. Valid until the next such call. */
-MOTUS_API const char* motus_last_error(const motus_context* ctx);
+MOTUS_API const char* motus_last_error(const motus_stream* stream);
 
 #ifdef __cplusplus
 }

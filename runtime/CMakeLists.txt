@@ -1,6 +1,7 @@
 # One static library per module; each globs its own folder so modules can grow without
 # editing this file. Dependencies follow the pipeline: core <- motion, model <- stream <- vtuber;
-# complete (masked motion completion) sits beside stream, on model.
+# complete (masked motion completion) sits beside stream, on model; io (audio files and sound
+# cards) is the edge, on stream.
 
 function(motus_module name dir)
   file(GLOB srcs CONFIGURE_DEPENDS ${dir}/*.cpp ${dir}/*.c)
@@ -30,7 +31,13 @@ target_link_libraries(motus_model PUBLIC motus_core motus_motion ${OPENBLAS_LIB}
 
 motus_module(motus_stream ${CMAKE_CURRENT_SOURCE_DIR}/stream)
 target_link_libraries(motus_stream PUBLIC motus_core motus_motion motus_model
-  PkgConfig::SNDFILE PkgConfig::SAMPLERATE PkgConfig::FFTW PkgConfig::PORTAUDIO fftw3)
+  PkgConfig::SAMPLERATE PkgConfig::FFTW fftw3)
+
+# The edge: audio files, pipes and sound cards (runtime/io/audio_io.h). The streaming runtime and
+# libmotus take samples from their host and link no device or file library
+# (tests/layers checks motus_stream's link closure).
+motus_module(motus_io ${CMAKE_CURRENT_SOURCE_DIR}/io)
+target_link_libraries(motus_io PUBLIC motus_core motus_stream PkgConfig::SNDFILE PkgConfig::PORTAUDIO)
 
 motus_module(motus_render ${CMAKE_CURRENT_SOURCE_DIR}/render)
 # No OpenGL::GL: render loads every gl* entry point through the current context (gl_api.h);
@@ -48,4 +55,4 @@ target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream P
 
 # Everything, for the CLI, the plugin and end-to-end tests.
 add_library(motus_all INTERFACE)
-target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_complete motus_stream motus_render motus_vtuber)
+target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_complete motus_stream motus_io motus_render motus_vtuber)

@@ -42,7 +42,7 @@ bool spin_until(Pred pred) {
 
 ThreadPool::ThreadPool(int threads) : threads_(threads) {
   if (threads < 1 || threads > 1024)
-    throw InputError("thread pool", "thread count must be 1..1024, got " + std::to_string(threads));
+    throw ArgumentError("thread pool", ": thread count must be 1..1024, got " + std::to_string(threads));
   workers_.reserve(threads - 1);
   for (int w = 1; w < threads; ++w) workers_.emplace_back([this, w] { worker_main(w); });
 }

@@ -31,6 +31,14 @@ foreach(mod core stream motion model complete render vtuber batch cli)
   motus_test_module(${mod})
 endforeach()
 
+# The stream and vtuber tests read their speech fixtures from files, through the edge module.
+foreach(mod stream vtuber)
+  if(TARGET test_${mod})
+    target_link_libraries(test_${mod} PRIVATE motus_io)
+  endif()
+endforeach()
+add_subdirectory(layers)
+
 # Each kernel path forced with MOTUS_ISA (runtime/model/cpu_features.h), against double-precision
 # references; a path this CPU lacks reports Skipped, by name ("not available on this CPU").
 if(TARGET test_model)

@@ -22,7 +22,7 @@
 
 #include "runtime/error.h"
 #include "runtime/model/model.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 
 namespace fs = std::filesystem;

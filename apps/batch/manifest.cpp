@@ -129,7 +129,7 @@ std::vector<BatchItem> read_csv(std::istream& in, const std::string& path, const
         const std::string v = trim(row[i]);
         if (!v.empty()) set_field(it, header[i], v, base);
       }
-    } catch (const InputError& e) {
+    } catch (const UserError& e) {
       it.error = e.what();
     }
     finish_item(it);
@@ -190,7 +190,7 @@ BatchItem item_from_json(const std::string& json_text, const std::string& base_d
     }
   } catch (const nlohmann::json::exception& e) {
     it.error = std::string("not valid JSON (") + e.what() + ")";
-  } catch (const InputError& e) {
+  } catch (const UserError& e) {
     it.error = e.what();
   }
   finish_item(it);

@@ -3,7 +3,7 @@
 #include "cli.h"
 #include "runtime/clock.h"
 #include "runtime/error.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 
 #include <sched.h>

@@ -28,7 +28,7 @@
 #include "runtime/model/graph.h"
 #include "runtime/model/model.h"
 #include "runtime/motion/representation.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline_options.h"
 #include "runtime/stream/window_plan.h"

@@ -23,7 +23,7 @@
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/capture_import.h"
 #include "runtime/motion/clip_resample.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/scheduler_model.h"

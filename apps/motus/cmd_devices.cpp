@@ -1,6 +1,6 @@
 // `motus devices`: the microphones PortAudio can open, by index and name (for `--mic`).
 #include "cli.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 
 #include <cstdio>
 

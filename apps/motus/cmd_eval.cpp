@@ -12,7 +12,7 @@
 #include "runtime/model/model.h"
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/representation.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/features_npy.h"
 #include "runtime/stream/render_offline.h"

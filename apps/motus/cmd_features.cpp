@@ -3,7 +3,7 @@
 #include "checks.h"
 #include "cli.h"
 #include "runtime/clock.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/features_npy.h"
 

@@ -30,7 +30,7 @@
 #include "runtime/render/avatar_retarget.h"
 #include "runtime/render/live_window.h"
 #include "runtime/render/video.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "stats_json.h"
 #include "runtime/stream/pipeline.h"
@@ -80,7 +80,12 @@ std::unique_ptr<motus::AudioSource> open_source(const LiveArgs& a) {
     }
     return pcm;
   }
-  return open_microphone(a.mic == "default" ? "" : a.mic, 320);
+  try {
+    return open_microphone(a.mic == "default" ? "" : a.mic, 320);
+  } catch (const NoInputDevice&) {
+    throw RuntimeError("no audio input device found (PortAudio sees no capture device; use --audio FILE or pipe "
+                       "raw PCM on stdin instead)");
+  }
 }
 
 int run_live(const LiveArgs& a) {

@@ -11,7 +11,7 @@
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/clip_resample.h"
 #include "runtime/render/video.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/face_animator.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/lipsync.h"

@@ -18,7 +18,7 @@
 #include "runtime/render/avatar_retarget.h"
 #include "video_cli.h"
 #include "runtime/render/video.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "progress.h"

@@ -2,6 +2,7 @@
 // cmd_*.cpp and calls the runtime's public API.
 #include "checks.h"
 #include "cli.h"
+#include "flag_names.h"
 #include "progress.h"
 #include "runtime/error.h"
 
@@ -147,7 +148,10 @@ int main(int argc, char** argv) {
     } catch (const UsageError& e) {
       std::fprintf(stderr, "motus %s: error: %s\n", sub->get_name().c_str(), e.what());
       return kUsage;
-    } catch (const motus::InputError& e) {
+    } catch (const motus::ArgumentError& e) {
+      std::fprintf(stderr, "motus %s: error: %s\n", sub->get_name().c_str(), e.message(flag_for(e.param)).c_str());
+      return kBadInput;
+    } catch (const motus::UserError& e) {
       std::fprintf(stderr, "motus %s: error: %s\n", sub->get_name().c_str(), e.what());
       return kBadInput;
     } catch (const std::exception& e) {

@@ -93,19 +93,6 @@ int stream_failed(motus_stream* ctx) {
   return fail(ctx->error, MOTUS_ERR_RUNTIME, "stream stopped: " + e);
 }
 
-// For calls whose every InputError is about the caller's own argument (an id out of range, a
-// weight or cutoff outside its band), not a bad file: MOTUS_ERR_INVALID_ARGUMENT with its message.
-template <class Fn>
-int guarded_argument(ErrorSlot& err, Fn&& fn) noexcept {
-  return guarded(err, [&] {
-    try {
-      return fn();
-    } catch (const motus::InputError& e) {
-      throw std::invalid_argument(e.what());
-    }
-  });
-}
-
 // The getters' shared checks: a context, an output pointer, then *out = get().
 template <class Get>
 int get_float(motus_stream* ctx, float* out, const char* fn, Get&& get) {
@@ -206,9 +193,9 @@ static int model_style_index(const motus_model* model, const char* name, bool em
   ErrorSlot& err = motus::capi::thread_create_error();
   err.clear();
   if (!model || !name) return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "style lookup: NULL argument");
-  return guarded_argument(err, [&] {
+  return guarded(err, emotion ? "motus_model_emotion_index" : "motus_model_identity_index", [&] {
     const motus::ModelConfig& c = model->model->config();
-    return motus::resolve_style_name(emotion ? c.emotions : c.identities, name, emotion ? "emotion" : "identity");
+    return motus::resolve_style_name(emotion ? c.emotions : c.identities, name, "name");
   });
 }
 
@@ -248,7 +235,7 @@ int motus_stream_create(motus_model* model, const motus_params* params, motus_st
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: unknown space " + std::to_string(space));
   if (mode != MOTUS_MODE_LIVE && mode != MOTUS_MODE_OFFLINE)
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: unknown mode " + std::to_string(mode));
-  return guarded(err, [&] {
+  return guarded(err, "motus_stream_create", [&] {
     motus::capi::install_log_sink();
     auto ctx = std::make_unique<motus_stream>();
     ctx->model = model->model;
@@ -265,27 +252,12 @@ int motus_stream_create(motus_model* model, const motus_params* params, motus_st
     // Offline poses wait for the host however many there are (feed everything, then poll).
     if (o.mode == motus::PipelineMode::kOffline) o.pose_queue = std::numeric_limits<size_t>::max();
     if (p.guidance >= 0) o.sampler.guidance = p.guidance;  // < 0: the model's default for the mode (motus.h)
-    try {
-      ctx->pipeline = std::make_unique<motus::Pipeline>(ctx->model, o);
-    } catch (const motus::InputError& e) {
-      // The model is loaded, so what the pipeline refuses is a parameter (a style id).
-      throw std::invalid_argument(e.what());
-    }
+    ctx->pipeline = std::make_unique<motus::Pipeline>(ctx->model, o);
     // The warm-up window runs here, not in the host's first (real-time) feed.
     if (o.mode == motus::PipelineMode::kLive) ctx->pipeline->start();
     *out = ctx.release();
     return MOTUS_OK;
   });
-}
-
-int motus_create(const char* model_path, const motus_params* params, motus_context** out) {
-  if (!out) return fail(motus::capi::thread_create_error(), MOTUS_ERR_INVALID_ARGUMENT, "motus_create: out is NULL");
-  *out = nullptr;
-  motus_model* model = nullptr;
-  if (const int st = motus_model_load(model_path, &model); st != MOTUS_OK) return st;
-  const int st = motus_stream_create(model, params, out);
-  motus_model_free(model);  // the stream holds its own reference
-  return st;
 }
 
 void motus_stream_free(motus_stream* ctx) {
@@ -392,7 +364,7 @@ int motus_stream_get_gaze(motus_stream* ctx, motus_gaze* out) {
 int motus_stream_set_style(motus_stream* ctx, int emotion, int identity) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
-  return guarded_argument(ctx->error, [&] {
+  return guarded(ctx->error, "motus_stream_set_style", [&] {
     ctx->pipeline->set_style(emotion, identity);
     return MOTUS_OK;
   });
@@ -401,7 +373,7 @@ int motus_stream_set_style(motus_stream* ctx, int emotion, int identity) {
 int motus_stream_set_guidance(motus_stream* ctx, float guidance) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
-  return guarded_argument(ctx->error, [&] {
+  return guarded(ctx->error, "motus_stream_set_guidance", [&] {
     ctx->pipeline->set_guidance(guidance);
     return MOTUS_OK;
   });
@@ -414,7 +386,7 @@ int motus_stream_get_guidance(motus_stream* ctx, float* out) {
 int motus_stream_set_smoothing(motus_stream* ctx, float cutoff_hz) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
-  return guarded_argument(ctx->error, [&] {
+  return guarded(ctx->error, "motus_stream_set_smoothing", [&] {
     ctx->pipeline->set_smoothing(cutoff_hz);
     return MOTUS_OK;
   });
@@ -424,36 +396,12 @@ int motus_stream_get_smoothing(motus_stream* ctx, float* out) {
   return get_float(ctx, out, "motus_stream_get_smoothing", [&] { return ctx->pipeline->smoothing(); });
 }
 
-static int style_index(motus_stream* ctx, const char* name, bool emotion) {
-  if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
-  ctx->error.clear();
-  if (!name) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "style name is NULL");
-  return guarded_argument(ctx->error, [&] {
-    return emotion ? ctx->pipeline->emotion_index(name) : ctx->pipeline->identity_index(name);
-  });
-}
-
-int motus_emotion_index(motus_context* ctx, const char* name) { return style_index(ctx, name, true); }
-int motus_identity_index(motus_context* ctx, const char* name) { return style_index(ctx, name, false); }
-
-// The 0.2 names.
-void motus_destroy(motus_context* ctx) { motus_stream_free(ctx); }
-int motus_feed_audio(motus_context* c, const float* s, size_t n, int rate) { return motus_stream_feed_audio(c, s, n, rate); }
-int motus_finish(motus_context* ctx) { return motus_stream_finish(ctx); }
-int motus_poll_pose(motus_context* ctx, double now, motus_pose* out) { return motus_stream_poll_pose(ctx, now, out); }
-int motus_set_style(motus_context* ctx, int emotion, int identity) { return motus_stream_set_style(ctx, emotion, identity); }
-int motus_set_guidance(motus_context* ctx, float guidance) { return motus_stream_set_guidance(ctx, guidance); }
-int motus_get_guidance(motus_context* ctx, float* out) { return motus_stream_get_guidance(ctx, out); }
-int motus_set_smoothing(motus_context* ctx, float cutoff_hz) { return motus_stream_set_smoothing(ctx, cutoff_hz); }
-int motus_get_smoothing(motus_context* ctx, float* out) { return motus_stream_get_smoothing(ctx, out); }
-int motus_get_stats(motus_context* ctx, motus_stats* out) { return motus_stream_get_stats(ctx, out); }
-
 int motus_stream_get_stats(motus_stream* ctx, motus_stats* out) {
   if (!ctx) return MOTUS_ERR_INVALID_ARGUMENT;
   ctx->error.clear();
   if (!out) return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_get_stats: out is NULL");
   const size_t size = out->size;
-  if (size != 0 && (size < sizeof(size_t) || size > 4096))
+  if (size < sizeof(size_t) || size > 4096)
     return fail(ctx->error, MOTUS_ERR_INVALID_ARGUMENT,
                 "motus_stream_get_stats: out->size is " + std::to_string(size) + " (set it to sizeof(motus_stats))");
   return guarded(ctx->error, [&] {
@@ -472,14 +420,8 @@ int motus_stream_get_stats(motus_stream* ctx, motus_stats* out) {
     v.guidance = s.guidance;
     v.window_ms = s.window_ms.p50_ms;
     v.window_budget_ms = s.window_budget * 1e3;
-    if (size == 0) {
-      // The 0.2 layout: the same fields without the leading size, up to poses_dropped.
-      const size_t legacy = offsetof(motus_stats, sampler_steps) - sizeof(size_t);
-      std::memcpy(out, reinterpret_cast<const char*>(&v) + sizeof(size_t), legacy);
-    } else {
-      std::memcpy(out, &v, std::min(size, sizeof v));
-      out->size = size;
-    }
+    std::memcpy(out, &v, std::min(size, sizeof v));
+    out->size = size;
     return MOTUS_OK;
   });
 }
@@ -524,9 +466,9 @@ const char* motus_stream_last_error(const motus_stream* stream) {
   }
 }
 
-const char* motus_last_error(const motus_context* ctx) {
+const char* motus_last_error(const motus_stream* stream) {
   try {
-    return ctx ? ctx->error.get() : motus::capi::thread_create_error().get();
+    return stream ? stream->error.get() : motus::capi::thread_create_error().get();
   } catch (...) {
     return "";
   }

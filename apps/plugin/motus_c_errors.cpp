@@ -29,10 +29,23 @@ ErrorSlot& thread_create_error() {
   return slot;
 }
 
-int status_from_current_exception(ErrorSlot& slot) noexcept {
+namespace {
+
+// The runtime's parameter names, as motus.h spells them where they differ.
+std::string c_name(const std::string& param) {
+  if (param == "smoothing") return "cutoff_hz";
+  return param;
+}
+
+}  // namespace
+
+int status_from_current_exception(ErrorSlot& slot, const char* call) noexcept {
   // Recording the message may itself throw bad_alloc: then only the status survives.
   try {
     throw;
+  } catch (const ArgumentError& e) {
+    try { slot.set((call ? std::string(call) + ": " : std::string()) + e.message(c_name(e.param))); } catch (...) {}
+    return MOTUS_ERR_INVALID_ARGUMENT;
   } catch (const InputError& e) {
     try { slot.set(e.what()); } catch (...) {}
     return MOTUS_ERR_BAD_INPUT;

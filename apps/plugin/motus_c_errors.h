@@ -2,6 +2,7 @@
 #pragma once
 #include <mutex>
 #include <string>
+#include <utility>
 
 #include "include/motus.h"
 
@@ -23,18 +24,25 @@ class ErrorSlot {
 // The failed-create slot (motus_last_error(NULL)): one per thread.
 ErrorSlot& thread_create_error();
 
-// Runs `fn` and maps what it throws to a status, recording the message in `slot`.
+// Runs `fn` and maps what it throws to a status, recording the message in `slot`. An
+// ArgumentError is MOTUS_ERR_INVALID_ARGUMENT, its message naming the parameter as motus.h does,
+// after `call`, the C function, when given ("motus_stream_set_style: emotion: index 7 out of
+// range ..."); an InputError (a bad file) is MOTUS_ERR_BAD_INPUT.
 template <class Fn>
-int guarded(ErrorSlot& slot, Fn&& fn) noexcept;
-
-int status_from_current_exception(ErrorSlot& slot) noexcept;
-
+int guarded(ErrorSlot& slot, const char* call, Fn&& fn) noexcept;
 template <class Fn>
 int guarded(ErrorSlot& slot, Fn&& fn) noexcept {
+  return guarded(slot, nullptr, std::forward<Fn>(fn));
+}
+
+int status_from_current_exception(ErrorSlot& slot, const char* call) noexcept;
+
+template <class Fn>
+int guarded(ErrorSlot& slot, const char* call, Fn&& fn) noexcept {
   try {
     return fn();
   } catch (...) {
-    return status_from_current_exception(slot);
+    return status_from_current_exception(slot, call);
   }
 }
 

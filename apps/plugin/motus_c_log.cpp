@@ -1,6 +1,7 @@
-// motus_log_set: the library logs through spdlog's default logger; the C boundary gives that
-// logger one sink that hands each line to the host's callback, or to stderr when there is none.
-// The sink is installed once, before any library thread exists (on the first load, create or
+// motus_log_set: the runtime logs through motus::logger() (runtime/logger.h); the C boundary
+// installs a logger of its own there, with one sink that hands each line to the host's callback,
+// or to stderr when there is none. spdlog's default logger stays the host's. The logger is
+// installed once, before any library thread exists (on the first load, create or
 // motus_log_set); after that only the callback and the level change, under the sink's lock.
 #include <cstdio>
 #include <mutex>
@@ -10,6 +11,7 @@
 #include <spdlog/spdlog.h>
 
 #include "apps/plugin/motus_c_log.h"
+#include "runtime/logger.h"
 
 namespace motus::capi {
 namespace {
@@ -66,7 +68,7 @@ HostSink& sink() {
   static const bool installed = [] {
     auto logger = std::make_shared<spdlog::logger>("motus", s);
     logger->set_level(spdlog::level::info);
-    spdlog::set_default_logger(logger);
+    motus::set_logger(logger);
     return true;
   }();
   (void)installed;
@@ -80,7 +82,7 @@ void install_log_sink() { sink(); }
 int set_log(motus_log_fn fn, void* user, int min_level) {
   if (min_level < MOTUS_LOG_DEBUG || min_level > MOTUS_LOG_OFF) return MOTUS_ERR_INVALID_ARGUMENT;
   sink().set(fn, user);
-  spdlog::default_logger_raw()->set_level(to_spdlog_level(min_level));
+  motus::logger().set_level(to_spdlog_level(min_level));
   return MOTUS_OK;
 }
 

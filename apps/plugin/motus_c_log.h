@@ -1,4 +1,5 @@
-// The C ABI's logging: spdlog's default logger routed to the host's motus_log_fn (or stderr).
+// The C ABI's logging: the runtime's logger (runtime/logger.h) routed to the host's motus_log_fn
+// (or stderr); spdlog's default logger is left to the host.
 #pragma once
 #include "include/motus.h"
 

@@ -184,6 +184,7 @@ struct Engine {
 PYBIND11_MODULE(motus_engine, m) {
   m.doc() = "motus C++ inference engine (runtime/model/)";
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<ArgumentError>(m, "ArgumentError", PyExc_ValueError);
   m.def("supports_precision", &Generator::supports_precision, py::arg("precision"),
         "whether this CPU runs the precision natively (bf16 needs AVX512_BF16)");
   m.def("cpu_isa", &ops::cpu_isa_summary);

@@ -1,7 +1,7 @@
 // motus_features: the runtime's own feature extractor for training, so the model learns on
 // exactly the features it will see at inference.
 #include "runtime/error.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/lipsync.h"
 
@@ -31,6 +31,7 @@ PYBIND11_MODULE(motus_features, m) {
   m.attr("SAMPLE_RATE") = motus::kAudioRate;
   m.attr("LOOKAHEAD_SAMPLES") = motus::FeatureExtractor::lookahead_samples();
   py::register_exception<motus::InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<motus::ArgumentError>(m, "ArgumentError", PyExc_ValueError);
 
   m.def(
       "load_audio",

@@ -74,6 +74,7 @@ py::dict clip_to_dict(const MotionClip& c) {
 PYBIND11_MODULE(motus_motion_native, m) {
   m.doc() = "motus motion: canonical skeleton, representation, BVH import/export (C++ runtime)";
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<ArgumentError>(m, "ArgumentError", PyExc_ValueError);
   m.attr("REP_DIM") = kRepDim;
   m.attr("N_BONES") = kCanonicalBones;
   m.attr("REP_VERSION") = kRepVersion;

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <thread>
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include "runtime/error.h"
 #include "runtime/model/model.h"
@@ -24,7 +24,7 @@ std::vector<float> timeline_features(const std::vector<float>& pcm16k, int frame
   const double audio_s = static_cast<double>(pcm.size()) / kAudioRate;
   const double clip_s = static_cast<double>(frames) / kFeatureFps;
   if (audio_s + 0.5 < clip_s)
-    spdlog::info("complete: {} is {:.1f} s, the clip {:.1f} s: the rest is completed under silence", source, audio_s, clip_s);
+    logger().info("complete: {} is {:.1f} s, the clip {:.1f} s: the rest is completed under silence", source, audio_s, clip_s);
   const size_t need = static_cast<size_t>(std::ceil(frames * static_cast<double>(kAudioRate) / kFeatureFps)) + 1;
   pcm.resize(std::max(pcm.size(), need), 0.0f);
   std::vector<float> f = extract_features(pcm.data(), pcm.size());

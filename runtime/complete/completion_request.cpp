@@ -21,8 +21,8 @@ SpanEnd parse_end(const std::string& s, const std::string& whole, const std::str
   char* end = nullptr;
   const double v = num.empty() ? NAN : std::strtod(num.c_str(), &end);
   if (num.empty() || end != num.c_str() + num.size() || !std::isfinite(v) || v < 0)
-    throw InputError(option, "'" + whole + "' is not FROM-TO (seconds like 2.5-4, or frames like 75f-120f)");
-  if (e.frames && v != std::floor(v)) throw InputError(option, "'" + whole + "': a frame index is a whole number");
+    throw ArgumentError(option, ": '" + whole + "' is not FROM-TO (seconds like 2.5-4, or frames like 75f-120f)");
+  if (e.frames && v != std::floor(v)) throw ArgumentError(option, ": '" + whole + "': a frame index is a whole number");
   e.value = v;
   return e;
 }
@@ -42,7 +42,7 @@ std::string fmt_seconds(double s) {
 Span parse_span(const std::string& text, const std::string& option) {
   const size_t dash = text.find('-', 1);
   if (dash == std::string::npos)
-    throw InputError(option, "'" + text + "' is not FROM-TO (seconds like 2.5-4, or frames like 75f-120f)");
+    throw ArgumentError(option, ": '" + text + "' is not FROM-TO (seconds like 2.5-4, or frames like 75f-120f)");
   Span s;
   s.text = text;
   s.from = parse_end(text.substr(0, dash), text, option);
@@ -65,23 +65,23 @@ PartMask parse_parts(const std::string& text, const std::string& option) {
       std::string all;
       for (int q = 0; q < kPartCount; ++q)
         if (part_has_channels(static_cast<Part>(q))) all += (all.empty() ? "" : ", ") + std::string(part_name(static_cast<Part>(q)));
-      throw InputError(option, "no body part '" + name + "' (parts: " + all + ")");
+      throw ArgumentError(option, ": no body part '" + name + "' (parts: " + all + ")");
     }
-    if (!part_has_channels(*p)) throw InputError(option, "part '" + name + "' has no motion channels in this model");
+    if (!part_has_channels(*p)) throw ArgumentError(option, ": part '" + name + "' has no motion channels in this model");
     m[static_cast<int>(*p)] = true;
     any = true;
   }
-  if (!any) throw InputError(option, "no part named");
+  if (!any) throw ArgumentError(option, ": no part named");
   return m;
 }
 
 CompletionMask build_mask(const CompletionRequest& r, const MotionClip& clip, const std::string& source) {
   const double fps = clip.fps;
   const int Tin = clip.frames();
-  if (!(r.extend_seconds >= 0)) throw InputError("--extend", "must be >= 0 seconds");
+  if (!(r.extend_seconds >= 0)) throw ArgumentError("extend", ": must be >= 0 seconds");
   const int extra = static_cast<int>(std::lround(r.extend_seconds * fps));
   if (r.extend_seconds > 0 && extra < 1)
-    throw InputError("--extend", "shorter than one frame (1/" + std::to_string(static_cast<int>(fps)) + " s)");
+    throw ArgumentError("extend", ": shorter than one frame (1/" + std::to_string(static_cast<int>(fps)) + " s)");
   CompletionMask m;
   m.keep.assign(static_cast<size_t>(Tin + extra), kAllParts);
   const PartMask named = r.parts.value_or(kAllParts);
@@ -90,8 +90,8 @@ CompletionMask build_mask(const CompletionRequest& r, const MotionClip& clip, co
   for (const Span& s : r.fills) {
     const int a = to_frame(s.from, fps), b = to_frame(s.to, fps);
     const std::string clip_len = "the clip is " + fmt_seconds(Tin / fps) + ", " + std::to_string(Tin) + " frames";
-    if (b <= a) throw InputError(source, "--fill " + s.text + " is shorter than one frame");
-    if (a >= Tin || b > Tin) throw InputError(source, "--fill " + s.text + " is outside the clip (" + clip_len + ")");
+    if (b <= a) throw ArgumentError("fill", " " + s.text + " is shorter than one frame", source + ": ");
+    if (a >= Tin || b > Tin) throw ArgumentError("fill", " " + s.text + " is outside the clip (" + clip_len + ")", source + ": ");
     for (int f = a; f < b; ++f)
       for (int p = 0; p < kPartCount; ++p)
         if (named[p]) m.keep[f][p] = false;
@@ -118,7 +118,7 @@ CompletionMask build_mask(const CompletionRequest& r, const MotionClip& clip, co
       }
     if (any) add("missing parts");
     else if (r.fills.empty() && !r.parts && extra == 0)
-      throw InputError(source, "nothing to do: every body part is there (--missing-parts auto found none missing)");
+      throw ArgumentError("missing_parts", " auto found none missing)", source + ": nothing to do: every body part is there (");
   }
   for (int f = Tin; f < Tin + extra; ++f) m.keep[f] = PartMask{};
   if (extra > 0) add("extend " + std::to_string(extra) + " frames");

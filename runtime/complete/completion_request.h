@@ -20,7 +20,7 @@ struct Span {
   std::string text;  // as given, for error messages
 };
 
-// "2.5-4", "75f-120f", "1.5-120f". Throws InputError naming `option` for anything else.
+// "2.5-4", "75f-120f", "1.5-120f". Throws ArgumentError naming `option` for anything else.
 Span parse_span(const std::string& text, const std::string& option);
 // "left_arm,right_hand": canonical LMM part names. Throws InputError for an unknown name, an
 // empty list, or a part without motion channels (face).

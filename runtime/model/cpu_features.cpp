@@ -80,7 +80,7 @@ std::string cpu_isa_summary() {
 Precision parse_precision(const std::string& s, const std::string& what) {
   if (s == "fp32") return Precision::fp32;
   if (s == "bf16") return Precision::bf16;
-  throw InputError(what, "unknown precision '" + s + "' (fp32|bf16)");
+  throw ArgumentError(what, ": unknown precision '" + s + "' (fp32|bf16)");
 }
 
 const char* precision_name(Precision p) { return p == Precision::bf16 ? "bf16" : "fp32"; }

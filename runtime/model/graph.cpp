@@ -77,7 +77,7 @@ bool Graph::supports(Precision p) { return p == Precision::fp32 || cpu_has_avx51
 void Graph::prepare(Precision p) {
   if (p == Precision::fp32) return;
   if (!supports(p))
-    throw InputError("--precision bf16", "this CPU has no AVX512_BF16 (" + cpu_isa_summary() + "); use fp32");
+    throw ArgumentError("precision", " bf16: this CPU has no AVX512_BF16 (" + cpu_isa_summary() + "); use fp32");
   std::lock_guard<std::mutex> lock(prepare_mu_);
   if (bf16_packed_) return;
   each_linear([](PackedLinear& l) { l.pack_bf16(); });

@@ -7,14 +7,14 @@ namespace motus {
 Sampler parse_sampler(const std::string& s, const std::string& what) {
   if (s == "ddim") return Sampler::Ddim;
   if (s == "ddpm") return Sampler::Ddpm;
-  throw InputError(what, "unknown sampler '" + s + "' (ddim|ddpm)");
+  throw ArgumentError(what, ": unknown sampler '" + s + "' (ddim|ddpm)");
 }
 
 Uncond parse_uncond(const std::string& s, const std::string& what) {
   if (s.empty()) return Uncond::Model;
   if (s == "style") return Uncond::Style;
   if (s == "speech") return Uncond::Speech;
-  throw InputError(what, "unknown uncond '" + s + "' (style|speech)");
+  throw ArgumentError(what, ": unknown uncond '" + s + "' (style|speech)");
 }
 
 const char* sampler_name(Sampler s) { return s == Sampler::Ddpm ? "ddpm" : "ddim"; }

@@ -12,14 +12,14 @@ namespace motus {
 
 void check_steps(int steps, const char* what) {
   if (steps < kMinSteps || steps > kMaxSteps)
-    throw InputError(what, std::to_string(steps) + " is outside " + std::to_string(kMinSteps) + ".." + std::to_string(kMaxSteps));
+    throw ArgumentError(what, ": " + std::to_string(steps) + " is outside " + std::to_string(kMinSteps) + ".." + std::to_string(kMaxSteps));
 }
 
 void check_guidance(float guidance, const char* what) {
   if (!std::isfinite(guidance) || guidance < 0.0f || guidance > kMaxGuidance) {
     char msg[96];
     std::snprintf(msg, sizeof msg, "%g is outside 0..%g", guidance, kMaxGuidance);
-    throw InputError(what, msg);
+    throw ArgumentError(what, std::string(": ") + msg);
   }
 }
 

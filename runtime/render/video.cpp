@@ -27,7 +27,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #endif
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include "runtime/error.h"
 #include "runtime/motion/clip.h"
@@ -293,7 +293,7 @@ void parse_size(const std::string& text, int& width, int& height, const std::str
   char x = 0, extra = 0;
   if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w < 16 ||
       h < 16 || w > 8192 || h > 8192)
-    throw InputError(what, "'" + text + "' is not a size like 1280x720 (16..8192 each)");
+    throw ArgumentError(what, ": '" + text + "' is not a size like 1280x720 (16..8192 each)");
   width = w;
   height = h;
 }
@@ -306,7 +306,7 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
     throw InputError("render", "nothing to write: give an output video and/or a frames directory");
   if (!(clip.fps > 0 && clip.fps <= 1000)) throw InputError("clip", "has an invalid frame rate");
   if (opt.width % 2 || opt.height % 2)
-    throw InputError("--size", "width and height must be even for MP4 video");
+    throw ArgumentError("size", ": width and height must be even for MP4 video");
   if (!opt.audio_path.empty() && ::access(opt.audio_path.c_str(), R_OK) != 0)
     throw InputError(opt.audio_path, "cannot open the audio file");
 
@@ -333,8 +333,9 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
 #ifdef _WIN32
   // No OpenCV on Windows: video needs ffmpeg.exe. Checked before the first frame is drawn.
   if (ffmpeg.empty() && !opt.out_video.empty())
-    throw InputError(opt.out_video, "writing video needs ffmpeg.exe beside motus.exe or on PATH (the Windows build "
-                                    "has no encoder of its own); --frames-dir writes PNG frames without it");
+    throw ArgumentError("frames_dir", " writes PNG frames without it",
+                        opt.out_video + ": writing video needs ffmpeg.exe beside motus.exe or on PATH (the Windows "
+                                        "build has no encoder of its own); ");
   struct NoWriter {
     bool isOpened() const { return false; }
     void release() {}
@@ -432,7 +433,7 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
     } else if (!opt.audio_path.empty()) {
       res.wav_path = fs::path(opt.out_video).replace_extension(".wav").string();
       write_wav_copy(opt.audio_path, opt.audio_offset_s, res.wav_path);
-      spdlog::info("{}: video is silent ({}); speech written beside it to {}", opt.out_video,
+      logger().info("{}: video is silent ({}); speech written beside it to {}", opt.out_video,
                    avi ? "AVI output" : "no ffmpeg program on PATH: scripts/setup runtime installs it", res.wav_path);
     }
   }
@@ -457,7 +458,7 @@ void parse_background(const std::string& text, SceneOptions& scene) {
              fg <= 1 && fb >= 0 && fb <= 1) {
     scene.background = {fr, fg, fb, 1.0f};
   } else {
-    throw InputError("--background", "'" + text + "' is not 'transparent', '#rrggbb' or 'r,g,b' (0..1)");
+    throw ArgumentError("background", ": '" + text + "' is not 'transparent', '#rrggbb' or 'r,g,b' (0..1)");
   }
   scene.transparent = false;
 }

@@ -52,6 +52,6 @@ VideoResult render_clip_to_video(const MotionClip& clip, const VideoOptions& opt
 void parse_background(const std::string& text, SceneOptions& scene);
 
 // Parses "1280x720" (throws InputError naming `what` on anything else).
-void parse_size(const std::string& text, int& width, int& height, const std::string& what = "--size");
+void parse_size(const std::string& text, int& width, int& height, const std::string& what = "size");
 
 }  // namespace motus::render

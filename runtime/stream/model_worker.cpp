@@ -3,7 +3,7 @@
 #include <chrono>
 #include <exception>
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 namespace motus {
 
@@ -55,9 +55,9 @@ void ModelWorker::main() {
       auto out = model_.generate(std::span<const WindowRequest>(&job.req, 1), job.sampler);
       r.rep = std::move(out[0]);
     } catch (const std::exception& e) {
-      spdlog::error("live: window {} failed: {}", job.k, e.what());
+      logger().error("live: window {} failed: {}", job.k, e.what());
     } catch (...) {
-      spdlog::error("live: window {} failed: unknown exception", job.k);
+      logger().error("live: window {} failed: unknown exception", job.k);
     }
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::lock_guard<std::mutex> lock(mu_);

@@ -43,10 +43,10 @@ struct Pipeline::Impl {
 
   void check_style(int e, int i) const {
     if (e < 0 || e >= static_cast<int>(wm->emotions().size()))
-      throw InputError("emotion", "index " + std::to_string(e) + " out of range (the model has " +
+      throw ArgumentError("emotion", ": index " + std::to_string(e) + " out of range (the model has " +
                                       std::to_string(wm->emotions().size()) + ")");
     if (i < 0 || i >= static_cast<int>(wm->identities().size()))
-      throw InputError("identity", "index " + std::to_string(i) + " out of range (the model has " +
+      throw ArgumentError("identity", ": index " + std::to_string(i) + " out of range (the model has " +
                                        std::to_string(wm->identities().size()) + ")");
   }
 };
@@ -121,10 +121,10 @@ void Pipeline::set_smoothing(double cutoff_hz) {
 double Pipeline::smoothing() const { return impl_->mode->smoothing(); }
 
 int Pipeline::emotion_index(const std::string& s) const {
-  return resolve_style_name(impl_->wm->emotions(), s, "--emotion");
+  return resolve_style_name(impl_->wm->emotions(), s, "emotion");
 }
 int Pipeline::identity_index(const std::string& s) const {
-  return resolve_style_name(impl_->wm->identities(), s, "--identity");
+  return resolve_style_name(impl_->wm->identities(), s, "identity");
 }
 
 PipelineStats Pipeline::stats() const {

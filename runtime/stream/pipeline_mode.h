@@ -27,10 +27,10 @@ class ModePipeline {
   virtual void set_style(int emotion, int identity) = 0;
   // Checked by the caller; only live streams can change these once running.
   virtual void set_guidance(float) {
-    throw InputError("guidance", "can only change during a live stream (offline: set it in the options)");
+    throw ArgumentError("guidance", ": can only change during a live stream (offline: set it in the options)");
   }
   virtual void set_smoothing(double) {
-    throw InputError("smoothing", "can only change during a live stream (offline: set it in the options)");
+    throw ArgumentError("smoothing", ": can only change during a live stream (offline: set it in the options)");
   }
   virtual float guidance() const = 0;
   virtual double smoothing() const = 0;

@@ -13,7 +13,7 @@ void check_smooth_cutoff(double cutoff_hz, double fps, const std::string& what) 
     char msg[128];
     std::snprintf(msg, sizeof msg, "smoothing cutoff %g Hz is outside [0, %g) (0 = off; below the %g fps Nyquist limit)",
                   cutoff_hz, fps / 2.0, fps);
-    throw InputError(what, msg);
+    throw ArgumentError(what, std::string(": ") + msg);
   }
 }
 

@@ -13,14 +13,14 @@ namespace motus {
 RootPolicy parse_root_policy(const std::string& text, const std::string& what) {
   if (text == "pinned") return RootPolicy::kPinned;
   if (text == "free") return RootPolicy::kFree;
-  throw InputError(what, "'" + text + "' is not a root policy (pinned or free)");
+  throw ArgumentError(what, ": '" + text + "' is not a root policy (pinned or free)");
 }
 
 
 RootFilter::RootFilter(RootPolicy policy, double fps, double time_constant)
     : policy_(policy), alpha_(1.0 - std::exp(-1.0 / (fps * time_constant))) {
   if (!(time_constant > 0.0) || !std::isfinite(time_constant) || !(fps > 0.0))
-    throw InputError("root policy", "time constant and fps must be positive");
+    throw ArgumentError("root policy", ": time constant and fps must be positive");
 }
 
 void RootFilter::apply(Pose& pose) {

@@ -29,7 +29,7 @@ enum class RootPolicy { kPinned, kFree };
 inline constexpr double kPinnedRootSeconds = 2.0;
 
 // "pinned" / "free"; throws InputError naming `what` otherwise.
-RootPolicy parse_root_policy(const std::string& text, const std::string& what = "--root");
+RootPolicy parse_root_policy(const std::string& text, const std::string& what = "root");
 
 class RootFilter {
  public:

@@ -46,11 +46,11 @@ int resolve_style_name(const std::vector<std::string>& table, const std::string&
   const long v = std::strtol(name.c_str(), &end, 10);
   if (!name.empty() && end && *end == '\0') {
     if (v >= 0 && v < static_cast<long>(table.size())) return static_cast<int>(v);
-    throw InputError(what, "index " + name + " out of range (the model has " + std::to_string(table.size()) + ")");
+    throw ArgumentError(what, ": index " + name + " out of range (the model has " + std::to_string(table.size()) + ")");
   }
   std::string known;
   for (size_t i = 0; i < table.size() && i < 12; ++i) known += (i ? ", " : "") + table[i];
-  throw InputError(what, "unknown value '" + name + "' (the model knows: " + known + ")");
+  throw ArgumentError(what, ": unknown value '" + name + "' (the model knows: " + known + ")");
 }
 
 }  // namespace motus

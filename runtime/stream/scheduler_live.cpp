@@ -4,7 +4,7 @@
 #include <chrono>
 #include <cmath>
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include "runtime/clock.h"
 #include "runtime/error.h"
@@ -29,13 +29,13 @@ void warn_if_slower_than_hop(const LivePlan& p, double t_model) {
   const double r = 1.25 * t_model / p.window;
   if (r < kTick) {
     const int hop = std::max(p.hop() + 1, static_cast<int>(std::ceil(r * (p.context + p.lookahead) / (kTick - r))));
-    spdlog::warn("live: the model takes {:.0f} ms a window on this machine, more than the {:.0f} ms between windows "
+    logger().warn("live: the model takes {:.0f} ms a window on this machine, more than the {:.0f} ms between windows "
                  "(one every {} frames): windows will be late and counted as misses. A longer hop keeps up: "
-                 "--live-window {} (a window every {} frames, {:.0f} ms more delay), or a faster model",
+                 "a live window of {} frames (a window every {} frames, {:.0f} ms more delay), or a faster model",
                  t_model * 1e3, budget * 1e3, p.hop(), p.context + p.lookahead + hop, hop, (hop - p.hop()) * kTick * 1e3);
   } else {
-    spdlog::warn("live: the model takes {:.0f} ms a {}-frame window on this machine, slower than real time: windows "
-                 "will be late and counted as misses whatever the hop; use a faster model or fewer --steps",
+    logger().warn("live: the model takes {:.0f} ms a {}-frame window on this machine, slower than real time: windows "
+                 "will be late and counted as misses whatever the hop; use a faster model or fewer sampler steps",
                  t_model * 1e3, p.window);
   }
 }
@@ -85,7 +85,7 @@ double LiveScheduler::warm_up() {
     if (i > 0) t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(t.begin(), t.end());
-  spdlog::debug("live: warm-up windows {:.1f} .. {:.1f} ms", t.front() * 1e3, t.back() * 1e3);
+  logger().debug("live: warm-up windows {:.1f} .. {:.1f} ms", t.front() * 1e3, t.back() * 1e3);
   return t[t.size() / 2];
 }
 
@@ -104,7 +104,7 @@ void LiveScheduler::start() {
     // floor: a stream whose windows take longer raises the delay from there (playout_delay.h).
     delay = (s_.plan.hop() + s_.plan.lookahead) * kTick + static_cast<double>(FeatureExtractor::lookahead_samples()) / kAudioRate +
              2 * kPollSeconds + 1.5 * t_model + 2 * kTick;
-    spdlog::debug("live: model {:.0f} ms per {}-frame window, playout delay {:.0f} ms", t_model * 1e3, s_.plan.window,
+    logger().debug("live: model {:.0f} ms per {}-frame window, playout delay {:.0f} ms", t_model * 1e3, s_.plan.window,
                   delay * 1e3);
     warn_if_slower_than_hop(s_.plan, t_model);
     warmup = t_model;
@@ -130,7 +130,7 @@ std::string LiveScheduler::error() const {
 void LiveScheduler::fail(const std::string& message) {
   // The stream cannot go on: record why, then end it the way a finished stream ends so that
   // finish(), wait_pose() and the host's polling all return instead of waiting forever.
-  spdlog::error("live: stream stopped: {}", message);
+  logger().error("live: stream stopped: {}", message);
   {
     std::lock_guard<std::mutex> lock(mu_);
     if (error_.empty()) error_ = message;

@@ -12,7 +12,7 @@ namespace motus {
 OfflineScheduler::OfflineScheduler(WindowModel& model, const OfflineSettings& settings, Publish publish)
     : model_(model), s_(settings), publish_(std::move(publish)) {
   s_.plan.validate();
-  if (s_.batch < 1) throw InputError("offline windowing", "batch must be >= 1");
+  if (s_.batch < 1) throw ArgumentError("offline windowing", ": batch must be >= 1");
   if (model_.rep_dim() != kRepDim)
     throw InputError("model", "motion representation has " + std::to_string(model_.rep_dim()) +
                                   " columns, this runtime expects " + std::to_string(kRepDim));

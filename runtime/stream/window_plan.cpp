@@ -21,10 +21,10 @@ double OfflinePlan::weight(int64_t k, int64_t f) const {
 
 void OfflinePlan::validate() const {
   if (window < 2 || stride < 1 || stride > window)
-    throw InputError("offline windowing", "need 1 <= stride (" + std::to_string(stride) + ") <= window (" +
+    throw ArgumentError("offline windowing", ": need 1 <= stride (" + std::to_string(stride) + ") <= window (" +
                                               std::to_string(window) + ")");
   if (blend < 0 || blend > overlap())
-    throw InputError("offline windowing", "blend " + std::to_string(blend) + " exceeds the overlap " +
+    throw ArgumentError("offline windowing", ": blend " + std::to_string(blend) + " exceeds the overlap " +
                                               std::to_string(overlap()));
 }
 
@@ -37,7 +37,7 @@ double LivePlan::weight(int64_t k, int64_t f) const {
 }
 
 void LivePlan::validate() const {
-  auto bad = [](const std::string& what) { throw InputError("live windowing", what); };
+  auto bad = [](const std::string& what) { throw ArgumentError("live windowing", ": " + what); };
   if (context < 1) bad("context must be at least 1 frame (the window continues the previous output)");
   if (lookahead < 0) bad("lookahead must be >= 0");
   if (hop() < 1)

@@ -9,7 +9,7 @@
 #include <memory>
 #include <set>
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include "runtime/vtuber/hid_reports.h"
 #include "runtime/vtuber/hotkeys.h"
@@ -53,7 +53,7 @@ HotkeyStats HotkeyReader::stats() const {
 
 void HotkeyReader::run() {
   if (hid_init() != 0) {
-    spdlog::warn("hotkeys: hidapi failed to initialise; hotkeys are off");
+    logger().warn("hotkeys: hidapi failed to initialise; hotkeys are off");
     return;
   }
   std::vector<OpenDevice> devices;
@@ -84,7 +84,7 @@ void HotkeyReader::run() {
           try {
             od.pad = parse_gamepad_descriptor(desc->data(), desc->size(), path);
           } catch (const std::exception& e) {
-            spdlog::warn("hotkeys: {}", e.what());
+            logger().warn("hotkeys: {}", e.what());
             refused.insert(path);
             continue;
           }
@@ -95,13 +95,13 @@ void HotkeyReader::run() {
         }
         od.handle = hid_open_path(path.c_str());
         if (!od.handle) {
-          spdlog::warn("hotkeys: cannot open {} ({}); see docs/vtuber.md for the udev rule", path,
+          logger().warn("hotkeys: cannot open {} ({}); see docs/vtuber.md for the udev rule", path,
                        od.deck ? od.deck->name : "gamepad");
           refused.insert(path);
           continue;
         }
         hid_set_nonblocking(od.handle, 1);
-        spdlog::info("hotkeys: opened {} at {}", od.deck ? od.deck->name : "gamepad", path);
+        logger().info("hotkeys: opened {} at {}", od.deck ? od.deck->name : "gamepad", path);
         devices.push_back(std::move(od));
         ++opened_;
       }
@@ -115,7 +115,7 @@ void HotkeyReader::run() {
     for (auto it = devices.begin(); it != devices.end();) {
       const int n = hid_read(it->handle, buf, sizeof buf);
       if (n < 0) {  // unplugged or failed: forget it, a rescan reopens it when it is back
-        spdlog::info("hotkeys: lost {}", it->path);
+        logger().info("hotkeys: lost {}", it->path);
         hid_close(it->handle);
         it = devices.erase(it);
         ++lost_;

@@ -16,7 +16,7 @@ void LiveStyle::check(const HotkeyConfig& config, const std::string& source) con
     try {
       if (a.emotion) p_.emotion_index(*a.emotion);
       if (a.identity) p_.identity_index(*a.identity);
-    } catch (const InputError& e) {
+    } catch (const ArgumentError& e) {
       throw InputError(source, "binding " + std::to_string(i) + ": " + e.what());
     }
   }

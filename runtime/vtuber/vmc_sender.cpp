@@ -13,7 +13,7 @@ using Clock = std::chrono::steady_clock;
 VmcSender::VmcSender(const VmcOptions& options)
     : options_(options), socket_(options.host, options.port) {
   if (!(options_.rate_hz >= 1.0 && options_.rate_hz <= 240.0))
-    throw InputError("--vmc rate", "must be 1..240 Hz, got " + std::to_string(options_.rate_hz));
+    throw ArgumentError("vmc_rate", ": must be 1..240 Hz, got " + std::to_string(options_.rate_hz));
   if (options_.queue == 0) options_.queue = 1;
   thread_ = std::thread([this] { run(); });
 }

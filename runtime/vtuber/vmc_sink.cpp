@@ -5,7 +5,7 @@
 
 #include <glm/gtc/quaternion.hpp>
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include "runtime/error.h"
 #include "runtime/thread_priority.h"
@@ -78,7 +78,7 @@ void VmcSink::solve_loop() {
       sender_.push(std::move(f));
     } catch (const std::exception& e) {
       // A pose the solver cannot take is skipped, not the end of the stream (the next one may be fine).
-      spdlog::warn("vmc: retargeting failed for one pose: {}", e.what());
+      logger().warn("vmc: retargeting failed for one pose: {}", e.what());
     }
   }
 }
@@ -108,10 +108,10 @@ VmcOptions parse_vmc_target(const std::string& text) {
   std::string host = text, port;
   if (!text.empty() && text.front() == '[') {
     const auto close = text.find(']');
-    if (close == std::string::npos) throw InputError("--vmc " + text, "unclosed '[' in IPv6 address");
+    if (close == std::string::npos) throw ArgumentError("vmc", " " + text + ": unclosed '[' in IPv6 address");
     host = text.substr(1, close - 1);
     if (close + 1 < text.size()) {
-      if (text[close + 1] != ':') throw InputError("--vmc " + text, "expected ':' after ']'");
+      if (text[close + 1] != ':') throw ArgumentError("vmc", " " + text + ": expected ':' after ']'");
       port = text.substr(close + 2);
     }
   } else if (const auto colon = text.rfind(':'); colon != std::string::npos) {
@@ -123,7 +123,7 @@ VmcOptions parse_vmc_target(const std::string& text) {
     int p = 0;
     const auto [end, ec] = std::from_chars(port.data(), port.data() + port.size(), p);
     if (ec != std::errc() || end != port.data() + port.size() || p <= 0 || p > 65535)
-      throw InputError("--vmc " + text, "port must be a number 1..65535");
+      throw ArgumentError("vmc", " " + text + ": port must be a number 1..65535");
     o.port = p;
   }
   return o;

@@ -96,36 +96,36 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         pcm.resize(count);
         for (float& s : pcm) s = sample(in.u8());
         const bool null_ptr = (in.u8() & 15) == 0;
-        if (motus_feed_audio(ctx, null_ptr ? nullptr : pcm.data(), count, rate) == MOTUS_OK) fed += count;
+        if (motus_stream_feed_audio(ctx, null_ptr ? nullptr : pcm.data(), count, rate) == MOTUS_OK) fed += count;
         break;
       }
       case 1: {
         const uint8_t k = in.u8();
         const double now = k == 0 ? std::nan("") : k < 64 ? -1.0 : k * 0.05;
-        if (motus_poll_pose(ctx, now, k == 1 ? nullptr : &pose) == MOTUS_OK) check_pose(pose);
+        if (motus_stream_poll_pose(ctx, now, k == 1 ? nullptr : &pose) == MOTUS_OK) check_pose(pose);
         break;
       }
       case 2:
-        (void)motus_finish(ctx);
-        while (motus_poll_pose(ctx, -1.0, &pose) == MOTUS_OK) check_pose(pose);
+        (void)motus_stream_finish(ctx);
+        while (motus_stream_poll_pose(ctx, -1.0, &pose) == MOTUS_OK) check_pose(pose);
         break;
-      case 3: (void)motus_set_style(ctx, static_cast<int8_t>(in.u8()), static_cast<int8_t>(in.u8())); break;
-      case 4: (void)motus_set_guidance(ctx, in.f32()); break;
-      case 5: (void)motus_set_smoothing(ctx, in.f32()); break;
+      case 3: (void)motus_stream_set_style(ctx, static_cast<int8_t>(in.u8()), static_cast<int8_t>(in.u8())); break;
+      case 4: (void)motus_stream_set_guidance(ctx, in.f32()); break;
+      case 5: (void)motus_stream_set_smoothing(ctx, in.f32()); break;
       case 6: {
         motus_stats st{};
         st.size = in.u8() & 2 ? sizeof st : in.u16();
-        (void)motus_get_stats(ctx, in.u8() & 1 ? &st : nullptr);
+        (void)motus_stream_get_stats(ctx, in.u8() & 1 ? &st : nullptr);
         float f;
-        (void)motus_get_guidance(ctx, in.u8() & 1 ? &f : nullptr);
-        (void)motus_get_smoothing(ctx, &f);
+        (void)motus_stream_get_guidance(ctx, in.u8() & 1 ? &f : nullptr);
+        (void)motus_stream_get_smoothing(ctx, &f);
         break;
       }
       case 7: {
         char name[16] = {};
         for (int i = 0; i < 15; ++i) name[i] = static_cast<char>(in.u8());
-        (void)motus_emotion_index(ctx, in.u8() & 1 ? name : nullptr);
-        (void)motus_identity_index(ctx, name);
+        (void)motus_model_emotion_index(shared, in.u8() & 1 ? name : nullptr);
+        (void)motus_model_identity_index(shared, name);
         break;
       }
       case 8: (void)std::strlen(motus_last_error(ctx)); break;
@@ -144,6 +144,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       }
     }
   }
-  motus_destroy(ctx);  // with or without finish, with threads running
+  motus_stream_free(ctx);  // with or without finish, with threads running
   return 0;
 }

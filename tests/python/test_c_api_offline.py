@@ -64,12 +64,9 @@ def lib():
         pytest.fail(f"{so} not built")
     L = C.CDLL(str(so))
     L.motus_default_params.restype = Params
-    L.motus_create.argtypes = [C.c_char_p, C.POINTER(Params), C.POINTER(C.c_void_p)]
-    L.motus_feed_audio.argtypes = [C.c_void_p, C.POINTER(C.c_float), C.c_size_t, C.c_int]
-    L.motus_finish.argtypes = [C.c_void_p]
-    L.motus_poll_pose.argtypes = [C.c_void_p, C.c_double, C.POINTER(Pose)]
-    L.motus_get_stats.argtypes = [C.c_void_p, C.POINTER(Stats)]
-    L.motus_destroy.argtypes = [C.c_void_p]
+    L.motus_stream_feed_audio.argtypes = [C.c_void_p, C.POINTER(C.c_float), C.c_size_t, C.c_int]
+    L.motus_stream_finish.argtypes = [C.c_void_p]
+    L.motus_stream_poll_pose.argtypes = [C.c_void_p, C.c_double, C.POINTER(Pose)]
     L.motus_last_error.argtypes = [C.c_void_p]
     L.motus_last_error.restype = C.c_char_p
     L.motus_model_load.argtypes = [C.c_char_p, C.POINTER(C.c_void_p)]
@@ -85,8 +82,10 @@ def lib():
 def create(lib, mode, steps, seed):
     p = lib.motus_default_params()
     p.threads, p.sampler_steps, p.seed, p.space, p.mode = 2, steps, seed, 1, mode  # canonical space
-    ctx = C.c_void_p()
-    st = lib.motus_create(str(MODEL).encode(), C.byref(p), C.byref(ctx))
+    model, ctx = C.c_void_p(), C.c_void_p()
+    assert lib.motus_model_load(str(MODEL).encode(), C.byref(model)) == 0, lib.motus_last_error(None)
+    st = lib.motus_stream_create(model, C.byref(p), C.byref(ctx))
+    lib.motus_model_free(model)  # the stream keeps its own reference
     assert st == 0, lib.motus_last_error(None)
     return ctx
 
@@ -101,17 +100,17 @@ def test_offline_mode_is_the_motion_render_writes(lib, tmp_path):
 
     ctx = create(lib, 1, 4, 7)
     ptr = audio.ctypes.data_as(C.POINTER(C.c_float))
-    assert lib.motus_feed_audio(ctx, ptr, audio.size, rate) == 0, lib.motus_last_error(ctx)
-    assert lib.motus_finish(ctx) == 0
+    assert lib.motus_stream_feed_audio(ctx, ptr, audio.size, rate) == 0, lib.motus_last_error(ctx)
+    assert lib.motus_stream_finish(ctx) == 0
     pose, roots, quats, faces, gaze = Pose(), [], [], [], Gaze()
-    while lib.motus_poll_pose(ctx, -1.0, C.byref(pose)) == 0:
+    while lib.motus_stream_poll_pose(ctx, -1.0, C.byref(pose)) == 0:
         roots.append(list(pose.root_position))
         quats.append(np.ctypeslib.as_array(pose.rotations).copy())
         assert lib.motus_stream_get_gaze(ctx, C.byref(gaze)) == 0, lib.motus_last_error(ctx)
         faces.append(list(pose.expressions) + list(gaze.look) + [gaze.yaw_deg, gaze.pitch_deg])
     stats = Stats()
-    assert lib.motus_get_stats(ctx, C.byref(stats)) == 0
-    lib.motus_destroy(ctx)
+    assert lib.motus_stream_get_stats(ctx, C.byref(stats)) == 0
+    lib.motus_stream_free(ctx)
     assert stats.audio_dropped == 0 and stats.poses_dropped == 0
     assert len(roots) == 12 * 30
 
@@ -151,13 +150,13 @@ def test_live_mode_reports_a_buffer_fed_faster_than_real_time(lib):
     audio, rate = sf.read(str(SPEECH), dtype="float32")
     audio = np.ascontiguousarray(np.tile(audio, 2)[: rate * 12])
     ctx = create(lib, 0, 2, 0)
-    st = lib.motus_feed_audio(ctx, audio.ctypes.data_as(C.POINTER(C.c_float)), audio.size, rate)
+    st = lib.motus_stream_feed_audio(ctx, audio.ctypes.data_as(C.POINTER(C.c_float)), audio.size, rate)
     assert st == -7, st  # MOTUS_ERR_AUDIO_DROPPED
     assert b"full" in lib.motus_last_error(ctx)
     stats = Stats()
-    lib.motus_get_stats(ctx, C.byref(stats))
+    lib.motus_stream_get_stats(ctx, C.byref(stats))
     assert 3 * rate <= stats.audio_dropped <= 4 * rate  # 12 s into a queue of 8.19 s
-    lib.motus_destroy(ctx)
+    lib.motus_stream_free(ctx)
 
 
 def with_config(src, dst, **fields):

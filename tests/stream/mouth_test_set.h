@@ -14,7 +14,7 @@
 
 #include <unistd.h>
 
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/lipsync.h"
 
 namespace motus::test {

@@ -1,7 +1,7 @@
 // Every bad input gets one clear error naming the file and the problem (or correct output),
 // both from the library and from the `motus features` command line.
 #include "runtime/error.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "test_audio_util.h"
 

@@ -2,7 +2,7 @@
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/ring_buffer.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/resample.h"
 #include "test_audio_util.h"
 

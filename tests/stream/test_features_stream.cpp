@@ -1,7 +1,7 @@
 // The extractor's contract: chunking never changes a value, frame timing is exact, and each
 // feature measures what it claims on signals whose answer is known.
 #include "runtime/error.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "test_audio_util.h"
 

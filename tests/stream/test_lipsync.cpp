@@ -15,7 +15,7 @@
 
 #include <unistd.h>
 
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/face_animator.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/lipsync.h"

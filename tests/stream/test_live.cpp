@@ -17,7 +17,7 @@
 
 #include "runtime/clock.h"
 #include "runtime/error.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/pose_smoother.h"
@@ -192,7 +192,7 @@ TEST(LiveSched, AModelSlowerThanTheHopIsToldAtStartWithAHopThatFits) {
   for (const std::string& line : ring->last_formatted())
     if (line.find("more than the 267 ms between windows") != std::string::npos) {
       ++warned;
-      EXPECT_NE(line.find("--live-window "), std::string::npos) << line;
+      EXPECT_NE(line.find("a live window of "), std::string::npos) << line;
     }
   EXPECT_EQ(warned, 1);
 }

@@ -10,7 +10,7 @@
 
 #include "runtime/error.h"
 #include "runtime/motion/skeleton.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/pose_smoother.h"

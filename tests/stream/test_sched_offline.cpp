@@ -7,7 +7,7 @@
 #include <span>
 
 #include "runtime/motion/representation.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/scheduler_model.h"

@@ -11,7 +11,7 @@
 #include "runtime/error.h"
 #include "runtime/motion/representation.h"
 #include "runtime/motion/skeleton.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/root_policy.h"

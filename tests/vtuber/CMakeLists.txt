@@ -1,6 +1,7 @@
 # VTuber tests: the GoogleTest binary (VMC on loopback, HID report parsing, retargeting) and
 # the C program that drives libmotus through include/motus.h only.
 file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+list(FILTER srcs EXCLUDE REGEX "/plugin_[a-z_]+\\.cpp$")  # hosts of libmotus, below
 add_executable(test_vtuber ${srcs})
 # vtuber, and render for the VRM avatars retargeting is tested through.
 target_link_libraries(test_vtuber PRIVATE motus_vtuber motus_render GTest::gtest GTest::gtest_main)
@@ -27,4 +28,10 @@ if(TARGET motus_shared AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/plugin_c_api.c)
   add_test(NAME plugin.c_robustness COMMAND test_plugin_c_robustness ${CMAKE_SOURCE_DIR}
     WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
   set_tests_properties(plugin.c_robustness PROPERTIES LABELS vtuber TIMEOUT 600)
+  # A C++ host with spdlog of its own: libmotus leaves its default logger alone.
+  add_executable(test_plugin_spdlog_host ${CMAKE_CURRENT_SOURCE_DIR}/plugin_spdlog_host.cpp)
+  target_link_libraries(test_plugin_spdlog_host PRIVATE motus_shared spdlog::spdlog)
+  add_test(NAME plugin.spdlog_host COMMAND test_plugin_spdlog_host ${CMAKE_SOURCE_DIR}
+    WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
+  set_tests_properties(plugin.spdlog_host PROPERTIES LABELS vtuber TIMEOUT 600)
 endif()

@@ -3,7 +3,7 @@
  * poses) on the tiny random-weight model in tests/data, which is always in the tree, and again
  * on the shipped model when assets/models/default.safetensors is there. A missing tiny model
  * is a failure, never a skip. Then the lifetimes: a log callback, the first feed after create
- * against warm feeds, two streams on one model against one, and the 0.2 names. */
+ * against warm feeds, two streams on one model against one. */
 #define _POSIX_C_SOURCE 200809L
 #include <math.h>
 #include <pthread.h>
@@ -55,6 +55,12 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   motus_params p = motus_default_params();
   p.threads = 2;
   p.sampler_steps = steps;
+  /* Style names resolve on the model; a refused argument is named by its C function and parameter. */
+  CHECK(motus_model_emotion_index(model, "0") == 0);
+  CHECK(motus_model_emotion_index(model, "no-such-emotion") == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(strstr(motus_last_error(NULL), "no-such-emotion") != NULL);
+  CHECK(strstr(motus_last_error(NULL), "motus_model_emotion_index: name") != NULL);
+  const int emotion1 = motus_model_emotion_index(model, "1");
   motus_stream* ctx = NULL;
   st = motus_stream_create(model, &p, &ctx);
   motus_model_free(model); /* the stream keeps it alive */
@@ -71,9 +77,8 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   CHECK(motus_stream_feed_audio(ctx, samples, 10, 7000) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(strstr(motus_stream_last_error(ctx), "7000") != NULL);
   CHECK(motus_stream_set_style(ctx, 100000, 0) == MOTUS_ERR_INVALID_ARGUMENT);
-  CHECK(motus_emotion_index(ctx, "0") == 0);
-  CHECK(motus_emotion_index(ctx, "no-such-emotion") == MOTUS_ERR_INVALID_ARGUMENT);
-  CHECK(strstr(motus_stream_last_error(ctx), "no-such-emotion") != NULL);
+  CHECK(strstr(motus_stream_last_error(ctx), "motus_stream_set_style: emotion") != NULL);
+  CHECK(strstr(motus_stream_last_error(ctx), "100000") != NULL);
   float g = -1;
   CHECK(motus_stream_get_guidance(ctx, &g) == MOTUS_OK && g >= 0.0f && g <= 20.0f);
   CHECK(motus_stream_set_guidance(ctx, NAN) == MOTUS_ERR_INVALID_ARGUMENT);
@@ -86,6 +91,7 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
   CHECK(motus_stream_set_smoothing(ctx, NAN) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(motus_stream_set_smoothing(ctx, 15.0f) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(strstr(motus_stream_last_error(ctx), "15") != NULL);
+  CHECK(strstr(motus_stream_last_error(ctx), "motus_stream_set_smoothing: cutoff_hz") != NULL);
   CHECK(motus_stream_set_smoothing(ctx, -1.0f) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(motus_stream_set_smoothing(ctx, 3.0f) == MOTUS_OK);
   CHECK(motus_stream_get_smoothing(ctx, &hz) == MOTUS_OK && hz == 3.0f);
@@ -134,7 +140,7 @@ static long end_to_end(const char* path, const float* samples, size_t n, int rat
       if (got > 1 && (fabsf(gaze.yaw_deg - prev_gaze.yaw_deg) > 0.05f || fabsf(gaze.pitch_deg - prev_gaze.pitch_deg) > 0.05f)) ++eyes_moved;
       prev_gaze = gaze;
       /* Style, guidance and smoothing changes mid-stream, from the polling thread. */
-      if (got == 30) restyled = motus_stream_set_style(ctx, motus_emotion_index(ctx, "1") >= 0 ? 1 : 0, 0) == MOTUS_OK &&
+      if (got == 30) restyled = motus_stream_set_style(ctx, emotion1 >= 0 ? 1 : 0, 0) == MOTUS_OK &&
                                 motus_stream_set_guidance(ctx, 1.5f) == MOTUS_OK && motus_stream_set_smoothing(ctx, 0.0f) == MOTUS_OK;
     } else {
       CHECK(st == MOTUS_NOT_READY);
@@ -261,24 +267,16 @@ int main(int argc, char** argv) {
   snprintf(wav, sizeof wav, "%s/assets/samples/beat2_scott_excerpt.wav", root);
 
   /* Error paths: no crash, a status, a message naming the problem. */
-  motus_context* ctx = (motus_context*)1;
-  CHECK(motus_create(NULL, NULL, &ctx) == MOTUS_ERR_INVALID_ARGUMENT);
-  CHECK(ctx == NULL);
-  CHECK(motus_create("/nonexistent/model.safetensors", NULL, &ctx) == MOTUS_ERR_BAD_INPUT);
-  CHECK(ctx == NULL);
-  CHECK(strstr(motus_last_error(NULL), "/nonexistent/model.safetensors") != NULL);
   CHECK(strcmp(motus_status_str(MOTUS_OK), "ok") == 0);
   CHECK(strlen(motus_status_str(-12345)) > 0);
-  CHECK(motus_feed_audio(NULL, NULL, 0, 16000) == MOTUS_ERR_INVALID_ARGUMENT);
-  CHECK(motus_poll_pose(NULL, 0, NULL) == MOTUS_ERR_INVALID_ARGUMENT);
-  CHECK(motus_set_guidance(NULL, 1.0f) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_stream_poll_pose(NULL, 0, NULL) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_stream_set_guidance(NULL, 1.0f) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(strcmp(motus_bone_name(0), "Hips") == 0);
   CHECK(motus_bone_name(MOTUS_BONE_COUNT) == NULL);
   CHECK(motus_bone_parent(0) == -1);
   CHECK(motus_bone_parent(1) == 0);
-  motus_destroy(NULL);
-  /* The 0.3 objects' error paths. */
   motus_model* model0 = (motus_model*)1;
+  CHECK(motus_model_load(NULL, &model0) == MOTUS_ERR_INVALID_ARGUMENT && model0 == NULL);
   CHECK(motus_model_load("/nonexistent/m.safetensors", &model0) == MOTUS_ERR_BAD_INPUT && model0 == NULL);
   CHECK(strstr(motus_last_error(NULL), "/nonexistent/m.safetensors") != NULL);
   motus_stream* s0 = (motus_stream*)1;
@@ -313,17 +311,6 @@ int main(int argc, char** argv) {
     CHECK(end_to_end(tiny, samples, (size_t)rate, rate, 2) > 0);
     CHECK(atomic_load(&log_lines) == before);
     CHECK(motus_log_set(NULL, NULL, MOTUS_LOG_INFO) == MOTUS_OK); /* back to stderr */
-    /* The 0.2 names still work: create loads a model the stream owns. */
-    motus_context* old = NULL;
-    motus_params po = motus_default_params();
-    po.sampler_steps = 2;
-    CHECK(motus_create(tiny, &po, &old) == MOTUS_OK && old != NULL);
-    CHECK(motus_feed_audio(old, samples, (size_t)rate / 2, rate) == MOTUS_OK);
-    CHECK(motus_finish(old) == MOTUS_OK);
-    motus_stats so = {0};
-    so.size = sizeof so;
-    CHECK(motus_get_stats(old, &so) == MOTUS_OK && so.sampler_steps == 2);
-    motus_destroy(old);
   }
   FILE* mf = fopen(model, "rb");
   if (mf) {

@@ -19,11 +19,11 @@ static void sleep_ms(long ms) {
 }
 
 /* Polls until `want` poses came out or 3 s pass without one; checks each is finite. */
-static long drain(motus_context* ctx, long want) {
+static long drain(motus_stream* ctx, long want) {
   long got = 0;
   motus_pose pose;
   for (int idle = 0; idle < 600 && got < want;) {
-    const int st = motus_poll_pose(ctx, -1.0, &pose);
+    const int st = motus_stream_poll_pose(ctx, -1.0, &pose);
     if (st == MOTUS_OK) {
       idle = 0;
       ++got;
@@ -40,14 +40,17 @@ static long drain(motus_context* ctx, long want) {
   return got;
 }
 
-static motus_context* create(const char* model, motus_mode mode) {
+static motus_stream* create(const char* model, motus_mode mode) {
   motus_params p = motus_default_params();
   p.threads = 2;
   p.sampler_steps = 2;
   p.mode = mode;
-  motus_context* ctx = NULL;
-  const int st = motus_create(model, &p, &ctx);
-  if (st != MOTUS_OK) fprintf(stderr, "motus_create(%s): %s: %s\n", model, motus_status_str(st), motus_last_error(NULL));
+  motus_model* m = NULL;
+  motus_stream* ctx = NULL;
+  int st = motus_model_load(model, &m);
+  if (st == MOTUS_OK) st = motus_stream_create(m, &p, &ctx);
+  motus_model_free(m); /* the stream keeps its own reference */
+  if (st != MOTUS_OK) fprintf(stderr, "create(%s): %s: %s\n", model, motus_status_str(st), motus_last_error(NULL));
   CHECK(st == MOTUS_OK && ctx != NULL);
   return ctx;
 }
@@ -56,7 +59,7 @@ static motus_context* create(const char* model, motus_mode mode) {
  * call OK, the process lives, 30 finite poses, one non-finite sample counted. Then an infinity
  * and a huge value: silence and a clamp, counted. */
 static void nan_in_live_speech(const char* model, const float* speech, int rate) {
-  motus_context* ctx = create(model, MOTUS_MODE_LIVE);
+  motus_stream* ctx = create(model, MOTUS_MODE_LIVE);
   if (!ctx) return;
   const size_t n = (size_t)rate;
   float* s = malloc(n * sizeof(float));
@@ -67,79 +70,79 @@ static void nan_in_live_speech(const char* model, const float* speech, int rate)
   const size_t chunk = (size_t)rate / 50;
   int all_ok = 1;
   for (size_t i = 0; i < n; i += chunk) {
-    all_ok &= motus_feed_audio(ctx, s + i, n - i < chunk ? n - i : chunk, rate) == MOTUS_OK;
+    all_ok &= motus_stream_feed_audio(ctx, s + i, n - i < chunk ? n - i : chunk, rate) == MOTUS_OK;
     sleep_ms(20);
   }
   CHECK(all_ok);
-  CHECK(motus_finish(ctx) == MOTUS_OK);
+  CHECK(motus_stream_finish(ctx) == MOTUS_OK);
   const long got = drain(ctx, 1000);
   CHECK(got >= 29 && got <= 31);
   motus_stats st = {0};
   st.size = sizeof st;
-  CHECK(motus_get_stats(ctx, &st) == MOTUS_OK);
+  CHECK(motus_stream_get_stats(ctx, &st) == MOTUS_OK);
   CHECK(st.audio_nonfinite == 2); /* the NaN and the infinity */
   CHECK(st.audio_clipped == 1);
   CHECK(st.audio_dropped == 0);
   printf("plugin C robustness: NaN/Inf/1e30 in live speech: %ld poses, %llu non-finite, %llu clipped\n", got,
          (unsigned long long)st.audio_nonfinite, (unsigned long long)st.audio_clipped);
-  motus_destroy(ctx);
+  motus_stream_free(ctx);
   free(s);
 }
 
 /* Ten seconds handed over in one call: more than the live queue holds. The call says so, the
  * counter has the exact shortfall, and the stream goes on. */
 static void overflow_is_reported(const char* model, const float* speech, size_t n_speech, int rate) {
-  motus_context* ctx = create(model, MOTUS_MODE_LIVE);
+  motus_stream* ctx = create(model, MOTUS_MODE_LIVE);
   if (!ctx) return;
   const size_t n = (size_t)rate * (MOTUS_LIVE_INPUT_SECONDS + 2);
   float* s = malloc(n * sizeof(float));
   for (size_t i = 0; i < n; ++i) s[i] = speech[i % n_speech];
-  const int st = motus_feed_audio(ctx, s, n, rate);
+  const int st = motus_stream_feed_audio(ctx, s, n, rate);
   CHECK(st == MOTUS_ERR_AUDIO_DROPPED);
   CHECK(strstr(motus_last_error(ctx), "full") != NULL);
   motus_stats stats = {0};
   stats.size = sizeof stats;
-  CHECK(motus_get_stats(ctx, &stats) == MOTUS_OK);
+  CHECK(motus_stream_get_stats(ctx, &stats) == MOTUS_OK);
   /* The queue's capacity is a power of two >= 8 s, so between 0 and 2 s are dropped, never 0. */
   CHECK(stats.audio_dropped > 0 && stats.audio_dropped <= (uint64_t)rate * 2);
   /* A successful call clears the message. */
   motus_stats unsized = stats;
   unsized.size = 123456; /* not a size this library knows: refused, nothing written */
-  CHECK(motus_get_stats(ctx, &unsized) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_stream_get_stats(ctx, &unsized) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(strstr(motus_last_error(ctx), "size") != NULL);
-  CHECK(motus_set_guidance(ctx, 2.0f) == MOTUS_OK);
+  CHECK(motus_stream_set_guidance(ctx, 2.0f) == MOTUS_OK);
   CHECK(strcmp(motus_last_error(ctx), "") == 0);
-  CHECK(motus_set_guidance(ctx, -3.0f) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_stream_set_guidance(ctx, -3.0f) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(strlen(motus_last_error(ctx)) > 0);
   float g = 0;
-  CHECK(motus_get_guidance(ctx, &g) == MOTUS_OK && g == 2.0f);
+  CHECK(motus_stream_get_guidance(ctx, &g) == MOTUS_OK && g == 2.0f);
   CHECK(strcmp(motus_last_error(ctx), "") == 0);
   CHECK(drain(ctx, 3) == 3); /* the stream runs on what it kept */
   printf("plugin C robustness: %.1f s fed at once: status %s, %llu samples dropped\n", (double)n / rate,
          motus_status_str(st), (unsigned long long)stats.audio_dropped);
-  motus_destroy(ctx); /* without finish: stops at once */
+  motus_stream_free(ctx); /* without finish: stops at once */
   free(s);
 }
 
 /* Offline: the whole clip in one call, NaN included; after finish every frame is waiting. */
 static void offline_takes_everything(const char* model, const float* speech, size_t n, int rate) {
-  motus_context* ctx = create(model, MOTUS_MODE_OFFLINE);
+  motus_stream* ctx = create(model, MOTUS_MODE_OFFLINE);
   if (!ctx) return;
   float* s = malloc(n * sizeof(float));
   memcpy(s, speech, n * sizeof(float));
   s[n / 3] = NAN;
-  CHECK(motus_feed_audio(ctx, s, n, rate) == MOTUS_OK);
-  CHECK(motus_finish(ctx) == MOTUS_OK);
+  CHECK(motus_stream_feed_audio(ctx, s, n, rate) == MOTUS_OK);
+  CHECK(motus_stream_finish(ctx) == MOTUS_OK);
   const double seconds = (double)n / rate;
   const long got = drain(ctx, 1000000);
   CHECK(got >= (long)(seconds * 30) - 1 && got <= (long)(seconds * 30) + 1);
   motus_stats st = {0};
   st.size = sizeof st;
-  CHECK(motus_get_stats(ctx, &st) == MOTUS_OK);
+  CHECK(motus_stream_get_stats(ctx, &st) == MOTUS_OK);
   CHECK(st.audio_dropped == 0 && st.poses_dropped == 0 && st.audio_nonfinite == 1);
-  CHECK(motus_set_smoothing(ctx, 2.0f) == MOTUS_ERR_INVALID_ARGUMENT); /* offline: set at create */
+  CHECK(motus_stream_set_smoothing(ctx, 2.0f) == MOTUS_ERR_INVALID_ARGUMENT); /* offline: set at create */
   printf("plugin C robustness: offline %.2f s fed at once: %ld poses\n", seconds, got);
-  motus_destroy(ctx);
+  motus_stream_free(ctx);
   free(s);
 }
 
@@ -154,20 +157,23 @@ int main(int argc, char** argv) {
   CHECK(speech != NULL && n > (size_t)rate * 4);
   if (!speech) return 1;
 
+  motus_model* m = NULL;
+  CHECK(motus_model_load(tiny, &m) == MOTUS_OK);
   motus_params bad = motus_default_params();
-  motus_context* ctx = NULL;
+  motus_stream* ctx = NULL;
   bad.mode = (motus_mode)7;
-  CHECK(motus_create(tiny, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT && ctx == NULL);
+  CHECK(motus_stream_create(m, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT && ctx == NULL);
   bad = motus_default_params();
   bad.space = (motus_space)-3;
-  CHECK(motus_create(tiny, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT && ctx == NULL);
+  CHECK(motus_stream_create(m, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT && ctx == NULL);
   bad = motus_default_params();
   bad.sampler_steps = 5000;
-  CHECK(motus_create(tiny, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_stream_create(m, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT);
   CHECK(strstr(motus_last_error(NULL), "5000") != NULL);
   bad = motus_default_params();
   bad.guidance = NAN;
-  CHECK(motus_create(tiny, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT);
+  CHECK(motus_stream_create(m, &bad, &ctx) == MOTUS_ERR_INVALID_ARGUMENT);
+  motus_model_free(m);
 
   nan_in_live_speech(tiny, speech, rate);
   overflow_is_reported(tiny, speech, n, rate);

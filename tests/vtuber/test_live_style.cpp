@@ -11,7 +11,7 @@
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/scheduler_model.h"

@@ -24,7 +24,7 @@
 #include "runtime/model/model.h"
 #include "runtime/motion/capture_import.h"
 #include "runtime/motion/skeleton.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/resample.h"
 #include "runtime/stream/scheduler_model.h"
@@ -223,7 +223,7 @@ PYBIND11_MODULE(_native, m) {
       if (p) std::rethrow_exception(p);
     } catch (const PathNotFound& e) {
       PyErr_SetString(PyExc_FileNotFoundError, e.what());
-    } catch (const InputError& e) {
+    } catch (const UserError& e) {  // a bad file or argument; an argument is named by its keyword
       PyErr_SetString(PyExc_ValueError, e.what());
     } catch (const RuntimeError& e) {
       PyErr_SetString(PyExc_RuntimeError, e.what());

@@ -4,11 +4,11 @@
 #include "runtime/error.h"
 #include "runtime/ring_buffer.h"
 #include "runtime/stream/audio_chunker.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 
 #include <fcntl.h>
 #include <portaudio.h>
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 #ifdef _WIN32
 #include <io.h>
 #else
@@ -111,7 +111,7 @@ class MicrophoneSource final : public AudioSource {
   ~MicrophoneSource() override {
     Pa_StopStream(stream_);
     Pa_CloseStream(stream_);
-    if (ring_.dropped() > 0) spdlog::warn("{}: {} samples dropped (reader too slow)", name_, ring_.dropped());
+    if (ring_.dropped() > 0) logger().warn("{}: {} samples dropped (reader too slow)", name_, ring_.dropped());
   }
 
   std::string name() const override { return name_; }
@@ -174,8 +174,7 @@ std::unique_ptr<AudioSource> open_microphone(const std::string& device, size_t c
   PaSession session;  // keeps PortAudio up while the device is looked up
   const auto devs = enumerate();
   if (devs.empty())
-    throw RuntimeError("no audio input device found (PortAudio sees no capture device; use --audio FILE or pipe "
-                       "raw PCM on stdin instead)");
+    throw NoInputDevice("no audio input device found (PortAudio sees no capture device)");
   const AudioDeviceInfo* pick = nullptr;
   const std::string want = lower(device);
   if (want.empty() || want == "default") {

@@ -2,7 +2,7 @@
 // resampling, chunking and the feature extractor. Bad input may throw InputError; anything
 // else (a crash, a sanitizer report, another exception, a hang) is a bug.
 #include "runtime/error.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 
 #include <cstddef>

@@ -2,9 +2,9 @@
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/stream/audio_chunker.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 #ifdef _WIN32
 #include <fcntl.h>
 #include <io.h>
@@ -66,7 +66,7 @@ class PcmFdSource final : public AudioSource {
     bytes_.erase(bytes_.begin(), bytes_.begin() + static_cast<std::ptrdiff_t>(frames * bytes_per_frame_));
     chunk_.add(mono_.data(), frames, eof_);
     if (eof_ && !bytes_.empty())
-      spdlog::warn("{}: stream ended inside a sample frame; dropped {} stray bytes", name_, bytes_.size());
+      logger().warn("{}: stream ended inside a sample frame; dropped {} stray bytes", name_, bytes_.size());
   }
 
   int fd_;

@@ -3,10 +3,10 @@
 #include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/stream/audio_chunker.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 
 #include <sndfile.h>
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include <cstring>
 #include <filesystem>
@@ -80,14 +80,14 @@ class SndfileSource final : public AudioSource {
     // libsndfile trims a data chunk that claims more than the file holds; the audio that is
     // there is decoded correctly, but the user should know the file is cut short.
     if (info_.frames != SF_COUNT_MAX && info_.frames > frames_read_)
-      spdlog::warn("{}: header promises {} samples, file holds {} (truncated file?)", name_, info_.frames,
+      logger().warn("{}: header promises {} samples, file holds {} (truncated file?)", name_, info_.frames,
                    frames_read_);
     const char* log = nullptr;
     char buf[2048];
     sf_command(sf_, SFC_GET_LOG_INFO, buf, sizeof buf);
     log = buf;
     if (std::strstr(log, "exceeds") || std::strstr(log, "should be"))
-      spdlog::warn("{}: header claims more data than the file holds; decoded the {} samples present", name_,
+      logger().warn("{}: header claims more data than the file holds; decoded the {} samples present", name_,
                    frames_read_);
   }
 
