@@ -203,7 +203,7 @@ TEST(CompletionRequest, SpansParseSecondsAndFrames) {
   EXPECT_TRUE(s.from.frames && s.to.frames);
   EXPECT_EQ(s.to.value, 120);
   for (const char* bad : {"", "3", "a-b", "1-", "-2", "1.5f-3f", "1-2-3", "1e999-2", "nan-2"})
-    EXPECT_THROW(parse_span(bad, "--fill"), InputError) << bad;
+    EXPECT_THROW(parse_span(bad, "--fill"), ArgumentError) << bad;
 }
 
 TEST(CompletionRequest, PartNamesAreChecked) {
@@ -213,11 +213,11 @@ TEST(CompletionRequest, PartNamesAreChecked) {
   try {
     parse_parts("left_hnd", "--parts");
     FAIL();
-  } catch (const InputError& e) {
+  } catch (const ArgumentError& e) {
     EXPECT_NE(std::string(e.what()).find("no body part 'left_hnd'"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(parse_parts("face", "--parts"), InputError);  // no channels to regenerate
-  EXPECT_THROW(parse_parts(",", "--parts"), InputError);
+  EXPECT_THROW(parse_parts("face", "--parts"), ArgumentError);  // no channels to regenerate
+  EXPECT_THROW(parse_parts(",", "--parts"), ArgumentError);
 }
 
 TEST(CompletionRequest, MasksFollowTheRulesAndRefuseBadSpans) {
@@ -238,7 +238,7 @@ TEST(CompletionRequest, MasksFollowTheRulesAndRefuseBadSpans) {
     try {
       build_mask(q, in, "clip.bvh");
       ADD_FAILURE() << "no error for " << what;
-    } catch (const InputError& e) {
+    } catch (const UserError& e) {
       EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
     }
   };

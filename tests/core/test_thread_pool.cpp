@@ -59,6 +59,6 @@ TEST(ThreadPool, RethrowsWorkerException) {
 }
 
 TEST(ThreadPool, RejectsBadCount) {
-  EXPECT_THROW({ ThreadPool p(0); }, motus::InputError);
-  EXPECT_THROW({ ThreadPool p(-3); }, motus::InputError);
+  EXPECT_THROW({ ThreadPool p(0); }, motus::ArgumentError);
+  EXPECT_THROW({ ThreadPool p(-3); }, motus::ArgumentError);
 }

@@ -138,8 +138,8 @@ TEST(Generator, RejectsBadRequests) {
   motus::ThreadPool pool(1);
   motus::Generator gen(*model, pool);
   Windows w(1, 20, gen.rep_dim(), false);
-  EXPECT_THROW(motus::parse_sampler("euler"), motus::InputError);
-  EXPECT_THROW(motus::parse_uncond("audio"), motus::InputError);
+  EXPECT_THROW(motus::parse_sampler("euler"), motus::ArgumentError);
+  EXPECT_THROW(motus::parse_uncond("audio"), motus::ArgumentError);
   EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 1001, 1.0f}), motus::InputError);
   w.reqs[0].emotion = 99;
   EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 5, 1.0f}), motus::InputError);
@@ -172,12 +172,12 @@ TEST(Generator, UnsetSettingsResolveToTheModelsDefaultsAndTheGeneratorRefusesUnr
   try {
     motus::resolve_sampler(&c, false, given);
     FAIL() << "accepted too many steps";
-  } catch (const motus::InputError& e) {
+  } catch (const motus::ArgumentError& e) {
     EXPECT_EQ(std::string(e.what()).rfind("steps: ", 0), 0u) << e.what();  // names the parameter, no CLI flag
   }
   given.steps = 3;
   given.guidance = motus::kMaxGuidance * 2;
-  EXPECT_THROW(motus::resolve_sampler(&c, false, given), motus::InputError);
+  EXPECT_THROW(motus::resolve_sampler(&c, false, given), motus::ArgumentError);
   const auto resolved = gen.generate(w.reqs, offline);
   EXPECT_EQ(resolved, gen.generate(w.reqs, {motus::Sampler::Ddim, c.offline_steps, c.guidance}));
   EXPECT_THROW(gen.generate(w.reqs, {motus::Sampler::Ddim, 0, -1.0f}), motus::InputError);

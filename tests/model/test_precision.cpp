@@ -100,5 +100,5 @@ TEST(Bf16, GeneratorReportsThePrecisionThatRan) {
   const auto b = gen.generate(std::span(&r, 1), {motus::Sampler::Ddim, 4, 3.0f, motus::ops::Precision::fp32});
   EXPECT_EQ(gen.stats().precision, "fp32");
   EXPECT_NE(a, b);
-  EXPECT_THROW(motus::ops::parse_precision("fp16"), motus::InputError);
+  EXPECT_THROW(motus::ops::parse_precision("fp16"), motus::ArgumentError);
 }

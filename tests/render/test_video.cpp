@@ -188,8 +188,8 @@ TEST(RenderVideo, BadRequestsFailClearly) {
   o.audio_path = "/nonexistent/speech.wav";
   EXPECT_THROW(render_clip_to_video(wave_clip(2), o), InputError);
   int w, h;
-  EXPECT_THROW(parse_size("1280by720", w, h), InputError);
-  EXPECT_THROW(parse_size("1x1", w, h), InputError);
+  EXPECT_THROW(parse_size("1280by720", w, h), ArgumentError);
+  EXPECT_THROW(parse_size("1x1", w, h), ArgumentError);
   parse_size("640x360", w, h);
   EXPECT_EQ(w, 640);
   EXPECT_EQ(h, 360);

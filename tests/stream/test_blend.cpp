@@ -55,9 +55,9 @@ TEST(BlendPlan, LivePlanCommitsEveryFrameOnce) {
     EXPECT_EQ(p.first(k) + p.context, p.commit_begin(k));             // context is all committed earlier
     EXPECT_EQ(p.needed_end(k), p.commit_end(k) + p.lookahead);        // lookahead heard, not committed
   }
-  EXPECT_THROW((LivePlan{10, 6, 4, 2}).validate(), InputError);  // no new frames
-  EXPECT_THROW((LivePlan{24, 12, 2, 4}).validate(), InputError);  // blend longer than lookahead
-  EXPECT_THROW((OfflinePlan{300, 310, 30}).validate(), InputError);
+  EXPECT_THROW((LivePlan{10, 6, 4, 2}).validate(), ArgumentError);  // no new frames
+  EXPECT_THROW((LivePlan{24, 12, 2, 4}).validate(), ArgumentError);  // blend longer than lookahead
+  EXPECT_THROW((OfflinePlan{300, 310, 30}).validate(), ArgumentError);
 }
 
 TEST(BlendPlan, PoseBlendEndpointsAndShortestArc) {

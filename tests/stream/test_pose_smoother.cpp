@@ -152,10 +152,10 @@ TEST(PoseSmoother, ANonFinitePoseDoesNotPoisonTheStream) {
 }
 
 TEST(PoseSmoother, RefusesCutoffsOutsideTheBand) {
-  EXPECT_THROW(PoseSmoother(-1.0), InputError);
-  EXPECT_THROW(PoseSmoother(15.0, 30.0), InputError);  // Nyquist
-  EXPECT_THROW(PoseSmoother{std::numeric_limits<double>::quiet_NaN()}, InputError);
-  EXPECT_THROW(PoseSmoother{std::numeric_limits<double>::infinity()}, InputError);
+  EXPECT_THROW(PoseSmoother(-1.0), ArgumentError);
+  EXPECT_THROW(PoseSmoother(15.0, 30.0), ArgumentError);  // Nyquist
+  EXPECT_THROW(PoseSmoother{std::numeric_limits<double>::quiet_NaN()}, ArgumentError);
+  EXPECT_THROW(PoseSmoother{std::numeric_limits<double>::infinity()}, ArgumentError);
   EXPECT_NO_THROW(PoseSmoother(14.9, 30.0));
 }
 

@@ -103,8 +103,8 @@ TEST(SchedRootPolicy, HeadingUnwrapsAcrossPlusMinusPi) {
 TEST(SchedRootPolicy, ParsesNames) {
   EXPECT_EQ(parse_root_policy("pinned"), RootPolicy::kPinned);
   EXPECT_EQ(parse_root_policy("free"), RootPolicy::kFree);
-  EXPECT_THROW(parse_root_policy("locked"), InputError);
-  EXPECT_THROW(RootFilter(RootPolicy::kPinned, 30.0, 0.0), InputError);
+  EXPECT_THROW(parse_root_policy("locked"), ArgumentError);
+  EXPECT_THROW(RootFilter(RootPolicy::kPinned, 30.0, 0.0), ArgumentError);
 }
 
 namespace {

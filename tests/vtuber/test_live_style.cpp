@@ -99,9 +99,9 @@ TEST(LiveStyle, GuidanceChangeAppliesFromTheNextWindow) {
   Recording* r = rec.get();
   Pipeline p(std::move(rec), live_options(3.0f));
   EXPECT_FLOAT_EQ(p.guidance(), 3.0f);
-  EXPECT_THROW(p.set_guidance(-0.5f), InputError);
-  EXPECT_THROW(p.set_guidance(std::nanf("")), InputError);
-  EXPECT_THROW(p.set_guidance(Pipeline::kMaxGuidance + 1), InputError);
+  EXPECT_THROW(p.set_guidance(-0.5f), ArgumentError);
+  EXPECT_THROW(p.set_guidance(std::nanf("")), ArgumentError);
+  EXPECT_THROW(p.set_guidance(Pipeline::kMaxGuidance + 1), ArgumentError);
   feed_realtime(p, 3.0, [&] { p.set_guidance(1.25f); });
   EXPECT_FLOAT_EQ(p.guidance(), 1.25f);
   // The warm-up window and the windows before the change sample with 3.0, the rest with 1.25.
@@ -118,8 +118,8 @@ TEST(LiveStyle, OfflineGuidanceIsFixedAtConstruction) {
   PipelineOptions o;
   o.threads = 1;
   Pipeline p(tiny(), o);
-  EXPECT_THROW(p.set_guidance(2.0f), InputError);
-  EXPECT_THROW(p.set_smoothing(2.0), InputError);
+  EXPECT_THROW(p.set_guidance(2.0f), ArgumentError);
+  EXPECT_THROW(p.set_smoothing(2.0), ArgumentError);
 }
 
 TEST(LiveStyle, SmoothingChangeAppliesFromTheNextPose) {
@@ -131,8 +131,8 @@ TEST(LiveStyle, SmoothingChangeAppliesFromTheNextPose) {
   test::Collect c;
   p.add_sink(&c);
   EXPECT_EQ(p.smoothing(), 2.0);
-  EXPECT_THROW(p.set_smoothing(15.0), InputError);
-  EXPECT_THROW(p.set_smoothing(std::nan("")), InputError);
+  EXPECT_THROW(p.set_smoothing(15.0), ArgumentError);
+  EXPECT_THROW(p.set_smoothing(std::nan("")), ArgumentError);
   EXPECT_EQ(p.smoothing(), 2.0);
   double t_switch = 0;
   feed_realtime(p, 4.0, [&] {

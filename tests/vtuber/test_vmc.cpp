@@ -326,8 +326,8 @@ TEST(VmcSink, ParsesTargets) {
   EXPECT_EQ(parse_vmc_target(":39540").host, "127.0.0.1");
   EXPECT_EQ(parse_vmc_target("[::1]:39541").host, "::1");
   EXPECT_EQ(parse_vmc_target("[::1]:39541").port, 39541);
-  EXPECT_THROW(parse_vmc_target("host:port"), InputError);
-  EXPECT_THROW(parse_vmc_target("host:70000"), InputError);
+  EXPECT_THROW(parse_vmc_target("host:port"), ArgumentError);
+  EXPECT_THROW(parse_vmc_target("host:70000"), ArgumentError);
 }
 
 TEST(VmcSink, PoseSinkSendsEveryPoseAsOneFrame) {
