@@ -23,7 +23,7 @@
 #include "runtime/retrieval/library.h"
 #include "runtime/retrieval/motion_descriptor.h"
 #include "runtime/motion/representation.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/features_npy.h"
 #include "runtime/stream/render_offline.h"

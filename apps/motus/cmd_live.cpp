@@ -30,9 +30,9 @@
 #include "runtime/render/avatar_retarget.h"
 #include "runtime/render/live_window.h"
 #include "runtime/render/video.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
-#include "runtime/stream/latency_stats.h"
+#include "stats_json.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/window_plan.h"
 #include "runtime/vtuber/hotkeys.h"
@@ -80,7 +80,12 @@ std::unique_ptr<motus::AudioSource> open_source(const LiveArgs& a) {
     }
     return pcm;
   }
-  return open_microphone(a.mic == "default" ? "" : a.mic, 320);
+  try {
+    return open_microphone(a.mic == "default" ? "" : a.mic, 320);
+  } catch (const NoInputDevice&) {
+    throw RuntimeError("no audio input device found (PortAudio sees no capture device; use --audio FILE or pipe "
+                       "raw PCM on stdin instead)");
+  }
 }
 
 int run_live(const LiveArgs& a) {
@@ -283,7 +288,7 @@ int run_live(const LiveArgs& a) {
                  os.frames_drawn, os.poses_skipped, os.draw.p50_ms, os.draw.p95_ms, os.draw.max_ms);
   }
   if (st.audio_dropped > 0) spdlog::warn("live: {} audio samples dropped (input ring full)", st.audio_dropped);
-  if (!a.stats_json.empty()) write_stats_json(st, a.stats_json);
+  if (!a.stats_json.empty()) cli::write_stats_json(st, a.stats_json);
   if (stats_log) stats_log->write_final(p, now_seconds());
   if (!a.out_bvh.empty()) {
     clip.clip.meta.source = "generated";

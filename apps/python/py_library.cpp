@@ -58,6 +58,7 @@ py::dict take_dict(const LibraryTake& t) {
 PYBIND11_MODULE(motus_library, m) {
   m.doc() = "motus conversational motion library (C++ runtime): load, search, GENEA proxies";
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<ArgumentError>(m, "ArgumentError", PyExc_ValueError);
   m.attr("FORMAT_VERSION") = kLibraryFormatVersion;
   m.attr("EVAL_BONES") = std::vector<std::string>(kEvalBones.begin(), kEvalBones.end());
   m.attr("SAMPLE_STRIDE") = kSampleStride;

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstring>
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include "runtime/error.h"
 #include "runtime/model/cpu_features.h"
@@ -113,7 +113,7 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
   ops::Precision prec = s.precision;
   if (prec == ops::Precision::bf16 && !Graph::supports(prec)) {
     if (!I.warned_bf16)
-      spdlog::warn("precision bf16 needs AVX512_BF16, which this CPU lacks ({}): running fp32", ops::cpu_isa_summary());
+      logger().warn("precision bf16 needs AVX512_BF16, which this CPU lacks ({}): running fp32", ops::cpu_isa_summary());
     I.warned_bf16 = true;
     prec = ops::Precision::fp32;
   }

@@ -144,11 +144,11 @@ LibraryBuildSummary build_library(const LibraryBuildOptions& opt, const std::str
   std::vector<TakeFile> found = find_conversational_takes(opt.data);
   for (const std::string& x : opt.exclude)
     if (std::none_of(found.begin(), found.end(), [&](const TakeFile& t) { return t.name == x || t.group == x; }))
-      throw InputError("--exclude " + x, "no conversational take of that name (or group) under " + opt.data);
+      throw ArgumentError("exclude", " " + x + ": no conversational take of that name (or group) under " + opt.data);
   for (const std::string& l : opt.licences)
     if (std::none_of(std::begin(kSourceLicences), std::end(kSourceLicences),
                      [&](const SourceLicence& s) { return l == s.licence; }))
-      throw InputError("--include-licence " + l, "unknown licence tag (known: CC-BY-NC-4.0, CC-BY-NC-ND-4.0)");
+      throw ArgumentError("include_licence", " " + l + ": unknown licence tag (known: CC-BY-NC-4.0, CC-BY-NC-ND-4.0)");
   std::vector<TakeFile> takes;
   for (TakeFile& t : found) {
     const bool excluded = std::find_if(opt.exclude.begin(), opt.exclude.end(), [&](const std::string& x) {

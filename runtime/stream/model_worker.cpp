@@ -4,7 +4,7 @@
 #include <chrono>
 #include <exception>
 
-#include <spdlog/spdlog.h>
+#include "runtime/logger.h"
 
 #include "runtime/stream/features.h"
 
@@ -41,7 +41,7 @@ double ModelWorker::measure(const float* features, uint64_t seed, const SamplerS
     if (i > 0) t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(t.begin(), t.end());
-  spdlog::debug("live: warm-up windows {:.1f} .. {:.1f} ms", t.front() * 1e3, t.back() * 1e3);
+  logger().debug("live: warm-up windows {:.1f} .. {:.1f} ms", t.front() * 1e3, t.back() * 1e3);
   return t[t.size() / 2];
 }
 
@@ -79,9 +79,9 @@ void ModelWorker::run() {
     model_.generate_into(std::span<const WindowRequest>(&job_.req, 1), job_.sampler, std::span<float* const>(&out, 1));
     result_.ok = true;
   } catch (const std::exception& e) {
-    spdlog::error("live: window {} failed: {}", job_.k, e.what());
+    logger().error("live: window {} failed: {}", job_.k, e.what());
   } catch (...) {
-    spdlog::error("live: window {} failed: unknown exception", job_.k);
+    logger().error("live: window {} failed: unknown exception", job_.k);
   }
   result_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }

@@ -249,12 +249,12 @@ TEST_F(LibraryTest, BuildExcludesAGroupAndRefusesUnknownNames) {
   for (const auto& t : lib->takes()) EXPECT_EQ(t.speaker, "beat2_scott");
   EXPECT_EQ(lib->excluded(), o.exclude);
   o.exclude = {"2_scott_0_9_9"};
-  EXPECT_THROW(build_library(o, out), InputError);
+  EXPECT_THROW(build_library(o, out), ArgumentError);
   o.exclude.clear();
   o.licences = {"CC-BY-NC-4.0"};
   EXPECT_EQ(build_library(o, out).takes, 2);
   o.licences = {"MIT"};
-  EXPECT_THROW(build_library(o, out), InputError);
+  EXPECT_THROW(build_library(o, out), ArgumentError);
 }
 
 TEST_F(LibraryTest, FindsTakesInAReleaseLayout) {

@@ -17,7 +17,7 @@
 
 #include "runtime/clock.h"
 #include "runtime/error.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/pose_smoother.h"
@@ -186,14 +186,13 @@ TEST(LiveSched, AModelSlowerThanTheHopIsToldAtStartWithAHopThatFits) {
     const PipelineStats st = p.stats();
     EXPECT_DOUBLE_EQ(st.window_budget, 8.0 / 30.0);
     EXPECT_GE(st.warmup_window, 0.3);
-    EXPECT_NE(stats_json(st).find("\"window_budget_ms\""), std::string::npos);
   }
   spdlog::default_logger()->sinks().pop_back();
   int warned = 0;
   for (const std::string& line : ring->last_formatted())
     if (line.find("more than the 267 ms between windows") != std::string::npos) {
       ++warned;
-      EXPECT_NE(line.find("--live-window "), std::string::npos) << line;
+      EXPECT_NE(line.find("a live window of "), std::string::npos) << line;
     }
   EXPECT_EQ(warned, 1);
 }

@@ -11,7 +11,7 @@
 #include "runtime/error.h"
 #include "runtime/motion/representation.h"
 #include "runtime/motion/skeleton.h"
-#include "runtime/stream/audio_source.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/root_policy.h"
@@ -103,8 +103,8 @@ TEST(SchedRootPolicy, HeadingUnwrapsAcrossPlusMinusPi) {
 TEST(SchedRootPolicy, ParsesNames) {
   EXPECT_EQ(parse_root_policy("pinned"), RootPolicy::kPinned);
   EXPECT_EQ(parse_root_policy("free"), RootPolicy::kFree);
-  EXPECT_THROW(parse_root_policy("locked"), InputError);
-  EXPECT_THROW(RootFilter(RootPolicy::kPinned, 30.0, 0.0), InputError);
+  EXPECT_THROW(parse_root_policy("locked"), ArgumentError);
+  EXPECT_THROW(RootFilter(RootPolicy::kPinned, 30.0, 0.0), ArgumentError);
 }
 
 namespace {
