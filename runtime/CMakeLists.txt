@@ -54,10 +54,17 @@ target_link_libraries(motus_complete PUBLIC motus_core motus_motion motus_model 
 # importers, speech with stream's features, and keeps its file in model's safetensors container.
 motus_module(motus_retrieval ${CMAKE_CURRENT_SOURCE_DIR}/retrieval)
 target_link_libraries(motus_retrieval PUBLIC motus_core motus_motion motus_model motus_stream)
+# Building a library reads capture and speech files, so it sits on the edge (motus_io); loading
+# and searching one, which the engine does, stays free of file and device libraries.
+get_target_property(retrieval_srcs motus_retrieval SOURCES)
+list(FILTER retrieval_srcs EXCLUDE REGEX "/library_build\\.cpp$")
+set_target_properties(motus_retrieval PROPERTIES SOURCES "${retrieval_srcs}")
+add_library(motus_library_build STATIC ${CMAKE_CURRENT_SOURCE_DIR}/retrieval/library_build.cpp)
+target_link_libraries(motus_library_build PUBLIC motus_retrieval motus_io)
 
 motus_module(motus_vtuber ${CMAKE_CURRENT_SOURCE_DIR}/vtuber)
 target_link_libraries(motus_vtuber PUBLIC motus_core motus_motion motus_stream PkgConfig::HIDAPI lo)
 
 # Everything, for the CLI, the plugin and end-to-end tests.
 add_library(motus_all INTERFACE)
-target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_complete motus_stream motus_io motus_render motus_vtuber motus_retrieval)
+target_link_libraries(motus_all INTERFACE motus_core motus_motion motus_model motus_complete motus_stream motus_io motus_render motus_vtuber motus_retrieval motus_library_build)

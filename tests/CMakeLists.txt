@@ -37,6 +37,9 @@ foreach(mod stream vtuber)
     target_link_libraries(test_${mod} PRIVATE motus_io)
   endif()
 endforeach()
+if(TARGET test_retrieval)
+  target_link_libraries(test_retrieval PRIVATE motus_library_build)
+endif()
 add_subdirectory(layers)
 
 # Each kernel path forced with MOTUS_ISA (runtime/model/cpu_features.h), against double-precision

@@ -10,6 +10,7 @@
 
 #include "runtime/contract.h"
 #include "runtime/error.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/model/safetensors.h"
 #include "runtime/motion/capture_import.h"
 #include "runtime/motion/clip_resample.h"

@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "runtime/error.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/motion/capture_import.h"
 #include "runtime/motion/clip_resample.h"
 #include "runtime/motion/representation.h"

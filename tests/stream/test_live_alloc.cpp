@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "runtime/clock.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/stream/audio_source.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
