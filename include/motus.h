@@ -98,6 +98,17 @@ typedef enum motus_space {
   MOTUS_SPACE_CANONICAL = 1   /* right-handed, Y up, facing +Z, metres */
 } motus_space;
 
+/* Retrieval-augmented sampling (added after 0.4.0, no ABI change; docs/retrieval.md): how retrieved real capture of the
+ * stream's identity enters the model's sampling. DEFAULT (0) = the model file's (off for the
+ * shipped model). */
+typedef enum motus_retrieval {
+  MOTUS_RETRIEVAL_DEFAULT = 0,
+  MOTUS_RETRIEVAL_OFF = 1,
+  MOTUS_RETRIEVAL_INPAINT = 2,  /* a soft clamp of the noisy motion toward the capture */
+  MOTUS_RETRIEVAL_GUIDE = 3,    /* the model's estimate pulled toward it, fading over the steps */
+  MOTUS_RETRIEVAL_INIT = 4      /* sampling starts part-way, from the noised capture */
+} motus_retrieval;
+
 typedef struct motus_model motus_model;   /* opaque: shared, read-only */
 typedef struct motus_stream motus_stream; /* opaque: one speech stream */
 typedef motus_stream motus_context;       /* the 0.2 name */
@@ -114,6 +125,12 @@ typedef struct motus_params {
   uint64_t seed;        /* sampler seed; the same audio and seed give the same motion */
   motus_space space;    /* coordinate space of polled poses */
   motus_mode mode;      /* live (default) or offline; since 0.2 */
+  /* added after 0.4.0 (appended: an older host's smaller size gets these defaults) */
+  motus_retrieval retrieval;  /* MOTUS_RETRIEVAL_DEFAULT = the model's default (off when it has none) */
+  float retrieval_strength;   /* 0..1; 0 = the model's default (0.5 when it has none) */
+  const char* library;        /* motion library (.safetensors) for retrieval; NULL = $MOTUS_LIBRARY, else
+                                 the shipped one (../library/beat2.safetensors from the model file's
+                                 folder). Read only when retrieval resolves to anything but off. */
 } motus_params;
 
 typedef struct motus_pose {
@@ -186,7 +203,7 @@ typedef enum motus_log_level {
 typedef void (*motus_log_fn)(int level, const char* message, void* user);
 
 /* Defaults: size, threads 0, sampler_steps 0, guidance -1, emotion 0, identity 0, seed 0, Unity
- * space, live mode. Start from these, so fields added in later versions get their defaults. */
+ * space, live mode, retrieval DEFAULT, retrieval_strength 0, library NULL. Start from these, so fields added in later versions get their defaults. */
 MOTUS_API motus_params motus_default_params(void);
 
 /* A static, never-null description of a status ("invalid argument", ...). */

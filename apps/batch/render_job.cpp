@@ -6,6 +6,8 @@
 #include "runtime/error.h"
 #include "runtime/model/model.h"
 #include "runtime/model/sampler_options.h"
+#include "runtime/model/sampler_resolve.h"
+#include "runtime/retrieval/exemplar_retriever.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/pose_smoother.h"
@@ -25,6 +27,8 @@ void check_settings(const Model& model, const RenderSettings& s) {
   parse_root_policy(s.root, "root");
   parse_sampler(s.sampler, "sampler");
   parse_uncond(s.uncond, "uncond");
+  if (!s.retrieval.empty()) parse_retrieval(s.retrieval, "retrieval");
+  if (s.retrieval_strength) check_retrieval_strength(*s.retrieval_strength, "retrieval_strength");
 }
 
 RenderedMotion render_speech(std::shared_ptr<const Model> model, const std::vector<float>& pcm16k,
@@ -42,6 +46,12 @@ RenderedMotion render_speech(std::shared_ptr<const Model> model, const std::vect
   o.root = parse_root_policy(s.root, "root");
   o.emotion = resolve_style_name(model->config().emotions, s.emotion, "emotion");
   o.identity = resolve_style_name(model->config().identities, s.identity, "identity");
+  if (!s.retrieval.empty()) o.sampler.retrieval = parse_retrieval(s.retrieval, "retrieval");
+  o.sampler.retrieval_strength = s.retrieval_strength;
+  if (resolve_sampler(&model->config(), false, o.sampler).retrieval != Retrieval::Off) {
+    if (s.library.empty()) throw InputError("library", "retrieval needs a motion library file");
+    o.exemplars = make_exemplars(model->config(), false, o.sampler, s.library, o.identity);
+  }
   RenderedMotion r;
   r.clip = render_offline(std::move(model), pcm16k.data(), pcm16k.size(), o, &r.stats, {}, &r.faces);
   r.clip.meta.source = "generated";

@@ -29,6 +29,11 @@ struct RenderSettings {
   std::string sampler = "ddim";     // ddim | ddpm
   std::string uncond;               // "" = the model's, style | speech
   int threads = 1;                  // model threads for this render (0 = all cores)
+  // Retrieval-augmented sampling (#32): "" = the model's (off | inpaint | guide | init); strength
+  // unset = the model's; library: the file, needed (resolved by the caller) when it is on.
+  std::string retrieval;
+  std::optional<float> retrieval_strength;
+  std::string library;
 };
 
 struct RenderedMotion {

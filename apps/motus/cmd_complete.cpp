@@ -20,6 +20,9 @@
 #include "runtime/complete/completion_request.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "runtime/model/sampler_resolve.h"
+#include "runtime/retrieval/exemplar_retriever.h"
+#include "runtime/stream/scheduler_model.h"
 #include "runtime/motion/bvh.h"
 #include "runtime/motion/capture_import.h"
 #include "runtime/motion/clip_resample.h"
@@ -88,6 +91,15 @@ int run_complete(const CompleteArgs& a) {
   job.identity = a.style.identity;
   job.seed = a.style.seed;
   job.threads = a.style.threads;
+  job.retrieval = a.style.retrieval;
+  if (a.style.retrieval_strength != -1) job.retrieval_strength = a.style.retrieval_strength;
+  {
+    SamplerRequest r;
+    cli::apply_retrieval(r, a.style);
+    if (resolve_sampler(&model->config(), false, r).retrieval != Retrieval::Off)
+      job.exemplars = make_exemplars(model->config(), false, r, cli::resolve_library_path(a.style.library),
+                                     resolve_style_name(model->config().identities, a.style.identity, "--identity"));
+  }
   CompletionStats st;
   CompletionMask mask;
   MotionClip out;

@@ -20,6 +20,7 @@
 #include "runtime/motion/clip_resample.h"
 #include "runtime/retrieval/baselines.h"
 #include "runtime/retrieval/genea_metrics.h"
+#include "runtime/retrieval/exemplar_retriever.h"
 #include "runtime/retrieval/library.h"
 #include "runtime/retrieval/motion_descriptor.h"
 #include "runtime/motion/representation.h"
@@ -49,7 +50,7 @@ namespace fs = std::filesystem;
 namespace {
 
 struct Params {
-  std::string audio, reference, format, json, corpus, out_bvh, library;
+  std::string audio, reference, format, json, corpus, out_bvh;
   std::vector<std::string> exclude;
   motus::cli::StyleArgs style;
 };
@@ -172,8 +173,14 @@ int run(Params p) {
   const auto& cfg = model->config();
   o.emotion = motus::resolve_style_name(cfg.emotions, p.style.emotion, "--emotion");
   o.identity = motus::resolve_style_name(cfg.identities, p.style.identity, "--identity");
-  const auto library = motus::Library::load(motus::cli::resolve_library_path(p.library));
+  const std::shared_ptr<const motus::Library> library =
+      motus::Library::load(motus::cli::resolve_library_path(p.style.library));
   const motus::BaselineScope scope = baseline_scope(p, *library, cfg.identities.at(o.identity));
+  if (o.exemplars) {  // retrieval leaves out what the baselines do: the reference's take above all
+    auto ret = std::make_shared<motus::ExemplarRetriever>(library, cfg, scope.exclude);
+    ret->check_identity(o.identity);
+    o.exemplars = std::move(ret);
+  }
   // The same reader and resampler as `motus render` (the poses do not depend on the chunking).
   std::vector<float> pcm;
   {
@@ -231,6 +238,9 @@ int run(Params p) {
     const std::vector<float> rep = motus::encode(clip);
     nlohmann::json j;
     j["genea"] = genea_block(p, *library, scope, cfg.identities.at(o.identity), rep, clip.frames(), pcm, o.seed);
+    if (st.retrieval != "off")  // absent when off: the JSON of a run without retrieval stays as it was
+      j["genea"]["retrieval"] = {{"mode", st.retrieval}, {"strength", st.retrieval_strength},
+                                 {"windows", st.retrieval_windows}, {"cpu_ms_per_window", st.retrieval_cpu_ms_per_window}};
     std::string block = j["genea"].dump(1);
     for (size_t i = block.find('\n'); i != std::string::npos; i = block.find('\n', i + 1)) block.insert(i + 1, " ");
     text = text.substr(0, close);
@@ -270,8 +280,7 @@ motus::cli::Command eval_cmd("eval", [](CLI::App& app) {
   app.add_option("--corpus", p->corpus,
                  "Corpus cache for the baselines (default training/runs/cache3; built from ../shared/data's "
                  "paired takes when missing)");
-  app.add_option("--library", p->library,
-                 "Motion library for the runtime's GENEA baselines (default $MOTUS_LIBRARY, else the shipped one)");
+  // --library (in the style options) also gives the baselines their capture.
   app.add_option("--exclude", p->exclude, "Leave this library take (or group) out of the baselines; repeatable "
                                           "(the reference's own take always is)");
   return [p]() { return run(*p); };

@@ -9,7 +9,9 @@
 #include "runtime/error.h"
 #include "runtime/model/model.h"
 #include "runtime/model/sampler_limits.h"
+#include "runtime/retrieval/exemplar_retriever.h"
 #include "runtime/stream/features.h"
+#include "runtime/stream/scheduler_model.h"
 #include "runtime/stream/pose_smoother.h"
 
 namespace motus::cli {
@@ -32,6 +34,20 @@ void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, co
   app.add_option("--precision", a.precision, "Model arithmetic: fp32 (exact) or bf16 (AVX512_BF16/AMX CPUs)")
       ->check(CLI::IsMember({"fp32", "bf16"}))
       ->capture_default_str();
+  app.add_option("--retrieval", a.retrieval,
+                 "Retrieval-augmented sampling: off, inpaint (soft clamp toward retrieved capture), guide (fading "
+                 "pull of the estimate) or init (start from the noised capture); default: the model's (off)");
+  app.add_option("--retrieval-strength", a.retrieval_strength,
+                 "How strongly retrieved capture enters, 0..1 (0 = as off); default: the model's (0.5)");
+  app.add_option("--library", a.library, "Motion library for retrieval (default $MOTUS_LIBRARY, else the shipped one)");
+}
+
+void apply_retrieval(SamplerRequest& r, const StyleArgs& a) {
+  if (!a.retrieval.empty()) r.retrieval = parse_retrieval(a.retrieval, "--retrieval");
+  if (a.retrieval_strength != -1) {
+    check_retrieval_strength(a.retrieval_strength, "--retrieval-strength");
+    r.retrieval_strength = a.retrieval_strength;
+  }
 }
 
 void add_style_options(CLI::App& app, StyleArgs& a) {
@@ -51,6 +67,8 @@ void check_style_args(const StyleArgs& a) {
   if (a.guidance != -1) check_range(a.guidance, 0, Pipeline::kMaxGuidance, "--guidance");
   check_int_range(a.threads, 0, 1024, "--threads");
   if (!(a.smooth < 0)) check_smooth_cutoff(a.smooth, kFeatureFps, "--smooth");
+  SamplerRequest r;
+  apply_retrieval(r, a);
   check_input_file(resolve_model_path(a.model), "model file");
 }
 
@@ -72,8 +90,14 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   if (a.steps != -1) o.sampler.steps = a.steps;
   if (a.guidance != -1) o.sampler.guidance = a.guidance;
   o.sampler.uncond = parse_uncond(a.uncond, "--uncond");
+  apply_retrieval(o.sampler, a);
   apply_pipeline_options(o, a);
-  return std::shared_ptr<const Model>(Model::load(o.model_path));
+  auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
+  const ModelConfig& cfg = model->config();
+  if (resolve_sampler(&cfg, mode == PipelineMode::kLive, o.sampler).retrieval != Retrieval::Off)
+    o.exemplars = make_exemplars(cfg, mode == PipelineMode::kLive, o.sampler, resolve_library_path(a.library),
+                                 resolve_style_name(cfg.identities, a.identity, "--identity"));
+  return model;
 }
 
 std::string smoothing_label(const PipelineStats& st) {

@@ -28,10 +28,15 @@ struct StyleArgs {
   std::string root = "pinned";
   // Output low-pass cutoff, Hz (runtime/stream/pose_smoother.h): < 0 = the model's, 0 = off.
   double smooth = -1;
+  // Retrieval-augmented sampling (#32): "" = the model's (off for the shipped model); strength
+  // < 0 = the model's; library "" = $MOTUS_LIBRARY, else the shipped one.
+  std::string retrieval;
+  float retrieval_strength = -1;
+  std::string library;
 };
 
 // --model, --steps, --sampler, --guidance, --uncond, --emotion, --identity, --seed, --threads,
-// --precision: what every command that runs the model takes (help texts for the two whose
+// --precision, --retrieval, --retrieval-strength, --library: what every command that runs the model takes (help texts for the two whose
 // defaults differ by command).
 void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, const char* guidance_help);
 // The sampler options plus --root and --smooth: `render` and `live`.
@@ -47,7 +52,10 @@ void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a);
 // Fills o from the arguments (mode, model, threads, seed, sampler with the mode's default step
 // count, guidance from the model unless given), loads and returns the model. Checks the
 // arguments first (check_style_args).
+// With retrieval resolved to anything but off, also loads the library into o.exemplars.
 std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleArgs& a, PipelineMode mode);
+// The retrieval fields of a SamplerRequest from the arguments (checked, one-line errors).
+void apply_retrieval(SamplerRequest& r, const StyleArgs& a);
 
 // "off", "4 Hz low-pass, 53 ms lag" (live) or "..., lag taken out (14 ms early)" (offline), for the log.
 std::string smoothing_label(const PipelineStats& st);

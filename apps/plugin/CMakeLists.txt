@@ -17,7 +17,7 @@ set_target_properties(motus_shared PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 target_compile_definitions(motus_shared PRIVATE MOTUS_BUILD_SHARED)
 target_include_directories(motus_shared PUBLIC ${CMAKE_SOURCE_DIR}/include)
-target_link_libraries(motus_shared PRIVATE motus_core motus_motion motus_model motus_stream)
+target_link_libraries(motus_shared PRIVATE motus_core motus_motion motus_model motus_stream motus_retrieval)
 # Every symbol must resolve inside the library: a missing one is a build error, not a crash in
 # the host at load time. (Not under clang's sanitizers: their runtime lives in the executable
 # that loads the library, so its symbols are undefined here by design.)

@@ -8,6 +8,7 @@
 #include <glm/gtc/quaternion.hpp>
 #include <algorithm>
 #include <cstddef>
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <memory>
@@ -21,6 +22,8 @@
 #include "runtime/error.h"
 #include "runtime/model/model.h"
 #include "runtime/model/sampler_limits.h"
+#include "runtime/model/sampler_resolve.h"
+#include "runtime/retrieval/exemplar_retriever.h"
 #include "runtime/motion/skeleton.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/scheduler_model.h"
@@ -214,6 +217,18 @@ static int model_style_index(const motus_model* model, const char* name, bool em
 int motus_model_emotion_index(const motus_model* model, const char* name) { return model_style_index(model, name, true); }
 int motus_model_identity_index(const motus_model* model, const char* name) { return model_style_index(model, name, false); }
 
+namespace {
+// motus_params.library: given, else $MOTUS_LIBRARY, else the shipped layout beside the model
+// (assets/models/X.safetensors -> assets/library/beat2.safetensors).
+std::string library_path(const char* given, const std::string& model_path) {
+  if (given && *given) return given;
+  if (const char* env = std::getenv("MOTUS_LIBRARY"); env && *env) return env;
+  const size_t slash = model_path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : model_path.substr(0, slash);
+  return dir + "/../library/beat2.safetensors";
+}
+}  // namespace
+
 int motus_stream_create(motus_model* model, const motus_params* params, motus_stream** out) {
   ErrorSlot& err = motus::capi::thread_create_error();
   err.clear();
@@ -247,6 +262,12 @@ int motus_stream_create(motus_model* model, const motus_params* params, motus_st
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: unknown space " + std::to_string(space));
   if (mode != MOTUS_MODE_LIVE && mode != MOTUS_MODE_OFFLINE)
     return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: unknown mode " + std::to_string(mode));
+  const int retrieval = enum_as_int(p.retrieval);
+  if (retrieval < MOTUS_RETRIEVAL_DEFAULT || retrieval > MOTUS_RETRIEVAL_INIT)
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT, "motus_stream_create: unknown retrieval " + std::to_string(retrieval));
+  if (!(p.retrieval_strength >= 0.0f && p.retrieval_strength <= motus::kMaxRetrievalStrength))
+    return fail(err, MOTUS_ERR_INVALID_ARGUMENT,
+                "motus_stream_create: retrieval_strength must be 0..1 (0 = the model's default)");
   return guarded(err, [&] {
     motus::capi::install_log_sink();
     auto ctx = std::make_unique<motus_stream>();
@@ -264,7 +285,14 @@ int motus_stream_create(motus_model* model, const motus_params* params, motus_st
     // Offline poses wait for the host however many there are (feed everything, then poll).
     if (o.mode == motus::PipelineMode::kOffline) o.pose_queue = std::numeric_limits<size_t>::max();
     if (p.guidance >= 0) o.sampler.guidance = p.guidance;  // < 0: the model's default for the mode (motus.h)
+    // The header's enum order is Off, Inpaint, Guide, Init after DEFAULT (0 = the model's).
+    if (retrieval != MOTUS_RETRIEVAL_DEFAULT) o.sampler.retrieval = static_cast<motus::Retrieval>(retrieval - 1);
+    if (p.retrieval_strength > 0) o.sampler.retrieval_strength = p.retrieval_strength;
     try {
+      const motus::ModelConfig& cfg = ctx->model->config();
+      const bool live = o.mode == motus::PipelineMode::kLive;
+      if (motus::resolve_sampler(&cfg, live, o.sampler).retrieval != motus::Retrieval::Off)
+        o.exemplars = motus::make_exemplars(cfg, live, o.sampler, library_path(p.library, o.model_path), o.identity);
       ctx->pipeline = std::make_unique<motus::Pipeline>(ctx->model, o);
     } catch (const motus::InputError& e) {
       // The model is loaded, so what the pipeline refuses is a parameter (a style id).

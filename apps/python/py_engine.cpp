@@ -196,6 +196,8 @@ PYBIND11_MODULE(motus_engine, m) {
     d["fallback_offline_steps"] = kFallbackOfflineSteps;
     d["fallback_live_steps"] = kFallbackLiveSteps;
     d["fallback_guidance"] = kFallbackGuidance;
+    d["max_retrieval_strength"] = kMaxRetrievalStrength;
+    d["fallback_retrieval_strength"] = kFallbackRetrievalStrength;
     return d;
   });
   m.def("kernel_isa", [] { return std::string(ops::kernel_isa_name(ops::kernel_isa())); });

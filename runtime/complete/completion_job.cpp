@@ -49,7 +49,15 @@ MotionClip run_completion(std::shared_ptr<const Model> model, const MotionClip& 
   // (both passes would see no speech, and the guidance would only push the style).
   req.guidance = job.guidance;
   if (!req.guidance && !job.has_audio) req.guidance = 1.0f;
+  if (!job.retrieval.empty()) req.retrieval = parse_retrieval(job.retrieval, "retrieval");
+  if (job.retrieval_strength) {
+    check_retrieval_strength(*job.retrieval_strength);
+    req.retrieval_strength = job.retrieval_strength;
+  }
   o.sampler = resolve_sampler(&cfg, false, req);
+  o.sampler.exemplars = job.exemplars.get();
+  if (o.sampler.retrieval != Retrieval::Off && !o.sampler.exemplars)
+    throw InputError("library", std::string("retrieval ") + retrieval_name(o.sampler.retrieval) + " needs a motion library");
   o.emotion = resolve_style_name(cfg.emotions, job.emotion, "emotion");
   o.identity = resolve_style_name(cfg.identities, job.identity, "identity");
   o.seed = job.seed;

@@ -17,6 +17,7 @@
 namespace motus {
 
 class Model;
+class ExemplarSource;
 
 struct CompletionJob {
   CompletionRequest request;
@@ -28,6 +29,12 @@ struct CompletionJob {
   std::optional<double> smooth_hz;   // unset: the model's
   std::string sampler = "ddim", uncond, precision = "fp32";
   std::string emotion = "0", identity = "0";
+  // Retrieval-augmented sampling (#32): unset = the model's (off); the capture from `exemplars`
+  // (runtime/retrieval/exemplar_retriever.h make_exemplars), needed when it resolves to on.
+  // Windows without speech get no exemplar (the search matches on speech).
+  std::string retrieval;  // "" = the model's
+  std::optional<float> retrieval_strength;
+  std::shared_ptr<const ExemplarSource> exemplars;
   uint64_t seed = 0;
   int threads = 0;  // 0 = every core
   std::function<void(int, int)> progress;

@@ -4,14 +4,17 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <ctime>
 
 #include <spdlog/spdlog.h>
 
 #include "runtime/error.h"
 #include "runtime/model/cpu_features.h"
+#include "runtime/model/exemplar_source.h"
 #include "runtime/model/graph.h"
 #include "runtime/model/model.h"
 #include "runtime/model/noise.h"
+#include "runtime/model/retrieval_terms.h"
 #include "runtime/model/sampler.h"
 #include "runtime/thread_pool.h"
 
@@ -40,6 +43,10 @@ struct Generator::Impl {
     float *x_in, *x0_all, *audio, *known_in, *kpart;  // B2 rows: the denoiser's batch
     float *tvec, *keep, *present;
     int *emo, *ident;
+    // Retrieval (#32): the exemplars (normalised) and where they apply; any_ref false = none.
+    bool any_ref = false;
+    float *ref, *rmask;
+    uint8_t* rparts;  // B x n_parts
   };
 
   Impl(const Model& m, ThreadPool& p, GeneratorOptions o)
@@ -54,7 +61,7 @@ struct Generator::Impl {
     auto f = [](size_t n) { return Arena::round_up(n * sizeof(float)); };
     const size_t BT = static_cast<size_t>(B) * T, B2 = 2 * B;
     return f(BT * c.rep_dim) * 5 + f(B2 * T * c.rep_dim) * 2 + f(B2 * T * c.audio_dim) + f(B2 * T * c.rep_dim) +
-           f(B2 * T * c.n_parts()) + f(B2) * 5 + 1024;
+           f(B2 * T * c.n_parts()) + f(B2) * 5 + f(BT * c.rep_dim) * 2 + f(B * c.n_parts()) + 1024;
   }
 
   void plan() {
@@ -70,6 +77,7 @@ struct Generator::Impl {
   void draw_noise(const Chunk& ch, uint64_t stream, float* out) const;
   void initial_noise(Chunk& ch) const;
   void known_context(Chunk& ch) const;
+  void retrieve(Chunk& ch, const SamplerSettings& s);
   ForwardInputs forward_inputs(const Chunk& ch) const;
   void estimate_x0(Chunk& ch, const ForwardInputs& in, int k, float guidance, ops::Precision prec, ops::OpContext& ctx);
   void denoise(Chunk& ch, const SamplerSettings& s, ops::Precision prec, ops::OpContext& ctx);
@@ -110,6 +118,10 @@ void Generator::generate_into(std::span<const WindowRequest> requests, const Sam
   if (s.kind == Sampler::Ddpm && s.steps > c.diffusion_steps)
     throw InputError("generator", "ddpm steps must be at most " + std::to_string(c.diffusion_steps));
   if (!std::isfinite(s.guidance)) throw InputError("generator", "guidance must be finite");
+  if (s.retrieval != Retrieval::Off && !s.exemplars)
+    throw InputError("retrieval", std::string(retrieval_name(s.retrieval)) + " needs a motion library (--library)");
+  if (!(s.retrieval_strength >= 0.0f && s.retrieval_strength <= 1.0f))
+    throw InputError("retrieval-strength", std::to_string(s.retrieval_strength) + " is outside 0..1");
   ops::Precision prec = s.precision;
   if (prec == ops::Precision::bf16 && !Graph::supports(prec)) {
     if (!I.warned_bf16)
@@ -178,6 +190,9 @@ Generator::Impl::Chunk Generator::Impl::alloc_chunk(const WindowRequest* req, in
   ch.present = arena.alloc<float>(ch.B2);
   ch.emo = arena.alloc<int>(ch.B2);
   ch.ident = arena.alloc<int>(ch.B2);
+  ch.ref = arena.alloc<float>(ch.n);
+  ch.rmask = arena.alloc<float>(ch.n);
+  ch.rparts = arena.alloc<uint8_t>(static_cast<size_t>(B) * P);
   return ch;
 }
 
@@ -254,6 +269,39 @@ void Generator::Impl::known_context(Chunk& ch) const {
     for (int k = 0; k < (ch.guided ? 2 : 1); ++k) std::memcpy(ch.known_in + k * ch.n, ch.known, sizeof(float) * ch.n);
 }
 
+namespace {
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+}  // namespace
+
+// Retrieval (#32): each window's exemplar from s.exemplars, normalised as the model's data, and
+// the mask it applies under: the parts its capture has, on frames not clamped as known.
+void Generator::Impl::retrieve(Chunk& ch, const SamplerSettings& s) {
+  ch.any_ref = false;
+  if (s.retrieval == Retrieval::Off || s.retrieval_strength <= 0.0f || !s.exemplars) return;
+  const ModelConfig& c = model.config();
+  const ModelWeights& W = model.weights();
+  const int T = ch.T, D = c.rep_dim, P = c.n_parts();
+  const double t0 = thread_cpu_seconds();
+  for (int b = 0; b < ch.B; ++b) {
+    const long off = static_cast<long>(b) * T * D;
+    uint8_t* parts = ch.rparts + static_cast<long>(b) * P;
+    const bool got = s.exemplars->retrieve(ch.req[b], ch.ref + off, parts);
+    stats.retrievals += got ? 1 : 0;
+    for (long e = 0; e < static_cast<long>(T) * D; ++e) {
+      const int j = static_cast<int>(e % D);
+      const bool on = got && parts[c.column_part[j]] != 0 && ch.kmask[off + e] == 0.0f;
+      ch.rmask[off + e] = on ? 1.0f : 0.0f;
+      ch.ref[off + e] = on ? normalise(ch.ref[off + e], W.motion_mean, W.motion_std, j) : 0.0f;
+      ch.any_ref |= on;
+    }
+  }
+  stats.retrieval_cpu_seconds += thread_cpu_seconds() - t0;
+}
+
 ForwardInputs Generator::Impl::forward_inputs(const Chunk& ch) const {
   ForwardInputs in;
   in.batch = ch.B2;
@@ -300,14 +348,24 @@ void Generator::Impl::estimate_x0(Chunk& ch, const ForwardInputs& in, int k, flo
 void Generator::Impl::denoise(Chunk& ch, const SamplerSettings& s, ops::Precision prec, ops::OpContext& ctx) {
   sampler.set_timesteps(s.kind, s.steps);
   const ForwardInputs in = forward_inputs(ch);
-  for (int k = 0; k < sampler.count(); ++k) {
-    if (ch.any_known) {
-      draw_noise(ch, 2 + 2 * k, ch.noise);
-      sampler.add_noise(k, ch.known, ch.noise, ch.kmask, ch.x, ch.n);
-    }
+  const Retrieval rag = ch.any_ref ? s.retrieval : Retrieval::Off;
+  const float w = s.retrieval_strength;
+  int k_first = 0;
+  if (rag == Retrieval::Init) {
+    // The initial noise (stream 0, already in ch.x) noises the exemplar to the chain's new start.
+    // The batch shares one chain, so a window without an exemplar starts there from the mean pose.
+    k_first = retrieval_init_step(w, sampler.count());
+    const long per = static_cast<long>(ch.T) * model.config().rep_dim;
+    for (int b = 0; b < ch.B; ++b)
+      retrieval_init(ch.x + b * per, ch.ref + b * per, per, sampler.alpha_bar(k_first));
+  }
+  for (int k = k_first; k < sampler.count(); ++k) {
+    if (ch.any_known || rag == Retrieval::Inpaint) draw_noise(ch, 2 + 2 * k, ch.noise);
+    if (ch.any_known) sampler.add_noise(k, ch.known, ch.noise, ch.kmask, ch.x, ch.n);
+    if (rag == Retrieval::Inpaint) retrieval_inpaint(ch.x, ch.ref, ch.rmask, ch.noise, ch.n, sampler.alpha_bar(k), w);
     estimate_x0(ch, in, k, s.guidance, prec, ctx);
-    // ch.x0 is final here: a further guidance term on it (retrieved capture, #32) enters at this
-    // point, in normalised space, before the step integrates it.
+    // ch.x0 is final here; retrieval guidance pulls it toward the exemplar before the step.
+    if (rag == Retrieval::Guide) retrieval_guide(ch.x0, ch.ref, ch.rmask, ch.n, retrieval_guide_weight(w, k, sampler.count()));
     if (sampler.draws_noise(k)) draw_noise(ch, 1 + 2 * k, ch.noise);
     sampler.step(k, ch.x0, ch.noise, ch.x, ch.n);
   }
@@ -335,6 +393,7 @@ void Generator::Impl::run_chunk(const WindowRequest* req, float* const* outs, in
   condition(ch, s.uncond == Uncond::Model ? model.config().uncond : s.uncond);
   initial_noise(ch);
   known_context(ch);
+  retrieve(ch, s);
   denoise(ch, s, prec, ctx);
   write_outputs(ch, outs);
 }

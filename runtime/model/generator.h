@@ -16,6 +16,7 @@ namespace motus {
 
 class Model;
 class ThreadPool;
+class ExemplarSource;  // runtime/model/exemplar_source.h
 
 struct WindowRequest {
   const float* features = nullptr;  // frames x 109 speech features (runtime/stream/features.h); may be null when !speech
@@ -50,6 +51,11 @@ struct SamplerSettings {
   // back to fp32 with a warning; GeneratorStats::precision says what ran.
   ops::Precision precision = ops::Precision::fp32;
   Uncond uncond = Uncond::Model;  // guidance's unconditional pass; Model = ModelConfig::uncond
+  // Retrieval-augmented sampling (#32): how retrieved capture enters the chain and how strongly
+  // (0..1; 0 runs exactly as Off). Not Off needs `exemplars` (borrowed; it outlives the calls).
+  Retrieval retrieval = Retrieval::Off;
+  float retrieval_strength = 0.0f;
+  const ExemplarSource* exemplars = nullptr;
 };
 
 struct GeneratorOptions {
@@ -62,6 +68,8 @@ struct GeneratorStats {
   double forward_seconds = 0;  // wall time spent inside the denoiser
   double gflop = 0;            // floating-point work done by the denoiser, in 1e9 operations
   std::string precision = "fp32";  // the arithmetic of the last generate() call
+  int64_t retrievals = 0;          // windows that got an exemplar from SamplerSettings::exemplars
+  double retrieval_cpu_seconds = 0;  // thread CPU time spent retrieving them (the live budget, #32)
 };
 
 class Generator {

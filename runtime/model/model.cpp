@@ -22,7 +22,7 @@ const std::set<std::string> kKnownFields = {
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
     "guidance", "uncond", "smooth_hz", "detail_taps", "offline_steps", "live_steps", "live_guidance",
-    "motion_rope_period"};
+    "motion_rope_period", "retrieval", "retrieval_strength"};
 
 // The train <-> runtime contract (runtime/contract.h): a model trained on other features, another
 // motion representation or another skeleton would run and produce nonsense (or, with a wider
@@ -116,6 +116,17 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
     if (!std::isfinite(c.live_guidance) || c.live_guidance > kMaxGuidance)
       throw InputError(path, "motus.config 'live_guidance' = " + std::to_string(c.live_guidance) + " is outside 0.." +
                                  std::to_string(static_cast<int>(kMaxGuidance)));
+  }
+  if (j.contains("retrieval")) {  // absent in files from before it existed: off
+    std::string r;
+    get("retrieval", r);
+    c.retrieval = parse_retrieval(r, path + ": motus.config 'retrieval'");
+  }
+  if (j.contains("retrieval_strength")) {
+    get("retrieval_strength", c.retrieval_strength);
+    if (!(c.retrieval_strength > 0.0f && c.retrieval_strength <= kMaxRetrievalStrength))
+      throw InputError(path, "motus.config 'retrieval_strength' = " + std::to_string(c.retrieval_strength) +
+                                 " is outside (0, 1]");
   }
   if (j.contains("smooth_hz")) {  // absent in files from before it existed: no smoothing
     get("smooth_hz", c.smooth_hz);

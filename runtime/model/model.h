@@ -45,6 +45,9 @@ struct ModelConfig {
   float live_guidance = -1.0f;  // < 0 in the file (or absent): the offline weight
   int default_steps(bool live) const { return live ? live_steps : offline_steps; }
   float default_guidance(bool live) const { return live && live_guidance >= 0.0f ? live_guidance : guidance; }
+  // Retrieval-augmented sampling's defaults (#32): off in files without them.
+  Retrieval retrieval = Retrieval::Off;
+  float retrieval_strength = kFallbackRetrievalStrength;
   // The low-pass the runtime applies to this model's published motion by default, Hz; 0 = none
   // (runtime/stream/pose_smoother.h).
   float smooth_hz = 0.0f;

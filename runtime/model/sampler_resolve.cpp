@@ -23,6 +23,14 @@ void check_guidance(float guidance, const char* what) {
   }
 }
 
+void check_retrieval_strength(float strength, const char* what) {
+  if (!std::isfinite(strength) || strength < 0.0f || strength > kMaxRetrievalStrength) {
+    char msg[96];
+    std::snprintf(msg, sizeof msg, "%g is outside 0..%g", strength, kMaxRetrievalStrength);
+    throw InputError(what, msg);
+  }
+}
+
 SamplerSettings resolve_sampler(const ModelConfig* config, bool live, const SamplerRequest& r) {
   SamplerSettings s;
   s.kind = r.kind;
@@ -30,6 +38,11 @@ SamplerSettings resolve_sampler(const ModelConfig* config, bool live, const Samp
   s.uncond = r.uncond;
   s.steps = r.steps ? *r.steps : config ? config->default_steps(live) : live ? kFallbackLiveSteps : kFallbackOfflineSteps;
   s.guidance = r.guidance ? *r.guidance : config ? config->default_guidance(live) : kFallbackGuidance;
+  s.retrieval = r.retrieval ? *r.retrieval : config ? config->retrieval : Retrieval::Off;
+  if (r.retrieval_strength) check_retrieval_strength(*r.retrieval_strength);
+  const float fallback = config ? config->retrieval_strength : kFallbackRetrievalStrength;
+  s.retrieval_strength = r.retrieval_strength ? *r.retrieval_strength : fallback;
+  if (s.retrieval == Retrieval::Off) s.retrieval_strength = 0.0f;
   check_steps(s.steps);
   check_guidance(s.guidance);
   return s;

@@ -20,6 +20,10 @@ struct SamplerRequest {
   std::optional<float> guidance;  // unset: the model's for the mode (ModelConfig::default_guidance)
   ops::Precision precision = ops::Precision::fp32;
   Uncond uncond = Uncond::Model;
+  std::optional<Retrieval> retrieval;  // unset: the model's (ModelConfig::retrieval; off without a file)
+  // Unset: the model's (ModelConfig::retrieval_strength; the C API maps its 0 here). 0 given:
+  // no effect, the output of retrieval off.
+  std::optional<float> retrieval_strength;
 };
 
 // `config` null: a model without a file (the fallbacks of sampler_limits.h). Throws InputError
@@ -29,5 +33,6 @@ SamplerSettings resolve_sampler(const ModelConfig* config, bool live, const Samp
 // The range checks alone (for a setting changed mid-stream).
 void check_steps(int steps, const char* what = "steps");
 void check_guidance(float guidance, const char* what = "guidance");
+void check_retrieval_strength(float strength, const char* what = "retrieval-strength");
 
 }  // namespace motus

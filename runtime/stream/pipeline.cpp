@@ -34,6 +34,10 @@ struct Pipeline::Impl {
     // "The model's default" resolved here, once, for every caller: the file's offline or live
     // settings, or the fallbacks for a WindowModel without a file.
     sampler = resolve_sampler(model ? &model->config() : nullptr, is_live, opt.sampler);
+    sampler.exemplars = opt.exemplars.get();
+    if (sampler.retrieval != Retrieval::Off && !sampler.exemplars)
+      throw InputError("library", std::string("--retrieval ") + retrieval_name(sampler.retrieval) +
+                                      " needs a motion library (--library F or $MOTUS_LIBRARY)");
     double hz = opt.smooth_hz;
     if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
     check_style(opt.emotion, opt.identity);
@@ -133,6 +137,14 @@ PipelineStats Pipeline::stats() const {
   s.poses_dropped = static_cast<int64_t>(m.mode->publisher().queue().dropped());
   s.smooth_hz = m.mode->smoothing();
   s.sampler_steps = m.sampler.steps;
+  s.retrieval = retrieval_name(m.sampler.retrieval);
+  s.retrieval_strength = m.sampler.retrieval_strength;
+  // The engine's counters belong to the model thread while a live stream runs: read when done.
+  const GeneratorStats* g = m.wm->generator_stats();
+  if (g && m.finished) {
+    s.retrieval_windows = g->retrievals;
+    s.retrieval_cpu_ms_per_window = g->retrievals ? 1e3 * g->retrieval_cpu_seconds / g->retrievals : 0.0;
+  }
   m.mode->stats(s);
   return s;
 }

@@ -4,6 +4,7 @@
 #pragma once
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "runtime/model/generator.h"
@@ -37,6 +38,10 @@ struct PipelineOptions {
   // Unset steps / guidance: the model file's for this mode (resolve_sampler, once, when the
   // Pipeline is built; PipelineStats says what was used).
   SamplerRequest sampler;
+  // Retrieval-augmented sampling's capture (#32; runtime/retrieval/exemplar_retriever.h:
+  // make_exemplars), shared by every window of the stream, offline and live alike. Null with
+  // retrieval resolved to anything but off is an InputError naming "library".
+  std::shared_ptr<const ExemplarSource> exemplars;
   int emotion = 0, identity = 0;  // indices into the model's tables
   uint64_t seed = 0;
 
@@ -93,6 +98,10 @@ struct PipelineStats {
   double smooth_hz = 0;        // the output low-pass in use, Hz (0 = off)
   int sampler_steps = 0;       // the sampler steps in use (the model's default when none was given)
   float guidance = 0;          // the guidance weight in use
+  std::string retrieval = "off";  // retrieval-augmented sampling in use (#32) and its strength
+  float retrieval_strength = 0;
+  int64_t retrieval_windows = 0;  // windows that got an exemplar
+  double retrieval_cpu_ms_per_window = 0;  // thread CPU time of their retrieval (live budget: 2 ms)
   double smooth_lag = 0;       // how far it makes the motion trail the speech, seconds: what the
                                // lag compensation leaves (offline and live run the filter ahead;
                                // -14 ms at 4 Hz, a slight lead)

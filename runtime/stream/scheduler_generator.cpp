@@ -26,6 +26,7 @@ class GeneratorModel final : public WindowModel {
     gen_.generate_into(requests, settings, outputs);
   }
   int rep_dim() const override { return gen_.rep_dim(); }
+  const GeneratorStats* generator_stats() const override { return &gen_.stats(); }
   const std::vector<std::string>& emotions() const override { return model_->config().emotions; }
   const std::vector<std::string>& identities() const override { return model_->config().identities; }
 

@@ -30,6 +30,8 @@ class WindowModel {
     for (size_t i = 0; i < out.size() && i < outputs.size(); ++i) std::copy(out[i].begin(), out[i].end(), outputs[i]);
   }
   virtual int rep_dim() const = 0;
+  // The engine's counters (null for a test's stand-in). Read once the windows are done.
+  virtual const GeneratorStats* generator_stats() const { return nullptr; }
   virtual const std::vector<std::string>& emotions() const = 0;
   virtual const std::vector<std::string>& identities() const = 0;
 };

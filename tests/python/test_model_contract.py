@@ -106,6 +106,8 @@ def test_sampler_limits_agree_between_the_runtime_and_training():
     rt = eng_mod.sampler_limits()
     assert rt == {"min_steps": limits.MIN_STEPS, "max_steps": limits.MAX_STEPS, "max_guidance": limits.MAX_GUIDANCE,
                   "fallback_offline_steps": limits.FALLBACK_OFFLINE_STEPS,
-                  "fallback_live_steps": limits.FALLBACK_LIVE_STEPS, "fallback_guidance": limits.FALLBACK_GUIDANCE}
+                  "fallback_live_steps": limits.FALLBACK_LIVE_STEPS, "fallback_guidance": limits.FALLBACK_GUIDANCE,
+                  "max_retrieval_strength": limits.MAX_RETRIEVAL_STRENGTH,
+                  "fallback_retrieval_strength": limits.FALLBACK_RETRIEVAL_STRENGTH}
     c = MotusConfig.__dataclass_fields__
     assert c["offline_steps"].default == rt["fallback_offline_steps"] and c["guidance"].default == rt["fallback_guidance"]

@@ -10,3 +10,8 @@ MAX_GUIDANCE = 20.0       # classifier-free guidance weight, 0..20
 FALLBACK_OFFLINE_STEPS = 25
 FALLBACK_LIVE_STEPS = 6
 FALLBACK_GUIDANCE = 3.0
+
+# Retrieval-augmented sampling (#32): strength 0..1; a model file without its own default gets
+# retrieval off, and 0.5 when a caller turns it on without a strength.
+MAX_RETRIEVAL_STRENGTH = 1.0
+FALLBACK_RETRIEVAL_STRENGTH = 0.5

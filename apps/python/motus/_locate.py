@@ -28,6 +28,21 @@ def model_candidates() -> list[Path]:
     ]
 
 
+def default_library_path() -> str:
+    """``$MOTUS_LIBRARY``, else the motion library shipped with the package (as the CLI finds it)."""
+    env = os.environ.get("MOTUS_LIBRARY")
+    if env:
+        if not Path(env).is_file():
+            raise FileNotFoundError(f"{env}: library file not found (from $MOTUS_LIBRARY)")
+        return env
+    cands = [PACKAGE / "share" / "motus" / "library" / "beat2.safetensors", REPO / "assets" / "library" / "beat2.safetensors"]
+    for c in cands:
+        if c.is_file():
+            return str(c)
+    raise FileNotFoundError(f"no default library found (looked in {', '.join(map(str, cands))}); "
+                            "set $MOTUS_LIBRARY or pass library=")
+
+
 def default_model_path() -> str:
     """``$MOTUS_MODEL``, else the model shipped with the package (as the CLI finds it)."""
     env = os.environ.get("MOTUS_MODEL")

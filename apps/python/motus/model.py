@@ -23,6 +23,15 @@ def _audio(audio: Audio):
     return os.fspath(audio) if isinstance(audio, (str, os.PathLike)) else np.asarray(audio, dtype=np.float32)
 
 
+
+def _library(library: Optional[str], retrieval: Optional[str]) -> str:
+    """The library file for a call: given, else (when retrieval is asked for) the default one."""
+    if library:
+        return str(library)
+    if retrieval and retrieval != "off":
+        return _locate.default_library_path()
+    return ""
+
 class Model:
     """A loaded motus model (the shipped one when ``path`` is None).
 
@@ -52,7 +61,9 @@ class Model:
     def render(self, audio: Audio, sample_rate: Optional[int] = None, *, steps: Optional[int] = None,
                guidance: Optional[float] = None, emotion: Style = None, identity: Style = None, seed: int = 0,
                smooth: Optional[float] = None, root: Literal["pinned", "free"] = "pinned",
-               sampler: Literal["ddim", "ddpm"] = "ddim", uncond: Optional[str] = None, threads: int = 0) -> Motion:
+               sampler: Literal["ddim", "ddpm"] = "ddim", uncond: Optional[str] = None, threads: int = 0,
+               retrieval: Optional[str] = None, retrieval_strength: Optional[float] = None,
+               library: Optional[str] = None) -> Motion:
         """Speech -> gestures, the motion ``motus render`` makes with the same settings.
 
         Args:
@@ -63,22 +74,27 @@ class Model:
             seed: the same speech and seed give the same motion.
             root: "pinned" keeps the avatar in place facing the camera; "free" is the model's path.
             threads: model threads (0 = every core).
+            retrieval: "off", "inpaint", "guide" or "init" (None = the model's: off); retrieval_strength
+                0..1 (None = the model's); library: the motion library (None = $MOTUS_LIBRARY, else the
+                shipped one), read only when retrieval is on.
 
         Raises:
             FileNotFoundError: the audio file is missing. ValueError: bad audio or settings.
         """
         d = self._m.render(_audio(audio), sample_rate, steps, guidance, _style(emotion), _style(identity), int(seed),
-                           smooth, root, sampler, uncond or "", int(threads))
+                           smooth, root, sampler, uncond or "", int(threads), retrieval or "", retrieval_strength,
+                           _library(library, retrieval))
         return Motion._from_native(d)
 
     def stream(self, mode: Literal["live", "offline"] = "live", *, threads: int = 0, steps: Optional[int] = None,
                guidance: Optional[float] = None, emotion: Style = None, identity: Style = None, seed: int = 0,
-               space: Literal["canonical", "unity"] = "canonical") -> "Stream":
+               space: Literal["canonical", "unity"] = "canonical", retrieval: Optional[str] = None,
+               retrieval_strength: Optional[float] = None, library: Optional[str] = None) -> "Stream":
         """A speech stream with the C library's semantics (include/motus.h): live streams take audio
         without waiting and hand out poses at 30 Hz behind a playout delay; offline streams
         generate on ``feed`` and hold every pose after ``finish``."""
         return Stream(native.Stream(self._m, mode, int(threads), steps, guidance, _style(emotion), _style(identity),
-                                    int(seed), space))
+                                    int(seed), space, retrieval or "", retrieval_strength, _library(library, retrieval)))
 
     def complete(self, motion: Motion, *, fill: Union[str, Iterable[str], None] = None, extend: float = 0.0,
                  parts: Union[str, Iterable[str], None] = None, missing_parts: bool = False,

@@ -22,6 +22,7 @@
 #include "runtime/complete/completion_job.h"
 #include "runtime/error.h"
 #include "runtime/model/model.h"
+#include "runtime/model/sampler_resolve.h"
 #include "runtime/motion/capture_import.h"
 #include "runtime/motion/skeleton.h"
 #include "runtime/stream/audio_source.h"
@@ -139,8 +140,13 @@ std::vector<FaceWeights> faces_from(const std::optional<F32>& face, int frames) 
 
 batch::RenderSettings settings(std::optional<int> steps, std::optional<float> guidance, const std::string& emotion,
                                const std::string& identity, uint64_t seed, std::optional<double> smooth,
-                               const std::string& root, const std::string& sampler, const std::string& uncond, int threads) {
+                               const std::string& root, const std::string& sampler, const std::string& uncond, int threads,
+                               const std::string& retrieval = "", std::optional<float> retrieval_strength = {},
+                               const std::string& library = "") {
   batch::RenderSettings s;
+  s.retrieval = retrieval;
+  s.retrieval_strength = retrieval_strength;
+  s.library = library;
   s.steps = steps;
   s.guidance = guidance;
   s.emotion = emotion;
@@ -260,8 +266,10 @@ PYBIND11_MODULE(_native, m) {
            [](const PyModel& pm, const py::object& audio, std::optional<int> rate, std::optional<int> steps,
               std::optional<float> guidance, const std::string& emotion, const std::string& identity, uint64_t seed,
               std::optional<double> smooth, const std::string& root, const std::string& sampler,
-              const std::string& uncond, int threads) {
-             const batch::RenderSettings s = settings(steps, guidance, emotion, identity, seed, smooth, root, sampler, uncond, threads);
+              const std::string& uncond, int threads, const std::string& retrieval,
+              std::optional<float> retrieval_strength, const std::string& library) {
+             const batch::RenderSettings s = settings(steps, guidance, emotion, identity, seed, smooth, root, sampler, uncond,
+                                                      threads, retrieval, retrieval_strength, library);
              batch::check_settings(*pm.model, s);
              const std::vector<float> pcm = speech_16k(audio, rate);
              if (pcm.empty()) throw InputError("audio", "has no samples");
@@ -275,7 +283,8 @@ PYBIND11_MODULE(_native, m) {
            py::arg("audio"), py::arg("sample_rate") = py::none(), py::arg("steps") = py::none(),
            py::arg("guidance") = py::none(), py::arg("emotion") = "0", py::arg("identity") = "0", py::arg("seed") = 0,
            py::arg("smooth") = py::none(), py::arg("root") = "pinned", py::arg("sampler") = "ddim",
-           py::arg("uncond") = "", py::arg("threads") = 0)
+           py::arg("uncond") = "", py::arg("threads") = 0, py::arg("retrieval") = "",
+           py::arg("retrieval_strength") = py::none(), py::arg("library") = "")
       .def("complete",
            [](const PyModel& pm, F32 rotations, F32 root_position, double fps, const std::vector<std::string>& fill,
               double extend, const std::string& parts, bool missing_parts, const py::object& audio,
@@ -406,7 +415,8 @@ PYBIND11_MODULE(_native, m) {
   py::class_<PyStream>(m, "Stream")
       .def(py::init([](const PyModel& pm, const std::string& mode, int threads, std::optional<int> steps,
                        std::optional<float> guidance, const std::string& emotion, const std::string& identity,
-                       uint64_t seed, const std::string& space) {
+                       uint64_t seed, const std::string& space, const std::string& retrieval,
+                       std::optional<float> retrieval_strength, const std::string& library) {
              motus_params p = motus_default_params();
              if (mode == "live") p.mode = MOTUS_MODE_LIVE;
              else if (mode == "offline") p.mode = MOTUS_MODE_OFFLINE;
@@ -420,6 +430,14 @@ PYBIND11_MODULE(_native, m) {
              p.emotion = resolve_style_name(pm.model->config().emotions, emotion, "emotion");
              p.identity = resolve_style_name(pm.model->config().identities, identity, "identity");
              p.seed = seed;
+             // The C API's retrieval enum: DEFAULT, then Off, Inpaint, Guide, Init (motus.h).
+             if (!retrieval.empty()) p.retrieval = static_cast<motus_retrieval>(static_cast<int>(parse_retrieval(retrieval)) + 1);
+             if (retrieval_strength) {
+               check_retrieval_strength(*retrieval_strength, "retrieval_strength");
+               if (*retrieval_strength == 0.0f) p.retrieval = MOTUS_RETRIEVAL_OFF;  // 0 = no effect, as off
+               p.retrieval_strength = *retrieval_strength;
+             }
+             if (!library.empty()) p.library = library.c_str();
              auto st = std::make_unique<PyStream>();
              motus_model* mm = capi::wrap_model(pm.model);
              int rc;
@@ -434,7 +452,8 @@ PYBIND11_MODULE(_native, m) {
            }),
            py::arg("model"), py::arg("mode") = "live", py::arg("threads") = 0, py::arg("steps") = py::none(),
            py::arg("guidance") = py::none(), py::arg("emotion") = "0", py::arg("identity") = "0", py::arg("seed") = 0,
-           py::arg("space") = "canonical")
+           py::arg("space") = "canonical", py::arg("retrieval") = "", py::arg("retrieval_strength") = py::none(),
+           py::arg("library") = "")
       .def("feed",
            [](PyStream& ps, F32 samples, int rate) {
              if (samples.ndim() != 1) throw py::value_error("samples must be a 1-D array of mono samples");

@@ -1,0 +1,44 @@
+// The motion library as the Generator's ExemplarSource (retrieval-augmented sampling, #32): per
+// window, the nearest capture of the window's own identity by speech features, re-ranked by
+// how well it continues the motion already committed (the window's known frames). One object per
+// model; const and free of shared mutable state, so offline and live windows use it alike.
+#pragma once
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "runtime/model/exemplar_source.h"
+#include "runtime/model/sampler_resolve.h"
+
+namespace motus {
+
+class Library;
+struct ModelConfig;
+
+class ExemplarRetriever final : public ExemplarSource {
+ public:
+  // `exclude`: take indices never retrieved (a held-out take and its mirror). Throws InputError
+  // naming the library when its representation does not match the model's.
+  ExemplarRetriever(std::shared_ptr<const Library> library, const ModelConfig& model, std::vector<int> exclude = {});
+  bool retrieve(const WindowRequest& r, float* rows, uint8_t* parts) const override;
+  // Throws InputError (naming the library) unless it has capture with speech of `identity`.
+  void check_identity(int identity) const;
+  const Library& library() const { return *lib_; }
+
+  // Speech-nearest candidates re-ranked by continuity (distinct places, min_gap half a window).
+  static constexpr int kCandidates = 8;
+
+ private:
+  std::shared_ptr<const Library> lib_;
+  std::vector<std::string> identities_, part_names_;
+  std::vector<int> exclude_;
+};
+
+// What the front ends call: the exemplars for a resolved request, or null when its retrieval
+// (the request's, else the model's default) is off. `library_path` is the resolved --library;
+// `exclude` names takes or groups (InputError for one that names none).
+std::shared_ptr<const ExemplarSource> make_exemplars(const ModelConfig& model, bool live, const SamplerRequest& request,
+                                                     const std::string& library_path, int identity,
+                                                     const std::vector<std::string>& exclude = {});
+
+}  // namespace motus

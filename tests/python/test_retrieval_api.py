@@ -1,0 +1,62 @@
+"""Retrieval-augmented sampling (#32) through the `motus` package: render and the C API stream
+(offline) take the same settings as the CLI and give its bytes; strength 0 is off; bad values
+are one-line ValueErrors naming the parameter."""
+import subprocess
+
+import numpy as np
+import pytest
+import soundfile as sf
+
+from motus_pkg import MOTUS, ROOT, SPEECH, motus
+
+LIBRARY = ROOT / "assets" / "library" / "beat2.safetensors"
+
+
+@pytest.fixture(scope="module")
+def model():
+    return motus.Model()
+
+
+def test_render_with_retrieval_is_the_clis_and_moves_off_the_plain_render(model, tmp_path):
+    x = model.render(SPEECH, steps=4, retrieval="guide", retrieval_strength=0.6, library=str(LIBRARY))
+    x.to_bvh(tmp_path / "py.bvh")
+    out = tmp_path / "cli.bvh"
+    r = subprocess.run([str(MOTUS), "render", "--audio", str(SPEECH), "--out-bvh", str(out), "--steps", "4",
+                        "--retrieval", "guide", "--retrieval-strength", "0.6", "--library", str(LIBRARY)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "py.bvh").read_bytes() == out.read_bytes()
+    plain = model.render(SPEECH, steps=4)
+    assert not np.array_equal(plain.rotations, x.rotations)
+    zero = model.render(SPEECH, steps=4, retrieval="guide", retrieval_strength=0.0, library=str(LIBRARY))
+    assert np.array_equal(plain.rotations, zero.rotations)
+
+
+def test_offline_stream_with_retrieval_gives_the_render_motion(model):
+    pcm, rate = sf.read(str(SPEECH), dtype="float32")
+    x = model.render(pcm, rate, seed=2, retrieval="inpaint", retrieval_strength=0.5, library=str(LIBRARY))
+    poses = []
+    with model.stream("offline", seed=2, retrieval="inpaint", retrieval_strength=0.5, library=str(LIBRARY)) as s:
+        assert s.feed(pcm, rate)
+        s.finish()
+        while (p := s.poll()) is not None:
+            poses.append(p)
+    rot = np.stack([p.rotations for p in poses])
+    assert len(poses) == x.frames
+    assert np.abs(np.sum(rot * x.rotations, axis=-1)).min() > 1 - 1e-5
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"retrieval": "rag"}, "retrieval"),
+    ({"retrieval": "guide", "retrieval_strength": 1.5}, "retrieval_strength"),
+    ({"retrieval": "guide", "library": "/nonexistent/lib.safetensors"}, "lib.safetensors"),
+    ({"retrieval": "guide", "identity": "zeggs_actress"}, "zeggs_actress"),
+])
+def test_bad_retrieval_settings_are_one_line_errors(model, kwargs, name):
+    kw = {"library": str(LIBRARY), **kwargs}
+    with pytest.raises(ValueError) as e:
+        model.render(SPEECH, steps=2, **kw)
+    assert name in str(e.value) and "\n" not in str(e.value)
+    with pytest.raises(ValueError) as e:
+        model.stream("offline", **kw)
+    assert name in str(e.value)
