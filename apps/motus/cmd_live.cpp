@@ -256,6 +256,9 @@ int run_live(const LiveArgs& a) {
   if (const std::string e = p.error(); !e.empty()) throw RuntimeError("the live stream stopped: " + e);
 
   PipelineStats st = p.stats();
+  if (st.retrieval != "off")
+    spdlog::info("live: retrieval {} (strength {:g}): {} windows, {:.2f} ms thread CPU per window (budget 2 ms)",
+                 st.retrieval, st.retrieval_strength, st.retrieval_windows, st.retrieval_cpu_ms_per_window);
   spdlog::info("live: {} frames, {} windows, latency p50 {:.0f} / p95 {:.0f} / max {:.0f} ms, {} deadline misses",
                st.frames, st.windows, st.latency.p50_ms, st.latency.p95_ms, st.latency.max_ms, st.deadline_misses);
   spdlog::info("live: model {:.0f} ms per window (p95 {:.0f}, max {:.0f}; a window every {:.0f} ms), closest to a deadline {:.0f} ms, playout delay {:.0f} -> {:.0f} ms (max {:.0f})",

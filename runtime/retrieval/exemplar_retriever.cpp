@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 
 #include "runtime/error.h"
@@ -88,6 +89,8 @@ std::shared_ptr<const ExemplarSource> make_exemplars(const ModelConfig& model, b
                                                      const std::vector<std::string>& exclude) {
   const SamplerSettings s = resolve_sampler(&model, live, request);
   if (s.retrieval == Retrieval::Off) return nullptr;
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(library_path, ec)) throw InputError(library_path, "no such motion library file");
   auto lib = std::shared_ptr<const Library>(Library::load(library_path));
   std::vector<int> ex;
   for (const std::string& name : exclude) {
