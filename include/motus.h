@@ -98,7 +98,7 @@ typedef enum motus_space {
   MOTUS_SPACE_CANONICAL = 1   /* right-handed, Y up, facing +Z, metres */
 } motus_space;
 
-/* Retrieval-augmented sampling (added after 0.4.0, no ABI change; docs/retrieval.md): how retrieved real capture of the
+/* Retrieval-augmented sampling (added after 0.4.0; motus_params grew: docs/plugin.md; docs/retrieval.md): how retrieved real capture of the
  * stream's identity enters the model's sampling. DEFAULT (0) = the model file's (off for the
  * shipped model). */
 typedef enum motus_retrieval {
@@ -125,7 +125,8 @@ typedef struct motus_params {
   uint64_t seed;        /* sampler seed; the same audio and seed give the same motion */
   motus_space space;    /* coordinate space of polled poses */
   motus_mode mode;      /* live (default) or offline; since 0.2 */
-  /* added after 0.4.0 (appended: an older host's smaller size gets these defaults) */
+  /* added after 0.4.0, appended (an ABI change: motus_default_params returns the larger struct;
+     motus_stream_create still reads an older host's smaller size, these then at their defaults) */
   motus_retrieval retrieval;  /* MOTUS_RETRIEVAL_DEFAULT = the model's default (off when it has none) */
   float retrieval_strength;   /* 0..1; 0 = the model's default (0.5 when it has none) */
   const char* library;        /* motion library (.safetensors) for retrieval; NULL = $MOTUS_LIBRARY, else

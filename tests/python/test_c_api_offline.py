@@ -24,7 +24,8 @@ SPEECH = ROOT / "assets/samples/beat2_scott_excerpt.wav"
 
 class Params(C.Structure):
     _fields_ = [("size", C.c_size_t), ("threads", C.c_int), ("sampler_steps", C.c_int), ("guidance", C.c_float), ("emotion", C.c_int),
-                ("identity", C.c_int), ("seed", C.c_uint64), ("space", C.c_int), ("mode", C.c_int)]
+                ("identity", C.c_int), ("seed", C.c_uint64), ("space", C.c_int), ("mode", C.c_int),
+                ("retrieval", C.c_int), ("retrieval_strength", C.c_float), ("library", C.c_char_p)]
 
 
 class Pose(C.Structure):
