@@ -166,6 +166,15 @@ TEST(RetrievalSampling, BadSettingsAreOneLineErrorsNamingTheParameter) {
   // The resolver's default: off, whatever strength the model carries.
   EXPECT_EQ(resolve_sampler(&f.model->config(), false, {}).retrieval, Retrieval::Off);
   EXPECT_EQ(resolve_sampler(&f.model->config(), false, {}).retrieval_strength, 0.0f);
+  // A model file's own default (motus.config 'retrieval', 'retrieval_strength') is what unset means.
+  ModelConfig c = f.model->config();
+  c.retrieval = Retrieval::Inpaint;
+  c.retrieval_strength = 0.25f;
+  EXPECT_EQ(resolve_sampler(&c, true, {}).retrieval, Retrieval::Inpaint);
+  EXPECT_EQ(resolve_sampler(&c, true, {}).retrieval_strength, 0.25f);
+  SamplerRequest off;
+  off.retrieval = Retrieval::Off;
+  EXPECT_EQ(resolve_sampler(&c, true, off).retrieval, Retrieval::Off);
 }
 
 // Offline and live windows both reach the retrieval through the Generator the scheduler shares.
