@@ -10,7 +10,7 @@ std::string flag_for(const std::string& param) {
   static const std::map<std::string, std::string> flags = {
       {"background", "--background"}, {"emotion", "--emotion"},     {"extend", "--extend"},
       {"exclude", "--exclude"},       {"fill", "--fill"},           {"frames_dir", "--frames-dir"},
-      {"identity", "--identity"},     {"include_licence", "--include-licence"},
+      {"identity", "--identity"},     {"include_licence", "--include-licence"}, {"library", "--library"},
       {"missing_parts", "--missing-parts"}, {"precision", "--precision"}, {"root", "--root"},
       {"size", "--size"},             {"vmc", "--vmc"},             {"vmc_rate", "--vmc-rate"},
   };
