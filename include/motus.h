@@ -63,7 +63,7 @@ extern "C" {
 #endif
 
 #define MOTUS_VERSION_MAJOR 0
-#define MOTUS_VERSION_MINOR 4
+#define MOTUS_VERSION_MINOR 5
 #define MOTUS_BONE_COUNT 52
 /* Expression weights with each pose: the VRM presets A, I, U, E, O (lip sync), Blink, Joy, Angry,
  * Sorrow, Fun (motus_expression_name); since 0.3. */
@@ -97,7 +97,7 @@ typedef enum motus_space {
   MOTUS_SPACE_CANONICAL = 1   /* right-handed, Y up, facing +Z, metres */
 } motus_space;
 
-/* Retrieval-augmented sampling (added after 0.4.0; motus_params grew: docs/plugin.md; docs/retrieval.md): how retrieved real capture of the
+/* Retrieval-augmented sampling (since 0.5; docs/retrieval.md): how retrieved real capture of the
  * stream's identity enters the model's sampling. DEFAULT (0) = the model file's (off for the
  * shipped model). */
 typedef enum motus_retrieval {
@@ -123,7 +123,7 @@ typedef struct motus_params {
   uint64_t seed;        /* sampler seed; the same audio and seed give the same motion */
   motus_space space;    /* coordinate space of polled poses */
   motus_mode mode;      /* live (default) or offline; since 0.2 */
-  /* added after 0.4.0, appended (an ABI change: motus_default_params returns the larger struct;
+  /* since 0.5, appended (motus_default_params returns the larger struct;
      motus_stream_create still reads an older host's smaller size, these then at their defaults) */
   motus_retrieval retrieval;  /* MOTUS_RETRIEVAL_DEFAULT = the model's default (off when it has none) */
   float retrieval_strength;   /* 0..1; 0 = the model's default (0.5 when it has none) */

@@ -40,7 +40,7 @@ namespace Motus
         public ulong Seed;
         public Space Space;
         public Mode Mode;
-        // Added after 0.4.0 (docs/retrieval.md): 0 = the model's default for each.
+        // Since 0.5 (docs/retrieval.md): 0 = the model's default for each.
         public Retrieval Retrieval;
         public float RetrievalStrength;  // 0..1
         internal IntPtr library;         // NULL = $MOTUS_LIBRARY, else the shipped library

@@ -59,4 +59,4 @@ def test_installed_prefix_builds_and_runs_a_c_host(tmp_path):
     r = subprocess.run([str(exe), str(model)], capture_output=True, text=True, timeout=300,
                        env=dict(os.environ, LD_LIBRARY_PATH=libdir))
     assert r.returncode == 0, r.stderr
-    assert r.stdout.startswith("poses 30 version 0.4")
+    assert r.stdout.startswith("poses 30 version 0.5")

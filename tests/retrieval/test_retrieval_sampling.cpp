@@ -13,6 +13,7 @@
 
 #include "runtime/clock.h"
 #include "runtime/error.h"
+#include "runtime/io/audio_io.h"
 #include "runtime/model/generator.h"
 #include "runtime/model/model.h"
 #include "runtime/model/sampler_resolve.h"
@@ -142,7 +143,7 @@ TEST(RetrievalSampling, BadSettingsAreOneLineErrorsNamingTheParameter) {
   auto message = [](auto fn) {
     try {
       fn();
-    } catch (const InputError& e) {
+    } catch (const UserError& e) {
       return std::string(e.what());
     }
     return std::string("no error");
