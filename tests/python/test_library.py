@@ -57,7 +57,9 @@ def test_shipped_library_is_what_build_makes_from_the_data(tmp_path):
     assert "3 takes (2 with speech)" in r.stdout
     shipped_meta, shipped = read_safetensors(SHIPPED)
     built_meta, built = read_safetensors(out)
-    assert shipped_meta == built_meta   # takes, provenance, attribution, versions
+    # Takes, provenance, attribution, format versions; not which motus release wrote the file.
+    strip = lambda m: {k: {**json.loads(v), "built_by": None} if k == "motus.library" else v for k, v in m.items()}
+    assert strip(shipped_meta) == strip(built_meta)
     assert shipped.keys() == built.keys()
     for k in built:
         # the same code on the same data; another compiler may round the last bits differently
