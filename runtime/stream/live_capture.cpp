@@ -72,37 +72,26 @@ void LiveCapture::emit(float* samples, size_t k, const Sink& sink) {
   sink(samples, k, sample_time(consumed_ - 1));
 }
 
-void LiveCapture::flush_resampler(const Sink& sink) {
-  resampled_.clear();
-  const float none = 0.0f;
-  resampler_->process(&none, 0, resampled_, true);
-  if (!resampled_.empty()) emit(resampled_.data(), resampled_.size(), sink);
-}
-
 // Each push's capture time anchors the first 16 kHz sample made from it. `done`: the host has
 // finished, so once everything it pushed is taken, the filter's tail is flushed.
 void LiveCapture::drain_raw(bool done, const Sink& sink) {
   RawChunk c;
   while (raw_chunks_.try_pop(&c, 1) == 1) {
-    if (!resampler_ || resampler_rate_ != c.rate) {
-      if (resampler_) flush_resampler(sink);  // a new rate: the old filter's tail belongs before it
-      resampler_ = std::make_unique<Resampler>(c.rate, kAudioRate);
-      resampler_rate_ = c.rate;
-    }
+    // A new rate: the old filter's tail belongs before it.
+    if (rate_.set_rate(c.rate, resampled_) && !resampled_.empty()) emit(resampled_.data(), resampled_.size(), sink);
     anchors_.push_back({consumed_, c.time});
     for (size_t left = c.count; left > 0;) {
       const size_t k = raw_ring_.try_pop(raw_scratch_.data(), std::min(left, raw_scratch_.size()));
       if (k == 0) break;  // cannot happen: the samples were pushed before their record
       left -= k;
       clean(raw_scratch_.data(), k);  // before the filter, which would spread a NaN over its length
-      resampled_.clear();
-      resampler_->process(raw_scratch_.data(), k, resampled_, false);
+      rate_.process(raw_scratch_.data(), k, resampled_);
       if (!resampled_.empty()) emit(resampled_.data(), resampled_.size(), sink);
     }
   }
-  if (done && resampler_ && !raw_flushed_ && raw_chunks_.size() == 0) {
-    raw_flushed_ = true;
-    flush_resampler(sink);
+  if (done && rate_.filtering() && raw_chunks_.size() == 0) {
+    rate_.flush(resampled_);
+    if (!resampled_.empty()) emit(resampled_.data(), resampled_.size(), sink);
   }
 }
 

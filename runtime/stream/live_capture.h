@@ -65,7 +65,6 @@ class LiveCapture {
   void clean(float* samples, size_t k);
   void emit(float* samples, size_t k, const Sink& sink);
   void drain_raw(bool done, const Sink& sink);
-  void flush_resampler(const Sink& sink);
 
   // 16 kHz input: samples and, per push, where it starts and when it was captured.
   SpscRing<float> ring_;
@@ -80,9 +79,8 @@ class LiveCapture {
 
   // Consumer state.
   std::vector<float> scratch_, raw_scratch_, resampled_;
-  std::unique_ptr<Resampler> resampler_;
-  int resampler_rate_ = 0;
-  bool raw_flushed_ = false, ended_ = false;
+  RateFollower rate_;
+  bool ended_ = false;
   SlotRing<Anchor> anchors_{4096};  // pushes not yet forgotten
   int64_t consumed_ = 0;
   std::atomic<uint64_t> nonfinite_{0}, clipped_{0};

@@ -50,36 +50,28 @@ bool OfflinePipeline::feed(const float* samples, size_t n, int rate, double) {
     clipped_ += g.clipped;
     data = guarded_.data();
   }
-  if (rate != kAudioRate) {
-    if (!resampler_ || resampler_rate_ != rate) {
-      resampler_ = std::make_unique<Resampler>(rate, kAudioRate);
-      resampler_rate_ = rate;
-    }
-    resampled_.clear();
-    resampler_->process(data, count, resampled_, false);
+  // A new rate: the old filter's tail belongs before it.
+  if (rate_.set_rate(rate, resampled_) && !resampled_.empty()) push_16k(resampled_.data(), resampled_.size());
+  if (rate_.filtering()) {
+    rate_.process(data, count, resampled_);
     data = resampled_.data();
     count = resampled_.size();
   }
+  push_16k(data, count);
+  return true;
+}
+
+void OfflinePipeline::push_16k(const float* data, size_t count) {
   extractor_.push(data, count);
   lips_.push(data, count);
   samples_ += static_cast<int64_t>(count);
   take_features();
-  return true;
 }
 
 void OfflinePipeline::finish() {
   // The resampler holds the last few ms of the speech in its filter.
-  if (resampler_) {
-    const float none = 0.0f;
-    resampled_.clear();
-    resampler_->process(&none, 0, resampled_, true);
-    if (!resampled_.empty()) {
-      extractor_.push(resampled_.data(), resampled_.size());
-      lips_.push(resampled_.data(), resampled_.size());
-      samples_ += static_cast<int64_t>(resampled_.size());
-    }
-    resampler_.reset();
-  }
+  rate_.flush(resampled_);
+  if (!resampled_.empty()) push_16k(resampled_.data(), resampled_.size());
   extractor_.finish();
   lips_.finish();
   take_features();

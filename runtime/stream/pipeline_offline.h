@@ -33,14 +33,15 @@ class OfflinePipeline final : public ModePipeline {
 
  private:
   void take_features();
+  // 16 kHz speech into the features, the lip sync and the sample count.
+  void push_16k(const float* data, size_t count);
 
   const bool guard_audio_;
   const float guidance_;
   const double smooth_hz_;
   FeatureExtractor extractor_;
   LipTrack lips_;
-  std::unique_ptr<Resampler> resampler_;
-  int resampler_rate_ = 0;
+  RateFollower rate_;
   std::vector<float> resampled_, guarded_, frames_tmp_;
   std::atomic<uint64_t> nonfinite_{0}, clipped_{0};  // read by stats() on any thread
   int64_t samples_ = 0;

@@ -1,6 +1,7 @@
 #include "runtime/stream/resample.h"
 
 #include "runtime/error.h"
+#include "runtime/stream/features.h"
 
 #include <samplerate.h>
 
@@ -43,6 +44,30 @@ void Resampler::process(const float* in, size_t n, std::vector<float>& out, bool
     n -= static_cast<size_t>(d.input_frames_used);
     if (n == 0 && (!end || d.output_frames_gen == 0)) break;
   }
+}
+
+bool RateFollower::set_rate(int rate, std::vector<float>& tail) {
+  if (rate == rate_) return false;
+  const bool had = filter_ != nullptr;
+  if (had) flush(tail);
+  rate_ = rate;
+  if (rate != kAudioRate) filter_ = std::make_unique<Resampler>(rate, kAudioRate);
+  return had;
+}
+
+void RateFollower::process(const float* in, size_t n, std::vector<float>& out) {
+  out.clear();
+  if (filter_) filter_->process(in, n, out, false);
+  else out.insert(out.end(), in, in + n);
+}
+
+void RateFollower::flush(std::vector<float>& out) {
+  out.clear();
+  if (!filter_) return;
+  const float none = 0.0f;
+  filter_->process(&none, 0, out, true);
+  filter_.reset();
+  rate_ = 0;
 }
 
 }  // namespace motus
