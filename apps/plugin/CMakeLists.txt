@@ -40,7 +40,7 @@ endif()
 # objects rather than the installed .so).
 add_library(motus_capi STATIC motus_c.cpp motus_c_errors.cpp motus_c_log.cpp)
 target_include_directories(motus_capi PUBLIC ${CMAKE_SOURCE_DIR}/include)
-target_link_libraries(motus_capi PUBLIC motus_core motus_motion motus_model motus_stream)
+target_link_libraries(motus_capi PUBLIC motus_core motus_motion motus_model motus_stream motus_retrieval)
 
 # `make install` (cmake --install): the library, its header and a pkg-config file, so a host
 # builds with `pkg-config --cflags --libs motus` (the model goes to share/motus/models, apps/).
