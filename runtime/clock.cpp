@@ -1,5 +1,7 @@
 #include "runtime/clock.h"
 
+#include <time.h>
+
 #include <thread>
 
 namespace motus {
@@ -20,5 +22,11 @@ Clock::time_point to_time_point(double seconds) {
 double now_seconds() { return to_seconds(Clock::now()); }
 
 void sleep_until_seconds(double t) { std::this_thread::sleep_until(to_time_point(t)); }
+
+double thread_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 }  // namespace motus

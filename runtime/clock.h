@@ -18,4 +18,8 @@ void sleep_until_seconds(double t);
 Clock::time_point to_time_point(double seconds);
 double to_seconds(Clock::time_point tp);
 
+// The calling thread's CPU time in seconds (not the motus clock): what a piece of work costs on
+// one core, which on a shared machine wall time would overstate.
+double thread_cpu_seconds();
+
 }  // namespace motus

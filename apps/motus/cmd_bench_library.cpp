@@ -11,7 +11,6 @@
 #include "runtime/retrieval/motion_descriptor.h"
 
 #include <sched.h>
-#include <time.h>
 
 #include <algorithm>
 #include <cmath>
@@ -89,11 +88,7 @@ int run(const Params& p) {
   };
   // This thread's CPU time, not wall time: on a machine shared with other work a query's cost on
   // one core is what it would take alone (wall time counts the other processes' turns too).
-  auto cpu_seconds = [] {
-    timespec ts{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return ts.tv_sec + ts.tv_nsec * 1e-9;
-  };
+  auto cpu_seconds = [] { return motus::thread_cpu_seconds(); };
   auto time_it = [&](auto&& fn) {
     const double t0 = cpu_seconds();
     for (const Q& q : qs) fn(q);

@@ -4,10 +4,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <ctime>
 
 #include "runtime/logger.h"
 
+#include "runtime/clock.h"
 #include "runtime/error.h"
 #include "runtime/model/cpu_features.h"
 #include "runtime/model/exemplar_source.h"
@@ -268,14 +268,6 @@ void Generator::Impl::known_context(Chunk& ch) const {
   if (ch.any_known)
     for (int k = 0; k < (ch.guided ? 2 : 1); ++k) std::memcpy(ch.known_in + k * ch.n, ch.known, sizeof(float) * ch.n);
 }
-
-namespace {
-double thread_cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-}  // namespace
 
 // Retrieval (#32): each window's exemplar from s.exemplars, normalised as the model's data, and
 // the mask it applies under: the parts its capture has, on frames not clamped as known.

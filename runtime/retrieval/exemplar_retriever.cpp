@@ -23,24 +23,27 @@ ExemplarRetriever::ExemplarRetriever(std::shared_ptr<const Library> library, con
     throw InputError(lib_->path(), "library rows (" + std::to_string(kRepDim) + " columns, " + std::to_string(kFeatureDim) +
                                        " speech features) do not match the model's (" + std::to_string(model.rep_dim) +
                                        ", " + std::to_string(model.audio_dim) + ")");
+  // Which identities have speech capture left after the exclusion: known once, asked every window.
+  for (const std::string& sp : identities_) {
+    bool any = false;
+    for (int i = 0; i < static_cast<int>(lib_->takes().size()); ++i)
+      any |= lib_->takes()[i].speaker == sp && lib_->takes()[i].has_speech() &&
+             std::find(exclude_.begin(), exclude_.end(), i) == exclude_.end();
+    has_speech_.push_back(any);
+  }
 }
 
 void ExemplarRetriever::check_identity(int identity) const {
   const std::string& sp = identities_.at(identity);
-  for (int i = 0; i < static_cast<int>(lib_->takes().size()); ++i)
-    if (lib_->takes()[i].speaker == sp && lib_->takes()[i].has_speech() &&
-        std::find(exclude_.begin(), exclude_.end(), i) == exclude_.end())
-      return;
+  if (has_speech_[identity]) return;
   throw InputError(lib_->path(), "no capture with speech of speaker '" + sp +
                                      "' for retrieval (build one that has it: docs/library.md)");
 }
 
 bool ExemplarRetriever::retrieve(const WindowRequest& r, float* rows, uint8_t* parts) const {
   if (!r.speech || !r.features || r.identity < 0 || r.identity >= static_cast<int>(identities_.size())) return false;
+  if (!has_speech_[r.identity] || r.frames > kMaxWindow) return false;
   const std::string& speaker = identities_[r.identity];
-  bool any = false;
-  for (const LibraryTake& t : lib_->takes()) any |= t.speaker == speaker && t.has_speech();
-  if (!any || r.frames > kMaxWindow) return false;
   WindowQuery q;
   q.on = MatchOn::Speech;
   q.descriptors = r.features;

@@ -32,6 +32,7 @@ class ExemplarRetriever final : public ExemplarSource {
   std::shared_ptr<const Library> lib_;
   std::vector<std::string> identities_, part_names_;
   std::vector<int> exclude_;
+  std::vector<bool> has_speech_;  // per model identity: speech capture outside exclude_
 };
 
 // What the front ends call: the exemplars for a resolved request, or null when its retrieval

@@ -194,18 +194,11 @@ TEST(RetrievalSampling, OfflineAndLivePipelinesRetrieveOnTheSamePath) {
     o.exemplars = std::make_shared<ExemplarRetriever>(lib, model->config());
     Pipeline p(model, o);
     if (mode == PipelineMode::kLive) {
-      const size_t chunk = 320;
-      const double t0 = now_seconds();
-      for (size_t i = 0; i < audio.size(); i += chunk) {
-        const size_t n = std::min(chunk, audio.size() - i);
-        const double t = t0 + static_cast<double>(i) / kAudioRate;
-        sleep_until_seconds(t + static_cast<double>(n) / kAudioRate);
-        p.feed_audio(audio.data() + i, n, kAudioRate, t);
-      }
+      test::feed_realtime(p, audio);
     } else {
       p.feed_audio(audio.data(), audio.size(), kAudioRate, 0.0);
+      p.finish();
     }
-    p.finish();
     const PipelineStats st = p.stats();
     EXPECT_EQ(st.retrieval, "inpaint");
     EXPECT_GT(st.windows, 0);

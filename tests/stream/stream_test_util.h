@@ -7,7 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "runtime/clock.h"
 #include "runtime/model/model.h"
+#include "runtime/stream/features.h"
 #include "runtime/stream/pipeline.h"
 #include "runtime/stream/pose_stream.h"
 #include "runtime/stream/scheduler_model.h"
@@ -71,6 +73,19 @@ inline PipelineOptions tiny_live_options() {
   o.sampler.steps = 2;
   o.live = {24, 12, 4, 4, 0.6};
   return o;
+}
+
+// Feeds 16 kHz `audio` paced at real time in 20 ms chunks, as a microphone would, then finishes.
+inline void feed_realtime(Pipeline& p, const std::vector<float>& audio) {
+  const size_t chunk = 320;
+  const double t0 = now_seconds();
+  for (size_t i = 0; i < audio.size(); i += chunk) {
+    const size_t n = std::min(chunk, audio.size() - i);
+    const double t = t0 + static_cast<double>(i) / kAudioRate;
+    sleep_until_seconds(t + static_cast<double>(n) / kAudioRate);
+    p.feed_audio(audio.data() + i, n, kAudioRate, t);
+  }
+  p.finish();
 }
 
 }  // namespace motus::test

@@ -61,19 +61,6 @@ class StyleRecorder : public motus::test::WrappedModel {
 // The slow model's 0.6 s sleep cannot fit in tiny_live_options()'s 0.6 s playout delay.
 PipelineOptions live_options() { return tiny_live_options(); }
 
-// Feeds `audio` paced at real time from a capture thread, as a microphone would.
-void feed_realtime(Pipeline& p, const std::vector<float>& audio) {
-  const size_t chunk = 320;
-  const double t0 = now_seconds();
-  for (size_t i = 0; i < audio.size(); i += chunk) {
-    const size_t n = std::min(chunk, audio.size() - i);
-    const double t = t0 + static_cast<double>(i) / kAudioRate;
-    sleep_until_seconds(t + static_cast<double>(n) / kAudioRate);
-    p.feed_audio(audio.data() + i, n, kAudioRate, t);
-  }
-  p.finish();
-}
-
 std::vector<float> speech_seconds(double s) {
   std::vector<float> a = load_audio_16k(sample_speech());
   a.resize(static_cast<size_t>(s * kAudioRate));

@@ -164,16 +164,8 @@ TEST(LiveAlloc, ATickAllocatesNothingAfterWarmUp) {
   std::vector<float> audio = load_audio_16k(sample_speech());
   audio.resize(static_cast<size_t>(6 * kAudioRate));
   audio.resize(audio.size() + static_cast<size_t>(2.5 * kAudioRate), 0.0f);
-  const size_t chunk = 320;
   p.start();
-  const double t0 = now_seconds();
-  for (size_t i = 0; i < audio.size(); i += chunk) {
-    const size_t n = std::min(chunk, audio.size() - i);
-    const double t = t0 + static_cast<double>(i) / kAudioRate;
-    sleep_until_seconds(t + static_cast<double>(n) / kAudioRate);
-    p.feed_audio(audio.data() + i, n, kAudioRate, t);
-  }
-  p.finish();
+  feed_realtime(p, audio);
   g_armed = false;
 
   ASSERT_TRUE(sink.ended);
