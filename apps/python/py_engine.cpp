@@ -16,6 +16,7 @@
 #include "runtime/model/sampler_limits.h"
 #include "runtime/model/sampler_resolve.h"
 #include "runtime/motion/representation.h"
+#include "runtime/retrieval/exemplar_retriever.h"
 #include "runtime/stream/render_offline.h"
 #include "runtime/thread_pool.h"
 
@@ -101,7 +102,9 @@ struct Engine {
   // The one offline path (runtime/stream/render_offline.h) over mono 16 kHz speech: the motion
   // `motus render` publishes with these options, as (T, D) representation rows (de-normalised).
   F32 render(F32 audio, std::optional<int> steps, std::optional<float> guidance, const std::string& sampler, const std::string& uncond, int emotion,
-             int identity, uint64_t seed, double smooth, const std::string& root, const std::string& precision) {
+             int identity, uint64_t seed, double smooth, const std::string& root, const std::string& precision,
+             const std::string& retrieval, std::optional<float> retrieval_strength, const std::string& library,
+             const std::vector<std::string>& exclude) {
     if (audio.ndim() != 1) throw py::value_error("audio must be 1-D (mono, 16 kHz)");
     PipelineOptions o;
     o.mode = PipelineMode::kOffline;
@@ -116,6 +119,14 @@ struct Engine {
     o.seed = seed;
     o.smooth_hz = smooth;
     o.root = parse_root_policy(root);
+    // Retrieval as `motus render --retrieval --retrieval-strength --library` makes it (unset: the
+    // model's); `exclude` leaves takes of the library out (a cross-validation fold's held-out takes).
+    if (!retrieval.empty()) o.sampler.retrieval = parse_retrieval(retrieval, "retrieval");
+    if (retrieval_strength) {
+      check_retrieval_strength(*retrieval_strength, "retrieval_strength");
+      o.sampler.retrieval_strength = *retrieval_strength;
+    }
+    o.exemplars = make_exemplars(model->config(), false, o.sampler, library, identity, exclude);
     MotionClip clip;
     {
       py::gil_scoped_release nogil;
@@ -210,6 +221,8 @@ PYBIND11_MODULE(motus_engine, m) {
       .def("render", &Engine::render, py::arg("audio"), py::arg("steps") = py::none(), py::arg("guidance") = py::none(),
            py::arg("sampler") = "ddim", py::arg("uncond") = "", py::arg("emotion") = 0, py::arg("identity") = 0,
            py::arg("seed") = 0, py::arg("smooth") = -1.0, py::arg("root") = "pinned", py::arg("precision") = "fp32",
+           py::arg("retrieval") = "", py::arg("retrieval_strength") = py::none(), py::arg("library") = "",
+           py::arg("exclude") = std::vector<std::string>{},
            "Mono 16 kHz speech -> (T, D) motion through the offline pipeline, as `motus render` makes it "
            "(steps / guidance None = the model's offline defaults, smooth < 0 = the model's)")
       .def("generate", &Engine::generate, py::arg("features"), py::arg("emotion"), py::arg("identity"),

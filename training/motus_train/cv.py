@@ -95,13 +95,55 @@ def fold_corpus(fold: str, folder: Path, src: Path):
     return c, path
 
 
+def fold_library(fold: str, folder: Path, src: Path, motus_bin: str) -> Path:
+    """The fold's motion library: every conversational take of src but the fold's held-out takes
+    and their mirrors (`motus library build --exclude`), built once per fold. ZEGGS is never
+    committed, so this is built from the data at run time, as a user who has it would."""
+    import subprocess
+    path = folder / fold / "library.safetensors"
+    if path.exists():
+        return path
+    if not Path(motus_bin).exists():
+        raise CVError(f"{motus_bin}: no motus binary (build it: make, or pass --motus-bin)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".part.safetensors")
+    cmd = [motus_bin, "library", "build", "--data", str(src), "--out", str(tmp), "--quiet"]
+    for take in sorted(folds.held_out(fold)):
+        cmd += ["--exclude", take]
+    run = subprocess.run(cmd, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise CVError(f"fold {fold}: motus library build failed: {run.stderr.strip()[-300:]}")
+    tmp.rename(path)
+    return path
+
+
+def parse_retrievals(specs: list[str]) -> list[str]:
+    """'model' (the file's default), 'off', or MODE:STRENGTH (e.g. guide:0.5); normalised."""
+    out = []
+    for s in specs:
+        if s in ("model", "off"):
+            out.append(s)
+            continue
+        mode, sep, strength = s.partition(":")
+        if mode not in ("inpaint", "guide", "init") or not sep:
+            raise CVError(f"--retrieval {s}: expected model, off or MODE:STRENGTH with MODE inpaint, guide or init")
+        try:
+            v = float(strength)
+        except ValueError:
+            raise CVError(f"--retrieval {s}: strength {strength!r} is not a number") from None
+        if not 0.0 < v <= 1.0:
+            raise CVError(f"--retrieval {s}: strength outside (0, 1]")
+        out.append(f"{mode}:{v:g}")
+    return list(dict.fromkeys(out))
+
+
 def summarise(runs: list[dict]) -> dict:
     """Per (mode, smoothing): a row per fold and take (mean over seeds, model FGD's range), and the
     mean over folds per speaker."""
     tables = {}
-    order = list(dict.fromkeys((r["mode"], r["smooth"]) for r in runs))   # as asked for
+    order = list(dict.fromkeys((r["mode"], r.get("retrieval", "model"), r["smooth"]) for r in runs))   # as asked for
     for key in order:
-        sel = [r for r in runs if (r["mode"], r["smooth"]) == key]
+        sel = [r for r in runs if (r["mode"], r.get("retrieval", "model"), r["smooth"]) == key]
         rows = []
         for _, fold, take in sorted({(r["speaker"], r["fold"], r["take"]) for r in sel}):
             rs = [r for r in sel if (r["fold"], r["take"]) == (fold, take)]
@@ -122,7 +164,8 @@ def summarise(runs: list[dict]) -> dict:
             for col, _, _ in COLUMNS:
                 m[col] = float(np.mean([r[col] for r in rs]))
             means.append(m)
-        tables[f"{key[0]}/smooth={key[1]}"] = {"mode": key[0], "smooth": key[1], "rows": rows, "mean": means}
+        tables[f"{key[0]}/retrieval={key[1]}/smooth={key[2]}"] = {"mode": key[0], "retrieval": key[1], "smooth": key[2],
+                                                                "rows": rows, "mean": means}
     return tables
 
 
@@ -135,7 +178,8 @@ def markdown(result: dict) -> str:
         out.append(f"- fold {fold}: {p['model']} (sha256 {p['sha256'][:12]}), held out {', '.join(p['held_out'])}; "
                    f"trained on none of them ({p['known_from']})")
     for name, t in result["tables"].items():
-        out += ["", f"## {t['mode']}, output low-pass {t['smooth']}", "", head, "|" + "---|" * 14]
+        out += ["", f"## {t['mode']}, retrieval {t.get('retrieval', 'model')}, output low-pass {t['smooth']}", "", head,
+                "|" + "---|" * 14]
 
         def line(r, label):
             return (f"| {r['speaker']} | {label} | {r['fgd']:.1f}" + (f" [{r['fgd_min']:.1f}–{r['fgd_max']:.1f}]" if "fgd_min" in r else "")
@@ -155,40 +199,47 @@ def markdown(result: dict) -> str:
 
 
 def run_cv(models: dict[str, Path], seeds, smooths, modes, seconds: float, corpora: Path, src: Path,
-           fgd: str, threads: int, motus_bin: str, log=print) -> dict:
+           fgd: str, threads: int, motus_bin: str, log=print, retrievals=("model",)) -> dict:
     registry = provenance.registry()
     prov = {fold: check_model(fold, m, registry) for fold, m in sorted(models.items())}   # refuse before scoring
     runs = []
     for fold, model in sorted(models.items()):
         corpus, cpath = fold_corpus(fold, corpora, src)
-        for mode in modes:
-            for sm in smooths:
-                for seed in seeds:
-                    argv = ["--model", str(model), "--json", "-", "--seed", str(seed), "--threads", str(threads),
-                            "--corpus", str(cpath), "--data-src", str(src), "--fgd", fgd, "--motus-bin", motus_bin]
-                    argv += [] if sm == "model" else ["--smooth", str(sm)]
-                    argv += ["--live"] if mode == "live" else []
-                    args = E.build_parser().parse_args(argv)
-                    try:
-                        net, stats, ae = E.prepare(args)
-                        res = E.score_heldout(args, net, stats, ae, corpus, seconds)
-                    except E.EvalError as e:
-                        raise CVError(f"fold {fold}: {e}") from None
-                    for take, r in res.items():
-                        if take == "mean":
-                            continue
-                        clip = next(c for c in corpus.val if c.name == take)
-                        speaker = corpus.identities[clip.identity]
-                        scores = {s: r[s] for s in E.SYSTEMS}
-                        scores["reference"] = r["reference"]
-                        runs.append({"fold": fold, "mode": mode, "smooth": sm, "seed": seed, "take": take,
-                                     "speaker": SPEAKERS.get(speaker, speaker), "scores": scores,
-                                     **({"live": r["live"]} if "live" in r else {})})
-                        log(f"fold {fold} {mode} smooth={sm} seed {seed} {take}: FGD {r['model']['fgd']:.1f} "
-                            f"(random {r['random_clip']['fgd']:.1f}, NN {r['nearest_neighbour']['fgd']:.1f}), "
-                            f"speed {r['model']['speed_ratio']:.2f}")
+        library = fold_library(fold, corpora, src, motus_bin) if any(r != "off" for r in retrievals) else None
+        for mode, rt, sm in ((m, r, x) for m in modes for r in retrievals for x in smooths):
+            for seed in seeds:
+                argv = ["--model", str(model), "--json", "-", "--seed", str(seed), "--threads", str(threads),
+                        "--corpus", str(cpath), "--data-src", str(src), "--fgd", fgd, "--motus-bin", motus_bin]
+                argv += [] if sm == "model" else ["--smooth", str(sm)]
+                if rt == "off":
+                    argv += ["--retrieval", "off"]
+                elif rt != "model":
+                    argv += ["--retrieval", rt.split(":")[0], "--retrieval-strength", rt.split(":")[1]]
+                argv += ["--library", str(library)] if library else []
+                argv += ["--live"] if mode == "live" else []
+                args = E.build_parser().parse_args(argv)
+                try:
+                    net, stats, ae = E.prepare(args)
+                    res = E.score_heldout(args, net, stats, ae, corpus, seconds)
+                except E.EvalError as e:
+                    raise CVError(f"fold {fold}: {e}") from None
+                for take, r in res.items():
+                    if take == "mean":
+                        continue
+                    clip = next(c for c in corpus.val if c.name == take)
+                    speaker = corpus.identities[clip.identity]
+                    scores = {s: r[s] for s in E.SYSTEMS}
+                    scores["reference"] = r["reference"]
+                    runs.append({"fold": fold, "mode": mode, "retrieval": rt, "smooth": sm, "seed": seed, "take": take,
+                                 "speaker": SPEAKERS.get(speaker, speaker), "scores": scores,
+                                 **({"live": r["live"]} if "live" in r else {})})
+                    log(f"fold {fold} {mode} retrieval={rt} smooth={sm} seed {seed} {take}: FGD {r['model']['fgd']:.1f} "
+                        f"(random {r['random_clip']['fgd']:.1f}, NN {r['nearest_neighbour']['fgd']:.1f}), "
+                        f"speed {r['model']['speed_ratio']:.2f}")
     return {"settings": {"folds": {f: sorted(folds.held_out(f)) for f in models}, "seeds": list(seeds),
-                         "smooth": list(smooths), "modes": list(modes), "seconds": seconds,
+                         "smooth": list(smooths), "modes": list(modes), "retrieval": list(retrievals),
+                         "libraries": {f: str(corpora / f / "library.safetensors") for f in models}
+                         if any(r != "off" for r in retrievals) else {}, "seconds": seconds,
                          "scorer": "motus_train.eval (evaluate_clip); offline: the engine's render path; "
                                    "live: motus live --realtime"},
             "provenance": prov, "runs": runs, "tables": summarise(runs)}
@@ -202,6 +253,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--smooth", nargs="+", default=["model", "0"],
                     help="output low-pass settings to score: 'model' (the file's) and/or a cutoff in Hz (0 = off)")
+    ap.add_argument("--retrieval", nargs="+", default=["model"],
+                    help="retrieval settings to score: 'model' (the file's default), 'off', or MODE:STRENGTH "
+                         "(inpaint, guide or init, strength in (0, 1]); each fold retrieves from a library built "
+                         "without its held-out takes (<corpora>/<fold>/library.safetensors)")
     ap.add_argument("--live", action="store_true", help="also score `motus live --realtime` (takes as long as the speech)")
     ap.add_argument("--live-only", action="store_true", help="score live only")
     ap.add_argument("--seconds", type=float, default=0.0, help="only the first SECONDS of each held-out take (0 = whole)")
@@ -229,11 +284,12 @@ def main(argv=None) -> int:
             smooths.append(s)
         if args.seconds < 0:
             raise CVError(f"--seconds {args.seconds}: expected >= 0")
+        retrievals = parse_retrievals(args.retrieval)
         modes = ["live"] if args.live_only else ["offline"] + (["live"] if args.live else [])
         import torch
         torch.set_num_threads(args.threads)
         result = run_cv(models, args.seeds, smooths, modes, args.seconds, Path(args.corpora), Path(args.data_src),
-                        args.fgd, args.threads, args.motus_bin)
+                        args.fgd, args.threads, args.motus_bin, retrievals=retrievals)
     except CVError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

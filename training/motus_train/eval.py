@@ -102,17 +102,27 @@ def engine(model_path: str, threads: int = 2):
     return _ENGINES[key]
 
 
+def library_path(given: str | None) -> str:
+    """--library as the CLI resolves it: the file given, else $MOTUS_LIBRARY, else the shipped one."""
+    import os
+    return given or os.environ.get("MOTUS_LIBRARY") or str(REPO / "assets" / "library" / "beat2.safetensors")
+
+
 def generate(model_path: str, audio16k: np.ndarray, steps=25, guidance=-1.0, sampler="ddim", seed=0,
-             emotion=0, identity=0, uncond="", smooth_hz=-1.0, threads=2) -> np.ndarray:
+             emotion=0, identity=0, uncond="", smooth_hz=-1.0, threads=2, retrieval: str | None = None,
+             retrieval_strength: float | None = None, library: str | None = None) -> np.ndarray:
     """Mono 16 kHz speech -> de-normalised motion (T, D): the runtime's one offline path
     (runtime/stream/render_offline.h through the binding), so the scores are of exactly what
     `motus render` publishes: its windows, pose-space cross-fades, root policy (pinned), silence
-    gate and output low-pass (smooth_hz < 0: the model's, 0: off)."""
+    gate and output low-pass (smooth_hz < 0: the model's, 0: off), and its retrieval-augmented
+    sampling (None: the model's; the library must not hold the speech's own take)."""
     eng = engine(model_path, threads)
     # steps <= 0 / guidance < 0: the model's own (None, which the runtime's resolver fills in).
     return np.asarray(eng.render(np.ascontiguousarray(audio16k, np.float32), steps if steps and steps > 0 else None,
                                  float(guidance) if guidance is not None and guidance >= 0 else None, sampler,
-                                 uncond or "", int(emotion), int(identity), int(seed), float(smooth_hz)))
+                                 uncond or "", int(emotion), int(identity), int(seed), float(smooth_hz),
+                                 retrieval=retrieval or "", retrieval_strength=retrieval_strength,
+                                 library=library_path(library)))
 
 
 def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -> tuple[np.ndarray, dict]:
@@ -134,7 +144,10 @@ def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -
                "--identity", str(args.identity_id)]  # live's own model threads (one), not --threads
         for flag, value in (("--steps", args.live_steps), ("--guidance", args.live_guidance),
                             ("--live-window", args.live_window), ("--context", args.live_context),
-                            ("--smooth", getattr(args, "live_smooth", None))):
+                            ("--smooth", getattr(args, "live_smooth", None)),
+                            ("--retrieval", getattr(args, "retrieval", None)),
+                            ("--retrieval-strength", getattr(args, "retrieval_strength", None)),
+                            ("--library", getattr(args, "library", None))):
             if value is not None:
                 cmd += [flag, str(value)]
         run = subprocess.run(cmd, capture_output=True, text=True)
@@ -210,7 +223,8 @@ def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, excl
         audio16k = audio16k * np.float32(10.0 ** (args.gain_db / 20.0))
     if gen_rep is None:
         gen_rep = generate(args.model, audio16k, args.steps, args.guidance, args.sampler, args.seed,
-                           args.emotion_id, args.identity_id, args.uncond, args.smooth, args.threads)
+                           args.emotion_id, args.identity_id, args.uncond, args.smooth, args.threads,
+                           args.retrieval, args.retrieval_strength, args.library)
     else:
         gen_rep = smooth(gen_rep, args.smooth)
     n = min(len(feats), len(ref_rep), len(gen_rep))
@@ -299,6 +313,12 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--sampler", choices=["ddim", "ddpm"], default="ddim")
     ap.add_argument("--smooth", type=float, default=None,
                     help="output low-pass cutoff applied to the model's motion, Hz (default: the model's; 0 = off)")
+    ap.add_argument("--retrieval", choices=["off", "inpaint", "guide", "init"], default=None,
+                    help="retrieval-augmented sampling (docs/retrieval.md; default: the model's)")
+    ap.add_argument("--retrieval-strength", type=float, default=None, help="0..1 (default: the model's)")
+    ap.add_argument("--library", default=None,
+                    help="motion library for retrieval (default $MOTUS_LIBRARY, else the shipped one); it must not "
+                         "hold the scored take: motus_train.cv builds one per fold without its held-out takes")
     ap.add_argument("--gain-db", type=float, default=0.0,
                     help="play the speech this many dB louder (negative: quieter) to measure how the "
                          "motion depends on the microphone level; |gain| <= 30")
@@ -426,7 +446,9 @@ def main(argv=None) -> int:
                 results["live"] = live
         smoothed = args.generated_smooth if args.generated and args.generated_smooth is not None else args.smooth
         results["settings"] = {"steps": args.steps, "guidance": args.guidance, "uncond": args.uncond, "sampler": args.sampler,
-                               "smooth_hz": smoothed, "path": "runtime offline pipeline (render_offline)", "gain_db": args.gain_db, "seed": args.seed, "generated_by": "engine" if args.generated else "engine (motus_engine.Engine.render)"}
+                               "smooth_hz": smoothed, "path": "runtime offline pipeline (render_offline)", "gain_db": args.gain_db, "seed": args.seed, "generated_by": "engine" if args.generated else "engine (motus_engine.Engine.render)",
+                               "retrieval": args.retrieval, "retrieval_strength": args.retrieval_strength,
+                               "library": library_path(args.library) if args.retrieval not in (None, "off") else None}
         if args.live:
             results["settings"].update({
                 "path": "motus live --realtime (runtime/stream/pipeline_live.h)", "generated_by": "motus live",

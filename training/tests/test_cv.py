@@ -115,7 +115,7 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
     assert res["provenance"]["B"]["held_out"] == sorted(held) and res["settings"]["seeds"] == [0, 1]
     assert len(res["runs"]) == 2 * 2 * 2                                  # takes x seeds x smoothing
     assert {r["take"] for r in res["runs"]} == held
-    assert list(res["tables"]) == ["offline/smooth=4", "offline/smooth=0"]
+    assert list(res["tables"]) == ["offline/retrieval=model/smooth=4", "offline/retrieval=model/smooth=0"]
     for t in res["tables"].values():
         assert sorted(r["speaker"] for r in t["rows"]) == ["BEAT2 scott", "ZEGGS"]
         assert sorted(m["speaker"] for m in t["mean"]) == ["BEAT2 scott", "ZEGGS"]
@@ -128,13 +128,36 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
                 assert r[col] == pytest.approx(want)
             assert r["fgd_min"] <= r["fgd"] <= r["fgd_max"]
     # the low-pass (the tiny file has none of its own) is applied only where asked for
-    sm, raw = (res["tables"][k]["rows"][0]["jerk_ratio"] for k in ("offline/smooth=4", "offline/smooth=0"))
+    sm, raw = (res["tables"][k]["rows"][0]["jerk_ratio"]
+               for k in ("offline/retrieval=model/smooth=4", "offline/retrieval=model/smooth=0"))
     assert sm != raw
     text = md.read_text()
     assert text.count("| speaker | fold (held out) |") == 2 and text.count("mean over folds B") == 4
     # the same model for fold A trained on A's held-out takes: refused, nothing written
     assert cv.main(["--model", f"A={model}", "--json", str(tmp_path / "a.json"), "--corpora", str(tmp_path / "corpora")]) == 1
     assert "refused" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
+
+
+@needs_data
+def test_retrieval_variants_retrieve_from_a_library_without_the_folds_takes(tmp_path):
+    model = with_provenance(TINY, tmp_path / "tiny_b.safetensors", folds.held_out("A"))
+    out, corpora = tmp_path / "cv.json", tmp_path / "corpora"
+    args = ["--model", f"B={model}", "--seeds", "0", "--smooth", "0", "--seconds", "4", "--corpora", str(corpora),
+            "--threads", "1", "--retrieval", "off", "guide:1", "--json", str(out)]
+    assert cv.main(args) == 0
+    res = json.loads(out.read_text())
+    assert list(res["tables"]) == ["offline/retrieval=off/smooth=0", "offline/retrieval=guide:1/smooth=0"]
+    from motus_train.native import load_native
+    lib = load_native("library").Library.load(res["settings"]["libraries"]["B"])
+    names = {provenance.take_name(t["name"]) for t in lib.takes if t["speech"]}
+    assert names and not names & folds.held_out("B")                      # held-out takes and mirrors left out
+    assert names == folds.held_out("A")                                   # ... and nothing else
+    off, guide = ({r["take"]: r["scores"] for r in res["runs"] if r["retrieval"] == k} for k in ("off", "guide:1"))
+    for take in folds.held_out("B"):
+        assert off[take]["random_clip"] == guide[take]["random_clip"]     # the same baselines
+        assert off[take]["model"]["fgd"] != guide[take]["model"]["fgd"]   # the capture moved the model
+    for bad in (["guide"], ["rag:0.5"], ["init:0"], ["inpaint:x"]):
+        assert cv.main([*args[:-5], "--retrieval", *bad, "--json", str(tmp_path / "bad.json")]) == 1
 
 
 @needs_data
