@@ -3,10 +3,26 @@
 // the motion library. An interface here so the model library need not link the retrieval one.
 #pragma once
 #include <cstdint>
+#include <vector>
 
 namespace motus {
 
 struct WindowRequest;
+
+// Where the previous window of a stream took its exemplar, so the next can continue the same
+// capture (motion matching: keep following the clip while it still fits) instead of jumping to
+// another place every window. Owned by the stream (live: its ModelWorker job), written by the
+// source on the stream's model thread only.
+struct ExemplarCursor {
+  int take = -1;               // -1: none yet
+  int64_t library_frame = 0;   // first frame of that exemplar in its take
+  int64_t stream_frame = 0;    // first frame of the window it was taken for
+  int64_t picked_at = 0;       // stream frame of the window that picked that piece of capture
+  // The gap between the stream's motion and the capture where it was picked (rep_dim values),
+  // faded over stream time so the stream blends into the capture rather than jumping to it.
+  std::vector<float> offset;
+  int64_t offset_frame = 0;    // stream frame the offset was measured at
+};
 
 class ExemplarSource {
  public:

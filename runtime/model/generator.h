@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "runtime/model/cpu_features.h"
+#include "runtime/model/exemplar_source.h"
 #include "runtime/model/sampler_options.h"
 
 namespace motus {
@@ -37,6 +38,10 @@ struct WindowRequest {
   // Optional: the initial x_T (frames x rep_dim, normalised space) instead of seeded noise, so
   // tests can start C++ and Python from the same sample.
   const float* initial_noise = nullptr;
+  // Optional, for retrieval (#32): the stream's cursor and this window's first frame in the
+  // stream, so consecutive overlapping windows follow one piece of capture (exemplar_source.h).
+  ExemplarCursor* cursor = nullptr;
+  int64_t stream_frame = 0;
 };
 
 struct SamplerSettings {

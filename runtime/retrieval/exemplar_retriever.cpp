@@ -1,6 +1,7 @@
 #include "runtime/retrieval/exemplar_retriever.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -40,6 +41,61 @@ void ExemplarRetriever::check_identity(int identity) const {
                                      "' for retrieval (build one that has it: docs/library.md)");
 }
 
+// One window with known frames and no stream around it (a completion's kept frames): the
+// exemplar must join the kept motion, not jump to where the capture happens to be. Each free
+// frame takes the exemplar plus the gap between the known motion and the exemplar at the nearest
+// known frame before it (after it, when none is before), fading with a half-life of
+// kAlignHalfLife frames, as a motion-matching engine blends into a new clip (inertialization).
+void ExemplarRetriever::align_to_known(const WindowRequest& r, float* rows) {
+  const int T = r.frames;
+  const double fade = std::pow(0.5, 1.0 / kAlignHalfLife);
+  for (int f = 0; f < T; ++f) {
+    if (r.known_mask[f]) continue;
+    int p = f - 1;
+    while (p >= 0 && !r.known_mask[p]) --p;
+    if (p < 0) {  // no known frame before: the next one after, if any
+      p = f + 1;
+      while (p < T && !r.known_mask[p]) ++p;
+      if (p >= T) continue;
+    }
+    const float w = static_cast<float>(std::pow(fade, std::abs(f - p)));
+    const float* k = r.known + static_cast<long>(p) * kRepDim;
+    const float* e = rows + static_cast<long>(p) * kRepDim;
+    float* out = rows + static_cast<long>(f) * kRepDim;
+    for (int j = 0; j < kRepDim; ++j) out[j] += w * (k[j] - e[j]);
+  }
+}
+
+// A stream's windows (live): the gap to a newly picked piece of capture is measured once, at the
+// last known frame before the window's free frames, and fades with stream time (half-life
+// kAlignHalfLife frames) over this window and the ones that continue the same capture, so the
+// stream blends into the capture's poses as well as its movement. (Measured anew every window,
+// the gap never closes: the capture would lend its movement and never its poses.)
+void ExemplarRetriever::blend_in(const WindowRequest& r, bool continued, float* rows) {
+  ExemplarCursor& c = *r.cursor;
+  const int T = r.frames;
+  if (!continued) {
+    c.offset.clear();
+    int first_free = 0;
+    while (first_free < T && r.known_mask[first_free]) ++first_free;
+    const int p = first_free - 1;
+    if (p < 0) return;  // nothing known before the free frames: start on the capture itself
+    c.offset.resize(kRepDim);
+    for (int j = 0; j < kRepDim; ++j)
+      c.offset[j] = r.known[static_cast<long>(p) * kRepDim + j] - rows[static_cast<long>(p) * kRepDim + j];
+    c.offset_frame = r.stream_frame + p;
+  }
+  if (c.offset.empty()) return;
+  const double fade = std::pow(0.5, 1.0 / kAlignHalfLife);
+  for (int f = 0; f < T; ++f) {
+    if (r.known_mask[f]) continue;
+    const float w = static_cast<float>(std::pow(fade, static_cast<double>(std::max<int64_t>(0, r.stream_frame + f - c.offset_frame))));
+    if (w < 1e-4f) continue;
+    float* out = rows + static_cast<long>(f) * kRepDim;
+    for (int j = 0; j < kRepDim; ++j) out[j] += w * c.offset[j];
+  }
+}
+
 bool ExemplarRetriever::retrieve(const WindowRequest& r, float* rows, uint8_t* parts) const {
   if (!r.speech || !r.features || r.identity < 0 || r.identity >= static_cast<int>(identities_.size())) return false;
   if (!has_speech_[r.identity] || r.frames > kMaxWindow) return false;
@@ -52,13 +108,33 @@ bool ExemplarRetriever::retrieve(const WindowRequest& r, float* rows, uint8_t* p
   q.speaker = speaker;
   q.exclude = exclude_;
   q.min_gap = std::max(1, r.frames / 2);
-  const std::vector<WindowMatch> found = lib_->search(q);
+  std::vector<WindowMatch> found = lib_->search(q);
   if (found.empty()) return false;
+  // A stream that followed a piece of capture last window goes on with it, its place moved on by
+  // the frames the stream has: for at least kMinFollow frames, then while its speech still ranks
+  // among the candidates' (no worse than the farthest of them). The model then has one trajectory
+  // to follow; otherwise the search's pick takes over, blended in (blend_in). Picking anew every
+  // live window (every 2 frames) tugged the new frames toward another pose each time: 1.5-1.7x
+  // the capture's speed, jerk 4x (fold A, `motus_train.cv --live`).
+  const WindowMatch* best = &found.front();
+  bool continued = false;
+  WindowMatch next;
+  if (r.cursor && r.cursor->take >= 0 && r.cursor->take < static_cast<int>(lib_->takes().size()) &&
+      lib_->takes()[r.cursor->take].speaker == speaker) {
+    const int64_t start = r.cursor->library_frame + (r.stream_frame - r.cursor->stream_frame);
+    if (start >= 0 && start <= std::numeric_limits<int>::max()) {
+      const float d = window_distance(lib_->index(MatchOn::Speech), q, r.cursor->take, static_cast<int>(start));
+      if (d >= 0.0f && (d <= found.back().distance || r.stream_frame - r.cursor->picked_at < kMinFollow)) {
+        next = {r.cursor->take, static_cast<int>(start), d};
+        best = &next;
+        continued = true;
+      }
+    }
+  }
   // Continuity with the committed motion: squared difference on the known frames' joint
   // rotations (columns past the root's; a position in the room says nothing about the gesture),
   // in units of the speech distance's spread so neither term swamps the other.
-  const WindowMatch* best = &found.front();
-  if (r.known && r.known_mask && found.size() > 1) {
+  if (!continued && r.known && r.known_mask && found.size() > 1) {
     std::vector<double> cont(found.size(), 0.0);
     for (size_t c = 0; c < found.size(); ++c) {
       const float* m = lib_->motion(found[c].take).data() + static_cast<long>(found[c].start) * kRepDim;
@@ -82,6 +158,16 @@ bool ExemplarRetriever::retrieve(const WindowRequest& r, float* rows, uint8_t* p
   const LibraryTake& take = lib_->takes()[best->take];
   std::memcpy(rows, lib_->motion(best->take).data() + static_cast<long>(best->start) * kRepDim,
               sizeof(float) * static_cast<size_t>(r.frames) * kRepDim);
+  if (r.cursor) {
+    ExemplarCursor& c = *r.cursor;
+    if (!continued) c.picked_at = r.stream_frame;
+    c.take = best->take;
+    c.library_frame = best->start;
+    c.stream_frame = r.stream_frame;
+    if (r.known && r.known_mask) blend_in(r, continued, rows);
+  } else if (r.known && r.known_mask) {
+    align_to_known(r, rows);
+  }
   for (size_t p = 0; p < part_names_.size(); ++p)
     parts[p] = std::find(take.parts.begin(), take.parts.end(), part_names_[p]) != take.parts.end() ? 1 : 0;
   return true;

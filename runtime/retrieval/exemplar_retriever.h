@@ -27,8 +27,16 @@ class ExemplarRetriever final : public ExemplarSource {
 
   // Speech-nearest candidates re-ranked by continuity (distinct places, min_gap half a window).
   static constexpr int kCandidates = 8;
+  // Frames over which the gap between known motion and its exemplar halves (align_to_known,
+  // blend_in), and the fewest frames a stream follows one piece of capture (half a second, about
+  // a gesture phase) before the search may pick another. Both set a priori, not tuned: issue 32's
+  // fold A probe tried following 0 frames (every window picks; FGD 47.5 live) and 15 (14.5).
+  static constexpr double kAlignHalfLife = 10.0;
+  static constexpr int kMinFollow = 15;
 
  private:
+  static void align_to_known(const WindowRequest& r, float* rows);
+  static void blend_in(const WindowRequest& r, bool continued, float* rows);
   std::shared_ptr<const Library> lib_;
   std::vector<std::string> identities_, part_names_;
   std::vector<int> exclude_;

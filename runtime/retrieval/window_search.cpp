@@ -17,6 +17,24 @@ std::vector<int> sampled_offsets(int frames, int first_usable) {
   return o;
 }
 
+float window_distance(const DescriptorIndex& index, const WindowQuery& q, int take, int start) {
+  const int W = q.frames, d = index.dim;
+  for (const auto& range : index.ranges) {
+    if (range.take != take) continue;
+    if (start < 0 || start + W > range.frames || W < 1 + index.first_usable) return -1.0f;
+    double dist = 0;
+    for (const int o : sampled_offsets(W, index.first_usable)) {
+      const float* row = index.scaled + (range.row + start + o) * d;
+      for (int c = 0; c < d; ++c) {
+        const double v = q.descriptors[static_cast<size_t>(o) * d + c] / index.scale[c] - row[c];
+        dist += v * v;
+      }
+    }
+    return static_cast<float>(dist);
+  }
+  return -1.0f;
+}
+
 std::vector<WindowMatch> search_windows(const DescriptorIndex& index, const WindowQuery& q,
                                         const std::vector<char>& allowed) {
   const int W = q.frames, d = index.dim;

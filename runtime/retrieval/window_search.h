@@ -54,6 +54,10 @@ struct WindowMatch {
 // The sampled frame offsets inside a window of `frames`, last frame first.
 std::vector<int> sampled_offsets(int frames, int first_usable);
 
+// The distance search_windows gives the window of `q.frames` at `start` of `take`; < 0 when the
+// index has no such window (take without rows, or the window runs past its end).
+float window_distance(const DescriptorIndex& index, const WindowQuery& q, int take, int start);
+
 // The k nearest windows, nearest first. `allowed` holds one flag per range of the index (the
 // library sets it from the query's speaker and exclusions). InputError on a bad query.
 std::vector<WindowMatch> search_windows(const DescriptorIndex& index, const WindowQuery& q,

@@ -70,6 +70,7 @@ void ModelWorker::run() {
   job_.req.features = job_.features.data();
   job_.req.known = job_.known.data();
   job_.req.known_mask = job_.mask.data();
+  job_.req.cursor = &job_.cursor;
   result_.k = job_.k;
   result_.ok = false;
   result_.rep = out_.data();

@@ -24,6 +24,7 @@ class ModelWorker {
     std::vector<float> known;     // frames x rep_dim, the clamped context first
     std::vector<uint8_t> mask;    // frames: 1 where known
     WindowRequest req;            // frames, style and seed; its pointers are set to the buffers above
+    ExemplarCursor cursor;        // retrieval's place in the capture, carried from window to window
     SamplerSettings sampler;
   };
   struct Result {

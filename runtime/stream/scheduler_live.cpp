@@ -258,6 +258,7 @@ void LiveScheduler::maybe_launch() {
   job.req.emotion = static_cast<int>(static_cast<uint32_t>(style >> 32));
   job.req.identity = static_cast<int>(static_cast<uint32_t>(style));
   job.req.seed = window_seed(s_.seed, k);
+  job.req.stream_frame = first;
   job.sampler = s_.sampler;
   job.sampler.guidance = guidance_.load();
   worker_.submit();

@@ -138,6 +138,90 @@ TEST(RetrievalSampling, TheRetrievedWindowIsTheNearestCaptureOfTheRequestedSpeak
   }
 }
 
+// A live stream's windows (32 frames, 28 known, every 2 frames) follow one piece of capture for
+// at least kMinFollow frames, and blend into it from where the stream's motion was: the first
+// free frame starts near the known motion, and the gap fades with stream time.
+TEST(RetrievalSampling, AStreamFollowsOnePieceOfCaptureAndBlendsIntoIt) {
+  constexpr int T = 32, C = 28, hop = 2;
+  Fixture f(T);
+  const auto& m = f.model->config();
+  std::vector<float> known(static_cast<size_t>(T) * kRepDim, 0.0f);  // a motion far from the capture
+  for (size_t e = 0; e < known.size(); ++e) known[e] = f.lib->motion(0)[e % kRepDim] + 0.5f;
+  std::vector<uint8_t> mask(T, 0);
+  std::fill(mask.begin(), mask.begin() + C, 1);
+  ExemplarCursor cursor;
+  WindowRequest r = f.req;
+  r.known = known.data();
+  r.known_mask = mask.data();
+  r.cursor = &cursor;
+  std::vector<float> rows(known.size()), raw(known.size());
+  std::vector<uint8_t> parts(m.n_parts());
+  // The first window picks what the search picks (the query is the library's own speech at 200).
+  r.stream_frame = 1000;
+  ASSERT_TRUE(f.retriever.retrieve(r, rows.data(), parts.data()));
+  EXPECT_EQ(cursor.stream_frame, 1000);
+  EXPECT_EQ(cursor.picked_at, 1000);
+  EXPECT_EQ(cursor.library_frame, 200);
+  ASSERT_EQ(cursor.offset.size(), static_cast<size_t>(kRepDim));
+  const float* cap = f.lib->motion(cursor.take).data() + 200L * kRepDim;
+  auto gap = [&](const float* a, const float* b) {
+    double d = 0;
+    for (int j = kRootColumns; j < kRepDim; ++j) d += (a[j] - b[j]) * (a[j] - b[j]);
+    return std::sqrt(d);
+  };
+  // Its first free frame is nearer the known motion's last frame than the capture's own pose is.
+  EXPECT_LT(gap(rows.data() + C * kRepDim, known.data() + (C - 1) * kRepDim),
+            0.5 * gap(cap + C * kRepDim, known.data() + (C - 1) * kRepDim));
+  // The next windows continue the same capture, moved on by the hop, even on speech from
+  // elsewhere, until kMinFollow frames have passed; the gap to the capture shrinks with time.
+  const int take = cursor.take;
+  double last = gap(rows.data() + C * kRepDim, cap + C * kRepDim);
+  for (int w = 1; w * hop < ExemplarRetriever::kMinFollow; ++w) {
+    r.stream_frame = 1000 + w * hop;
+    std::vector<float> shifted(f.lib->speech(take).begin() + (200L + 37 * w) * kFeatureDim,
+                               f.lib->speech(take).begin() + (200L + 37 * w + T) * kFeatureDim);
+    r.features = shifted.data();
+    ASSERT_TRUE(f.retriever.retrieve(r, rows.data(), parts.data()));
+    EXPECT_EQ(cursor.take, take);
+    EXPECT_EQ(cursor.library_frame, 200 + w * hop) << "window " << w;
+    EXPECT_EQ(cursor.picked_at, 1000);
+    const float* now = f.lib->motion(take).data() + (200L + w * hop) * kRepDim;
+    const double g = gap(rows.data() + C * kRepDim, now + C * kRepDim);
+    EXPECT_LT(g, last) << "window " << w;
+    last = g;
+  }
+  // Far on in stream time the gap has faded: the rows are the capture's.
+  r.features = f.feats.data();
+  r.stream_frame = 1000 + 400;
+  cursor.library_frame = 200 - (r.stream_frame - cursor.stream_frame);  // as if it had followed: on at 200
+  ASSERT_TRUE(f.retriever.retrieve(r, rows.data(), parts.data()));
+  ASSERT_EQ(cursor.library_frame, 200);
+  EXPECT_LT(gap(rows.data() + C * kRepDim, cap + C * kRepDim), 1e-3);
+  // Without a cursor (one window, a completion) the gap is closed in the window itself.
+  r.cursor = nullptr;
+  ASSERT_TRUE(f.retriever.retrieve(r, raw.data(), parts.data()));
+  EXPECT_LT(gap(raw.data() + C * kRepDim, known.data() + (C - 1) * kRepDim),
+            0.5 * gap(cap + C * kRepDim, known.data() + (C - 1) * kRepDim));
+}
+
+// The distance of one place is the search's own for it.
+TEST(RetrievalSampling, OnePlacesDistanceIsTheSearchs) {
+  Fixture f(32);
+  WindowQuery q;
+  q.on = MatchOn::Speech;
+  q.descriptors = f.feats.data();
+  q.frames = 32;
+  q.k = 8;
+  q.speaker = "beat2_scott";
+  q.min_gap = 16;
+  const auto found = f.lib->search(q);
+  ASSERT_EQ(found.size(), 8u);
+  for (const WindowMatch& w : found)
+    EXPECT_NEAR(window_distance(f.lib->index(MatchOn::Speech), q, w.take, w.start), w.distance,
+                1e-3 * (1.0 + w.distance));
+  EXPECT_LT(window_distance(f.lib->index(MatchOn::Speech), q, found[0].take, 1 << 30), 0.0f);
+}
+
 TEST(RetrievalSampling, BadSettingsAreOneLineErrorsNamingTheParameter) {
   Fixture f;
   auto message = [](auto fn) {
