@@ -1,3 +1,5 @@
+#include <filesystem>
+
 #include "apps/batch/render_job.h"
 
 #include <cmath>
@@ -48,8 +50,11 @@ RenderedMotion render_speech(std::shared_ptr<const Model> model, const std::vect
   o.identity = resolve_style_name(model->config().identities, s.identity, "identity");
   if (!s.retrieval.empty()) o.sampler.retrieval = parse_retrieval(s.retrieval, "retrieval");
   o.sampler.retrieval_strength = s.retrieval_strength;
+  std::error_code fs_ec;
+  if (!s.library.empty() && !std::filesystem::is_regular_file(s.library, fs_ec))  // named outright: it must exist
+    throw InputError(s.library, "no such motion library file");
   if (resolve_sampler(&model->config(), false, o.sampler).retrieval != Retrieval::Off) {
-    if (s.library.empty()) throw InputError("library", "retrieval needs a motion library file");
+    if (s.library.empty() && o.sampler.retrieval) throw InputError("library", "retrieval needs a motion library file");
     o.exemplars = make_exemplars(model->config(), false, o.sampler, s.library, o.identity);
   }
   RenderedMotion r;

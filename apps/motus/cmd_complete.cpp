@@ -97,7 +97,8 @@ int run_complete(const CompleteArgs& a) {
     SamplerRequest r;
     cli::apply_retrieval(r, a.style);
     if (resolve_sampler(&model->config(), false, r).retrieval != Retrieval::Off)
-      job.exemplars = make_exemplars(model->config(), false, r, cli::resolve_library_path(a.style.library),
+      job.exemplars = make_exemplars(model->config(), false, r,
+                                     cli::resolve_library_path(a.style.library, r.retrieval.has_value()),
                                      resolve_style_name(model->config().identities, a.style.identity, "--identity"));
   }
   CompletionStats st;

@@ -61,8 +61,13 @@ std::string resolve_model_path(const std::string& given) {
   return resolve_asset(given, "MOTUS_MODEL", "models/default.safetensors", "model", "--model");
 }
 
-std::string resolve_library_path(const std::string& given) {
-  return resolve_asset(given, "MOTUS_LIBRARY", "library/beat2.safetensors", "library", "--library");
+std::string resolve_library_path(const std::string& given, bool required) {
+  try {
+    return resolve_asset(given, "MOTUS_LIBRARY", "library/beat2.safetensors", "library", "--library");
+  } catch (const InputError&) {
+    if (required || !given.empty()) throw;
+    return "";  // the model's default retrieval: make_exemplars says why it is off
+  }
 }
 
 }  // namespace motus::cli

@@ -11,6 +11,7 @@ namespace motus::cli {
 std::string resolve_model_path(const std::string& given);
 // The same for --library: $MOTUS_LIBRARY, then the shipped library (assets/library/beat2.safetensors,
 // share/motus/library/ when installed).
-std::string resolve_library_path(const std::string& given);
+// required false (retrieval only by the model's default): "" when no library is found.
+std::string resolve_library_path(const std::string& given, bool required = true);
 
 }  // namespace motus::cli

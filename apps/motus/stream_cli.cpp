@@ -70,6 +70,7 @@ void check_style_args(const StyleArgs& a) {
   SamplerRequest r;
   apply_retrieval(r, a);
   check_input_file(resolve_model_path(a.model), "model file");
+  if (!a.library.empty()) check_input_file(a.library, "motion library file");
 }
 
 void apply_pipeline_options(PipelineOptions& o, const StyleArgs& a) {
@@ -95,7 +96,8 @@ std::shared_ptr<const Model> configure_pipeline(PipelineOptions& o, const StyleA
   auto model = std::shared_ptr<const Model>(Model::load(o.model_path));
   const ModelConfig& cfg = model->config();
   if (resolve_sampler(&cfg, mode == PipelineMode::kLive, o.sampler).retrieval != Retrieval::Off)
-    o.exemplars = make_exemplars(cfg, mode == PipelineMode::kLive, o.sampler, resolve_library_path(a.library),
+    o.exemplars = make_exemplars(cfg, mode == PipelineMode::kLive, o.sampler,
+                                 resolve_library_path(a.library, o.sampler.retrieval.has_value()),
                                  resolve_style_name(cfg.identities, a.identity, "--identity"));
   return model;
 }

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdlib>
+#include <filesystem>
 #include <cstring>
 #include <limits>
 #include <memory>
@@ -277,6 +278,9 @@ int motus_stream_create(motus_model* model, const motus_params* params, motus_st
     if (p.retrieval_strength > 0) o.sampler.retrieval_strength = p.retrieval_strength;
     const motus::ModelConfig& cfg = ctx->model->config();
     const bool live = o.mode == motus::PipelineMode::kLive;
+    std::error_code fs_ec;
+    if (p.library && *p.library && !std::filesystem::is_regular_file(p.library, fs_ec))  // named outright: it must exist
+      throw motus::InputError(p.library, "no such motion library file");
     if (motus::resolve_sampler(&cfg, live, o.sampler).retrieval != motus::Retrieval::Off)
       o.exemplars = motus::make_exemplars(cfg, live, o.sampler, library_path(p.library, o.model_path), o.identity);
     ctx->pipeline = std::make_unique<motus::Pipeline>(ctx->model, o);

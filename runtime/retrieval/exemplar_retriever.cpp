@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "runtime/error.h"
+#include "runtime/logger.h"
 #include "runtime/model/generator.h"
 #include "runtime/model/model.h"
 #include "runtime/motion/representation.h"
@@ -173,13 +174,30 @@ bool ExemplarRetriever::retrieve(const WindowRequest& r, float* rows, uint8_t* p
   return true;
 }
 
+namespace {
+// The model's default retrieval where the library cannot serve it: every window is sampled
+// without an exemplar, which is retrieval off to the byte.
+class NoExemplars final : public ExemplarSource {
+ public:
+  bool retrieve(const WindowRequest&, float*, uint8_t*) const override { return false; }
+};
+}  // namespace
+
 std::shared_ptr<const ExemplarSource> make_exemplars(const ModelConfig& model, bool live, const SamplerRequest& request,
                                                      const std::string& library_path, int identity,
                                                      const std::vector<std::string>& exclude) {
   const SamplerSettings s = resolve_sampler(&model, live, request);
   if (s.retrieval == Retrieval::Off) return nullptr;
+  // Asked for (a flag, a field, an argument), retrieval that cannot run is an error; on by the
+  // model's default, it steps aside with a note: a default must not break a render.
+  const bool asked = request.retrieval.has_value();
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(library_path, ec)) throw InputError(library_path, "no such motion library file");
+  if (!std::filesystem::is_regular_file(library_path, ec)) {
+    if (asked) throw InputError(library_path, "no such motion library file");
+    logger().warn("{}: no such motion library file; the model's default retrieval ({}) is off for this stream",
+                  library_path.empty() ? "(none)" : library_path, retrieval_name(s.retrieval));
+    return std::make_shared<NoExemplars>();
+  }
   auto lib = std::shared_ptr<const Library>(Library::load(library_path));
   std::vector<int> ex;
   for (const std::string& name : exclude) {
@@ -188,7 +206,14 @@ std::shared_ptr<const ExemplarSource> make_exemplars(const ModelConfig& model, b
     ex.insert(ex.end(), t.begin(), t.end());
   }
   auto ret = std::make_shared<ExemplarRetriever>(std::move(lib), model, std::move(ex));
-  if (identity >= 0 && identity < static_cast<int>(model.identities.size())) ret->check_identity(identity);
+  if (identity >= 0 && identity < static_cast<int>(model.identities.size())) {
+    if (asked) {
+      ret->check_identity(identity);
+    } else if (!ret->has_speech(identity)) {
+      logger().info("{}: no capture with speech of speaker '{}'; the model's default retrieval is off for it",
+                    ret->library().path(), model.identities[identity]);
+    }
+  }
   return ret;
 }
 

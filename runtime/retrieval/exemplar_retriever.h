@@ -23,6 +23,7 @@ class ExemplarRetriever final : public ExemplarSource {
   bool retrieve(const WindowRequest& r, float* rows, uint8_t* parts) const override;
   // Throws InputError (naming the library) unless it has capture with speech of `identity`.
   void check_identity(int identity) const;
+  bool has_speech(int identity) const { return has_speech_.at(identity); }
   const Library& library() const { return *lib_; }
 
   // Speech-nearest candidates re-ranked by continuity (distinct places, min_gap half a window).
@@ -45,7 +46,9 @@ class ExemplarRetriever final : public ExemplarSource {
 
 // What the front ends call: the exemplars for a resolved request, or null when its retrieval
 // (the request's, else the model's default) is off. `library_path` is the resolved --library;
-// `exclude` names takes or groups (InputError for one that names none).
+// `exclude` names takes or groups (InputError for one that names none). Retrieval the request
+// asks for throws InputError when the library is missing or lacks the speaker; the model's
+// default instead logs why and runs those windows without exemplars (the bytes of off).
 std::shared_ptr<const ExemplarSource> make_exemplars(const ModelConfig& model, bool live, const SamplerRequest& request,
                                                      const std::string& library_path, int identity,
                                                      const std::vector<std::string>& exclude = {});

@@ -9,8 +9,8 @@ import dataclasses
 import json
 from dataclasses import dataclass, field
 
-from .limits import (FALLBACK_GUIDANCE, FALLBACK_LIVE_STEPS, FALLBACK_OFFLINE_STEPS, MAX_GUIDANCE, MAX_STEPS,
-                     MIN_STEPS)
+from .limits import (FALLBACK_GUIDANCE, FALLBACK_LIVE_STEPS, FALLBACK_OFFLINE_STEPS, FALLBACK_RETRIEVAL_STRENGTH,
+                     MAX_GUIDANCE, MAX_RETRIEVAL_STRENGTH, MAX_STEPS, MIN_STEPS)
 
 # Bumped whenever the tensor layout or forward semantics documented in training/EXPORT.md change.
 EXPORT_FORMAT_VERSION = 1
@@ -99,6 +99,10 @@ class MotusConfig:
     offline_steps: int = FALLBACK_OFFLINE_STEPS
     live_steps: int = FALLBACK_LIVE_STEPS
     live_guidance: float = -1.0
+    # Retrieval-augmented sampling by default (docs/retrieval.md): off, inpaint, guide or init, and
+    # its strength (runtime/model/model.cpp reads both; a flag or argument overrides them).
+    retrieval: str = "off"
+    retrieval_strength: float = FALLBACK_RETRIEVAL_STRENGTH
     # Detail path taps (0 = none): x0 = y + g(t) ⊙ (dwconv(x_t) − y), a per-column temporal filter of
     # the noisy input mixed in by gains from the time embedding, so detail need not pass the trunk.
     detail_taps: int = 0
@@ -129,6 +133,10 @@ class MotusConfig:
                              f"got {self.offline_steps} / {self.live_steps}")
         if not self.live_guidance <= MAX_GUIDANCE:
             raise ValueError(f"live_guidance must be <= {MAX_GUIDANCE:g}, got {self.live_guidance}")
+        if self.retrieval not in ("off", "inpaint", "guide", "init"):
+            raise ValueError(f"retrieval must be off, inpaint, guide or init, got {self.retrieval!r}")
+        if not 0.0 < self.retrieval_strength <= MAX_RETRIEVAL_STRENGTH:
+            raise ValueError(f"retrieval_strength must be in (0, {MAX_RETRIEVAL_STRENGTH:g}], got {self.retrieval_strength}")
         if not 0.0 <= self.smooth_hz < self.fps / 2:
             raise ValueError(f"smooth_hz must be in [0, {self.fps / 2}), got {self.smooth_hz}")
         if self.detail_taps and (self.detail_taps < 3 or self.detail_taps > 31 or self.detail_taps % 2 == 0):

@@ -94,11 +94,22 @@ def load(path: str | os.PathLike) -> tuple[MMoFusion, dict[str, np.ndarray], dic
     return model, stats, json.loads(meta.get("motus.info", "{}"))
 
 
+def apply_defaults(cfg: MotusConfig, args) -> MotusConfig:
+    """The runtime defaults given on the command line, written into cfg."""
+    for field in ("guidance", "uncond", "smooth_hz", "offline_steps", "live_steps", "live_guidance", "retrieval",
+                  "retrieval_strength"):
+        if getattr(args, field) is not None:
+            setattr(cfg, field, getattr(args, field))
+    return cfg
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--random", action="store_true", help="random weights, identity normalisation")
     src.add_argument("--checkpoint", help="a training checkpoint (training/motus_train/train.py)")
+    src.add_argument("--file", help="an exported model file: the same weights with the defaults below changed "
+                                    "(how a default chosen by the cross-validation goes into a shipped file)")
     ap.add_argument("--size", choices=["default", "paper", "tiny"], default="default", help="with --random")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
@@ -111,7 +122,26 @@ def main(argv=None) -> int:
     ap.add_argument("--offline-steps", type=int, help="default offline DDIM steps written into the config")
     ap.add_argument("--live-steps", type=int, help="default live DDIM steps written into the config")
     ap.add_argument("--live-guidance", type=float, help="default live guidance ω written into the config (< 0: --guidance's)")
+    ap.add_argument("--retrieval", choices=["off", "inpaint", "guide", "init"],
+                    help="default retrieval-augmented sampling written into the config (docs/retrieval.md)")
+    ap.add_argument("--retrieval-strength", type=float, help="default retrieval strength, (0, 1]")
     args = ap.parse_args(argv)
+    if args.file:
+        try:
+            model, stats, info = load(args.file)
+            with safe_open(str(args.file), framework="pt") as f:
+                half = any(f.get_slice(k).get_dtype() == "F16" for k in f.keys())
+        except (OSError, ValueError) as e:
+            print(f"error: {args.file}: {e}", file=sys.stderr)
+            return 1
+        try:
+            apply_defaults(model.cfg, args).validate()
+        except ValueError as e:
+            print(f"error: {args.file}: {e}", file=sys.stderr)
+            return 1
+        save(args.out, model, stats, info, half=half)
+        print(f"wrote {args.out}: {count_params(model)} parameters, defaults from the command line")
+        return 0
     if args.random:
         torch.manual_seed(args.seed)
         cfg = {"default": default_config, "paper": paper_config, "tiny": tiny_config}[args.size]()
@@ -125,17 +155,8 @@ def main(argv=None) -> int:
             print(f"error: {args.checkpoint}: cannot read checkpoint ({e})", file=sys.stderr)
             return 1
         cfg = MotusConfig.from_dict(ckpt["config"])
-        if args.guidance is not None:
-            cfg.guidance = args.guidance
-        if args.uncond is not None:
-            cfg.uncond = args.uncond
-        if args.smooth_hz is not None:
-            cfg.smooth_hz = args.smooth_hz
-        for field in ("offline_steps", "live_steps", "live_guidance"):
-            if getattr(args, field) is not None:
-                setattr(cfg, field, getattr(args, field))
         try:
-            cfg.validate()
+            apply_defaults(cfg, args).validate()
         except ValueError as e:
             print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
             return 1

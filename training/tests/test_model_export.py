@@ -73,6 +73,26 @@ def test_random_export_cli(tmp_path):
     assert info["kind"] == "random" and m.cfg.rep_dim > 0
 
 
+def test_file_export_changes_only_the_defaults_it_is_given(tmp_path):
+    """--file: a default chosen by the cross-validation goes into a shipped file; weights, stats
+    and provenance stay, and the runtime reads the new default."""
+    src, out = tmp_path / "r.safetensors", tmp_path / "d.safetensors"
+    subprocess.run([sys.executable, "-m", "motus_train.export", "--random", "--size", "tiny", "--out", str(src)],
+                   cwd=TRAINING, check=True, capture_output=True)
+    r = subprocess.run([sys.executable, "-m", "motus_train.export", "--file", str(src), "--out", str(out),
+                        "--retrieval", "guide", "--retrieval-strength", "0.4"], cwd=TRAINING, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    a, sa, ia = load(src)
+    b, sb, ib = load(out)
+    assert (a.cfg.retrieval, b.cfg.retrieval, b.cfg.retrieval_strength) == ("off", "guide", 0.4) and ia == ib
+    for k, v in a.state_dict().items():
+        assert torch.equal(v, b.state_dict()[k]), k
+    assert all(np.array_equal(sa[k], sb[k]) for k in sa)
+    bad = subprocess.run([sys.executable, "-m", "motus_train.export", "--file", str(src), "--out", str(tmp_path / "x"),
+                          "--retrieval", "guide", "--retrieval-strength", "1.5"], cwd=TRAINING, capture_output=True, text=True)
+    assert bad.returncode == 1 and "retrieval_strength" in bad.stderr and not (tmp_path / "x").exists()
+
+
 def test_style_dropout_removes_style_only():
     cfg = tiny_config()
     m = MMoFusion(cfg).eval()
