@@ -1,8 +1,7 @@
-#include <filesystem>
-
 #include "apps/batch/render_job.h"
 
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include "runtime/error.h"
