@@ -139,6 +139,10 @@ def main(argv=None) -> int:
         except ValueError as e:
             print(f"error: {args.file}: {e}", file=sys.stderr)
             return 1
+        if "provenance" not in info:   # the weights' lineage is the source file's (the registry vouches by SHA-256)
+            from . import provenance
+            info["provenance"] = {"takes": [], "unrecorded": [{"role": "weights", "file": Path(args.file).name,
+                                                               "sha256": provenance.sha256(args.file)}]}
         save(args.out, model, stats, info, half=half)
         print(f"wrote {args.out}: {count_params(model)} parameters, defaults from the command line")
         return 0

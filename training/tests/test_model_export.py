@@ -84,7 +84,11 @@ def test_file_export_changes_only_the_defaults_it_is_given(tmp_path):
     assert r.returncode == 0, r.stderr
     a, sa, ia = load(src)
     b, sb, ib = load(out)
-    assert (a.cfg.retrieval, b.cfg.retrieval, b.cfg.retrieval_strength) == ("off", "guide", 0.4) and ia == ib
+    assert (a.cfg.retrieval, b.cfg.retrieval, b.cfg.retrieval_strength) == ("off", "guide", 0.4)
+    # The lineage is the source's: recorded as its SHA-256, for the registry to vouch for.
+    from motus_train import provenance
+    assert ib == {**ia, "provenance": {"takes": [], "unrecorded": [
+        {"role": "weights", "file": src.name, "sha256": provenance.sha256(src)}]}}
     for k, v in a.state_dict().items():
         assert torch.equal(v, b.state_dict()[k]), k
     assert all(np.array_equal(sa[k], sb[k]) for k in sa)
