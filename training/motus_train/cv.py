@@ -137,6 +137,22 @@ def parse_retrievals(specs: list[str]) -> list[str]:
     return list(dict.fromkeys(out))
 
 
+# Issue 32's bars, per speaker, on the mean over folds.
+BARS = ("fgd", "beat_align", "speed", "diversity", "jerk", "hellinger")
+
+
+def bars(m: dict) -> dict[str, bool]:
+    """Which of issue 32's bars a mean row meets: FGD below the random clip's and nearest
+    neighbour's; |BeatAlign - capture| below the random clip's; speed ratio 0.8-1.2; diversity at
+    least 0.8x the capture's; jerk ratio at most 1.2; speed Hellinger below random's and NN's."""
+    return {"fgd": m["fgd"] < min(m["fgd_random"], m["fgd_nn"]),
+            "beat_align": abs(m["beat_align"] - m["beat_align_capture"]) < abs(m["beat_align_random"] - m["beat_align_capture"]),
+            "speed": 0.8 <= m["speed_ratio"] <= 1.2,
+            "diversity": m["diversity"] >= 0.8 * m["diversity_capture"],
+            "jerk": m["jerk_ratio"] <= 1.2,
+            "hellinger": m["speed_hellinger"] < min(m["speed_hellinger_random"], m["speed_hellinger_nn"])}
+
+
 def summarise(runs: list[dict]) -> dict:
     """Per (mode, smoothing): a row per fold and take (mean over seeds, model FGD's range), and the
     mean over folds per speaker."""
@@ -163,6 +179,7 @@ def summarise(runs: list[dict]) -> dict:
             m = {"speaker": speaker, "folds": [r["fold"] for r in rs]}
             for col, _, _ in COLUMNS:
                 m[col] = float(np.mean([r[col] for r in rs]))
+            m["bars"] = bars(m)
             means.append(m)
         tables[f"{key[0]}/retrieval={key[1]}/smooth={key[2]}"] = {"mode": key[0], "retrieval": key[1], "smooth": key[2],
                                                                 "rows": rows, "mean": means}
@@ -189,6 +206,9 @@ def markdown(result: dict) -> str:
                     f" | {r['speed_hellinger_nn']:.3f} |")
         out += [line(r, f"{r['fold']} ({r['take']})") for r in t["rows"]]
         out += [line(m, "**mean over folds " + "+".join(m["folds"]) + "**") for m in t["mean"]]
+        out += [""] + [f"- {m['speaker']}: {sum(m['bars'].values())} of {len(BARS)} bars met"
+                       + (f" (not: {', '.join(k for k, v in m['bars'].items() if not v)})" if not all(m['bars'].values()) else "")
+                       for m in t["mean"] if "bars" in m]
         if any("live_deadline_misses" in r for r in t["rows"]):
             out += [""] + [f"- live, fold {r['fold']} {r['take']}: latency p95 {r['live_latency_p95_ms']:.0f} ms (worst seed), "
                            f"{r['live_deadline_misses']} deadline misses"

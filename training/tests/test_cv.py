@@ -177,3 +177,15 @@ def test_live_rows_carry_latency_and_follow_the_low_pass(tmp_path):
     jerk = {k: [r["jerk_ratio"] for r in t["rows"]] for k, t in res["tables"].items()}
     assert jerk["live/smooth=4"] != jerk["live/smooth=0"]
     assert all(r["live"].get("smoothing", {}).get("cutoff_hz", 0.0) == (4.0 if r["smooth"] == "4" else 0.0) for r in res["runs"])
+
+
+def test_bars_are_the_issues_done_when_on_a_mean_row():
+    m = {"fgd": 10.0, "fgd_random": 60.0, "fgd_nn": 20.0, "beat_align": 0.77, "beat_align_capture": 0.78,
+         "beat_align_random": 0.73, "speed_ratio": 0.95, "diversity": 5.0, "diversity_capture": 6.0, "jerk_ratio": 1.1,
+         "speed_hellinger": 0.15, "speed_hellinger_random": 0.40, "speed_hellinger_nn": 0.27}
+    assert all(cv.bars(m).values()) and list(cv.bars(m)) == list(cv.BARS)
+    for key, value, bar in (("fgd", 20.5, "fgd"), ("beat_align", 0.83, "beat_align"), ("speed_ratio", 0.79, "speed"),
+                            ("speed_ratio", 1.21, "speed"), ("diversity", 4.7, "diversity"), ("jerk_ratio", 1.21, "jerk"),
+                            ("speed_hellinger", 0.28, "hellinger")):
+        b = cv.bars({**m, key: value})
+        assert not b[bar] and sum(b.values()) == len(cv.BARS) - 1, (key, value)
