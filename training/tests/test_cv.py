@@ -184,7 +184,7 @@ def test_bars_are_the_issues_done_when_on_a_mean_row():
          "beat_align_random": 0.73, "speed_ratio": 0.95, "diversity": 5.0, "diversity_capture": 6.0, "jerk_ratio": 1.1,
          "speed_hellinger": 0.15, "speed_hellinger_random": 0.40, "speed_hellinger_nn": 0.27}
     assert all(cv.bars(m).values()) and list(cv.bars(m)) == list(cv.BARS)
-    for key, value, bar in (("fgd", 20.5, "fgd"), ("beat_align", 0.83, "beat_align"), ("speed_ratio", 0.79, "speed"),
+    for key, value, bar in (("fgd", 20.5, "fgd"), ("beat_align", 0.84, "beat_align"), ("speed_ratio", 0.79, "speed"),
                             ("speed_ratio", 1.21, "speed"), ("diversity", 4.7, "diversity"), ("jerk_ratio", 1.21, "jerk"),
                             ("speed_hellinger", 0.28, "hellinger")):
         b = cv.bars({**m, key: value})
