@@ -39,6 +39,11 @@ motus::batch::RenderSettings defaults_from(const motus::cli::StyleArgs& a) {
   s.sampler = a.sampler;
   s.uncond = a.uncond;
   s.threads = a.threads > 0 ? a.threads : 1;
+  // Retrieval as render takes it: the flags, else the model's default, from --library, else
+  // $MOTUS_LIBRARY or the shipped library (needed only when retrieval is asked for).
+  s.retrieval = a.retrieval;
+  if (a.retrieval_strength != -1) s.retrieval_strength = a.retrieval_strength;
+  s.library = motus::cli::resolve_library_path(a.library, !a.retrieval.empty() && a.retrieval != "off");
   return s;
 }
 

@@ -95,6 +95,9 @@ int run_render(const RenderArgs& a) {
   spdlog::info("render: {} frames ({:.1f} s) from {} windows, model {:.1f} s ({:.2f}x real time), smoothing {}",
                st.frames, secs, st.windows, st.model_seconds, secs > 0 ? st.model_seconds / secs : 0.0,
                cli::smoothing_label(st));
+  if (st.retrieval != "off")
+    spdlog::info("render: retrieval {} (strength {:g}): {} of {} windows took capture from the motion library",
+                 st.retrieval, st.retrieval_strength, st.retrieval_windows, st.windows);
   if (bvh) {
     bvh->writer.close();
     std::printf("wrote %s (%lld frames)\n", a.out_bvh.c_str(), static_cast<long long>(bvh->writer.frames()));

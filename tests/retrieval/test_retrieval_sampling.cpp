@@ -248,9 +248,18 @@ TEST(RetrievalSampling, BadSettingsAreOneLineErrorsNamingTheParameter) {
   PipelineOptions o;
   o.sampler = on;
   EXPECT_NE(message([&] { Pipeline p(test::tiny_model(), o); }).find("library"), std::string::npos);
-  // The resolver's default: off, whatever strength the model carries.
-  EXPECT_EQ(resolve_sampler(&f.model->config(), false, {}).retrieval, Retrieval::Off);
-  EXPECT_EQ(resolve_sampler(&f.model->config(), false, {}).retrieval_strength, 0.0f);
+  // The resolver's default for a file that sets none: off, whatever strength the model carries.
+  ModelConfig plain = f.model->config();
+  plain.retrieval = Retrieval::Off;
+  EXPECT_EQ(resolve_sampler(&plain, false, {}).retrieval, Retrieval::Off);
+  EXPECT_EQ(resolve_sampler(&plain, false, {}).retrieval_strength, 0.0f);
+  // The shipped file carries the cross-validation's choice (MODEL_CARD.md), offline and live ...
+  for (bool live : {false, true}) {
+    EXPECT_EQ(resolve_sampler(&f.model->config(), live, {}).retrieval, Retrieval::Inpaint);
+    EXPECT_EQ(resolve_sampler(&f.model->config(), live, {}).retrieval_strength, 0.5f);
+  }
+  // ... which steps aside in a Pipeline given no capture, where asked-for retrieval is refused.
+  EXPECT_EQ(message([&] { Pipeline p(f.model, PipelineOptions{}); }), "no error");
   // A model file's own default (motus.config 'retrieval', 'retrieval_strength') is what unset means.
   ModelConfig c = f.model->config();
   c.retrieval = Retrieval::Inpaint;

@@ -92,7 +92,7 @@ def test_a_model_that_trained_on_a_held_out_take_is_refused(tmp_path):
 
 
 def test_the_shipped_model_scores_fold_a_only():
-    assert cv.check_model("A", SHIPPED)["known_from"].startswith("registry")
+    assert "registry" in cv.check_model("A", SHIPPED)["known_from"]   # through the registry, by SHA-256
     with pytest.raises(cv.CVError, match="refused.*2_scott_0_1_1"):
         cv.check_model("B", SHIPPED)
 

@@ -25,12 +25,17 @@ def _audio(audio: Audio):
 
 
 def _library(library: Optional[str], retrieval: Optional[str]) -> str:
-    """The library file for a call: given, else (when retrieval is asked for) the default one."""
+    """The library file for a call: given, else the default one ($MOTUS_LIBRARY, else the shipped
+    library), which the model's default retrieval reads too; missing, it is an error only when
+    retrieval is asked for (the model's default then runs without it, as the CLI does)."""
     if library:
         return str(library)
-    if retrieval and retrieval != "off":
+    try:
         return _locate.default_library_path()
-    return ""
+    except FileNotFoundError:
+        if retrieval and retrieval != "off":
+            raise
+        return ""
 
 class Model:
     """A loaded motus model (the shipped one when ``path`` is None).
