@@ -10,7 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Iterable, Mapping, Optional, Sequence, Union
 
 from ._native_loader import native
-from .model import Model
+from .model import Model, _library
 from .motion import PathLike
 
 Item = Union[str, "os.PathLike[str]", Mapping]
@@ -58,7 +58,7 @@ def render_item(model: Model, item: Mapping, out_dir: PathLike, *, outputs: Sequ
     return dict(native.run_item(model._m, item_json(item), os.getcwd(), int(item.get("line", 0)), os.fspath(out_dir),
                                 list(outputs), os.fspath(avatar) if avatar else "", w, h,
                                 worker or f"{socket.gethostname()}:{os.getpid()}", int(threads),
-                                str(item.get("error", ""))))
+                                str(item.get("error", "")), _library(None, None)))
 
 
 def write_failures(results: Sequence[Mapping], out_dir: PathLike) -> None:

@@ -377,7 +377,7 @@ PYBIND11_MODULE(_native, m) {
   m.def("run_item",
         [](const PyModel& pm, const std::string& item_json, const std::string& base_dir, int line,
            const std::string& out_dir, const std::vector<std::string>& outputs, const std::string& avatar, int width,
-           int height, const std::string& worker, int threads, const std::string& error) {
+           int height, const std::string& worker, int threads, const std::string& error, const std::string& library) {
           batch::BatchItem it = batch::item_from_json(item_json, base_dir, line);
           if (!error.empty() && it.error.empty()) it.error = error;
           batch::BatchOptions o;
@@ -388,6 +388,7 @@ PYBIND11_MODULE(_native, m) {
           o.height = height;
           o.worker = worker;
           o.defaults.threads = threads;
+          o.defaults.library = library;  // the default library, as `motus batch` resolves it ("" = none)
           batch::ItemResult r;
           {
             py::gil_scoped_release nogil;
