@@ -178,7 +178,8 @@ struct Engine {
     }
     SamplerRequest want{parse_sampler(kind, "kind"), steps, guidance, ops::parse_precision(precision, "precision"),
                         parse_uncond(uncond, "uncond")};
-    const SamplerSettings s = resolve_sampler(&c, false, want);  // None: the model's offline defaults
+    SamplerSettings s = resolve_sampler(&c, false, want);  // None: the model's offline defaults
+    attach_exemplars(s, want, nullptr);                     // no library here: the model's retrieval steps aside
     F32 out({B, T, c.rep_dim});
     std::vector<float*> outs(B);
     for (int b = 0; b < B; ++b) outs[b] = out.mutable_data() + static_cast<long>(b) * T * c.rep_dim;

@@ -55,9 +55,7 @@ MotionClip run_completion(std::shared_ptr<const Model> model, const MotionClip& 
     req.retrieval_strength = job.retrieval_strength;
   }
   o.sampler = resolve_sampler(&cfg, false, req);
-  o.sampler.exemplars = job.exemplars.get();
-  if (o.sampler.retrieval != Retrieval::Off && !o.sampler.exemplars)
-    throw InputError("library", std::string("retrieval ") + retrieval_name(o.sampler.retrieval) + " needs a motion library");
+  attach_exemplars(o.sampler, req, job.exemplars.get());
   o.emotion = resolve_style_name(cfg.emotions, job.emotion, "emotion");
   o.identity = resolve_style_name(cfg.identities, job.identity, "identity");
   o.seed = job.seed;

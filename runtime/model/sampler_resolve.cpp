@@ -48,4 +48,14 @@ SamplerSettings resolve_sampler(const ModelConfig* config, bool live, const Samp
   return s;
 }
 
+void attach_exemplars(SamplerSettings& s, const SamplerRequest& request, const ExemplarSource* exemplars) {
+  s.exemplars = exemplars;
+  if (s.retrieval == Retrieval::Off || exemplars) return;
+  if (request.retrieval)
+    throw ArgumentError("library", std::string(" is needed: retrieval ") + retrieval_name(s.retrieval) +
+                                       " reads a motion library (a file, or $MOTUS_LIBRARY)");
+  s.retrieval = Retrieval::Off;
+  s.retrieval_strength = 0.0f;
+}
+
 }  // namespace motus

@@ -30,6 +30,11 @@ struct SamplerRequest {
 // naming "steps" or "guidance" for a value out of range.
 SamplerSettings resolve_sampler(const ModelConfig* config, bool live, const SamplerRequest& request);
 
+// With the exemplars the caller has (null: none): retrieval the request asked for without them
+// throws ArgumentError naming "library"; the model's default steps aside to off (the bytes of
+// off), so a default never fails a caller that brought no library.
+void attach_exemplars(SamplerSettings& s, const SamplerRequest& request, const ExemplarSource* exemplars);
+
 // The range checks alone (for a setting changed mid-stream).
 void check_steps(int steps, const char* what = "steps");
 void check_guidance(float guidance, const char* what = "guidance");

@@ -34,16 +34,7 @@ struct Pipeline::Impl {
     // "The model's default" resolved here, once, for every caller: the file's offline or live
     // settings, or the fallbacks for a WindowModel without a file.
     sampler = resolve_sampler(model ? &model->config() : nullptr, is_live, opt.sampler);
-    sampler.exemplars = opt.exemplars.get();
-    if (sampler.retrieval != Retrieval::Off && !sampler.exemplars) {
-      // Asked for, retrieval without capture is an error; the model's default steps aside (as
-      // make_exemplars does where the library cannot serve it): the bytes of off.
-      if (opt.sampler.retrieval)
-        throw ArgumentError("library", std::string(" is needed: retrieval ") + retrieval_name(sampler.retrieval) +
-                                           " reads a motion library (a file, or $MOTUS_LIBRARY)");
-      sampler.retrieval = Retrieval::Off;
-      sampler.retrieval_strength = 0.0f;
-    }
+    attach_exemplars(sampler, opt.sampler, opt.exemplars.get());
     double hz = opt.smooth_hz;
     if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
     check_style(opt.emotion, opt.identity);
