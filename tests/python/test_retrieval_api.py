@@ -3,6 +3,7 @@
 are one-line ValueErrors naming the parameter."""
 import os
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -69,7 +70,7 @@ def test_a_models_default_retrieval_is_the_flags_and_steps_aside_where_the_libra
     aside, the bytes of off, instead of failing a render nobody asked retrieval of."""
     shipped = ROOT / "assets" / "models" / "default.safetensors"
     model = tmp_path / "with_default.safetensors"
-    py = ROOT / ".venv" / "bin" / "python"
+    py = sys.executable
     r = subprocess.run([str(py), "-m", "motus_train.export", "--file", str(shipped), "--out", str(model),
                         "--retrieval", "guide", "--retrieval-strength", "0.6"],
                        cwd=ROOT / "training", capture_output=True, text=True, timeout=600)
