@@ -28,7 +28,7 @@ def test_render_with_retrieval_is_the_clis_and_moves_off_the_plain_render(model,
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "py.bvh").read_bytes() == out.read_bytes()
-    plain = model.render(SPEECH, steps=4)
+    plain = model.render(SPEECH, steps=4, retrieval="off")
     assert not np.array_equal(plain.rotations, x.rotations)
     zero = model.render(SPEECH, steps=4, retrieval="guide", retrieval_strength=0.0, library=str(LIBRARY))
     assert np.array_equal(plain.rotations, zero.rotations)
@@ -86,7 +86,7 @@ def test_a_models_default_retrieval_is_the_flags_and_steps_aside_where_the_libra
     by_default, _ = render("default", "--model", str(model), "--library", str(LIBRARY))
     by_flags, _ = render("flags", "--model", str(shipped), "--library", str(LIBRARY), "--retrieval", "guide",
                          "--retrieval-strength", "0.6")
-    plain, _ = render("plain", "--model", str(shipped))
+    plain, _ = render("plain", "--model", str(shipped), "--retrieval", "off")
     assert by_default == by_flags and by_default != plain
     # zeggs_actress has no capture in the shipped library: the default steps aside ...
     z_default, log = render("z", "--model", str(model), "--identity", "zeggs_actress", "--library", str(LIBRARY))

@@ -169,13 +169,13 @@ def test_live_rows_carry_latency_and_follow_the_low_pass(tmp_path):
                     "--motus-bin", str(build / "bin" / "motus"), "--corpora", str(tmp_path / "corpora"),
                     "--threads", "1", "--json", str(out)]) == 0
     res = json.loads(out.read_text())
-    assert list(res["tables"]) == ["live/smooth=4", "live/smooth=0"]
+    assert list(res["tables"]) == ["live/retrieval=model/smooth=4", "live/retrieval=model/smooth=0"]
     for t in res["tables"].values():
         for r in t["rows"]:
             assert r["live_latency_p95_ms"] > 0 and r["live_deadline_misses"] >= 0
     # the cutoff reaches motus live: its motion with and without the low-pass differs
     jerk = {k: [r["jerk_ratio"] for r in t["rows"]] for k, t in res["tables"].items()}
-    assert jerk["live/smooth=4"] != jerk["live/smooth=0"]
+    assert jerk["live/retrieval=model/smooth=4"] != jerk["live/retrieval=model/smooth=0"]
     assert all(r["live"].get("smoothing", {}).get("cutoff_hz", 0.0) == (4.0 if r["smooth"] == "4" else 0.0) for r in res["runs"])
 
 
