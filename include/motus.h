@@ -125,7 +125,8 @@ typedef struct motus_params {
   motus_mode mode;      /* live (default) or offline; since 0.2 */
   /* since 0.5, appended (motus_default_params returns the larger struct;
      motus_stream_create still reads an older host's smaller size, these then at their defaults) */
-  motus_retrieval retrieval;  /* MOTUS_RETRIEVAL_DEFAULT = the model's default (off when it has none) */
+  motus_retrieval retrieval;  /* MOTUS_RETRIEVAL_DEFAULT = the model's default (inpaint for the shipped model;
+                                 off when it has none, and off where the library cannot serve it) */
   float retrieval_strength;   /* 0..1; 0 = the model's default (0.5 when it has none) */
   const char* library;        /* motion library (.safetensors) for retrieval; NULL = $MOTUS_LIBRARY, else
                                  the shipped one (../library/beat2.safetensors from the model file's

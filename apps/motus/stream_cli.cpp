@@ -36,7 +36,8 @@ void add_sampler_options(CLI::App& app, StyleArgs& a, const char* steps_help, co
       ->capture_default_str();
   app.add_option("--retrieval", a.retrieval,
                  "Retrieval-augmented sampling: off, inpaint (soft clamp toward retrieved capture), guide (fading "
-                 "pull of the estimate) or init (start from the noised capture); default: the model's (off)");
+                 "pull of the estimate) or init (start from the noised capture); default: the model's (inpaint for "
+                 "the shipped model; off for a speaker the library has no capture of)");
   app.add_option("--retrieval-strength", a.retrieval_strength,
                  "How strongly retrieved capture enters, 0..1 (0 = as off); default: the model's (0.5)");
   app.add_option("--library", a.library, "Motion library for retrieval (default $MOTUS_LIBRARY, else the shipped one)");
