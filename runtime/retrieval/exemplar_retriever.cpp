@@ -111,29 +111,29 @@ bool ExemplarRetriever::retrieve(const WindowRequest& r, float* rows, uint8_t* p
   q.speaker = speaker;
   q.exclude = exclude_;
   q.min_gap = std::max(1, r.frames / 2);
-  std::vector<WindowMatch> found = lib_->search(q);
-  if (found.empty()) return false;
   // A stream that followed a piece of capture last window goes on with it, its place moved on by
-  // the frames the stream has: for at least kMinFollow frames, then while its speech still ranks
-  // among the candidates' (no worse than the farthest of them). The model then has one trajectory
-  // to follow; otherwise the search's pick takes over, blended in (blend_in). Picking anew every
-  // live window (every 2 frames) tugged the new frames toward another pose each time: 1.5-1.7x
-  // the capture's speed, jerk 4x (fold A, `motus_train.cv --live`).
-  const WindowMatch* best = &found.front();
-  bool continued = false;
-  WindowMatch next;
+  // the frames the stream has: for at least kMinFollow frames (without searching), then while its
+  // speech still ranks among the search's candidates' (no worse than the farthest of them). The
+  // model then has one trajectory to follow; otherwise the search's pick takes over, blended in
+  // (blend_in). Picking anew every live window (every 2 frames) tugged the new frames toward
+  // another pose each time: 1.5-1.7x the capture's speed, jerk 4x (fold A, `motus_train.cv --live`).
+  WindowMatch next{-1, 0, -1.0f};
   if (r.cursor && r.cursor->take >= 0 && r.cursor->take < static_cast<int>(lib_->takes().size()) &&
       lib_->takes()[r.cursor->take].speaker == speaker) {
     const int64_t start = r.cursor->library_frame + (r.stream_frame - r.cursor->stream_frame);
-    if (start >= 0 && start <= std::numeric_limits<int>::max()) {
-      const float d = window_distance(lib_->index(MatchOn::Speech), q, r.cursor->take, static_cast<int>(start));
-      if (d >= 0.0f && (d <= found.back().distance || r.stream_frame - r.cursor->picked_at < kMinFollow)) {
-        next = {r.cursor->take, static_cast<int>(start), d};
-        best = &next;
-        continued = true;
-      }
-    }
+    if (start >= 0 && start <= std::numeric_limits<int>::max())
+      next = {r.cursor->take, static_cast<int>(start),
+              window_distance(lib_->index(MatchOn::Speech), q, r.cursor->take, static_cast<int>(start))};
   }
+  const bool can_continue = next.distance >= 0.0f;
+  bool continued = can_continue && r.stream_frame - r.cursor->picked_at < kMinFollow;
+  std::vector<WindowMatch> found;
+  if (!continued) {
+    found = lib_->search(q);
+    if (found.empty()) return false;
+    continued = can_continue && next.distance <= found.back().distance;
+  }
+  const WindowMatch* best = continued ? &next : &found.front();
   // Continuity with the committed motion: squared difference on the known frames' joint
   // rotations (columns past the root's; a position in the room says nothing about the gesture),
   // in units of the speech distance's spread so neither term swamps the other.
