@@ -265,8 +265,45 @@ def run_cv(models: dict[str, Path], seeds, smooths, modes, seconds: float, corpo
             "provenance": prov, "runs": runs, "tables": summarise(runs)}
 
 
+def merge(results: list[dict], names: list[str] | None = None) -> dict:
+    """Several CV results as one (folds or settings run apart, e.g. each fold on its own core):
+    their runs side by side, summarised anew. They must agree on what was held out, on each fold's
+    model and on --seconds, and no run may appear twice."""
+    names = names or [f"result {i}" for i in range(len(results))]
+    out = {"settings": {"folds": {}, "seeds": [], "smooth": [], "modes": [], "retrieval": [], "libraries": {},
+                        "seconds": results[0]["settings"]["seconds"], "scorer": results[0]["settings"]["scorer"]},
+           "provenance": {}, "runs": []}
+    seen = set()
+    for res, name in zip(results, names):
+        st = res["settings"]
+        if st["seconds"] != out["settings"]["seconds"]:
+            raise CVError(f"{name}: scored the first {st['seconds']} s of each take, the others {out['settings']['seconds']}")
+        for fold, held in st["folds"].items():
+            if out["settings"]["folds"].setdefault(fold, held) != held:
+                raise CVError(f"{name}: fold {fold} holds out {held}, another result {out['settings']['folds'][fold]}")
+        for fold, p in res["provenance"].items():
+            if out["provenance"].setdefault(fold, p)["sha256"] != p["sha256"]:
+                raise CVError(f"{name}: fold {fold} was scored by another model ({p['sha256'][:12]})")
+        for key in ("seeds", "smooth", "modes", "retrieval"):
+            out["settings"][key] += [v for v in st[key] if v not in out["settings"][key]]
+        out["settings"]["libraries"].update(st.get("libraries", {}))
+        for r in res["runs"]:
+            key = (r["fold"], r["mode"], r.get("retrieval", "model"), r["smooth"], r["seed"], r["take"])
+            if key in seen:
+                raise CVError(f"{name}: run {'/'.join(map(str, key))} is in another result too")
+            seen.add(key)
+            out["runs"].append(r)
+    out["tables"] = summarise(out["runs"])
+    return out
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    if argv is None:
+        argv = sys.argv[1:]
+    if argv[:1] == ["merge"]:
+        return merge_main(argv[1:])
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                                 epilog="python -m motus_train.cv merge A.json B.json --json cv.json: results run apart, as one")
     ap.add_argument("--model", action="append", required=True, metavar="FOLD=FILE",
                     help="the model that scores a fold (repeatable; folds: " + ", ".join(
                         f"{f} holds out {' and '.join(sorted(t))}" for f, t in folds.FOLDS.items()) + ")")
@@ -310,6 +347,35 @@ def main(argv=None) -> int:
         torch.set_num_threads(args.threads)
         result = run_cv(models, args.seeds, smooths, modes, args.seconds, Path(args.corpora), Path(args.data_src),
                         args.fgd, args.threads, args.motus_bin, retrievals=retrievals)
+    except CVError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.json).write_text(json.dumps(result, indent=1))
+    text = markdown(result)
+    if args.markdown:
+        Path(args.markdown).write_text(text)
+    print(text)
+    return 0
+
+
+def merge_main(argv) -> int:
+    ap = argparse.ArgumentParser(prog="python -m motus_train.cv merge",
+                                 description="CV results run apart (each fold, or each setting, on its own) as one report")
+    ap.add_argument("results", nargs="+", help="--json files of motus_train.cv")
+    ap.add_argument("--json", required=True)
+    ap.add_argument("--markdown")
+    args = ap.parse_args(argv)
+    try:
+        loaded = []
+        for f in args.results:
+            try:
+                loaded.append(json.loads(Path(f).read_text()))
+            except (OSError, ValueError) as e:
+                raise CVError(f"{f}: not a CV result ({e})") from None
+            if not {"settings", "provenance", "runs"} <= set(loaded[-1]):
+                raise CVError(f"{f}: not a CV result (no settings, provenance and runs)")
+        result = merge(loaded, args.results)
     except CVError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1

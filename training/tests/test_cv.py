@@ -133,6 +133,18 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
     assert sm != raw
     text = md.read_text()
     assert text.count("| speaker | fold (held out) |") == 2 and text.count("mean over folds B") == 4
+    # the same run in two halves (each smoothing on its own), merged: the same report
+    halves = []
+    for sm in ("4", "0"):
+        part = dict(res, runs=[r for r in res["runs"] if r["smooth"] == sm])
+        part["settings"] = dict(res["settings"], smooth=[sm])
+        halves.append(tmp_path / f"half{sm}.json")
+        halves[-1].write_text(json.dumps(part))
+    assert cv.main(["merge", *map(str, halves), "--json", str(tmp_path / "merged.json")]) == 0
+    merged = json.loads((tmp_path / "merged.json").read_text())
+    assert merged["tables"] == res["tables"] and merged["settings"]["smooth"] == ["4", "0"]
+    assert cv.main(["merge", str(halves[0]), str(halves[0]), "--json", str(tmp_path / "twice.json")]) == 1
+    assert "in another result too" in capsys.readouterr().err
     # the same model for fold A trained on A's held-out takes: refused, nothing written
     assert cv.main(["--model", f"A={model}", "--json", str(tmp_path / "a.json"), "--corpora", str(tmp_path / "corpora")]) == 1
     assert "refused" in capsys.readouterr().err and not (tmp_path / "a.json").exists()
