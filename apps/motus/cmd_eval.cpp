@@ -1,6 +1,8 @@
 // `motus eval --audio WAV --reference R --reference-format zeggs9|bvh|beat2 --json OUT`:
 // generates motion for the speech through the one offline path (runtime/stream/render_offline.h:
-// exactly what `motus render --out-bvh` writes, with the same options and defaults), then scores
+// exactly what `motus render --out-bvh` writes, with the same options and defaults) or, with
+// --live, through the live pipeline with the speech replayed at wall-clock speed (what `motus
+// live --audio F --realtime` publishes, its latency and misses under "live"), then scores
 // it and the baselines (mean pose, random clip, nearest neighbour) with the Python evaluation
 // module (training/motus_train/eval.py) run as a subprocess from the repo's .venv: the metrics
 // need the FGD autoencoder and the training corpus, which live on the training side. A missing
@@ -27,14 +29,18 @@
 #include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 #include "runtime/stream/features_npy.h"
+#include "runtime/stream/audio_source.h"
+#include "runtime/stream/pipeline.h"
 #include "runtime/stream/render_offline.h"
 #include "runtime/stream/scheduler_model.h"
+#include "stats_json.h"
 #include "stream_cli.h"
 
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -52,8 +58,36 @@ namespace {
 struct Params {
   std::string audio, reference, format, json, corpus, out_bvh;
   std::vector<std::string> exclude;
+  bool live = false;
   motus::cli::StyleArgs style;
 };
+
+// The live path on a file: the speech fed at wall-clock speed from this thread into a live
+// Pipeline (as `motus live --audio F --realtime` feeds it from its capture thread), the published
+// poses kept. Takes as long as the speech.
+motus::MotionClip live_motion(const std::shared_ptr<const motus::Model>& model, const motus::PipelineOptions& o,
+                              const std::string& audio, double seconds, motus::PipelineStats& st) {
+  motus::Pipeline p(model, o);
+  motus::cli::ClipSink clip;
+  p.add_sink(&clip);
+  p.start();
+  auto source = motus::make_paced(motus::open_audio_file(audio, 320));
+  {
+    motus::cli::ProgressLine progress("eval: live", seconds, "s", 0.0);
+    motus::AudioChunk c;
+    double fed = 0;
+    while (source->read(c)) {
+      p.feed_audio(c.samples.data(), c.samples.size(), motus::kAudioRate, c.capture_time);
+      fed += static_cast<double>(c.samples.size()) / motus::kAudioRate;
+      progress.update(fed);
+    }
+    progress.finish();
+  }
+  p.finish();
+  if (const std::string e = p.error(); !e.empty()) throw motus::RuntimeError("the live stream stopped: " + e);
+  st = p.stats();
+  return clip.clip;
+}
 
 // The repo root: $MOTUS_SOURCE_DIR, else the first parent of the executable (or of the current
 // directory) that holds training/motus_train/eval.py.
@@ -109,8 +143,7 @@ nlohmann::json proxies_json(const std::vector<float>& rep, int n, const std::vec
 // the frames the Python scorer uses (speech features, reference and motion, the shortest).
 nlohmann::json genea_block(const Params& p, const motus::Library& lib, const motus::BaselineScope& scope,
                            const std::string& identity, const std::vector<float>& gen_rep, int gen_frames,
-                           const std::vector<float>& pcm, uint64_t seed) {
-  const std::vector<float> feats = motus::extract_features(pcm.data(), pcm.size());
+                           const std::vector<float>& feats, uint64_t seed) {
   const motus::MotionClip ref_clip = motus::resample_clip(motus::read_motion_file(p.reference), motus::kFeatureFps);
   const std::vector<float> ref_rep = motus::encode(ref_clip);
   const int n = std::min({gen_frames, ref_clip.frames(), static_cast<int>(feats.size() / motus::kFeatureDim)});
@@ -142,8 +175,9 @@ nlohmann::json genea_block(const Params& p, const motus::Library& lib, const mot
 
 // The baselines' scope: the model's speaker (left empty when the library has none of it), without
 // --exclude's takes and the reference's own take and its mirror (a perfect match that would
-// flatter retrieval).
-motus::BaselineScope baseline_scope(const Params& p, const motus::Library& lib, const std::string& identity) {
+// flatter retrieval): by the reference's name, and by the speech's content (take_with_speech).
+motus::BaselineScope baseline_scope(const Params& p, const motus::Library& lib, const std::string& identity,
+                                    const std::vector<float>& feats) {
   motus::BaselineScope scope;
   const auto speakers = lib.speakers();
   if (std::find(speakers.begin(), speakers.end(), identity) != speakers.end()) scope.speaker = identity;
@@ -152,7 +186,15 @@ motus::BaselineScope baseline_scope(const Params& p, const motus::Library& lib, 
     if (t.empty()) throw motus::InputError("--exclude " + x, "no take of that name in " + lib.path());
     scope.exclude.insert(scope.exclude.end(), t.begin(), t.end());
   }
-  for (int t : lib.takes_named(fs::path(p.reference).stem().string()))
+  std::vector<int> own = lib.takes_named(fs::path(p.reference).stem().string());
+  if (const int t = lib.take_with_speech(feats.data(), static_cast<int>(feats.size() / motus::kFeatureDim), scope.speaker);
+      t >= 0) {
+    if (std::find(own.begin(), own.end(), t) == own.end())
+      spdlog::info("eval: {} is the speech of library take {} (matched by content): it and its mirror are left out "
+                   "of the retrieval and the baselines", p.audio, lib.takes()[t].name);
+    own.push_back(t);
+  }
+  for (int t : own)
     for (int u : lib.takes_named(lib.takes()[t].group)) scope.exclude.push_back(u);
   return scope;
 }
@@ -169,18 +211,10 @@ int run(Params p) {
     throw motus::RuntimeError(python.string() + ": no Python venv for the metrics (run `make test` or scripts/setup, or set MOTUS_PYTHON)");
 
   motus::PipelineOptions o;
-  auto model = motus::cli::configure_pipeline(o, p.style, motus::PipelineMode::kOffline);
+  auto model = motus::cli::configure_pipeline(o, p.style, p.live ? motus::PipelineMode::kLive : motus::PipelineMode::kOffline);
   const auto& cfg = model->config();
   o.emotion = motus::resolve_style_name(cfg.emotions, p.style.emotion, "--emotion");
   o.identity = motus::resolve_style_name(cfg.identities, p.style.identity, "--identity");
-  const std::shared_ptr<const motus::Library> library =
-      motus::Library::load(motus::cli::resolve_library_path(p.style.library));
-  const motus::BaselineScope scope = baseline_scope(p, *library, cfg.identities.at(o.identity));
-  if (o.exemplars) {  // retrieval leaves out what the baselines do: the reference's take above all
-    auto ret = std::make_shared<motus::ExemplarRetriever>(library, cfg, scope.exclude);
-    ret->check_identity(o.identity);
-    o.exemplars = std::move(ret);
-  }
   // The same reader and resampler as `motus render` (the poses do not depend on the chunking).
   std::vector<float> pcm;
   {
@@ -188,10 +222,22 @@ int run(Params p) {
     motus::AudioChunk chunk;
     while (source->read(chunk)) pcm.insert(pcm.end(), chunk.samples.begin(), chunk.samples.end());
   }
+  const std::vector<float> feats = motus::extract_features(pcm.data(), pcm.size());
+  const std::shared_ptr<const motus::Library> library =
+      motus::Library::load(motus::cli::resolve_library_path(p.style.library));
+  const motus::BaselineScope scope = baseline_scope(p, *library, cfg.identities.at(o.identity), feats);
+  if (o.exemplars) {  // retrieval leaves out what the baselines do: the reference's take above all
+    auto ret = std::make_shared<motus::ExemplarRetriever>(library, cfg, scope.exclude);
+    ret->check_identity(o.identity);
+    o.exemplars = std::move(ret);
+  }
   motus::PipelineStats st;
   motus::MotionClip clip;
-  {
-    motus::cli::ProgressLine progress("eval: model", static_cast<double>(pcm.size()) / motus::kAudioRate, "s");
+  const double seconds = static_cast<double>(pcm.size()) / motus::kAudioRate;
+  if (p.live) {
+    clip = live_motion(model, o, p.audio, seconds, st);
+  } else {
+    motus::cli::ProgressLine progress("eval: model", seconds, "s");
     clip = motus::render_offline(model, pcm.data(), pcm.size(), o, &st, [&](double s) { progress.update(s); });
   }
   if (clip.frames() < 2) throw motus::InputError(p.audio, "too short to evaluate");
@@ -219,12 +265,24 @@ int run(Params p) {
                                    // render publishes it: the scorer must not filter it again.
                                    "--smooth", "0", "--generated-smooth", std::to_string(st.smooth_hz)};
   if (!p.corpus.empty()) args.insert(args.end(), {"--corpus", abs(p.corpus)});
-  std::printf("eval: %d frames from the offline pipeline (%lld windows, %s %d steps, guidance %s, smoothing %s)\n",
-              clip.frames(), static_cast<long long>(st.windows), motus::sampler_name(o.sampler.kind), st.sampler_steps, guidance,
-              motus::cli::smoothing_label(st).c_str());
+  const fs::path live_stats = fs::temp_directory_path() / ("motus_eval_" + std::to_string(getpid()) + "_live.json");
+  if (p.live) {
+    motus::cli::write_stats_json(st, live_stats.string());
+    args.insert(args.end(), {"--generated-live", live_stats.string()});
+  }
+  std::printf("eval: %d frames from the %s pipeline (%lld windows, %s %d steps, guidance %s, smoothing %s)\n",
+              clip.frames(), p.live ? "live" : "offline", static_cast<long long>(st.windows),
+              motus::sampler_name(o.sampler.kind), st.sampler_steps, guidance, motus::cli::smoothing_label(st).c_str());
+  if (p.live)
+    std::printf("eval: live latency p50 %.0f / p95 %.0f / max %.0f ms, %lld deadline misses\n", st.latency.p50_ms,
+                st.latency.p95_ms, st.latency.max_ms, static_cast<long long>(st.deadline_misses));
+  if (p.live && st.deadline_misses > 0)
+    spdlog::warn("eval: {} live windows missed their deadline: those frames are held poses, not the model's motion "
+                 "(the machine could not keep real time; score on a quieter one)", st.deadline_misses);
   const int rc = run_python(python, root, args);
   std::error_code ec;
   fs::remove(tmp, ec);
+  fs::remove(live_stats, ec);
   if (rc == 0) {
     // Appended to the Python JSON as text: every byte it wrote stays as it is (its NaN, its
     // number formatting, its key order).
@@ -237,7 +295,7 @@ int run(Params p) {
     if (close == std::string::npos) throw motus::RuntimeError(p.json + ": the Python evaluation wrote no JSON object");
     const std::vector<float> rep = motus::encode(clip);
     nlohmann::json j;
-    j["genea"] = genea_block(p, *library, scope, cfg.identities.at(o.identity), rep, clip.frames(), pcm, o.seed);
+    j["genea"] = genea_block(p, *library, scope, cfg.identities.at(o.identity), rep, clip.frames(), feats, o.seed);
     if (st.retrieval != "off")  // absent when off: the JSON of a run without retrieval stays as it was
       j["genea"]["retrieval"] = {{"mode", st.retrieval}, {"strength", st.retrieval_strength},
                                  {"windows", st.retrieval_windows}, {"cpu_ms_per_window", st.retrieval_cpu_ms_per_window}};
@@ -275,6 +333,9 @@ motus::cli::Command eval_cmd("eval", [](CLI::App& app) {
       ->check(CLI::IsMember({"zeggs9", "bvh", "beat2"}));
   app.add_option("--json", p->json, "Output JSON: model, mean_pose, random_clip, nearest_neighbour")->required();
   app.add_option("--out-bvh", p->out_bvh, "Also write the scored motion as BVH (what `motus render --out-bvh` writes)");
+  app.add_flag("--live", p->live,
+               "Score what `motus live --audio WAV --realtime` publishes instead (the live windows, steps, guidance and "
+               "causal smoothing; takes as long as the speech); its latency and deadline misses go under \"live\"");
   // The model, sampler, style, root and smoothing options of `motus render`, with its defaults.
   motus::cli::add_style_options(app, p->style);
   app.add_option("--corpus", p->corpus,

@@ -76,6 +76,14 @@ PYBIND11_MODULE(motus_library, m) {
       .def("speakers", &Library::speakers)
       .def("takes_named", &Library::takes_named, py::arg("name"))
       .def(
+          "take_with_speech",
+          [](const Library& l, F32 features, const std::string& speaker) {
+            if (features.ndim() != 2 || features.shape(1) != kFeatureDim) throw InputError("features", "must be (T,109)");
+            return l.take_with_speech(features.data(), static_cast<int>(features.shape(0)), speaker);
+          },
+          py::arg("features"), py::arg("speaker"),
+          "index of the take of `speaker` that holds this very speech (raw (T, 109) features), found by content; -1 if none")
+      .def(
           "motion",
           [](const Library& l, int take) {
             auto s = l.motion(take);

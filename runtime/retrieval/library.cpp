@@ -231,6 +231,33 @@ std::vector<int> Library::takes_named(const std::string& name) const {
   return out;
 }
 
+// Three windows of the speech (a quarter, half and three quarters in) are searched in the
+// speaker's takes; the same take's best window must match all three at under 1 % of the features'
+// scaled variance per sampled frame and column. Unrelated speech lies near 200 % (two
+// independent unit-variance values), so neither a re-encoding nor another take comes close.
+int Library::take_with_speech(const float* features, int frames, const std::string& speaker) const {
+  constexpr int w = 32;
+  if (speaker.empty() || frames < 2 * w || speech_index_.ranges.empty()) return -1;
+  const double limit = 0.01 * static_cast<double>(sampled_offsets(w, speech_index_.first_usable).size()) * kFeatureDim;
+  int take = -1;
+  for (int probe = 1; probe <= 3; ++probe) {
+    WindowQuery q;
+    q.on = MatchOn::Speech;
+    q.descriptors = features + static_cast<size_t>(probe * (frames - w) / 4) * kFeatureDim;
+    q.frames = w;
+    q.speaker = speaker;
+    std::vector<WindowMatch> m;
+    try {
+      m = search(q);
+    } catch (const InputError&) {  // no speech of that speaker: nothing to match
+      return -1;
+    }
+    if (m.empty() || m[0].distance > limit || (take >= 0 && m[0].take != take)) return -1;
+    take = m[0].take;
+  }
+  return take;
+}
+
 std::span<const float> Library::motion(int take) const {
   const LibraryTake& t = takes_.at(take);
   return {motion_ + t.offset * kRepDim, static_cast<size_t>(t.frames) * kRepDim};

@@ -47,6 +47,10 @@ class Library {
   std::vector<std::string> speakers() const;
   // Take indices whose name or group is `name` (a take and its mirror); empty when none.
   std::vector<int> takes_named(const std::string& name) const;
+  // The take of `speaker` that holds this very speech (frames x kFeatureDim raw features), found
+  // by content: a reference renamed or cut out of a take must not meet its own capture in an
+  // evaluation's retrieval or baselines. -1 when none (or too short to tell, under 64 frames).
+  int take_with_speech(const float* features, int frames, const std::string& speaker) const;
 
   std::span<const float> motion(int take) const;  // frames x kRepDim
   std::span<const float> speech(int take) const;  // frames x kFeatureDim; empty when motion only

@@ -74,17 +74,22 @@ def test_motus_eval_prints_model_and_baselines(tmp_path):
 def test_eval_scores_exactly_what_render_writes(tmp_path):
     # One offline path: `motus eval --out-bvh` writes the motion it scored, and it is `motus render
     # --out-bvh` of the same speech with the same options, frame for frame; the Python evaluator
-    # (the binding's Engine.render) scores the same motion to the same figures.
+    # (the binding's Engine.render) scores the same motion to the same figures. Retrieval off for
+    # the byte comparison: eval leaves the speech's own take out of the library (found by its
+    # content), render has no reason to.
     wav, ref = excerpt(tmp_path, 12)
     scored = tmp_path / "scored.bvh"
-    r = run_eval(tmp_path, wav, ref, tmp_path / "cli.json", "--out-bvh", str(scored), "--seed", "3")
+    r = run_eval(tmp_path, wav, ref, tmp_path / "off.json", "--out-bvh", str(scored), "--seed", "3", "--retrieval", "off")
     assert r.returncode == 0, r.stderr[-3000:]
     rendered = tmp_path / "rendered.bvh"
     r = subprocess.run([str(MOTUS), "render", "--audio", str(wav), "--out-bvh", str(rendered), "--steps", "10",
-                        "--seed", "3"], capture_output=True, text=True, timeout=600, cwd=ROOT)
+                        "--seed", "3", "--retrieval", "off"], capture_output=True, text=True, timeout=600, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-3000:]
     a, b = scored.read_text(), rendered.read_text()
     assert a.count("\n") > 300 and a == b
+    # With the model's retrieval, both evaluators leave the same take out and score the same motion.
+    r = run_eval(tmp_path, wav, ref, tmp_path / "cli.json", "--seed", "3")
+    assert r.returncode == 0, r.stderr[-3000:]
     r = python_eval(tmp_path, wav, ref, tmp_path / "py.json", "--steps", "10", "--seed", "3")
     assert r.returncode == 0, r.stderr[-3000:]
     cli, py = json.loads((tmp_path / "cli.json").read_text()), json.loads((tmp_path / "py.json").read_text())
@@ -175,3 +180,45 @@ def test_eval_live_scores_what_motus_live_publishes(tmp_path):
     r = python_eval(tmp_path, wav, ref, tmp_path / "bad.json", "--live", "--gain-db", "6")
     errors = [line for line in r.stderr.splitlines() if line.startswith("error")]
     assert r.returncode == 1 and len(errors) == 1 and "--live" in errors[0]
+
+
+def test_motus_eval_live_scores_the_live_pipeline(tmp_path):
+    # `motus eval --live` replays the speech at wall-clock speed through the engine's own live
+    # Pipeline (4 s here) and scores what it published, the GENEA proxies and the latency with it.
+    wav, ref = excerpt(tmp_path, 4)
+    live_bvh, offline_bvh = tmp_path / "live.bvh", tmp_path / "offline.bvh"
+    r = subprocess.run([str(MOTUS), "eval", "--live", "--audio", str(wav), "--reference", str(ref), "--reference-format",
+                        "beat2", "--json", str(tmp_path / "live.json"), "--corpus", str(tmp_path / "corpus"),
+                        "--out-bvh", str(live_bvh)], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "from the live pipeline" in r.stdout and "deadline misses" in r.stdout
+    live = json.loads((tmp_path / "live.json").read_text())
+    assert live["settings"]["generated_by"] == "engine (live)"
+    assert live["live"]["windows"] > 10 and live["live"]["latency_ms"]["p50"] > 0
+    assert live["live"]["deadline_misses"] >= 0 and live["live"]["playout_ms"]["initial"] > 0
+    assert live["model"]["speed_ratio"] > 0 and np.isfinite(live["model"]["fgd"])
+    assert live["genea"]["model"]["jerk_ratio"] > 0
+    r = run_eval(tmp_path, wav, ref, tmp_path / "offline.json", "--out-bvh", str(offline_bvh))
+    assert r.returncode == 0, r.stderr[-3000:]
+    offline = json.loads((tmp_path / "offline.json").read_text())
+    assert "live" not in offline and offline["settings"]["generated_by"] == "engine"
+    assert offline["mean_pose"] == live["mean_pose"]                      # same reference, same baselines
+    assert offline["model"]["l1_div"] != live["model"]["l1_div"]          # live's own windows, not the render's
+    assert live_bvh.read_text() != offline_bvh.read_text()
+
+
+def test_a_renamed_excerpt_of_a_library_take_is_found_by_its_speech(tmp_path):
+    # The excerpt is named speech.wav / motion.npz, not after its take: the shipped library's copy of
+    # the take is still left out of the baselines and the retrieval, found by the speech's content.
+    wav, ref = excerpt(tmp_path, 8)
+    r = run_eval(tmp_path, wav, ref, tmp_path / "own.json")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "matched by content" in r.stderr and TAKE.name in r.stderr
+    assert json.loads((tmp_path / "own.json").read_text())["genea"]["library"]["excluded"] == [TAKE.name]
+    # Other speech under the same motion matches no take: nothing is left out.
+    other, sr = sf.read(SHARED / "paired" / "zeggs" / "067_Speech_2_x_1_0.wav", dtype="float32")
+    sf.write(tmp_path / "other.wav", other[: 8 * sr], sr)
+    r = run_eval(tmp_path, tmp_path / "other.wav", ref, tmp_path / "other.json")
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "matched by content" not in r.stderr
+    assert json.loads((tmp_path / "other.json").read_text())["genea"]["library"]["excluded"] == []

@@ -108,21 +108,34 @@ def library_path(given: str | None) -> str:
     return given or os.environ.get("MOTUS_LIBRARY") or str(REPO / "assets" / "library" / "beat2.safetensors")
 
 
+def own_takes(library: str, feats: np.ndarray, speaker: str) -> list[str]:
+    """The library take that holds this very speech, with its mirror (found by content:
+    Library.take_with_speech), so that retrieval never replays the reference's own capture."""
+    from pathlib import Path as _P
+    if not _P(library).is_file():
+        return []
+    from .native import load_native
+    lib = load_native("library").Library.load(library)
+    t = lib.take_with_speech(np.ascontiguousarray(feats, np.float32), speaker)
+    return [] if t < 0 else [lib.takes[t]["group"] or lib.takes[t]["name"]]
+
+
 def generate(model_path: str, audio16k: np.ndarray, steps=25, guidance=-1.0, sampler="ddim", seed=0,
              emotion=0, identity=0, uncond="", smooth_hz=-1.0, threads=2, retrieval: str | None = None,
-             retrieval_strength: float | None = None, library: str | None = None) -> np.ndarray:
+             retrieval_strength: float | None = None, library: str | None = None,
+             exclude: list[str] | None = None) -> np.ndarray:
     """Mono 16 kHz speech -> de-normalised motion (T, D): the runtime's one offline path
     (runtime/stream/render_offline.h through the binding), so the scores are of exactly what
     `motus render` publishes: its windows, pose-space cross-fades, root policy (pinned), silence
     gate and output low-pass (smooth_hz < 0: the model's, 0: off), and its retrieval-augmented
-    sampling (None: the model's; the library must not hold the speech's own take)."""
+    sampling (None: the model's), with the library's `exclude` takes left out."""
     eng = engine(model_path, threads)
     # steps <= 0 / guidance < 0: the model's own (None, which the runtime's resolver fills in).
     return np.asarray(eng.render(np.ascontiguousarray(audio16k, np.float32), steps if steps and steps > 0 else None,
                                  float(guidance) if guidance is not None and guidance >= 0 else None, sampler,
                                  uncond or "", int(emotion), int(identity), int(seed), float(smooth_hz),
                                  retrieval=retrieval or "", retrieval_strength=retrieval_strength,
-                                 library=library_path(library)))
+                                 library=library_path(library), exclude=list(exclude or [])))
 
 
 def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -> tuple[np.ndarray, dict]:
@@ -218,13 +231,16 @@ def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
 
 
 def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:
+    # the speech's own take in the library (a renamed or cut reference included), before any gain
+    own = [] if gen_rep is not None or args.retrieval == "off" else \
+        own_takes(library_path(args.library), feats, model.cfg.identities[args.identity_id])
     if args.gain_db:   # the same speech through a louder or quieter microphone
         feats = apply_gain(feats, args.gain_db)
         audio16k = audio16k * np.float32(10.0 ** (args.gain_db / 20.0))
     if gen_rep is None:
         gen_rep = generate(args.model, audio16k, args.steps, args.guidance, args.sampler, args.seed,
                            args.emotion_id, args.identity_id, args.uncond, args.smooth, args.threads,
-                           args.retrieval, args.retrieval_strength, args.library)
+                           args.retrieval, args.retrieval_strength, args.library, own)
     else:
         gen_rep = smooth(gen_rep, args.smooth)
     n = min(len(feats), len(ref_rep), len(gen_rep))
@@ -286,6 +302,9 @@ def build_parser() -> argparse.ArgumentParser:
                                         "(`motus eval` passes the runtime's output and --smooth 0)")
     ap.add_argument("--generated-smooth", type=float, default=None,
                     help="the low-pass the --generated motion already had, Hz (recorded in the settings)")
+    ap.add_argument("--generated-live", metavar="STATS_JSON",
+                    help="the --generated motion is what the live pipeline published; STATS_JSON is its `--stats-json` "
+                         "(`motus eval --live` passes them): recorded under \"live\"")
     ap.add_argument("--heldout", action="store_true", help="every held-out paired take of the corpus")
     ap.add_argument("--live", action="store_true",
                     help="score what `motus live --realtime` publishes (real time: as long as the speech) instead "
@@ -347,6 +366,8 @@ def prepare(args):
     args.smooth = cfg.smooth_hz if args.smooth is None else args.smooth
     if not 0.0 <= args.smooth < 15.0:
         raise EvalError(f"--smooth {args.smooth}: outside [0, 15) Hz")
+    if args.generated_live and not args.generated:
+        raise EvalError("--generated-live describes a --generated motion: give both")
     if args.live:
         if args.generated or args.gain_db:
             raise EvalError("--live generates its own motion from the speech as recorded: "
@@ -444,11 +465,20 @@ def main(argv=None) -> int:
                                     Path(args.reference).stem, gen)
             if live is not None:
                 results["live"] = live
+            if args.generated_live:
+                try:
+                    results["live"] = json.loads(Path(args.generated_live).read_text())
+                except (OSError, ValueError) as e:
+                    raise EvalError(f"{args.generated_live}: not a live stats JSON ({e})")
         smoothed = args.generated_smooth if args.generated and args.generated_smooth is not None else args.smooth
         results["settings"] = {"steps": args.steps, "guidance": args.guidance, "uncond": args.uncond, "sampler": args.sampler,
                                "smooth_hz": smoothed, "path": "runtime offline pipeline (render_offline)", "gain_db": args.gain_db, "seed": args.seed, "generated_by": "engine" if args.generated else "engine (motus_engine.Engine.render)",
                                "retrieval": args.retrieval, "retrieval_strength": args.retrieval_strength,
                                "library": library_path(args.library) if args.retrieval not in (None, "off") else None}
+        if args.generated_live:
+            results["settings"].update({"path": "runtime live pipeline (runtime/stream/pipeline_live.h), the speech at "
+                                                "wall-clock speed", "generated_by": "engine (live)",
+                                        "smoothing": "live's own (run ahead over its lookahead, not offline's lag-free filter)"})
         if args.live:
             results["settings"].update({
                 "path": "motus live --realtime (runtime/stream/pipeline_live.h)", "generated_by": "motus live",
