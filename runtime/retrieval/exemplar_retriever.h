@@ -29,11 +29,14 @@ class ExemplarRetriever final : public ExemplarSource {
   // Speech-nearest candidates re-ranked by continuity (distinct places, min_gap half a window).
   static constexpr int kCandidates = 8;
   // Frames over which the gap between known motion and its exemplar halves (align_to_known,
-  // blend_in), and the fewest frames a stream follows one piece of capture (half a second, about
-  // a gesture phase) before the search may pick another. Both set a priori, not tuned: issue 32's
-  // fold A probe tried following 0 frames (every window picks; FGD 47.5 live) and 15 (14.5).
+  // blend_in): set a priori. The fewest frames a stream follows one piece of capture before the
+  // search may pick another: 4 s. An offline window follows one exemplar for its 9-10 s, and live
+  // re-picking every half second (15 frames, the first design) kept it further from offline on
+  // most figures. Chosen by the two-fold CV, live, among follows of 15, 30, 60, 120 and 270 frames
+  // (training/HISTORY.md, Part 8): every one met the same 11 of 12 bars; 120 brought the most
+  // figures within 10 % of offline (8 of 12, against 5 at 15).
   static constexpr double kAlignHalfLife = 10.0;
-  static constexpr int kMinFollow = 15;
+  static constexpr int kMinFollow = 120;
 
  private:
   static void align_to_known(const WindowRequest& r, float* rows);

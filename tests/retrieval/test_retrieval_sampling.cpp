@@ -176,10 +176,12 @@ TEST(RetrievalSampling, AStreamFollowsOnePieceOfCaptureAndBlendsIntoIt) {
   // elsewhere, until kMinFollow frames have passed; the gap to the capture shrinks with time.
   const int take = cursor.take;
   double last = gap(rows.data() + C * kRepDim, cap + C * kRepDim);
+  const long speech_frames = static_cast<long>(f.lib->speech(take).size()) / kFeatureDim;
   for (int w = 1; w * hop < ExemplarRetriever::kMinFollow; ++w) {
     r.stream_frame = 1000 + w * hop;
-    std::vector<float> shifted(f.lib->speech(take).begin() + (200L + 37 * w) * kFeatureDim,
-                               f.lib->speech(take).begin() + (200L + 37 * w + T) * kFeatureDim);
+    const long from = 200L + (37L * w) % (speech_frames - 200 - T);  // speech from elsewhere in the take
+    std::vector<float> shifted(f.lib->speech(take).begin() + from * kFeatureDim,
+                               f.lib->speech(take).begin() + (from + T) * kFeatureDim);
     r.features = shifted.data();
     ASSERT_TRUE(f.retriever.retrieve(r, rows.data(), parts.data()));
     EXPECT_EQ(cursor.take, take);
@@ -187,7 +189,8 @@ TEST(RetrievalSampling, AStreamFollowsOnePieceOfCaptureAndBlendsIntoIt) {
     EXPECT_EQ(cursor.picked_at, 1000);
     const float* now = f.lib->motion(take).data() + (200L + w * hop) * kRepDim;
     const double g = gap(rows.data() + C * kRepDim, now + C * kRepDim);
-    EXPECT_LT(g, last) << "window " << w;
+    if (last > 1e-3) EXPECT_LT(g, last) << "window " << w;  // until it has faded to nothing
+    EXPECT_LE(g, last + 1e-6) << "window " << w;
     last = g;
   }
   // Far on in stream time the gap has faded: the rows are the capture's.
