@@ -233,8 +233,9 @@ std::vector<int> Library::takes_named(const std::string& name) const {
 
 // Three windows of the speech (a quarter, half and three quarters in) are searched in the
 // speaker's takes; the same take's best window must match all three at under 1 % of the features'
-// scaled variance per sampled frame and column. Unrelated speech lies near 200 % (two
-// independent unit-variance values), so neither a re-encoding nor another take comes close.
+// scaled variance per sampled frame and column (unrelated speech lies near 200 %: two independent
+// unit-variance values), and at under 1 % of the next-best distinct place's distance: silence, or
+// any stretch that many places match about equally, identifies no recording.
 int Library::take_with_speech(const float* features, int frames, const std::string& speaker) const {
   constexpr int w = 32;
   if (speaker.empty() || frames < 2 * w || speech_index_.ranges.empty()) return -1;
@@ -245,6 +246,8 @@ int Library::take_with_speech(const float* features, int frames, const std::stri
     q.on = MatchOn::Speech;
     q.descriptors = features + static_cast<size_t>(probe * (frames - w) / 4) * kFeatureDim;
     q.frames = w;
+    q.k = 2;
+    q.min_gap = w;
     q.speaker = speaker;
     std::vector<WindowMatch> m;
     try {
@@ -253,6 +256,7 @@ int Library::take_with_speech(const float* features, int frames, const std::stri
       return -1;
     }
     if (m.empty() || m[0].distance > limit || (take >= 0 && m[0].take != take)) return -1;
+    if (m.size() > 1 && !(m[0].distance < 0.01 * m[1].distance)) return -1;
     take = m[0].take;
   }
   return take;

@@ -195,3 +195,21 @@ def test_bench_library_reports_against_its_baseline(full_library):
     assert "(baseline)" in r.stdout and "of baseline" in r.stdout
     agree = [line.split()[-3:] for line in r.stdout.splitlines() if "agrees with the baseline" in line]
     assert agree == [["10", "/", "10"]], r.stdout
+
+
+def test_a_take_is_found_by_its_speech_and_silence_matches_none():
+    # Library.take_with_speech: the recording a piece of speech was cut from, by content alone.
+    from motus_train.native import load_native
+    feat, lib = load_native("features"), native().Library.load(str(SHIPPED))
+    audio, sr = sf.read(TAKE.with_suffix(".wav"), dtype="float32")
+    assert sr == 16000
+    own = lib.takes_named(TAKE.name)
+    for start in (0, 20):   # from the take's start, and cut out of its middle
+        feats = np.asarray(feat.extract(audio[start * sr:(start + 10) * sr]), np.float32)
+        t = lib.take_with_speech(feats, "beat2_scott")
+        assert t in own and lib.takes[t]["name"] == TAKE.name
+    assert lib.take_with_speech(feats, "zeggs_actress") == -1          # not that speaker's capture
+    silence = np.asarray(feat.extract(np.zeros(10 * sr, np.float32)), np.float32)
+    assert lib.take_with_speech(silence, "beat2_scott") == -1          # matches many places: no recording
+    other, osr = sf.read(SHARED / "paired" / "zeggs" / "067_Speech_2_x_1_0.wav", dtype="float32")
+    assert lib.take_with_speech(np.asarray(feat.extract(other[: 10 * osr]), np.float32), "beat2_scott") == -1

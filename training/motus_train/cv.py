@@ -350,11 +350,16 @@ def main(argv=None) -> int:
     except CVError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(result, indent=1))
+    return write_report(result, args.json, args.markdown)
+
+
+def write_report(result: dict, json_path: str, markdown_path: str | None) -> int:
+    """The result as JSON (and its tables as markdown, also printed)."""
+    Path(json_path).parent.mkdir(parents=True, exist_ok=True)
+    Path(json_path).write_text(json.dumps(result, indent=1))
     text = markdown(result)
-    if args.markdown:
-        Path(args.markdown).write_text(text)
+    if markdown_path:
+        Path(markdown_path).write_text(text)
     print(text)
     return 0
 
@@ -379,13 +384,7 @@ def merge_main(argv) -> int:
     except CVError as e:
         print(f"error: {e}", file=sys.stderr)
         return 1
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(result, indent=1))
-    text = markdown(result)
-    if args.markdown:
-        Path(args.markdown).write_text(text)
-    print(text)
-    return 0
+    return write_report(result, args.json, args.markdown)
 
 
 if __name__ == "__main__":
