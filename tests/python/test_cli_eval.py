@@ -165,18 +165,24 @@ def test_eval_gain_plays_the_speech_louder_or_quieter(tmp_path):
 def test_eval_live_scores_what_motus_live_publishes(tmp_path):
     # `--live` replays the speech through `motus live --realtime` (4 s here) and scores the motion it
     # published, with its latency; it is live's own motion (small causal windows), not the render's.
+    # Retrieval off: the shipped library holds this take, and `motus live` cannot leave it out.
     wav, ref = excerpt(tmp_path, 4)
-    r = python_eval(tmp_path, wav, ref, tmp_path / "live.json", "--live", "--motus-bin", str(MOTUS))
+    r = python_eval(tmp_path, wav, ref, tmp_path / "live.json", "--live", "--motus-bin", str(MOTUS), "--retrieval", "off")
     assert r.returncode == 0, r.stderr[-3000:]
     live = json.loads((tmp_path / "live.json").read_text())
     assert live["settings"]["generated_by"] == "motus live" and live["settings"]["steps"] >= 1
     assert live["live"]["windows"] > 10 and live["live"]["latency_ms"]["p50"] > 0
     assert live["model"]["speed_ratio"] > 0 and np.isfinite(live["model"]["fgd"])
-    r = python_eval(tmp_path, wav, ref, tmp_path / "offline.json")
+    r = python_eval(tmp_path, wav, ref, tmp_path / "offline.json", "--retrieval", "off")
     assert r.returncode == 0, r.stderr[-3000:]
     offline = json.loads((tmp_path / "offline.json").read_text())
     assert offline["model"]["l1_div"] != live["model"]["l1_div"]
     assert offline["mean_pose"] == live["mean_pose"]   # same reference, same baselines
+    # With retrieval, a library that holds the speech's own take is refused before anything runs.
+    wav8, ref8 = excerpt(tmp_path, 8)
+    r = python_eval(tmp_path, wav8, ref8, tmp_path / "own.json", "--live", "--motus-bin", str(MOTUS))
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error")]
+    assert r.returncode == 1 and len(errors) == 1 and TAKE.name in errors[0] and "motus eval --live" in errors[0]
     r = python_eval(tmp_path, wav, ref, tmp_path / "bad.json", "--live", "--gain-db", "6")
     errors = [line for line in r.stderr.splitlines() if line.startswith("error")]
     assert r.returncode == 1 and len(errors) == 1 and "--live" in errors[0]

@@ -169,11 +169,18 @@ def generate_live(motus_bin: str, model_path: str, audio16k: np.ndarray, args) -
         return read_reference(str(bvh), "bvh"), json.loads(st.read_text())
 
 
-def live_run(args, audio16k: np.ndarray) -> tuple[np.ndarray | None, dict | None]:
+def live_run(args, audio16k: np.ndarray, feats: np.ndarray, speaker: str) -> tuple[np.ndarray | None, dict | None]:
     """With --live: (motion, stats) of `motus live` on this speech, already smoothed as live
-    publishes it (so evaluate_clip must not filter it again); otherwise (None, None)."""
+    publishes it (so evaluate_clip must not filter it again); otherwise (None, None). `motus live`
+    retrieves from the whole library: one that holds this speech's own take is refused."""
     if not args.live:
         return None, None
+    if args.retrieval != "off":
+        own = own_takes(library_path(args.library), feats, speaker)
+        if own:
+            raise EvalError(f"{library_path(args.library)}: holds this speech's own take ({own[0]}), which `motus live` "
+                            "would retrieve: score it with `motus eval --live` (which leaves it out), --retrieval off, "
+                            "or --library without it")
     rep, stats = generate_live(args.motus_bin, args.model, audio16k, args)
     return rep, {k: stats[k] for k in ("latency_ms", "deadline_misses", "windows", "smoothing") if k in stats}
 
@@ -415,7 +422,7 @@ def score_heldout(args, model, stats, ae, corpus, seconds: float = 0.0) -> dict:
             c = dataclasses.replace(c, rep=c.rep[:n], audio=c.audio[:n])
             audio = audio[: int(round(seconds * 16000))]
         args.identity_id = c.identity if args.identity is None else cfg.identities.index(args.identity)
-        gen, live = live_run(args, audio)
+        gen, live = live_run(args, audio, c.audio, cfg.identities[args.identity_id])
         results[c.name] = evaluate_clip(model, stats, c.audio, audio, c.rep, paired, ae, args, c.name, gen)
         if live is not None:
             results[c.name]["live"] = live
@@ -456,7 +463,7 @@ def main(argv=None) -> int:
             feats = np.asarray(feat.extract(audio), np.float32)
             ref = read_reference(args.reference, args.reference_format)
             args.identity_id = cfg.identities.index(args.identity) if args.identity else 0
-            gen, live = live_run(args, audio)
+            gen, live = live_run(args, audio, feats, cfg.identities[args.identity_id])
             if args.generated:
                 gen = np.load(args.generated).astype(np.float32)
                 if gen.ndim != 2 or gen.shape[1] != cfg.rep_dim:
