@@ -223,8 +223,9 @@ int run(Params p) {
     while (source->read(chunk)) pcm.insert(pcm.end(), chunk.samples.begin(), chunk.samples.end());
   }
   const std::vector<float> feats = motus::extract_features(pcm.data(), pcm.size());
+  // The copy the pipeline's retrieval loaded, when it did (one load of a large library, not two).
   const std::shared_ptr<const motus::Library> library =
-      motus::Library::load(motus::cli::resolve_library_path(p.style.library));
+      motus::Library::load_shared(motus::cli::resolve_library_path(p.style.library));
   const motus::BaselineScope scope = baseline_scope(p, *library, cfg.identities.at(o.identity), feats);
   if (o.exemplars) {  // retrieval leaves out what the baselines do: the reference's take above all
     auto ret = std::make_shared<motus::ExemplarRetriever>(library, cfg, scope.exclude);

@@ -5,8 +5,6 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
-#include <map>
-#include <mutex>
 
 #include "runtime/error.h"
 #include "runtime/logger.h"
@@ -177,23 +175,6 @@ bool ExemplarRetriever::retrieve(const WindowRequest& r, float* rows, uint8_t* p
 }
 
 namespace {
-// One loaded copy of a library file for every stream that reads it while any holds it, as streams
-// share one model's weights (motus.h); a file rewritten since is loaded anew.
-std::shared_ptr<const Library> shared_library(const std::string& path) {
-  static std::mutex mu;
-  static std::map<std::string, std::pair<std::filesystem::file_time_type, std::weak_ptr<const Library>>> cache;
-  std::error_code ec;
-  const std::string key = std::filesystem::weakly_canonical(path, ec).string();
-  const auto stamp = std::filesystem::last_write_time(path, ec);
-  std::lock_guard<std::mutex> lock(mu);
-  auto it = cache.find(key);
-  if (it != cache.end() && it->second.first == stamp)
-    if (auto lib = it->second.second.lock()) return lib;
-  auto lib = std::shared_ptr<const Library>(Library::load(path));
-  cache[key] = {stamp, lib};
-  return lib;
-}
-
 // The model's default retrieval where the library cannot serve it: every window is sampled
 // without an exemplar, which is retrieval off to the byte.
 class NoExemplars final : public ExemplarSource {
@@ -217,7 +198,7 @@ std::shared_ptr<const ExemplarSource> make_exemplars(const ModelConfig& model, b
                   library_path.empty() ? "(none)" : library_path, retrieval_name(s.retrieval));
     return std::make_shared<NoExemplars>();
   }
-  auto lib = shared_library(library_path);
+  auto lib = Library::load_shared(library_path);
   std::vector<int> ex;
   for (const std::string& name : exclude) {
     const auto t = lib->takes_named(name);

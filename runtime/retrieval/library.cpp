@@ -1,6 +1,9 @@
 #include "runtime/retrieval/library.h"
 
 #include <algorithm>
+#include <filesystem>
+#include <map>
+#include <mutex>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -71,6 +74,21 @@ void check_values(const float* v, int64_t rows, int cols, const std::string& ten
 }  // namespace
 
 std::unique_ptr<Library> Library::load(const std::string& path) { return from_file(SafetensorsFile::open(path)); }
+
+std::shared_ptr<const Library> Library::load_shared(const std::string& path) {
+  static std::mutex mu;
+  static std::map<std::string, std::pair<std::filesystem::file_time_type, std::weak_ptr<const Library>>> cache;
+  std::error_code ec;
+  const std::string key = std::filesystem::weakly_canonical(path, ec).string();
+  const auto stamp = std::filesystem::last_write_time(path, ec);
+  std::lock_guard<std::mutex> lock(mu);
+  auto it = cache.find(key);
+  if (it != cache.end() && it->second.first == stamp)
+    if (auto lib = it->second.second.lock()) return lib;
+  std::shared_ptr<const Library> lib = load(path);
+  cache[key] = {stamp, lib};
+  return lib;
+}
 
 std::unique_ptr<Library> Library::from_file(SafetensorsFile f) {
   const std::string path = f.path();

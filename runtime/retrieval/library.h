@@ -36,6 +36,10 @@ struct LibraryTake {
 class Library {
  public:
   static std::unique_ptr<Library> load(const std::string& path);
+  // One loaded copy of a file for every user that reads it while any holds it (streams, as they
+  // share one model's weights, and `motus eval` beside its pipeline); a file rewritten since is
+  // loaded anew.
+  static std::shared_ptr<const Library> load_shared(const std::string& path);
   // The same checks on a file already opened (SafetensorsFile::from_memory: the fuzzer).
   static std::unique_ptr<Library> from_file(SafetensorsFile file);
 
