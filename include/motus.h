@@ -184,10 +184,11 @@ typedef struct motus_model_info {
   int live_steps;
   float offline_guidance;   /* the file's default guidance weights (what guidance < 0 means) */
   float live_guidance;
-  float smooth_hz;          /* the output low-pass it starts with, Hz (0 = none) */
+  float smooth_hz;          /* the output low-pass an offline stream starts with, Hz (0 = none) */
   int emotions;             /* entries in its emotion / identity tables */
   int identities;
   int fps;                  /* pose rate (30) */
+  float live_smooth_hz;     /* the low-pass a live stream starts with, Hz (0 = none); appended after 0.5.0 */
 } motus_model_info;
 
 typedef enum motus_log_level {

@@ -188,6 +188,7 @@ int motus_model_info_get(const motus_model* model, motus_model_info* info) {
   v.emotions = static_cast<int>(c.emotions.size());
   v.identities = static_cast<int>(c.identities.size());
   v.fps = c.fps;
+  v.live_smooth_hz = c.default_smooth(true);
   std::memcpy(info, &v, std::min(info->size, sizeof v));
   return MOTUS_OK;
 }

@@ -57,6 +57,7 @@ namespace Motus
         public float SmoothHz;
         public int Emotions, Identities;
         public int Fps;
+        public float LiveSmoothHz;
     }
 
     [StructLayout(LayoutKind.Sequential)]

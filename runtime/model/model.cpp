@@ -21,7 +21,7 @@ const std::set<std::string> kKnownFields = {
     "representation_version", "max_frames", "d_model", "ffn", "heads", "motion_layers", "audio_width", "audio_ffn",
     "audio_heads", "audio_layers", "out_layers", "emotions", "identities", "emotion_dim", "identity_dim",
     "style_dropout", "dropout", "ln_eps", "rope_base", "diffusion_steps", "schedule", "cosine_s", "prediction",
-    "guidance", "uncond", "smooth_hz", "detail_taps", "offline_steps", "live_steps", "live_guidance",
+    "guidance", "uncond", "smooth_hz", "live_smooth_hz", "detail_taps", "offline_steps", "live_steps", "live_guidance",
     "motion_rope_period", "retrieval", "retrieval_strength"};
 
 // The train <-> runtime contract (runtime/contract.h): a model trained on other features, another
@@ -133,6 +133,12 @@ ModelConfig parse_config(const std::string& path, const std::string& text) {
     if (!std::isfinite(c.smooth_hz) || c.smooth_hz < 0.0f || c.smooth_hz >= c.fps / 2.0)
       throw InputError(path, "motus.config 'smooth_hz' = " + std::to_string(c.smooth_hz) +
                                  " is outside [0, fps/2)");
+  }
+  if (j.contains("live_smooth_hz")) {  // absent (or < 0): live smooths at smooth_hz
+    get("live_smooth_hz", c.live_smooth_hz);
+    if (!std::isfinite(c.live_smooth_hz) || c.live_smooth_hz >= c.fps / 2.0)
+      throw InputError(path, "motus.config 'live_smooth_hz' = " + std::to_string(c.live_smooth_hz) +
+                                 " is outside [0, fps/2) (or < 0 for smooth_hz)");
   }
   if (j.contains("detail_taps")) {  // absent in files from before it existed: no detail path
     get("detail_taps", c.detail_taps);

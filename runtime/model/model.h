@@ -51,6 +51,10 @@ struct ModelConfig {
   // The low-pass the runtime applies to this model's published motion by default, Hz; 0 = none
   // (runtime/stream/pose_smoother.h).
   float smooth_hz = 0.0f;
+  // Live's own cutoff (< 0 in the file, or absent: smooth_hz). Live windows are joined by their
+  // clamped context, not by offline's 30-frame cross-fades, so they may want another filter.
+  float live_smooth_hz = -1.0f;
+  float default_smooth(bool live) const { return live && live_smooth_hz >= 0.0f ? live_smooth_hz : smooth_hz; }
   // Taps of the detail path (0 = none): x0 = y + g(t) ⊙ (dwconv(x_t) − y), a per-column temporal
   // filter of the noisy input mixed into the output by gains from the time embedding, so detail
   // need not pass the d_model-wide trunk (training/EXPORT.md).

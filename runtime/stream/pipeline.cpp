@@ -36,7 +36,7 @@ struct Pipeline::Impl {
     sampler = resolve_sampler(model ? &model->config() : nullptr, is_live, opt.sampler);
     attach_exemplars(sampler, opt.sampler, opt.exemplars.get());
     double hz = opt.smooth_hz;
-    if (hz < 0) hz = model ? model->config().smooth_hz : 0.0;
+    if (hz < 0) hz = model ? model->config().default_smooth(is_live) : 0.0;
     check_style(opt.emotion, opt.identity);
     if (is_live) mode = std::make_unique<LivePipeline>(*wm, opt, sampler, hz);
     else mode = std::make_unique<OfflinePipeline>(*wm, opt, sampler, hz);

@@ -60,7 +60,8 @@ struct PipelineOptions {
   // Low-pass cutoff for the published motion, Hz (runtime/stream/pose_smoother.h), applied to every
   // consumer with its lag compensated: offline after the root policy, live on the model's track
   // ahead of publication (the window's lookahead frames; PipelineStats::smooth_lag is what is
-  // left). < 0 = the model's default (its smooth_hz; none for a WindowModel without a file), 0 = off.
+  // left). < 0 = the model's default (its smooth_hz, live its live_smooth_hz; none for a
+  // WindowModel without a file), 0 = off.
   double smooth_hz = -1.0;
   // Poses held for poll_pose(); the oldest is dropped (and counted) when nobody polls.
   size_t pose_queue = 256;

@@ -55,7 +55,7 @@ class Gaze(C.Structure):
 class ModelInfo(C.Structure):
     _fields_ = [("size", C.c_size_t), ("offline_steps", C.c_int), ("live_steps", C.c_int),
                 ("offline_guidance", C.c_float), ("live_guidance", C.c_float), ("smooth_hz", C.c_float),
-                ("emotions", C.c_int), ("identities", C.c_int), ("fps", C.c_int)]
+                ("emotions", C.c_int), ("identities", C.c_int), ("fps", C.c_int), ("live_smooth_hz", C.c_float)]
 
 
 @pytest.fixture(scope="module")
@@ -180,13 +180,15 @@ def test_zero_steps_and_negative_guidance_are_the_model_files_defaults(lib, tmp_
     # mode, not a constant of the library (before 0.3 it got 6 / 25 whatever the file said).
     tiny = ROOT / "tests/data/stream_tiny_random.safetensors"
     model_path = tmp_path / "custom_defaults.safetensors"
-    with_config(tiny, model_path, offline_steps=4, live_steps=3, guidance=2.5, live_guidance=1.5)
+    with_config(tiny, model_path, offline_steps=4, live_steps=3, guidance=2.5, live_guidance=1.5, smooth_hz=4.0,
+                live_smooth_hz=2.5)
     model = C.c_void_p()
     assert lib.motus_model_load(str(model_path).encode(), C.byref(model)) == 0, lib.motus_last_error(None)
     info = ModelInfo()
     info.size = C.sizeof(ModelInfo)
     assert lib.motus_model_info_get(model, C.byref(info)) == 0
     assert (info.offline_steps, info.live_steps, info.offline_guidance, info.live_guidance) == (4, 3, 2.5, 1.5)
+    assert (info.smooth_hz, info.live_smooth_hz) == (4.0, 2.5)
     seen = {}
     for mode in (0, 1):  # live, offline
         p = lib.motus_default_params()
@@ -196,12 +198,17 @@ def test_zero_steps_and_negative_guidance_are_the_model_files_defaults(lib, tmp_
         assert lib.motus_stream_create(model, C.byref(p), C.byref(stream)) == 0, lib.motus_last_error(None)
         stats = Stats()
         assert lib.motus_stream_get_stats(stream, C.byref(stats)) == 0
-        seen[mode] = (stats.sampler_steps, round(stats.guidance, 3))
+        hz = C.c_float()
+        assert lib.motus_stream_get_smoothing(stream, C.byref(hz)) == 0
+        seen[mode] = (stats.sampler_steps, round(stats.guidance, 3), hz.value)
         lib.motus_stream_free(stream)
     lib.motus_model_free(model)
-    assert seen == {0: (3, 1.5), 1: (4, 2.5)}
+    assert seen == {0: (3, 1.5, 2.5), 1: (4, 2.5, 4.0)}
     # A file that says something impossible is refused by name.
     bad = tmp_path / "bad_steps.safetensors"
     with_config(tiny, bad, live_steps=0)
     assert lib.motus_model_load(str(bad).encode(), C.byref(model)) == -2
     assert b"live_steps" in lib.motus_last_error(None)
+    with_config(tiny, bad, live_smooth_hz=15.0)  # at or past the Nyquist rate of 30 fps
+    assert lib.motus_model_load(str(bad).encode(), C.byref(model)) == -2
+    assert b"live_smooth_hz" in lib.motus_last_error(None)

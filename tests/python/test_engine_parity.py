@@ -329,7 +329,7 @@ def test_unknown_prediction_is_refused(tiny_v_file, tmp_path):
         eng_mod.Engine(str(bad), 1)
 
 
-@pytest.mark.parametrize("field,value", [("smooth_hz", 15.0), ("smooth_hz", -1.0), ("detail_taps", 4),
+@pytest.mark.parametrize("field,value", [("smooth_hz", 15.0), ("smooth_hz", -1.0), ("live_smooth_hz", 15.0), ("detail_taps", 4),
                                          ("detail_taps", 33)])
 def test_engine_refuses_out_of_range_config(tiny_file, tmp_path, field, value):
     # The runtime checks the file's config itself (a file need not come from this exporter).

@@ -41,7 +41,8 @@ def test_motion_shapes_and_defaults(model):
     np.testing.assert_allclose(np.linalg.norm(x.rotations, axis=-1), 1.0, atol=1e-3)
     assert x.face[:, :5].max() > 0.3  # the mouth talks
     d = model.defaults
-    assert {"offline_steps", "live_steps", "offline_guidance", "live_guidance", "smooth_hz", "fps"} <= set(d)
+    assert {"offline_steps", "live_steps", "offline_guidance", "live_guidance", "smooth_hz", "live_smooth_hz",
+            "fps"} <= set(d)
     assert "neutral" in model.emotions and model.identities
 
 

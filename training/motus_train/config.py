@@ -94,6 +94,9 @@ class MotusConfig:
     uncond: str = "style"                # guidance's ∅ pass drops: "style" (MMoFusion) or "speech" (and style)
     # The runtime's default low-pass on this model's output, Hz (runtime/stream/pose_smoother.h); 0 = none.
     smooth_hz: float = 0.0
+    # Live's own cutoff (< 0: smooth_hz): live windows are joined by their clamped context, not by
+    # offline's cross-fades, and the CV chooses each apart (HISTORY Part 9).
+    live_smooth_hz: float = -1.0
     # Sampler defaults the runtime reads as "the model's" (CLI, C API, Python): DDIM steps offline
     # and live, and the live guidance weight (< 0: the same as `guidance`).
     offline_steps: int = FALLBACK_OFFLINE_STEPS
@@ -139,6 +142,8 @@ class MotusConfig:
             raise ValueError(f"retrieval_strength must be in (0, {MAX_RETRIEVAL_STRENGTH:g}], got {self.retrieval_strength}")
         if not 0.0 <= self.smooth_hz < self.fps / 2:
             raise ValueError(f"smooth_hz must be in [0, {self.fps / 2}), got {self.smooth_hz}")
+        if not self.live_smooth_hz < self.fps / 2:
+            raise ValueError(f"live_smooth_hz must be below {self.fps / 2} (< 0: smooth_hz), got {self.live_smooth_hz}")
         if self.detail_taps and (self.detail_taps < 3 or self.detail_taps > 31 or self.detail_taps % 2 == 0):
             raise ValueError(f"detail_taps must be 0 or odd in 3..31, got {self.detail_taps}")
         if self.detail_taps and self.prediction != "x0":

@@ -493,7 +493,8 @@ def main(argv=None) -> int:
                 "live_window": args.live_window, "live_context": args.live_context,
                 "guidance": args.live_guidance if args.live_guidance is not None else
                 (cfg.live_guidance if cfg.live_guidance >= 0 else cfg.guidance),
-                "smooth_hz": cfg.smooth_hz if args.live_smooth is None else args.live_smooth,
+                "smooth_hz": (cfg.live_smooth_hz if cfg.live_smooth_hz >= 0 else cfg.smooth_hz)
+                if args.live_smooth is None else args.live_smooth,
                 "smoothing": "live's own (run ahead over its lookahead, not offline's lag-free filter)"})
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=1))

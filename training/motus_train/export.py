@@ -96,7 +96,7 @@ def load(path: str | os.PathLike) -> tuple[MMoFusion, dict[str, np.ndarray], dic
 
 def apply_defaults(cfg: MotusConfig, args) -> MotusConfig:
     """The runtime defaults given on the command line, written into cfg."""
-    for field in ("guidance", "uncond", "smooth_hz", "offline_steps", "live_steps", "live_guidance", "retrieval",
+    for field in ("guidance", "uncond", "smooth_hz", "live_smooth_hz", "offline_steps", "live_steps", "live_guidance", "retrieval",
                   "retrieval_strength"):
         if getattr(args, field) is not None:
             setattr(cfg, field, getattr(args, field))
@@ -119,6 +119,8 @@ def main(argv=None) -> int:
     ap.add_argument("--guidance", type=float, help="default guidance ω written into the config")
     ap.add_argument("--uncond", choices=["style", "speech"], help="default guidance ∅ pass written into the config")
     ap.add_argument("--smooth-hz", type=float, help="default output low-pass (Hz, 0 = none) written into the config")
+    ap.add_argument("--live-smooth-hz", type=float,
+                    help="default live output low-pass (Hz, 0 = none, < 0: --smooth-hz's) written into the config")
     ap.add_argument("--offline-steps", type=int, help="default offline DDIM steps written into the config")
     ap.add_argument("--live-steps", type=int, help="default live DDIM steps written into the config")
     ap.add_argument("--live-guidance", type=float, help="default live guidance ω written into the config (< 0: --guidance's)")

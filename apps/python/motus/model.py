@@ -60,7 +60,8 @@ class Model:
 
     @property
     def defaults(self) -> dict:
-        """What None means: offline_steps, live_steps, offline_guidance, live_guidance, smooth_hz, fps."""
+        """What None means: offline_steps, live_steps, offline_guidance, live_guidance, smooth_hz,
+        live_smooth_hz, fps."""
         return dict(self._m.defaults)
 
     def render(self, audio: Audio, sample_rate: Optional[int] = None, *, steps: Optional[int] = None,

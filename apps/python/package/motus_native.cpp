@@ -259,6 +259,7 @@ PYBIND11_MODULE(_native, m) {
         d["offline_guidance"] = c.default_guidance(false);
         d["live_guidance"] = c.default_guidance(true);
         d["smooth_hz"] = c.smooth_hz;
+        d["live_smooth_hz"] = c.default_smooth(true);
         d["fps"] = c.fps;
         return d;
       })
