@@ -59,8 +59,8 @@ void add_style_options(CLI::App& app, StyleArgs& a) {
       ->check(CLI::IsMember({"pinned", "free"}))
       ->capture_default_str();
   app.add_option("--smooth", a.smooth,
-                 "Low-pass on the output motion, cutoff in Hz (0 = off); default: the model's "
-                 "(4 for the shipped model: removes its frame-to-frame shake; its lag is taken out)");
+                 "Low-pass on the output motion, cutoff in Hz (0 = off); default: the model's, offline or live "
+                 "(the shipped model: 4 and 3; removes its frame-to-frame shake; its lag is taken out)");
 }
 
 void check_style_args(const StyleArgs& a) {

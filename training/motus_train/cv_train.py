@@ -27,12 +27,12 @@ PRIOR_REV = "551069a"   # the LMM pretraining the shipped lineage started from (
 PRIOR_FILE = "assets/models/default.safetensors"
 # The export flags of each stage's file, as the shipped lineage exported its own (training/HISTORY.md:
 # ft11 at w 3.5 with uncond speech; the distilled ones at w 1; sd8 with the shipped file's smoothing
-# and live defaults).
+# and live defaults; live ω 1 and a 3 Hz live low-pass since HISTORY Part 9).
 STAGES = (("lineage_ft", ["--guidance", "3.5", "--uncond", "speech"]),
           ("lineage_gd", ["--guidance", "1", "--uncond", "speech"]),
           ("sdA", ["--guidance", "1", "--uncond", "speech"]),
           ("sd8", ["--guidance", "1", "--uncond", "speech", "--smooth-hz", "4", "--live-steps", "8",
-                   "--live-guidance", "0.55"]))
+                   "--live-guidance", "1", "--live-smooth-hz", "3"]))
 RECIPE = "sd8"
 
 
