@@ -29,6 +29,10 @@ struct BenchSubject {
   BenchSubject(std::string name, Command::Setup setup);
 };
 std::vector<Registered>& bench_registry();
+// Pins the calling thread to the CPU it is on, so a subject's figure is a one-core figure; false
+// where the kernel refuses. pin_note says which, for the subject's header line.
+bool pin_to_one_core();
+const char* pin_note(bool pinned);
 
 // "motus 0.4.0": `motus version` and `motus --version`.
 const char* version_string();

@@ -1,6 +1,8 @@
 // `motus bench <subject>`: subjects (features, model, render, ...) register through BenchSubject.
 #include "cli.h"
 
+#include <sched.h>
+
 #include <algorithm>
 #include <map>
 #include <memory>
@@ -23,3 +25,17 @@ motus::cli::Command bench_cmd("bench", [](CLI::App& app) {
   };
 });
 }  // namespace
+
+namespace motus::cli {
+
+bool pin_to_one_core() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  const int cpu = sched_getcpu();
+  CPU_SET(cpu >= 0 ? cpu : 0, &set);
+  return sched_setaffinity(0, sizeof set, &set) == 0;
+}
+
+const char* pin_note(bool pinned) { return pinned ? "pinned to one core" : "NOT pinned (sched_setaffinity failed)"; }
+
+}  // namespace motus::cli

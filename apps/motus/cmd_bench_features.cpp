@@ -6,7 +6,6 @@
 #include "runtime/io/audio_io.h"
 #include "runtime/stream/features.h"
 
-#include <sched.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -56,12 +55,7 @@ double speed(double audio_s, double min_s, F&& fn) {
 }
 
 int run(const Params& p) {
-  // One core: pin to the CPU we are on so the figure is a single-core figure.
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  const int cpu = sched_getcpu();
-  CPU_SET(cpu >= 0 ? cpu : 0, &set);
-  const bool pinned = sched_setaffinity(0, sizeof set, &set) == 0;
+  const bool pinned = motus::cli::pin_to_one_core();
 
   const double rss_start = current_rss_mib();
   const double t_load = motus::now_seconds();
@@ -95,7 +89,7 @@ int run(const Params& p) {
   const double long_x = p.long_minutes * 60 / std::max(1e-9, motus::now_seconds() - t_long);
 
   std::printf("bench features: %s (%.1f s), %s\n", p.audio.c_str(), audio_s,
-              pinned ? "pinned to one core" : "NOT pinned (sched_setaffinity failed)");
+              motus::cli::pin_note(pinned));
   std::printf("  %-34s %9.0fx real time\n", "decode + resample (libsndfile)", decode_x);
   std::printf("  %-34s %9.0fx real time  (baseline)\n", "extract, whole signal", whole_x);
   std::printf("  %-34s %9.0fx real time  (%.2f of baseline)\n", "extract, 10 ms chunks", chunk_x, chunk_x / whole_x);

@@ -10,7 +10,6 @@
 #include "runtime/retrieval/library.h"
 #include "runtime/retrieval/motion_descriptor.h"
 
-#include <sched.h>
 
 #include <algorithm>
 #include <cmath>
@@ -50,11 +49,7 @@ std::vector<motus::WindowMatch> direct_search(const motus::Library& lib, const m
 }
 
 int run(const Params& p) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  const int cpu = sched_getcpu();
-  CPU_SET(cpu >= 0 ? cpu : 0, &set);
-  const bool pinned = sched_setaffinity(0, sizeof set, &set) == 0;
+  const bool pinned = motus::cli::pin_to_one_core();
   motus::ops::init_blas();  // one thread: the figure is a one-core figure
   const auto lib = motus::Library::load(p.library);
   std::vector<int> eligible;
@@ -121,7 +116,7 @@ int run(const Params& p) {
   });
   std::printf("bench library: %s, %lld frames in %zu takes, %d queries of %d frames, k = %d, %s\n", p.library.c_str(),
               static_cast<long long>(lib->frames()), lib->takes().size(), p.queries, p.window, p.k,
-              pinned ? "pinned to one core" : "NOT pinned (sched_setaffinity failed)");
+              motus::cli::pin_note(pinned));
   std::printf("  %-40s %9.1f CPU us/query  (baseline)\n", "direct loop, same distance", t_direct);
   std::printf("  %-40s %9.1f CPU us/query  (%.3f of baseline)\n", "search, whole library", t_search, t_search / t_direct);
   std::printf("  %-40s %9.1f CPU us/query  (%.3f of baseline)\n", ("search, speaker " + speaker).c_str(), t_speaker,

@@ -30,6 +30,8 @@
 #include "runtime/vtuber/vmc_sink.h"
 #include "tests/support/gltf_accessor.h"
 
+#include "gesture_fixture.h"
+
 using namespace motus;
 namespace fs = std::filesystem;
 
@@ -174,26 +176,7 @@ WrittenAvatar write_a_pose_vrm(int version = 1) {
   return out;
 }
 
-// Arms waving down and forward, elbows bending 20..100 degrees, hips turning.
-Pose gesture(int t) {
-  const float x = t / 30.0f;
-  Pose p;
-  p.root_position = {0.02f * std::sin(x), 0.98f, 0.0f};
-  p.rotations.assign(kCanonicalBones, glm::quat(1, 0, 0, 0));
-  p.rotations[0] = glm::angleAxis(0.2f * std::sin(0.7f * x), glm::vec3(0, 1, 0));
-  p.rotations[bone_index("Spine")] = glm::angleAxis(0.1f * std::sin(1.3f * x), glm::vec3(1, 0, 0));
-  for (int side = 0; side < 2; ++side) {
-    const float sg = side == 0 ? 1.0f : -1.0f;
-    const std::string pre = side == 0 ? "Left" : "Right";
-    p.rotations[bone_index(pre + "UpperArm")] =
-        glm::angleAxis(sg * (-1.0f + 0.4f * std::sin(2.0f * x + side)), glm::vec3(0, 0, 1)) *
-        glm::angleAxis(sg * 0.5f * std::sin(1.5f * x), glm::vec3(0, 1, 0));
-    p.rotations[bone_index(pre + "LowerArm")] =
-        glm::angleAxis(sg * (1.0f + 0.7f * std::sin(2.5f * x + 0.5f * side)), glm::vec3(0, 1, 0));
-    p.rotations[bone_index(pre + "Hand")] = glm::angleAxis(0.3f * std::sin(3.0f * x), glm::vec3(1, 0, 0));
-  }
-  return p;
-}
+using motus::test::gesture;
 
 struct Loaded {
   WrittenAvatar file;
