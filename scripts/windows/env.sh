@@ -21,5 +21,7 @@ MOTUS_WIN_CACHE_GIVEN=${MOTUS_WIN_CACHE_GIVEN:-${MOTUS_WIN_CACHE:-}}
 motus_win_cache() { echo "${MOTUS_WIN_CACHE_GIVEN:-${XDG_CACHE_HOME:-$HOME/.cache}/motus/windows-x64-gcc$(motus_win_gcc_version)}"; }
 MOTUS_WIN_CACHE=$(motus_win_cache)
 dep_prefix() { echo "$MOTUS_WIN_CACHE/$1-${2//[:~]/_}"; }
-# The version `apt-get source` would fetch (the highest of the configured suites).
-src_version() { apt-cache showsrc "$1" 2>/dev/null | awk '/^Version:/{print $2}' | sort -V | tail -1; }
+# The source versions the configured suites list, highest first. The highest is not always
+# fetchable: a mirror may list a security update whose files it does not hold (seen for zlib's
+# deb12u1 on bookworm-security), so scripts/windows/deps falls back to the next.
+src_versions() { apt-cache showsrc "$1" 2>/dev/null | awk '/^Version:/{print $2}' | sort -Vu -r; }
