@@ -34,6 +34,7 @@ DEFAULT_CORPORA = REPO / "training" / "runs" / "cv" / "eval"
 SPEAKERS = {"beat2_scott": "BEAT2 scott", "zeggs_actress": "ZEGGS"}
 # (column, system, metric) of the issue's table, plus the GENEA proxies.
 COLUMNS = (("fgd", "model", "fgd"), ("fgd_random", "random_clip", "fgd"), ("fgd_nn", "nearest_neighbour", "fgd"),
+           ("fgd_mean_pose", "mean_pose", "fgd"),
            ("beat_align", "model", "beat_align"), ("beat_align_random", "random_clip", "beat_align"),
            ("beat_align_capture", "reference", "beat_align"), ("speed_ratio", "model", "speed_ratio"),
            ("diversity", "model", "diversity"), ("diversity_capture", "reference", "diversity"),
@@ -153,6 +154,64 @@ def bars(m: dict) -> dict[str, bool]:
             "hellinger": m["speed_hellinger"] < min(m["speed_hellinger_random"], m["speed_hellinger_nn"])}
 
 
+def floors(m: dict) -> dict[str, bool]:
+    """A check beside the issue's bars: FGD below the constant training-mean pose's. A statue can
+    score a low FGD on a still take (fold B's ZEGGS Neutral: 15.4, below every system), so FGD
+    alone does not say the motion is right; the speed and diversity bars are what rule a statue
+    out. Reported, not counted among the bars."""
+    return {"fgd_below_mean_pose": m["fgd"] < m["fgd_mean_pose"]}
+
+
+# The figures that live is to keep within 10 % of offline (issue 32), each with the way it gets
+# worse: up, down, or away from a target (the capture's BeatAlign; a ratio of 1 to the capture).
+AGREEMENT = (("fgd", "up"), ("beat_align", "capture"), ("speed_ratio", "ratio"), ("diversity", "ratio_capture"),
+             ("jerk_ratio", "up"), ("speed_hellinger", "up"))
+
+
+def _badness(m: dict, fig: str, how: str) -> float:
+    v = m[fig]
+    if how == "up":
+        return v
+    if how == "capture":
+        return abs(v - m["beat_align_capture"])
+    if how == "ratio":
+        return abs(np.log(max(v, 1e-9)))
+    return abs(np.log(max(v, 1e-9) / max(m["diversity_capture"], 1e-9)))
+
+
+def agreement(tables: dict, tolerance: float = 0.10) -> dict:
+    """Live against offline for each pair of tables with the same retrieval and low-pass setting
+    ('model' pairs live's own low-pass with offline's): per speaker and figure, both values, the
+    relative difference, whether it is within the tolerance, and, where not, whether live is the
+    better or the worse of the two."""
+    out = {}
+    for key, live in tables.items():
+        if live["mode"] != "live":
+            continue
+        off = tables.get(key.replace("live/", "offline/", 1))
+        if off is None:
+            continue
+        per = {}
+        for lm in live["mean"]:
+            om = next((m for m in off["mean"] if m["speaker"] == lm["speaker"]), None)
+            if om is None:
+                continue
+            figs = {}
+            for fig, how in AGREEMENT:
+                o, v = om[fig], lm[fig]
+                rel = abs(v - o) / abs(o) if o else float("inf")
+                within = bool(rel <= tolerance)
+                figs[fig] = {"offline": o, "live": v, "relative": float(rel), "within": within,
+                             **({} if within else {"live_is": "better" if _badness(lm, fig, how) < _badness(om, fig, how)
+                                                   else "worse"})}
+            per[lm["speaker"]] = figs
+        out[key.split("/", 1)[1]] = {"tolerance": tolerance, "speakers": per,
+                                     "within": sum(f["within"] for s in per.values() for f in s.values()),
+                                     "worse": sum(f.get("live_is") == "worse" for s in per.values() for f in s.values()),
+                                     "figures": sum(len(s) for s in per.values())}
+    return out
+
+
 def summarise(runs: list[dict]) -> dict:
     """Per (mode, smoothing): a row per fold and take (mean over seeds, model FGD's range), and the
     mean over folds per speaker."""
@@ -180,6 +239,7 @@ def summarise(runs: list[dict]) -> dict:
             for col, _, _ in COLUMNS:
                 m[col] = float(np.mean([r[col] for r in rs]))
             m["bars"] = bars(m)
+            m["floors"] = floors(m)
             means.append(m)
         tables[f"{key[0]}/retrieval={key[1]}/smooth={key[2]}"] = {"mode": key[0], "retrieval": key[1], "smooth": key[2],
                                                                 "rows": rows, "mean": means}
@@ -187,7 +247,7 @@ def summarise(runs: list[dict]) -> dict:
 
 
 def markdown(result: dict) -> str:
-    head = ("| speaker | fold (held out) | model FGD [seeds] | random | NN | BeatAlign model | random | capture "
+    head = ("| speaker | fold (held out) | model FGD [seeds] | random | NN | mean pose | BeatAlign model | random | capture "
             "| speed | diversity (capture) | jerk | Hellinger model | random | NN |")
     out = [f"# Cross-validation (motus_train.cv): seeds {result['settings']['seeds']}"
            + (f", first {result['settings']['seconds']} s of each take" if result["settings"]["seconds"] else ""), ""]
@@ -196,11 +256,11 @@ def markdown(result: dict) -> str:
                    f"trained on none of them ({p['known_from']})")
     for name, t in result["tables"].items():
         out += ["", f"## {t['mode']}, retrieval {t.get('retrieval', 'model')}, output low-pass {t['smooth']}", "", head,
-                "|" + "---|" * 14]
+                "|" + "---|" * 15]
 
         def line(r, label):
             return (f"| {r['speaker']} | {label} | {r['fgd']:.1f}" + (f" [{r['fgd_min']:.1f}–{r['fgd_max']:.1f}]" if "fgd_min" in r else "")
-                    + f" | {r['fgd_random']:.1f} | {r['fgd_nn']:.1f} | {r['beat_align']:.3f} | {r['beat_align_random']:.3f}"
+                    + f" | {r['fgd_random']:.1f} | {r['fgd_nn']:.1f} | {r['fgd_mean_pose']:.1f} | {r['beat_align']:.3f} | {r['beat_align_random']:.3f}"
                     f" | {r['beat_align_capture']:.3f} | {r['speed_ratio']:.2f} | {r['diversity']:.1f} ({r['diversity_capture']:.1f})"
                     f" | {r['jerk_ratio']:.2f} | {r['speed_hellinger']:.3f} | {r['speed_hellinger_random']:.3f}"
                     f" | {r['speed_hellinger_nn']:.3f} |")
@@ -209,12 +269,22 @@ def markdown(result: dict) -> str:
         out += [""] + [f"- {m['speaker']}: {sum(m['bars'].values())} of {len(BARS)} bars met"
                        + (f" (not: {', '.join(k for k, v in m['bars'].items() if not v)})" if not all(m['bars'].values()) else "")
                        for m in t["mean"] if "bars" in m]
+        out += [f"- {m['speaker']}: FGD above the constant mean pose's ({m['fgd']:.1f} against {m['fgd_mean_pose']:.1f}): "
+                "on this take FGD alone would pass a statue" for m in t["mean"]
+                if not m.get("floors", {}).get("fgd_below_mean_pose", True)]
         if any("live_deadline_misses" in r for r in t["rows"]):
             out += [""] + [f"- live, fold {r['fold']} {r['take']}: latency p95 {r['live_latency_p95_ms']:.0f} ms (worst seed), "
                            f"{r['live_deadline_misses']} deadline misses"
                            # a window that missed its deadline is not the model's motion: live held the pose
                            + (" (**not a measurement of the model: the machine could not keep real time**)"
                               if r["live_deadline_misses"] else "") for r in t["rows"]]
+    for name, a in result.get("agreement", {}).items():
+        out += ["", f"## live against offline, {name.replace('/', ', ')}: {a['within']} of {a['figures']} figures within "
+                f"{a['tolerance']:.0%}, live worse on {a['worse']}", "",
+                "| speaker | figure | offline | live | difference | |", "|---|---|---|---|---|---|"]
+        for speaker, figs in a["speakers"].items():
+            out += [f"| {speaker} | {fig} | {f['offline']:.3f} | {f['live']:.3f} | {f['relative']:.0%} | "
+                    + ("within" if f["within"] else f"live {f['live_is']}") + " |" for fig, f in figs.items()]
     return "\n".join(out) + "\n"
 
 
@@ -262,7 +332,7 @@ def run_cv(models: dict[str, Path], seeds, smooths, modes, seconds: float, corpo
                          if any(r != "off" for r in retrievals) else {}, "seconds": seconds,
                          "scorer": "motus_train.eval (evaluate_clip); offline: the engine's render path; "
                                    "live: motus live --realtime"},
-            "provenance": prov, "runs": runs, "tables": summarise(runs)}
+            "provenance": prov, "runs": runs, "tables": (tables := summarise(runs)), "agreement": agreement(tables)}
 
 
 def merge(results: list[dict], names: list[str] | None = None) -> dict:
@@ -294,6 +364,7 @@ def merge(results: list[dict], names: list[str] | None = None) -> dict:
             seen.add(key)
             out["runs"].append(r)
     out["tables"] = summarise(out["runs"])
+    out["agreement"] = agreement(out["tables"])
     return out
 
 

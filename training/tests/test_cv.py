@@ -201,3 +201,33 @@ def test_bars_are_the_issues_done_when_on_a_mean_row():
                             ("speed_hellinger", 0.28, "hellinger")):
         b = cv.bars({**m, key: value})
         assert not b[bar] and sum(b.values()) == len(cv.BARS) - 1, (key, value)
+
+
+def test_mean_pose_floor_and_live_against_offline_on_mean_rows():
+    m = {"speaker": "ZEGGS", "fgd": 22.0, "fgd_random": 54.3, "fgd_nn": 44.7, "fgd_mean_pose": 15.4,
+         "beat_align": 0.60, "beat_align_capture": 0.61, "beat_align_random": 0.49, "speed_ratio": 0.86,
+         "diversity": 6.9, "diversity_capture": 6.4, "jerk_ratio": 0.48, "speed_hellinger": 0.30,
+         "speed_hellinger_random": 0.38, "speed_hellinger_nn": 0.34}
+    assert cv.bars(m)["fgd"] and not cv.floors(m)["fgd_below_mean_pose"]    # a statue would pass FGD here
+    assert cv.floors({**m, "fgd_mean_pose": 97.1})["fgd_below_mean_pose"]
+    # live: FGD 10 % better (within), speed 1.30 against 0.86 (further from 1: worse), jerk lower (better)
+    live = {**m, "fgd": 19.8, "speed_ratio": 1.30, "jerk_ratio": 0.30}
+    tables = {"offline/retrieval=model/smooth=model": {"mode": "offline", "mean": [m]},
+              "live/retrieval=model/smooth=model": {"mode": "live", "mean": [live]},
+              "live/retrieval=off/smooth=model": {"mode": "live", "mean": [live]}}     # no offline pair: skipped
+    a = cv.agreement(tables)
+    assert list(a) == ["retrieval=model/smooth=model"]
+    figs = a["retrieval=model/smooth=model"]["speakers"]["ZEGGS"]
+    assert [f for f, _ in cv.AGREEMENT] == list(figs)
+    assert figs["fgd"]["within"] and figs["fgd"]["relative"] == pytest.approx(0.1)
+    assert not figs["speed_ratio"]["within"] and figs["speed_ratio"]["live_is"] == "worse"
+    assert not figs["jerk_ratio"]["within"] and figs["jerk_ratio"]["live_is"] == "better"
+    assert a["retrieval=model/smooth=model"]["within"] == 4 and a["retrieval=model/smooth=model"]["worse"] == 1
+    # a speed ratio is judged by its distance from 1 either way: 0.86 -> 0.7 is worse, 0.7 -> 0.95 better
+    slow = cv.agreement({**tables, "live/retrieval=model/smooth=model": {"mode": "live", "mean": [
+        {**m, "speed_ratio": 0.7}]}})["retrieval=model/smooth=model"]["speakers"]["ZEGGS"]["speed_ratio"]
+    assert slow["live_is"] == "worse"
+    fast_ok = cv.agreement({**tables, "offline/retrieval=model/smooth=model": {"mode": "offline", "mean": [
+        {**m, "speed_ratio": 0.7}]}, "live/retrieval=model/smooth=model": {"mode": "live", "mean": [
+        {**m, "speed_ratio": 0.95}]}})["retrieval=model/smooth=model"]["speakers"]["ZEGGS"]["speed_ratio"]
+    assert fast_ok["live_is"] == "better"
