@@ -2,12 +2,15 @@
 from the LMM prior on a fold's split, one stage after the other, resumable at every checkpoint.
 
   nice -n 19 python -m motus_train.cv_train --fold B --fold A --out runs/cv --threads 2
+  nice -n 19 python -m motus_train.cv_train --fold B --length full --out runs/cv_full --threads 2
 
 Per fold, in <out>/<fold>/: corpus/ (corpus_build with the fold's takes held out), then the stages
 of training/recipes/sd8.toml: lineage_ft (from the prior), lineage_gd (lineage_ft distilled),
 sdA and sd8 (step distillation, as the shipped file's two rounds), each in <stage>/ckpt.pt with
 its log beside it, exported to <stage>.safetensors; model.safetensors is the fold model (sd8's
-export, with the shipped file's sampler and smoothing defaults). Run again, it skips what is done
+export, with the shipped file's sampler and smoothing defaults). `--length full` trains lineage_ft and
+lineage_gd for as many steps as the shipped lineage's fine-tuning and distillation took (the recipe's
+lineage_ft_full and lineage_gd_full), where the default condenses them to about 40 %. Run again, it skips what is done
 and resumes a stage from its last checkpoint (train saves every 100 steps). The prior is the
 shipped lineage's own (git 551069a), which saw Bandai and CMU only, so it serves every fold.
 """
@@ -34,6 +37,9 @@ STAGES = (("lineage_ft", ["--guidance", "3.5", "--uncond", "speech"]),
           ("sd8", ["--guidance", "1", "--uncond", "speech", "--smooth-hz", "4", "--live-steps", "8",
                    "--live-guidance", "1", "--live-smooth-hz", "3"]))
 RECIPE = "sd8"
+# The recipe stage each of the first two stages trains with, per --length.
+LENGTHS = {"condensed": {"lineage_ft": "lineage_ft", "lineage_gd": "lineage_gd"},
+           "full": {"lineage_ft": "lineage_ft_full", "lineage_gd": "lineage_gd_full"}}
 
 
 def log(folder: Path, msg: str) -> None:
@@ -87,14 +93,16 @@ def run(cmd: list[str], folder: Path) -> None:
 
 
 def stage(folder: Path, data: Path, name: str, export_flags: list[str], init: Path, teacher: Path | None,
-          threads: int, max_steps: int = 0) -> Path:
-    """Train (or resume) one stage to its recipe's step count and export it; the exported file."""
-    target = int(recipe.read(recipe.locate(RECIPE), name)["steps"])
+          threads: int, max_steps: int = 0, recipe_stage: str | None = None) -> Path:
+    """Train (or resume) one stage to its recipe's step count and export it; the exported file.
+    `name` is its folder and file; `recipe_stage` the recipe stage it trains with (default: name)."""
+    recipe_stage = recipe_stage or name
+    target = int(recipe.read(recipe.locate(RECIPE), recipe_stage)["steps"])
     target = min(target, max_steps) if max_steps else target
     ckpt = folder / name / "ckpt.pt"
     exported = folder / f"{name}.safetensors"
     py = sys.executable
-    common = ["--recipe", RECIPE, "--stage", name, "--data", str(data), "--threads", str(threads)]
+    common = ["--recipe", RECIPE, "--stage", recipe_stage, "--data", str(data), "--threads", str(threads)]
     done = ckpt_step(ckpt) if ckpt.exists() else 0
     if done < target:
         if ckpt.exists():
@@ -112,13 +120,20 @@ def stage(folder: Path, data: Path, name: str, export_flags: list[str], init: Pa
     return exported
 
 
-def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: int = 0) -> Path:
+def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: int = 0,
+               length: str = "condensed") -> Path:
     folder = out / fold
     folder.mkdir(parents=True, exist_ok=True)
+    stages = LENGTHS[length]
+    mark = folder / "length"
+    if mark.exists() and mark.read_text().strip() != length:
+        raise SystemExit(f"error: {folder}: trained with --length {mark.read_text().strip()}, not {length}; "
+                         "use another --out")
+    mark.write_text(length + "\n")
     data = fold_corpus(src, folder, fold)
     pre = prior(out)
-    ft = stage(folder, data, "lineage_ft", STAGES[0][1], pre, None, threads, max_steps)
-    gd = stage(folder, data, "lineage_gd", STAGES[1][1], ft, ft, threads, max_steps)
+    ft = stage(folder, data, "lineage_ft", STAGES[0][1], pre, None, threads, max_steps, stages["lineage_ft"])
+    gd = stage(folder, data, "lineage_gd", STAGES[1][1], ft, ft, threads, max_steps, stages["lineage_gd"])
     sda = stage(folder, data, "sdA", STAGES[2][1], gd, gd, threads, max_steps)
     sd8 = stage(folder, data, "sd8", STAGES[3][1], sda, gd, threads, max_steps)
     model = folder / "model.safetensors"
@@ -139,6 +154,9 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--max-steps", type=int, default=0,
                     help="cap every stage at this many steps: a smoke run of the whole chain (use another --out)")
+    ap.add_argument("--length", choices=sorted(LENGTHS), default="condensed",
+                    help="condensed (default: lineage_ft 6000 and lineage_gd 4000 steps) or full (the shipped "
+                         "lineage's 14663 and 10330); one --out holds one length")
     args = ap.parse_args(argv)
     out = (REPO / "training" / args.out) if not Path(args.out).is_absolute() else Path(args.out)
     src = [Path(p).resolve() for p in (args.src or [REPO.parent / "shared" / "data"])]
@@ -148,7 +166,7 @@ def main(argv=None) -> int:
             return 1
     out.mkdir(parents=True, exist_ok=True)
     for fold in args.fold:
-        train_fold(out, src, fold, args.threads, args.max_steps)
+        train_fold(out, src, fold, args.threads, args.max_steps, args.length)
     return 0
 
 

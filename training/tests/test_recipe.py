@@ -116,3 +116,18 @@ def test_the_recipe_stages_are_the_flags_sd8_was_trained_with():
                                   "--distill", "gd3.safetensors", "--out", out, "--threads", "2"]))
         assert {k: v for k, v in from_recipe.items() if k not in ("recipe", "stage")} == \
             {k: v for k, v in ran.items() if k not in ("recipe", "stage")}, stage
+
+
+def test_the_fold_recipe_at_full_length_is_the_condensed_one_trained_as_long_as_the_lineage(tmp_path):
+    from motus_train import cv_train
+    for short, full, steps in (("lineage_ft", "lineage_ft_full", 14663), ("lineage_gd", "lineage_gd_full", 10330)):
+        a, b = recipe.read(SD8, short), recipe.read(SD8, full)
+        assert (b["steps"], b["total-steps"]) == (steps, steps)
+        assert {k: v for k, v in a.items() if k not in ("steps", "total-steps")} == \
+            {k: v for k, v in b.items() if k not in ("steps", "total-steps")}
+        assert cv_train.LENGTHS["full"][short] == full and cv_train.LENGTHS["condensed"][short] == short
+    # one --out holds one length: a fold folder trained condensed is not resumed at full length
+    (tmp_path / "B").mkdir()
+    (tmp_path / "B" / "length").write_text("condensed\n")
+    with pytest.raises(SystemExit, match="trained with --length condensed, not full"):
+        cv_train.train_fold(tmp_path, [tmp_path], "B", 1, length="full")
