@@ -163,9 +163,10 @@ def floors(m: dict) -> dict[str, bool]:
 
 
 # The figures that live is to keep within 10 % of offline (issue 32), each with the way it gets
-# worse: up, down, or away from a target (the capture's BeatAlign; a ratio of 1 to the capture).
+# worse: up (FGD, Hellinger), or away from the capture's (BeatAlign; the speed and jerk ratios from
+# 1, diversity from the capture's, on a log scale: a jerk ratio of 0.17 is too smooth, not better).
 AGREEMENT = (("fgd", "up"), ("beat_align", "capture"), ("speed_ratio", "ratio"), ("diversity", "ratio_capture"),
-             ("jerk_ratio", "up"), ("speed_hellinger", "up"))
+             ("jerk_ratio", "ratio"), ("speed_hellinger", "up"))
 
 
 def _badness(m: dict, fig: str, how: str) -> float:

@@ -210,8 +210,9 @@ def test_mean_pose_floor_and_live_against_offline_on_mean_rows():
          "speed_hellinger_random": 0.38, "speed_hellinger_nn": 0.34}
     assert cv.bars(m)["fgd"] and not cv.floors(m)["fgd_below_mean_pose"]    # a statue would pass FGD here
     assert cv.floors({**m, "fgd_mean_pose": 97.1})["fgd_below_mean_pose"]
-    # live: FGD 10 % better (within), speed 1.30 against 0.86 (further from 1: worse), jerk lower (better)
-    live = {**m, "fgd": 19.8, "speed_ratio": 1.30, "jerk_ratio": 0.30}
+    # live: FGD 10 % better (within), speed 1.30 against 0.86 (further from 1: worse), jerk 0.9
+    # against 0.48 (closer to the capture's: better)
+    live = {**m, "fgd": 19.8, "speed_ratio": 1.30, "jerk_ratio": 0.9}
     tables = {"offline/retrieval=model/smooth=model": {"mode": "offline", "mean": [m]},
               "live/retrieval=model/smooth=model": {"mode": "live", "mean": [live]},
               "live/retrieval=off/smooth=model": {"mode": "live", "mean": [live]}}     # no offline pair: skipped
@@ -222,6 +223,8 @@ def test_mean_pose_floor_and_live_against_offline_on_mean_rows():
     assert figs["fgd"]["within"] and figs["fgd"]["relative"] == pytest.approx(0.1)
     assert not figs["speed_ratio"]["within"] and figs["speed_ratio"]["live_is"] == "worse"
     assert not figs["jerk_ratio"]["within"] and figs["jerk_ratio"]["live_is"] == "better"
+    assert cv.agreement({**tables, "live/retrieval=model/smooth=model": {"mode": "live", "mean": [
+        {**m, "jerk_ratio": 0.3}]}})["retrieval=model/smooth=model"]["speakers"]["ZEGGS"]["jerk_ratio"]["live_is"] == "worse"
     assert a["retrieval=model/smooth=model"]["within"] == 4 and a["retrieval=model/smooth=model"]["worse"] == 1
     # a speed ratio is judged by its distance from 1 either way: 0.86 -> 0.7 is worse, 0.7 -> 0.95 better
     slow = cv.agreement({**tables, "live/retrieval=model/smooth=model": {"mode": "live", "mean": [
