@@ -234,3 +234,6 @@ def test_mean_pose_floor_and_live_against_offline_on_mean_rows():
         {**m, "speed_ratio": 0.7}]}, "live/retrieval=model/smooth=model": {"mode": "live", "mean": [
         {**m, "speed_ratio": 0.95}]}})["retrieval=model/smooth=model"]["speakers"]["ZEGGS"]["speed_ratio"]
     assert fast_ok["live_is"] == "better"
+    text = cv.markdown({"settings": {"seeds": [0, 1], "seconds": 0}, "provenance": {}, "tables": {}, "agreement": a})
+    assert "4 of 6 figures within 10%, live worse on 1" in text
+    assert "| ZEGGS | speed_ratio | 0.860 | 1.300 | 51% | live worse |" in text
