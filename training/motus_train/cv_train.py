@@ -10,9 +10,15 @@ sdA and sd8 (step distillation, as the shipped file's two rounds), each in <stag
 its log beside it, exported to <stage>.safetensors; model.safetensors is the fold model (sd8's
 export, with the shipped file's sampler and smoothing defaults). `--length full` trains lineage_ft and
 lineage_gd for as many steps as the shipped lineage's fine-tuning and distillation took (the recipe's
-lineage_ft_full and lineage_gd_full), where the default condenses them to about 40 %. Run again, it skips what is done
-and resumes a stage from its last checkpoint (train saves every 100 steps). The prior is the
+lineage_ft_full and lineage_gd_full), where the default condenses them to about 40 %. At full length a fold
+whose takes the shipped file never trained on (its registered provenance says so) is not trained again: the
+shipped file is that fold's model, as it is the recipe run at full length on that split. Run again, it skips
+what is done and resumes a stage from its last checkpoint (train saves every 100 steps). The prior is the
 shipped lineage's own (git 551069a), which saw Bandai and CMU only, so it serves every fold.
+
+With --score, each fold model is scored as it is done (motus_train.cv at the shipped defaults, offline and
+live, seeds 0 1 2: <fold>/cv.json and cv.md), and once every fold given is scored, the folds are merged into
+<out>/cv.json and <out>/cv.md: the CV of that recipe, with nothing left to run by hand.
 """
 from __future__ import annotations
 
@@ -26,6 +32,10 @@ from pathlib import Path
 from . import corpus_build, folds, provenance, recipe
 
 REPO = Path(__file__).resolve().parents[2]
+SHIPPED = REPO / "assets" / "models" / "default.safetensors"
+# What --score runs on each fold model: the card's lead table (the shipped sampler, retrieval and
+# low-pass defaults carried in the file; offline and live; three seeds).
+SCORE_ARGS = ["--seeds", "0", "1", "2", "--smooth", "model", "--retrieval", "model", "--live"]
 PRIOR_REV = "551069a"   # the LMM pretraining the shipped lineage started from (training/HISTORY.md)
 PRIOR_FILE = "assets/models/default.safetensors"
 # The export flags of each stage's file, as the shipped lineage exported its own (training/HISTORY.md:
@@ -120,6 +130,12 @@ def stage(folder: Path, data: Path, name: str, export_flags: list[str], init: Pa
     return exported
 
 
+def shipped_holds_out(fold: str, shipped: Path = SHIPPED) -> bool:
+    """Whether the shipped file's registered training takes leave all of the fold's held-out takes out."""
+    seen, _ = provenance.seen_takes(shipped)
+    return seen is not None and not (seen & folds.held_out(fold))
+
+
 def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: int = 0,
                length: str = "condensed") -> Path:
     folder = out / fold
@@ -130,6 +146,9 @@ def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: i
         raise SystemExit(f"error: {folder}: trained with --length {mark.read_text().strip()}, not {length}; "
                          "use another --out")
     mark.write_text(length + "\n")
+    if length == "full" and not max_steps and shipped_holds_out(fold):
+        log(folder, f"fold {fold} model: {SHIPPED} (the shipped file never trained on {sorted(folds.held_out(fold))})")
+        return SHIPPED
     data = fold_corpus(src, folder, fold)
     pre = prior(out)
     ft = stage(folder, data, "lineage_ft", STAGES[0][1], pre, None, threads, max_steps, stages["lineage_ft"])
@@ -145,6 +164,37 @@ def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: i
     return model
 
 
+def score_fold(out: Path, fold: str, model: Path, threads: int, motus_bin: str) -> Path:
+    """<fold>/cv.json: the CV of one fold model; kept while it scored this very file."""
+    import json
+    folder = out / fold
+    result = folder / "cv.json"
+    sha = provenance.sha256(model)
+    if result.exists():
+        try:
+            if json.loads(result.read_text())["provenance"][fold]["sha256"] == sha:
+                return result
+        except (OSError, ValueError, KeyError):
+            pass
+    tmp = folder / "cv.part.json"
+    run([sys.executable, "-m", "motus_train.cv", "--model", f"{fold}={model}", *SCORE_ARGS, "--threads", str(threads),
+         "--motus-bin", motus_bin, "--json", str(tmp), "--markdown", str(folder / "cv.md")], folder)
+    os.replace(tmp, result)
+    return result
+
+
+def merge_folds(out: Path, results: list[Path]) -> Path:
+    """<out>/cv.json and cv.md: the scored folds as one CV."""
+    run([sys.executable, "-m", "motus_train.cv", "merge", *map(str, results), "--json", str(out / "cv.json"),
+         "--markdown", str(out / "cv.md")], out)
+    return out / "cv.json"
+
+
+def default_motus_bin() -> str:
+    build = os.environ.get("MOTUS_BUILD")
+    return str(Path(build) / "bin" / "motus") if build else str(REPO / "build" / "bin" / "motus")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fold", action="append", choices=sorted(folds.FOLDS), required=True,
@@ -157,6 +207,10 @@ def main(argv=None) -> int:
     ap.add_argument("--length", choices=sorted(LENGTHS), default="condensed",
                     help="condensed (default: lineage_ft 6000 and lineage_gd 4000 steps) or full (the shipped "
                          "lineage's 14663 and 10330); one --out holds one length")
+    ap.add_argument("--score", action="store_true",
+                    help="score each fold model as it is done (<fold>/cv.json), and merge the folds (<out>/cv.json)")
+    ap.add_argument("--motus-bin", default=default_motus_bin(),
+                    help="with --score: the motus executable (default $MOTUS_BUILD/bin/motus, else build/bin/motus)")
     args = ap.parse_args(argv)
     out = (REPO / "training" / args.out) if not Path(args.out).is_absolute() else Path(args.out)
     src = [Path(p).resolve() for p in (args.src or [REPO.parent / "shared" / "data"])]
@@ -165,8 +219,16 @@ def main(argv=None) -> int:
             print(f"error: --src {s}: no such folder", file=sys.stderr)
             return 1
     out.mkdir(parents=True, exist_ok=True)
+    if args.score and not Path(args.motus_bin).exists():
+        print(f"error: --motus-bin {args.motus_bin}: no motus binary (build it: make)", file=sys.stderr)
+        return 1
+    results = []
     for fold in args.fold:
-        train_fold(out, src, fold, args.threads, args.max_steps, args.length)
+        model = train_fold(out, src, fold, args.threads, args.max_steps, args.length)
+        if args.score:
+            results.append(score_fold(out, fold, model, args.threads, args.motus_bin))
+    if len(results) > 1:
+        merge_folds(out, results)
     return 0
 
 

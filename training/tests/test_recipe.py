@@ -1,6 +1,7 @@
 """Recipe files (training/recipes/*.toml): their values reach train's arguments, the command line
 wins over them, and a key or value train does not take is a one-line error naming the file."""
 import json
+from pathlib import Path
 
 import pytest
 import torch
@@ -131,3 +132,36 @@ def test_the_fold_recipe_at_full_length_is_the_condensed_one_trained_as_long_as_
     (tmp_path / "B" / "length").write_text("condensed\n")
     with pytest.raises(SystemExit, match="trained with --length condensed, not full"):
         cv_train.train_fold(tmp_path, [tmp_path], "B", 1, length="full")
+
+
+def test_at_full_length_a_fold_the_shipped_file_held_out_is_scored_with_it_not_retrained(tmp_path):
+    from motus_train import cv_train
+    # the real registry and the shipped file: its lineage held fold A's takes out and trained on fold B's
+    assert cv_train.shipped_holds_out("A") and not cv_train.shipped_holds_out("B")
+    assert cv_train.train_fold(tmp_path, [tmp_path], "A", 1, length="full") == cv_train.SHIPPED
+    assert not (tmp_path / "A" / "corpus").exists()   # nothing was built or trained
+    assert "never trained on" in (tmp_path / "A" / "driver.log").read_text()
+    # condensed, fold A is retrained (here it goes for its corpus): the shipped file is not that recipe's model
+    with pytest.raises(FileNotFoundError, match="no-data"):
+        cv_train.train_fold(tmp_path / "c", [tmp_path / "no-data"], "A", 1, length="condensed")
+
+
+def test_a_fold_is_scored_once_per_model_file(tmp_path, monkeypatch):
+    from motus_train import cv_train, provenance
+    ran = []
+    monkeypatch.setattr(cv_train, "run", lambda cmd, folder: (ran.append(cmd),
+                                                             Path(cmd[cmd.index("--json") + 1]).write_text("{}")))
+    (tmp_path / "A").mkdir()
+    model = cv_train.SHIPPED
+    out = cv_train.score_fold(tmp_path, "A", model, 1, "motus")
+    cmd = ran[-1]
+    assert out == tmp_path / "A" / "cv.json" and out.exists()
+    assert cmd[cmd.index("--model") + 1] == f"A={model}" and "--live" in cmd
+    assert cmd[cmd.index("--seeds") + 1:cmd.index("--seeds") + 4] == ["0", "1", "2"]
+    # a result that scored this very file is kept; one that scored another file is redone
+    out.write_text(json.dumps({"provenance": {"A": {"sha256": provenance.sha256(model)}}}))
+    cv_train.score_fold(tmp_path, "A", model, 1, "motus")
+    assert len(ran) == 1
+    out.write_text(json.dumps({"provenance": {"A": {"sha256": "0" * 64}}}))
+    cv_train.score_fold(tmp_path, "A", model, 1, "motus")
+    assert len(ran) == 2
