@@ -40,11 +40,30 @@ COLUMNS = (("fgd", "model", "fgd"), ("fgd_random", "random_clip", "fgd"), ("fgd_
            ("diversity", "model", "diversity"), ("diversity_capture", "reference", "diversity"),
            ("jerk_ratio", "model", "jerk_ratio"), ("speed_hellinger", "model", "speed_hellinger"),
            ("speed_hellinger_random", "random_clip", "speed_hellinger"),
-           ("speed_hellinger_nn", "nearest_neighbour", "speed_hellinger"))
+           ("speed_hellinger_nn", "nearest_neighbour", "speed_hellinger"),
+           ("speed_ratio_training", "training_capture", "speed_ratio"))
+# Columns a result written before they existed may lack (NaN in its tables, '–' in the markdown).
+OPTIONAL = {"speed_ratio_training"}
 
 
 class CVError(Exception):
     pass
+
+
+def training_capture_speed(corpus, take: str, seconds: float = 0.0) -> float:
+    """The mean joint speed of the fold's paired training takes of the held-out take's speaker, as a
+    ratio to the held-out capture's (over the part scored). It is the tempo the fold's model learned
+    that speaker's speech-to-motion from: a model speed ratio near it follows the speaker's
+    average; one nearer 1 than it follows what this speech asks for (issue 32)."""
+    from . import fgd as F
+    from . import metrics as M
+    held = next(c for c in corpus.val if c.name == take)
+    ref = held.rep[: int(round(seconds * 30))] if seconds else held.rep
+    own = [c for c in corpus.train if c.audio is not None and c.identity == held.identity]
+    if not own:
+        return float("nan")
+    speeds = np.concatenate([M.joint_speed(F.eval_positions(c.rep)) for c in own])
+    return float(speeds.mean() / max(M.joint_speed(F.eval_positions(ref)).mean(), 1e-9))
 
 
 def parse_models(specs: list[str]) -> dict[str, Path]:
@@ -225,6 +244,9 @@ def summarise(runs: list[dict]) -> dict:
             rs = [r for r in sel if (r["fold"], r["take"]) == (fold, take)]
             row = {"speaker": rs[0]["speaker"], "fold": fold, "take": take, "seeds": [r["seed"] for r in rs]}
             for col, system, metric in COLUMNS:
+                if col in OPTIONAL and any(system not in r["scores"] for r in rs):
+                    row[col] = float("nan")
+                    continue
                 row[col] = float(np.mean([r["scores"][system][metric] for r in rs]))
             fg = [r["scores"]["model"]["fgd"] for r in rs]
             row["fgd_min"], row["fgd_max"] = float(min(fg)), float(max(fg))
@@ -247,9 +269,13 @@ def summarise(runs: list[dict]) -> dict:
     return tables
 
 
+def _fmt(v, digits: int = 2) -> str:
+    return "–" if v is None or not np.isfinite(v) else f"{v:.{digits}f}"
+
+
 def markdown(result: dict) -> str:
     head = ("| speaker | fold (held out) | model FGD [seeds] | random | NN | mean pose | BeatAlign model | random | capture "
-            "| speed | diversity (capture) | jerk | Hellinger model | random | NN |")
+            "| speed (training takes) | diversity (capture) | jerk | Hellinger model | random | NN |")
     out = [f"# Cross-validation (motus_train.cv): seeds {result['settings']['seeds']}"
            + (f", first {result['settings']['seconds']} s of each take" if result["settings"]["seconds"] else ""), ""]
     for fold, p in result["provenance"].items():
@@ -262,7 +288,8 @@ def markdown(result: dict) -> str:
         def line(r, label):
             return (f"| {r['speaker']} | {label} | {r['fgd']:.1f}" + (f" [{r['fgd_min']:.1f}–{r['fgd_max']:.1f}]" if "fgd_min" in r else "")
                     + f" | {r['fgd_random']:.1f} | {r['fgd_nn']:.1f} | {r['fgd_mean_pose']:.1f} | {r['beat_align']:.3f} | {r['beat_align_random']:.3f}"
-                    f" | {r['beat_align_capture']:.3f} | {r['speed_ratio']:.2f} | {r['diversity']:.1f} ({r['diversity_capture']:.1f})"
+                    f" | {r['beat_align_capture']:.3f} | {r['speed_ratio']:.2f} ({_fmt(r.get('speed_ratio_training'))})"
+                    f" | {r['diversity']:.1f} ({r['diversity_capture']:.1f})"
                     f" | {r['jerk_ratio']:.2f} | {r['speed_hellinger']:.3f} | {r['speed_hellinger_random']:.3f}"
                     f" | {r['speed_hellinger_nn']:.3f} |")
         out += [line(r, f"{r['fold']} ({r['take']})") for r in t["rows"]]
@@ -296,6 +323,8 @@ def run_cv(models: dict[str, Path], seeds, smooths, modes, seconds: float, corpo
     runs = []
     for fold, model in sorted(models.items()):
         corpus, cpath = fold_corpus(fold, corpora, src)
+        tempo = {c.name: training_capture_speed(corpus, c.name, seconds) for c in corpus.val
+                 if c.audio is not None and "_mirror" not in c.name}
         library = fold_library(fold, corpora, src, motus_bin) if any(r != "off" for r in retrievals) else None
         for mode, rt, sm in ((m, r, x) for m in modes for r in retrievals for x in smooths):
             for seed in seeds:
@@ -321,6 +350,7 @@ def run_cv(models: dict[str, Path], seeds, smooths, modes, seconds: float, corpo
                     speaker = corpus.identities[clip.identity]
                     scores = {s: r[s] for s in E.SYSTEMS}
                     scores["reference"] = r["reference"]
+                    scores["training_capture"] = {"speed_ratio": tempo[take]}
                     runs.append({"fold": fold, "mode": mode, "retrieval": rt, "smooth": sm, "seed": seed, "take": take,
                                  "speaker": SPEAKERS.get(speaker, speaker), "scores": scores,
                                  **({"live": r["live"]} if "live" in r else {})})

@@ -165,14 +165,18 @@ def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: i
 
 
 def score_fold(out: Path, fold: str, model: Path, threads: int, motus_bin: str) -> Path:
-    """<fold>/cv.json: the CV of one fold model; kept while it scored this very file."""
+    """<fold>/cv.json: the CV of one fold model; kept while it scored this very file with every
+    system the scorer now reports (a result from before a column existed is redone)."""
     import json
+    from . import cv
     folder = out / fold
     result = folder / "cv.json"
     sha = provenance.sha256(model)
     if result.exists():
         try:
-            if json.loads(result.read_text())["provenance"][fold]["sha256"] == sha:
+            res = json.loads(result.read_text())
+            systems = {system for _, system, _ in cv.COLUMNS}
+            if res["provenance"][fold]["sha256"] == sha and all(systems <= set(r["scores"]) for r in res["runs"]):
                 return result
         except (OSError, ValueError, KeyError):
             pass

@@ -97,6 +97,26 @@ def test_the_shipped_model_scores_fold_a_only():
         cv.check_model("B", SHIPPED)
 
 
+@needs_data
+def test_the_training_takes_tempo_is_the_other_folds_inverse(tmp_path):
+    # each speaker has two paired takes, one held out per fold: fold A's ratio (B's held-out take
+    # over A's) and fold B's (A's over B's) multiply to 1, up to the ZEGGS mirror's few frames
+    ratios = {}
+    for fold in folds.FOLDS:
+        c, _ = cv.fold_corpus(fold, tmp_path, SHARED)
+        for x in c.val:
+            if x.audio is not None and "_mirror" not in x.name:
+                ratios[(fold, x.source)] = cv.training_capture_speed(c, x.name)
+    for source in ("beat2", "zeggs"):
+        a, b = ratios[("A", source)], ratios[("B", source)]
+        assert a != pytest.approx(1.0, abs=0.05)                          # the takes do differ in tempo
+        assert a * b == pytest.approx(1.0, rel=0.05), source
+    # over the first seconds only, the held-out side of the ratio changes
+    c, _ = cv.fold_corpus("A", tmp_path, SHARED)
+    take = next(x.name for x in c.val if x.source == "beat2")
+    assert cv.training_capture_speed(c, take, seconds=5) != pytest.approx(cv.training_capture_speed(c, take))
+
+
 def test_provenance_take_names_fold_mirrors_and_tails():
     assert provenance.take_name("001_Neutral_0_mirror_x_1_0") == "001_Neutral_0_x_1_0"
     assert provenance.take_name("2_scott_0_1_1_mirrored") == "2_scott_0_1_1"
@@ -133,6 +153,13 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
     assert sm != raw
     text = md.read_text()
     assert text.count("| speaker | fold (held out) |") == 2 and text.count("mean over folds B") == 4
+    row = res["tables"]["offline/retrieval=model/smooth=4"]["rows"][0]
+    assert f"| {row['speed_ratio']:.2f} ({row['speed_ratio_training']:.2f}) |" in text   # the model's speed, its takes'
+    # a result from before the training takes' tempo was reported still summarises, with a dash
+    old = [dict(r, scores={k: v for k, v in r["scores"].items() if k != "training_capture"}) for r in res["runs"]]
+    t = cv.summarise(old)["offline/retrieval=model/smooth=4"]
+    assert np.isnan(t["rows"][0]["speed_ratio_training"]) and t["rows"][0]["fgd"] == row["fgd"]
+    assert f"| {row['speed_ratio']:.2f} (–) |" in cv.markdown(dict(res, tables={"x": t}))
     # the same run in two halves (each smoothing on its own), merged: the same report
     halves = []
     for sm in ("4", "0"):
