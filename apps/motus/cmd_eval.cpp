@@ -11,6 +11,8 @@
 // for the model's motion (the same numbers as the Python "model" figures, computed in C++), and
 // for random-clip and speech nearest-neighbour baselines retrieved from the motion library
 // (--library, default the shipped one), the reference's take and --exclude takes left out.
+#include <cmath>
+
 #include "checks.h"
 #include "model_path.h"
 #include "progress.h"
@@ -136,7 +138,8 @@ int run_python(const fs::path& python, const fs::path& root, const std::vector<s
 nlohmann::json proxies_json(const std::vector<float>& rep, int n, const std::vector<float>& ref_pos) {
   const std::vector<float> pos = motus::eval_positions(rep.data(), n);
   const motus::GeneaProxies g = motus::genea_proxies({pos.data(), n, motus::kEvalJoints}, {ref_pos.data(), n, motus::kEvalJoints});
-  return {{"acc_ratio", g.acc_ratio}, {"jerk_ratio", g.jerk_ratio}, {"speed_hellinger", g.speed_hellinger}};
+  return {{"acc_ratio", g.acc_ratio}, {"jerk_ratio", g.jerk_ratio}, {"speed_hellinger", g.speed_hellinger},
+          {"speed_follow", g.speed_follow}};
 }
 
 // The "genea" block: the model's motion and the library baselines against the reference, cut to
@@ -313,8 +316,12 @@ int run(Params p) {
     const auto& g = j["genea"];
     auto line = [&](const char* name) {
       if (g[name].is_null()) return std::printf("  genea/%-18s (none: %s)\n", name, g["library"].value("note", std::string()).c_str()), void();
-      std::printf("  genea/%-18s jerk ratio %.3f, acc ratio %.3f, speed Hellinger %.3f\n", name, g[name]["jerk_ratio"].get<double>(),
-                  g[name]["acc_ratio"].get<double>(), g[name]["speed_hellinger"].get<double>());
+      const nlohmann::json& f = g[name]["speed_follow"];  // null (NaN) under three 2-s windows
+      char follow[16] = "n/a";
+      if (f.is_number() && std::isfinite(f.get<double>())) std::snprintf(follow, sizeof follow, "%.3f", f.get<double>());
+      std::printf("  genea/%-18s jerk ratio %.3f, acc ratio %.3f, speed Hellinger %.3f, speed follow %s\n", name,
+                  g[name]["jerk_ratio"].get<double>(), g[name]["acc_ratio"].get<double>(), g[name]["speed_hellinger"].get<double>(),
+                  follow);
     };
     std::printf("GENEA proxies (runtime; baselines from %s, speaker %s):\n", g["library"]["path"].get<std::string>().c_str(),
                 cfg.identities.at(o.identity).c_str());

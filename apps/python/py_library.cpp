@@ -163,4 +163,8 @@ PYBIND11_MODULE(motus_library, m) {
       "speed_hellinger",
       [](F32 p, F32 r, double fps, int bins) { return speed_hellinger(joints(p, "pos"), joints(r, "ref"), fps, bins); },
       py::arg("pos"), py::arg("ref"), py::arg("fps") = 30.0, py::arg("bins") = 32);
+  m.def(
+      "speed_follow",
+      [](F32 p, F32 r, double fps, double window_s) { return speed_follow(joints(p, "pos"), joints(r, "ref"), fps, window_s); },
+      py::arg("pos"), py::arg("ref"), py::arg("fps") = 30.0, py::arg("window_s") = 2.0);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "runtime/error.h"
@@ -88,11 +89,44 @@ double speed_hellinger(const JointPositions& p, const JointPositions& ref, doubl
   return total / ref.joints;
 }
 
+double speed_follow(const JointPositions& p, const JointPositions& ref, double fps, double window_s) {
+  if (p.joints != ref.joints) throw InputError("speed_follow", "motion and capture have different joint counts");
+  const int w = std::max(1, static_cast<int>(std::lround(window_s * fps)));
+  const int n = (std::min(p.frames, ref.frames) - 1) / w;
+  if (n < 3) return std::numeric_limits<double>::quiet_NaN();
+  // Per window the mean over its frames and every joint of the joint speed (metrics.joint_speed).
+  auto windows = [&](const JointPositions& x) {
+    std::vector<double> m(n, 0.0);
+    for (int j = 0; j < x.joints; ++j) {
+      const std::vector<double> v = joint_speeds(x, j, fps);
+      for (int k = 0; k < n; ++k)
+        for (int t = k * w; t < (k + 1) * w; ++t) m[k] += v[t];
+    }
+    for (double& s : m) s /= static_cast<double>(w) * x.joints;
+    return m;
+  };
+  const std::vector<double> a = windows(p), b = windows(ref);
+  auto centre = [&](std::vector<double> v) {
+    double mean = 0.0;
+    for (double s : v) mean += s;
+    mean /= n;
+    for (double& s : v) s -= mean;
+    return v;
+  };
+  const std::vector<double> ca = centre(a), cb = centre(b);
+  double ab = 0.0, aa = 0.0, bb = 0.0;
+  for (int k = 0; k < n; ++k) ab += ca[k] * cb[k], aa += ca[k] * ca[k], bb += cb[k] * cb[k];
+  // The Python side's constant test is on the standard deviation: 1e-9 of it is 1e-18 n here.
+  if (aa < 1e-18 * n || bb < 1e-18 * n) return 0.0;
+  return ab / std::sqrt(aa * bb);
+}
+
 GeneaProxies genea_proxies(const JointPositions& p, const JointPositions& ref, double fps) {
   GeneaProxies g;
   g.acc_ratio = mean_acceleration(p, fps) / std::max(mean_acceleration(ref, fps), 1e-9);
   g.jerk_ratio = mean_jerk(p, fps) / std::max(mean_jerk(ref, fps), 1e-9);
   g.speed_hellinger = speed_hellinger(p, ref, fps);
+  g.speed_follow = speed_follow(p, ref, fps);
   return g;
 }
 

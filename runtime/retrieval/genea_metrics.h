@@ -20,11 +20,16 @@ double mean_jerk(const JointPositions& p, double fps = 30.0);          // m/s^3,
 // averaged over joints. 1 when either has under 2 frames.
 double speed_hellinger(const JointPositions& p, const JointPositions& ref, double fps = 30.0, int bins = 32);
 
+// Whether `p` moves where the capture `ref` moves and rests where it rests, whatever its tempo:
+// the Pearson correlation of their mean joint speeds over consecutive 2-s windows. 0 when either
+// never changes pace; NaN under three windows.
+double speed_follow(const JointPositions& p, const JointPositions& ref, double fps = 30.0, double window_s = 2.0);
+
 struct GeneaProxies {
-  double acc_ratio = 0, jerk_ratio = 0, speed_hellinger = 1;
+  double acc_ratio = 0, jerk_ratio = 0, speed_hellinger = 1, speed_follow = 0;
 };
-// The three figures `motus eval` reports per system: its acceleration and jerk over the
-// capture's (floored at 1e-9, as eval.py), and the speed Hellinger distance.
+// The figures `motus eval` reports per system: its acceleration and jerk over the capture's
+// (floored at 1e-9, as eval.py), the speed Hellinger distance and the speed following.
 GeneaProxies genea_proxies(const JointPositions& p, const JointPositions& ref, double fps = 30.0);
 
 }  // namespace motus

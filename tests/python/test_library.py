@@ -154,6 +154,11 @@ def test_runtime_genea_proxies_equal_metrics_py(full_library):
         assert nat.speed_hellinger(pa_py, pb_py) == pytest.approx(M.speed_hellinger(pa_py, pb_py), abs=1e-9)
         assert nat.mean_jerk(pa_py) == pytest.approx(M.mean_jerk(pa_py), rel=1e-5)
         assert 0.0 < M.speed_hellinger(pa_py, pb_py) < 1.0
+        # the speed following: two takes' phrasings are unrelated, a take follows itself
+        assert nat.speed_follow(pa, pb) == pytest.approx(M.speed_follow(pa_py, pb_py), abs=2e-3), (a, b)
+        assert nat.speed_follow(pa_py, pb_py) == pytest.approx(M.speed_follow(pa_py, pb_py), abs=1e-5)
+        assert abs(M.speed_follow(pa_py, pb_py)) < 0.9 and nat.speed_follow(pa, pa) == pytest.approx(1.0, abs=1e-9)
+    assert np.isnan(nat.speed_follow(pa[:150], pb[:150]))   # under three 2-s windows: no figure
 
 
 def test_motus_eval_reports_runtime_genea_beside_python(tmp_path):
@@ -177,6 +182,7 @@ def test_motus_eval_reports_runtime_genea_beside_python(tmp_path):
     for m in ("acc_ratio", "jerk_ratio"):
         assert g["model"][m] == pytest.approx(res["model"][m], rel=1e-4), m
     assert g["model"]["speed_hellinger"] == pytest.approx(res["model"]["speed_hellinger"], abs=2e-3)
+    assert g["model"]["speed_follow"] == pytest.approx(res["model"]["speed_follow"], abs=2e-3)
     assert g["reference"]["mean_jerk"] == pytest.approx(res["reference"]["mean_jerk"], rel=1e-4)
     for s in ("random_clip", "nearest_neighbour"):
         assert 0 < g[s]["speed_hellinger"] < 1 and g[s]["jerk_ratio"] > 0, s

@@ -41,9 +41,11 @@ COLUMNS = (("fgd", "model", "fgd"), ("fgd_random", "random_clip", "fgd"), ("fgd_
            ("jerk_ratio", "model", "jerk_ratio"), ("speed_hellinger", "model", "speed_hellinger"),
            ("speed_hellinger_random", "random_clip", "speed_hellinger"),
            ("speed_hellinger_nn", "nearest_neighbour", "speed_hellinger"),
-           ("speed_ratio_training", "training_capture", "speed_ratio"))
+           ("speed_ratio_training", "training_capture", "speed_ratio"),
+           ("speed_follow", "model", "speed_follow"), ("speed_follow_random", "random_clip", "speed_follow"),
+           ("speed_follow_nn", "nearest_neighbour", "speed_follow"))
 # Columns a result written before they existed may lack (NaN in its tables, '–' in the markdown).
-OPTIONAL = {"speed_ratio_training"}
+OPTIONAL = {"speed_ratio_training", "speed_follow", "speed_follow_random", "speed_follow_nn"}
 
 
 class CVError(Exception):
@@ -244,7 +246,7 @@ def summarise(runs: list[dict]) -> dict:
             rs = [r for r in sel if (r["fold"], r["take"]) == (fold, take)]
             row = {"speaker": rs[0]["speaker"], "fold": fold, "take": take, "seeds": [r["seed"] for r in rs]}
             for col, system, metric in COLUMNS:
-                if col in OPTIONAL and any(system not in r["scores"] for r in rs):
+                if col in OPTIONAL and any(metric not in r["scores"].get(system, {}) for r in rs):
                     row[col] = float("nan")
                     continue
                 row[col] = float(np.mean([r["scores"][system][metric] for r in rs]))
@@ -275,7 +277,7 @@ def _fmt(v, digits: int = 2) -> str:
 
 def markdown(result: dict) -> str:
     head = ("| speaker | fold (held out) | model FGD [seeds] | random | NN | mean pose | BeatAlign model | random | capture "
-            "| speed (training takes) | diversity (capture) | jerk | Hellinger model | random | NN |")
+            "| speed (training takes) | follows model | random | NN | diversity (capture) | jerk | Hellinger model | random | NN |")
     out = [f"# Cross-validation (motus_train.cv): seeds {result['settings']['seeds']}"
            + (f", first {result['settings']['seconds']} s of each take" if result["settings"]["seconds"] else ""), ""]
     for fold, p in result["provenance"].items():
@@ -283,12 +285,13 @@ def markdown(result: dict) -> str:
                    f"trained on none of them ({p['known_from']})")
     for name, t in result["tables"].items():
         out += ["", f"## {t['mode']}, retrieval {t.get('retrieval', 'model')}, output low-pass {t['smooth']}", "", head,
-                "|" + "---|" * 15]
+                "|" + "---|" * 19]
 
         def line(r, label):
             return (f"| {r['speaker']} | {label} | {r['fgd']:.1f}" + (f" [{r['fgd_min']:.1f}–{r['fgd_max']:.1f}]" if "fgd_min" in r else "")
                     + f" | {r['fgd_random']:.1f} | {r['fgd_nn']:.1f} | {r['fgd_mean_pose']:.1f} | {r['beat_align']:.3f} | {r['beat_align_random']:.3f}"
                     f" | {r['beat_align_capture']:.3f} | {r['speed_ratio']:.2f} ({_fmt(r.get('speed_ratio_training'))})"
+                    f" | {_fmt(r.get('speed_follow'))} | {_fmt(r.get('speed_follow_random'))} | {_fmt(r.get('speed_follow_nn'))}"
                     f" | {r['diversity']:.1f} ({r['diversity_capture']:.1f})"
                     f" | {r['jerk_ratio']:.2f} | {r['speed_hellinger']:.3f} | {r['speed_hellinger_random']:.3f}"
                     f" | {r['speed_hellinger_nn']:.3f} |")

@@ -166,7 +166,7 @@ def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: i
 
 def score_fold(out: Path, fold: str, model: Path, threads: int, motus_bin: str) -> Path:
     """<fold>/cv.json: the CV of one fold model; kept while it scored this very file with every
-    system the scorer now reports (a result from before a column existed is redone)."""
+    figure the scorer now reports (a result from before a column existed is redone)."""
     import json
     from . import cv
     folder = out / fold
@@ -175,8 +175,8 @@ def score_fold(out: Path, fold: str, model: Path, threads: int, motus_bin: str) 
     if result.exists():
         try:
             res = json.loads(result.read_text())
-            systems = {system for _, system, _ in cv.COLUMNS}
-            if res["provenance"][fold]["sha256"] == sha and all(systems <= set(r["scores"]) for r in res["runs"]):
+            if res["provenance"][fold]["sha256"] == sha and all(metric in r["scores"].get(system, {})
+                                                                 for r in res["runs"] for _, system, metric in cv.COLUMNS):
                 return result
         except (OSError, ValueError, KeyError):
             pass

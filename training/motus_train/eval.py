@@ -34,7 +34,7 @@ DEFAULT_SRC = REPO.parent / "shared" / "data"
 FORMATS = ("zeggs9", "bvh", "beat2")
 SYSTEMS = ("model", "mean_pose", "random_clip", "nearest_neighbour")
 COLUMNS = ("fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99", "acc_ratio", "jerk_ratio",
-           "speed_hellinger")
+           "speed_hellinger", "speed_follow")
 
 
 class EvalError(Exception):
@@ -234,7 +234,7 @@ def score(rep: np.ndarray, ref_pos: np.ndarray, onsets: np.ndarray, ae) -> dict:
             # GENEA-style human-likeness proxies, against the capture
             "acc_ratio": M.mean_acceleration(pos) / max(M.mean_acceleration(ref_pos), 1e-9),
             "jerk_ratio": M.mean_jerk(pos) / max(M.mean_jerk(ref_pos), 1e-9),
-            "speed_hellinger": M.speed_hellinger(pos, ref_pos)}
+            "speed_hellinger": M.speed_hellinger(pos, ref_pos), "speed_follow": M.speed_follow(pos, ref_pos)}
 
 
 def evaluate_clip(model, stats, feats, audio16k, ref_rep, paired, ae, args, exclude="", gen_rep=None) -> dict:

@@ -6,6 +6,9 @@
 - L1 diversity: mean absolute deviation of every joint position from its mean over the clip (m).
 - Speed ratio: mean joint speed of a motion over that of the ground truth.
 - Hand acceleration p99: the 99th percentile of the hands' acceleration (m/s²), the shake measure.
+- Speed following: the correlation of the windowed mean joint speed with the capture's (does the
+  motion gesture where the speaker gestured and rest where they rested), beside the speed ratio,
+  which only compares the average.
 - Human-likeness proxies of the GENEA challenge (Kucherenko et al.): mean acceleration (m/s²) and
   mean jerk (m/s³) over every joint, reported as ratios to the capture's (1 = as smooth and as
   lively as the real motion; jerk far above 1 is shake), and the Hellinger distance between the
@@ -103,6 +106,22 @@ def speed_hellinger(pos: np.ndarray, ref: np.ndarray, fps: float = 30.0, bins: i
         bc = np.sqrt(hp * hr).sum()   # Bhattacharyya coefficient
         out.append(np.sqrt(max(0.0, 1.0 - bc)))
     return float(np.mean(out))
+
+
+def speed_follow(pos: np.ndarray, ref: np.ndarray, fps: float = 30.0, window_s: float = 2.0) -> float:
+    """Whether a motion moves when the capture moves and rests when it rests, whatever its tempo:
+    the Pearson correlation of the two mean joint speeds over consecutive 2-s windows (gesture
+    phrases and the pauses between them). 1 = follows the capture's phrasing, 0 = unrelated (a
+    random clip, or a motion that never changes pace); NaN under three windows."""
+    w = max(1, int(round(window_s * fps)))
+    n = (min(len(pos), len(ref)) - 1) // w
+    if n < 3:
+        return float("nan")
+    a = joint_speed(pos[: n * w + 1], fps)[: n * w].reshape(n, w).mean(1)
+    b = joint_speed(ref[: n * w + 1], fps)[: n * w].reshape(n, w).mean(1)
+    if a.std() < 1e-9 or b.std() < 1e-9:
+        return 0.0
+    return float(np.corrcoef(a, b)[0, 1])
 
 
 def frechet(a: np.ndarray, b: np.ndarray) -> float:

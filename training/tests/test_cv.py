@@ -127,7 +127,7 @@ def test_provenance_take_names_fold_mirrors_and_tails():
 def test_report_on_a_tiny_real_run(tmp_path, capsys):
     model = with_provenance(TINY, tmp_path / "tiny_b.safetensors", folds.held_out("A"))
     out, md = tmp_path / "cv.json", tmp_path / "cv.md"
-    args = ["--model", f"B={model}", "--seeds", "0", "1", "--smooth", "4", "0", "--seconds", "6",
+    args = ["--model", f"B={model}", "--seeds", "0", "1", "--smooth", "4", "0", "--seconds", "8",
             "--corpora", str(tmp_path / "corpora"), "--threads", "1", "--json", str(out), "--markdown", str(md)]
     assert cv.main(args) == 0
     res = json.loads(out.read_text())
@@ -160,6 +160,11 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
     t = cv.summarise(old)["offline/retrieval=model/smooth=4"]
     assert np.isnan(t["rows"][0]["speed_ratio_training"]) and t["rows"][0]["fgd"] == row["fgd"]
     assert f"| {row['speed_ratio']:.2f} (–) |" in cv.markdown(dict(res, tables={"x": t}))
+    # ... and one from before the speed following: that column alone is missing
+    old = [dict(r, scores=dict(r["scores"], model={k: v for k, v in r["scores"]["model"].items() if k != "speed_follow"}))
+           for r in res["runs"]]
+    t = cv.summarise(old)["offline/retrieval=model/smooth=4"]["rows"][0]
+    assert np.isnan(t["speed_follow"]) and t["speed_follow_random"] == row["speed_follow_random"]
     # the same run in two halves (each smoothing on its own), merged: the same report
     halves = []
     for sm in ("4", "0"):

@@ -160,7 +160,9 @@ def test_a_fold_is_scored_once_per_model_file(tmp_path, monkeypatch):
     assert cmd[cmd.index("--seeds") + 1:cmd.index("--seeds") + 4] == ["0", "1", "2"]
     # a result that scored this very file is kept; one that scored another file is redone
     from motus_train import cv
-    scores = {system: {} for _, system, _ in cv.COLUMNS}
+    scores = {}
+    for _, system, metric in cv.COLUMNS:
+        scores.setdefault(system, {})[metric] = 1.0
     out.write_text(json.dumps({"provenance": {"A": {"sha256": provenance.sha256(model)}}, "runs": [{"scores": scores}]}))
     cv_train.score_fold(tmp_path, "A", model, 1, "motus")
     assert len(ran) == 1
@@ -168,7 +170,7 @@ def test_a_fold_is_scored_once_per_model_file(tmp_path, monkeypatch):
     cv_train.score_fold(tmp_path, "A", model, 1, "motus")
     assert len(ran) == 2
     # ... and so is one from a scorer that lacked a column the CV now reports
-    del scores["training_capture"]
+    del scores["model"]["speed_follow"]
     out.write_text(json.dumps({"provenance": {"A": {"sha256": provenance.sha256(model)}}, "runs": [{"scores": scores}]}))
     cv_train.score_fold(tmp_path, "A", model, 1, "motus")
     assert len(ran) == 3
