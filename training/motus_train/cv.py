@@ -285,7 +285,7 @@ def markdown(result: dict) -> str:
                    f"trained on none of them ({p['known_from']})")
     for name, t in result["tables"].items():
         out += ["", f"## {t['mode']}, retrieval {t.get('retrieval', 'model')}, output low-pass {t['smooth']}", "", head,
-                "|" + "---|" * 19]
+                "|" + "---|" * (head.count("|") - 1)]
 
         def line(r, label):
             return (f"| {r['speaker']} | {label} | {r['fgd']:.1f}" + (f" [{r['fgd_min']:.1f}–{r['fgd_max']:.1f}]" if "fgd_min" in r else "")

@@ -153,6 +153,10 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
     assert sm != raw
     text = md.read_text()
     assert text.count("| speaker | fold (held out) |") == 2 and text.count("mean over folds B") == 4
+    head = next(line for line in text.splitlines() if line.startswith("| speaker | fold"))
+    rows = [line for line in text.splitlines() if line.startswith("| BEAT2") or line.startswith("| ZEGGS")
+            or line.startswith("|---")]
+    assert {line.count("|") for line in rows if "within" not in line and "live " not in line} == {head.count("|")}
     row = res["tables"]["offline/retrieval=model/smooth=4"]["rows"][0]
     assert f"| {row['speed_ratio']:.2f} ({row['speed_ratio_training']:.2f}) |" in text   # the model's speed, its takes'
     # a result from before the training takes' tempo was reported still summarises, with a dash
