@@ -49,7 +49,7 @@ def test_motus_eval_prints_model_and_baselines(tmp_path):
     systems = ("model", "mean_pose", "random_clip", "nearest_neighbour")
     for s in systems:
         assert set(res[s]) == {"fgd", "beat_align", "diversity", "l1_div", "speed_ratio", "hand_acc_p99", "acc_ratio",
-                               "jerk_ratio", "speed_hellinger"}
+                               "jerk_ratio", "speed_hellinger", "speed_follow"}
         assert all(np.isfinite(v) for v in res[s].values())
     assert res["settings"]["generated_by"] == "engine"
     # scored as render/live publish it: through the model's output low-pass
@@ -63,6 +63,7 @@ def test_motus_eval_prints_model_and_baselines(tmp_path):
     assert res["model"]["jerk_ratio"] < unsmoothed["model"]["jerk_ratio"]             # the proxies see it too
     assert 0 <= res["model"]["speed_hellinger"] <= 1 and res["mean_pose"]["speed_hellinger"] > 0.9
     assert res["reference"]["mean_jerk"] > 0
+    assert res["mean_pose"]["speed_follow"] == 0.0 and -1 <= res["model"]["speed_follow"] <= 1   # a statue follows nothing
     assert res["mean_pose"] == unsmoothed["mean_pose"]                                # baselines untouched
     assert res["mean_pose"]["speed_ratio"] == 0 and res["mean_pose"]["beat_align"] == 0
     assert res["model"]["speed_ratio"] > 0 and res["model"]["l1_div"] > 0
@@ -95,6 +96,22 @@ def test_eval_scores_exactly_what_render_writes(tmp_path):
     cli, py = json.loads((tmp_path / "cli.json").read_text()), json.loads((tmp_path / "py.json").read_text())
     for m in ("speed_ratio", "l1_div", "hand_acc_p99", "beat_align", "jerk_ratio", "speed_hellinger"):
         assert abs(cli["model"][m] - py["model"][m]) <= 1e-4 * max(1.0, abs(cli["model"][m])), m
+
+
+def test_a_figure_too_short_to_measure_is_null_in_strict_json(tmp_path):
+    # 4 s: under the three 2-s windows that speed following needs. The file stays JSON that any
+    # reader takes (null, not Python's NaN), from the Python scorer and the runtime's block alike.
+    wav, ref = excerpt(tmp_path, seconds=4)
+    out = tmp_path / "eval.json"
+    r = run_eval(tmp_path, wav, ref, out)
+    assert r.returncode == 0, r.stderr[-3000:]
+
+    def no_constants(name):
+        raise AssertionError(f"{out}: {name} is not JSON")
+    res = json.loads(out.read_text(), parse_constant=no_constants)
+    assert res["model"]["speed_follow"] is None and res["genea"]["model"]["speed_follow"] is None
+    assert res["model"]["speed_ratio"] > 0 and res["genea"]["model"]["jerk_ratio"] > 0
+    assert "speed follow n/a" in r.stdout
 
 
 def test_motus_eval_bad_reference_is_one_line(tmp_path):

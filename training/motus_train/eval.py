@@ -41,6 +41,18 @@ class EvalError(Exception):
     pass
 
 
+def finite_json(x):
+    """x with every NaN or infinite float as None: a figure that is undefined (speed_follow under
+    6 s, FGD of a single latent) is null in the JSON, which every JSON reader takes; NaN is not JSON."""
+    if isinstance(x, dict):
+        return {k: finite_json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [finite_json(v) for v in x]
+    if isinstance(x, (float, np.floating)) and not np.isfinite(x):
+        return None
+    return x
+
+
 def read_reference(path: str, fmt: str) -> np.ndarray:
     """Reference motion -> (T, REP_DIM) representation at 30 fps."""
     from . import importers
@@ -497,7 +509,7 @@ def main(argv=None) -> int:
                 if args.live_smooth is None else args.live_smooth,
                 "smoothing": "live's own (run ahead over its lookahead, not offline's lag-free filter)"})
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps(results, indent=1))
+        Path(args.json).write_text(json.dumps(finite_json(results), indent=1, allow_nan=False))
         table = results.get("mean", results)
         width = {m: max(14, len(m) + 2) for m in COLUMNS}
         print(f"{'system':<18}" + "".join(f"{m:>{width[m]}}" for m in COLUMNS))
