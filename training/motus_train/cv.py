@@ -461,12 +461,24 @@ def main(argv=None) -> int:
 def write_report(result: dict, json_path: str, markdown_path: str | None) -> int:
     """The result as JSON (and its tables as markdown, also printed)."""
     Path(json_path).parent.mkdir(parents=True, exist_ok=True)
-    Path(json_path).write_text(json.dumps(result, indent=1))
+    Path(json_path).write_text(json.dumps(E.finite_json(result), indent=1, allow_nan=False))
     text = markdown(result)
     if markdown_path:
         Path(markdown_path).write_text(text)
     print(text)
     return 0
+
+
+def load_result(path) -> dict:
+    """A CV result as written: an undefined figure is null in the file (strict JSON) and NaN again
+    here, so that the tables summarise it as they did before it was written."""
+    res = json.loads(Path(path).read_text())
+    for r in res.get("runs", []):
+        for figures in r.get("scores", {}).values():
+            for k, v in figures.items():
+                if v is None:
+                    figures[k] = float("nan")
+    return res
 
 
 def merge_main(argv) -> int:
@@ -480,7 +492,7 @@ def merge_main(argv) -> int:
         loaded = []
         for f in args.results:
             try:
-                loaded.append(json.loads(Path(f).read_text()))
+                loaded.append(load_result(f))
             except (OSError, ValueError) as e:
                 raise CVError(f"{f}: not a CV result ({e})") from None
             if not {"settings", "provenance", "runs"} <= set(loaded[-1]):

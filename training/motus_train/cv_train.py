@@ -167,14 +167,13 @@ def train_fold(out: Path, src: list[Path], fold: str, threads: int, max_steps: i
 def score_fold(out: Path, fold: str, model: Path, threads: int, motus_bin: str) -> Path:
     """<fold>/cv.json: the CV of one fold model; kept while it scored this very file with every
     figure the scorer now reports (a result from before a column existed is redone)."""
-    import json
     from . import cv
     folder = out / fold
     result = folder / "cv.json"
     sha = provenance.sha256(model)
     if result.exists():
         try:
-            res = json.loads(result.read_text())
+            res = cv.load_result(result)
             if res["provenance"][fold]["sha256"] == sha and all(metric in r["scores"].get(system, {})
                                                                  for r in res["runs"] for _, system, metric in cv.COLUMNS):
                 return result

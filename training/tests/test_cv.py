@@ -169,6 +169,19 @@ def test_report_on_a_tiny_real_run(tmp_path, capsys):
            for r in res["runs"]]
     t = cv.summarise(old)["offline/retrieval=model/smooth=4"]["rows"][0]
     assert np.isnan(t["speed_follow"]) and t["speed_follow_random"] == row["speed_follow_random"]
+    # a figure that is undefined (a take under 6 s) is null in the file, strict JSON, and NaN again when read
+    short = dict(res, runs=[dict(r, scores=dict(r["scores"], model=dict(r["scores"]["model"], speed_follow=float("nan"))))
+                            for r in res["runs"]])
+    short["tables"] = cv.summarise(short["runs"])
+    cv.write_report(short, str(tmp_path / "short.json"), None)
+
+    def no_constants(name):
+        raise AssertionError(f"{name} is not JSON")
+    strict = json.loads((tmp_path / "short.json").read_text(), parse_constant=no_constants)
+    assert strict["runs"][0]["scores"]["model"]["speed_follow"] is None
+    back = cv.load_result(tmp_path / "short.json")
+    assert np.isnan(back["runs"][0]["scores"]["model"]["speed_follow"])
+    assert np.isnan(cv.summarise(back["runs"])["offline/retrieval=model/smooth=4"]["rows"][0]["speed_follow"])
     # the same run in two halves (each smoothing on its own), merged: the same report
     halves = []
     for sm in ("4", "0"):
