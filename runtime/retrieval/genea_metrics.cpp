@@ -106,16 +106,10 @@ double speed_follow(const JointPositions& p, const JointPositions& ref, double f
     return m;
   };
   const std::vector<double> a = windows(p), b = windows(ref);
-  auto centre = [&](std::vector<double> v) {
-    double mean = 0.0;
-    for (double s : v) mean += s;
-    mean /= n;
-    for (double& s : v) s -= mean;
-    return v;
-  };
-  const std::vector<double> ca = centre(a), cb = centre(b);
+  double ma = 0.0, mb = 0.0;
+  for (int k = 0; k < n; ++k) ma += a[k] / n, mb += b[k] / n;
   double ab = 0.0, aa = 0.0, bb = 0.0;
-  for (int k = 0; k < n; ++k) ab += ca[k] * cb[k], aa += ca[k] * ca[k], bb += cb[k] * cb[k];
+  for (int k = 0; k < n; ++k) ab += (a[k] - ma) * (b[k] - mb), aa += (a[k] - ma) * (a[k] - ma), bb += (b[k] - mb) * (b[k] - mb);
   // The Python side's constant test is on the standard deviation: 1e-9 of it is 1e-18 n here.
   if (aa < 1e-18 * n || bb < 1e-18 * n) return 0.0;
   return ab / std::sqrt(aa * bb);

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from . import eval as E
-from . import folds, provenance
+from . import folds, native, provenance
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_CORPORA = REPO / "training" / "runs" / "cv" / "eval"
@@ -426,7 +426,7 @@ def main(argv=None) -> int:
                     help="folder of the folds' paired-take caches (built from --data-src when missing)")
     ap.add_argument("--data-src", default=str(E.DEFAULT_SRC))
     ap.add_argument("--fgd", default=str(E.DEFAULT_FGD))
-    ap.add_argument("--motus-bin", default=str(REPO / "build" / "bin" / "motus"))
+    ap.add_argument("--motus-bin", default=native.motus_bin())
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--json", required=True)
     ap.add_argument("--markdown")

@@ -29,7 +29,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import corpus_build, folds, provenance, recipe
+from . import corpus_build, folds, native, provenance, recipe
 
 REPO = Path(__file__).resolve().parents[2]
 SHIPPED = REPO / "assets" / "models" / "default.safetensors"
@@ -193,11 +193,6 @@ def merge_folds(out: Path, results: list[Path]) -> Path:
     return out / "cv.json"
 
 
-def default_motus_bin() -> str:
-    build = os.environ.get("MOTUS_BUILD")
-    return str(Path(build) / "bin" / "motus") if build else str(REPO / "build" / "bin" / "motus")
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--fold", action="append", choices=sorted(folds.FOLDS), required=True,
@@ -212,7 +207,7 @@ def main(argv=None) -> int:
                          "lineage's 14663 and 10330); one --out holds one length")
     ap.add_argument("--score", action="store_true",
                     help="score each fold model as it is done (<fold>/cv.json), and merge the folds (<out>/cv.json)")
-    ap.add_argument("--motus-bin", default=default_motus_bin(),
+    ap.add_argument("--motus-bin", default=native.motus_bin(),
                     help="with --score: the motus executable (default $MOTUS_BUILD/bin/motus, else build/bin/motus)")
     args = ap.parse_args(argv)
     out = (REPO / "training" / args.out) if not Path(args.out).is_absolute() else Path(args.out)

@@ -24,6 +24,7 @@ import torch
 
 from .audio_gain import apply_gain
 from . import fgd as fgdmod
+from . import native
 from . import metrics as M
 from . import representation as R
 
@@ -332,7 +333,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--live-guidance", type=float, default=None, help="with --live: guidance (default: the model's live guidance)")
     ap.add_argument("--live-window", type=int, default=None, help="with --live: frames per live window (default: live's)")
     ap.add_argument("--live-context", type=int, default=None, help="with --live: frames clamped to the previous output (default: live's)")
-    ap.add_argument("--motus-bin", default=str(REPO / "build" / "bin" / "motus"), help="with --live: the motus executable")
+    ap.add_argument("--motus-bin", default=native.motus_bin(),
+                    help="with --live: the motus executable (default $MOTUS_BUILD/bin/motus, else build/bin/motus)")
     ap.add_argument("--val-tail", type=float, default=0.0, metavar="FRAC",
                     help="with --heldout: the last FRAC of every paired take is the held-out speech (as "
                          "`train --val-tail`); the baselines draw on the rest")

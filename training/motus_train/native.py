@@ -1,4 +1,5 @@
-"""Loads the C++ runtime's pybind11 modules (motus_<name>) from a build directory.
+"""Loads the C++ runtime's pybind11 modules (motus_<name>) from a build directory, and names that
+build's motus CLI (motus_bin).
 
 Search order: $MOTUS_BUILD/python, then the most recently built <repo>/build*/python. Raises
 ImportError naming the places it looked, so a missing build never passes silently.
@@ -36,3 +37,9 @@ def load_native(name: str):
                 sys.path.remove(str(d))
     where = ", ".join(str(d) for d in looked) or f"{REPO}/build*/python"
     raise ImportError(f"{mod_name} not found (looked in {where}); build it: cmake --build build --target {mod_name}")
+
+
+def motus_bin() -> str:
+    """The motus CLI of the build the modules come from: $MOTUS_BUILD/bin/motus, else build/bin/motus."""
+    env = os.environ.get("MOTUS_BUILD")
+    return str(Path(env) / "bin" / "motus") if env else str(REPO / "build" / "bin" / "motus")

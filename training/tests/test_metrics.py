@@ -96,13 +96,14 @@ def test_speed_hellinger_separates_speed_distributions():
 def test_speed_follow_is_the_phrasing_not_the_tempo():
     # gesture phrases and rests: 2-s windows alternately moving and still, in a random order
     rng = np.random.default_rng(3)
-    on = np.repeat(rng.integers(0, 2, 15), 60).astype(float)   # 30 s at 30 fps
-    ref = wavy(len(on), seed=1) * 0 + wavy(len(on), seed=1)[:1]
-    ref = ref + 0.05 * on[:, None, None] * np.sin(2 * np.pi * 1.5 * np.arange(len(on)) / 30.0)[:, None, None]
-    slower = ref[:1] + 0.3 * (ref - ref[:1])                    # same phrasing, 0.3x the speed
+    on = np.repeat(rng.integers(0, 2, 15), 60).astype(float)[:, None, None]   # 30 s at 30 fps
+    rest = np.repeat(wavy(len(on), seed=1)[:1], len(on), 0)
+    gesture = 0.05 * np.sin(2 * np.pi * 1.5 * np.arange(len(on)) / 30.0)[:, None, None]
+    ref = rest + on * gesture
+    slower = rest + 0.3 * on * gesture                          # same phrasing, 0.3x the speed
     assert M.speed_follow(ref, ref) > 0.999 and M.speed_follow(slower, ref) > 0.99
     assert M.speed_ratio(slower, ref) < 0.35                      # which the speed ratio calls a miss
-    flipped = ref[:1] + 0.05 * (1 - on)[:, None, None] * np.sin(2 * np.pi * 1.5 * np.arange(len(on)) / 30.0)[:, None, None]
+    flipped = rest + (1 - on) * gesture
     assert M.speed_follow(flipped, ref) < -0.9                    # moving where the speaker rests
     assert M.speed_follow(np.repeat(ref[:1], len(on), 0), ref) == 0.0   # a statue follows nothing
     assert np.isnan(M.speed_follow(ref[:150], ref[:150]))        # under three windows: no figure
